@@ -1,0 +1,6 @@
+"""Device drivers: one abstract base per device kind, simulated and real implementations, emulators."""
+
+from drivers.errors import DriverConfigError, DriverError
+from drivers.registry import build_driver, register, registered_types
+
+__all__ = ["DriverConfigError", "DriverError", "build_driver", "register", "registered_types"]

@@ -1,0 +1,1 @@
+"""glove drivers."""

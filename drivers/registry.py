@@ -1,0 +1,55 @@
+"""Registry that builds a driver from a config mapping (`{"type": "sim" | "motoros" | ...}`)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from typing import Any, TypeVar
+
+from drivers.errors import DriverConfigError
+
+T = TypeVar("T")
+
+# kind ("arm", "hand", "glove", "camera") -> type name -> factory(config) -> driver
+_FACTORIES: dict[str, dict[str, Callable[[Mapping[str, Any]], Any]]] = {}
+
+
+def register(kind: str, type_name: str) -> Callable[[Callable[[Mapping[str, Any]], T]], Callable[[Mapping[str, Any]], T]]:
+    """Decorator registering `factory(config) -> driver` for a device kind and type name."""
+
+    def decorator(factory: Callable[[Mapping[str, Any]], T]) -> Callable[[Mapping[str, Any]], T]:
+        types = _FACTORIES.setdefault(kind, {})
+        if type_name in types:
+            raise DriverConfigError(f"{kind} driver type {type_name!r} is registered twice")
+        types[type_name] = factory
+        return factory
+
+    return decorator
+
+
+def registered_types(kind: str) -> list[str]:
+    """Type names registered for a device kind, sorted."""
+    _import_builtin_drivers()
+    return sorted(_FACTORIES.get(kind, {}))
+
+
+def build_driver(kind: str, config: Mapping[str, Any]) -> Any:
+    """Build the driver of `kind` described by `config` (its `type` key picks the implementation)."""
+    _import_builtin_drivers()
+    if "type" not in config:
+        raise DriverConfigError(f"{kind} driver config has no 'type' key (accepted: {registered_types(kind)})")
+    types = _FACTORIES.get(kind, {})
+    type_name = config["type"]
+    if type_name not in types:
+        raise DriverConfigError(
+            f"unknown {kind} driver type {type_name!r} (accepted: {sorted(types)})"
+        )
+    params = {k: v for k, v in config.items() if k != "type"}
+    return types[type_name](params)
+
+
+def _import_builtin_drivers() -> None:
+    """Import the driver packages so their `@register` decorators run."""
+    import importlib
+
+    for module in ("drivers.arm", "drivers.hand", "drivers.glove", "drivers.camera"):
+        importlib.import_module(module)

@@ -1,0 +1,1 @@
+"""atconsole mapping package."""

@@ -1,0 +1,1 @@
+"""atconsole operator_ui package."""

@@ -1,0 +1,1 @@
+"""atconsole sim package."""
