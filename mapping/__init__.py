@@ -1,1 +1,1 @@
-"""atconsole mapping package."""
+"""Operator-to-robot mapping: frames and T_map, (later) finger lookup tables, wrist tracking, IK."""

@@ -1,0 +1,57 @@
+"""The `atconsole` command line: generate ATs, run protocol emulators, (later) serve the console."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import logging
+import sys
+
+# `atconsole emulate <name> ...` -> module whose `main(argv) -> int` runs that emulator.
+EMULATORS: dict[str, str] = {
+    "motoros": "drivers.arm.motoros_emulator",
+    "dhand": "drivers.hand.modbus_emulator",
+    "glove": "drivers.glove.axis_studio_sender",
+}
+
+
+def _run_emulator(args: argparse.Namespace) -> int:
+    module = importlib.import_module(EMULATORS[args.name])
+    return int(module.main(args.rest))
+
+
+def _run_generate(args: argparse.Namespace) -> int:
+    from server.generate_command import run_generate
+
+    return run_generate(args)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="atconsole", description=__doc__)
+    parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    from server.generate_command import add_generate_arguments
+
+    gen = sub.add_parser("generate", help="generate Affordance Templates in PyBullet")
+    add_generate_arguments(gen)
+    gen.set_defaults(func=_run_generate)
+
+    emu = sub.add_parser("emulate", help="run a device protocol emulator")
+    emu.add_argument("name", choices=sorted(EMULATORS))
+    emu.add_argument("rest", nargs=argparse.REMAINDER, help="arguments of the emulator (see its --help)")
+    emu.set_defaults(func=_run_emulator)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(
+        level=logging.DEBUG if args.verbose else logging.INFO,
+        format="%(asctime)s %(levelname)s %(name)s: %(message)s",
+    )
+    return int(args.func(args))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

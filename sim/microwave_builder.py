@@ -1,0 +1,193 @@
+"""Builds the shipped microwave: sheet-metal housing panels and the meshes of components A, B, C.
+
+Appliance frame: origin at the centre of the casing's underside, +x to the right when facing the
+door, +y towards the back, +z up. The outer casing is 500 x 380 x 300 mm of 1.0 mm steel; its
+U-cover is removed over the electronics bay (x in [81, 249] mm), which is the access opening.
+
+- A: high-voltage capacitor block held in a sheet-metal sleeve on the cavity wall; it slides out
+  sideways (+x) through the sleeve's narrow slot (3 mm clearance above and below).
+- B: control board assembly standing in two plastic edge clips; wide and flat, its edges fragile;
+  lifted out upwards (+z).
+- C: high-voltage transformer, 2.4 kg, bolted by its flange to the bay floor behind B, deep in the
+  housing; lifted out upwards (+z).
+
+Run `python -m sim.microwave_builder [OUT_DIR]` to regenerate assets/appliances/microwave/.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import trimesh
+import yaml
+
+from sim.appliance import APPLIANCE_SCHEMA, APPLIANCE_VERSION
+
+SHEET = 0.001  # m, casing steel
+BRACKET = 0.0015  # m, bracket steel
+WIDTH, DEPTH, HEIGHT = 0.50, 0.38, 0.30
+CAVITY_WALL_X = 0.080  # inner cooking-cavity wall facing the electronics bay
+
+
+def _panel(name: str, size: tuple[float, float, float], center: tuple[float, float, float]) -> dict:
+    return {
+        "name": name,
+        "size": [round(float(v), 6) for v in size],
+        "pose": {"position": [round(float(v), 6) for v in center], "wxyz": [1.0, 0.0, 0.0, 0.0]},
+    }
+
+
+def _box_between(name: str, lo: tuple[float, float, float], hi: tuple[float, float, float]) -> dict:
+    lo_a, hi_a = np.asarray(lo), np.asarray(hi)
+    return _panel(name, tuple(hi_a - lo_a), tuple((lo_a + hi_a) / 2))  # type: ignore[arg-type]
+
+
+def housing_panels() -> list[dict]:
+    """Casing, cavity wall and brackets as axis-aligned boxes (appliance frame, m)."""
+    w, d, h, t = WIDTH / 2, DEPTH / 2, HEIGHT, SHEET
+    bay_x0 = CAVITY_WALL_X
+    return [
+        _box_between("casing_bottom", (-w, -d, 0.0), (w, d, t)),
+        _box_between("casing_back", (-w, d - t, t), (w, d, h)),
+        _box_between("casing_front", (-w, -d, t), (w, -d + t, h)),
+        _box_between("casing_left", (-w, -d + t, t), (-w + t, d - t, h)),
+        _box_between("casing_right", (w - t, -d + t, t), (w, d - t, h)),
+        # U-cover kept over the cooking cavity only: the bay above x > bay_x0 is the access opening.
+        _box_between("cover_top_over_cavity", (-w, -d, h - t), (bay_x0, d, h)),
+        _box_between("cavity_wall", (bay_x0, -d + t, t), (bay_x0 + t, d - t, h - t)),
+        # A's sleeve: top, bottom and front plates 30 mm deep, 3 mm clearance around A.
+        _box_between("bracket_A_top", (bay_x0 + t, -0.028, 0.2280), (bay_x0 + 0.031, 0.028, 0.2280 + BRACKET)),
+        _box_between("bracket_A_bottom", (bay_x0 + t, -0.028, 0.1705), (bay_x0 + 0.031, 0.028, 0.1720)),
+        _box_between("bracket_A_front", (bay_x0 + t, -0.0280, 0.1705), (bay_x0 + 0.031, -0.0265, 0.2295)),
+        # B's shelf and two edge clips (plastic, 2 mm), the board stands between the clip plates.
+        _box_between("shelf_B", (bay_x0 + t, -0.165, 0.0860), (0.249, -0.095, 0.0880)),
+        _box_between("clip_B_left_front", (0.114, -0.1385, 0.0880), (0.134, -0.1365, 0.1130)),
+        _box_between("clip_B_left_back", (0.114, -0.1279, 0.0880), (0.134, -0.1259, 0.1130)),
+        _box_between("clip_B_right_front", (0.196, -0.1385, 0.0880), (0.216, -0.1365, 0.1130)),
+        _box_between("clip_B_right_back", (0.196, -0.1279, 0.0880), (0.216, -0.1259, 0.1130)),
+        # C's two angle brackets clamping its flange to the floor.
+        _box_between("bracket_C_left", (0.0990, 0.0700, t), (0.1095, 0.1500, 0.0120)),
+        _box_between("bracket_C_right", (0.2205, 0.0700, t), (0.2310, 0.1500, 0.0120)),
+    ]
+
+
+def _union(parts: list[trimesh.Trimesh]) -> trimesh.Trimesh:
+    mesh = trimesh.boolean.union(parts, engine="manifold")
+    mesh.merge_vertices()
+    return mesh
+
+
+def _box(extents: tuple[float, float, float], center: tuple[float, float, float]) -> trimesh.Trimesh:
+    return trimesh.creation.box(extents=extents, transform=trimesh.transformations.translation_matrix(center))
+
+
+def component_a() -> trimesh.Trimesh:
+    """HV capacitor block 75 x 44 x 50 mm with rounded long edges and two terminal posts (+x end)."""
+    body = _box((0.075, 0.044, 0.050), (0.0, 0.0, 0.0))
+    edges = [
+        trimesh.creation.cylinder(radius=0.006, height=0.075, sections=16,
+                                  transform=trimesh.transformations.translation_matrix((0.0, sy * 0.016, sz * 0.019)) @
+                                  trimesh.transformations.rotation_matrix(np.pi / 2, [0, 1, 0]))
+        for sy in (-1, 1) for sz in (-1, 1)
+    ]
+    posts = [_box((0.008, 0.006, 0.010), (0.0415, sy * 0.012, 0.010)) for sy in (-1, 1)]
+    return _union([body, *edges, *posts])
+
+
+def component_b() -> trimesh.Trimesh:
+    """Control board assembly: 110 x 16 x 80 mm envelope, 1.6 mm board on a 6 mm plastic carrier
+    with relays and a capacitor on its back face (+y)."""
+    carrier = _box((0.110, 0.006, 0.080), (0.0, -0.005, 0.0))
+    board = _box((0.106, 0.0016, 0.076), (0.0, -0.0012, 0.0))
+    parts = [
+        _box((0.020, 0.010, 0.016), (-0.030, 0.0050, 0.015)),
+        _box((0.020, 0.010, 0.016), (0.000, 0.0050, 0.015)),
+        _box((0.018, 0.008, 0.022), (0.032, 0.0040, 0.000)),
+        trimesh.creation.cylinder(radius=0.007, height=0.011, sections=20,
+                                  transform=trimesh.transformations.translation_matrix((-0.020, 0.0045, -0.018)) @
+                                  trimesh.transformations.rotation_matrix(np.pi / 2, [1, 0, 0])),
+    ]
+    return _union([carrier, board, *parts])
+
+
+def component_c() -> trimesh.Trimesh:
+    """HV transformer: laminated core 85 x 60 x 72 mm, windings bulging 15 mm front and back,
+    and a 110 x 60 x 4 mm mounting flange at its base."""
+    core = _box((0.085, 0.060, 0.072), (0.0, 0.0, 0.0))
+    windings = _box((0.050, 0.090, 0.056), (0.0, 0.0, 0.002))
+    flange = _box((0.110, 0.060, 0.004), (0.0, 0.0, -0.038))
+    return _union([core, windings, flange])
+
+
+COMPONENTS = (
+    {
+        "name": "A",
+        "description": "HV capacitor block in a sleeve on the cavity wall; extract sideways through the narrow slot",
+        "build": component_a,
+        "mass": 0.32,
+        "material": "aluminium can, plastic terminals",
+        # Slot sleeve: A's inner end touches the cavity wall, 30 mm inside the sleeve.
+        "position": (CAVITY_WALL_X + SHEET + 0.0375 + 0.0005, 0.0, 0.2000),
+        "extraction_direction": [1.0, 0.0, 0.0],
+    },
+    {
+        "name": "B",
+        "description": "Control board assembly, wide and flat with fragile plastic edges; lift out of its clips",
+        "build": component_b,
+        "mass": 0.18,
+        "material": "FR4 board on ABS carrier",
+        "position": (0.165, -0.128, 0.0880 + 0.0400 + 0.0005),
+        "extraction_direction": [0.0, 0.0, 1.0],
+    },
+    {
+        "name": "C",
+        "description": "HV transformer, heavy and box-like, deep in the housing; lift out through the opening",
+        "build": component_c,
+        "mass": 2.40,
+        "material": "laminated steel core, copper windings",
+        "position": (0.165, 0.110, SHEET + 0.040 + 0.0005),
+        "extraction_direction": [0.0, 0.0, 1.0],
+    },
+)
+
+
+def build(out_dir: Path) -> Path:
+    """Write the component meshes (STL, metres) and microwave.yaml into `out_dir`; return the YAML path."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    components = []
+    for spec in COMPONENTS:
+        mesh = spec["build"]()
+        mesh_file = f"component_{spec['name']}.stl"
+        mesh.export(out_dir / mesh_file)
+        com = mesh.center_mass if spec["name"] != "C" else mesh.center_mass + np.array([0.0, 0.0, -0.004])
+        components.append(
+            {
+                "name": spec["name"],
+                "description": spec["description"],
+                "mesh": mesh_file,
+                "mass": spec["mass"],
+                "material": spec["material"],
+                "com": [round(float(v), 6) for v in com],
+                "pose": {"position": [round(v, 6) for v in spec["position"]], "wxyz": [1.0, 0.0, 0.0, 0.0]},
+                "extraction_direction": spec["extraction_direction"],
+            }
+        )
+    document = {
+        "schema": APPLIANCE_SCHEMA,
+        "version": APPLIANCE_VERSION,
+        "name": "microwave",
+        "description": "Countertop microwave, 500 x 380 x 300 mm, U-cover removed over the electronics bay",
+        "housing": {"panels": housing_panels()},
+        "components": components,
+    }
+    path = out_dir / "microwave.yaml"
+    header = "# Generated by `python -m sim.microwave_builder`; see sim/microwave_builder.py. Units: m, kg.\n"
+    path.write_text(header + yaml.safe_dump(document, sort_keys=False))
+    return path
+
+
+if __name__ == "__main__":
+    target = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(__file__).resolve().parents[1] / "assets" / "appliances" / "microwave"
+    build(target)
