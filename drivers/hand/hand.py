@@ -26,13 +26,17 @@ THUMB_YAW_RANGE: tuple[int, int] = (0, 1500)
 THUMB_ROLL_RANGE: tuple[int, int] = (0, 1500)
 
 
+def _is_int(value: object) -> bool:
+    return isinstance(value, numbers.Integral) and not isinstance(value, bool)
+
+
 class PulseCommandError(DriverError, ValueError):
     """A pulse command is malformed: not 7 integers, or a value outside its actuator's range."""
 
 
 @dataclass(frozen=True)
 class PulseRanges:
-    """Accepted pulse interval `(min, max)` per actuator, in ACTUATOR_NAMES order (pulses, inclusive)."""
+    """Accepted `(min, max)` pulses per actuator (inclusive), in ACTUATOR_NAMES order."""
 
     limits: tuple[tuple[int, int], ...]
 
@@ -61,13 +65,7 @@ class PulseRanges:
                 )
 
 
-DEFAULT_PULSE_RANGES = PulseRanges(
-    (FLEXION_RANGE,) * 5 + (THUMB_YAW_RANGE, THUMB_ROLL_RANGE)
-)
-
-
-def _is_int(value: object) -> bool:
-    return isinstance(value, numbers.Integral) and not isinstance(value, bool)
+DEFAULT_PULSE_RANGES = PulseRanges((FLEXION_RANGE,) * 5 + (THUMB_YAW_RANGE, THUMB_ROLL_RANGE))
 
 
 @dataclass(frozen=True)
@@ -102,7 +100,7 @@ class PulseCommand:
     def from_sequence(
         cls, values: Iterable[int], ranges: PulseRanges = DEFAULT_PULSE_RANGES
     ) -> PulseCommand:
-        """Build from 7 values in eq. 3 order (thumb, index, middle, ring, pinky flex, yaw, roll)."""
+        """Build from 7 values in eq. 3 order (5 flexions thumb..pinky, thumb yaw, thumb roll)."""
         items = list(values)
         if len(items) != len(ACTUATOR_NAMES):
             raise PulseCommandError(

@@ -1,4 +1,4 @@
-"""The hand's Modbus register map: loaded from YAML, validated, plus the pulse <-> register codec."""
+"""The hand's Modbus register map (YAML, validated) and the pulse <-> register value codec."""
 
 from __future__ import annotations
 
@@ -144,7 +144,7 @@ def from_mapping(raw: Any, source: str = "<mapping>") -> RegisterMap:
 
 
 def encode_counts(counts: int, words: int) -> list[int]:
-    """Signed device counts -> `words` 16-bit register values (two's complement, high word first)."""
+    """Signed device counts -> `words` 16-bit registers (two's complement, high word first)."""
     bits = 16 * words
     if not -(1 << (bits - 1)) <= counts < (1 << (bits - 1)):
         raise ValueError(f"{counts} counts do not fit a signed {bits}-bit register value")
@@ -193,7 +193,9 @@ def _port(raw: Mapping[str, Any], where: str) -> PortSettings:
     if isinstance(timeout, bool) or not isinstance(timeout, int | float) or not 0 < timeout <= 10:
         raise RegisterMapError(f"{where}: port.timeout_s must be in (0, 10] s, got {timeout!r}")
     return PortSettings(
-        baudrate=_int(raw.get("baudrate", defaults.baudrate), f"{where}: port.baudrate", 300, 4_000_000),
+        baudrate=_int(
+            raw.get("baudrate", defaults.baudrate), f"{where}: port.baudrate", 300, 4_000_000
+        ),
         bytesize=_int(raw.get("bytesize", defaults.bytesize), f"{where}: port.bytesize", 7, 8),
         parity=parity,
         stopbits=_int(raw.get("stopbits", defaults.stopbits), f"{where}: port.stopbits", 1, 2),
@@ -226,7 +228,9 @@ def _actuator(name: str, raw: Any, where: str) -> ActuatorRegisters:
     _require(section, _ACTUATOR_KEYS, here)
     words = _int(section["words"], f"{here}.words", 1, 2)
     regs = {
-        key: _int(section[key], f"{here}.{key}", 0, 0x10000 - (words if key != "status_register" else 1))
+        key: _int(
+            section[key], f"{here}.{key}", 0, 0x10000 - (words if key != "status_register" else 1)
+        )
         for key in ("target_register", "current_register", "status_register")
     }
     pr = section["pulse_range"]

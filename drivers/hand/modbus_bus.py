@@ -1,0 +1,202 @@
+"""One Modbus RTU serial bus (pymodbus client on pyserial) with its errors mapped to DriverError."""
+
+from __future__ import annotations
+
+import inspect
+import logging
+import os
+import select
+import threading
+from collections.abc import Sequence
+
+from pymodbus import FramerType
+from pymodbus.client import ModbusSerialClient
+from pymodbus.exceptions import ConnectionException, ModbusException, ModbusIOException
+
+from drivers.errors import DriverError
+from drivers.hand.register_map import PortSettings
+
+logger = logging.getLogger(__name__)
+
+# pymodbus renamed the station keyword from `slave` to `device_id` in 3.10.
+_UNIT_KW = (
+    "device_id"
+    if "device_id" in inspect.signature(ModbusSerialClient.read_holding_registers).parameters
+    else "slave"
+)
+
+_EXCEPTION_NAMES = {
+    1: "illegal function",
+    2: "illegal data address",
+    3: "illegal data value",
+    4: "slave device failure",
+    6: "slave device busy",
+}
+
+
+class BusTimeoutError(DriverError, TimeoutError):
+    """A station did not answer within the timeout, retries included."""
+
+
+class BusUnpluggedError(DriverError):
+    """The serial port vanished or reported a hang-up (adapter unplugged, cable cut)."""
+
+
+class BusProtocolError(DriverError):
+    """A station answered with a Modbus exception (rejected address or value)."""
+
+
+class _RtuSerialClient(ModbusSerialClient):
+    """pymodbus serial client that waits on the descriptor instead of sleeping between polls.
+
+    The stock client polls with >= 1 ms sleeps until the input size is stable twice; returning
+    what has arrived as soon as it arrives (pymodbus asks again while a frame is incomplete) cuts
+    each transaction to about its wire time.
+    """
+
+    def __init__(self, port: str, settings: PortSettings) -> None:
+        super().__init__(
+            port,
+            framer=FramerType.RTU,
+            baudrate=settings.baudrate,
+            bytesize=settings.bytesize,
+            parity=settings.parity,
+            stopbits=settings.stopbits,
+            timeout=settings.timeout_s,
+            retries=settings.retries,
+        )
+        self._first_byte_timeout = settings.timeout_s
+
+    def recv(self, size: int | None) -> bytes:
+        sock = self.socket
+        fd = getattr(sock, "fd", None)
+        if size is not None or sock is None or fd is None:
+            return super().recv(size)
+        try:
+            if not select.select([fd], [], [], self._first_byte_timeout)[0]:
+                return b""
+            data = bytearray(sock.read(max(sock.in_waiting, 1)))
+            # A frame usually arrives whole; if not, pymodbus calls again for the rest.
+            while select.select([fd], [], [], 0)[0] and sock.in_waiting:
+                data += sock.read(sock.in_waiting)
+            return bytes(data)
+        except OSError as e:  # serial.SerialException is an OSError
+            self.close()
+            raise ConnectionException(f"{self.comm_params.host}: {e}") from e
+
+
+class ModbusBus:
+    """Serialized access to one RTU line: every call is one request/response transaction."""
+
+    def __init__(self, port: str, settings: PortSettings) -> None:
+        self.port = port
+        self.settings = settings
+        self.retries_used = 0
+        self._lock = threading.Lock()
+        self._client: ModbusSerialClient | None = None
+
+    @property
+    def is_open(self) -> bool:
+        """True while the serial port is open."""
+        return self._client is not None and self._client.connected
+
+    def open(self) -> None:
+        """Open the port (8N1 etc. from the settings); DriverError with the reason if it fails."""
+        if self.port.startswith("/dev/") and not os.path.exists(self.port):
+            raise BusUnpluggedError(
+                f"hand serial port {self.port} does not exist (is the RS-485 adapter plugged in?)"
+            )
+        s = self.settings
+        client = _RtuSerialClient(self.port, s)
+        if not client.connect():
+            raise DriverError(
+                f"cannot open hand serial port {self.port} at {s.baudrate} baud "
+                f"{s.bytesize}{s.parity}{s.stopbits} (missing, busy or no permission)"
+            )
+        self._client = client
+        logger.info("opened %s at %d baud", self.port, s.baudrate)
+
+    def close(self) -> None:
+        """Close the port; safe to call twice."""
+        with self._lock:
+            if self._client is not None:
+                self._client.close()
+                self._client = None
+
+    def read_registers(self, slave: int, address: int, count: int) -> list[int]:
+        """Read `count` holding registers (FC 3) from `slave` starting at `address`."""
+        response = self._execute(
+            "read_holding_registers",
+            slave,
+            f"read {count} registers at {address:#06x}",
+            address,
+            count=count,
+        )
+        return list(response.registers)
+
+    def write_registers(self, slave: int, address: int, values: Sequence[int]) -> None:
+        """Write holding registers (FC 16) of `slave` starting at `address`."""
+        self._execute(
+            "write_registers",
+            slave,
+            f"write {len(values)} registers at {address:#06x}",
+            address,
+            list(values),
+        )
+
+    def write_coil(self, slave: int, address: int, value: bool) -> None:
+        """Write one coil (FC 5) of `slave`."""
+        self._execute(
+            "write_coil", slave, f"write coil {address:#06x}={int(value)}", address, value
+        )
+
+    def _execute(self, method: str, slave: int, what: str, *args: object, **kwargs: object):
+        with self._lock:
+            client = self._client
+            if client is None:
+                raise BusUnpluggedError(f"hand serial port {self.port} is not open")
+            try:
+                response = getattr(client, method)(*args, **kwargs, **{_UNIT_KW: slave})
+            except ModbusIOException as e:
+                lost = self._link_lost()
+                if lost:
+                    raise BusUnpluggedError(f"hand link lost on {self.port}: {lost}") from e
+                raise BusTimeoutError(
+                    f"hand slave {slave} did not answer '{what}' within "
+                    f"{self.settings.timeout_s:.3f} s x {self.settings.retries + 1} attempts "
+                    f"on {self.port}"
+                ) from e
+            except (ConnectionException, OSError) as e:
+                reason = self._link_lost() or str(e)
+                raise BusUnpluggedError(f"hand link lost on {self.port}: {reason}") from e
+            except ModbusException as e:
+                raise DriverError(f"hand slave {slave}: '{what}' failed: {e}") from e
+        if response.isError():
+            code = getattr(response, "exception_code", 0)
+            raise BusProtocolError(
+                f"hand slave {slave} rejected '{what}': Modbus exception {code} "
+                f"({_EXCEPTION_NAMES.get(code, 'unknown')})"
+            )
+        self.retries_used += int(getattr(response, "retries", 0) or 0)
+        return response
+
+    def _link_lost(self) -> str | None:
+        """Why the link is gone (port vanished, hang-up, port closed), or None if it looks alive."""
+        if self.port.startswith("/dev/") and not os.path.exists(self.port):
+            return f"{self.port} vanished"
+        client = self._client
+        sock = getattr(client, "socket", None)
+        if sock is None:
+            return "serial port closed after an I/O error"
+        fd = getattr(sock, "fd", None)
+        if fd is None:
+            return None
+        poller = select.poll()
+        try:
+            poller.register(fd, select.POLLIN)
+            events = poller.poll(0)
+        except (OSError, ValueError) as e:
+            return f"serial port unusable: {e}"
+        if any(ev & (select.POLLHUP | select.POLLERR | select.POLLNVAL) for _, ev in events):
+            return "hang-up reported by the serial port"
+        return None
