@@ -240,7 +240,10 @@ class MotoMotionReply:
         object.__setattr__(self, "data", _joints(self.data, "data"))
 
 
-Message = RobotStatus | JointTrajPtFull | JointFeedback | JointFeedbackEx | MotoMotionCtrl | MotoMotionReply
+Message = (
+    RobotStatus | JointTrajPtFull | JointFeedback | JointFeedbackEx | MotoMotionCtrl
+    | MotoMotionReply
+)
 
 _J = f"{MAX_JOINTS}f"
 _BODY_FORMATS: dict[MsgType, str] = {
@@ -264,6 +267,7 @@ FRAME_LENGTHS: dict[MsgType, int] = {
 _FEEDBACK_SLOT = 3 + 3 * MAX_JOINTS
 _COMM_TYPES = frozenset(int(c) for c in CommType)
 _REPLY_TYPES = frozenset(int(r) for r in ReplyType)
+_SUBCODES = {codes: frozenset(int(c) for c in codes) for codes in (InvalidSubcode, NotReadySubcode)}
 
 
 def _struct(msg_type: MsgType, byte_order: str) -> struct.Struct:
@@ -346,6 +350,20 @@ def _build(msg_type: MsgType, comm: int, reply: int, v: tuple) -> Message:
     if msg_type is MsgType.MOTO_MOTION_CTRL:
         return MotoMotionCtrl(v[0], v[1], v[2], v[3:], comm_type=comm, reply_type=reply)
     return MotoMotionReply(v[0], v[1], v[2], v[3], v[4], v[5:], comm_type=comm, reply_type=reply)
+
+
+def describe_result(result: int, subcode: int = 0) -> str:
+    """Readable form of a MOTO_MOTION_REPLY result, e.g. "INVALID (DATA_START_POS 3011)"."""
+    try:
+        name = Result(result).name
+    except ValueError:
+        name = f"result {result}"
+    if subcode == 0:
+        return name
+    for codes in (InvalidSubcode, NotReadySubcode):
+        if subcode in _SUBCODES[codes]:
+            return f"{name} ({codes(subcode).name} {subcode})"
+    return f"{name} (subcode {subcode})"
 
 
 def check_header(length: int, msg_type: int, comm_type: int, reply_type: int) -> MsgType:
