@@ -1,1 +1,25 @@
-"""arm drivers."""
+"""Arm drivers: the abstract base, the MotoROS1 driver, its wire format and emulator."""
+
+from drivers.arm import motoros_arm  # noqa: F401  (registers the "motoros" arm type)
+from drivers.arm.arm import ArmDriver, ArmState, JointLimits, JointTarget
+from drivers.arm.motoros_arm import MotorosArm, MotorosConfig, MotorosLinkStats
+from drivers.arm.motoros_emulator import MotorosEmulator
+from drivers.arm.motoros_protocol import FrameReader, ProtocolError
+from drivers.arm.sda5f_limits import SDA5F_JOINT_NAMES, SDA5F_LIMITS
+
+# from drivers.arm import sim_arm  (registers the "sim" arm type)
+
+__all__ = [
+    "SDA5F_JOINT_NAMES",
+    "SDA5F_LIMITS",
+    "ArmDriver",
+    "ArmState",
+    "FrameReader",
+    "JointLimits",
+    "JointTarget",
+    "MotorosArm",
+    "MotorosConfig",
+    "MotorosEmulator",
+    "MotorosLinkStats",
+    "ProtocolError",
+]

@@ -56,7 +56,7 @@ class JointLimits:
         )
 
     def check_positions(self, positions: Sequence[float], what: str = "target") -> None:
-        """Raise DriverError unless `positions` (rad) has one finite value per joint within limits."""
+        """Raise DriverError unless `positions` (rad) are finite, one per joint, within limits."""
         if len(positions) != self.joint_count:
             raise DriverError(
                 f"{what} has {len(positions)} joint positions, expected {self.joint_count} "
