@@ -13,6 +13,7 @@ import socket
 import sys
 import time
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -31,6 +32,15 @@ from drivers.arm.motoros_protocol import (  # noqa: E402
     Result,
     encode,
 )
+from drivers.glove import axis_studio_protocol as glove_protocol  # noqa: E402
+from drivers.glove import bvh_file  # noqa: E402
+from drivers.glove.axis_studio_glove import AxisStudioGlove  # noqa: E402
+from drivers.glove.make_demo_bvh import default_demo_bvh_path  # noqa: E402
+from drivers.hand.hand import PulseCommand  # noqa: E402
+from drivers.hand.modbus_bus import ModbusBus  # noqa: E402
+from drivers.hand.modbus_emulator import DHandEmulator  # noqa: E402
+from drivers.hand.modbus_hand import ModbusHand, ModbusHandConfig  # noqa: E402
+from drivers.hand.register_map import encode_counts  # noqa: E402
 
 logger = logging.getLogger("bench_drivers")
 
@@ -142,8 +152,101 @@ def bench_arm(samples: int) -> dict[str, float]:
     return figures
 
 
+def _hand_latencies(wire_timing: bool, samples: int) -> dict[str, float]:
+    """One station's target write -> ack, a full 7-station command -> ack, a state read."""
+    emu = DHandEmulator(pulse_rate=60000.0, wire_timing=wire_timing).start()
+    station, command, read = [], [], []
+    try:
+        bus = ModbusBus(emu.port, replace(emu.map.port, timeout_s=0.2))
+        bus.open()
+        thumb = emu.map.actuators[0]
+        for i in range(samples):
+            regs = encode_counts(thumb.sign * (i % 2) * 1000, thumb.words)
+            t0 = time.perf_counter()
+            bus.write_registers(thumb.slave_id, thumb.target_register, regs)
+            station.append(time.perf_counter() - t0)
+        bus.close()
+        hand = ModbusHand(ModbusHandConfig(port=emu.port, max_rate_hz=1000.0, timeout_s=0.2))
+        with hand:
+            for i in range(samples):
+                cmd = PulseCommand.from_sequence([(i % 2) * 1000] * 5 + [(i % 2) * 500] * 2)
+                t0 = time.perf_counter()
+                hand.send_pulses(cmd)
+                hand.flush()
+                command.append(time.perf_counter() - t0)
+            for _ in range(samples):
+                t0 = time.perf_counter()
+                hand.read_state()
+                read.append(time.perf_counter() - t0)
+            timeouts = hand.stats.timeouts
+    finally:
+        emu.stop()
+    tag = "wire" if wire_timing else "pty"
+    out = _summary(f"{tag}_station_write_ack", station)
+    out.update(_summary(f"{tag}_command_write_ack", command))
+    out.update(_summary(f"{tag}_read_state", read))
+    out[f"{tag}_timeouts"] = float(timeouts)
+    return out
+
+
+def bench_hand(samples: int) -> dict[str, float]:
+    """D-Hand 5ST over Modbus RTU on a pty: "wire" = emulator delays replies by the wire time
+    at the map's baud (115200), "pty" = no delay (software overhead only)."""
+    n = max(samples, 500)
+    emu_map = DHandEmulator().map
+    byte_s = emu_map.port.byte_time_s()
+    figures = {
+        "baud": float(emu_map.port.baudrate),
+        "stations": float(len(emu_map.slave_ids())),
+        "fc16_2reg_wire_time_ms": (13 + 8) * byte_s * 1e3,  # request 13 B + reply 8 B
+    }
+    figures.update(_hand_latencies(True, n))
+    figures.update(_hand_latencies(False, n))
+    figures["wire_station_write_ack_p50_over_wire_time"] = (
+        figures["wire_station_write_ack_p50_ms"] / figures["fc16_2reg_wire_time_ms"]
+    )
+    figures["wire_command_over_station_p50"] = (
+        figures["wire_command_write_ack_p50_ms"] / figures["wire_station_write_ack_p50_ms"]
+    )
+    return figures
+
+
+def bench_glove(samples: int) -> dict[str, float]:
+    """Axis Studio BVH broadcast parsing on one core: packets/s per format (demo recording),
+    and the receiver's datagram -> GloveFrame path (parse + theta_h), no socket."""
+    n = max(samples, 20_000)
+    bvh = bvh_file.read(default_demo_bvh_path())
+    packets = [
+        glove_protocol.BvhPacket(0, "Avatar00", i, bvh.motion[i], False, False)
+        for i in range(0, bvh.n_frames, max(1, bvh.n_frames // 200))
+    ]
+    datagrams = {
+        "binary": [glove_protocol.encode_binary(p) for p in packets],
+        "string": [glove_protocol.encode_string(p) for p in packets],
+    }
+    decoders = {"binary": glove_protocol.decode_binary, "string": glove_protocol.decode_string}
+    figures: dict[str, float] = {"stream_rate_hz": bvh.frame_rate}
+    for fmt, data in datagrams.items():
+        figures[f"{fmt}_datagram_bytes"] = float(len(data[0]))
+        receiver = AxisStudioGlove().handle_datagram
+        for stage, run in (("parse", decoders[fmt]), ("receiver", receiver)):
+            done = 0
+            t0 = time.perf_counter()
+            while done < n:
+                for d in data:
+                    run(d)
+                done += len(data)
+            rate = done / (time.perf_counter() - t0)
+            figures[f"{fmt}_{stage}_packets_per_s"] = rate
+            figures[f"{fmt}_{stage}_packets"] = float(done)
+            figures[f"{fmt}_{stage}_over_stream_rate"] = rate / bvh.frame_rate
+    return figures
+
+
 SECTIONS: dict[str, Callable[[int], dict[str, float]]] = {
     "arm": bench_arm,
+    "hand": bench_hand,
+    "glove": bench_glove,
 }
 
 
