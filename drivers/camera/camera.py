@@ -3,13 +3,25 @@
 from __future__ import annotations
 
 import abc
+import importlib
 import time
 from dataclasses import dataclass
-from types import TracebackType
+from types import ModuleType, TracebackType
 
 import numpy as np
 
 from drivers.errors import DriverError
+
+
+def load_cv2() -> ModuleType:
+    """Import OpenCV on first use, so the camera package imports without it."""
+    try:
+        return importlib.import_module("cv2")
+    except ImportError as e:
+        raise DriverError(
+            "camera drivers need OpenCV: pip install opencv-python-headless "
+            "(never together with opencv-python or opencv-contrib-python)"
+        ) from e
 
 
 @dataclass(frozen=True, eq=False)

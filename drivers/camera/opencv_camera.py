@@ -7,14 +7,16 @@ import threading
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import cv2
 import numpy as np
 
-from drivers.camera.camera import CameraDriver, CameraFrame
+from drivers.camera.camera import CameraDriver, CameraFrame, load_cv2
 from drivers.errors import DriverConfigError, DriverError
 from drivers.registry import register
+
+if TYPE_CHECKING:
+    import cv2
 
 logger = logging.getLogger(__name__)
 
@@ -118,6 +120,7 @@ class OpenCVCamera(CameraDriver):
             return self._latest
 
     def _open(self) -> cv2.VideoCapture | None:
+        cv2 = load_cv2()
         cap = cv2.VideoCapture(self.config.source)
         if not cap.isOpened():
             cap.release()
@@ -132,6 +135,7 @@ class OpenCVCamera(CameraDriver):
         return cap
 
     def _publish(self, image: np.ndarray, stamp: float) -> None:
+        cv2 = load_cv2()
         if image.ndim == 2:
             image = cv2.cvtColor(image, cv2.COLOR_GRAY2BGR)
         elif image.shape[2] == 4:

@@ -9,13 +9,14 @@ import time
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import cv2
-
-from drivers.camera.camera import CameraDriver, CameraFrame
+from drivers.camera.camera import CameraDriver, CameraFrame, load_cv2
 from drivers.errors import DriverConfigError, DriverError
 from drivers.registry import register
+
+if TYPE_CHECKING:
+    import cv2
 
 logger = logging.getLogger(__name__)
 
@@ -72,6 +73,7 @@ class ReplayCamera(CameraDriver):
         path = Path(self.config.path)
         if not path.is_file():
             raise DriverError(f"replay camera: video file {path} does not exist")
+        cv2 = load_cv2()
         cap = cv2.VideoCapture(str(path))
         ok, first = cap.read() if cap.isOpened() else (False, None)
         if not ok:
@@ -109,7 +111,7 @@ class ReplayCamera(CameraDriver):
         ok, image = cap.read()
         if ok or not self.config.loop:
             return image if ok else None
-        cap.set(cv2.CAP_PROP_POS_FRAMES, 0)
+        cap.set(load_cv2().CAP_PROP_POS_FRAMES, 0)
         ok, image = cap.read()
         self.loops += 1
         return image if ok else None

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
+import sys
 import time
 from pathlib import Path
 
-import cv2
 import numpy as np
 import pytest
 
@@ -18,6 +18,8 @@ from drivers.camera import (
 )
 from drivers.errors import DriverConfigError, DriverError
 from drivers.registry import build_driver
+
+cv2 = pytest.importorskip("cv2", reason="camera tests need opencv-python-headless")
 
 W, H, N_FRAMES, FPS = 64, 48, 20, 50.0
 
@@ -151,3 +153,9 @@ def test_registry_and_config_validation(video):
     ):
         with pytest.raises(DriverConfigError, match=match):
             build_driver("camera", config)
+
+
+def test_missing_opencv_is_a_clear_driver_error(monkeypatch, video):
+    monkeypatch.setitem(sys.modules, "cv2", None)  # as if opencv were not installed
+    with pytest.raises(DriverError, match="pip install opencv-python-headless"):
+        ReplayCamera(ReplayCameraConfig(path=str(video))).connect()
