@@ -1,23 +1,22 @@
-"""The 59-joint Axis Studio skeleton, its broadcast value layout, and how theta_h is derived.
-
-Angle convention (documented once, used by the UDP receiver and the replay glove):
-
-* Each joint carries local Euler angles in degrees, BVH style: with rotation order "YXZ" the
-  local rotation is R = Ry(y) @ Rx(x) @ Rz(z) (intrinsic, the order the channels are listed).
-  Any other order is converted to that YXZ decomposition first.
-* In the Axis T-pose the arms point along -X (right) / +X (left), palms down (-Y), the body
-  faces +Z; local joint frames are parallel to the world frame at rest. Then, for the right
-  hand, +z curls a finger toward the palm, +y swings it in the palm plane toward the thumb
-  side (+Z, forward), and x twists it about the hand's long axis.
-* theta_h[f, j] = s * radians(z) of joint j+1 of finger f (Thumb1..3, Index1..3, ...),
-  abduction[f] = s * radians(y) of joint 1, thumb_rotation = radians(x) of Thumb1, with s = +1
-  for the right hand and s = -1 for the left (the mirror across x = 0 flips y and z, not x).
-* The metacarpal joints (RightInHandIndex, ...) are not part of theta_h.
-"""
+"""The 59-joint Axis Studio skeleton, its broadcast value layout, and how theta_h is derived."""
 
 from __future__ import annotations
 
 import numpy as np
+
+# Angle convention (documented once, used by the UDP receiver and the replay glove):
+#
+# * Each joint carries local Euler angles in degrees, BVH style: with rotation order "YXZ" the
+#   local rotation is R = Ry(y) @ Rx(x) @ Rz(z) (intrinsic, the order the channels are listed).
+#   Any other order is converted to that YXZ decomposition first.
+# * In the Axis T-pose the arms point along -X (right) / +X (left), palms down (-Y), the body
+#   faces +Z; local joint frames are parallel to the world frame at rest. Then, for the right
+#   hand, +z curls a finger toward the palm, +y swings it in the palm plane toward the thumb
+#   side (+Z, forward), and x twists it about the hand's long axis.
+# * theta_h[f, j] = s * radians(z) of joint j+1 of finger f (Thumb1..3, Index1..3, ...),
+#   abduction[f] = s * radians(y) of joint 1, thumb_rotation = radians(x) of Thumb1, with s = +1
+#   for the right hand and s = -1 for the left (the mirror across x = 0 flips y and z, not x).
+# * The metacarpal joints (RightInHandIndex, ...) are not part of theta_h.
 
 JOINT_NAMES: tuple[str, ...] = (
     "Hips",
@@ -165,8 +164,9 @@ def hand_angles(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(..., 5, 3, 3) Euler angles (deg) of joints 1..3 per finger -> theta_h, abduction, rotation.
 
-    Returns theta_h (..., 5, 3), abduction (..., 5) and thumb_rotation (...), all in rad, as
-    defined in the module docstring. The last axis of the input is in channel `order`.
+    Returns theta_h (..., 5, 3), abduction (..., 5) and thumb_rotation (...), all in rad,
+    as defined by the angle convention at the top of this module. The last input axis is in
+    channel `order`.
     """
     if hand not in HANDS:
         raise ValueError(f"hand must be one of {HANDS}, got {hand!r}")

@@ -1,24 +1,4 @@
-"""Pure codec of the Axis Studio / Axis Neuron BVH broadcast: binary (64-byte header) and string.
-
-Binary datagram, little-endian, header packed to 64 bytes (NeuronDataReader `BvhDataHeader`):
-
-    offset size  field
-    0      2     u16 token 0xDDFF (bytes FF DD)
-    2      4     u8[4] data version: build, revision, minor, major (1.1.0.0 = 00 00 01 01)
-    6      2     u16 DataCount, number of float32 values that follow
-    8      1     u8 WithDisp (1: every joint has a position)
-    9      1     u8 WithReference (1: a reference joint of 6 values comes first)
-    10     4     u32 AvatarIndex
-    14     32    char[32] AvatarName, NUL padded
-    46     4     u32 FrameIndex
-    50     12    3 x u32 reserved
-    62     2     u16 token 0xEEFF (bytes FF EE)
-    64     4*N   float32[DataCount]
-
-String datagram: `<avatarIndex> <avatarName> v0 v1 ... v(N-1) ||` (ASCII, space separated,
-several avatars may follow each other, each closed by `||`). It carries no flags nor frame
-index: WithDisp/WithReference are inferred from the value count of the 59-joint skeleton.
-"""
+"""Pure codec of the Axis Studio / Axis Neuron BVH broadcast: binary (64-byte header) and string."""
 
 from __future__ import annotations
 
@@ -30,12 +10,30 @@ import numpy as np
 from drivers.errors import DriverError
 from drivers.glove.axis_skeleton import broadcast_value_count
 
+# Binary datagram, little-endian, header packed to 64 bytes (NeuronDataReader `BvhDataHeader`):
+#
+#     offset size  field
+#     0      2     u16 token 0xDDFF (bytes FF DD)
+#     2      4     u8[4] data version: build, revision, minor, major (1.1.0.0 = 00 00 01 01)
+#     6      2     u16 DataCount, number of float32 values that follow
+#     8      1     u8 WithDisp (1: every joint has a position)
+#     9      1     u8 WithReference (1: a reference joint of 6 values comes first)
+#     10     4     u32 AvatarIndex
+#     14     32    char[32] AvatarName, NUL padded
+#     46     4     u32 FrameIndex
+#     50     12    3 x u32 reserved
+#     62     2     u16 token 0xEEFF (bytes FF EE)
+#     64     4*N   float32[DataCount]
+#
+# String datagram: `<avatarIndex> <avatarName> v0 v1 ... v(N-1) ||` (ASCII, space separated,
+# several avatars may follow each other, each closed by `||`). It carries no flags nor frame
+# index: WithDisp/WithReference are inferred from the value count of the 59-joint skeleton.
+
 HEADER = struct.Struct("<H4BHBBI32sI3IH")
 HEADER_SIZE = HEADER.size  # 64
 TOKEN_START = 0xDDFF
 TOKEN_END = 0xEEFF
 MAX_VALUES = 2048  # far above the 360 of a full skeleton with displacement and reference
-STRING_END = b"||"
 
 _COUNT_FLAGS = {broadcast_value_count(d, r): (d, r) for d in (False, True) for r in (False, True)}
 

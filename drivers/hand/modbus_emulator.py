@@ -196,7 +196,7 @@ class DHandEmulator:
         poller.register(master, select.POLLIN)
         while self._running.is_set():
             try:
-                events = poller.poll(1)
+                events = poller.poll(5)  # ms; a request wakes it at once
             except (OSError, ValueError):
                 break
             now = time.monotonic()

@@ -191,7 +191,7 @@ class ModbusHand(HandDriver):
         """Block until the newest command has been written and acknowledged (or raise)."""
         deadline = time.monotonic() + timeout
         with self._cond:
-            while self._pending is not None or self._in_flight:
+            while (self._pending is not None or self._in_flight) and self._fault is None:
                 left = deadline - time.monotonic()
                 if left <= 0:
                     raise BusTimeoutError(f"hand command not acknowledged within {timeout:.3f} s")

@@ -339,6 +339,22 @@ def test_unplug_during_writes_latches_fault(emulator):
     hand.disconnect()
 
 
+def test_fault_drops_the_pending_command_and_flush_returns(emulator):
+    hand = make_hand(emulator, max_rate_hz=2.0)
+    hand.connect()
+    hand.send_pulses(PulseCommand(1, 0, 0, 0, 0, 0, 0))
+    hand.flush()
+    hand.send_pulses(PulseCommand(2, 0, 0, 0, 0, 0, 0))  # waits ~0.5 s for its slot
+    emulator.unplug()
+    with pytest.raises(BusUnpluggedError):
+        hand.read_state()
+    t0 = time.monotonic()
+    with pytest.raises(HandFaultError):
+        hand.flush(timeout=1.0)
+    assert time.monotonic() - t0 < 0.2
+    hand.disconnect()
+
+
 def test_timeout_when_emulator_is_silent(emulator):
     with make_hand(emulator, timeout_s=0.04, retries=1, max_consecutive_timeouts=5) as hand:
         emulator.silent = True
