@@ -35,7 +35,6 @@ from drivers.arm.motoros_protocol import (  # noqa: E402
 from drivers.glove import axis_studio_protocol as glove_protocol  # noqa: E402
 from drivers.glove import bvh_file  # noqa: E402
 from drivers.glove.axis_studio_glove import AxisStudioGlove  # noqa: E402
-from drivers.glove.make_demo_bvh import default_demo_bvh_path  # noqa: E402
 from drivers.hand.hand import PulseCommand  # noqa: E402
 from drivers.hand.modbus_bus import ModbusBus  # noqa: E402
 from drivers.hand.modbus_emulator import DHandEmulator  # noqa: E402
@@ -215,7 +214,7 @@ def bench_glove(samples: int) -> dict[str, float]:
     """Axis Studio BVH broadcast parsing on one core: packets/s per format (demo recording),
     and the receiver's datagram -> GloveFrame path (parse + theta_h), no socket."""
     n = max(samples, 20_000)
-    bvh = bvh_file.read(default_demo_bvh_path())
+    bvh = bvh_file.read(bvh_file.default_demo_bvh_path())
     packets = [
         glove_protocol.BvhPacket(0, "Avatar00", i, bvh.motion[i], False, False)
         for i in range(0, bvh.n_frames, max(1, bvh.n_frames // 200))

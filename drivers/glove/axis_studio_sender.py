@@ -15,7 +15,6 @@ from drivers.glove import axis_studio_protocol as proto
 from drivers.glove import bvh_file
 from drivers.glove.axis_skeleton import JOINT_NAMES
 from drivers.glove.axis_studio_glove import DEFAULT_BVH_PORT
-from drivers.glove.make_demo_bvh import default_demo_bvh_path
 
 logger = logging.getLogger(__name__)
 
@@ -108,7 +107,9 @@ def main(argv: list[str] | None = None) -> int:
         prog="atconsole emulate glove",
         description="Replay a BVH file as Axis Studio UDP broadcast.",
     )
-    parser.add_argument("--bvh", type=Path, default=default_demo_bvh_path(), help="BVH recording")
+    parser.add_argument(
+        "--bvh", type=Path, default=bvh_file.default_demo_bvh_path(), help="BVH recording"
+    )
     parser.add_argument("--host", default="127.0.0.1", help="destination address")
     parser.add_argument("--port", type=int, default=DEFAULT_BVH_PORT, help="destination UDP port")
     parser.add_argument("--format", choices=FORMATS, default="binary", help="datagram format")

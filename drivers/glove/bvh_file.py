@@ -15,6 +15,11 @@ _ROTATIONS = ("Xrotation", "Yrotation", "Zrotation")
 _POSITIONS = ("Xposition", "Yposition", "Zposition")
 
 
+def default_demo_bvh_path() -> Path:
+    """The packaged demo recording `assets/glove/demo_right_hand.bvh` (see make_demo_bvh)."""
+    return Path(__file__).resolve().parents[2] / "assets" / "glove" / "demo_right_hand.bvh"
+
+
 class BvhFileError(DriverError, ValueError):
     """A BVH file is malformed (structure, channel names, frame count or values)."""
 

@@ -15,7 +15,7 @@ from drivers.glove.axis_skeleton import (
     RIGHT_FINGER_JOINTS,
     T_POSE_OFFSETS_CM,
 )
-from drivers.glove.bvh_file import BvhFile, BvhJoint, format_bvh
+from drivers.glove.bvh_file import BvhFile, BvhJoint, default_demo_bvh_path, format_bvh
 
 logger = logging.getLogger(__name__)
 
@@ -24,11 +24,6 @@ DEFAULT_SEED = 7
 NOISE_DEG = 0.15  # white sensor noise on every hand rotation channel, deg (1 sigma)
 HIPS_HEIGHT_CM = 98.5
 _ROT = ("Yrotation", "Xrotation", "Zrotation")
-
-
-def default_demo_bvh_path() -> Path:
-    """The committed recording `assets/glove/demo_right_hand.bvh`."""
-    return Path(__file__).resolve().parents[2] / "assets" / "glove" / "demo_right_hand.bvh"
 
 
 def _pose(flex: np.ndarray, abduction: np.ndarray, thumb_rotation: float) -> np.ndarray:

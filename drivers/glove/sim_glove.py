@@ -16,7 +16,6 @@ from drivers.errors import DriverConfigError, DriverError
 from drivers.glove import bvh_file
 from drivers.glove.axis_skeleton import HANDS, JOINT_NAMES, finger_joints, hand_angles
 from drivers.glove.glove import GloveDriver, GloveFrame
-from drivers.glove.make_demo_bvh import default_demo_bvh_path
 from drivers.registry import register
 
 logger = logging.getLogger(__name__)
@@ -83,7 +82,7 @@ class SimGlove(GloveDriver):
     def connect(self) -> None:
         if self._t0 is not None:
             return
-        path = Path(self.config.path) if self.config.path else default_demo_bvh_path()
+        path = Path(self.config.path) if self.config.path else bvh_file.default_demo_bvh_path()
         try:
             bvh = bvh_file.read(path)
         except bvh_file.BvhFileError as e:

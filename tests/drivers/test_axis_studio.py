@@ -43,7 +43,7 @@ GOLDEN_BINARY = bytes.fromhex(
 
 @pytest.fixture(scope="module")
 def demo() -> bvh_file.BvhFile:
-    return bvh_file.read(make_demo_bvh.default_demo_bvh_path())
+    return bvh_file.read(bvh_file.default_demo_bvh_path())
 
 
 @pytest.fixture
@@ -390,7 +390,7 @@ def test_registry_and_config_validation():
 
 # -- BVH files, demo recording and replay glove ----------------------------------------------
 def test_demo_generator_reproduces_committed_file(demo):
-    path = make_demo_bvh.default_demo_bvh_path()
+    path = bvh_file.default_demo_bvh_path()
     assert path.stat().st_size < 3_000_000
     fresh = bvh_file.parse(bvh_file.format_bvh(make_demo_bvh.generate()))
     assert fresh.joints == demo.joints and fresh.frame_time == demo.frame_time
