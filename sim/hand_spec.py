@@ -87,7 +87,7 @@ _FOUR_FINGER_LIMITS = (_deg(90.0), _deg(100.0), _deg(80.0))
 FINGERS: tuple[FingerSpec, ...] = (
     FingerSpec(
         "thumb",
-        base_xyz=(0.040, -0.020, 0.0),
+        base_xyz=(0.030, -0.036, 0.0),
         mount_yaw=_deg(-75.0),
         phalanges=(
             PhalanxSpec(0.046, 0.020, 0.018, _deg(80.0)),

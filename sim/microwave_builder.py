@@ -2,7 +2,7 @@
 
 Appliance frame: origin at the centre of the casing's underside, +x to the right when facing the
 door, +y towards the back, +z up. The outer casing is 500 x 380 x 300 mm of 1.0 mm steel; its
-U-cover is removed over the electronics bay (x in [81, 249] mm), which is the access opening.
+U-cover is removed over the electronics bay (x in [41, 249] mm), which is the access opening.
 
 - A: high-voltage capacitor block held in a sheet-metal sleeve on the cavity wall; it slides out
   sideways (+x) through the sleeve's narrow slot (3 mm clearance above and below).
@@ -28,7 +28,7 @@ from sim.appliance import APPLIANCE_SCHEMA, APPLIANCE_VERSION
 SHEET = 0.001  # m, casing steel
 BRACKET = 0.0015  # m, bracket steel
 WIDTH, DEPTH, HEIGHT = 0.50, 0.38, 0.30
-CAVITY_WALL_X = 0.080  # inner cooking-cavity wall facing the electronics bay
+CAVITY_WALL_X = 0.040  # inner cooking-cavity wall facing the electronics bay
 
 
 def _panel(name: str, size: tuple[float, float, float], center: tuple[float, float, float]) -> dict:
@@ -57,10 +57,10 @@ def housing_panels() -> list[dict]:
         # U-cover kept over the cooking cavity only: the bay above x > bay_x0 is the access opening.
         _box_between("cover_top_over_cavity", (-w, -d, h - t), (bay_x0, d, h)),
         _box_between("cavity_wall", (bay_x0, -d + t, t), (bay_x0 + t, d - t, h - t)),
-        # A's sleeve: top, bottom and front plates 30 mm deep, 3 mm clearance around A.
-        _box_between("bracket_A_top", (bay_x0 + t, -0.028, 0.2280), (bay_x0 + 0.031, 0.028, 0.2280 + BRACKET)),
-        _box_between("bracket_A_bottom", (bay_x0 + t, -0.028, 0.1705), (bay_x0 + 0.031, 0.028, 0.1720)),
-        _box_between("bracket_A_front", (bay_x0 + t, -0.0280, 0.1705), (bay_x0 + 0.031, -0.0265, 0.2295)),
+        # A's sleeve: top, bottom and front plates 15 mm deep, 3 mm clearance around A.
+        _box_between("bracket_A_top", (bay_x0 + t, -0.028, 0.2280), (bay_x0 + 0.016, 0.028, 0.2280 + BRACKET)),
+        _box_between("bracket_A_bottom", (bay_x0 + t, -0.028, 0.1705), (bay_x0 + 0.016, 0.028, 0.1720)),
+        _box_between("bracket_A_front", (bay_x0 + t, -0.0280, 0.1705), (bay_x0 + 0.016, -0.0265, 0.2295)),
         # B's shelf and two edge clips (plastic, 2 mm), the board stands between the clip plates.
         _box_between("shelf_B", (bay_x0 + t, -0.165, 0.0860), (0.249, -0.095, 0.0880)),
         _box_between("clip_B_left_front", (0.114, -0.1385, 0.0880), (0.134, -0.1365, 0.1130)),
@@ -68,8 +68,8 @@ def housing_panels() -> list[dict]:
         _box_between("clip_B_right_front", (0.196, -0.1385, 0.0880), (0.216, -0.1365, 0.1130)),
         _box_between("clip_B_right_back", (0.196, -0.1279, 0.0880), (0.216, -0.1259, 0.1130)),
         # C's two angle brackets clamping its flange to the floor.
-        _box_between("bracket_C_left", (0.0990, 0.0700, t), (0.1095, 0.1500, 0.0120)),
-        _box_between("bracket_C_right", (0.2205, 0.0700, t), (0.2310, 0.1500, 0.0120)),
+        _box_between("bracket_C_left", (0.1040, 0.0700, t), (0.1145, 0.1500, 0.0120)),
+        _box_between("bracket_C_right", (0.2155, 0.0700, t), (0.2260, 0.1500, 0.0120)),
     ]
 
 
@@ -84,15 +84,15 @@ def _box(extents: tuple[float, float, float], center: tuple[float, float, float]
 
 
 def component_a() -> trimesh.Trimesh:
-    """HV capacitor block 75 x 44 x 50 mm with rounded long edges and two terminal posts (+x end)."""
-    body = _box((0.075, 0.044, 0.050), (0.0, 0.0, 0.0))
+    """HV capacitor pack 110 x 44 x 50 mm with rounded long edges and two terminal posts (+x end)."""
+    body = _box((0.110, 0.044, 0.050), (0.0, 0.0, 0.0))
     edges = [
-        trimesh.creation.cylinder(radius=0.006, height=0.075, sections=16,
+        trimesh.creation.cylinder(radius=0.006, height=0.110, sections=16,
                                   transform=trimesh.transformations.translation_matrix((0.0, sy * 0.016, sz * 0.019)) @
                                   trimesh.transformations.rotation_matrix(np.pi / 2, [0, 1, 0]))
         for sy in (-1, 1) for sz in (-1, 1)
     ]
-    posts = [_box((0.008, 0.006, 0.010), (0.0415, sy * 0.012, 0.010)) for sy in (-1, 1)]
+    posts = [_box((0.008, 0.006, 0.010), (0.0590, sy * 0.012, 0.010)) for sy in (-1, 1)]
     return _union([body, *edges, *posts])
 
 
@@ -113,11 +113,11 @@ def component_b() -> trimesh.Trimesh:
 
 
 def component_c() -> trimesh.Trimesh:
-    """HV transformer: laminated core 85 x 60 x 72 mm, windings bulging 15 mm front and back,
-    and a 110 x 60 x 4 mm mounting flange at its base."""
-    core = _box((0.085, 0.060, 0.072), (0.0, 0.0, 0.0))
-    windings = _box((0.050, 0.090, 0.056), (0.0, 0.0, 0.002))
-    flange = _box((0.110, 0.060, 0.004), (0.0, 0.0, -0.038))
+    """HV transformer: laminated core 78 x 55 x 52 mm, windings bulging 10 mm front and back,
+    and a 100 x 55 x 4 mm mounting flange at its base."""
+    core = _box((0.078, 0.055, 0.052), (0.0, 0.0, 0.0))
+    windings = _box((0.046, 0.075, 0.040), (0.0, 0.0, 0.002))
+    flange = _box((0.100, 0.055, 0.004), (0.0, 0.0, -0.028))
     return _union([core, windings, flange])
 
 
@@ -128,8 +128,8 @@ COMPONENTS = (
         "build": component_a,
         "mass": 0.32,
         "material": "aluminium can, plastic terminals",
-        # Slot sleeve: A's inner end touches the cavity wall, 30 mm inside the sleeve.
-        "position": (CAVITY_WALL_X + SHEET + 0.0375 + 0.0005, 0.0, 0.2000),
+        # Slot sleeve: A's inner end touches the cavity wall, 15 mm inside the sleeve.
+        "position": (CAVITY_WALL_X + SHEET + 0.0550 + 0.0005, 0.0, 0.2000),
         "extraction_direction": [1.0, 0.0, 0.0],
     },
     {
@@ -147,7 +147,7 @@ COMPONENTS = (
         "build": component_c,
         "mass": 2.40,
         "material": "laminated steel core, copper windings",
-        "position": (0.165, 0.110, SHEET + 0.040 + 0.0005),
+        "position": (0.165, 0.110, SHEET + 0.030 + 0.0005),
         "extraction_direction": [0.0, 0.0, 1.0],
     },
 )

@@ -33,7 +33,7 @@
   <joint name="thumb_yaw" type="revolute">
     <parent link="palm" />
     <child link="thumb_yaw_link" />
-    <origin xyz="0.04 -0.02 0" rpy="0 0 -1.309" />
+    <origin xyz="0.03 -0.036 0" rpy="0 0 -1.309" />
     <axis xyz="0 0 1" />
     <limit lower="0" upper="1.0472" effort="2.0" velocity="3.0" />
   </joint>

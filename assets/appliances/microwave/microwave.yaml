@@ -83,12 +83,12 @@ housing:
       - 0.0
   - name: cover_top_over_cavity
     size:
-    - 0.33
+    - 0.29
     - 0.38
     - 0.001
     pose:
       position:
-      - -0.085
+      - -0.105
       - 0.0
       - 0.2995
       wxyz:
@@ -103,7 +103,7 @@ housing:
     - 0.298
     pose:
       position:
-      - 0.0805
+      - 0.0405
       - 0.0
       - 0.15
       wxyz:
@@ -113,12 +113,12 @@ housing:
       - 0.0
   - name: bracket_A_top
     size:
-    - 0.03
+    - 0.015
     - 0.056
     - 0.0015
     pose:
       position:
-      - 0.096
+      - 0.0485
       - 0.0
       - 0.22875
       wxyz:
@@ -128,12 +128,12 @@ housing:
       - 0.0
   - name: bracket_A_bottom
     size:
-    - 0.03
+    - 0.015
     - 0.056
     - 0.0015
     pose:
       position:
-      - 0.096
+      - 0.0485
       - 0.0
       - 0.17125
       wxyz:
@@ -143,12 +143,12 @@ housing:
       - 0.0
   - name: bracket_A_front
     size:
-    - 0.03
+    - 0.015
     - 0.0015
     - 0.059
     pose:
       position:
-      - 0.096
+      - 0.0485
       - -0.02725
       - 0.2
       wxyz:
@@ -158,12 +158,12 @@ housing:
       - 0.0
   - name: shelf_B
     size:
-    - 0.168
+    - 0.208
     - 0.07
     - 0.002
     pose:
       position:
-      - 0.165
+      - 0.145
       - -0.13
       - 0.087
       wxyz:
@@ -269,12 +269,12 @@ components:
   mass: 0.32
   material: aluminium can, plastic terminals
   com:
-  - 0.00024
+  - 0.000233
   - 0.0
-  - 5.8e-05
+  - 4.0e-05
   pose:
     position:
-    - 0.119
+    - 0.0965
     - 0.0
     - 0.2
     wxyz:
@@ -317,14 +317,14 @@ components:
   mass: 2.4
   material: laminated steel core, copper windings
   com:
+  - 0.0
   - -0.0
-  - -0.0
-  - -0.005749
+  - -0.005761
   pose:
     position:
     - 0.165
     - 0.11
-    - 0.0415
+    - 0.0315
     wxyz:
     - 1.0
     - 0.0

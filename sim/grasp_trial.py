@@ -1,0 +1,267 @@
+"""One grasp trial (section III-B): palm on the surface, fingers closed until contact, evaluation."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mapping.frames import invert, transform_points
+from sim.finger_coupling import Joints, advance, max_budget_for_travel, stroke_of
+from sim.grasp_quality import cages, hull_com_distance, is_degenerate
+from sim.hand_spec import (
+    ACTUATORS,
+    ALL_LINK_NAMES,
+    FINGERS,
+    FLEX_PULSE_MAX,
+    FingerSpec,
+    pulse_to_joint,
+)
+from sim.physics_scene import GraspScene
+from sim.sampling_region import PalmSample
+
+REJECT_HOUSING = "housing"
+REJECT_OBJECT = "object"
+REJECT_SELF = "self"
+REJECTION_REASONS = (REJECT_HOUSING, REJECT_OBJECT, REJECT_SELF)
+
+
+@dataclass(frozen=True)
+class TrialConfig:
+    """Tolerances of a trial, all in m.
+
+    - `palm_gap`: the palmar face is placed this far off the sampled surface point.
+    - `penetration_tolerance`: overlap accepted as resting contact while closing; a step that
+      overlaps deeper is a collision and is bisected back.
+    - `max_step_travel`: bound on how far any point of a finger moves per closing step (below the
+      12 mm thinnest phalanx: a link cannot cross any surface, however thin, without overlapping it).
+    - `bisection_steps`: halvings of a colliding step (final resolution max_step_travel / 2^n).
+    - `contact_distance`: a link closer than this to the object is in contact with it.
+    - `surround_distance`: a link closer than this to the object (but not in contact) surrounds
+      it; contact and surrounding links give the representative points P of eq. (1).
+    - `precheck_object_tolerance`: the open hand may overlap the object this much before the
+      pose counts as starting in collision.
+    - `max_approach_backoff`: how far the open hand may be backed off along the palm normal to
+      clear the object before the sample is given up (approach_until_free).
+    """
+
+    palm_gap: float = 0.0005
+    penetration_tolerance: float = 0.0002
+    max_step_travel: float = 0.006
+    bisection_steps: int = 5
+    contact_distance: float = 0.001
+    surround_distance: float = 0.015
+    precheck_object_tolerance: float = 0.0005
+    max_approach_backoff: float = 0.04
+
+
+@dataclass(frozen=True)
+class GraspTrialResult:
+    """A closed and evaluated grasp. Poses are 4x4 (object frame), points (N, 3) m object frame."""
+
+    index: int
+    object_T_palm: NDArray[np.float64]
+    actuation: tuple[int, ...]  # the 7 pulses of eq. (3) at grasp completion
+    joint_positions: NDArray[np.float64]  # (17,) rad, ALL_JOINT_NAMES order
+    contact_links: tuple[str, ...]
+    surrounding_links: tuple[str, ...]
+    points: NDArray[np.float64]
+    caging: bool
+    d_h: float  # m; nan when the points span no volume
+    max_penetration: float  # m, deepest overlap of the hand with anything at grasp completion
+
+
+@dataclass
+class _FingerState:
+    q: Joints = (0.0, 0.0, 0.0)
+    locked_through: int = -1
+    stalled: bool = False
+
+
+def _reach(finger: FingerSpec) -> Joints:
+    """Distance (m) from each flexion joint to the farthest point of the finger (conservative)."""
+    lengths = [p.length for p in finger.phalanges]
+    thickness = max(p.thickness for p in finger.phalanges)
+    return tuple(math.hypot(sum(lengths[j:]), thickness) for j in range(3))  # type: ignore[return-value]
+
+
+_REACH = {f.name: _reach(f) for f in FINGERS}
+_LIMITS = {f.name: f.flex_limits for f in FINGERS}
+
+
+def precheck(scene: GraspScene, config: TrialConfig) -> str | None:
+    """Reason the open hand at its current pose starts in collision, or None if it is free."""
+    contacts = scene.overlaps(0.0)
+    environment = set(scene.environment_ids)
+    for link, body, distance in contacts:
+        if body in environment:
+            return REJECT_HOUSING
+    for link, body, distance in contacts:
+        if body == scene.hand_id:
+            return REJECT_SELF
+        if body == scene.object_id and distance < -config.precheck_object_tolerance:
+            return REJECT_OBJECT
+    return None
+
+
+def approach_until_free(
+    scene: GraspScene, world_T_palm: NDArray[np.float64], config: TrialConfig
+) -> NDArray[np.float64]:
+    """Back the open hand off along the palm normal until it no longer overlaps the object.
+
+    The hand is thus placed as if it approached the sampled point along the surface normal and
+    stopped at first contact (the palm on a flat face, or the fingers on a protrusion under them).
+    Returns the pose used (unchanged when the sampled pose is already free).
+    """
+    def overlaps_object(offset: float) -> bool:
+        pose = world_T_palm.copy()
+        pose[:3, 3] -= offset * world_T_palm[:3, 2]
+        scene.set_palm_pose(pose)
+        return scene.object_overlap() > config.precheck_object_tolerance
+
+    if not overlaps_object(0.0):
+        return world_T_palm
+    low, high = 0.0, config.max_approach_backoff
+    if overlaps_object(high):
+        return world_T_palm  # left overlapping: the pre-check rejects it
+    for _ in range(config.bisection_steps + 2):
+        middle = (low + high) / 2.0
+        if overlaps_object(middle):
+            low = middle
+        else:
+            high = middle
+    pose = world_T_palm.copy()
+    pose[:3, 3] -= high * world_T_palm[:3, 2]
+    scene.set_palm_pose(pose)
+    return pose
+
+
+def _colliding_links(scene: GraspScene, links: list[int], tolerance: float) -> set[int]:
+    wanted = set(links)
+    return {link for link, _, _ in scene.overlaps(tolerance) if link in wanted}
+
+
+def close_fingers(scene: GraspScene, config: TrialConfig) -> dict[str, _FingerState]:
+    """Close all five fingers at once, each independently until its phalanges stall on contact.
+
+    Each step adds to every moving finger the largest tendon stroke that keeps its travel under
+    `max_step_travel`; a finger whose links then overlap anything is bisected back to the contact
+    and the joints proximal to (and of) its most distal touching phalanx lock (finger_coupling.py).
+    """
+    states = {f.name: _FingerState() for f in FINGERS}
+    while True:
+        moving: dict[str, tuple[Joints, float]] = {}
+        joint_indices: list[int] = []
+        joint_values: list[float] = []
+        for name, state in states.items():
+            if state.stalled:
+                continue
+            limits = _LIMITS[name]
+            budget = min(
+                max_budget_for_travel(state.q, state.locked_through, limits, _REACH[name], config.max_step_travel),
+                sum(limits) - sum(state.q),
+            )
+            new_q = advance(state.q, state.locked_through, limits, budget) if budget > 1e-9 else state.q
+            if max(abs(a - b) for a, b in zip(new_q, state.q)) < 1e-9:
+                state.stalled = True
+                continue
+            moving[name] = (state.q, budget)
+            joint_indices += scene.finger_joint_indices[name]
+            joint_values += new_q
+            state.q = new_q
+        if not moving:
+            return states
+        scene.set_joints(joint_indices, joint_values)
+        colliding = _colliding_links(
+            scene, [l for n in moving for l in scene.finger_link_indices[n]], config.penetration_tolerance
+        )
+        for name, (q_before, budget) in moving.items():
+            hit = _moved_links_hit(scene, states[name], name, colliding)
+            if hit:
+                _bisect_to_contact(scene, states[name], name, q_before, budget, max(hit), config)
+
+
+def _moved_links_hit(scene: GraspScene, state: _FingerState, name: str, colliding: set[int]) -> list[int]:
+    """Phalanx indices of the finger that moved this step and collide (locked links cannot move,
+    so an overlap another finger pushed into them does not stop this one)."""
+    links = scene.finger_link_indices[name]
+    return [i for i, link in enumerate(links) if link in colliding and i > state.locked_through]
+
+
+def _bisect_to_contact(
+    scene: GraspScene, state: _FingerState, name: str, q_before: Joints, budget: float,
+    deepest_hit: int, config: TrialConfig,
+) -> None:
+    limits, links, joints = _LIMITS[name], scene.finger_link_indices[name], scene.finger_joint_indices[name]
+    low, high = 0.0, 1.0
+    for _ in range(config.bisection_steps):
+        middle = (low + high) / 2.0
+        q = advance(q_before, state.locked_through, limits, middle * budget)
+        scene.set_joints(joints, q)
+        hit = _moved_links_hit(scene, state, name, _colliding_links(scene, links, config.penetration_tolerance))
+        if hit:
+            high = middle
+            deepest_hit = max(hit)
+        else:
+            low = middle
+    state.q = advance(q_before, state.locked_through, limits, low * budget)
+    scene.set_joints(joints, state.q)
+    state.locked_through = max(state.locked_through, deepest_hit)
+    state.stalled = state.locked_through >= 2
+
+
+def evaluate(
+    scene: GraspScene, world_T_object: NDArray[np.float64], com_object: NDArray[np.float64], config: TrialConfig,
+) -> tuple[tuple[str, ...], tuple[str, ...], NDArray[np.float64], bool, float, float]:
+    """Contact and surrounding links, points P (object frame), caging (eq. 1), d_h (eq. 2), penetration."""
+    contact, surrounding, links = [], [], []
+    for name in ALL_LINK_NAMES:
+        link = scene.link_index[name]
+        distance = scene.link_distance(link, scene.object_id, config.surround_distance)
+        if distance <= config.contact_distance:
+            contact.append(name)
+            links.append(link)
+        elif distance <= config.surround_distance:
+            surrounding.append(name)
+            links.append(link)
+    points = transform_points(invert(world_T_object), scene.link_centers_world(links)) if links else np.zeros((0, 3))
+    caging = cages(points, com_object)
+    d_h = hull_com_distance(points, com_object) if not is_degenerate(points) else float("nan")
+    overlaps = [-d for _, _, d in scene.overlaps(0.0)]
+    return tuple(contact), tuple(surrounding), points, caging, d_h, max(overlaps, default=0.0)
+
+
+def run_trial(
+    scene: GraspScene, world_T_object: NDArray[np.float64], com_object: NDArray[np.float64],
+    sample: PalmSample, config: TrialConfig,
+) -> GraspTrialResult | str:
+    """Run one trial; returns the result, or the pre-check rejection reason (REJECTION_REASONS)."""
+    yaw_actuator, roll_actuator = ACTUATORS[5], ACTUATORS[6]
+    world_T_palm = world_T_object @ sample.object_T_palm
+    scene.set_palm_pose(world_T_palm)
+    scene.open_hand(
+        pulse_to_joint(yaw_actuator, sample.thumb_yaw_pulse), pulse_to_joint(roll_actuator, sample.thumb_roll_pulse)
+    )
+    world_T_palm = approach_until_free(scene, world_T_palm, config)
+    rejection = precheck(scene, config)
+    if rejection is not None:
+        return rejection
+    states = close_fingers(scene, config)
+    contact, surrounding, points, caging, d_h, penetration = evaluate(scene, world_T_object, com_object, config)
+    flex_pulses = tuple(
+        int(round(FLEX_PULSE_MAX * stroke_of(states[f.name].q, _LIMITS[f.name]))) for f in FINGERS
+    )
+    return GraspTrialResult(
+        index=sample.index,
+        object_T_palm=invert(world_T_object) @ world_T_palm,
+        actuation=flex_pulses + (sample.thumb_yaw_pulse, sample.thumb_roll_pulse),
+        joint_positions=scene.joint_positions(),
+        contact_links=contact,
+        surrounding_links=surrounding,
+        points=points,
+        caging=caging,
+        d_h=d_h,
+        max_penetration=penetration,
+    )

@@ -1,0 +1,232 @@
+"""A PyBullet scene for grasp trials: static housing and object, the hand placed kinematically."""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import os
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mapping.frames import invert, pybullet_from_se3, se3_from_pybullet
+
+
+@contextlib.contextmanager
+def _quiet_c_output() -> Iterator[None]:
+    """PyBullet's C code prints banners to fd 1/2 at import and connect: keep them out of ours."""
+    try:
+        saved = [os.dup(1), os.dup(2)]
+    except OSError:
+        yield
+        return
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    libc = ctypes.CDLL(None)
+    try:
+        os.dup2(devnull, 1)
+        os.dup2(devnull, 2)
+        yield
+    finally:
+        libc.fflush(None)
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        for fd in (*saved, devnull):
+            os.close(fd)
+
+
+with _quiet_c_output():
+    import pybullet
+
+from sim.hand_spec import ALL_JOINT_NAMES, ALL_LINK_NAMES, FINGERS  # noqa: E402
+
+PALM_LINK = -1  # PyBullet's index of the base link
+
+
+@dataclass(frozen=True)
+class BoxObstacle:
+    """A static box: full `size` (3,) m and `world_T_box` 4x4 pose of its centre."""
+
+    size: tuple[float, float, float]
+    world_T_box: NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class MeshBody:
+    """A static triangle mesh (vertices (V, 3) m, faces (F, 3) int) at pose `world_T_body`."""
+
+    vertices: NDArray[np.float64]
+    faces: NDArray[np.int64]
+    world_T_body: NDArray[np.float64]
+
+
+class GraspScene:
+    """One PyBullet DIRECT client holding the environment, the target object and the hand.
+
+    The object and environment are static (mass 0, concave meshes allowed); the hand is moved by
+    resetting its base pose and joints, and collisions are queried without stepping dynamics.
+    """
+
+    def __init__(
+        self,
+        hand_urdf: str,
+        target: MeshBody,
+        boxes: Sequence[BoxObstacle] = (),
+        obstacles: Sequence[MeshBody] = (),
+    ) -> None:
+        with _quiet_c_output():
+            self.client = pybullet.connect(pybullet.DIRECT)
+        self._p = pybullet
+        self.object_id = self._add_mesh(target)
+        self.environment_ids: list[int] = []
+        if boxes:
+            self.environment_ids.append(self._add_boxes(boxes))
+        self.environment_ids += [self._add_mesh(m) for m in obstacles]
+        with _quiet_c_output():
+            self.hand_id = pybullet.loadURDF(
+                hand_urdf,
+                useFixedBase=True,
+                flags=pybullet.URDF_USE_SELF_COLLISION | pybullet.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT,
+                physicsClientId=self.client,
+            )
+        names = {}
+        for j in range(pybullet.getNumJoints(self.hand_id, physicsClientId=self.client)):
+            info = pybullet.getJointInfo(self.hand_id, j, physicsClientId=self.client)
+            names[info[1].decode()] = j
+            names[info[12].decode()] = j  # child link index == joint index
+        self.joint_index = {n: names[n] for n in ALL_JOINT_NAMES}
+        self.link_index = {"palm": PALM_LINK} | {n: names[n] for n in ALL_LINK_NAMES if n != "palm"}
+        self.joint_indices = [self.joint_index[n] for n in ALL_JOINT_NAMES]
+        self.finger_link_indices = {f.name: [self.link_index[n] for n in f.link_names] for f in FINGERS}
+        self.finger_joint_indices = {f.name: [self.joint_index[n] for n in f.flex_joint_names] for f in FINGERS}
+        self.link_of_index = {i: n for n, i in self.link_index.items()}
+        # PyBullet poses the base by its inertial frame; the palm frame is the URDF link frame.
+        dynamics = pybullet.getDynamicsInfo(self.hand_id, PALM_LINK, physicsClientId=self.client)
+        self._palm_T_inertial = se3_from_pybullet(dynamics[3], dynamics[4])
+        self._inertial_T_palm = invert(self._palm_T_inertial)
+        # The thumb's metacarpal sits in the thenar region of the palm: not a collision.
+        pybullet.setCollisionFilterPair(
+            self.hand_id, self.hand_id, PALM_LINK, self.link_index["thumb_proximal"], 0,
+            physicsClientId=self.client,
+        )
+
+    def _add_mesh(self, body: MeshBody) -> int:
+        p = self._p
+        shape = p.createCollisionShape(
+            p.GEOM_MESH,
+            vertices=np.asarray(body.vertices, dtype=np.float64).tolist(),
+            indices=np.asarray(body.faces, dtype=np.int32).reshape(-1).tolist(),
+            flags=p.GEOM_FORCE_CONCAVE_TRIMESH,
+            physicsClientId=self.client,
+        )
+        if shape < 0:
+            raise RuntimeError("PyBullet refused the collision mesh")
+        position, xyzw = pybullet_from_se3(body.world_T_body)
+        return p.createMultiBody(0.0, shape, -1, position, xyzw, physicsClientId=self.client)
+
+    def _add_boxes(self, boxes: Sequence[BoxObstacle]) -> int:
+        p = self._p
+        poses = [pybullet_from_se3(b.world_T_box) for b in boxes]
+        shape = p.createCollisionShapeArray(
+            shapeTypes=[p.GEOM_BOX] * len(boxes),
+            halfExtents=[[s / 2.0 for s in b.size] for b in boxes],
+            collisionFramePositions=[pose[0] for pose in poses],
+            collisionFrameOrientations=[pose[1] for pose in poses],
+            physicsClientId=self.client,
+        )
+        return p.createMultiBody(0.0, shape, -1, [0, 0, 0], [0, 0, 0, 1], physicsClientId=self.client)
+
+    def close(self) -> None:
+        with contextlib.suppress(Exception):
+            self._p.disconnect(self.client)
+
+    # --- hand placement -------------------------------------------------------------------
+    def set_palm_pose(self, world_T_palm: NDArray[np.float64]) -> None:
+        position, xyzw = pybullet_from_se3(world_T_palm @ self._palm_T_inertial)
+        self._p.resetBasePositionAndOrientation(self.hand_id, position, xyzw, physicsClientId=self.client)
+
+    def open_hand(self, thumb_yaw: float, thumb_roll: float) -> None:
+        """Open every finger (flexion 0) with the thumb's yaw and roll (rad) set."""
+        self.set_joints(self.joint_indices, np.zeros(len(self.joint_indices)))
+        self.set_joints([self.joint_index["thumb_yaw"], self.joint_index["thumb_roll"]], [thumb_yaw, thumb_roll])
+
+    def set_joints(self, indices: Sequence[int], angles: Sequence[float]) -> None:
+        """Reset hand joints (by PyBullet index) to angles in rad, in one call."""
+        self._p.resetJointStatesMultiDof(
+            self.hand_id, list(indices), [[float(a)] for a in angles], physicsClientId=self.client
+        )
+
+    def joint_positions(self) -> NDArray[np.float64]:
+        """Joint angles (17,) rad in ALL_JOINT_NAMES order."""
+        states = self._p.getJointStates(self.hand_id, self.joint_indices, physicsClientId=self.client)
+        return np.array([s[0] for s in states])
+
+    # --- queries ------------------------------------------------------------------------
+    def overlaps(self, tolerance: float) -> list[tuple[int, int, float]]:
+        """Hand links overlapping anything deeper than `tolerance` m: (link, other body, distance).
+
+        Object and environment are queried with getClosestPoints (computed afresh, whatever the
+        hand's previous pose); self-collision uses the contact pass (box-box, recomputed each call).
+        A self overlap is reported once for each of the two links.
+        """
+        p = self._p
+        found = []
+        for body in (self.object_id, *self.environment_ids):
+            for c in p.getClosestPoints(self.hand_id, body, 0.0, physicsClientId=self.client):
+                if c[8] < -tolerance:
+                    found.append((c[3], body, c[8]))
+        p.performCollisionDetection(physicsClientId=self.client)
+        for c in p.getContactPoints(self.hand_id, self.hand_id, physicsClientId=self.client):
+            if c[8] < -tolerance:
+                found.append((c[3], self.hand_id, c[8]))
+                found.append((c[4], self.hand_id, c[8]))
+        return found
+
+    def object_overlap(self) -> float:
+        """Deepest overlap (m, >= 0) of any hand link with the object."""
+        points = self._p.getClosestPoints(self.hand_id, self.object_id, 0.0, physicsClientId=self.client)
+        return max((-c[8] for c in points), default=0.0)
+
+    def touches_environment(self) -> bool:
+        """True if any hand link overlaps the housing or another part (distance < 0)."""
+        return any(
+            c[8] < 0.0
+            for body in self.environment_ids
+            for c in self._p.getClosestPoints(self.hand_id, body, 0.0, physicsClientId=self.client)
+        )
+
+    def link_distance(self, link: int, body: int, max_distance: float) -> float:
+        """Signed closest distance (m; negative = penetration) of a hand link to a body, or inf."""
+        points = self._p.getClosestPoints(
+            self.hand_id, body, max_distance, linkIndexA=link, physicsClientId=self.client
+        )
+        return min((c[8] for c in points), default=float("inf"))
+
+    def link_centers_world(self, links: Sequence[int]) -> NDArray[np.float64]:
+        """Geometric centres (N, 3) m of hand links in the world (inertial origins = box centres)."""
+        p = self._p
+        centers = []
+        for link in links:
+            if link == PALM_LINK:
+                # The base's reported pose is its inertial frame, i.e. the palm box centre.
+                centers.append(p.getBasePositionAndOrientation(self.hand_id, physicsClientId=self.client)[0])
+            else:
+                centers.append(p.getLinkState(self.hand_id, link, physicsClientId=self.client)[0])
+        return np.asarray(centers, dtype=np.float64)
+
+    def palm_pose(self) -> NDArray[np.float64]:
+        """world_T_palm (4x4) of the palm frame."""
+        position, xyzw = self._p.getBasePositionAndOrientation(self.hand_id, physicsClientId=self.client)
+        return se3_from_pybullet(position, xyzw) @ self._inertial_T_palm
+
+    def ray_hits(self, starts: NDArray[np.float64], ends: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """Whether each ray (start -> end, m) hits the environment or the object."""
+        hits = np.zeros(len(starts), dtype=bool)
+        batch = 16384 // 2
+        for i in range(0, len(starts), batch):
+            results = self._p.rayTestBatch(
+                starts[i : i + batch].tolist(), ends[i : i + batch].tolist(), physicsClientId=self.client
+            )
+            hits[i : i + batch] = [r[0] >= 0 for r in results]
+        return hits

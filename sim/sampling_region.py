@@ -1,0 +1,148 @@
+"""The valid sampling region for the palm on a component's exposed surface, and palm pose samples."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import trimesh
+from numpy.typing import NDArray
+
+from mapping.frames import se3, transform_points
+from sim.component_mesh import outward_face_normals
+from sim.hand_spec import ACTUATORS
+from sim.physics_scene import GraspScene
+
+
+@dataclass(frozen=True)
+class SamplingRegion:
+    """Valid palm placements on the exposed surface (object frame).
+
+    Entry k is a surface point `points[k]` (m) with outward unit normal `normals[k]` and a palm spin
+    sector `spins[k]` (rad, centre of a sector of width `spin_width`) in which the open hand clears
+    the housing and the other parts. `cumulative` (K,) is the cumulative sampling weight (ends at 1);
+    `candidates` is how many surface points were tested, `free_points` how many had clearance.
+    """
+
+    points: NDArray[np.float64]
+    normals: NDArray[np.float64]
+    spins: NDArray[np.float64]
+    spin_width: float
+    cumulative: NDArray[np.float64]
+    candidates: int
+    free_points: int
+
+    def __len__(self) -> int:
+        return len(self.points)
+
+
+@dataclass(frozen=True)
+class PalmSample:
+    """Sample `index`: palm pose `object_T_palm` (4x4, object frame) and the thumb's aperture pulses."""
+
+    index: int
+    object_T_palm: NDArray[np.float64]
+    thumb_yaw_pulse: int
+    thumb_roll_pulse: int
+
+
+@dataclass(frozen=True)
+class RegionConfig:
+    """How the region is built (lengths in m).
+
+    - `candidates`: surface points drawn (area-uniform) before filtering.
+    - `clearance`: free length needed along the outward normal (the back of the hand is 26 mm
+      thick): a ray from the point that hits the housing, another part or the object itself
+      within it makes the point invalid.
+    - `spin_sectors`: palm spins about the normal tested per point, with the open hand (thumb at
+      mid yaw) against the housing and the other parts; only collision-free sectors are kept.
+    - `palm_gap`: offset of the palmar face from the surface point.
+    """
+
+    candidates: int = 1024
+    clearance: float = 0.05
+    spin_sectors: int = 12
+    palm_gap: float = 0.0005
+
+
+def palm_rotation(normal: NDArray[np.float64], spin: float) -> NDArray[np.float64]:
+    """Rotation whose z axis is -normal (palm facing the surface), spun by `spin` rad about it."""
+    z = -normal / np.linalg.norm(normal)
+    helper = np.eye(3)[int(np.argmin(np.abs(z)))]
+    x = np.cross(helper, z)
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    c, s = np.cos(spin), np.sin(spin)
+    return np.column_stack([c * x + s * y, -s * x + c * y, z])
+
+
+def build_sampling_region(
+    mesh: trimesh.Trimesh, com_object: NDArray[np.float64], world_T_object: NDArray[np.float64],
+    scene: GraspScene, seed: int, config: RegionConfig = RegionConfig(),
+) -> SamplingRegion:
+    """Surface points with normal clearance, times the spin sectors where the open hand is free."""
+    rng = np.random.default_rng(np.random.SeedSequence([seed, 0x5A4D]))
+    points, faces = trimesh.sample.sample_surface(mesh, config.candidates, seed=rng)
+    normals = outward_face_normals(mesh, com_object)[faces]
+    starts = transform_points(world_T_object, points + 0.002 * normals)
+    ends = transform_points(world_T_object, points + config.clearance * normals)
+    free = ~scene.ray_hits(starts, ends)
+    points, normals = points[free], normals[free]
+    spin_width = 2.0 * np.pi / config.spin_sectors
+    sector_centres = (np.arange(config.spin_sectors) + 0.5) * spin_width
+    yaw = ACTUATORS[5]
+    keep_points, keep_normals, keep_spins = [], [], []
+    scene.open_hand(thumb_yaw=0.5 * (yaw.joint_min + yaw.joint_max), thumb_roll=0.0)
+    for point, normal in zip(points, normals):
+        for spin in sector_centres:
+            object_T_palm = se3(palm_rotation(normal, spin), point + config.palm_gap * normal)
+            scene.set_palm_pose(world_T_object @ object_T_palm)
+            if not scene.touches_environment():
+                keep_points.append(point)
+                keep_normals.append(normal)
+                keep_spins.append(spin)
+    count = len(keep_points)
+    cumulative = np.cumsum(np.full(count, 1.0 / count)) if count else np.zeros(0)
+    if count:
+        cumulative[-1] = 1.0
+    return SamplingRegion(
+        np.asarray(keep_points).reshape(-1, 3), np.asarray(keep_normals).reshape(-1, 3),
+        np.asarray(keep_spins), spin_width, cumulative, config.candidates, int(free.sum()),
+    )
+
+
+# Where the COM should project in the palm frame (x, y in m) for the fingers (curling down beyond
+# y = +47.5 mm) and the opposed thumb (coming down near x = +45 mm, y = -10 mm) to wrap around it.
+WRAP_TARGET_XY = (0.006, 0.012)
+WRAP_SIGMA = 0.03
+WRAP_CANDIDATES = 32
+
+
+def sample_palm_pose(
+    region: SamplingRegion, com_object: NDArray[np.float64], seed: int, index: int, palm_gap: float,
+    wrap_bias: float = 0.7,
+) -> PalmSample:
+    """Sample `index` of a run: its own RNG stream, so results do not depend on the worker count.
+
+    Picks a region entry and a spin inside its sector: with probability `wrap_bias` the best of
+    WRAP_CANDIDATES draws weighted by how close the COM projects to WRAP_TARGET_XY in the palm
+    frame (sampling biased towards wrapping), otherwise one uniform draw; then the thumb's yaw and
+    roll pulses uniformly over their ranges (the aperture).
+    """
+    rng = np.random.default_rng([seed, index])
+    biased = rng.random() < wrap_bias
+    count = WRAP_CANDIDATES if biased else 1
+    entries = np.minimum(np.searchsorted(region.cumulative, rng.random(count), side="right"), len(region) - 1)
+    spins = region.spins[entries] + (rng.random(count) - 0.5) * region.spin_width
+    rotations = [palm_rotation(region.normals[k], spin) for k, spin in zip(entries, spins)]
+    choice = 0
+    if biased:
+        offsets = np.array([r[:, :2].T @ (com_object - region.points[k]) for r, k in zip(rotations, entries)])
+        weights = np.exp(-0.5 * np.sum((offsets - WRAP_TARGET_XY) ** 2, axis=1) / WRAP_SIGMA**2) + 1e-12
+        choice = int(rng.choice(count, p=weights / weights.sum()))
+    k = int(entries[choice])
+    yaw, roll = ACTUATORS[5], ACTUATORS[6]
+    yaw_pulse = int(rng.integers(yaw.pulse_min, yaw.pulse_max + 1))
+    roll_pulse = int(rng.integers(roll.pulse_min, roll.pulse_max + 1))
+    position = region.points[k] + palm_gap * region.normals[k]
+    return PalmSample(index, se3(rotations[choice], position), yaw_pulse, roll_pulse)
