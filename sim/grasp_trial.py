@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mapping.frames import invert, transform_points
-from sim.finger_coupling import Joints, advance, max_budget_for_travel, stroke_of
+from sim.finger_coupling import Joints, advance, free_flexion, max_budget_for_travel, stroke_of
 from sim.grasp_quality import cages, hull_com_distance, is_degenerate
 from sim.hand_spec import (
     ACTUATORS,
@@ -143,14 +143,14 @@ def _colliding_links(scene: GraspScene, links: list[int], tolerance: float) -> s
     return {link for link, _, _ in scene.overlaps(tolerance) if link in wanted}
 
 
-def close_fingers(scene: GraspScene, config: TrialConfig) -> dict[str, _FingerState]:
+def close_fingers(scene: GraspScene, config: TrialConfig, preshape: dict[str, Joints] | None = None) -> dict[str, _FingerState]:
     """Close all five fingers at once, each independently until its phalanges stall on contact.
 
     Each step adds to every moving finger the largest tendon stroke that keeps its travel under
     `max_step_travel`; a finger whose links then overlap anything is bisected back to the contact
     and the joints proximal to (and of) its most distal touching phalanx lock (finger_coupling.py).
     """
-    states = {f.name: _FingerState() for f in FINGERS}
+    states = {f.name: _FingerState((preshape or {}).get(f.name, (0.0, 0.0, 0.0))) for f in FINGERS}
     while True:
         moving: dict[str, tuple[Joints, float]] = {}
         joint_indices: list[int] = []
@@ -244,11 +244,14 @@ def run_trial(
     scene.open_hand(
         pulse_to_joint(yaw_actuator, sample.thumb_yaw_pulse), pulse_to_joint(roll_actuator, sample.thumb_roll_pulse)
     )
+    preshape = {f.name: free_flexion(sample.thumb_preshape if f.name == "thumb" else sample.finger_preshape, _LIMITS[f.name]) for f in FINGERS}
+    for name, q in preshape.items():
+        scene.set_joints(scene.finger_joint_indices[name], q)
     world_T_palm = approach_until_free(scene, world_T_palm, config)
     rejection = precheck(scene, config)
     if rejection is not None:
         return rejection
-    states = close_fingers(scene, config)
+    states = close_fingers(scene, config, preshape)
     contact, surrounding, points, caging, d_h, penetration = evaluate(scene, world_T_object, com_object, config)
     flex_pulses = tuple(
         int(round(FLEX_PULSE_MAX * stroke_of(states[f.name].q, _LIMITS[f.name]))) for f in FINGERS

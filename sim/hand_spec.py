@@ -140,7 +140,7 @@ FINGER_BY_NAME: dict[str, FingerSpec] = {f.name: f for f in FINGERS}
 
 THUMB_YAW_JOINT = "thumb_yaw"
 THUMB_ROLL_JOINT = "thumb_roll"
-THUMB_YAW_RANGE = (0.0, _deg(60.0))  # 0 = spread sideways, max = adducted towards the index
+THUMB_YAW_RANGE = (0.0, _deg(50.0))  # 0 = spread sideways, max = adducted towards the index
 THUMB_ROLL_RANGE = (0.0, _deg(70.0))  # 0 = curls along palm normal, max = curls towards fingers
 
 FLEX_PULSE_MAX = 3000

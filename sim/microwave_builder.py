@@ -1,15 +1,15 @@
 """Builds the shipped microwave: sheet-metal housing panels and the meshes of components A, B, C.
 
 Appliance frame: origin at the centre of the casing's underside, +x to the right when facing the
-door, +y towards the back, +z up. The outer casing is 500 x 380 x 300 mm of 1.0 mm steel; its
-U-cover is removed over the electronics bay (x in [41, 249] mm), which is the access opening.
+door, +y towards the back, +z up. The outer casing is 520 x 380 x 300 mm of 1.0 mm steel; its
+U-cover is removed over the electronics bay (x in [21, 259] mm), which is the access opening.
 
 - A: high-voltage capacitor block held in a sheet-metal sleeve on the cavity wall; it slides out
   sideways (+x) through the sleeve's narrow slot (3 mm clearance above and below).
 - B: control board assembly standing in two plastic edge clips; wide and flat, its edges fragile;
   lifted out upwards (+z).
-- C: high-voltage transformer, 2.4 kg, bolted by its flange to the bay floor behind B, deep in the
-  housing; lifted out upwards (+z).
+- C: high-voltage transformer, 2.4 kg, bolted by its flange onto two 30 mm posts on the bay floor
+  under A, deep in the housing; lifted out upwards (+z).
 
 Run `python -m sim.microwave_builder [OUT_DIR]` to regenerate assets/appliances/microwave/.
 """
@@ -27,8 +27,8 @@ from sim.appliance import APPLIANCE_SCHEMA, APPLIANCE_VERSION
 
 SHEET = 0.001  # m, casing steel
 BRACKET = 0.0015  # m, bracket steel
-WIDTH, DEPTH, HEIGHT = 0.50, 0.38, 0.30
-CAVITY_WALL_X = 0.040  # inner cooking-cavity wall facing the electronics bay
+WIDTH, DEPTH, HEIGHT = 0.52, 0.38, 0.30
+CAVITY_WALL_X = 0.020  # inner cooking-cavity wall facing the electronics bay
 
 
 def _panel(name: str, size: tuple[float, float, float], center: tuple[float, float, float]) -> dict:
@@ -62,14 +62,14 @@ def housing_panels() -> list[dict]:
         _box_between("bracket_A_bottom", (bay_x0 + t, -0.028, 0.1705), (bay_x0 + 0.016, 0.028, 0.1720)),
         _box_between("bracket_A_front", (bay_x0 + t, -0.0280, 0.1705), (bay_x0 + 0.016, -0.0265, 0.2295)),
         # B's shelf and two edge clips (plastic, 2 mm), the board stands between the clip plates.
-        _box_between("shelf_B", (bay_x0 + t, -0.165, 0.0860), (0.249, -0.095, 0.0880)),
-        _box_between("clip_B_left_front", (0.114, -0.1385, 0.0880), (0.134, -0.1365, 0.1130)),
-        _box_between("clip_B_left_back", (0.114, -0.1279, 0.0880), (0.134, -0.1259, 0.1130)),
-        _box_between("clip_B_right_front", (0.196, -0.1385, 0.0880), (0.216, -0.1365, 0.1130)),
-        _box_between("clip_B_right_back", (0.196, -0.1279, 0.0880), (0.216, -0.1259, 0.1130)),
-        # C's two angle brackets clamping its flange to the floor.
-        _box_between("bracket_C_left", (0.1040, 0.0700, t), (0.1145, 0.1500, 0.0120)),
-        _box_between("bracket_C_right", (0.2155, 0.0700, t), (0.2260, 0.1500, 0.0120)),
+        _box_between("shelf_B", (bay_x0 + t, -0.165, 0.0860), (w - t, -0.095, 0.0880)),
+        _box_between("clip_B_left_front", (0.089, -0.1385, 0.0880), (0.109, -0.1365, 0.1130)),
+        _box_between("clip_B_left_back", (0.089, -0.1279, 0.0880), (0.109, -0.1259, 0.1130)),
+        _box_between("clip_B_right_front", (0.171, -0.1385, 0.0880), (0.191, -0.1365, 0.1130)),
+        _box_between("clip_B_right_back", (0.171, -0.1279, 0.0880), (0.191, -0.1259, 0.1130)),
+        # C's two mounting posts, 30 mm tall, its flange ends bolted on top.
+        _box_between("post_C_left", (0.0920, 0.0070, t), (0.1020, 0.0530, 0.0310)),
+        _box_between("post_C_right", (0.1780, 0.0070, t), (0.1880, 0.0530, 0.0310)),
     ]
 
 
@@ -113,11 +113,11 @@ def component_b() -> trimesh.Trimesh:
 
 
 def component_c() -> trimesh.Trimesh:
-    """HV transformer: laminated core 78 x 55 x 52 mm, windings bulging 10 mm front and back,
-    and a 100 x 55 x 4 mm mounting flange at its base."""
-    core = _box((0.078, 0.055, 0.052), (0.0, 0.0, 0.0))
-    windings = _box((0.046, 0.075, 0.040), (0.0, 0.0, 0.002))
-    flange = _box((0.100, 0.055, 0.004), (0.0, 0.0, -0.028))
+    """HV transformer: laminated core 72 x 46 x 50 mm, windings bulging 4 mm front and back,
+    and a 96 x 46 x 4 mm mounting flange at its base."""
+    core = _box((0.072, 0.046, 0.050), (0.0, 0.0, 0.0))
+    windings = _box((0.040, 0.054, 0.038), (0.0, 0.0, 0.002))
+    flange = _box((0.096, 0.046, 0.004), (0.0, 0.0, -0.027))
     return _union([core, windings, flange])
 
 
@@ -138,7 +138,7 @@ COMPONENTS = (
         "build": component_b,
         "mass": 0.18,
         "material": "FR4 board on ABS carrier",
-        "position": (0.165, -0.128, 0.0880 + 0.0400 + 0.0005),
+        "position": (0.140, -0.128, 0.0880 + 0.0400 + 0.0005),
         "extraction_direction": [0.0, 0.0, 1.0],
     },
     {
@@ -147,7 +147,7 @@ COMPONENTS = (
         "build": component_c,
         "mass": 2.40,
         "material": "laminated steel core, copper windings",
-        "position": (0.165, 0.110, SHEET + 0.030 + 0.0005),
+        "position": (0.140, 0.030, 0.0310 + 0.029 + 0.0005),
         "extraction_direction": [0.0, 0.0, 1.0],
     },
 )
@@ -178,7 +178,7 @@ def build(out_dir: Path) -> Path:
         "schema": APPLIANCE_SCHEMA,
         "version": APPLIANCE_VERSION,
         "name": "microwave",
-        "description": "Countertop microwave, 500 x 380 x 300 mm, U-cover removed over the electronics bay",
+        "description": "Countertop microwave, 520 x 380 x 300 mm, U-cover removed over the electronics bay",
         "housing": {"panels": housing_panels()},
         "components": components,
     }

@@ -38,12 +38,15 @@ class SamplingRegion:
 
 @dataclass(frozen=True)
 class PalmSample:
-    """Sample `index`: palm pose `object_T_palm` (4x4, object frame) and the thumb's aperture pulses."""
+    """Sample `index`: palm pose `object_T_palm` (4x4, object frame) and the aperture: thumb yaw
+    and roll pulses, and the pre-shape (initial flexion stroke) the fingers close from."""
 
     index: int
     object_T_palm: NDArray[np.float64]
     thumb_yaw_pulse: int
     thumb_roll_pulse: int
+    finger_preshape: float = 0.0  # initial stroke in [0, 1] of the four fingers
+    thumb_preshape: float = 0.0  # initial stroke in [0, 1] of the thumb flexion
 
 
 @dataclass(frozen=True)
@@ -76,46 +79,69 @@ def palm_rotation(normal: NDArray[np.float64], spin: float) -> NDArray[np.float6
     return np.column_stack([c * x + s * y, -s * x + c * y, z])
 
 
-def build_sampling_region(
+def candidate_points(
     mesh: trimesh.Trimesh, com_object: NDArray[np.float64], world_T_object: NDArray[np.float64],
-    scene: GraspScene, seed: int, config: RegionConfig = RegionConfig(),
-) -> SamplingRegion:
-    """Surface points with normal clearance, times the spin sectors where the open hand is free."""
+    scene: GraspScene, seed: int, config: RegionConfig,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Area-uniform surface points (object frame) and outward normals with `clearance` free."""
     rng = np.random.default_rng(np.random.SeedSequence([seed, 0x5A4D]))
     points, faces = trimesh.sample.sample_surface(mesh, config.candidates, seed=rng)
     normals = outward_face_normals(mesh, com_object)[faces]
     starts = transform_points(world_T_object, points + 0.002 * normals)
     ends = transform_points(world_T_object, points + config.clearance * normals)
     free = ~scene.ray_hits(starts, ends)
-    points, normals = points[free], normals[free]
+    return points[free], normals[free]
+
+
+def free_sectors(
+    scene: GraspScene, world_T_object: NDArray[np.float64], points: NDArray[np.float64],
+    normals: NDArray[np.float64], config: RegionConfig,
+) -> list[tuple[int, float]]:
+    """(point index, sector-centre spin) pairs where the open hand clears the environment."""
     spin_width = 2.0 * np.pi / config.spin_sectors
-    sector_centres = (np.arange(config.spin_sectors) + 0.5) * spin_width
     yaw = ACTUATORS[5]
-    keep_points, keep_normals, keep_spins = [], [], []
     scene.open_hand(thumb_yaw=0.5 * (yaw.joint_min + yaw.joint_max), thumb_roll=0.0)
-    for point, normal in zip(points, normals):
-        for spin in sector_centres:
+    free = []
+    for k, (point, normal) in enumerate(zip(points, normals)):
+        for sector in range(config.spin_sectors):
+            spin = (sector + 0.5) * spin_width
             object_T_palm = se3(palm_rotation(normal, spin), point + config.palm_gap * normal)
             scene.set_palm_pose(world_T_object @ object_T_palm)
             if not scene.touches_environment():
-                keep_points.append(point)
-                keep_normals.append(normal)
-                keep_spins.append(spin)
-    count = len(keep_points)
-    cumulative = np.cumsum(np.full(count, 1.0 / count)) if count else np.zeros(0)
-    if count:
-        cumulative[-1] = 1.0
+                free.append((k, spin))
+    return free
+
+
+def assemble_region(
+    points: NDArray[np.float64], normals: NDArray[np.float64], sectors: list[tuple[int, float]], config: RegionConfig,
+) -> SamplingRegion:
+    """The region from the free (point, spin) pairs, each weighted equally."""
+    count = len(sectors)
+    index = np.array([k for k, _ in sectors], dtype=np.int64)
+    cumulative = np.arange(1, count + 1, dtype=np.float64) / count if count else np.zeros(0)
     return SamplingRegion(
-        np.asarray(keep_points).reshape(-1, 3), np.asarray(keep_normals).reshape(-1, 3),
-        np.asarray(keep_spins), spin_width, cumulative, config.candidates, int(free.sum()),
+        points[index].reshape(-1, 3), normals[index].reshape(-1, 3), np.array([s for _, s in sectors]),
+        2.0 * np.pi / config.spin_sectors, cumulative, config.candidates, len(points),
     )
 
 
+def build_sampling_region(
+    mesh: trimesh.Trimesh, com_object: NDArray[np.float64], world_T_object: NDArray[np.float64],
+    scene: GraspScene, seed: int, config: RegionConfig = RegionConfig(),
+) -> SamplingRegion:
+    """Surface points with normal clearance, times the spin sectors where the open hand is free."""
+    points, normals = candidate_points(mesh, com_object, world_T_object, scene, seed, config)
+    return assemble_region(points, normals, free_sectors(scene, world_T_object, points, normals, config), config)
+
+
 # Where the COM should project in the palm frame (x, y in m) for the fingers (curling down beyond
-# y = +47.5 mm) and the opposed thumb (coming down near x = +45 mm, y = -10 mm) to wrap around it.
-WRAP_TARGET_XY = (0.006, 0.012)
-WRAP_SIGMA = 0.03
+# y = +47.5 mm) and the opposed thumb (coming down near x = +30 mm, y = -36 mm) to wrap around it.
+WRAP_TARGET_XY = (0.015, 0.030)
+WRAP_SIGMA = 0.02
 WRAP_CANDIDATES = 32
+# Pre-shapes (initial strokes) are drawn in [0, MAX_PRESHAPE]: a partly curled hand fits where an
+# open one would hit the housing.
+MAX_PRESHAPE = 0.4
 
 
 def sample_palm_pose(
@@ -127,7 +153,7 @@ def sample_palm_pose(
     Picks a region entry and a spin inside its sector: with probability `wrap_bias` the best of
     WRAP_CANDIDATES draws weighted by how close the COM projects to WRAP_TARGET_XY in the palm
     frame (sampling biased towards wrapping), otherwise one uniform draw; then the thumb's yaw and
-    roll pulses uniformly over their ranges (the aperture).
+    roll pulses and the pre-shape strokes uniformly over their ranges (the aperture).
     """
     rng = np.random.default_rng([seed, index])
     biased = rng.random() < wrap_bias
@@ -144,5 +170,8 @@ def sample_palm_pose(
     yaw, roll = ACTUATORS[5], ACTUATORS[6]
     yaw_pulse = int(rng.integers(yaw.pulse_min, yaw.pulse_max + 1))
     roll_pulse = int(rng.integers(roll.pulse_min, roll.pulse_max + 1))
+    finger_preshape, thumb_preshape = (float(v) for v in rng.uniform(0.0, MAX_PRESHAPE, 2))
     position = region.points[k] + palm_gap * region.normals[k]
-    return PalmSample(index, se3(rotations[choice], position), yaw_pulse, roll_pulse)
+    return PalmSample(
+        index, se3(rotations[choice], position), yaw_pulse, roll_pulse, finger_preshape, thumb_preshape
+    )

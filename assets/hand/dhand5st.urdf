@@ -35,7 +35,7 @@
     <child link="thumb_yaw_link" />
     <origin xyz="0.03 -0.036 0" rpy="0 0 -1.309" />
     <axis xyz="0 0 1" />
-    <limit lower="0" upper="1.0472" effort="2.0" velocity="3.0" />
+    <limit lower="0" upper="0.872665" effort="2.0" velocity="3.0" />
   </joint>
   <link name="thumb_roll_link">
     <inertial>

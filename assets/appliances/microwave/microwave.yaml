@@ -2,13 +2,13 @@
 schema: atconsole.appliance
 version: 1
 name: microwave
-description: Countertop microwave, 500 x 380 x 300 mm, U-cover removed over the electronics
+description: Countertop microwave, 520 x 380 x 300 mm, U-cover removed over the electronics
   bay
 housing:
   panels:
   - name: casing_bottom
     size:
-    - 0.5
+    - 0.52
     - 0.38
     - 0.001
     pose:
@@ -23,7 +23,7 @@ housing:
       - 0.0
   - name: casing_back
     size:
-    - 0.5
+    - 0.52
     - 0.001
     - 0.299
     pose:
@@ -38,7 +38,7 @@ housing:
       - 0.0
   - name: casing_front
     size:
-    - 0.5
+    - 0.52
     - 0.001
     - 0.299
     pose:
@@ -58,7 +58,7 @@ housing:
     - 0.299
     pose:
       position:
-      - -0.2495
+      - -0.2595
       - 0.0
       - 0.1505
       wxyz:
@@ -73,7 +73,7 @@ housing:
     - 0.299
     pose:
       position:
-      - 0.2495
+      - 0.2595
       - 0.0
       - 0.1505
       wxyz:
@@ -83,12 +83,12 @@ housing:
       - 0.0
   - name: cover_top_over_cavity
     size:
-    - 0.29
+    - 0.28
     - 0.38
     - 0.001
     pose:
       position:
-      - -0.105
+      - -0.12
       - 0.0
       - 0.2995
       wxyz:
@@ -103,7 +103,7 @@ housing:
     - 0.298
     pose:
       position:
-      - 0.0405
+      - 0.0205
       - 0.0
       - 0.15
       wxyz:
@@ -118,7 +118,7 @@ housing:
     - 0.0015
     pose:
       position:
-      - 0.0485
+      - 0.0285
       - 0.0
       - 0.22875
       wxyz:
@@ -133,7 +133,7 @@ housing:
     - 0.0015
     pose:
       position:
-      - 0.0485
+      - 0.0285
       - 0.0
       - 0.17125
       wxyz:
@@ -148,7 +148,7 @@ housing:
     - 0.059
     pose:
       position:
-      - 0.0485
+      - 0.0285
       - -0.02725
       - 0.2
       wxyz:
@@ -158,12 +158,12 @@ housing:
       - 0.0
   - name: shelf_B
     size:
-    - 0.208
+    - 0.238
     - 0.07
     - 0.002
     pose:
       position:
-      - 0.145
+      - 0.14
       - -0.13
       - 0.087
       wxyz:
@@ -178,7 +178,7 @@ housing:
     - 0.025
     pose:
       position:
-      - 0.124
+      - 0.099
       - -0.1375
       - 0.1005
       wxyz:
@@ -193,7 +193,7 @@ housing:
     - 0.025
     pose:
       position:
-      - 0.124
+      - 0.099
       - -0.1269
       - 0.1005
       wxyz:
@@ -208,7 +208,7 @@ housing:
     - 0.025
     pose:
       position:
-      - 0.206
+      - 0.181
       - -0.1375
       - 0.1005
       wxyz:
@@ -223,7 +223,7 @@ housing:
     - 0.025
     pose:
       position:
-      - 0.206
+      - 0.181
       - -0.1269
       - 0.1005
       wxyz:
@@ -231,31 +231,31 @@ housing:
       - 0.0
       - 0.0
       - 0.0
-  - name: bracket_C_left
+  - name: post_C_left
     size:
-    - 0.0105
-    - 0.08
-    - 0.011
+    - 0.01
+    - 0.046
+    - 0.03
     pose:
       position:
-      - 0.10425
-      - 0.11
-      - 0.0065
+      - 0.097
+      - 0.03
+      - 0.016
       wxyz:
       - 1.0
       - 0.0
       - 0.0
       - 0.0
-  - name: bracket_C_right
+  - name: post_C_right
     size:
-    - 0.0105
-    - 0.08
-    - 0.011
+    - 0.01
+    - 0.046
+    - 0.03
     pose:
       position:
-      - 0.22575
-      - 0.11
-      - 0.0065
+      - 0.183
+      - 0.03
+      - 0.016
       wxyz:
       - 1.0
       - 0.0
@@ -274,7 +274,7 @@ components:
   - 4.0e-05
   pose:
     position:
-    - 0.0965
+    - 0.0765
     - 0.0
     - 0.2
     wxyz:
@@ -298,7 +298,7 @@ components:
   - 0.000881
   pose:
     position:
-    - 0.165
+    - 0.14
     - -0.128
     - 0.1285
     wxyz:
@@ -317,14 +317,14 @@ components:
   mass: 2.4
   material: laminated steel core, copper windings
   com:
-  - 0.0
   - -0.0
-  - -0.005761
+  - 0.0
+  - -0.006316
   pose:
     position:
-    - 0.165
-    - 0.11
-    - 0.0315
+    - 0.14
+    - 0.03
+    - 0.0605
     wxyz:
     - 1.0
     - 0.0

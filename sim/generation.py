@@ -1,0 +1,312 @@
+"""The AT generation pipeline: sampling region, grasp trials in worker processes, AT selection."""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+import multiprocessing
+import os
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import Future, ProcessPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import trimesh
+from numpy.typing import NDArray
+
+from mapping.frames import invert
+from sim.affordance_template import AffordanceTemplate, ATSet, GenerationStats
+from sim.appliance import Appliance
+from sim.at_selection import d_h_color, normalize_d_h, quality_level, select_diverse
+from sim.component_mesh import load_component_mesh, mesh_center_of_mass
+from sim.errors import SimError
+from sim.grasp_trial import REJECTION_REASONS, GraspTrialResult, TrialConfig, run_trial
+from sim.hand_spec import ALL_JOINT_NAMES, HAND_MODEL_ID
+from sim.physics_scene import BoxObstacle, GraspScene, MeshBody
+from sim.sampling_region import (
+    RegionConfig,
+    SamplingRegion,
+    assemble_region,
+    candidate_points,
+    free_sectors,
+    sample_palm_pose,
+)
+
+logger = logging.getLogger(__name__)
+
+Outcome = GraspTrialResult | str  # a trial result or a pre-check rejection reason
+ProgressCallback = Callable[[int, int, int], None]  # (trials done, trials wanted, caging so far)
+
+
+@dataclass(frozen=True)
+class SceneSpec:
+    """Everything a worker needs to rebuild the trial scene (picklable)."""
+
+    component: str
+    appliance: str | None
+    target: MeshBody
+    com_object: NDArray[np.float64]
+    boxes: tuple[BoxObstacle, ...] = ()
+    obstacles: tuple[MeshBody, ...] = ()
+    hand_urdf: str = ""
+
+    @property
+    def key(self) -> str:
+        """Content hash identifying the scene (mesh, pose, COM, environment)."""
+        digest = hashlib.sha256()
+        for array in (self.target.vertices, self.target.faces, self.target.world_T_body, self.com_object):
+            digest.update(np.ascontiguousarray(array).tobytes())
+        for box in self.boxes:
+            digest.update(np.asarray(box.size).tobytes() + np.ascontiguousarray(box.world_T_box).tobytes())
+        for body in self.obstacles:
+            digest.update(np.ascontiguousarray(body.vertices).tobytes() + np.ascontiguousarray(body.world_T_body).tobytes())
+        return digest.hexdigest()
+
+    @property
+    def mesh_sha256(self) -> str:
+        digest = hashlib.sha256(np.ascontiguousarray(self.target.vertices).tobytes())
+        digest.update(np.ascontiguousarray(self.target.faces).tobytes())
+        return digest.hexdigest()
+
+
+@dataclass(frozen=True)
+class GenerationConfig:
+    """Run parameters. `trials` = samples that pass the pre-check and are closed and evaluated;
+    `keep` = most ATs in the representative set; `workers` None = all cores."""
+
+    trials: int = 1500
+    keep: int = 20
+    seed: int = 0
+    workers: int | None = None
+    chunk: int = 16
+    max_samples_per_trial: int = 25
+    trial: TrialConfig = field(default_factory=TrialConfig)
+    region: RegionConfig = field(default_factory=RegionConfig)
+
+
+def default_hand_urdf() -> str:
+    from assets import asset_path
+
+    return str(asset_path("hand", "dhand5st.urdf"))
+
+
+def appliance_scene_specs(appliance: Appliance, names: Sequence[str] | None = None) -> list[SceneSpec]:
+    """One scene per component: the housing panels and the other components are the environment.
+
+    World frame = appliance frame.
+    """
+    meshes = {c.name: load_component_mesh(c.mesh_path) for c in appliance.components}
+    boxes = tuple(BoxObstacle(p.size, p.appliance_T_panel) for p in appliance.panels)
+    specs = []
+    for component in appliance.components:
+        if names is not None and component.name not in names:
+            continue
+        mesh = meshes[component.name]
+        others = tuple(
+            MeshBody(np.asarray(meshes[o.name].vertices), np.asarray(meshes[o.name].faces), o.appliance_T_object)
+            for o in appliance.components if o.name != component.name
+        )
+        specs.append(
+            SceneSpec(
+                component=component.name, appliance=appliance.name,
+                target=MeshBody(np.asarray(mesh.vertices), np.asarray(mesh.faces), component.appliance_T_object),
+                com_object=component.com_object, boxes=boxes, obstacles=others, hand_urdf=default_hand_urdf(),
+            )
+        )
+    return specs
+
+
+def mesh_scene_spec(path: str | Path, units: str = "m", com: Sequence[float] | None = None, name: str | None = None) -> SceneSpec:
+    """A free-standing component (no housing): world frame = object frame."""
+    mesh = load_component_mesh(path, units)
+    com_object = np.asarray(com, dtype=np.float64) if com is not None else mesh_center_of_mass(mesh)
+    return SceneSpec(
+        component=name or Path(path).stem, appliance=None,
+        target=MeshBody(np.asarray(mesh.vertices), np.asarray(mesh.faces), np.eye(4)),
+        com_object=com_object, hand_urdf=default_hand_urdf(),
+    )
+
+
+# --- worker side -------------------------------------------------------------------------
+_SCENES: dict[str, GraspScene] = {}
+
+
+def _scene_for(spec: SceneSpec) -> GraspScene:
+    key = spec.key
+    if key not in _SCENES:
+        _SCENES[key] = GraspScene(spec.hand_urdf, spec.target, spec.boxes, spec.obstacles)
+    return _SCENES[key]
+
+
+def _sectors_task(
+    spec: SceneSpec, points: NDArray[np.float64], normals: NDArray[np.float64], offset: int, config: RegionConfig
+) -> list[tuple[int, float]]:
+    scene = _scene_for(spec)
+    return [(k + offset, s) for k, s in free_sectors(scene, spec.target.world_T_body, points, normals, config)]
+
+
+def _trials_task(
+    spec: SceneSpec, region: SamplingRegion, seed: int, start: int, stop: int, config: TrialConfig
+) -> list[Outcome]:
+    scene = _scene_for(spec)
+    return [
+        run_trial(
+            scene, spec.target.world_T_body, spec.com_object,
+            sample_palm_pose(region, spec.com_object, seed, index, config.palm_gap), config,
+        )
+        for index in range(start, stop)
+    ]
+
+
+# --- executors: a process pool, or inline for one worker -----------------------------------
+class _InlineExecutor:
+    """Runs tasks in the calling process (one worker): same code path, no pickling."""
+
+    def submit(self, fn: Callable, *args: object) -> Future:
+        future: Future = Future()
+        future.set_result(fn(*args))
+        return future
+
+    def shutdown(self, cancel_futures: bool = False) -> None:
+        return None
+
+
+def _make_executor(workers: int) -> ProcessPoolExecutor | _InlineExecutor:
+    if workers <= 1:
+        return _InlineExecutor()
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload(["sim.generation"])
+    return ProcessPoolExecutor(max_workers=workers, mp_context=context)
+
+
+def _build_region(spec: SceneSpec, config: GenerationConfig, executor: ProcessPoolExecutor | _InlineExecutor, workers: int) -> SamplingRegion:
+    mesh = trimesh.Trimesh(spec.target.vertices, spec.target.faces, process=False)
+    probe = _scene_for(spec)
+    points, normals = candidate_points(mesh, spec.com_object, spec.target.world_T_body, probe, config.seed, config.region)
+    bounds = np.linspace(0, len(points), workers * 2 + 1).astype(int)
+    futures = [
+        executor.submit(_sectors_task, spec, points[a:b], normals[a:b], int(a), config.region)
+        for a, b in zip(bounds[:-1], bounds[1:]) if b > a
+    ]
+    sectors = [pair for f in futures for pair in f.result()]
+    return assemble_region(points, normals, sectors, config.region)
+
+
+def generate(spec: SceneSpec, config: GenerationConfig = GenerationConfig(), progress: ProgressCallback | None = None) -> ATSet:
+    """Generate the AT set of one component.
+
+    Sample i is drawn from its own RNG stream (seed, i) and the run keeps the first `trials`
+    samples (in index order) that pass the pre-check, so the set does not depend on the number of
+    workers; chunks of samples run in parallel and results are merged in index order.
+    """
+    started = time.perf_counter()
+    workers = config.workers or os.cpu_count() or 1
+    executor = _make_executor(workers)
+    try:
+        region = _build_region(spec, config, executor, workers)
+        if len(region) == 0:
+            raise SimError(
+                f"component {spec.component}: no valid sampling region (no surface point has "
+                f"{config.region.clearance * 100:.0f} cm of clearance with a collision-free palm spin)"
+            )
+        outcomes, first_caging = _run_trials(spec, region, config, executor, workers, started, progress)
+    finally:
+        executor.shutdown(cancel_futures=True)
+    return _assemble_set(spec, config, region, outcomes, workers, time.perf_counter() - started, first_caging)
+
+
+def _run_trials(
+    spec: SceneSpec, region: SamplingRegion, config: GenerationConfig, executor: ProcessPoolExecutor | _InlineExecutor,
+    workers: int, started: float, progress: ProgressCallback | None,
+) -> tuple[list[Outcome], float | None]:
+    max_samples = config.trials * config.max_samples_per_trial
+    pending: dict[int, Future] = {}
+    done: dict[int, list[Outcome]] = {}
+    next_start, prefix_end, trials_in_prefix, caging_seen = 0, 0, 0, 0
+    first_caging: float | None = None
+    while trials_in_prefix < config.trials and prefix_end < max_samples:
+        while len(pending) < 2 * workers and next_start < max_samples:
+            stop = min(next_start + config.chunk, max_samples)
+            pending[next_start] = executor.submit(_trials_task, spec, region, config.seed, next_start, stop, config.trial)
+            next_start = stop
+        start = min(pending)  # the chunk that extends the contiguous prefix
+        done[start] = pending.pop(start).result()
+        while prefix_end in done:
+            chunk = done[prefix_end]
+            passed = [o for o in chunk if not isinstance(o, str)]
+            trials_in_prefix += len(passed)
+            caging_now = sum(o.caging for o in passed)
+            if caging_now and first_caging is None:
+                first_caging = time.perf_counter() - started
+            caging_seen += caging_now
+            prefix_end += len(chunk)
+            if progress is not None:
+                progress(min(trials_in_prefix, config.trials), config.trials, caging_seen)
+    for future in pending.values():
+        future.cancel()
+    ordered = [o for s in sorted(done) if s < prefix_end for o in done[s]]
+    kept: list[Outcome] = []
+    count = 0
+    for outcome in ordered:
+        if count >= config.trials:
+            break
+        kept.append(outcome)
+        count += not isinstance(outcome, str)
+    if count < config.trials:
+        logger.warning("%s: only %d of %d trials passed the pre-check in %d samples", spec.component, count, config.trials, len(kept))
+    return kept, first_caging
+
+
+def _assemble_set(
+    spec: SceneSpec, config: GenerationConfig, region: SamplingRegion, outcomes: list[Outcome], workers: int,
+    wall_time: float, first_caging: float | None,
+) -> ATSet:
+    trials = [o for o in outcomes if not isinstance(o, str)]
+    caging = [t for t in trials if t.caging]
+    chosen = select_diverse(caging, config.keep)
+    normalized = normalize_d_h([t.d_h for t in chosen])
+    templates = tuple(
+        AffordanceTemplate(
+            id=f"{spec.component}-{t.index:06d}",
+            trial_index=t.index,
+            object_T_palm=t.object_T_palm,
+            actuation=t.actuation,
+            joint_positions=dict(zip(ALL_JOINT_NAMES, (float(v) for v in t.joint_positions))),
+            points=t.points,
+            contact_links=t.contact_links,
+            surrounding_links=t.surrounding_links,
+            caging=t.caging,
+            d_h=t.d_h,
+            d_h_normalized=float(n),
+            color=d_h_color(n),
+            quality=quality_level(n),
+        )
+        for t, n in sorted(zip(chosen, normalized), key=lambda pair: (pair[0].d_h, pair[0].index))
+    )
+    stats = GenerationStats(
+        samples_drawn=len(outcomes),
+        rejected_precheck={r: sum(o == r for o in outcomes) for r in REJECTION_REASONS},
+        trials_run=len(trials),
+        caging_trials=len(caging),
+        wall_time_s=wall_time,
+        time_to_first_caging_s=first_caging,
+        region_candidates=region.candidates,
+        region_entries=len(region),
+        max_penetration_m=max((t.max_penetration for t in trials), default=0.0),
+        workers=workers,
+    )
+    parameters = {
+        "trials": config.trials, "keep": config.keep,
+        "contact_distance_m": config.trial.contact_distance,
+        "surround_distance_m": config.trial.surround_distance,
+        "max_step_travel_m": config.trial.max_step_travel,
+        "penetration_tolerance_m": config.trial.penetration_tolerance,
+        "object_T_world": np.round(invert(spec.target.world_T_body), 9).tolist(),
+    }
+    return ATSet(
+        component=spec.component, appliance=spec.appliance, hand_model=HAND_MODEL_ID,
+        com_object=np.asarray(spec.com_object, dtype=np.float64), mesh_sha256=spec.mesh_sha256,
+        seed=config.seed, templates=templates, stats=stats, parameters=parameters,
+    )
