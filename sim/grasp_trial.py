@@ -140,7 +140,7 @@ def approach_until_free(
 
 def _colliding_links(scene: GraspScene, links: list[int], tolerance: float) -> set[int]:
     wanted = set(links)
-    return {link for link, _, _ in scene.overlaps(tolerance) if link in wanted}
+    return {link for link, _, _ in scene.overlaps(tolerance, wanted) if link in wanted}
 
 
 def close_fingers(scene: GraspScene, config: TrialConfig, preshape: dict[str, Joints] | None = None) -> dict[str, _FingerState]:

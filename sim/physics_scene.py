@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from mapping.frames import invert, pybullet_from_se3, se3_from_pybullet
+from mapping.frames import invert, pybullet_from_se3, se3, se3_from_pybullet
 
 
 @contextlib.contextmanager
@@ -61,6 +61,20 @@ class MeshBody:
     world_T_body: NDArray[np.float64]
 
 
+def self_collision_pairs(link_index: dict[str, int]) -> list[tuple[int, int]]:
+    """Link pairs of the hand that can collide with each other.
+
+    The thumb against every phalanx of the other fingers and the palm (its metacarpal excepted:
+    it sits in the thenar region of the palm), and the middle and distal phalanges of each finger
+    against the palm. The four fingers flex in parallel planes 3 mm apart and never meet.
+    """
+    thumb = [f"thumb_{p}" for p in ("proximal", "middle", "distal")]
+    others = [n for n in link_index if n != "palm" and not n.startswith("thumb")]
+    pairs = [(t, o) for t in thumb for o in others] + [("thumb_middle", "palm"), ("thumb_distal", "palm")]
+    pairs += [(n, "palm") for n in others if not n.endswith("proximal")]
+    return [(link_index[a], link_index[b]) for a, b in pairs]
+
+
 class GraspScene:
     """One PyBullet DIRECT client holding the environment, the target object and the hand.
 
@@ -105,11 +119,7 @@ class GraspScene:
         dynamics = pybullet.getDynamicsInfo(self.hand_id, PALM_LINK, physicsClientId=self.client)
         self._palm_T_inertial = se3_from_pybullet(dynamics[3], dynamics[4])
         self._inertial_T_palm = invert(self._palm_T_inertial)
-        # The thumb's metacarpal sits in the thenar region of the palm: not a collision.
-        pybullet.setCollisionFilterPair(
-            self.hand_id, self.hand_id, PALM_LINK, self.link_index["thumb_proximal"], 0,
-            physicsClientId=self.client,
-        )
+        self.self_collision_pairs = self_collision_pairs(self.link_index)
 
     def _add_mesh(self, body: MeshBody) -> int:
         p = self._p
@@ -163,12 +173,13 @@ class GraspScene:
         return np.array([s[0] for s in states])
 
     # --- queries ------------------------------------------------------------------------
-    def overlaps(self, tolerance: float) -> list[tuple[int, int, float]]:
+    def overlaps(self, tolerance: float, links: set[int] | None = None) -> list[tuple[int, int, float]]:
         """Hand links overlapping anything deeper than `tolerance` m: (link, other body, distance).
 
-        Object and environment are queried with getClosestPoints (computed afresh, whatever the
-        hand's previous pose); self-collision uses the contact pass (box-box, recomputed each call).
-        A self overlap is reported once for each of the two links.
+        Every query is a fresh getClosestPoints (no contact cache), so the answer depends only on
+        the current pose. Self-collision covers the pairs that can meet (SELF_COLLISION_PAIRS);
+        a self overlap is reported once for each of its two links. `links` limits the self pairs
+        checked to those involving these links (None: all).
         """
         p = self._p
         found = []
@@ -176,11 +187,14 @@ class GraspScene:
             for c in p.getClosestPoints(self.hand_id, body, 0.0, physicsClientId=self.client):
                 if c[8] < -tolerance:
                     found.append((c[3], body, c[8]))
-        p.performCollisionDetection(physicsClientId=self.client)
-        for c in p.getContactPoints(self.hand_id, self.hand_id, physicsClientId=self.client):
-            if c[8] < -tolerance:
-                found.append((c[3], self.hand_id, c[8]))
-                found.append((c[4], self.hand_id, c[8]))
+        for a, b in self.self_collision_pairs:
+            if links is not None and a not in links and b not in links:
+                continue
+            for c in p.getClosestPoints(self.hand_id, self.hand_id, 0.0, linkIndexA=a, linkIndexB=b, physicsClientId=self.client):
+                if c[8] < -tolerance:
+                    found.append((a, self.hand_id, c[8]))
+                    found.append((b, self.hand_id, c[8]))
+                    break
         return found
 
     def object_overlap(self) -> float:
@@ -221,12 +235,16 @@ class GraspScene:
         return se3_from_pybullet(position, xyzw) @ self._inertial_T_palm
 
     def ray_hits(self, starts: NDArray[np.float64], ends: NDArray[np.float64]) -> NDArray[np.bool_]:
-        """Whether each ray (start -> end, m) hits the environment or the object."""
+        """Whether each ray (start -> end, m) hits the environment or the object (not the hand).
+
+        Rays stop at the first body, so the hand is first parked out of the way.
+        """
+        self.set_palm_pose(se3(None, [1e3, 1e3, 1e3]))
         hits = np.zeros(len(starts), dtype=bool)
         batch = 16384 // 2
         for i in range(0, len(starts), batch):
             results = self._p.rayTestBatch(
                 starts[i : i + batch].tolist(), ends[i : i + batch].tolist(), physicsClientId=self.client
             )
-            hits[i : i + batch] = [r[0] >= 0 for r in results]
+            hits[i : i + batch] = [r[0] >= 0 and r[0] != self.hand_id for r in results]
         return hits

@@ -142,6 +142,9 @@ WRAP_CANDIDATES = 32
 # Pre-shapes (initial strokes) are drawn in [0, MAX_PRESHAPE]: a partly curled hand fits where an
 # open one would hit the housing.
 MAX_PRESHAPE = 0.4
+# The palm centre slides up to this far (m) in the palm plane from its region point, so positions
+# vary continuously rather than only over the region's discrete points.
+POSITION_JITTER = 0.015
 
 
 def sample_palm_pose(
@@ -150,7 +153,8 @@ def sample_palm_pose(
 ) -> PalmSample:
     """Sample `index` of a run: its own RNG stream, so results do not depend on the worker count.
 
-    Picks a region entry and a spin inside its sector: with probability `wrap_bias` the best of
+    Picks a region entry, a spin inside its sector and a slide of the palm centre in the palm
+    plane (POSITION_JITTER): with probability `wrap_bias` the best of
     WRAP_CANDIDATES draws weighted by how close the COM projects to WRAP_TARGET_XY in the palm
     frame (sampling biased towards wrapping), otherwise one uniform draw; then the thumb's yaw and
     roll pulses and the pre-shape strokes uniformly over their ranges (the aperture).
@@ -161,9 +165,11 @@ def sample_palm_pose(
     entries = np.minimum(np.searchsorted(region.cumulative, rng.random(count), side="right"), len(region) - 1)
     spins = region.spins[entries] + (rng.random(count) - 0.5) * region.spin_width
     rotations = [palm_rotation(region.normals[k], spin) for k, spin in zip(entries, spins)]
+    slides = rng.uniform(-POSITION_JITTER, POSITION_JITTER, (count, 2))
+    centers = [region.points[k] + r[:, :2] @ slide for k, r, slide in zip(entries, rotations, slides)]
     choice = 0
     if biased:
-        offsets = np.array([r[:, :2].T @ (com_object - region.points[k]) for r, k in zip(rotations, entries)])
+        offsets = np.array([r[:, :2].T @ (com_object - center) for r, center in zip(rotations, centers)])
         weights = np.exp(-0.5 * np.sum((offsets - WRAP_TARGET_XY) ** 2, axis=1) / WRAP_SIGMA**2) + 1e-12
         choice = int(rng.choice(count, p=weights / weights.sum()))
     k = int(entries[choice])
@@ -171,7 +177,7 @@ def sample_palm_pose(
     yaw_pulse = int(rng.integers(yaw.pulse_min, yaw.pulse_max + 1))
     roll_pulse = int(rng.integers(roll.pulse_min, roll.pulse_max + 1))
     finger_preshape, thumb_preshape = (float(v) for v in rng.uniform(0.0, MAX_PRESHAPE, 2))
-    position = region.points[k] + palm_gap * region.normals[k]
+    position = centers[choice] + palm_gap * region.normals[k]
     return PalmSample(
         index, se3(rotations[choice], position), yaw_pulse, roll_pulse, finger_preshape, thumb_preshape
     )

@@ -1,0 +1,153 @@
+"""The generation pipeline, the AT file format and the shipped assets."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+
+from assets import asset_path
+from sim import affordance_template, appliance
+from sim.component_mesh import load_component_mesh
+from sim.errors import AssetError, ATFileError, MeshError
+from sim.generation import GenerationConfig, appliance_scene_specs, generate, mesh_scene_spec
+from sim.hand_urdf import build_hand_urdf
+from sim.microwave_builder import build
+
+MICROWAVE = asset_path("appliances", "microwave", "microwave.yaml")
+
+
+@pytest.fixture(scope="module")
+def spec_c():
+    return appliance_scene_specs(appliance.load(MICROWAVE), ["C"])[0]
+
+
+@pytest.fixture(scope="module")
+def set_one_worker(spec_c):
+    return generate(spec_c, GenerationConfig(trials=48, keep=8, seed=3, workers=1))
+
+
+def test_same_seed_same_set_whatever_the_worker_count(spec_c, set_one_worker) -> None:
+    two = generate(spec_c, GenerationConfig(trials=48, keep=8, seed=3, workers=2))
+    assert [t.id for t in two.templates] == [t.id for t in set_one_worker.templates]
+    for a, b in zip(two.templates, set_one_worker.templates):
+        np.testing.assert_array_equal(a.object_T_palm, b.object_T_palm)
+        assert a.actuation == b.actuation and a.d_h == b.d_h
+    assert two.stats.samples_drawn == set_one_worker.stats.samples_drawn
+    assert two.stats.rejected_precheck == set_one_worker.stats.rejected_precheck
+
+
+def test_generated_set_is_consistent(set_one_worker) -> None:
+    s = set_one_worker
+    assert s.stats.trials_run == 48
+    assert s.stats.samples_drawn == 48 + sum(s.stats.rejected_precheck.values())
+    assert len(s.templates) >= 2
+    assert all(t.caging for t in s.templates)
+    normalized = [t.d_h_normalized for t in s.templates]
+    assert min(normalized) == 0.0 and max(normalized) == 1.0
+    assert s.templates[0].color == (1.0, 0.0, 0.0) and s.templates[-1].color == (0.0, 0.0, 1.0)
+
+
+def test_json_round_trip(tmp_path: Path, set_one_worker) -> None:
+    path = tmp_path / "ats.json"
+    affordance_template.dump([set_one_worker], path)
+    (loaded,) = affordance_template.load(path)
+    assert loaded.component == "C"
+    assert [t.id for t in loaded.templates] == [t.id for t in set_one_worker.templates]
+    for a, b in zip(loaded.templates, set_one_worker.templates):
+        np.testing.assert_allclose(a.object_T_palm, b.object_T_palm, atol=1e-8)
+        np.testing.assert_allclose(a.points, b.points, atol=1e-8)
+        assert a.actuation == b.actuation and a.quality == b.quality
+        assert a.joint_positions.keys() == b.joint_positions.keys()
+
+
+def _valid_document(tmp_path: Path, set_one_worker) -> dict:
+    path = tmp_path / "ok.json"
+    affordance_template.dump([set_one_worker], path)
+    return json.loads(path.read_text())
+
+
+@pytest.mark.parametrize(
+    ("mutate", "message"),
+    [
+        (lambda d: d.update(version=99), "unsupported version"),
+        (lambda d: d["sets"][0]["ats"][0].pop("d_h"), "missing field 'd_h'"),
+        (lambda d: d["sets"][0]["ats"][0].update(actuation=[1, 2, 3]), "7 integer pulses"),
+        (lambda d: d["sets"][0]["ats"][0].update(actuation=[0, 0, 0, 0, 99999, 0, 0]), "outside"),
+        (lambda d: d["sets"][0]["ats"][0]["object_T_palm"][0].__setitem__(0, 5.0), "not a rigid transform"),
+        (lambda d: d["sets"][0]["ats"][0].update(quality="Great"), "is not one of"),
+        (lambda d: d["sets"][0]["ats"][0].update(points=[[0, 0, "x"]]), "not a numeric array"),
+    ],
+)
+def test_malformed_at_file_gives_clear_error(tmp_path: Path, set_one_worker, mutate, message: str) -> None:
+    document = _valid_document(tmp_path, set_one_worker)
+    mutate(document)
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(document))
+    with pytest.raises(ATFileError, match=message):
+        affordance_template.load(bad)
+
+
+def test_not_json_gives_clear_error(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.json"
+    bad.write_text("{not json")
+    with pytest.raises(ATFileError, match="not valid JSON"):
+        affordance_template.load(bad)
+
+
+def test_generation_on_an_arbitrary_mesh(tmp_path: Path) -> None:
+    path = tmp_path / "cylinder.stl"
+    trimesh.creation.cylinder(radius=0.02, height=0.08, sections=24).export(path)
+    at_set = generate(mesh_scene_spec(path), GenerationConfig(trials=32, keep=5, workers=1))
+    assert at_set.appliance is None and at_set.stats.trials_run == 32
+    assert all(t.caging for t in at_set.templates)
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        (b"solid x\nendsolid x\n", "expected a triangle mesh|has 0 vertices|holds no triangle mesh"),
+        (b"\x00" * 10, "cannot parse|holds no triangle mesh|has 0 vertices"),
+    ],
+)
+def test_malformed_mesh_gives_clear_error(tmp_path: Path, content: bytes, message: str) -> None:
+    path = tmp_path / "bad.stl"
+    path.write_bytes(content)
+    with pytest.raises(MeshError, match=message):
+        load_component_mesh(path)
+
+
+def test_mesh_in_wrong_units_and_nan_are_refused(tmp_path: Path) -> None:
+    path = tmp_path / "box.stl"
+    trimesh.creation.box((50.0, 40.0, 30.0)).export(path)  # millimetres
+    with pytest.raises(MeshError, match="check the units"):
+        load_component_mesh(path, "m")
+    assert load_component_mesh(path, "mm").extents.max() == pytest.approx(0.05)
+    obj = tmp_path / "nan.obj"
+    obj.write_text("v 0 0 0\nv 1 0 0\nv nan 1 0\nv 0 0 1\nf 1 2 3\nf 1 2 4\nf 1 3 4\nf 2 3 4\n")
+    with pytest.raises(MeshError, match="non-finite"):
+        load_component_mesh(obj)
+
+
+def test_shipped_assets_are_what_the_generators_write(tmp_path: Path) -> None:
+    assert asset_path("hand", "dhand5st.urdf").read_text() == build_hand_urdf()
+    build(tmp_path)
+    shipped = MICROWAVE.parent
+    for name in ("microwave.yaml", "component_A.stl", "component_B.stl", "component_C.stl"):
+        assert (tmp_path / name).read_bytes() == (shipped / name).read_bytes(), name
+
+
+def test_microwave_components_have_mass_com_pose_and_extraction() -> None:
+    data = appliance.load(MICROWAVE)
+    assert [c.name for c in data.components] == ["A", "B", "C"]
+    for component in data.components:
+        assert component.mass > 0 and np.isclose(np.linalg.norm(component.extraction_direction), 1.0)
+        mesh = load_component_mesh(component.mesh_path)
+        assert mesh.is_volume
+        assert np.all(component.com_object >= mesh.bounds[0]) and np.all(component.com_object <= mesh.bounds[1])
+    assert data.component("C").mass > data.component("A").mass  # C is the heavy one
+    with pytest.raises(AssetError, match="no component 'Z'"):
+        data.component("Z")
