@@ -53,6 +53,7 @@ class GenerationStats:
     trials_run: int
     caging_trials: int
     wall_time_s: float
+    region_time_s: float
     time_to_first_caging_s: float | None
     region_candidates: int
     region_entries: int
@@ -109,6 +110,7 @@ def set_to_dict(at_set: ATSet) -> dict[str, Any]:
             "trials_run": stats.trials_run,
             "caging_trials": stats.caging_trials,
             "wall_time_s": round(stats.wall_time_s, 4),
+            "region_time_s": round(stats.region_time_s, 4),
             "time_to_first_caging_s": None if stats.time_to_first_caging_s is None else round(stats.time_to_first_caging_s, 4),
             "region_candidates": stats.region_candidates,
             "region_entries": stats.region_entries,
@@ -220,6 +222,7 @@ def set_from_dict(data: Any, where: str = "set") -> ATSet:
         trials_run=int(s.number("trials_run", 0)),
         caging_trials=int(s.number("caging_trials", 0)),
         wall_time_s=s.number("wall_time_s", 0.0),
+        region_time_s=s.number("region_time_s", 0.0),
         time_to_first_caging_s=None if first is None else float(first),
         region_candidates=int(s.number("region_candidates", 0)),
         region_entries=int(s.number("region_entries", 0)),

@@ -206,6 +206,7 @@ def generate(spec: SceneSpec, config: GenerationConfig = GenerationConfig(), pro
     executor = _make_executor(workers)
     try:
         region = _build_region(spec, config, executor, workers)
+        region_time = time.perf_counter() - started
         if len(region) == 0:
             raise SimError(
                 f"component {spec.component}: no valid sampling region (no surface point has "
@@ -214,7 +215,9 @@ def generate(spec: SceneSpec, config: GenerationConfig = GenerationConfig(), pro
         outcomes, first_caging = _run_trials(spec, region, config, executor, workers, started, progress)
     finally:
         executor.shutdown(cancel_futures=True)
-    return _assemble_set(spec, config, region, outcomes, workers, time.perf_counter() - started, first_caging)
+    return _assemble_set(
+        spec, config, region, outcomes, workers, time.perf_counter() - started, region_time, first_caging
+    )
 
 
 def _run_trials(
@@ -261,7 +264,7 @@ def _run_trials(
 
 def _assemble_set(
     spec: SceneSpec, config: GenerationConfig, region: SamplingRegion, outcomes: list[Outcome], workers: int,
-    wall_time: float, first_caging: float | None,
+    wall_time: float, region_time: float, first_caging: float | None,
 ) -> ATSet:
     trials = [o for o in outcomes if not isinstance(o, str)]
     caging = [t for t in trials if t.caging]
@@ -291,6 +294,7 @@ def _assemble_set(
         trials_run=len(trials),
         caging_trials=len(caging),
         wall_time_s=wall_time,
+        region_time_s=region_time,
         time_to_first_caging_s=first_caging,
         region_candidates=region.candidates,
         region_entries=len(region),

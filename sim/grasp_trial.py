@@ -174,18 +174,29 @@ def close_fingers(scene: GraspScene, config: TrialConfig, preshape: dict[str, Jo
         if not moving:
             return states
         scene.set_joints(joint_indices, joint_values)
-        colliding = _colliding_links(
-            scene, [l for n in moving for l in scene.finger_link_indices[n]], config.penetration_tolerance
-        )
-        for name, (q_before, budget) in moving.items():
-            hit = _moved_links_hit(scene, states[name], name, colliding)
-            if hit:
-                _bisect_to_contact(scene, states[name], name, q_before, budget, max(hit), config)
+        moved_links = [link for n in moving for link in scene.finger_link_indices[n]]
+        # A finger bisected back can end where another finger has just moved: re-check until the
+        # step leaves no overlap (at worst every finger returns to its collision-free start).
+        for _ in range(len(moving) + 1):
+            colliding = _colliding_links(scene, moved_links, config.penetration_tolerance)
+            retracted = False
+            for name, (q_before, budget) in moving.items():
+                hit = _moved_links_hit(scene, states[name], name, colliding, q_before)
+                if hit:
+                    _bisect_to_contact(scene, states[name], name, q_before, budget, max(hit), config)
+                    retracted = True
+            if not retracted:
+                break
 
 
-def _moved_links_hit(scene: GraspScene, state: _FingerState, name: str, colliding: set[int]) -> list[int]:
+def _moved_links_hit(
+    scene: GraspScene, state: _FingerState, name: str, colliding: set[int], q_before: Joints | None = None
+) -> list[int]:
     """Phalanx indices of the finger that moved this step and collide (locked links cannot move,
-    so an overlap another finger pushed into them does not stop this one)."""
+    so an overlap another finger pushed into them does not stop this one). With `q_before`, a
+    finger already back at its start of step has nothing left to retract."""
+    if q_before is not None and state.q == q_before:
+        return []
     links = scene.finger_link_indices[name]
     return [i for i, link in enumerate(links) if link in colliding and i > state.locked_through]
 

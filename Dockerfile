@@ -1,0 +1,19 @@
+# atconsole: the console on its embedded default (simulated devices, the shipped microwave).
+FROM python:3.11-slim
+
+ENV PYTHONDONTWRITEBYTECODE=1 PYTHONUNBUFFERED=1 PIP_NO_CACHE_DIR=1
+WORKDIR /opt/atconsole
+
+COPY pyproject.toml README.md ./
+COPY scripts ./scripts
+COPY assets ./assets
+COPY sim ./sim
+COPY mapping ./mapping
+COPY drivers ./drivers
+COPY server ./server
+COPY operator_ui ./operator_ui
+
+RUN scripts/install --system
+
+# Until the console server lands, the image's default job generates the microwave's ATs.
+CMD ["atconsole", "generate", "--component", "all", "--out", "/data/ats.json", "--no-progress"]
