@@ -6,6 +6,8 @@ expressed in frame b into frame a; quaternions are (w, x, y, z); positions are i
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
@@ -50,10 +52,30 @@ def se3_from_pybullet(position: ArrayLike, xyzw: ArrayLike) -> Matrix4:
     return se3(Rotation.from_quat(np.asarray(xyzw, dtype=np.float64)).as_matrix(), position)
 
 
+def quaternion_xyzw_from_rotation(rotation: ArrayLike) -> list[float]:
+    """(x, y, z, w) unit quaternion of a rotation matrix (Shepperd's method; cheap for one matrix)."""
+    m = np.asarray(rotation, dtype=np.float64)
+    trace = m[0, 0] + m[1, 1] + m[2, 2]
+    if trace > 0.0:
+        s = 2.0 * math.sqrt(trace + 1.0)
+        q = [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s]
+    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
+        q = [0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s, (m[2, 1] - m[1, 2]) / s]
+    elif m[1, 1] > m[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
+        q = [(m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s, (m[0, 2] - m[2, 0]) / s]
+    else:
+        s = 2.0 * math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
+        q = [(m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s, (m[1, 0] - m[0, 1]) / s]
+    norm = math.sqrt(sum(v * v for v in q))
+    return [float(v) / norm for v in q]
+
+
 def pybullet_from_se3(transform: ArrayLike) -> tuple[list[float], list[float]]:
     """PyBullet's (position, (x, y, z, w) quaternion) of a 4x4 transform."""
     matrix = np.asarray(transform, dtype=np.float64)
-    return matrix[:3, 3].tolist(), Rotation.from_matrix(matrix[:3, :3]).as_quat().tolist()
+    return matrix[:3, 3].tolist(), quaternion_xyzw_from_rotation(matrix[:3, :3])
 
 
 def invert(transform: ArrayLike) -> Matrix4:
@@ -105,6 +127,7 @@ __all__ = [
     "invert",
     "is_rigid_transform",
     "pybullet_from_se3",
+    "quaternion_xyzw_from_rotation",
     "rotation_angle_between",
     "se3",
     "se3_from_pybullet",

@@ -34,6 +34,8 @@ def cages(points: ArrayLike, com: ArrayLike) -> bool:
     g = np.asarray(com, dtype=np.float64).reshape(3)
     if is_degenerate(pts) or not np.all(np.isfinite(g)):
         return False
+    if np.any(g < pts.min(axis=0)) or np.any(g > pts.max(axis=0)):
+        return False  # outside the points' bounding box, hence outside their hull: infeasible
     # Centre and scale for conditioning; the problem is invariant to this affine change.
     center = pts.mean(axis=0)
     scale = float(np.max(np.abs(pts - center))) or 1.0

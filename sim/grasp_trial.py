@@ -49,7 +49,7 @@ class TrialConfig:
 
     palm_gap: float = 0.0005
     penetration_tolerance: float = 0.0002
-    max_step_travel: float = 0.006
+    max_step_travel: float = 0.008
     bisection_steps: int = 5
     contact_distance: float = 0.001
     surround_distance: float = 0.015

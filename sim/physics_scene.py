@@ -120,6 +120,7 @@ class GraspScene:
         self._palm_T_inertial = se3_from_pybullet(dynamics[3], dynamics[4])
         self._inertial_T_palm = invert(self._palm_T_inertial)
         self.self_collision_pairs = self_collision_pairs(self.link_index)
+        self.self_collision_links = sorted({link for pair in self.self_collision_pairs for link in pair})
 
     def _add_mesh(self, body: MeshBody) -> int:
         p = self._p
@@ -187,9 +188,15 @@ class GraspScene:
             for c in p.getClosestPoints(self.hand_id, body, 0.0, physicsClientId=self.client):
                 if c[8] < -tolerance:
                     found.append((c[3], body, c[8]))
+        boxes = {
+            link: p.getAABB(self.hand_id, link, physicsClientId=self.client) for link in self.self_collision_links
+        }
         for a, b in self.self_collision_pairs:
             if links is not None and a not in links and b not in links:
                 continue
+            (a_lo, a_hi), (b_lo, b_hi) = boxes[a], boxes[b]
+            if any(a_lo[i] > b_hi[i] or b_lo[i] > a_hi[i] for i in range(3)):
+                continue  # bounding boxes apart: no overlap possible
             for c in p.getClosestPoints(self.hand_id, self.hand_id, 0.0, linkIndexA=a, linkIndexB=b, physicsClientId=self.client):
                 if c[8] < -tolerance:
                     found.append((a, self.hand_id, c[8]))

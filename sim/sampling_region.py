@@ -68,15 +68,20 @@ class RegionConfig:
     palm_gap: float = 0.0005
 
 
+def palm_rotations(normals: NDArray[np.float64], spins: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Rotations (K, 3, 3) whose z axis is -normal (palm facing the surface), spun about it (rad)."""
+    z = -normals / np.linalg.norm(normals, axis=1, keepdims=True)
+    helper = np.eye(3)[np.argmin(np.abs(z), axis=1)]
+    x = np.cross(helper, z)
+    x /= np.linalg.norm(x, axis=1, keepdims=True)
+    y = np.cross(z, x)
+    c, s = np.cos(spins)[:, None], np.sin(spins)[:, None]
+    return np.stack([c * x + s * y, -s * x + c * y, z], axis=2)
+
+
 def palm_rotation(normal: NDArray[np.float64], spin: float) -> NDArray[np.float64]:
     """Rotation whose z axis is -normal (palm facing the surface), spun by `spin` rad about it."""
-    z = -normal / np.linalg.norm(normal)
-    helper = np.eye(3)[int(np.argmin(np.abs(z)))]
-    x = np.cross(helper, z)
-    x /= np.linalg.norm(x)
-    y = np.cross(z, x)
-    c, s = np.cos(spin), np.sin(spin)
-    return np.column_stack([c * x + s * y, -s * x + c * y, z])
+    return palm_rotations(np.asarray(normal, dtype=np.float64)[None], np.array([spin]))[0]
 
 
 def candidate_points(
@@ -164,12 +169,12 @@ def sample_palm_pose(
     count = WRAP_CANDIDATES if biased else 1
     entries = np.minimum(np.searchsorted(region.cumulative, rng.random(count), side="right"), len(region) - 1)
     spins = region.spins[entries] + (rng.random(count) - 0.5) * region.spin_width
-    rotations = [palm_rotation(region.normals[k], spin) for k, spin in zip(entries, spins)]
+    rotations = palm_rotations(region.normals[entries], spins)
     slides = rng.uniform(-POSITION_JITTER, POSITION_JITTER, (count, 2))
-    centers = [region.points[k] + r[:, :2] @ slide for k, r, slide in zip(entries, rotations, slides)]
+    centers = region.points[entries] + np.einsum("kij,kj->ki", rotations[:, :, :2], slides)
     choice = 0
     if biased:
-        offsets = np.array([r[:, :2].T @ (com_object - center) for r, center in zip(rotations, centers)])
+        offsets = np.einsum("kji,kj->ki", rotations[:, :, :2], com_object - centers)
         weights = np.exp(-0.5 * np.sum((offsets - WRAP_TARGET_XY) ** 2, axis=1) / WRAP_SIGMA**2) + 1e-12
         choice = int(rng.choice(count, p=weights / weights.sum()))
     k = int(entries[choice])

@@ -44,3 +44,15 @@ def test_quaternion_conventions_round_trip() -> None:
     np.testing.assert_allclose(se3_from_wxyz_position(wxyz, position), pose, atol=1e-12)
     np.testing.assert_allclose(se3_from_pybullet(*pybullet_from_se3(pose)), pose, atol=1e-12)
     np.testing.assert_allclose(invert(pose) @ pose, np.eye(4), atol=1e-12)
+
+
+def test_fast_quaternion_matches_scipy_on_all_branches() -> None:
+    from mapping.frames import quaternion_xyzw_from_rotation
+
+    rng = np.random.default_rng(3)
+    rotations = [Rotation.random(random_state=rng) for _ in range(200)]
+    rotations += [Rotation.from_euler(axis, 179.9, degrees=True) for axis in "xyz"]  # trace < 0 branches
+    for rotation in rotations:
+        q = np.array(quaternion_xyzw_from_rotation(rotation.as_matrix()))
+        expected = rotation.as_quat()
+        assert min(np.abs(q - expected).max(), np.abs(q + expected).max()) < 1e-9
