@@ -24,16 +24,23 @@ def _one(component: str, workers: int, trials: int, seed: int) -> dict[str, floa
     from sim import appliance
     from sim.generation import GenerationConfig, appliance_scene_specs, generate
 
-    spec = appliance_scene_specs(appliance.load(asset_path("appliances", "microwave", "microwave.yaml")), [component])[0]
+    spec = appliance_scene_specs(
+        appliance.load(asset_path("appliances", "microwave", "microwave.yaml")), [component]
+    )[0]
     at_set = generate(spec, GenerationConfig(trials=trials, seed=seed, workers=workers))
     stats = at_set.stats
     trial_phase = stats.wall_time_s - stats.region_time_s
     rejected = sum(stats.rejected_precheck.values())
-    peak_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss + resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    peak_kb = (
+        resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+        + resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    )
     return {
         "trials_per_s": stats.trials_run / trial_phase,
         "precheck_rejections_per_s": rejected / trial_phase,
-        "time_to_first_caging_s": stats.time_to_first_caging_s if stats.time_to_first_caging_s is not None else float("nan"),
+        "time_to_first_caging_s": stats.time_to_first_caging_s
+        if stats.time_to_first_caging_s is not None
+        else float("nan"),
         "time_to_complete_set_s": stats.wall_time_s,
         "region_time_s": stats.region_time_s,
         "caging_trials": stats.caging_trials,
@@ -43,12 +50,16 @@ def _one(component: str, workers: int, trials: int, seed: int) -> dict[str, floa
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--trials", type=int, default=1500)
     parser.add_argument("--repeats", type=int, default=1)
     parser.add_argument("--components", default="A,B,C")
     parser.add_argument("--json", default=None, help="also write the figures to this JSON file")
-    parser.add_argument("--one", nargs=3, metavar=("COMPONENT", "WORKERS", "SEED"), help=argparse.SUPPRESS)
+    parser.add_argument(
+        "--one", nargs=3, metavar=("COMPONENT", "WORKERS", "SEED"), help=argparse.SUPPRESS
+    )
     args = parser.parse_args()
     if args.one:
         component, workers, seed = args.one
@@ -62,12 +73,27 @@ def main() -> int:
             runs = []
             for repeat in range(args.repeats):
                 out = subprocess.run(
-                    [sys.executable, __file__, "--trials", str(args.trials), "--one", component, str(workers), str(repeat)],
-                    check=True, capture_output=True, text=True,
+                    [
+                        sys.executable,
+                        __file__,
+                        "--trials",
+                        str(args.trials),
+                        "--one",
+                        component,
+                        str(workers),
+                        str(repeat),
+                    ],
+                    check=True,
+                    capture_output=True,
+                    text=True,
                 )
                 runs.append(json.loads(out.stdout))
-            results[component][f"workers_{workers}"] = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
-    print(f"AT generation, {args.trials} trials per component, medians over {args.repeats} run(s), {all_workers} cores")
+            results[component][f"workers_{workers}"] = {
+                k: statistics.median(r[k] for r in runs) for k in runs[0]
+            }
+    print(
+        f"AT generation, {args.trials} trials per component, medians over {args.repeats} run(s), {all_workers} cores"
+    )
     header = f"{'comp':>4} {'workers':>7} {'trials/s':>9} {'rej/s':>8} {'first AT s':>10} {'set s':>7} {'region s':>8} {'caging':>7} {'kept':>5} {'peak MB':>8}"
     print(header)
     for component, by_workers in results.items():
@@ -78,12 +104,26 @@ def main() -> int:
                 f"{r['caging_trials']:7.0f} {r['ats_kept']:5.0f} {r['peak_memory_mb']:8.0f}"
             )
         if all_workers > 1:
-            ratio = by_workers[f"workers_{all_workers}"]["trials_per_s"] / by_workers["workers_1"]["trials_per_s"]
+            ratio = (
+                by_workers[f"workers_{all_workers}"]["trials_per_s"]
+                / by_workers["workers_1"]["trials_per_s"]
+            )
             results[component]["speedup_trials_per_s"] = {"ratio": ratio}
-            print(f"{component:>4} speed-up of trials/s, {all_workers} workers / 1 worker: {ratio:.2f}x")
+            print(
+                f"{component:>4} speed-up of trials/s, {all_workers} workers / 1 worker: {ratio:.2f}x"
+            )
     if args.json:
         with open(args.json, "w") as f:
-            json.dump({"trials": args.trials, "repeats": args.repeats, "cores": all_workers, "results": results}, f, indent=1)
+            json.dump(
+                {
+                    "trials": args.trials,
+                    "repeats": args.repeats,
+                    "cores": all_workers,
+                    "results": results,
+                },
+                f,
+                indent=1,
+            )
     return 0
 
 

@@ -39,7 +39,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     emu = sub.add_parser("emulate", help="run a device protocol emulator")
     emu.add_argument("name", choices=sorted(EMULATORS))
-    emu.add_argument("rest", nargs=argparse.REMAINDER, help="arguments of the emulator (see its --help)")
+    emu.add_argument(
+        "rest", nargs=argparse.REMAINDER, help="arguments of the emulator (see its --help)"
+    )
     emu.set_defaults(func=_run_emulator)
     return parser
 

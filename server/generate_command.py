@@ -12,15 +12,29 @@ logger = logging.getLogger(__name__)
 
 
 def add_generate_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--component", default="all", help="component of the appliance (A, B, C) or 'all'")
-    parser.add_argument("--appliance", default=None, help="appliance YAML (default: the shipped microwave)")
-    parser.add_argument("--mesh", default=None, help="a component mesh (STL/OBJ/PLY/GLB) outside any appliance")
+    parser.add_argument(
+        "--component", default="all", help="component of the appliance (A, B, C) or 'all'"
+    )
+    parser.add_argument(
+        "--appliance", default=None, help="appliance YAML (default: the shipped microwave)"
+    )
+    parser.add_argument(
+        "--mesh", default=None, help="a component mesh (STL/OBJ/PLY/GLB) outside any appliance"
+    )
     parser.add_argument("--units", default="m", help="units of --mesh: m, cm, mm, in (default m)")
-    parser.add_argument("--com", type=float, nargs=3, default=None, help="COM of --mesh in its frame (m)")
-    parser.add_argument("--trials", type=int, default=None, help="trials per component (default 1500)")
-    parser.add_argument("--keep", type=int, default=None, help="most ATs kept per component (default 20)")
+    parser.add_argument(
+        "--com", type=float, nargs=3, default=None, help="COM of --mesh in its frame (m)"
+    )
+    parser.add_argument(
+        "--trials", type=int, default=None, help="trials per component (default 1500)"
+    )
+    parser.add_argument(
+        "--keep", type=int, default=None, help="most ATs kept per component (default 20)"
+    )
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
+    parser.add_argument(
+        "--workers", type=int, default=None, help="worker processes (default: all cores)"
+    )
     parser.add_argument("--out", default="ats.json", help="output AT file (JSON)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -32,7 +46,9 @@ def run_generate(args: argparse.Namespace) -> int:
     from sim.errors import SimError
     from sim.generation import GenerationConfig, appliance_scene_specs, generate, mesh_scene_spec
 
-    overrides = {k: v for k, v in {"trials": args.trials, "keep": args.keep}.items() if v is not None}
+    overrides = {
+        k: v for k, v in {"trials": args.trials, "keep": args.keep}.items() if v is not None
+    }
     config = GenerationConfig(seed=args.seed, workers=args.workers, **overrides)
     try:
         if args.mesh:
@@ -44,8 +60,14 @@ def run_generate(args: argparse.Namespace) -> int:
             specs = appliance_scene_specs(appliance, names)
         sets = []
         for spec in specs:
-            with tqdm(total=config.trials, desc=f"component {spec.component}", unit="trial",
-                      disable=args.no_progress, file=sys.stderr) as bar:
+            with tqdm(
+                total=config.trials,
+                desc=f"component {spec.component}",
+                unit="trial",
+                disable=args.no_progress,
+                file=sys.stderr,
+            ) as bar:
+
                 def progress(done: int, total: int, caging: int, bar: tqdm = bar) -> None:
                     bar.n = done
                     bar.set_postfix(caging=caging, refresh=False)
@@ -56,8 +78,13 @@ def run_generate(args: argparse.Namespace) -> int:
             stats = at_set.stats
             logger.info(
                 "%s: %d ATs from %d caging of %d trials (%d samples, %s rejected by pre-check) in %.1f s",
-                spec.component, len(at_set.templates), stats.caging_trials, stats.trials_run,
-                stats.samples_drawn, sum(stats.rejected_precheck.values()), stats.wall_time_s,
+                spec.component,
+                len(at_set.templates),
+                stats.caging_trials,
+                stats.trials_run,
+                stats.samples_drawn,
+                sum(stats.rejected_precheck.values()),
+                stats.wall_time_s,
             )
         dump(sets, args.out)
     except (SimError, FileNotFoundError) as e:

@@ -111,7 +111,9 @@ def set_to_dict(at_set: ATSet) -> dict[str, Any]:
             "caging_trials": stats.caging_trials,
             "wall_time_s": round(stats.wall_time_s, 4),
             "region_time_s": round(stats.region_time_s, 4),
-            "time_to_first_caging_s": None if stats.time_to_first_caging_s is None else round(stats.time_to_first_caging_s, 4),
+            "time_to_first_caging_s": None
+            if stats.time_to_first_caging_s is None
+            else round(stats.time_to_first_caging_s, 4),
             "region_candidates": stats.region_candidates,
             "region_entries": stats.region_entries,
             "max_penetration_m": round(stats.max_penetration_m, 9),
@@ -123,7 +125,11 @@ def set_to_dict(at_set: ATSet) -> dict[str, Any]:
 
 def dump(sets: list[ATSet], path: str | Path) -> None:
     """Write AT sets to a JSON file (docs/at_file_format.md)."""
-    document = {"schema": AT_FILE_SCHEMA, "version": AT_FILE_VERSION, "sets": [set_to_dict(s) for s in sets]}
+    document = {
+        "schema": AT_FILE_SCHEMA,
+        "version": AT_FILE_VERSION,
+        "sets": [set_to_dict(s) for s in sets],
+    }
     Path(path).write_text(json.dumps(document, indent=1) + "\n")
 
 
@@ -153,7 +159,9 @@ class _Reader:
     def number(self, key: str, low: float = -math.inf, high: float = math.inf) -> float:
         value = float(self.get(key, (int, float)))
         if not (math.isfinite(value) and low <= value <= high):
-            raise ATFileError(f"{self.where}.{key}: {value} is not a finite number in [{low}, {high}]")
+            raise ATFileError(
+                f"{self.where}.{key}: {value} is not a finite number in [{low}, {high}]"
+            )
         return value
 
     def array(self, key: str, shape: tuple[int | None, ...]) -> NDArray[np.float64]:
@@ -164,7 +172,9 @@ class _Reader:
             raise ATFileError(f"{self.where}.{key}: not a numeric array") from e
         if value.size == 0 and shape[0] is None:
             value = value.reshape((0,) + tuple(s or 0 for s in shape[1:]))
-        if value.ndim != len(shape) or any(s is not None and s != v for s, v in zip(shape, value.shape)):
+        if value.ndim != len(shape) or any(
+            s is not None and s != v for s, v in zip(shape, value.shape, strict=False)
+        ):
             raise ATFileError(f"{self.where}.{key}: expected shape {shape}, got {value.shape}")
         if not np.all(np.isfinite(value)):
             raise ATFileError(f"{self.where}.{key}: contains NaN or inf")
@@ -177,9 +187,13 @@ def _template_from_dict(data: Any, where: str) -> AffordanceTemplate:
     if not is_rigid_transform(pose, atol=1e-5):
         raise ATFileError(f"{where}.object_T_palm: not a rigid transform")
     actuation = r.get("actuation", list)
-    if len(actuation) != len(ACTUATORS) or not all(isinstance(v, int) and not isinstance(v, bool) for v in actuation):
-        raise ATFileError(f"{where}.actuation: expected {len(ACTUATORS)} integer pulses (eq. 3 order)")
-    for value, actuator in zip(actuation, ACTUATORS):
+    if len(actuation) != len(ACTUATORS) or not all(
+        isinstance(v, int) and not isinstance(v, bool) for v in actuation
+    ):
+        raise ATFileError(
+            f"{where}.actuation: expected {len(ACTUATORS)} integer pulses (eq. 3 order)"
+        )
+    for value, actuator in zip(actuation, ACTUATORS, strict=False):
         if not actuator.pulse_min <= value <= actuator.pulse_max:
             raise ATFileError(
                 f"{where}.actuation: {actuator.name} pulse {value} outside [{actuator.pulse_min}, {actuator.pulse_max}]"
@@ -199,7 +213,9 @@ def _template_from_dict(data: Any, where: str) -> AffordanceTemplate:
         trial_index=int(r.number("trial_index", 0)),
         object_T_palm=pose,
         actuation=tuple(actuation),
-        joint_positions={name: joint_reader.number(name, -2 * math.pi, 2 * math.pi) for name in ALL_JOINT_NAMES},
+        joint_positions={
+            name: joint_reader.number(name, -2 * math.pi, 2 * math.pi) for name in ALL_JOINT_NAMES
+        },
         points=r.array("points", (None, 3)),
         contact_links=tuple(r.get("contact_links", list)),
         surrounding_links=tuple(r.get("surrounding_links", list)),
@@ -261,5 +277,7 @@ def load(path: str | Path) -> list[ATSet]:
         raise ATFileError(f"{path.name}: schema must be {AT_FILE_SCHEMA!r}")
     version = r.get("version", int)
     if version != AT_FILE_VERSION:
-        raise ATFileError(f"{path.name}: unsupported version {version} (accepted: {AT_FILE_VERSION})")
+        raise ATFileError(
+            f"{path.name}: unsupported version {version} (accepted: {AT_FILE_VERSION})"
+        )
     return [set_from_dict(s, f"{path.name}: sets[{i}]") for i, s in enumerate(r.get("sets", list))]

@@ -69,7 +69,9 @@ def _vector(data: dict[str, Any], key: str, where: str, length: int = 3) -> NDAr
     except (TypeError, ValueError) as e:
         raise AssetError(f"{where}: {key!r} must be a list of {length} numbers") from e
     if value.shape != (length,) or not np.all(np.isfinite(value)):
-        raise AssetError(f"{where}: {key!r} must be a list of {length} finite numbers, got {data[key]!r}")
+        raise AssetError(
+            f"{where}: {key!r} must be a list of {length} finite numbers, got {data[key]!r}"
+        )
     return value
 
 
@@ -92,7 +94,9 @@ def load(path: str | Path) -> Appliance:
     if not isinstance(data, dict) or data.get("schema") != APPLIANCE_SCHEMA:
         raise AssetError(f"{path}: not an appliance file (expected schema: {APPLIANCE_SCHEMA})")
     if data.get("version") != APPLIANCE_VERSION:
-        raise AssetError(f"{path}: unsupported version {data.get('version')!r} (accepted: {APPLIANCE_VERSION})")
+        raise AssetError(
+            f"{path}: unsupported version {data.get('version')!r} (accepted: {APPLIANCE_VERSION})"
+        )
     try:
         panels = tuple(
             Panel(

@@ -60,7 +60,7 @@ def select_diverse(caging: Sequence[GraspTrialResult], keep: int) -> list[GraspT
     allowed = [are_distinct(c.object_T_palm, chosen[0].object_T_palm) for c in candidates]
     while len(chosen) < keep:
         best = -1
-        for i, candidate in enumerate(candidates):
+        for i in range(len(candidates)):
             if allowed[i] and (best < 0 or nearest[i] > nearest[best]):
                 best = i
         if best < 0:

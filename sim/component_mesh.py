@@ -18,7 +18,9 @@ MIN_EXTENT_M = 0.02
 MAX_EXTENT_M = 0.40
 MAX_VERTICES = 131_072  # PyBullet refuses larger collision meshes
 MAX_FACES = 262_144
-ACCEPTED = "a triangle mesh (STL, OBJ, PLY, GLB) with finite vertices, 4+ faces, largest extent 2-40 cm"
+ACCEPTED = (
+    "a triangle mesh (STL, OBJ, PLY, GLB) with finite vertices, 4+ faces, largest extent 2-40 cm"
+)
 
 
 def load_component_mesh(path: str | Path, units: str = "m") -> trimesh.Trimesh:
@@ -32,11 +34,15 @@ def load_component_mesh(path: str | Path, units: str = "m") -> trimesh.Trimesh:
     try:
         loaded = trimesh.load(path, force="mesh", process=False)
     except Exception as e:  # trimesh raises bare IndexError/AssertionError/ValueError on bad files
-        raise MeshError(f"cannot parse mesh {path.name}: {type(e).__name__}: {e}; expected {ACCEPTED}") from e
+        raise MeshError(
+            f"cannot parse mesh {path.name}: {type(e).__name__}: {e}; expected {ACCEPTED}"
+        ) from e
     if not isinstance(loaded, trimesh.Trimesh):
         raise MeshError(f"{path.name} holds no triangle mesh; expected {ACCEPTED}")
     _validate_arrays(np.asarray(loaded.vertices), np.asarray(loaded.faces), path.name)
-    mesh = trimesh.Trimesh(np.asarray(loaded.vertices) * UNIT_SCALE[units], np.asarray(loaded.faces), process=True)
+    mesh = trimesh.Trimesh(
+        np.asarray(loaded.vertices) * UNIT_SCALE[units], np.asarray(loaded.faces), process=True
+    )
     validate_component_mesh(mesh, name=path.name)
     return mesh
 
@@ -55,14 +61,20 @@ def validate_component_mesh(mesh: trimesh.Trimesh, name: str = "mesh") -> None:
             f"{name} has largest extent {extent * 100:.2f} cm; accepted 2-40 cm (check the units)"
         )
     if np.min(mesh.extents) < 1e-4:
-        raise MeshError(f"{name} is flat (smallest extent {np.min(mesh.extents) * 1000:.3f} mm); give it thickness")
+        raise MeshError(
+            f"{name} is flat (smallest extent {np.min(mesh.extents) * 1000:.3f} mm); give it thickness"
+        )
 
 
 def _validate_arrays(vertices: NDArray[np.float64], faces: NDArray[np.int64], name: str) -> None:
     if len(vertices) == 0 or len(faces) < 4:
-        raise MeshError(f"{name} has {len(vertices)} vertices and {len(faces)} faces; expected {ACCEPTED}")
+        raise MeshError(
+            f"{name} has {len(vertices)} vertices and {len(faces)} faces; expected {ACCEPTED}"
+        )
     if not np.all(np.isfinite(vertices)):
-        raise MeshError(f"{name} has non-finite (NaN or inf) vertex coordinates; expected {ACCEPTED}")
+        raise MeshError(
+            f"{name} has non-finite (NaN or inf) vertex coordinates; expected {ACCEPTED}"
+        )
     if faces.min() < 0 or faces.max() >= len(vertices):
         raise MeshError(f"{name} has face indices outside its {len(vertices)} vertices")
     if len(vertices) > MAX_VERTICES or len(faces) > MAX_FACES:
@@ -79,7 +91,9 @@ def mesh_center_of_mass(mesh: trimesh.Trimesh) -> NDArray[np.float64]:
     logger.info("mesh is not a closed volume: using the area-weighted surface centroid as COM")
     triangles_centers = mesh.triangles_center
     weights = mesh.area_faces
-    return np.asarray((triangles_centers * weights[:, None]).sum(axis=0) / weights.sum(), dtype=np.float64)
+    return np.asarray(
+        (triangles_centers * weights[:, None]).sum(axis=0) / weights.sum(), dtype=np.float64
+    )
 
 
 def outward_face_normals(mesh: trimesh.Trimesh, com: NDArray[np.float64]) -> NDArray[np.float64]:

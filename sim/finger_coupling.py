@@ -30,7 +30,9 @@ def stroke_of(q: Sequence[float], limits: Sequence[float]) -> float:
     return sum(q) / sum(limits)
 
 
-def active_joints(q: Sequence[float], locked_through: int, limits: Sequence[float]) -> tuple[bool, bool, bool]:
+def active_joints(
+    q: Sequence[float], locked_through: int, limits: Sequence[float]
+) -> tuple[bool, bool, bool]:
     """Joints that can still flex: distal to the last blocked phalanx and below their limit.
 
     `locked_through` = index of the most distal phalanx in contact (-1 if none).
@@ -38,7 +40,9 @@ def active_joints(q: Sequence[float], locked_through: int, limits: Sequence[floa
     return tuple(j > locked_through and q[j] < limits[j] - _EPS for j in range(3))  # type: ignore[return-value]
 
 
-def advance(q: Sequence[float], locked_through: int, limits: Sequence[float], budget: float) -> Joints:
+def advance(
+    q: Sequence[float], locked_through: int, limits: Sequence[float], budget: float
+) -> Joints:
     """Joint angles after adding `budget` rad of tendon stroke to the free joints.
 
     The budget is shared among the active joints in proportion to their ranges; a joint that
@@ -62,7 +66,11 @@ def advance(q: Sequence[float], locked_through: int, limits: Sequence[float], bu
 
 
 def max_budget_for_travel(
-    q: Sequence[float], locked_through: int, limits: Sequence[float], reach: Sequence[float], max_travel: float
+    q: Sequence[float],
+    locked_through: int,
+    limits: Sequence[float],
+    reach: Sequence[float],
+    max_travel: float,
 ) -> float:
     """Largest budget (rad) whose step moves no point of the finger more than `max_travel` m.
 

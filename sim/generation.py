@@ -56,12 +56,22 @@ class SceneSpec:
     def key(self) -> str:
         """Content hash identifying the scene (mesh, pose, COM, environment)."""
         digest = hashlib.sha256()
-        for array in (self.target.vertices, self.target.faces, self.target.world_T_body, self.com_object):
+        for array in (
+            self.target.vertices,
+            self.target.faces,
+            self.target.world_T_body,
+            self.com_object,
+        ):
             digest.update(np.ascontiguousarray(array).tobytes())
         for box in self.boxes:
-            digest.update(np.asarray(box.size).tobytes() + np.ascontiguousarray(box.world_T_box).tobytes())
+            digest.update(
+                np.asarray(box.size).tobytes() + np.ascontiguousarray(box.world_T_box).tobytes()
+            )
         for body in self.obstacles:
-            digest.update(np.ascontiguousarray(body.vertices).tobytes() + np.ascontiguousarray(body.world_T_body).tobytes())
+            digest.update(
+                np.ascontiguousarray(body.vertices).tobytes()
+                + np.ascontiguousarray(body.world_T_body).tobytes()
+            )
         return digest.hexdigest()
 
     @property
@@ -92,7 +102,9 @@ def default_hand_urdf() -> str:
     return str(asset_path("hand", "dhand5st.urdf"))
 
 
-def appliance_scene_specs(appliance: Appliance, names: Sequence[str] | None = None) -> list[SceneSpec]:
+def appliance_scene_specs(
+    appliance: Appliance, names: Sequence[str] | None = None
+) -> list[SceneSpec]:
     """One scene per component: the housing panels and the other components are the environment.
 
     World frame = appliance frame.
@@ -105,27 +117,42 @@ def appliance_scene_specs(appliance: Appliance, names: Sequence[str] | None = No
             continue
         mesh = meshes[component.name]
         others = tuple(
-            MeshBody(np.asarray(meshes[o.name].vertices), np.asarray(meshes[o.name].faces), o.appliance_T_object)
-            for o in appliance.components if o.name != component.name
+            MeshBody(
+                np.asarray(meshes[o.name].vertices),
+                np.asarray(meshes[o.name].faces),
+                o.appliance_T_object,
+            )
+            for o in appliance.components
+            if o.name != component.name
         )
         specs.append(
             SceneSpec(
-                component=component.name, appliance=appliance.name,
-                target=MeshBody(np.asarray(mesh.vertices), np.asarray(mesh.faces), component.appliance_T_object),
-                com_object=component.com_object, boxes=boxes, obstacles=others, hand_urdf=default_hand_urdf(),
+                component=component.name,
+                appliance=appliance.name,
+                target=MeshBody(
+                    np.asarray(mesh.vertices), np.asarray(mesh.faces), component.appliance_T_object
+                ),
+                com_object=component.com_object,
+                boxes=boxes,
+                obstacles=others,
+                hand_urdf=default_hand_urdf(),
             )
         )
     return specs
 
 
-def mesh_scene_spec(path: str | Path, units: str = "m", com: Sequence[float] | None = None, name: str | None = None) -> SceneSpec:
+def mesh_scene_spec(
+    path: str | Path, units: str = "m", com: Sequence[float] | None = None, name: str | None = None
+) -> SceneSpec:
     """A free-standing component (no housing): world frame = object frame."""
     mesh = load_component_mesh(path, units)
     com_object = np.asarray(com, dtype=np.float64) if com is not None else mesh_center_of_mass(mesh)
     return SceneSpec(
-        component=name or Path(path).stem, appliance=None,
+        component=name or Path(path).stem,
+        appliance=None,
         target=MeshBody(np.asarray(mesh.vertices), np.asarray(mesh.faces), np.eye(4)),
-        com_object=com_object, hand_urdf=default_hand_urdf(),
+        com_object=com_object,
+        hand_urdf=default_hand_urdf(),
     )
 
 
@@ -141,10 +168,17 @@ def _scene_for(spec: SceneSpec) -> GraspScene:
 
 
 def _sectors_task(
-    spec: SceneSpec, points: NDArray[np.float64], normals: NDArray[np.float64], offset: int, config: RegionConfig
+    spec: SceneSpec,
+    points: NDArray[np.float64],
+    normals: NDArray[np.float64],
+    offset: int,
+    config: RegionConfig,
 ) -> list[tuple[int, float]]:
     scene = _scene_for(spec)
-    return [(k + offset, s) for k, s in free_sectors(scene, spec.target.world_T_body, points, normals, config)]
+    return [
+        (k + offset, s)
+        for k, s in free_sectors(scene, spec.target.world_T_body, points, normals, config)
+    ]
 
 
 def _trials_task(
@@ -153,8 +187,11 @@ def _trials_task(
     scene = _scene_for(spec)
     return [
         run_trial(
-            scene, spec.target.world_T_body, spec.com_object,
-            sample_palm_pose(region, spec.com_object, seed, index, config.palm_gap), config,
+            scene,
+            spec.target.world_T_body,
+            spec.com_object,
+            sample_palm_pose(region, spec.com_object, seed, index, config.palm_gap),
+            config,
         )
         for index in range(start, stop)
     ]
@@ -181,20 +218,32 @@ def _make_executor(workers: int) -> ProcessPoolExecutor | _InlineExecutor:
     return ProcessPoolExecutor(max_workers=workers, mp_context=context)
 
 
-def _build_region(spec: SceneSpec, config: GenerationConfig, executor: ProcessPoolExecutor | _InlineExecutor, workers: int) -> SamplingRegion:
+def _build_region(
+    spec: SceneSpec,
+    config: GenerationConfig,
+    executor: ProcessPoolExecutor | _InlineExecutor,
+    workers: int,
+) -> SamplingRegion:
     mesh = trimesh.Trimesh(spec.target.vertices, spec.target.faces, process=False)
     probe = _scene_for(spec)
-    points, normals = candidate_points(mesh, spec.com_object, spec.target.world_T_body, probe, config.seed, config.region)
+    points, normals = candidate_points(
+        mesh, spec.com_object, spec.target.world_T_body, probe, config.seed, config.region
+    )
     bounds = np.linspace(0, len(points), workers * 2 + 1).astype(int)
     futures = [
         executor.submit(_sectors_task, spec, points[a:b], normals[a:b], int(a), config.region)
-        for a, b in zip(bounds[:-1], bounds[1:]) if b > a
+        for a, b in zip(bounds[:-1], bounds[1:], strict=False)
+        if b > a
     ]
     sectors = [pair for f in futures for pair in f.result()]
     return assemble_region(points, normals, sectors, config.region)
 
 
-def generate(spec: SceneSpec, config: GenerationConfig = GenerationConfig(), progress: ProgressCallback | None = None) -> ATSet:
+def generate(
+    spec: SceneSpec,
+    config: GenerationConfig = GenerationConfig(),
+    progress: ProgressCallback | None = None,
+) -> ATSet:
     """Generate the AT set of one component.
 
     Sample i is drawn from its own RNG stream (seed, i) and the run keeps the first `trials`
@@ -212,17 +261,31 @@ def generate(spec: SceneSpec, config: GenerationConfig = GenerationConfig(), pro
                 f"component {spec.component}: no valid sampling region (no surface point has "
                 f"{config.region.clearance * 100:.0f} cm of clearance with a collision-free palm spin)"
             )
-        outcomes, first_caging = _run_trials(spec, region, config, executor, workers, started, progress)
+        outcomes, first_caging = _run_trials(
+            spec, region, config, executor, workers, started, progress
+        )
     finally:
         executor.shutdown(cancel_futures=True)
     return _assemble_set(
-        spec, config, region, outcomes, workers, time.perf_counter() - started, region_time, first_caging
+        spec,
+        config,
+        region,
+        outcomes,
+        workers,
+        time.perf_counter() - started,
+        region_time,
+        first_caging,
     )
 
 
 def _run_trials(
-    spec: SceneSpec, region: SamplingRegion, config: GenerationConfig, executor: ProcessPoolExecutor | _InlineExecutor,
-    workers: int, started: float, progress: ProgressCallback | None,
+    spec: SceneSpec,
+    region: SamplingRegion,
+    config: GenerationConfig,
+    executor: ProcessPoolExecutor | _InlineExecutor,
+    workers: int,
+    started: float,
+    progress: ProgressCallback | None,
 ) -> tuple[list[Outcome], float | None]:
     max_samples = config.trials * config.max_samples_per_trial
     pending: dict[int, Future] = {}
@@ -232,7 +295,9 @@ def _run_trials(
     while trials_in_prefix < config.trials and prefix_end < max_samples:
         while len(pending) < 2 * workers and next_start < max_samples:
             stop = min(next_start + config.chunk, max_samples)
-            pending[next_start] = executor.submit(_trials_task, spec, region, config.seed, next_start, stop, config.trial)
+            pending[next_start] = executor.submit(
+                _trials_task, spec, region, config.seed, next_start, stop, config.trial
+            )
             next_start = stop
         start = min(pending)  # the chunk that extends the contiguous prefix
         done[start] = pending.pop(start).result()
@@ -258,13 +323,25 @@ def _run_trials(
         kept.append(outcome)
         count += not isinstance(outcome, str)
     if count < config.trials:
-        logger.warning("%s: only %d of %d trials passed the pre-check in %d samples", spec.component, count, config.trials, len(kept))
+        logger.warning(
+            "%s: only %d of %d trials passed the pre-check in %d samples",
+            spec.component,
+            count,
+            config.trials,
+            len(kept),
+        )
     return kept, first_caging
 
 
 def _assemble_set(
-    spec: SceneSpec, config: GenerationConfig, region: SamplingRegion, outcomes: list[Outcome], workers: int,
-    wall_time: float, region_time: float, first_caging: float | None,
+    spec: SceneSpec,
+    config: GenerationConfig,
+    region: SamplingRegion,
+    outcomes: list[Outcome],
+    workers: int,
+    wall_time: float,
+    region_time: float,
+    first_caging: float | None,
 ) -> ATSet:
     trials = [o for o in outcomes if not isinstance(o, str)]
     caging = [t for t in trials if t.caging]
@@ -276,7 +353,7 @@ def _assemble_set(
             trial_index=t.index,
             object_T_palm=t.object_T_palm,
             actuation=t.actuation,
-            joint_positions=dict(zip(ALL_JOINT_NAMES, (float(v) for v in t.joint_positions))),
+            joint_positions=dict(zip(ALL_JOINT_NAMES, (float(v) for v in t.joint_positions), strict=False)),
             points=t.points,
             contact_links=t.contact_links,
             surrounding_links=t.surrounding_links,
@@ -286,7 +363,7 @@ def _assemble_set(
             color=d_h_color(n),
             quality=quality_level(n),
         )
-        for t, n in sorted(zip(chosen, normalized), key=lambda pair: (pair[0].d_h, pair[0].index))
+        for t, n in sorted(zip(chosen, normalized, strict=False), key=lambda pair: (pair[0].d_h, pair[0].index))
     )
     stats = GenerationStats(
         samples_drawn=len(outcomes),
@@ -302,7 +379,8 @@ def _assemble_set(
         workers=workers,
     )
     parameters = {
-        "trials": config.trials, "keep": config.keep,
+        "trials": config.trials,
+        "keep": config.keep,
         "contact_distance_m": config.trial.contact_distance,
         "surround_distance_m": config.trial.surround_distance,
         "max_step_travel_m": config.trial.max_step_travel,
@@ -310,7 +388,13 @@ def _assemble_set(
         "object_T_world": np.round(invert(spec.target.world_T_body), 9).tolist(),
     }
     return ATSet(
-        component=spec.component, appliance=spec.appliance, hand_model=HAND_MODEL_ID,
-        com_object=np.asarray(spec.com_object, dtype=np.float64), mesh_sha256=spec.mesh_sha256,
-        seed=config.seed, templates=templates, stats=stats, parameters=parameters,
+        component=spec.component,
+        appliance=spec.appliance,
+        hand_model=HAND_MODEL_ID,
+        com_object=np.asarray(spec.com_object, dtype=np.float64),
+        mesh_sha256=spec.mesh_sha256,
+        seed=config.seed,
+        templates=templates,
+        stats=stats,
+        parameters=parameters,
     )

@@ -42,7 +42,11 @@ def cages(points: ArrayLike, com: ArrayLike) -> bool:
     a_eq = np.vstack([((pts - center) / scale).T, np.ones(len(pts))])
     b_eq = np.concatenate([(g - center) / scale, [1.0]])
     result = linprog(
-        c=np.zeros(len(pts)), A_eq=a_eq, b_eq=b_eq, bounds=(0.0, None), method="highs",
+        c=np.zeros(len(pts)),
+        A_eq=a_eq,
+        b_eq=b_eq,
+        bounds=(0.0, None),
+        method="highs",
         options={"primal_feasibility_tolerance": FEASIBILITY_TOLERANCE},
     )
     return bool(result.status == 0)

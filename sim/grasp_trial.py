@@ -95,10 +95,9 @@ def precheck(scene: GraspScene, config: TrialConfig) -> str | None:
     """Reason the open hand at its current pose starts in collision, or None if it is free."""
     contacts = scene.overlaps(0.0)
     environment = set(scene.environment_ids)
-    for link, body, distance in contacts:
-        if body in environment:
-            return REJECT_HOUSING
-    for link, body, distance in contacts:
+    if any(body in environment for _, body, _ in contacts):
+        return REJECT_HOUSING
+    for _, body, distance in contacts:
         if body == scene.hand_id:
             return REJECT_SELF
         if body == scene.object_id and distance < -config.precheck_object_tolerance:
@@ -115,6 +114,7 @@ def approach_until_free(
     stopped at first contact (the palm on a flat face, or the fingers on a protrusion under them).
     Returns the pose used (unchanged when the sampled pose is already free).
     """
+
     def overlaps_object(offset: float) -> bool:
         pose = world_T_palm.copy()
         pose[:3, 3] -= offset * world_T_palm[:3, 2]
@@ -143,7 +143,9 @@ def _colliding_links(scene: GraspScene, links: list[int], tolerance: float) -> s
     return {link for link, _, _ in scene.overlaps(tolerance, wanted) if link in wanted}
 
 
-def close_fingers(scene: GraspScene, config: TrialConfig, preshape: dict[str, Joints] | None = None) -> dict[str, _FingerState]:
+def close_fingers(
+    scene: GraspScene, config: TrialConfig, preshape: dict[str, Joints] | None = None
+) -> dict[str, _FingerState]:
     """Close all five fingers at once, each independently until its phalanges stall on contact.
 
     Each step adds to every moving finger the largest tendon stroke that keeps its travel under
@@ -160,11 +162,15 @@ def close_fingers(scene: GraspScene, config: TrialConfig, preshape: dict[str, Jo
                 continue
             limits = _LIMITS[name]
             budget = min(
-                max_budget_for_travel(state.q, state.locked_through, limits, _REACH[name], config.max_step_travel),
+                max_budget_for_travel(
+                    state.q, state.locked_through, limits, _REACH[name], config.max_step_travel
+                ),
                 sum(limits) - sum(state.q),
             )
-            new_q = advance(state.q, state.locked_through, limits, budget) if budget > 1e-9 else state.q
-            if max(abs(a - b) for a, b in zip(new_q, state.q)) < 1e-9:
+            new_q = (
+                advance(state.q, state.locked_through, limits, budget) if budget > 1e-9 else state.q
+            )
+            if max(abs(a - b) for a, b in zip(new_q, state.q, strict=False)) < 1e-9:
                 state.stalled = True
                 continue
             moving[name] = (state.q, budget)
@@ -183,14 +189,20 @@ def close_fingers(scene: GraspScene, config: TrialConfig, preshape: dict[str, Jo
             for name, (q_before, budget) in moving.items():
                 hit = _moved_links_hit(scene, states[name], name, colliding, q_before)
                 if hit:
-                    _bisect_to_contact(scene, states[name], name, q_before, budget, max(hit), config)
+                    _bisect_to_contact(
+                        scene, states[name], name, q_before, budget, max(hit), config
+                    )
                     retracted = True
             if not retracted:
                 break
 
 
 def _moved_links_hit(
-    scene: GraspScene, state: _FingerState, name: str, colliding: set[int], q_before: Joints | None = None
+    scene: GraspScene,
+    state: _FingerState,
+    name: str,
+    colliding: set[int],
+    q_before: Joints | None = None,
 ) -> list[int]:
     """Phalanx indices of the finger that moved this step and collide (locked links cannot move,
     so an overlap another finger pushed into them does not stop this one). With `q_before`, a
@@ -202,16 +214,27 @@ def _moved_links_hit(
 
 
 def _bisect_to_contact(
-    scene: GraspScene, state: _FingerState, name: str, q_before: Joints, budget: float,
-    deepest_hit: int, config: TrialConfig,
+    scene: GraspScene,
+    state: _FingerState,
+    name: str,
+    q_before: Joints,
+    budget: float,
+    deepest_hit: int,
+    config: TrialConfig,
 ) -> None:
-    limits, links, joints = _LIMITS[name], scene.finger_link_indices[name], scene.finger_joint_indices[name]
+    limits, links, joints = (
+        _LIMITS[name],
+        scene.finger_link_indices[name],
+        scene.finger_joint_indices[name],
+    )
     low, high = 0.0, 1.0
     for _ in range(config.bisection_steps):
         middle = (low + high) / 2.0
         q = advance(q_before, state.locked_through, limits, middle * budget)
         scene.set_joints(joints, q)
-        hit = _moved_links_hit(scene, state, name, _colliding_links(scene, links, config.penetration_tolerance))
+        hit = _moved_links_hit(
+            scene, state, name, _colliding_links(scene, links, config.penetration_tolerance)
+        )
         if hit:
             high = middle
             deepest_hit = max(hit)
@@ -224,7 +247,10 @@ def _bisect_to_contact(
 
 
 def evaluate(
-    scene: GraspScene, world_T_object: NDArray[np.float64], com_object: NDArray[np.float64], config: TrialConfig,
+    scene: GraspScene,
+    world_T_object: NDArray[np.float64],
+    com_object: NDArray[np.float64],
+    config: TrialConfig,
 ) -> tuple[tuple[str, ...], tuple[str, ...], NDArray[np.float64], bool, float, float]:
     """Contact and surrounding links, points P (object frame), caging (eq. 1), d_h (eq. 2), penetration."""
     contact, surrounding, links = [], [], []
@@ -237,7 +263,11 @@ def evaluate(
         elif distance <= config.surround_distance:
             surrounding.append(name)
             links.append(link)
-    points = transform_points(invert(world_T_object), scene.link_centers_world(links)) if links else np.zeros((0, 3))
+    points = (
+        transform_points(invert(world_T_object), scene.link_centers_world(links))
+        if links
+        else np.zeros((0, 3))
+    )
     caging = cages(points, com_object)
     d_h = hull_com_distance(points, com_object) if not is_degenerate(points) else float("nan")
     overlaps = [-d for _, _, d in scene.overlaps(0.0)]
@@ -245,17 +275,26 @@ def evaluate(
 
 
 def run_trial(
-    scene: GraspScene, world_T_object: NDArray[np.float64], com_object: NDArray[np.float64],
-    sample: PalmSample, config: TrialConfig,
+    scene: GraspScene,
+    world_T_object: NDArray[np.float64],
+    com_object: NDArray[np.float64],
+    sample: PalmSample,
+    config: TrialConfig,
 ) -> GraspTrialResult | str:
     """Run one trial; returns the result, or the pre-check rejection reason (REJECTION_REASONS)."""
     yaw_actuator, roll_actuator = ACTUATORS[5], ACTUATORS[6]
     world_T_palm = world_T_object @ sample.object_T_palm
     scene.set_palm_pose(world_T_palm)
     scene.open_hand(
-        pulse_to_joint(yaw_actuator, sample.thumb_yaw_pulse), pulse_to_joint(roll_actuator, sample.thumb_roll_pulse)
+        pulse_to_joint(yaw_actuator, sample.thumb_yaw_pulse),
+        pulse_to_joint(roll_actuator, sample.thumb_roll_pulse),
     )
-    preshape = {f.name: free_flexion(sample.thumb_preshape if f.name == "thumb" else sample.finger_preshape, _LIMITS[f.name]) for f in FINGERS}
+    preshape = {
+        f.name: free_flexion(
+            sample.thumb_preshape if f.name == "thumb" else sample.finger_preshape, _LIMITS[f.name]
+        )
+        for f in FINGERS
+    }
     for name, q in preshape.items():
         scene.set_joints(scene.finger_joint_indices[name], q)
     world_T_palm = approach_until_free(scene, world_T_palm, config)
@@ -263,7 +302,9 @@ def run_trial(
     if rejection is not None:
         return rejection
     states = close_fingers(scene, config, preshape)
-    contact, surrounding, points, caging, d_h, penetration = evaluate(scene, world_T_object, com_object, config)
+    contact, surrounding, points, caging, d_h, penetration = evaluate(
+        scene, world_T_object, com_object, config
+    )
     flex_pulses = tuple(
         int(round(FLEX_PULSE_MAX * stroke_of(states[f.name].q, _LIMITS[f.name]))) for f in FINGERS
     )

@@ -58,9 +58,15 @@ def housing_panels() -> list[dict]:
         _box_between("cover_top_over_cavity", (-w, -d, h - t), (bay_x0, d, h)),
         _box_between("cavity_wall", (bay_x0, -d + t, t), (bay_x0 + t, d - t, h - t)),
         # A's sleeve: top, bottom and front plates 15 mm deep, 3 mm clearance around A.
-        _box_between("bracket_A_top", (bay_x0 + t, -0.028, 0.2280), (bay_x0 + 0.016, 0.028, 0.2280 + BRACKET)),
-        _box_between("bracket_A_bottom", (bay_x0 + t, -0.028, 0.1705), (bay_x0 + 0.016, 0.028, 0.1720)),
-        _box_between("bracket_A_front", (bay_x0 + t, -0.0280, 0.1705), (bay_x0 + 0.016, -0.0265, 0.2295)),
+        _box_between(
+            "bracket_A_top", (bay_x0 + t, -0.028, 0.2280), (bay_x0 + 0.016, 0.028, 0.2280 + BRACKET)
+        ),
+        _box_between(
+            "bracket_A_bottom", (bay_x0 + t, -0.028, 0.1705), (bay_x0 + 0.016, 0.028, 0.1720)
+        ),
+        _box_between(
+            "bracket_A_front", (bay_x0 + t, -0.0280, 0.1705), (bay_x0 + 0.016, -0.0265, 0.2295)
+        ),
         # B's shelf and two edge clips (plastic, 2 mm), the board stands between the clip plates.
         _box_between("shelf_B", (bay_x0 + t, -0.165, 0.0860), (w - t, -0.095, 0.0880)),
         _box_between("clip_B_left_front", (0.089, -0.1385, 0.0880), (0.109, -0.1365, 0.1130)),
@@ -79,18 +85,27 @@ def _union(parts: list[trimesh.Trimesh]) -> trimesh.Trimesh:
     return mesh
 
 
-def _box(extents: tuple[float, float, float], center: tuple[float, float, float]) -> trimesh.Trimesh:
-    return trimesh.creation.box(extents=extents, transform=trimesh.transformations.translation_matrix(center))
+def _box(
+    extents: tuple[float, float, float], center: tuple[float, float, float]
+) -> trimesh.Trimesh:
+    return trimesh.creation.box(
+        extents=extents, transform=trimesh.transformations.translation_matrix(center)
+    )
 
 
 def component_a() -> trimesh.Trimesh:
     """HV capacitor pack 110 x 44 x 50 mm with rounded long edges and two terminal posts (+x end)."""
     body = _box((0.110, 0.044, 0.050), (0.0, 0.0, 0.0))
     edges = [
-        trimesh.creation.cylinder(radius=0.006, height=0.110, sections=16,
-                                  transform=trimesh.transformations.translation_matrix((0.0, sy * 0.016, sz * 0.019)) @
-                                  trimesh.transformations.rotation_matrix(np.pi / 2, [0, 1, 0]))
-        for sy in (-1, 1) for sz in (-1, 1)
+        trimesh.creation.cylinder(
+            radius=0.006,
+            height=0.110,
+            sections=16,
+            transform=trimesh.transformations.translation_matrix((0.0, sy * 0.016, sz * 0.019))
+            @ trimesh.transformations.rotation_matrix(np.pi / 2, [0, 1, 0]),
+        )
+        for sy in (-1, 1)
+        for sz in (-1, 1)
     ]
     posts = [_box((0.008, 0.006, 0.010), (0.0590, sy * 0.012, 0.010)) for sy in (-1, 1)]
     return _union([body, *edges, *posts])
@@ -105,9 +120,13 @@ def component_b() -> trimesh.Trimesh:
         _box((0.020, 0.010, 0.016), (-0.030, 0.0050, 0.015)),
         _box((0.020, 0.010, 0.016), (0.000, 0.0050, 0.015)),
         _box((0.018, 0.008, 0.022), (0.032, 0.0040, 0.000)),
-        trimesh.creation.cylinder(radius=0.007, height=0.011, sections=20,
-                                  transform=trimesh.transformations.translation_matrix((-0.020, 0.0045, -0.018)) @
-                                  trimesh.transformations.rotation_matrix(np.pi / 2, [1, 0, 0])),
+        trimesh.creation.cylinder(
+            radius=0.007,
+            height=0.011,
+            sections=20,
+            transform=trimesh.transformations.translation_matrix((-0.020, 0.0045, -0.018))
+            @ trimesh.transformations.rotation_matrix(np.pi / 2, [1, 0, 0]),
+        ),
     ]
     return _union([carrier, board, *parts])
 
@@ -161,7 +180,11 @@ def build(out_dir: Path) -> Path:
         mesh = spec["build"]()
         mesh_file = f"component_{spec['name']}.stl"
         mesh.export(out_dir / mesh_file)
-        com = mesh.center_mass if spec["name"] != "C" else mesh.center_mass + np.array([0.0, 0.0, -0.004])
+        com = (
+            mesh.center_mass
+            if spec["name"] != "C"
+            else mesh.center_mass + np.array([0.0, 0.0, -0.004])
+        )
         components.append(
             {
                 "name": spec["name"],
@@ -170,7 +193,10 @@ def build(out_dir: Path) -> Path:
                 "mass": spec["mass"],
                 "material": spec["material"],
                 "com": [round(float(v), 6) for v in com],
-                "pose": {"position": [round(v, 6) for v in spec["position"]], "wxyz": [1.0, 0.0, 0.0, 0.0]},
+                "pose": {
+                    "position": [round(v, 6) for v in spec["position"]],
+                    "wxyz": [1.0, 0.0, 0.0, 0.0],
+                },
                 "extraction_direction": spec["extraction_direction"],
             }
         )
@@ -189,5 +215,9 @@ def build(out_dir: Path) -> Path:
 
 
 if __name__ == "__main__":
-    target = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(__file__).resolve().parents[1] / "assets" / "appliances" / "microwave"
+    target = (
+        Path(sys.argv[1])
+        if len(sys.argv) > 1
+        else Path(__file__).resolve().parents[1] / "assets" / "appliances" / "microwave"
+    )
     build(target)

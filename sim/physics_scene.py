@@ -70,7 +70,10 @@ def self_collision_pairs(link_index: dict[str, int]) -> list[tuple[int, int]]:
     """
     thumb = [f"thumb_{p}" for p in ("proximal", "middle", "distal")]
     others = [n for n in link_index if n != "palm" and not n.startswith("thumb")]
-    pairs = [(t, o) for t in thumb for o in others] + [("thumb_middle", "palm"), ("thumb_distal", "palm")]
+    pairs = [(t, o) for t in thumb for o in others] + [
+        ("thumb_middle", "palm"),
+        ("thumb_distal", "palm"),
+    ]
     pairs += [(n, "palm") for n in others if not n.endswith("proximal")]
     return [(link_index[a], link_index[b]) for a, b in pairs]
 
@@ -101,7 +104,8 @@ class GraspScene:
             self.hand_id = pybullet.loadURDF(
                 hand_urdf,
                 useFixedBase=True,
-                flags=pybullet.URDF_USE_SELF_COLLISION | pybullet.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT,
+                flags=pybullet.URDF_USE_SELF_COLLISION
+                | pybullet.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT,
                 physicsClientId=self.client,
             )
         names = {}
@@ -112,15 +116,21 @@ class GraspScene:
         self.joint_index = {n: names[n] for n in ALL_JOINT_NAMES}
         self.link_index = {"palm": PALM_LINK} | {n: names[n] for n in ALL_LINK_NAMES if n != "palm"}
         self.joint_indices = [self.joint_index[n] for n in ALL_JOINT_NAMES]
-        self.finger_link_indices = {f.name: [self.link_index[n] for n in f.link_names] for f in FINGERS}
-        self.finger_joint_indices = {f.name: [self.joint_index[n] for n in f.flex_joint_names] for f in FINGERS}
+        self.finger_link_indices = {
+            f.name: [self.link_index[n] for n in f.link_names] for f in FINGERS
+        }
+        self.finger_joint_indices = {
+            f.name: [self.joint_index[n] for n in f.flex_joint_names] for f in FINGERS
+        }
         self.link_of_index = {i: n for n, i in self.link_index.items()}
         # PyBullet poses the base by its inertial frame; the palm frame is the URDF link frame.
         dynamics = pybullet.getDynamicsInfo(self.hand_id, PALM_LINK, physicsClientId=self.client)
         self._palm_T_inertial = se3_from_pybullet(dynamics[3], dynamics[4])
         self._inertial_T_palm = invert(self._palm_T_inertial)
         self.self_collision_pairs = self_collision_pairs(self.link_index)
-        self.self_collision_links = sorted({link for pair in self.self_collision_pairs for link in pair})
+        self.self_collision_links = sorted(
+            {link for pair in self.self_collision_pairs for link in pair}
+        )
 
     def _add_mesh(self, body: MeshBody) -> int:
         p = self._p
@@ -146,7 +156,9 @@ class GraspScene:
             collisionFrameOrientations=[pose[1] for pose in poses],
             physicsClientId=self.client,
         )
-        return p.createMultiBody(0.0, shape, -1, [0, 0, 0], [0, 0, 0, 1], physicsClientId=self.client)
+        return p.createMultiBody(
+            0.0, shape, -1, [0, 0, 0], [0, 0, 0, 1], physicsClientId=self.client
+        )
 
     def close(self) -> None:
         with contextlib.suppress(Exception):
@@ -155,12 +167,16 @@ class GraspScene:
     # --- hand placement -------------------------------------------------------------------
     def set_palm_pose(self, world_T_palm: NDArray[np.float64]) -> None:
         position, xyzw = pybullet_from_se3(world_T_palm @ self._palm_T_inertial)
-        self._p.resetBasePositionAndOrientation(self.hand_id, position, xyzw, physicsClientId=self.client)
+        self._p.resetBasePositionAndOrientation(
+            self.hand_id, position, xyzw, physicsClientId=self.client
+        )
 
     def open_hand(self, thumb_yaw: float, thumb_roll: float) -> None:
         """Open every finger (flexion 0) with the thumb's yaw and roll (rad) set."""
         self.set_joints(self.joint_indices, np.zeros(len(self.joint_indices)))
-        self.set_joints([self.joint_index["thumb_yaw"], self.joint_index["thumb_roll"]], [thumb_yaw, thumb_roll])
+        self.set_joints(
+            [self.joint_index["thumb_yaw"], self.joint_index["thumb_roll"]], [thumb_yaw, thumb_roll]
+        )
 
     def set_joints(self, indices: Sequence[int], angles: Sequence[float]) -> None:
         """Reset hand joints (by PyBullet index) to angles in rad, in one call."""
@@ -170,11 +186,15 @@ class GraspScene:
 
     def joint_positions(self) -> NDArray[np.float64]:
         """Joint angles (17,) rad in ALL_JOINT_NAMES order."""
-        states = self._p.getJointStates(self.hand_id, self.joint_indices, physicsClientId=self.client)
+        states = self._p.getJointStates(
+            self.hand_id, self.joint_indices, physicsClientId=self.client
+        )
         return np.array([s[0] for s in states])
 
     # --- queries ------------------------------------------------------------------------
-    def overlaps(self, tolerance: float, links: set[int] | None = None) -> list[tuple[int, int, float]]:
+    def overlaps(
+        self, tolerance: float, links: set[int] | None = None
+    ) -> list[tuple[int, int, float]]:
         """Hand links overlapping anything deeper than `tolerance` m: (link, other body, distance).
 
         Every query is a fresh getClosestPoints (no contact cache), so the answer depends only on
@@ -189,7 +209,8 @@ class GraspScene:
                 if c[8] < -tolerance:
                     found.append((c[3], body, c[8]))
         boxes = {
-            link: p.getAABB(self.hand_id, link, physicsClientId=self.client) for link in self.self_collision_links
+            link: p.getAABB(self.hand_id, link, physicsClientId=self.client)
+            for link in self.self_collision_links
         }
         for a, b in self.self_collision_pairs:
             if links is not None and a not in links and b not in links:
@@ -197,7 +218,14 @@ class GraspScene:
             (a_lo, a_hi), (b_lo, b_hi) = boxes[a], boxes[b]
             if any(a_lo[i] > b_hi[i] or b_lo[i] > a_hi[i] for i in range(3)):
                 continue  # bounding boxes apart: no overlap possible
-            for c in p.getClosestPoints(self.hand_id, self.hand_id, 0.0, linkIndexA=a, linkIndexB=b, physicsClientId=self.client):
+            for c in p.getClosestPoints(
+                self.hand_id,
+                self.hand_id,
+                0.0,
+                linkIndexA=a,
+                linkIndexB=b,
+                physicsClientId=self.client,
+            ):
                 if c[8] < -tolerance:
                     found.append((a, self.hand_id, c[8]))
                     found.append((b, self.hand_id, c[8]))
@@ -206,7 +234,9 @@ class GraspScene:
 
     def object_overlap(self) -> float:
         """Deepest overlap (m, >= 0) of any hand link with the object."""
-        points = self._p.getClosestPoints(self.hand_id, self.object_id, 0.0, physicsClientId=self.client)
+        points = self._p.getClosestPoints(
+            self.hand_id, self.object_id, 0.0, physicsClientId=self.client
+        )
         return max((-c[8] for c in points), default=0.0)
 
     def touches_environment(self) -> bool:
@@ -231,14 +261,18 @@ class GraspScene:
         for link in links:
             if link == PALM_LINK:
                 # The base's reported pose is its inertial frame, i.e. the palm box centre.
-                centers.append(p.getBasePositionAndOrientation(self.hand_id, physicsClientId=self.client)[0])
+                centers.append(
+                    p.getBasePositionAndOrientation(self.hand_id, physicsClientId=self.client)[0]
+                )
             else:
                 centers.append(p.getLinkState(self.hand_id, link, physicsClientId=self.client)[0])
         return np.asarray(centers, dtype=np.float64)
 
     def palm_pose(self) -> NDArray[np.float64]:
         """world_T_palm (4x4) of the palm frame."""
-        position, xyzw = self._p.getBasePositionAndOrientation(self.hand_id, physicsClientId=self.client)
+        position, xyzw = self._p.getBasePositionAndOrientation(
+            self.hand_id, physicsClientId=self.client
+        )
         return se3_from_pybullet(position, xyzw) @ self._inertial_T_palm
 
     def ray_hits(self, starts: NDArray[np.float64], ends: NDArray[np.float64]) -> NDArray[np.bool_]:
@@ -251,7 +285,9 @@ class GraspScene:
         batch = 16384 // 2
         for i in range(0, len(starts), batch):
             results = self._p.rayTestBatch(
-                starts[i : i + batch].tolist(), ends[i : i + batch].tolist(), physicsClientId=self.client
+                starts[i : i + batch].tolist(),
+                ends[i : i + batch].tolist(),
+                physicsClientId=self.client,
             )
             hits[i : i + batch] = [r[0] >= 0 and r[0] != self.hand_id for r in results]
         return hits

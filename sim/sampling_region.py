@@ -85,8 +85,12 @@ def palm_rotation(normal: NDArray[np.float64], spin: float) -> NDArray[np.float6
 
 
 def candidate_points(
-    mesh: trimesh.Trimesh, com_object: NDArray[np.float64], world_T_object: NDArray[np.float64],
-    scene: GraspScene, seed: int, config: RegionConfig,
+    mesh: trimesh.Trimesh,
+    com_object: NDArray[np.float64],
+    world_T_object: NDArray[np.float64],
+    scene: GraspScene,
+    seed: int,
+    config: RegionConfig,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Area-uniform surface points (object frame) and outward normals with `clearance` free."""
     rng = np.random.default_rng(np.random.SeedSequence([seed, 0x5A4D]))
@@ -99,15 +103,18 @@ def candidate_points(
 
 
 def free_sectors(
-    scene: GraspScene, world_T_object: NDArray[np.float64], points: NDArray[np.float64],
-    normals: NDArray[np.float64], config: RegionConfig,
+    scene: GraspScene,
+    world_T_object: NDArray[np.float64],
+    points: NDArray[np.float64],
+    normals: NDArray[np.float64],
+    config: RegionConfig,
 ) -> list[tuple[int, float]]:
     """(point index, sector-centre spin) pairs where the open hand clears the environment."""
     spin_width = 2.0 * np.pi / config.spin_sectors
     yaw = ACTUATORS[5]
     scene.open_hand(thumb_yaw=0.5 * (yaw.joint_min + yaw.joint_max), thumb_roll=0.0)
     free = []
-    for k, (point, normal) in enumerate(zip(points, normals)):
+    for k, (point, normal) in enumerate(zip(points, normals, strict=False)):
         for sector in range(config.spin_sectors):
             spin = (sector + 0.5) * spin_width
             object_T_palm = se3(palm_rotation(normal, spin), point + config.palm_gap * normal)
@@ -118,25 +125,39 @@ def free_sectors(
 
 
 def assemble_region(
-    points: NDArray[np.float64], normals: NDArray[np.float64], sectors: list[tuple[int, float]], config: RegionConfig,
+    points: NDArray[np.float64],
+    normals: NDArray[np.float64],
+    sectors: list[tuple[int, float]],
+    config: RegionConfig,
 ) -> SamplingRegion:
     """The region from the free (point, spin) pairs, each weighted equally."""
     count = len(sectors)
     index = np.array([k for k, _ in sectors], dtype=np.int64)
     cumulative = np.arange(1, count + 1, dtype=np.float64) / count if count else np.zeros(0)
     return SamplingRegion(
-        points[index].reshape(-1, 3), normals[index].reshape(-1, 3), np.array([s for _, s in sectors]),
-        2.0 * np.pi / config.spin_sectors, cumulative, config.candidates, len(points),
+        points[index].reshape(-1, 3),
+        normals[index].reshape(-1, 3),
+        np.array([s for _, s in sectors]),
+        2.0 * np.pi / config.spin_sectors,
+        cumulative,
+        config.candidates,
+        len(points),
     )
 
 
 def build_sampling_region(
-    mesh: trimesh.Trimesh, com_object: NDArray[np.float64], world_T_object: NDArray[np.float64],
-    scene: GraspScene, seed: int, config: RegionConfig = RegionConfig(),
+    mesh: trimesh.Trimesh,
+    com_object: NDArray[np.float64],
+    world_T_object: NDArray[np.float64],
+    scene: GraspScene,
+    seed: int,
+    config: RegionConfig = RegionConfig(),
 ) -> SamplingRegion:
     """Surface points with normal clearance, times the spin sectors where the open hand is free."""
     points, normals = candidate_points(mesh, com_object, world_T_object, scene, seed, config)
-    return assemble_region(points, normals, free_sectors(scene, world_T_object, points, normals, config), config)
+    return assemble_region(
+        points, normals, free_sectors(scene, world_T_object, points, normals, config), config
+    )
 
 
 # Where the COM should project in the palm frame (x, y in m) for the fingers (curling down beyond
@@ -153,7 +174,11 @@ POSITION_JITTER = 0.015
 
 
 def sample_palm_pose(
-    region: SamplingRegion, com_object: NDArray[np.float64], seed: int, index: int, palm_gap: float,
+    region: SamplingRegion,
+    com_object: NDArray[np.float64],
+    seed: int,
+    index: int,
+    palm_gap: float,
     wrap_bias: float = 0.7,
 ) -> PalmSample:
     """Sample `index` of a run: its own RNG stream, so results do not depend on the worker count.
@@ -167,7 +192,9 @@ def sample_palm_pose(
     rng = np.random.default_rng([seed, index])
     biased = rng.random() < wrap_bias
     count = WRAP_CANDIDATES if biased else 1
-    entries = np.minimum(np.searchsorted(region.cumulative, rng.random(count), side="right"), len(region) - 1)
+    entries = np.minimum(
+        np.searchsorted(region.cumulative, rng.random(count), side="right"), len(region) - 1
+    )
     spins = region.spins[entries] + (rng.random(count) - 0.5) * region.spin_width
     rotations = palm_rotations(region.normals[entries], spins)
     slides = rng.uniform(-POSITION_JITTER, POSITION_JITTER, (count, 2))
@@ -175,7 +202,9 @@ def sample_palm_pose(
     choice = 0
     if biased:
         offsets = np.einsum("kji,kj->ki", rotations[:, :, :2], com_object - centers)
-        weights = np.exp(-0.5 * np.sum((offsets - WRAP_TARGET_XY) ** 2, axis=1) / WRAP_SIGMA**2) + 1e-12
+        weights = (
+            np.exp(-0.5 * np.sum((offsets - WRAP_TARGET_XY) ** 2, axis=1) / WRAP_SIGMA**2) + 1e-12
+        )
         choice = int(rng.choice(count, p=weights / weights.sum()))
     k = int(entries[choice])
     yaw, roll = ACTUATORS[5], ACTUATORS[6]
@@ -184,5 +213,10 @@ def sample_palm_pose(
     finger_preshape, thumb_preshape = (float(v) for v in rng.uniform(0.0, MAX_PRESHAPE, 2))
     position = centers[choice] + palm_gap * region.normals[k]
     return PalmSample(
-        index, se3(rotations[choice], position), yaw_pulse, roll_pulse, finger_preshape, thumb_preshape
+        index,
+        se3(rotations[choice], position),
+        yaw_pulse,
+        roll_pulse,
+        finger_preshape,
+        thumb_preshape,
     )

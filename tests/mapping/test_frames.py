@@ -33,7 +33,9 @@ def test_t_map_preserves_poses_relative_to_the_base() -> None:
     sim_T_base, vis_T_base, sim_T_body = _random_pose(rng), _random_pose(rng), _random_pose(rng)
     vis_T_body = transform_sim_to_vis(t_map(vis_T_base, sim_T_base), sim_T_body)
     # The body seen from the base is the same in both worlds.
-    np.testing.assert_allclose(invert(vis_T_base) @ vis_T_body, invert(sim_T_base) @ sim_T_body, atol=1e-12)
+    np.testing.assert_allclose(
+        invert(vis_T_base) @ vis_T_body, invert(sim_T_base) @ sim_T_body, atol=1e-12
+    )
 
 
 def test_quaternion_conventions_round_trip() -> None:
@@ -51,7 +53,9 @@ def test_fast_quaternion_matches_scipy_on_all_branches() -> None:
 
     rng = np.random.default_rng(3)
     rotations = [Rotation.random(random_state=rng) for _ in range(200)]
-    rotations += [Rotation.from_euler(axis, 179.9, degrees=True) for axis in "xyz"]  # trace < 0 branches
+    rotations += [
+        Rotation.from_euler(axis, 179.9, degrees=True) for axis in "xyz"
+    ]  # trace < 0 branches
     for rotation in rotations:
         q = np.array(quaternion_xyzw_from_rotation(rotation.as_matrix()))
         expected = rotation.as_quat()

@@ -46,4 +46,4 @@ def test_step_budget_bounds_fingertip_travel() -> None:
     reach = (0.09, 0.045, 0.02)
     budget = max_budget_for_travel((0.0, 0.0, 0.0), -1, LIMITS, reach, 0.005)
     q = advance((0.0, 0.0, 0.0), -1, LIMITS, budget)
-    assert sum(qj * r for qj, r in zip(q, reach)) == pytest.approx(0.005)
+    assert sum(qj * r for qj, r in zip(q, reach, strict=False)) == pytest.approx(0.005)

@@ -33,7 +33,7 @@ def set_one_worker(spec_c):
 def test_same_seed_same_set_whatever_the_worker_count(spec_c, set_one_worker) -> None:
     two = generate(spec_c, GenerationConfig(trials=48, keep=8, seed=3, workers=2))
     assert [t.id for t in two.templates] == [t.id for t in set_one_worker.templates]
-    for a, b in zip(two.templates, set_one_worker.templates):
+    for a, b in zip(two.templates, set_one_worker.templates, strict=False):
         np.testing.assert_array_equal(a.object_T_palm, b.object_T_palm)
         assert a.actuation == b.actuation and a.d_h == b.d_h
     assert two.stats.samples_drawn == set_one_worker.stats.samples_drawn
@@ -57,7 +57,7 @@ def test_json_round_trip(tmp_path: Path, set_one_worker) -> None:
     (loaded,) = affordance_template.load(path)
     assert loaded.component == "C"
     assert [t.id for t in loaded.templates] == [t.id for t in set_one_worker.templates]
-    for a, b in zip(loaded.templates, set_one_worker.templates):
+    for a, b in zip(loaded.templates, set_one_worker.templates, strict=False):
         np.testing.assert_allclose(a.object_T_palm, b.object_T_palm, atol=1e-8)
         np.testing.assert_allclose(a.points, b.points, atol=1e-8)
         assert a.actuation == b.actuation and a.quality == b.quality
@@ -77,12 +77,17 @@ def _valid_document(tmp_path: Path, set_one_worker) -> dict:
         (lambda d: d["sets"][0]["ats"][0].pop("d_h"), "missing field 'd_h'"),
         (lambda d: d["sets"][0]["ats"][0].update(actuation=[1, 2, 3]), "7 integer pulses"),
         (lambda d: d["sets"][0]["ats"][0].update(actuation=[0, 0, 0, 0, 99999, 0, 0]), "outside"),
-        (lambda d: d["sets"][0]["ats"][0]["object_T_palm"][0].__setitem__(0, 5.0), "not a rigid transform"),
+        (
+            lambda d: d["sets"][0]["ats"][0]["object_T_palm"][0].__setitem__(0, 5.0),
+            "not a rigid transform",
+        ),
         (lambda d: d["sets"][0]["ats"][0].update(quality="Great"), "is not one of"),
         (lambda d: d["sets"][0]["ats"][0].update(points=[[0, 0, "x"]]), "not a numeric array"),
     ],
 )
-def test_malformed_at_file_gives_clear_error(tmp_path: Path, set_one_worker, mutate, message: str) -> None:
+def test_malformed_at_file_gives_clear_error(
+    tmp_path: Path, set_one_worker, mutate, message: str
+) -> None:
     document = _valid_document(tmp_path, set_one_worker)
     mutate(document)
     bad = tmp_path / "bad.json"
@@ -109,7 +114,10 @@ def test_generation_on_an_arbitrary_mesh(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("content", "message"),
     [
-        (b"solid x\nendsolid x\n", "expected a triangle mesh|has 0 vertices|holds no triangle mesh"),
+        (
+            b"solid x\nendsolid x\n",
+            "expected a triangle mesh|has 0 vertices|holds no triangle mesh",
+        ),
         (b"\x00" * 10, "cannot parse|holds no triangle mesh|has 0 vertices"),
     ],
 )
@@ -144,10 +152,14 @@ def test_microwave_components_have_mass_com_pose_and_extraction() -> None:
     data = appliance.load(MICROWAVE)
     assert [c.name for c in data.components] == ["A", "B", "C"]
     for component in data.components:
-        assert component.mass > 0 and np.isclose(np.linalg.norm(component.extraction_direction), 1.0)
+        assert component.mass > 0 and np.isclose(
+            np.linalg.norm(component.extraction_direction), 1.0
+        )
         mesh = load_component_mesh(component.mesh_path)
         assert mesh.is_volume
-        assert np.all(component.com_object >= mesh.bounds[0]) and np.all(component.com_object <= mesh.bounds[1])
+        assert np.all(component.com_object >= mesh.bounds[0]) and np.all(
+            component.com_object <= mesh.bounds[1]
+        )
     assert data.component("C").mass > data.component("A").mass  # C is the heavy one
     with pytest.raises(AssetError, match="no component 'Z'"):
         data.component("Z")

@@ -36,7 +36,9 @@ def test_tetrahedron_inside_and_outside() -> None:
     [
         np.zeros((0, 3)),
         CUBE[:3],  # fewer than 4 points
-        np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0], [0.5, 0.5, 0]], dtype=float),  # coplanar
+        np.array(
+            [[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0], [0.5, 0.5, 0]], dtype=float
+        ),  # coplanar
         np.array([[0, 0, 0], [1, 1, 1], [2, 2, 2], [3, 3, 3]], dtype=float),  # collinear
     ],
 )

@@ -50,24 +50,35 @@ def test_palm_far_off_the_com_does_not_cage() -> None:
 def test_pose_starting_inside_the_housing_is_rejected() -> None:
     wall = BoxObstacle((0.4, 0.4, 0.001), se3(None, [0.0, 0.0, 0.035]))  # a sheet through the hand
     scene = _box_scene(boxes=(wall,))
-    assert run_trial(scene, np.eye(4), np.zeros(3), _top_grasp(0.045, (0.015, 0.03)), CONFIG) == REJECT_HOUSING
+    assert (
+        run_trial(scene, np.eye(4), np.zeros(3), _top_grasp(0.045, (0.015, 0.03)), CONFIG)
+        == REJECT_HOUSING
+    )
 
 
 def test_fingers_stop_on_a_one_millimetre_sheet_without_tunnelling() -> None:
     # Hand in free space, palm up; a 1 mm steel sheet 40 mm above the fingers' curling path.
     far_box = trimesh.creation.box((0.03, 0.03, 0.03))
     sheet = BoxObstacle((0.2, 0.15, 0.001), se3(None, [0.0, 0.125, 0.04]))
-    scene = GraspScene(default_hand_urdf(), MeshBody(far_box.vertices, far_box.faces, se3(None, [1, 1, 1])), (sheet,))
+    scene = GraspScene(
+        default_hand_urdf(),
+        MeshBody(far_box.vertices, far_box.faces, se3(None, [1, 1, 1])),
+        (sheet,),
+    )
     scene.set_palm_pose(se3(np.diag([1.0, 1.0, 1.0]), [0.0, 0.0, 0.0]))
     scene.open_hand(0.0, 0.0)
     states = close_fingers(scene, CONFIG)
     for finger in ("index", "middle", "ring"):
-        assert sum(states[finger].q) < 0.9 * sum((1.5708, 1.7453, 1.3963))  # stopped short of a fist
+        assert sum(states[finger].q) < 0.9 * sum(
+            (1.5708, 1.7453, 1.3963)
+        )  # stopped short of a fist
         assert states[finger].locked_through >= 0  # a phalanx is held by the sheet
     overlaps = [d for _, body, d in scene.overlaps(0.0) if body in scene.environment_ids]
     assert min(overlaps, default=0.0) >= -CONFIG.penetration_tolerance - 1e-9
     # Every fingertip is still below the sheet (z < 0.0395).
-    tips = scene.link_centers_world([scene.link_index[f"{f}_distal"] for f in ("index", "middle", "ring", "pinky")])
+    tips = scene.link_centers_world(
+        [scene.link_index[f"{f}_distal"] for f in ("index", "middle", "ring", "pinky")]
+    )
     assert np.all(tips[:, 2] < 0.0395)
 
 
