@@ -1,4 +1,4 @@
-"""Arm drivers: the abstract base, the MotoROS1 driver, its wire format and emulator."""
+"""Arm drivers: the abstract base, the simulated arm, the MotoROS1 driver, its codec, emulator."""
 
 from drivers.arm import motoros_arm  # noqa: F401  (registers the "motoros" arm type)
 from drivers.arm.arm import ArmDriver, ArmState, JointLimits, JointTarget
@@ -6,8 +6,7 @@ from drivers.arm.motoros_arm import MotorosArm, MotorosConfig, MotorosLinkStats
 from drivers.arm.motoros_emulator import MotorosEmulator
 from drivers.arm.motoros_protocol import FrameReader, ProtocolError
 from drivers.arm.sda5f_limits import SDA5F_JOINT_NAMES, SDA5F_LIMITS
-
-# from drivers.arm import sim_arm  (registers the "sim" arm type)
+from drivers.arm.sim_arm import JointSegment, SimArm, SimArmConfig  # registers "sim"
 
 __all__ = [
     "SDA5F_JOINT_NAMES",
@@ -16,10 +15,13 @@ __all__ = [
     "ArmState",
     "FrameReader",
     "JointLimits",
+    "JointSegment",
     "JointTarget",
     "MotorosArm",
     "MotorosConfig",
     "MotorosEmulator",
     "MotorosLinkStats",
     "ProtocolError",
+    "SimArm",
+    "SimArmConfig",
 ]

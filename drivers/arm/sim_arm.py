@@ -1,0 +1,376 @@
+"""Simulated SDA5F arm: velocity-limited joint segments, a PyBullet model on its own thread."""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+import threading
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from drivers.arm.arm import ArmDriver, ArmState, JointLimits, JointTarget
+from drivers.arm.sda5f_limits import SDA5F_JOINT_NAMES, SDA5F_LIMITS
+from drivers.errors import DriverConfigError, DriverError
+from drivers.registry import register
+from mapping.frames import Matrix4, se3_from_pybullet
+from sim.physics_scene import pybullet  # imported there with its C banner silenced
+
+logger = logging.getLogger(__name__)
+
+FLANGE_LINK = "flange"
+
+
+@dataclass(frozen=True)
+class JointSegment:
+    """A straight joint-space move from `start` to `end` (rad), begun at `t0` (monotonic s),
+    lasting `duration` s (> 0). Every joint moves at a constant speed and all arrive together.
+    """
+
+    start: tuple[float, ...]
+    end: tuple[float, ...]
+    t0: float
+    duration: float
+
+    def position_at(self, t: float) -> tuple[float, ...]:
+        """Joint positions (rad) at time `t` (s): `start` before t0, `end` after the move."""
+        s = min(max((t - self.t0) / self.duration, 0.0), 1.0)
+        if s >= 1.0:
+            return self.end
+        return tuple(a + s * (b - a) for a, b in zip(self.start, self.end, strict=True))
+
+    def velocity_at(self, t: float) -> tuple[float, ...]:
+        """Joint velocities (rad/s) at time `t` (s): constant during the move, 0 outside."""
+        if not self.t0 <= t < self.t0 + self.duration:
+            return (0.0,) * len(self.end)
+        return tuple((b - a) / self.duration for a, b in zip(self.start, self.end, strict=True))
+
+    def done_at(self, t: float) -> bool:
+        """True once the move has ended at time `t` (s)."""
+        return t >= self.t0 + self.duration
+
+
+def _limits_from_mapping(value: Mapping[str, Any]) -> JointLimits:
+    try:
+        return JointLimits(
+            names=tuple(value.get("names", SDA5F_JOINT_NAMES)),
+            lower=tuple(value["lower"]),
+            upper=tuple(value["upper"]),
+            velocity=tuple(value["velocity"]),
+        )
+    except (KeyError, TypeError, ValueError) as e:
+        raise DriverConfigError(
+            f"sim arm limits invalid ({e}); give lower/upper (rad) and velocity (rad/s) lists"
+        ) from e
+
+
+@dataclass(frozen=True)
+class SimArmConfig:
+    """Settings of the simulated arm.
+
+    `rate_hz`: state loop rate (100..1000 Hz). `velocity_scale` (0..1]: share of each joint's
+    velocity limit used for a target without `time_from_start`; `min_segment_time` (s): the
+    shortest such move. `initial_positions` (rad, default all 0): where the arm starts.
+    `urdf`: arm model path (default assets/arm/sda5f.urdf). `limits`: enforced on every target
+    (a JointLimits, or a mapping of lower/upper/velocity lists).
+    """
+
+    rate_hz: float = 250.0
+    velocity_scale: float = 0.5
+    min_segment_time: float = 0.02
+    initial_positions: tuple[float, ...] | None = None
+    urdf: str | None = None
+    connect_timeout: float = 5.0
+    limits: JointLimits = SDA5F_LIMITS
+
+    def __post_init__(self) -> None:
+        if not 100.0 <= self.rate_hz <= 1000.0:
+            raise DriverConfigError(f"rate_hz {self.rate_hz!r} invalid (accepted: 100..1000 Hz)")
+        if not 0.0 < self.velocity_scale <= 1.0:
+            raise DriverConfigError(
+                f"velocity_scale {self.velocity_scale!r} invalid (accepted: 0..1]"
+            )
+        for name in ("min_segment_time", "connect_timeout"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                raise DriverConfigError(f"{name} {value!r} invalid (accepted: a number > 0)")
+        if self.initial_positions is not None:
+            positions = tuple(float(q) for q in self.initial_positions)
+            object.__setattr__(self, "initial_positions", positions)
+            try:
+                self.limits.check_positions(positions, what="initial_positions")
+            except DriverError as e:
+                raise DriverConfigError(str(e)) from e
+
+    @classmethod
+    def from_mapping(cls, config: Mapping[str, Any]) -> SimArmConfig:
+        """Validate a registry config mapping (without its `type` key)."""
+        accepted = sorted(f.name for f in dataclasses.fields(cls))
+        unknown = sorted(set(config) - set(accepted))
+        if unknown:
+            raise DriverConfigError(f"unknown sim arm config keys {unknown} (accepted: {accepted})")
+        params = dict(config)
+        if isinstance(params.get("limits"), Mapping):
+            params["limits"] = _limits_from_mapping(params["limits"])
+        return cls(**params)
+
+    @property
+    def urdf_path(self) -> Path:
+        """The arm model to load."""
+        if self.urdf is not None:
+            return Path(self.urdf)
+        from assets import asset_path
+
+        return asset_path("arm", "sda5f.urdf")
+
+
+@register("arm", "sim")
+def build_sim_arm(config: Mapping[str, Any]) -> SimArm:
+    """Registry factory: `{"type": "sim", ...}` (see SimArmConfig)."""
+    return SimArm(SimArmConfig.from_mapping(config))
+
+
+class SimArm(ArmDriver):
+    """The SDA5F arm model in a private PyBullet DIRECT client, stepped by its own thread.
+
+    Motion: each accepted target starts a straight joint-space segment from the arm's position
+    of the moment (a newer target replaces the one in progress; there is no queue), every joint
+    arriving together. Without `time_from_start` the segment takes the time the slowest joint
+    needs at `velocity_scale` of its limit. With it, the segment lasts `time_from_start` minus
+    the previous point's time, which must be positive and, as MotorosArm checks, slow enough for
+    the limits from the previous point; the arm is never driven faster than its limits. The
+    thread samples the segment at `rate_hz`, sets the model's joints (kinematically: no
+    dynamics, no collisions) and reads them back into the latest ArmState, stamped with the
+    sample's `time.monotonic()`. Nothing the caller does waits for the thread.
+
+    Targets with NaN/inf or outside the limits raise DriverError and change nothing.
+    `disconnect()` stops the motion where it is and ends the thread; the arm holds that
+    position, keeps it across reconnects, and `read_state()` keeps returning the last state.
+    """
+
+    def __init__(self, config: SimArmConfig | None = None) -> None:
+        self.config = config or SimArmConfig()
+        n = self.config.limits.joint_count
+        self._cond = threading.Condition()
+        self._hold: tuple[float, ...] = self.config.initial_positions or (0.0,) * n
+        self._segment: JointSegment | None = None
+        self._traj_active = False
+        self._traj_time = 0.0
+        self._last_point: tuple[float, ...] = self._hold
+        self._state: ArmState | None = None
+        self._flange_pose: tuple[tuple[float, ...], tuple[float, ...]] | None = None
+        self._thread: threading.Thread | None = None
+        self._stop = threading.Event()
+        self._ready = threading.Event()
+        self._error: BaseException | None = None
+
+    # -- ArmDriver -------------------------------------------------------------------------
+
+    @property
+    def limits(self) -> JointLimits:
+        return self.config.limits
+
+    @property
+    def is_connected(self) -> bool:
+        return (
+            self._thread is not None
+            and self._thread.is_alive()
+            and self._ready.is_set()
+            and self._error is None
+        )
+
+    @property
+    def trajectory_time(self) -> float:
+        """Trajectory time in s of the last point accepted (0 before the first, after stop())."""
+        return self._traj_time if self._traj_active else 0.0
+
+    def connect(self) -> None:
+        if self.is_connected:
+            return
+        self._shutdown()
+        self._stop.clear()
+        self._ready.clear()
+        self._error = None
+        path = self.config.urdf_path
+        self._thread = threading.Thread(target=self._run, args=(path,), daemon=True, name="sim-arm")
+        self._thread.start()
+        if not self._ready.wait(self.config.connect_timeout) or self._error is not None:
+            error = self._error
+            self._shutdown()
+            raise DriverError(f"sim arm failed to start with model {path}: {error}") from error
+        logger.info("sim arm connected (%s, %.0f Hz)", path.name, self.config.rate_hz)
+
+    def disconnect(self) -> None:
+        if self._thread is None:
+            return
+        self.stop()
+        try:  # publish the held position as the last state
+            self.wait_for_state(time.monotonic(), timeout=0.5)
+        except DriverError:
+            pass  # the thread already stopped; the hold still applies at the next connect
+        self._shutdown()
+        logger.info("sim arm disconnected, holding %s", _fmt(self._hold))
+
+    def read_state(self) -> ArmState:
+        with self._cond:
+            state = self._state
+        if state is None:
+            raise DriverError("sim arm has no state yet: call connect()")
+        return state
+
+    def send_joint_target(self, target: JointTarget) -> None:
+        cfg, limits = self.config, self.config.limits
+        if not self.is_connected:
+            raise DriverError("sim arm not connected: call connect()")
+        limits.check_positions(target.positions)
+        q = target.positions
+        tfs = target.time_from_start
+        if tfs is not None and not math.isfinite(tfs):
+            raise DriverError(f"time_from_start {tfs} is not finite")
+        with self._cond:
+            now = time.monotonic()
+            q_now = self._position_at(now)
+            last_t = self.trajectory_time
+            if tfs is None:
+                duration = max(
+                    cfg.min_segment_time, limits.min_duration(q_now, q) / cfg.velocity_scale
+                )
+                tfs = last_t + duration
+            else:
+                if not tfs > last_t:
+                    raise DriverError(
+                        f"time_from_start {tfs} s must be after the previous point's {last_t} s"
+                    )
+                dt = tfs - last_t
+                reference = self._last_point if self._traj_active else q_now
+                velocities = tuple((b - a) / dt for a, b in zip(reference, q, strict=True))
+                limits.check_velocities(velocities, what=f"target reached in {dt:.3f} s")
+                duration = max(dt, limits.min_duration(q_now, q))
+            self._segment = JointSegment(q_now, q, now, duration)
+            self._traj_active, self._traj_time, self._last_point = True, tfs, q
+        logger.debug("target %s in %.3f s accepted", _fmt(q), duration)
+
+    def stop(self) -> None:
+        with self._cond:
+            self._hold = self._position_at(time.monotonic())
+            self._segment = None
+            self._traj_active = False
+            self._traj_time = 0.0
+
+    # -- simulation extras -----------------------------------------------------------------
+
+    def wait_for_state(self, after: float, timeout: float) -> ArmState:
+        """The first state stamped after `after` (monotonic s); DriverError after `timeout` s."""
+        deadline = time.monotonic() + timeout
+        with self._cond:
+            while self._state is None or self._state.stamp <= after:
+                remaining = deadline - time.monotonic()
+                if remaining <= 0 or not self.is_connected:
+                    raise DriverError(f"no sim arm state within {timeout:.3f} s")
+                self._cond.wait(min(remaining, 0.05))
+            return self._state
+
+    def base_T_flange(self) -> Matrix4:
+        """Pose (4x4) of the flange frame in the arm base frame at the latest state."""
+        with self._cond:
+            pose = self._flange_pose
+        if pose is None:
+            raise DriverError("sim arm has no state yet: call connect()")
+        return se3_from_pybullet(*pose)
+
+    # -- internals -------------------------------------------------------------------------
+
+    def _position_at(self, t: float) -> tuple[float, ...]:
+        """Commanded position at `t` (call with the lock held)."""
+        return self._segment.position_at(t) if self._segment is not None else self._hold
+
+    def _sample(self, t: float) -> tuple[tuple[float, ...], tuple[float, ...], bool]:
+        """Positions, velocities and in-motion flag at `t`; ends a finished segment."""
+        with self._cond:
+            segment = self._segment
+            if segment is None:
+                return self._hold, (0.0,) * len(self._hold), False
+            if segment.done_at(t):
+                self._hold, self._segment = segment.end, None
+                return segment.end, (0.0,) * len(segment.end), False
+            return segment.position_at(t), segment.velocity_at(t), True
+
+    def _run(self, path: Path) -> None:
+        try:
+            client = pybullet.connect(pybullet.DIRECT)
+        except Exception as e:  # reported to connect()
+            self._error = e
+            self._ready.set()
+            return
+        try:
+            body = pybullet.loadURDF(str(path), useFixedBase=True, physicsClientId=client)
+            joints, flange = self._model_indices(client, body)
+            self._loop(client, body, joints, flange)
+        except Exception as e:  # reported to connect(), or logged once running
+            self._error = e
+            if self._ready.is_set():
+                logger.error("sim arm thread stopped: %s", e)
+            self._ready.set()
+        finally:
+            pybullet.disconnect(physicsClientId=client)
+
+    def _model_indices(self, client: int, body: int) -> tuple[list[int], int]:
+        joints, flange = [], None
+        for j in range(pybullet.getNumJoints(body, physicsClientId=client)):
+            info = pybullet.getJointInfo(body, j, physicsClientId=client)
+            if info[2] == pybullet.JOINT_REVOLUTE:
+                joints.append(j)
+            if info[12].decode() == FLANGE_LINK:
+                flange = j
+        n = self.config.limits.joint_count
+        if len(joints) != n or flange is None:
+            raise DriverError(
+                f"arm model has {len(joints)} revolute joints and "
+                f"{'a' if flange is not None else 'no'} {FLANGE_LINK!r} link "
+                f"(expected {n} joints and a flange)"
+            )
+        return joints, flange
+
+    def _loop(self, client: int, body: int, joints: list[int], flange: int) -> None:
+        period = 1.0 / self.config.rate_hz
+        next_t = time.monotonic()
+        while not self._stop.is_set():
+            now = time.monotonic()
+            positions, velocities, moving = self._sample(now)
+            for j, q, v in zip(joints, positions, velocities, strict=True):
+                pybullet.resetJointState(body, j, q, v, physicsClientId=client)
+            readback = pybullet.getJointStates(body, joints, physicsClientId=client)
+            link = pybullet.getLinkState(
+                body, flange, computeForwardKinematics=True, physicsClientId=client
+            )
+            state = ArmState(
+                positions=tuple(s[0] for s in readback),
+                velocities=tuple(s[1] for s in readback),
+                stamp=now,
+                servo_on=True,
+                in_motion=moving,
+                motion_possible=True,
+            )
+            with self._cond:
+                self._state, self._flange_pose = state, (link[4], link[5])
+                self._cond.notify_all()
+            self._ready.set()
+            next_t += period
+            delay = next_t - time.monotonic()
+            if delay < -period:  # fell behind (loaded machine): resynchronise, do not burst
+                logger.debug("sim arm loop %.1f ms late", -delay * 1e3)
+                next_t, delay = time.monotonic(), 0.0
+            self._stop.wait(max(delay, 0.0))
+
+    def _shutdown(self) -> None:
+        self._stop.set()
+        thread, self._thread = self._thread, None
+        if thread is not None and thread is not threading.current_thread():
+            thread.join(timeout=2.0)
+
+
+def _fmt(positions: Sequence[float]) -> str:
+    return "(" + ", ".join(f"{q:.3f}" for q in positions) + ") rad"
