@@ -1,4 +1,4 @@
-"""Device drivers: one abstract base per device kind, simulated and real implementations, emulators."""
+"""Device drivers: one abstract base per device kind, simulated and real drivers, emulators."""
 
 from drivers.errors import DriverConfigError, DriverError
 from drivers.registry import build_driver, register, registered_types

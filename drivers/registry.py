@@ -8,15 +8,16 @@ from typing import Any, TypeVar
 from drivers.errors import DriverConfigError
 
 T = TypeVar("T")
+Factory = Callable[[Mapping[str, Any]], T]  # factory(config) -> driver
 
 # kind ("arm", "hand", "glove", "camera") -> type name -> factory(config) -> driver
 _FACTORIES: dict[str, dict[str, Callable[[Mapping[str, Any]], Any]]] = {}
 
 
-def register(kind: str, type_name: str) -> Callable[[Callable[[Mapping[str, Any]], T]], Callable[[Mapping[str, Any]], T]]:
+def register(kind: str, type_name: str) -> Callable[[Factory[T]], Factory[T]]:
     """Decorator registering `factory(config) -> driver` for a device kind and type name."""
 
-    def decorator(factory: Callable[[Mapping[str, Any]], T]) -> Callable[[Mapping[str, Any]], T]:
+    def decorator(factory: Factory[T]) -> Factory[T]:
         types = _FACTORIES.setdefault(kind, {})
         if type_name in types:
             raise DriverConfigError(f"{kind} driver type {type_name!r} is registered twice")
@@ -33,10 +34,12 @@ def registered_types(kind: str) -> list[str]:
 
 
 def build_driver(kind: str, config: Mapping[str, Any]) -> Any:
-    """Build the driver of `kind` described by `config` (its `type` key picks the implementation)."""
+    """Build the `kind` driver described by `config`; its `type` key picks the implementation."""
     _import_builtin_drivers()
     if "type" not in config:
-        raise DriverConfigError(f"{kind} driver config has no 'type' key (accepted: {registered_types(kind)})")
+        raise DriverConfigError(
+            f"{kind} driver config has no 'type' key (accepted: {registered_types(kind)})"
+        )
     types = _FACTORIES.get(kind, {})
     type_name = config["type"]
     if type_name not in types:
