@@ -80,6 +80,15 @@ class _FingerState:
     stalled: bool = False
 
 
+@dataclass(frozen=True)
+class _Step:
+    """One closing step of a finger: where it started, the stroke it was given, its locks then."""
+
+    q_before: Joints
+    budget: float
+    locked_before: int
+
+
 def _reach(finger: FingerSpec) -> Joints:
     """Distance (m) from each flexion joint to the farthest point of the finger (conservative)."""
     lengths = [p.length for p in finger.phalanges]
@@ -154,7 +163,7 @@ def close_fingers(
     """
     states = {f.name: _FingerState((preshape or {}).get(f.name, (0.0, 0.0, 0.0))) for f in FINGERS}
     while True:
-        moving: dict[str, tuple[Joints, float]] = {}
+        moving: dict[str, _Step] = {}
         joint_indices: list[int] = []
         joint_values: list[float] = []
         for name, state in states.items():
@@ -173,7 +182,7 @@ def close_fingers(
             if max(abs(a - b) for a, b in zip(new_q, state.q, strict=False)) < 1e-9:
                 state.stalled = True
                 continue
-            moving[name] = (state.q, budget)
+            moving[name] = _Step(state.q, budget, state.locked_through)
             joint_indices += scene.finger_joint_indices[name]
             joint_values += new_q
             state.q = new_q
@@ -186,63 +195,55 @@ def close_fingers(
         for _ in range(len(moving) + 1):
             colliding = _colliding_links(scene, moved_links, config.penetration_tolerance)
             retracted = False
-            for name, (q_before, budget) in moving.items():
-                hit = _moved_links_hit(scene, states[name], name, colliding, q_before)
+            for name, step in moving.items():
+                hit = _moved_links_hit(scene, states[name], name, colliding, step)
                 if hit:
-                    _bisect_to_contact(
-                        scene, states[name], name, q_before, budget, max(hit), config
-                    )
+                    _bisect_to_contact(scene, states[name], name, step, max(hit), config)
                     retracted = True
             if not retracted:
                 break
 
 
 def _moved_links_hit(
-    scene: GraspScene,
-    state: _FingerState,
-    name: str,
-    colliding: set[int],
-    q_before: Joints | None = None,
+    scene: GraspScene, state: _FingerState, name: str, colliding: set[int], step: _Step
 ) -> list[int]:
-    """Phalanx indices of the finger that moved this step and collide (locked links cannot move,
-    so an overlap another finger pushed into them does not stop this one). With `q_before`, a
+    """Phalanx indices of the finger that moved in this step and collide. Links locked before the
+    step did not move, so an overlap another finger pushed into them does not stop this one; a
     finger already back at its start of step has nothing left to retract."""
-    if q_before is not None and state.q == q_before:
+    if state.q == step.q_before:
         return []
     links = scene.finger_link_indices[name]
-    return [i for i, link in enumerate(links) if link in colliding and i > state.locked_through]
+    return [i for i, link in enumerate(links) if link in colliding and i > step.locked_before]
 
 
 def _bisect_to_contact(
     scene: GraspScene,
     state: _FingerState,
     name: str,
-    q_before: Joints,
-    budget: float,
+    step: _Step,
     deepest_hit: int,
     config: TrialConfig,
 ) -> None:
-    limits, links, joints = (
-        _LIMITS[name],
-        scene.finger_link_indices[name],
-        scene.finger_joint_indices[name],
-    )
+    """Back the finger's step off to the last collision-free fraction (bisection) and lock the
+    joints up to its most distal touching phalanx. Can be repeated within a step: it always
+    restarts from the step's start and its locks."""
+    limits = _LIMITS[name]
+    links, joints = scene.finger_link_indices[name], scene.finger_joint_indices[name]
     low, high = 0.0, 1.0
     for _ in range(config.bisection_steps):
         middle = (low + high) / 2.0
-        q = advance(q_before, state.locked_through, limits, middle * budget)
-        scene.set_joints(joints, q)
-        hit = _moved_links_hit(
-            scene, state, name, _colliding_links(scene, links, config.penetration_tolerance)
-        )
+        state.q = advance(step.q_before, step.locked_before, limits, middle * step.budget)
+        scene.set_joints(joints, state.q)
+        colliding = _colliding_links(scene, links, config.penetration_tolerance)
+        hit = _moved_links_hit(scene, state, name, colliding, step)
         if hit:
             high = middle
             deepest_hit = max(hit)
         else:
             low = middle
-    state.q = advance(q_before, state.locked_through, limits, low * budget)
+    state.q = advance(step.q_before, step.locked_before, limits, low * step.budget)
     scene.set_joints(joints, state.q)
-    state.locked_through = max(state.locked_through, deepest_hit)
+    state.locked_through = max(step.locked_before, deepest_hit)
     state.stalled = state.locked_through >= 2
 
 
