@@ -522,7 +522,7 @@ def _wait_forever() -> None:
         time.sleep(1.0)
 
 
-def main(argv: list[str]) -> int:
+def main(argv: list[str] | None = None) -> int:
     """Run the emulator until Ctrl-C (`atconsole emulate motoros --help`)."""
     parser = argparse.ArgumentParser(prog="atconsole emulate motoros", description=__doc__)
     parser.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1)")
@@ -545,3 +545,7 @@ def main(argv: list[str]) -> int:
     finally:
         emulator.stop()
     return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -343,17 +343,34 @@ class DHandEmulator:
         raise _ModbusException(ILLEGAL_ADDRESS)
 
     def _write_registers(self, dev_id: int, address: int, values: list[int]) -> None:
+        """Write target registers: one actuator's, or several adjacent ones in one request.
+
+        The request must cover whole target blocks exactly; nothing is applied unless every
+        covered target is in range (the write is atomic, as a controller latches a full frame).
+        """
+        end = address + len(values)
         with self._lock:
-            for a in self._on_station(dev_id):
+            covered = sorted(
+                (a for a in self._on_station(dev_id)
+                 if address <= a.spec.target_register < end),
+                key=lambda a: a.spec.target_register,
+            )
+            cursor, updates = address, []
+            for a in covered:
                 s = a.spec
-                if address == s.target_register and len(values) == s.words:
-                    counts = decode_counts(values, s.words)
-                    low, high = sorted((s.sign * s.pulse_range[0], s.sign * s.pulse_range[1]))
-                    if not low <= counts <= high:
-                        raise _ModbusException(ILLEGAL_VALUE)
-                    a.target = counts
-                    return
-        raise _ModbusException(ILLEGAL_ADDRESS)
+                if s.target_register != cursor or s.target_register + s.words > end:
+                    raise _ModbusException(ILLEGAL_ADDRESS)
+                offset = s.target_register - address
+                counts = decode_counts(values[offset : offset + s.words], s.words)
+                low, high = sorted((s.sign * s.pulse_range[0], s.sign * s.pulse_range[1]))
+                if not low <= counts <= high:
+                    raise _ModbusException(ILLEGAL_VALUE)
+                updates.append((a, counts))
+                cursor += s.words
+            if not updates or cursor != end:
+                raise _ModbusException(ILLEGAL_ADDRESS)
+            for a, counts in updates:
+                a.target = counts
 
     def _read_coil(self, dev_id: int, address: int) -> bool:
         coils = self.map.coils

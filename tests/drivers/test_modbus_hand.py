@@ -146,7 +146,7 @@ def test_default_map_loads():
     assert [a.name for a in m.actuators] == list(ACTUATOR_NAMES)
     assert m.pulse_ranges().limits == ((0, 3000),) * 5 + ((0, 1500),) * 2
     assert m.home_pulses() == (0,) * 7
-    assert m.slave_ids() == (1, 2, 3, 4, 5, 6, 7)
+    assert m.slave_ids() == (1,)  # one station for the seven axes
     assert "not public" in rmap.default_register_map_path().read_text()
 
 
@@ -169,7 +169,7 @@ def test_map_missing_keys():
 
 def test_map_overlapping_registers():
     raw = _raw_map()
-    raw["actuators"]["index_flex"]["slave_id"] = 1  # same station as the thumb, same addresses
+    raw["actuators"]["index_flex"]["target_register"] = 0x9901  # inside the thumb's target
     _expect_map_error(raw, "overlapping registers on slave 1")
     raw = _raw_map()
     raw["actuators"]["thumb_flex"]["status_register"] = 0x9001  # inside the 2-word position
@@ -247,14 +247,15 @@ def test_golden_request_frames_on_the_wire(emulator):
     finally:
         hand.disconnect()
     frames = list(emulator.frames)
-    # connect: read the status word of station 1 (FC 3, 0x9005, 1 register), then servo on (FC 5)
-    assert frames[0] == bytes.fromhex("01 03 9005 0001") + crc16_modbus(
-        bytes.fromhex("0103 9005 0001")
+    # connect: read the thumb's status word on station 1 (FC 3, 0x9002, 1 register), servo on (FC 5)
+    assert frames[0] == bytes.fromhex("01 03 9002 0001") + crc16_modbus(
+        bytes.fromhex("0103 9002 0001")
     )
     servo = bytes.fromhex("01 05 0403 FF00")
     assert frames[1] == servo + crc16_modbus(servo)
-    # the thumb target: FC 16 at 0x9900, 2 registers, 4 bytes, 1000 counts high word first
-    write = bytes.fromhex("01 10 9900 0002 04 0000 03E8")
+    # all seven targets in one FC 16 at 0x9900: 14 registers, 28 bytes, thumb = 1000 counts
+    # (high word first), the others 0
+    write = bytes.fromhex("01 10 9900 000E 1C 0000 03E8" + " 0000 0000" * 6)
     assert write + crc16_modbus(write) in frames
 
 
