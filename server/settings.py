@@ -1,0 +1,58 @@
+"""Deployment settings of the console server, read from `ATCONSOLE_*` environment variables."""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+
+from pydantic import Field, ValidationInfo, field_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+
+class Settings(BaseSettings):
+    """Where the server listens, where it keeps its data, which drivers it runs, generation size.
+
+    Every field is read from `ATCONSOLE_<FIELD>` (e.g. `ATCONSOLE_DATA_DIR=/var/lib/atconsole`);
+    an empty variable counts as unset. `database_url` defaults to a SQLite file in `data_dir`;
+    any SQLAlchemy URL works (e.g. `postgresql+psycopg://user:pw@host/atconsole`).
+    """
+
+    model_config = SettingsConfigDict(
+        env_prefix="ATCONSOLE_", env_ignore_empty=True, frozen=True, extra="ignore"
+    )
+
+    host: str = "127.0.0.1"
+    port: int = Field(8000, ge=1, le=65535)
+    data_dir: Path = Path("./atconsole-data")
+    database_url: str = Field("", validate_default=True)
+    arm_driver: str = "sim"
+    hand_driver: str = "sim"
+    generation_trials: int = Field(1500, ge=1, description="grasp trials per component")
+    generation_keep: int = Field(20, ge=1, description="most ATs kept per component")
+    generation_workers: int | None = Field(None, ge=1, description="None = all cores")
+    max_upload_mb: float = Field(50, gt=0)
+    upload_parse_timeout_s: float = Field(30, gt=0)
+    upload_parse_memory_mb: int = Field(1024, gt=0)
+
+    @field_validator("database_url")
+    @classmethod
+    def _default_database_url(cls, value: str, info: ValidationInfo) -> str:
+        if value:
+            return value
+        data_dir = info.data.get("data_dir")
+        if data_dir is None:  # data_dir itself failed validation; that error is reported
+            return value
+        return f"sqlite:///{Path(data_dir) / 'atconsole.db'}"
+
+    @property
+    def max_upload_bytes(self) -> int:
+        return int(self.max_upload_mb * 1024 * 1024)
+
+
+@lru_cache(maxsize=1)
+def get_settings() -> Settings:
+    """The process-wide settings (read once from the environment)."""
+    return Settings()
+
+
+__all__ = ["Settings", "get_settings"]
