@@ -1,0 +1,95 @@
+"""The hand's per-link box meshes and its batched forward kinematics (palm_T_link), for display."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from operator_ui.urdf_model import LinkVisual, UrdfModel
+from sim.finger_coupling import free_flexion
+from sim.hand_spec import (
+    ACTUATORS,
+    ALL_JOINT_NAMES,
+    FINGER_BY_NAME,
+    FLEX_PULSE_MAX,
+    THUMB_ROLL_JOINT,
+    THUMB_YAW_JOINT,
+    pulse_to_joint,
+)
+
+
+class HandGeometry:
+    """The hand URDF as display shapes: one box mesh per link with geometry, in the link frame.
+
+    `link_names` are the links with a shape (palm first, then the phalanges), the order of the
+    second axis of `palm_T_links`; `joint_names` are `sim.hand_spec.ALL_JOINT_NAMES`.
+    """
+
+    def __init__(self, urdf_path: str | Path | None = None) -> None:
+        if urdf_path is None:
+            from assets import asset_path
+
+            urdf_path = asset_path("hand", "dhand5st.urdf")
+        self.model = UrdfModel.from_file(urdf_path)
+        if set(self.model.joint_names) != set(ALL_JOINT_NAMES):
+            raise ValueError(
+                f"hand URDF {urdf_path} has joints {self.model.joint_names}, "
+                f"expected {ALL_JOINT_NAMES}"
+            )
+        self.joint_names: tuple[str, ...] = ALL_JOINT_NAMES
+        self._columns = [self.model.joint_names.index(n) for n in ALL_JOINT_NAMES]
+        self.visuals: tuple[LinkVisual, ...] = self.model.visuals
+        self.link_names: tuple[str, ...] = tuple(v.link for v in self.visuals)
+        self._rows = [self.model.link_index[n] for n in self.link_names]
+
+    def joint_vector(self, joint_positions: Mapping[str, float]) -> NDArray[np.float64]:
+        """Joint angles (17,) rad in `joint_names` order from a name -> angle mapping."""
+        return np.array([float(joint_positions[n]) for n in self.joint_names])
+
+    def palm_T_links(self, joint_values: ArrayLike) -> NDArray[np.float64]:
+        """palm_T_link (N, len(link_names), 4, 4) for joint angles (N, 17) rad (`joint_names`).
+
+        A (17,) input gives (len(link_names), 4, 4).
+        """
+        q = np.asarray(joint_values, dtype=np.float64)
+        single = q.ndim == 1
+        q = q.reshape(-1, len(self.joint_names))
+        model_q = np.empty_like(q)
+        model_q[:, self._columns] = q
+        poses = self.model.forward(model_q)[:, self._rows]
+        return poses[0] if single else poses
+
+    def palm_T_links_by_name(self, joint_positions: Sequence[Mapping[str, float]]):
+        """palm_T_link (N, L, 4, 4) for N joint-position mappings (rad by joint name)."""
+        q = np.array([[float(m[n]) for n in self.joint_names] for m in joint_positions])
+        return self.palm_T_links(q.reshape(-1, len(self.joint_names)))
+
+
+def joints_from_pulses(pulses: Sequence[float]) -> dict[str, float]:
+    """Display joint angles (rad by name) of an unobstructed hand at 7 pulses (eq. 3 order).
+
+    Flexion pulses drive their finger through the free coupling (sim/finger_coupling.py); thumb
+    yaw and roll map linearly (sim/hand_spec.py). Pulses are clamped to each actuator's range.
+    """
+    if len(pulses) != len(ACTUATORS):
+        raise ValueError(f"expected {len(ACTUATORS)} pulses (eq. 3 order), got {len(pulses)}")
+    joints: dict[str, float] = {}
+    for actuator, pulse in zip(ACTUATORS, pulses, strict=True):
+        value = min(max(float(pulse), actuator.pulse_min), actuator.pulse_max)
+        if actuator.joint in (THUMB_YAW_JOINT, THUMB_ROLL_JOINT):
+            joints[actuator.joint] = pulse_to_joint(actuator, value)
+        else:
+            finger = FINGER_BY_NAME[actuator.finger]
+            q = free_flexion(value / FLEX_PULSE_MAX, finger.flex_limits)
+            joints.update(zip(finger.flex_joint_names, q, strict=True))
+    return joints
+
+
+@lru_cache(maxsize=1)
+def default_hand_geometry() -> HandGeometry:
+    """The shipped hand's geometry, parsed once."""
+    return HandGeometry()

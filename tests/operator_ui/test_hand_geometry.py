@@ -1,0 +1,97 @@
+"""The display FK of the hand against PyBullet's link poses."""
+
+from __future__ import annotations
+
+import numpy as np
+import pybullet
+import pytest
+
+from assets import asset_path
+from mapping.frames import invert, se3_from_pybullet
+from operator_ui.hand_geometry import HandGeometry, joints_from_pulses
+from operator_ui.urdf_model import UrdfModel, UrdfModelError
+from sim.hand_spec import ALL_JOINT_NAMES, ALL_LINK_NAMES, FLEX_PULSE_MAX, PALM
+
+
+@pytest.fixture(scope="module")
+def geometry() -> HandGeometry:
+    return HandGeometry()
+
+
+@pytest.fixture(scope="module")
+def bullet():
+    client = pybullet.connect(pybullet.DIRECT)
+    hand = pybullet.loadURDF(
+        str(asset_path("hand", "dhand5st.urdf")), useFixedBase=True, physicsClientId=client
+    )
+    index = {}
+    for j in range(pybullet.getNumJoints(hand, physicsClientId=client)):
+        info = pybullet.getJointInfo(hand, j, physicsClientId=client)
+        index[info[1].decode()] = j
+        index[info[12].decode()] = j
+    yield client, hand, index
+    pybullet.disconnect(client)
+
+
+def _bullet_palm_T_links(bullet, q: np.ndarray, links: tuple[str, ...]) -> np.ndarray:
+    client, hand, index = bullet
+    for name, value in zip(ALL_JOINT_NAMES, q, strict=True):
+        pybullet.resetJointState(hand, index[name], float(value), physicsClientId=client)
+    position, xyzw = pybullet.getBasePositionAndOrientation(hand, physicsClientId=client)
+    dynamics = pybullet.getDynamicsInfo(hand, -1, physicsClientId=client)
+    world_T_palm = se3_from_pybullet(position, xyzw) @ invert(
+        se3_from_pybullet(dynamics[3], dynamics[4])
+    )
+    out = []
+    for link in links:
+        if link == "palm":
+            out.append(np.eye(4))
+            continue
+        state = pybullet.getLinkState(
+            hand, index[link], computeForwardKinematics=True, physicsClientId=client
+        )
+        out.append(invert(world_T_palm) @ se3_from_pybullet(state[4], state[5]))
+    return np.array(out)
+
+
+def test_links_and_shapes(geometry: HandGeometry) -> None:
+    assert geometry.link_names == ALL_LINK_NAMES
+    palm = geometry.visuals[0]
+    np.testing.assert_allclose(
+        palm.vertices.min(0), [-PALM.width / 2, -PALM.length / 2, -PALM.thickness], atol=1e-7
+    )
+    assert all(v.faces.shape == (12, 3) for v in geometry.visuals)
+
+
+def test_fk_matches_pybullet_for_random_configurations(geometry: HandGeometry, bullet) -> None:
+    rng = np.random.default_rng(7)
+    lower = np.zeros(len(ALL_JOINT_NAMES))
+    upper = np.array([1.0] * len(ALL_JOINT_NAMES))
+    q = rng.uniform(lower - 0.3, upper + 0.3, size=(12, len(ALL_JOINT_NAMES)))
+    ours = geometry.palm_T_links(q)
+    assert ours.shape == (12, len(geometry.link_names), 4, 4)
+    for i in range(len(q)):
+        theirs = _bullet_palm_T_links(bullet, q[i], geometry.link_names)
+        np.testing.assert_allclose(ours[i], theirs, atol=1e-6)
+    np.testing.assert_allclose(geometry.palm_T_links(q[3]), ours[3])
+
+
+def test_fk_by_name_and_from_pulses(geometry: HandGeometry, bullet) -> None:
+    joints = joints_from_pulses([FLEX_PULSE_MAX, 1500, 0, 3000, 750, 1500, 0])
+    assert set(joints) == set(ALL_JOINT_NAMES)
+    ours = geometry.palm_T_links_by_name([joints])[0]
+    theirs = _bullet_palm_T_links(bullet, geometry.joint_vector(joints), geometry.link_names)
+    np.testing.assert_allclose(ours, theirs, atol=1e-6)
+    open_hand = joints_from_pulses([0] * 7)
+    assert all(v == 0.0 for v in open_hand.values())
+    with pytest.raises(ValueError, match="expected 7 pulses"):
+        joints_from_pulses([0] * 6)
+
+
+def test_unsupported_urdf_is_rejected() -> None:
+    text = (
+        '<robot name="r"><link name="a"/><link name="b"/>'
+        '<joint name="j" type="prismatic"><parent link="a"/><child link="b"/></joint></robot>'
+    )
+    with pytest.raises(UrdfModelError, match="not supported"):
+        UrdfModel(text)
