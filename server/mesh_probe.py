@@ -32,7 +32,9 @@ class MeshSummary:
     com: tuple[float, float, float]
 
 
-def probe_mesh(path: Path, units: str, timeout_s: float = 30.0, memory_mb: int = 1024) -> MeshSummary:
+def probe_mesh(
+    path: Path, units: str, timeout_s: float = 30.0, memory_mb: int = 1024
+) -> MeshSummary:
     """Parse and validate `path` in a limited child process; raise MeshProbeError on refusal."""
 
     def limit() -> None:  # runs in the child before exec
@@ -44,13 +46,21 @@ def probe_mesh(path: Path, units: str, timeout_s: float = 30.0, memory_mb: int =
     try:
         done = subprocess.run(
             [sys.executable, "-m", "server.mesh_probe", str(path), units],
-            capture_output=True, text=True, timeout=timeout_s, preexec_fn=limit, check=False,
+            capture_output=True,
+            text=True,
+            timeout=timeout_s,
+            preexec_fn=limit,
+            check=False,
         )
     except subprocess.TimeoutExpired as e:
-        raise MeshProbeError(f"parsing the mesh took longer than {timeout_s:.0f} s; simplify it") from e
+        raise MeshProbeError(
+            f"parsing the mesh took longer than {timeout_s:.0f} s; simplify it"
+        ) from e
     lines = done.stdout.strip().splitlines()
     if done.returncode != 0 or not lines:
-        reason = "ran out of memory" if "MemoryError" in done.stderr else f"exit code {done.returncode}"
+        reason = (
+            "ran out of memory" if "MemoryError" in done.stderr else f"exit code {done.returncode}"
+        )
         raise MeshProbeError(
             f"the mesh parser failed ({reason}); limit {memory_mb} MB and {timeout_s:.0f} s per file"
         )
@@ -58,9 +68,13 @@ def probe_mesh(path: Path, units: str, timeout_s: float = 30.0, memory_mb: int =
     if "error" in result:
         raise MeshProbeError(result["error"])
     return MeshSummary(
-        vertices=result["vertices"], faces=result["faces"], extents=tuple(result["extents"]),
-        bounds_min=tuple(result["bounds_min"]), bounds_max=tuple(result["bounds_max"]),
-        is_volume=result["is_volume"], com=tuple(result["com"]),
+        vertices=result["vertices"],
+        faces=result["faces"],
+        extents=tuple(result["extents"]),
+        bounds_min=tuple(result["bounds_min"]),
+        bounds_max=tuple(result["bounds_max"]),
+        is_volume=result["is_volume"],
+        com=tuple(result["com"]),
     )
 
 
@@ -76,7 +90,8 @@ def _child(path: str, units: str) -> None:
     print(  # noqa: T201
         json.dumps(
             {
-                "vertices": len(mesh.vertices), "faces": len(mesh.faces),
+                "vertices": len(mesh.vertices),
+                "faces": len(mesh.faces),
                 "extents": [float(v) for v in mesh.extents],
                 "bounds_min": [float(v) for v in mesh.bounds[0]],
                 "bounds_max": [float(v) for v in mesh.bounds[1]],

@@ -38,13 +38,19 @@ def viewer_router(upstream_port: int) -> APIRouter:
 
     @router.websocket(VIEWER_PATH)
     async def viewer_socket(client: WebSocket) -> None:
-        requested = [p.strip() for p in client.headers.get("sec-websocket-protocol", "").split(",") if p.strip()]
+        requested = [
+            p.strip()
+            for p in client.headers.get("sec-websocket-protocol", "").split(",")
+            if p.strip()
+        ]
         subprotocol = next((p for p in requested if p.startswith("viser-v")), None)
         try:
             upstream = await websockets.connect(
                 f"ws://127.0.0.1:{upstream_port}",
                 subprotocols=[subprotocol] if subprotocol else None,
-                max_size=None, compression=None, open_timeout=5,
+                max_size=None,
+                compression=None,
+                open_timeout=5,
             )
         except OSError as e:
             logger.warning("viewer relay: viser server unreachable: %s", e)
