@@ -11,10 +11,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
 from mapping.frames import se3
-
-
-class UrdfModelError(ValueError):
-    """A URDF the console cannot display (unsupported joint or geometry, broken tree)."""
+from operator_ui.errors import UrdfModelError
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,124 @@
+"""Guidance onto a locked AT: wrist pose error, per-actuator pulse error and the "aligned" cue.
+
+Pure functions: poses and pulses in, a frozen readout out; the panel text is made from it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from mapping.frames import is_rigid_transform, rotation_angle_between
+from operator_ui.errors import OperatorUiError
+from sim.hand_spec import ACTUATOR_NAMES, ACTUATORS
+
+POSITION_TOLERANCE_M = 0.010
+"""Aligned needs the palm origin closer than this to the target's (m)."""
+ORIENTATION_TOLERANCE_RAD = math.radians(5.0)
+"""Aligned needs the relative palm rotation smaller than this (rad; 5 deg)."""
+FLEXION_TOLERANCE_PULSES = 150
+"""Aligned needs every flexion actuator within this many pulses of the target (5 % of the 3000
+pulse stroke). Thumb yaw and roll errors are reported but do not gate the cue."""
+
+FLEXION_ACTUATORS: tuple[int, ...] = tuple(
+    i for i, a in enumerate(ACTUATORS) if a.name.endswith("_flex")
+)
+
+
+@dataclass(frozen=True)
+class GuidanceReadout:
+    """How far the live robot is from the target AT.
+
+    `position_error` (3,) m = target - live palm origin, vis frame (the way to move);
+    `position_error_norm` m; `orientation_error` rad in [0, pi]; `pulse_error` (7,) int =
+    target - live pulses, eq. 3 order; `aligned` when all tolerances above hold.
+    """
+
+    position_error: NDArray[np.float64]
+    position_error_norm: float
+    orientation_error: float
+    pulse_error: tuple[int, ...]
+    position_ok: bool
+    orientation_ok: bool
+    fingers_ok: bool
+    aligned: bool
+
+
+def _pose(value: ArrayLike, name: str) -> NDArray[np.float64]:
+    pose = np.asarray(value, dtype=np.float64)
+    if not is_rigid_transform(pose, atol=1e-5):
+        raise OperatorUiError(f"{name}: expected a finite 4x4 rigid transform")
+    return pose
+
+
+def _pulses(value: Sequence[int], name: str) -> NDArray[np.int64]:
+    pulses = np.asarray(value)
+    if pulses.shape != (len(ACTUATORS),) or not np.all(np.isfinite(pulses)):
+        raise OperatorUiError(f"{name}: expected {len(ACTUATORS)} pulses in eq. 3 order")
+    return np.rint(pulses).astype(np.int64)
+
+
+def guidance(
+    vis_T_palm_live: ArrayLike,
+    live_pulses: Sequence[int],
+    target_vis_T_palm: ArrayLike,
+    target_actuation: Sequence[int],
+) -> GuidanceReadout:
+    """Errors of the live palm pose (4x4, vis frame) and pulses (7,) against a target AT."""
+    live = _pose(vis_T_palm_live, "vis_T_palm_live")
+    target = _pose(target_vis_T_palm, "target_vis_T_palm")
+    pulse_error = _pulses(target_actuation, "target_actuation") - _pulses(
+        live_pulses, "live_pulses"
+    )
+    position_error = target[:3, 3] - live[:3, 3]
+    norm = float(np.linalg.norm(position_error))
+    angle = rotation_angle_between(live, target)
+    flexion = np.abs(pulse_error[list(FLEXION_ACTUATORS)])
+    position_ok = norm < POSITION_TOLERANCE_M
+    orientation_ok = angle < ORIENTATION_TOLERANCE_RAD
+    fingers_ok = bool(np.all(flexion <= FLEXION_TOLERANCE_PULSES))
+    return GuidanceReadout(
+        position_error=position_error,
+        position_error_norm=norm,
+        orientation_error=angle,
+        pulse_error=tuple(int(v) for v in pulse_error),
+        position_ok=position_ok,
+        orientation_ok=orientation_ok,
+        fingers_ok=fingers_ok,
+        aligned=position_ok and orientation_ok and fingers_ok,
+    )
+
+
+def _mark(ok: bool) -> str:
+    return "✅" if ok else "⬜"
+
+
+def format_guidance(readout: GuidanceReadout | None) -> str:
+    """Markdown for the guidance panel (mm, deg, pulses); a hint when no target is locked."""
+    if readout is None:
+        return "**Guidance** — click a ghost hand to lock it as the target."
+    dx, dy, dz = (1000.0 * readout.position_error).tolist()
+    head = "### ✅ ALIGNED — close the hand" if readout.aligned else "### Guidance"
+    lines = [
+        head,
+        f"{_mark(readout.position_ok)} **Position** {1000 * readout.position_error_norm:.1f} mm "
+        f"(move x {dx:+.0f}, y {dy:+.0f}, z {dz:+.0f} mm; tol "
+        f"{1000 * POSITION_TOLERANCE_M:.0f} mm)",
+        f"{_mark(readout.orientation_ok)} **Orientation** "
+        f"{math.degrees(readout.orientation_error):.1f}° (tol "
+        f"{math.degrees(ORIENTATION_TOLERANCE_RAD):.0f}°)",
+        f"{_mark(readout.fingers_ok)} **Fingers** (target − live, pulses; tol "
+        f"±{FLEXION_TOLERANCE_PULSES})",
+        "",
+        "| actuator | error |",
+        "|---|---:|",
+    ]
+    for i, (name, error) in enumerate(zip(ACTUATOR_NAMES, readout.pulse_error, strict=True)):
+        gated = i in FLEXION_ACTUATORS
+        flag = _mark(abs(error) <= FLEXION_TOLERANCE_PULSES) if gated else "·"
+        lines.append(f"| {flag} {name} | {error:+d} |")
+    return "\n".join(lines)
