@@ -1,0 +1,11 @@
+"""Errors raised by the console's storage."""
+
+from __future__ import annotations
+
+
+class StorageError(Exception):
+    """Base error of the storage package (bad input, inconsistent or unreadable stored data)."""
+
+
+class NotFoundError(StorageError, LookupError):
+    """No row with the requested id (appliance, component, AT, job)."""

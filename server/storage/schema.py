@@ -1,0 +1,82 @@
+"""Versioned database schema: numbered migrations, applied in order, recorded in schema_version."""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable, Sequence
+
+from sqlalchemy import (
+    Column,
+    Connection,
+    DateTime,
+    Engine,
+    Integer,
+    MetaData,
+    Table,
+    func,
+    inspect,
+    select,
+)
+
+from server.storage.errors import StorageError
+from server.storage.models import Base, utc_now
+
+logger = logging.getLogger(__name__)
+
+Migration = tuple[int, str, Callable[[Connection], None]]  # (version, description, apply)
+
+_version_metadata = MetaData()
+schema_version = Table(
+    "schema_version",
+    _version_metadata,
+    Column("version", Integer, primary_key=True),
+    Column("applied_at", DateTime(timezone=True), nullable=False),
+)
+
+
+def _v1_create_tables(connection: Connection) -> None:
+    # Later migrations must be written against the database (add a column only if it is
+    # missing, ...): version 1 creates the tables as the ORM models currently define them.
+    Base.metadata.create_all(connection, checkfirst=True)
+
+
+MIGRATIONS: tuple[Migration, ...] = (
+    (
+        1,
+        "appliances, components, AT sets, ATs, generation jobs, target lock, extraction trials",
+        _v1_create_tables,
+    ),
+)
+
+
+def current_version(engine: Engine) -> int:
+    """The schema version of the database (0 for an empty database)."""
+    if not inspect(engine).has_table("schema_version"):
+        return 0
+    with engine.connect() as connection:
+        return int(connection.execute(select(func.max(schema_version.c.version))).scalar() or 0)
+
+
+def migrate(engine: Engine, migrations: Sequence[Migration] = MIGRATIONS) -> int:
+    """Apply the migrations the database has not had yet, each in its own transaction.
+
+    Idempotent: a database already at the latest version is left alone. Returns the version.
+    Raises StorageError if the database is newer than the migrations known here.
+    """
+    versions = [m[0] for m in migrations]
+    if versions != list(range(1, len(versions) + 1)):
+        raise StorageError(f"migrations must be numbered 1, 2, ... in order, got {versions}")
+    _version_metadata.create_all(engine, checkfirst=True)
+    version = current_version(engine)
+    if version > len(migrations):
+        raise StorageError(
+            f"database schema version {version} is newer than this atconsole "
+            f"(knows versions up to {len(migrations)}); upgrade atconsole"
+        )
+    for number, description, apply in migrations[version:]:
+        with engine.begin() as connection:
+            apply(connection)
+            connection.execute(schema_version.insert().values(version=number, applied_at=utc_now()))
+        logger.info("database schema migrated to version %d: %s", number, description)
+        version = number
+    return version

@@ -1,0 +1,319 @@
+"""The Store: versioned schema, AT sets through the database, jobs, target lock, trials."""
+
+from __future__ import annotations
+
+import csv
+import io
+from pathlib import Path
+
+import numpy as np
+import pytest
+from sqlalchemy import inspect, text
+
+from assets import asset_path
+from mapping.frames import se3_from_wxyz_position
+from server.storage import (
+    CSV_COLUMNS,
+    MIGRATIONS,
+    NotFoundError,
+    StorageError,
+    Store,
+    current_version,
+    migrate,
+)
+from server.storage import store as store_module
+from sim.affordance_template import (
+    QUALITY_LEVELS,
+    AffordanceTemplate,
+    ATSet,
+    GenerationStats,
+    set_to_dict,
+)
+from sim.at_selection import d_h_color, quality_level
+from sim.hand_spec import ACTUATORS, ALL_JOINT_NAMES, HAND_MODEL_ID
+
+MICROWAVE = asset_path("appliances", "microwave", "microwave.yaml")
+TABLES = {
+    "schema_version", "appliances", "components", "at_sets", "ats", "generation_jobs",
+    "target_lock", "extraction_trials",
+}  # fmt: skip
+
+
+def sample_at_set(component: str = "C", count: int = 5, seed: int = 0) -> ATSet:
+    """A valid AT set with random (seeded) contents; d_h rising with rank."""
+    rng = np.random.default_rng(seed)
+    templates = []
+    for k in range(count):
+        wxyz = rng.normal(size=4)
+        pose = se3_from_wxyz_position(wxyz / np.linalg.norm(wxyz), rng.normal(size=3) * 0.1)
+        normalized = k / max(count - 1, 1)
+        templates.append(
+            AffordanceTemplate(
+                id=f"{component}-{k * 7:06d}",
+                trial_index=k * 7,
+                object_T_palm=pose,
+                actuation=tuple(int(rng.integers(a.pulse_min, a.pulse_max + 1)) for a in ACTUATORS),
+                joint_positions={name: float(rng.uniform(-1, 1)) for name in ALL_JOINT_NAMES},
+                points=rng.normal(size=(8, 3)) * 0.05,
+                contact_links=("index_distal", "thumb_distal"),
+                surrounding_links=("palm",),
+                caging=True,
+                d_h=0.01 + 0.002 * k,
+                d_h_normalized=normalized,
+                color=d_h_color(normalized),
+                quality=quality_level(normalized),
+            )
+        )  # fmt: skip
+    stats = GenerationStats(
+        samples_drawn=60, rejected_precheck={"palm_collision": 10}, trials_run=50,
+        caging_trials=9, wall_time_s=1.25, region_time_s=0.5, time_to_first_caging_s=0.75,
+        region_candidates=400, region_entries=120, max_penetration_m=0.0005, workers=1,
+    )  # fmt: skip
+    return ATSet(
+        component=component,
+        appliance="microwave",
+        hand_model=HAND_MODEL_ID,
+        com_object=np.array([0.0, 0.0, -0.006316]),
+        mesh_sha256="ab" * 32,
+        seed=seed,
+        templates=tuple(templates),
+        stats=stats,
+        parameters={"trials": 50, "keep": count},
+    )
+
+
+def open_store(data_dir: Path) -> Store:
+    return Store(f"sqlite:///{data_dir / 'atconsole.db'}", data_dir)
+
+
+@pytest.fixture
+def store(tmp_path: Path) -> Store:
+    s = open_store(tmp_path)
+    s.add_appliance_from_file(MICROWAVE)
+    yield s
+    s.close()
+
+
+def component_id(store: Store, name: str) -> int:
+    return next(c.id for c in store.list_components() if c.name == name)
+
+
+# --- schema --------------------------------------------------------------------------------
+def test_migrations_are_versioned_and_idempotent(tmp_path: Path) -> None:
+    s = open_store(tmp_path)
+    assert s.schema_version == len(MIGRATIONS) == 1
+    assert TABLES <= set(inspect(s.engine).get_table_names())
+    assert migrate(s.engine) == 1  # nothing left to apply
+    with s.engine.connect() as c:
+        assert c.execute(text("SELECT version FROM schema_version")).scalars().all() == [1]
+    s.close()
+    again = open_store(tmp_path)  # reopening does not re-run migration 1
+    assert again.schema_version == 1
+    again.close()
+
+
+def test_later_migrations_apply_once_in_order(tmp_path: Path) -> None:
+    s = open_store(tmp_path)
+    applied: list[int] = []
+
+    def v2(connection) -> None:
+        applied.append(2)
+        connection.execute(text("CREATE TABLE extra_two (id INTEGER PRIMARY KEY)"))
+
+    def v3(connection) -> None:
+        applied.append(3)
+        connection.execute(text("INSERT INTO extra_two (id) VALUES (7)"))
+
+    migrations = (*MIGRATIONS, (2, "extra table", v2), (3, "a row in it", v3))
+    assert migrate(s.engine, migrations) == 3
+    assert migrate(s.engine, migrations) == 3
+    assert applied == [2, 3] and current_version(s.engine) == 3
+    with pytest.raises(StorageError, match="newer than this atconsole"):
+        migrate(s.engine)  # the database is at 3, this code knows only 1
+    with pytest.raises(StorageError, match="numbered 1, 2"):
+        migrate(s.engine, (MIGRATIONS[0], (3, "gap", v3)))
+    s.close()
+
+
+# --- appliances and components -------------------------------------------------------------
+def test_shipped_appliance_is_registered_with_copied_meshes(store: Store, tmp_path: Path) -> None:
+    (appliance,) = store.list_appliances()
+    assert appliance.name == "microwave" and len(appliance.panels) == 17
+    components = store.list_components(appliance.id)
+    assert [c.name for c in components] == ["A", "B", "C"]
+    c = store.get_component(components[2].id)
+    assert c.source == "shipped" and c.mass == pytest.approx(2.4)
+    assert c.mesh_file.startswith("meshes/") and c.mesh_file.endswith(".stl")
+    assert store.mesh_path(c).read_bytes() == (MICROWAVE.parent / "component_C.stl").read_bytes()
+    assert c.mesh_sha256 == store_module.file_sha256(MICROWAVE.parent / "component_C.stl")
+    np.testing.assert_allclose(c.appliance_T_object[:3, 3], [0.14, 0.03, 0.0605])
+    with pytest.raises(StorageError, match="already registered"):
+        store.add_appliance_from_file(MICROWAVE)
+    assert len(list((tmp_path / "meshes").iterdir())) == 3  # the refused copy left nothing
+    with pytest.raises(NotFoundError):
+        store.get_component(999)
+
+
+def test_uploaded_component_free_or_in_the_appliance(store: Store) -> None:
+    mesh = (MICROWAVE.parent / "component_A.stl").read_bytes()
+    free = store.add_uploaded_component("capacitor", mesh, 0.3)
+    assert free.appliance_id is None and free.source == "upload"
+    np.testing.assert_array_equal(free.appliance_T_object, np.eye(4))
+    assert free.com_object.shape == (3,)  # computed from the mesh
+    (appliance,) = store.list_appliances()
+    placed = store.add_uploaded_component(
+        "A2", MICROWAVE.parent / "component_A.stl", 0.3, com_object=(0, 0, 0),
+        appliance_id=appliance.id, appliance_T_object=np.eye(4), extraction_direction=(2, 0, 0),
+    )  # fmt: skip
+    np.testing.assert_allclose(placed.extraction_direction, [1, 0, 0])
+    assert [c.name for c in store.list_components(appliance.id)] == ["A", "B", "C", "A2"]
+    with pytest.raises(StorageError, match="mass"):
+        store.add_uploaded_component("x", mesh, -1.0)
+    with pytest.raises(StorageError, match="appliance_T_object"):
+        store.add_uploaded_component("x", mesh, 1.0, appliance_T_object=np.eye(3))
+    with pytest.raises(NotFoundError):
+        store.add_uploaded_component("x", mesh, 1.0, com_object=(0, 0, 0), appliance_id=42)
+    assert len(store.list_components()) == 5
+
+
+# --- AT sets -------------------------------------------------------------------------------
+def test_at_set_round_trip_equals_the_sim_set(store: Store) -> None:
+    cid = component_id(store, "C")
+    assert store.latest_at_set(cid) is None
+    original = sample_at_set()
+    saved = store.save_at_set(cid, None, original)
+    loaded = store.latest_at_set(cid)
+    assert set_to_dict(loaded) == set_to_dict(original)
+    for a, b in zip(loaded.templates, original.templates, strict=True):
+        np.testing.assert_allclose(a.object_T_palm, b.object_T_palm, atol=1e-9)
+        np.testing.assert_allclose(a.points, b.points, atol=1e-9)
+        assert (a.id, a.actuation, a.quality, a.color) == (b.id, b.actuation, b.quality, b.color)
+    record = store.latest_at_set_record(cid)
+    assert record.at_ids == saved.at_ids and len(record.at_ids) == 5
+    at = store.get_at(record.at_ids[2])
+    assert at.rank == 2 and at.component_id == cid and at.template.id == original.templates[2].id
+    newer = store.save_at_set(cid, None, sample_at_set(count=3, seed=1))
+    assert store.latest_at_set_record(cid).id == newer.id
+
+
+def test_save_at_set_is_all_or_nothing(store: Store, monkeypatch: pytest.MonkeyPatch) -> None:
+    cid = component_id(store, "C")
+    real = store_module._add_at_row
+    calls = []
+
+    def failing(session, at_set_id, values):
+        calls.append(values["at_key"])
+        if len(calls) == 3:
+            raise RuntimeError("disk full")
+        return real(session, at_set_id, values)
+
+    monkeypatch.setattr(store_module, "_add_at_row", failing)
+    with pytest.raises(RuntimeError, match="disk full"):
+        store.save_at_set(cid, None, sample_at_set())
+    assert len(calls) == 3
+    assert store.latest_at_set(cid) is None
+    with store.engine.connect() as c:
+        assert c.execute(text("SELECT count(*) FROM ats")).scalar() == 0
+        assert c.execute(text("SELECT count(*) FROM at_sets")).scalar() == 0
+
+
+# --- jobs ----------------------------------------------------------------------------------
+def test_job_lifecycle(store: Store) -> None:
+    cid = component_id(store, "B")
+    job = store.create_job(cid, 30)
+    assert (job.status, job.trials_total, job.started_at) == ("queued", 30, None)
+    assert store.start_job(job.id).status == "running"
+    assert store.update_job_progress(job.id, 10, 30, 0).first_at_visible_at is None
+    first = store.update_job_progress(job.id, 20, 30, 2).first_at_visible_at
+    assert first is not None and first.tzinfo is not None
+    assert store.update_job_progress(job.id, 30, 30, 5).first_at_visible_at == first
+    done = store.finish_job(job.id, "3 ATs")
+    assert done.status == "done" and done.finished_at >= done.started_at >= done.created_at
+    other = store.create_job(cid, 30)
+    assert store.fail_job(other.id, "boom").message == "boom"
+    assert [j.id for j in store.list_jobs(cid)] == [other.id, job.id]
+    assert [j.id for j in store.list_jobs(statuses=["done"])] == [job.id]
+    with pytest.raises(NotFoundError):
+        store.get_job(999)
+
+
+def test_interrupted_jobs_are_failed_on_restart(tmp_path: Path) -> None:
+    first = open_store(tmp_path)
+    first.add_appliance_from_file(MICROWAVE)
+    cid = component_id(first, "A")
+    running = first.start_job(first.create_job(cid, 30).id)
+    first.update_job_progress(running.id, 12, 30, 1)
+    queued = first.create_job(cid, 30)
+    done = first.finish_job(first.create_job(cid, 30).id)
+    first.close()  # a crash: nobody finished the jobs
+
+    restarted = open_store(tmp_path)
+    assert sorted(restarted.mark_interrupted_jobs_failed()) == [running.id, queued.id]
+    for job_id in (running.id, queued.id):
+        job = restarted.get_job(job_id)
+        assert job.status == "failed" and "interrupted" in job.message
+    assert restarted.get_job(running.id).trials_done == 12
+    assert restarted.get_job(done.id).status == "done"
+    assert restarted.mark_interrupted_jobs_failed() == []
+    restarted.close()
+
+
+# --- lock ----------------------------------------------------------------------------------
+def test_lock_is_kept_across_restarts(tmp_path: Path) -> None:
+    first = open_store(tmp_path)
+    first.add_appliance_from_file(MICROWAVE)
+    cid = component_id(first, "C")
+    at_ids = first.save_at_set(cid, None, sample_at_set()).at_ids
+    assert first.get_lock().at_id is None
+    lock = first.set_lock(at_ids[1], "operator-1")
+    assert (lock.at_id, lock.at_key, lock.component_id) == (at_ids[1], "C-000007", cid)
+    with pytest.raises(NotFoundError):
+        first.set_lock(123456, "operator-1")
+    first.close()
+
+    restarted = open_store(tmp_path)
+    lock = restarted.get_lock()
+    assert (lock.at_id, lock.locked_by) == (at_ids[1], "operator-1") and lock.locked_at
+    released = restarted.set_lock(None, "operator-2")
+    assert released.at_id is None and released.locked_at is None
+    restarted.close()
+    assert open_store(tmp_path).get_lock().at_id is None
+
+
+# --- extraction trials ---------------------------------------------------------------------
+def _record_table_one(store: Store) -> tuple[int, ...]:
+    """Object A of Table I: 10 trials each on a High, a Medium and a Low AT (9, 10, 8 succeed)."""
+    cid = component_id(store, "A")
+    at_set = sample_at_set("A", count=5)
+    at_ids = store.save_at_set(cid, None, at_set).at_ids
+    assert [t.quality for t in at_set.templates] == ["High", "High", "Medium", "Low", "Low"]
+    for at_id, successes in ((at_ids[0], 9), (at_ids[2], 10), (at_ids[4], 8)):
+        for k in range(10):
+            store.add_extraction_trial(at_id, k < successes, "slipped, re-grasped" if k else "")
+    return at_ids
+
+
+def test_success_rates_per_at_and_per_quality_level(store: Store) -> None:
+    at_ids = _record_table_one(store)
+    rates = store.success_rates()
+    by_at = {r.at_id: r for r in rates.per_at}
+    assert set(by_at) == {at_ids[0], at_ids[2], at_ids[4]}
+    assert by_at[at_ids[0]].result.rate == pytest.approx(0.9)
+    assert (by_at[at_ids[2]].quality, by_at[at_ids[2]].result.count) == ("Medium", 10)
+    assert list(rates.per_quality) == list(QUALITY_LEVELS)
+    assert {k: v.rate for k, v in rates.per_quality.items()} == pytest.approx(
+        {"High": 0.9, "Medium": 1.0, "Low": 0.8}
+    )
+    assert store.success_rates(component_id(store, "B")).per_quality["High"].rate is None
+    with pytest.raises(NotFoundError):
+        store.add_extraction_trial(999, True)
+    assert len(store.list_extraction_trials(at_ids[0])) == 10
+
+
+def test_trials_export_as_csv(store: Store) -> None:
+    _record_table_one(store)
+    rows = list(csv.DictReader(io.StringIO(store.export_trials_csv())))
+    assert len(rows) == 30 and tuple(rows[0]) == CSV_COLUMNS
+    assert rows[1]["note"] == "slipped, re-grasped" and rows[0]["component"] == "A"
+    assert sum(int(r["success"]) for r in rows) == 27
+    assert {r["quality"] for r in rows} == {"High", "Medium", "Low"}
