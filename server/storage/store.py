@@ -300,6 +300,12 @@ class Store:
                 at_ids=tuple(r.id for r in at_rows),
             )
 
+    def has_at_set(self, component_id: int) -> bool:
+        """Whether any AT set (even an empty one) is stored for the component."""
+        with self._transaction() as session:
+            query = select(ATSetRow.id).where(ATSetRow.component_id == component_id).limit(1)
+            return session.scalar(query) is not None
+
     def latest_at_set(self, component_id: int) -> ATSet | None:
         """The newest stored set of a component as the sim ATSet, or None."""
         record = self.latest_at_set_record(component_id)

@@ -1,0 +1,170 @@
+"""Background generation jobs: scene building from the store, progress, results, failures, stop."""
+
+from __future__ import annotations
+
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from assets import asset_path
+from server.jobs import JobRunner, scene_spec_for_component
+from server.settings import Settings
+from server.storage import NotFoundError, Store
+from sim import appliance
+from sim.generation import appliance_scene_specs
+
+MICROWAVE = asset_path("appliances", "microwave", "microwave.yaml")
+
+
+class Events:
+    """Thread-safe event sink for `on_event`."""
+
+    def __init__(self) -> None:
+        self.items: list[dict] = []
+        self.lock = threading.Lock()
+
+    def __call__(self, event: dict) -> None:
+        with self.lock:
+            self.items.append(event)
+
+    def of(self, job_id: int) -> list[dict]:
+        with self.lock:
+            return [e for e in self.items if e.get("job_id") == job_id]
+
+
+@pytest.fixture
+def settings(tmp_path: Path) -> Settings:
+    return Settings(data_dir=tmp_path, generation_trials=30, generation_workers=1)
+
+
+@pytest.fixture
+def store(settings: Settings) -> Store:
+    s = Store.from_settings(settings)
+    yield s
+    s.close()
+
+
+def component_id(store: Store, name: str) -> int:
+    return next(c.id for c in store.list_components() if c.name == name)
+
+
+def test_settings_from_the_environment(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    monkeypatch.setenv("ATCONSOLE_DATA_DIR", str(tmp_path))
+    monkeypatch.setenv("ATCONSOLE_GENERATION_TRIALS", "30")
+    monkeypatch.setenv("ATCONSOLE_GENERATION_WORKERS", "")
+    s = Settings()
+    assert s.data_dir == tmp_path and s.generation_trials == 30 and s.generation_workers is None
+    assert s.database_url == f"sqlite:///{tmp_path / 'atconsole.db'}"
+    monkeypatch.setenv("ATCONSOLE_DATABASE_URL", "postgresql+psycopg://u@db/atconsole")
+    assert Settings().database_url == "postgresql+psycopg://u@db/atconsole"
+    monkeypatch.setenv("ATCONSOLE_PORT", "0")
+    with pytest.raises(ValueError, match="port"):
+        Settings()
+
+
+def test_scene_of_a_shipped_component_is_the_appliance_scene(store: Store) -> None:
+    store.add_appliance_from_file(MICROWAVE)
+    spec = scene_spec_for_component(store, component_id(store, "C"))
+    (expected,) = appliance_scene_specs(appliance.load(MICROWAVE), ["C"])
+    assert (spec.component, spec.appliance) == ("C", "microwave")
+    assert len(spec.boxes) == 17 and len(spec.obstacles) == 2
+    assert spec.key == expected.key and spec.mesh_sha256 == expected.mesh_sha256
+
+
+def test_scene_of_an_uploaded_component(store: Store) -> None:
+    microwave = store.add_appliance_from_file(MICROWAVE)
+    mesh = MICROWAVE.parent / "component_A.stl"
+    free = store.add_uploaded_component("loose", mesh, 0.3)
+    spec = scene_spec_for_component(store, free.id)
+    assert spec.appliance is None and spec.boxes == () and spec.obstacles == ()
+    np.testing.assert_array_equal(spec.target.world_T_body, np.eye(4))
+    a = store.get_component(component_id(store, "A"))
+    replacement = store.add_uploaded_component(
+        "A", mesh, 0.3, com_object=a.com_object, appliance_id=microwave.id,
+        appliance_T_object=a.appliance_T_object,
+    )  # fmt: skip
+    spec = scene_spec_for_component(store, replacement.id)
+    assert spec.appliance == "microwave" and len(spec.obstacles) == 2  # B and C, not the old A
+
+
+def test_generation_job_runs_to_done(settings: Settings, store: Store) -> None:
+    store.add_appliance_from_file(MICROWAVE)
+    cid = component_id(store, "C")
+    events = Events()
+    runner = JobRunner(store, settings, events)
+    job = runner.submit(cid)
+    runner.start()
+    assert runner.wait_idle(60)
+    runner.stop()
+    done = store.get_job(job.id)
+    assert done.status == "done", done.message
+    assert (done.trials_done, done.trials_total) == (30, 30)
+    assert done.caging_so_far > 0 and done.first_at_visible_at is not None
+    assert done.started_at <= done.first_at_visible_at <= done.finished_at
+    statuses = [e["status"] for e in events.of(job.id) if e["type"] == "job"]
+    assert statuses[:2] == ["queued", "running"] and statuses[-1] == "done"
+    progress = [e["trials_done"] for e in events.of(job.id) if e.get("status") == "running"]
+    assert progress == sorted(progress) and progress[-1] == 30
+    (ats_event,) = [e for e in events.of(job.id) if e["type"] == "ats"]
+    at_set = store.latest_at_set(cid)
+    assert ats_event["component_id"] == cid and ats_event["count"] == len(at_set.templates) >= 1
+    assert at_set.component == "C" and at_set.parameters["trials"] == 30
+    assert all(t.caging for t in at_set.templates)
+    assert store.latest_at_set_record(cid).job_id == job.id
+
+
+def test_job_with_a_missing_mesh_fails_and_the_runner_goes_on(
+    settings: Settings, store: Store
+) -> None:
+    store.add_appliance_from_file(MICROWAVE)
+    for name in ("C", "B"):
+        store.mesh_path(store.get_component(component_id(store, name))).unlink()
+    events = Events()
+    runner = JobRunner(store, settings, events)
+    runner.start()
+    first = runner.submit(component_id(store, "A"))  # B and C are its obstacles
+    second = runner.submit(component_id(store, "C"))
+    assert runner.wait_idle(30)
+    runner.stop()
+    for job in (first, second):
+        failed = store.get_job(job.id)
+        assert failed.status == "failed" and "is missing from the data dir" in failed.message
+        assert events.of(job.id)[-1]["status"] == "failed"
+    assert "component_C" not in store.get_job(second.id).message  # names the stored file
+    assert store.latest_at_set(component_id(store, "C")) is None
+    with pytest.raises(NotFoundError):
+        runner.submit(999)
+
+
+def test_initial_data_on_a_fresh_data_dir(settings: Settings, store: Store) -> None:
+    runner = JobRunner(store, settings)
+    jobs = runner.ensure_initial_data()
+    assert [c.name for c in store.list_components()] == ["A", "B", "C"]
+    assert [j.status for j in jobs] == ["queued"] * 3
+    assert runner.ensure_initial_data() == []  # already registered and queued
+    runner.stop()  # never started: the queued jobs are failed, nothing is left queued
+    assert {store.get_job(j.id).status for j in jobs} == {"failed"}
+
+    restarted = JobRunner(store, settings)  # no ATs yet: queued again, appliance not duplicated
+    assert len(restarted.ensure_initial_data()) == 3 and len(store.list_appliances()) == 1
+    restarted.stop()
+
+
+def test_stop_abandons_the_running_job(settings: Settings, store: Store) -> None:
+    store.add_appliance_from_file(MICROWAVE)
+    events = Events()
+    runner = JobRunner(store, settings, events)
+    job = runner.submit(component_id(store, "C"), trials=400)
+    queued = runner.submit(component_id(store, "B"))
+    runner.start()
+    deadline = time.monotonic() + 20
+    while not any(e.get("status") == "running" for e in events.of(job.id)):
+        assert time.monotonic() < deadline
+        time.sleep(0.02)
+    runner.stop()
+    assert "during generation" in store.get_job(job.id).message
+    assert "before the job ran" in store.get_job(queued.id).message
+    assert store.latest_at_set(component_id(store, "C")) is None
