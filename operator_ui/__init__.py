@@ -1,1 +1,41 @@
-"""atconsole operator_ui package."""
+"""The operator console's viser scene: appliance, AT ghosts, live robot, target lock, guidance."""
+
+from operator_ui.cell import CellLayout, default_cell_path
+from operator_ui.cell import load as load_cell
+from operator_ui.errors import CellLayoutError, OperatorUiError, UrdfModelError
+from operator_ui.ghosts import GhostFilter, GhostLayer
+from operator_ui.guidance import (
+    FLEXION_TOLERANCE_PULSES,
+    ORIENTATION_TOLERANCE_RAD,
+    POSITION_TOLERANCE_M,
+    GuidanceReadout,
+    format_guidance,
+    guidance,
+)
+from operator_ui.hand_geometry import HandGeometry, default_hand_geometry, joints_from_pulses
+from operator_ui.robot_view import RobotView
+from operator_ui.scene import ConsoleScene
+from operator_ui.urdf_model import UrdfModel
+
+__all__ = [
+    "FLEXION_TOLERANCE_PULSES",
+    "ORIENTATION_TOLERANCE_RAD",
+    "POSITION_TOLERANCE_M",
+    "CellLayout",
+    "CellLayoutError",
+    "ConsoleScene",
+    "GhostFilter",
+    "GhostLayer",
+    "GuidanceReadout",
+    "HandGeometry",
+    "OperatorUiError",
+    "RobotView",
+    "UrdfModel",
+    "UrdfModelError",
+    "default_cell_path",
+    "default_hand_geometry",
+    "format_guidance",
+    "guidance",
+    "joints_from_pulses",
+    "load_cell",
+]

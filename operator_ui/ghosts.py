@@ -1,0 +1,191 @@
+"""Translucent ghost hands of ATs: one batched mesh per hand link, one instance per AT."""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import viser
+from numpy.typing import NDArray
+
+from operator_ui.hand_geometry import HandGeometry
+from operator_ui.urdf_model import wxyz_positions
+from sim.affordance_template import QUALITY_LEVELS, AffordanceTemplate
+
+logger = logging.getLogger(__name__)
+
+GHOST_OPACITY = 0.35
+"""Opacity of every ghost while no AT is locked."""
+LOCKED_OPACITY = 1.0
+"""Opacity of the locked AT's ghost."""
+DIMMED_OPACITY = 0.12
+"""Opacity of the other ghosts while an AT is locked."""
+DIM_GREY_MIX = 0.5
+"""Fraction of grey mixed into the colour of the other ghosts while an AT is locked."""
+_GREY = np.array([128.0, 128.0, 128.0])
+
+
+@dataclass(frozen=True)
+class GhostFilter:
+    """Which ATs are drawn: quality levels shown, at most `top_n` (best d_h first), or none."""
+
+    qualities: frozenset[str] = frozenset(QUALITY_LEVELS)
+    top_n: int | None = None
+    visible: bool = True
+
+
+class GhostLayer:
+    """The ghosts of one component at a time, under `root` (e.g. /ats/<component>/<link>).
+
+    `on_click(at_id)` is called when a ghost is clicked; the caller decides what it means.
+    """
+
+    def __init__(
+        self,
+        server: viser.ViserServer,
+        hand: HandGeometry,
+        on_click: Callable[[str], None],
+        root: str = "/ats",
+    ) -> None:
+        self._server = server
+        self._hand = hand
+        self._on_click = on_click
+        self._root = root
+        self._component: str | None = None
+        self._templates: tuple[AffordanceTemplate, ...] = ()
+        self._vis_T_links = np.empty((0, len(hand.link_names), 4, 4))
+        self._filter = GhostFilter()
+        self._locked: str | None = None
+        self._shown: list[int] = []  # indices into _templates, in instance order
+        self.handles: dict[str, viser.BatchedMeshHandle] = {}
+
+    @property
+    def component(self) -> str | None:
+        return self._component
+
+    @property
+    def shown_ids(self) -> tuple[str, ...]:
+        """AT ids of the drawn ghosts, in instance order (instance i of every link batch)."""
+        return tuple(self._templates[i].id for i in self._shown)
+
+    @property
+    def locked(self) -> str | None:
+        return self._locked
+
+    def template(self, at_id: str) -> AffordanceTemplate | None:
+        return next((t for t in self._templates if t.id == at_id), None)
+
+    def set_templates(
+        self,
+        component: str,
+        vis_T_object: NDArray[np.float64],
+        templates: Sequence[AffordanceTemplate],
+    ) -> None:
+        """Replace the ghosts by `templates` of `component`, placed by `vis_T_object` (4x4)."""
+        self._component = component
+        self._templates = tuple(sorted(templates, key=lambda t: t.d_h_normalized))
+        if self._locked is not None and self.template(self._locked) is None:
+            self._locked = None
+        if self._templates:
+            vis_T_palm = vis_T_object @ np.stack([t.object_T_palm for t in self._templates])
+            palm_T_links = self._hand.palm_T_links_by_name(
+                [t.joint_positions for t in self._templates]
+            )
+            self._vis_T_links = vis_T_palm[:, None] @ palm_T_links
+        else:
+            self._vis_T_links = np.empty((0, len(self._hand.link_names), 4, 4))
+        self.render()
+
+    def set_filter(self, ghost_filter: GhostFilter) -> None:
+        self._filter = ghost_filter
+        self.render()
+
+    def set_locked(self, at_id: str | None) -> None:
+        """Highlight `at_id` (opaque) and dim the others; None restores every ghost."""
+        if at_id is not None and self.template(at_id) is None:
+            raise KeyError(f"no AT {at_id!r} among the ghosts of {self._component!r}")
+        previous, self._locked = self._locked, at_id
+        if previous == at_id:
+            return
+        if at_id is not None and self._templates.index(self.template(at_id)) not in self._shown:
+            self.render()  # the locked AT is drawn even when the filters hide it
+            return
+        colors, opacities = self._appearance()
+        with self._server.atomic():
+            for handle in self.handles.values():
+                handle.batched_colors = colors
+                handle.batched_opacities = opacities
+
+    def clear(self) -> None:
+        with self._server.atomic():
+            for handle in self.handles.values():
+                handle.remove()
+        self.handles = {}
+        self._shown = []
+
+    def _select(self) -> list[int]:
+        f = self._filter
+        if not f.visible:
+            chosen = []
+        else:
+            chosen = [i for i, t in enumerate(self._templates) if t.quality in f.qualities]
+            if f.top_n is not None:
+                chosen = chosen[: max(f.top_n, 0)]
+        if self._locked is not None:
+            locked = self._templates.index(self.template(self._locked))  # type: ignore[arg-type]
+            if locked not in chosen:
+                chosen = sorted(chosen + [locked])
+        return chosen
+
+    def _appearance(self) -> tuple[NDArray[np.uint8], NDArray[np.float32]]:
+        templates = [self._templates[i] for i in self._shown]
+        colors = np.array([t.color for t in templates], dtype=np.float64).reshape(-1, 3) * 255.0
+        opacities = np.full(len(templates), GHOST_OPACITY, dtype=np.float32)
+        if self._locked is not None:
+            is_locked = np.array([t.id == self._locked for t in templates])
+            dimmed = (1.0 - DIM_GREY_MIX) * colors + DIM_GREY_MIX * _GREY
+            colors = np.where(is_locked[:, None], colors, dimmed)
+            opacities = np.where(is_locked, LOCKED_OPACITY, DIMMED_OPACITY).astype(np.float32)
+        return np.rint(colors).astype(np.uint8), opacities
+
+    def render(self) -> None:
+        """Redraw the ghosts from the current templates, filter and lock."""
+        self.clear()
+        self._shown = self._select()
+        if not self._shown or self._component is None:
+            return
+        colors, opacities = self._appearance()
+        poses = self._vis_T_links[self._shown]
+        with self._server.atomic():
+            for k, visual in enumerate(self._hand.visuals):
+                wxyzs, positions = wxyz_positions(poses[:, k])
+                handle = self._server.scene.add_batched_meshes_simple(
+                    f"{self._root}/{self._component}/{visual.link}",
+                    visual.vertices,
+                    visual.faces,
+                    batched_wxyzs=wxyzs,
+                    batched_positions=positions,
+                    batched_colors=colors,
+                    batched_opacities=opacities,
+                    lod="off",
+                    cast_shadow=False,
+                    receive_shadow=False,
+                )
+                handle.on_click(self._click)
+                self.handles[visual.link] = handle
+        logger.debug("%d ghosts of %s drawn", len(self._shown), self._component)
+
+    def at_of_instance(self, instance_index: int | None) -> str | None:
+        """AT id of instance `instance_index` of any link batch (None if out of range)."""
+        if instance_index is None or not 0 <= instance_index < len(self._shown):
+            return None
+        return self._templates[self._shown[instance_index]].id
+
+    def _click(self, event: viser.SceneNodePointerEvent) -> None:
+        if not any(event.target is h for h in self.handles.values()):
+            return  # a click on ghosts that have since been replaced
+        at_id = self.at_of_instance(event.instance_index)
+        if at_id is not None:
+            self._on_click(at_id)

@@ -1,0 +1,77 @@
+"""The live robot in the scene: the arm's links from its URDF and the hand at the flange."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import viser
+from numpy.typing import NDArray
+
+from operator_ui.hand_geometry import HandGeometry, joints_from_pulses
+from operator_ui.urdf_model import UrdfModel, wxyz_positions
+from sim.arm_urdf import FLANGE_LINK, flange_T_palm
+from sim.hand_spec import ACTUATORS
+
+
+class RobotView:
+    """One mesh node per link under `root` (/robot/arm/<link>, /robot/hand/<link>), moved by FK.
+
+    `vis_T_base` (4x4) places the arm base in the vis world.
+    """
+
+    def __init__(
+        self,
+        server: viser.ViserServer,
+        arm: UrdfModel,
+        hand: HandGeometry,
+        vis_T_base: NDArray[np.float64],
+        root: str = "/robot",
+    ) -> None:
+        self._server = server
+        self._arm = arm
+        self._hand = hand
+        self._vis_T_base = np.asarray(vis_T_base, dtype=np.float64)
+        self._flange = arm.link_index[FLANGE_LINK]
+        self._flange_T_palm = flange_T_palm()
+        self._arm_rows = [arm.link_index[v.link] for v in arm.visuals]
+        self._last: tuple[tuple[float, ...], tuple[int, ...]] | None = None
+        self.vis_T_palm = np.eye(4)
+        self.handles: list[viser.MeshHandle] = []
+        with server.atomic():
+            for visual in arm.visuals:
+                self.handles.append(self._add(f"{root}/arm/{visual.link}", visual))
+            for visual in hand.visuals:
+                self.handles.append(self._add(f"{root}/hand/{visual.link}", visual))
+
+    def _add(self, name: str, visual) -> viser.MeshHandle:
+        return self._server.scene.add_mesh_simple(
+            name, visual.vertices, visual.faces, color=visual.rgb, flat_shading=True
+        )
+
+    def update(self, arm_positions: Sequence[float], hand_pulses: Sequence[int]) -> NDArray:
+        """Move the robot to joint angles (7,) rad and hand pulses (7,); returns vis_T_palm 4x4.
+
+        Unchanged inputs send nothing.
+        """
+        q = tuple(float(v) for v in arm_positions)
+        pulses = tuple(int(v) for v in hand_pulses)
+        if len(q) != len(self._arm.joint_names) or len(pulses) != len(ACTUATORS):
+            raise ValueError(
+                f"expected {len(self._arm.joint_names)} arm angles (rad) and "
+                f"{len(ACTUATORS)} hand pulses, got {len(q)} and {len(pulses)}"
+            )
+        if (q, pulses) == self._last:
+            return self.vis_T_palm
+        self._last = (q, pulses)
+        base_T_links = self._arm.forward(np.array(q))
+        vis_T_arm = self._vis_T_base @ base_T_links[self._arm_rows]
+        self.vis_T_palm = self._vis_T_base @ base_T_links[self._flange] @ self._flange_T_palm
+        joints = self._hand.joint_vector(joints_from_pulses(pulses))
+        vis_T_hand = self.vis_T_palm @ self._hand.palm_T_links(joints)
+        wxyzs, positions = wxyz_positions(np.concatenate([vis_T_arm, vis_T_hand]))
+        with self._server.atomic():
+            for handle, wxyz, position in zip(self.handles, wxyzs, positions, strict=True):
+                handle.wxyz = wxyz
+                handle.position = position
+        return self.vis_T_palm.copy()

@@ -1,0 +1,213 @@
+"""The console scene on a real viser server with a generated AT set (no browser)."""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+import viser
+
+from mapping.frames import invert, wxyz_position_from_se3
+from operator_ui import cell as cell_module
+from operator_ui.errors import CellLayoutError, OperatorUiError
+from operator_ui.ghosts import DIMMED_OPACITY, GHOST_OPACITY, LOCKED_OPACITY
+from operator_ui.scene import ConsoleScene
+from sim import appliance as appliance_module
+from sim.generation import GenerationConfig, appliance_scene_specs, generate
+from sim.hand_spec import ALL_LINK_NAMES
+
+
+@pytest.fixture(scope="module")
+def cell() -> cell_module.CellLayout:
+    return cell_module.load(cell_module.default_cell_path())
+
+
+@pytest.fixture(scope="module")
+def appliance(cell):
+    return appliance_module.load(cell.appliance_path)
+
+
+@pytest.fixture(scope="module")
+def at_set(appliance):
+    spec = appliance_scene_specs(appliance, ["C"])[0]
+    return generate(spec, GenerationConfig(trials=40, keep=8, seed=0, workers=1))
+
+
+@pytest.fixture(scope="module")
+def console(cell, appliance):
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    clicks: list[str] = []
+    selected: list[str] = []
+    scene = ConsoleScene(
+        server, appliance, cell, on_ghost_click=clicks.append, on_component_select=selected.append
+    )
+    yield SimpleNamespace(server=server, scene=scene, clicks=clicks, selected=selected)
+    server.stop()
+
+
+def _nodes(server: viser.ViserServer) -> dict:
+    return server.scene._handle_from_node_name
+
+
+def _instances(scene: ConsoleScene) -> int:
+    counts = {h.batched_positions.shape[0] for h in scene.ghosts.handles.values()}
+    assert len(counts) <= 1
+    return counts.pop() if counts else 0
+
+
+def _click(handle: viser.BatchedMeshHandle, index: int) -> None:
+    event = SimpleNamespace(instance_index=index, target=handle, client=None)
+    for entry in handle._impl.click_cb:
+        entry.callback(event)
+
+
+def test_cell_layout_and_t_map(cell) -> None:
+    np.testing.assert_allclose(cell.vis_T_base, np.eye(4))
+    np.testing.assert_allclose(cell.t_map @ cell.sim_T_base, cell.vis_T_base, atol=1e-12)
+    bay_centre = cell.t_map @ np.array([0.14, 0.0, 0.15, 1.0])
+    assert bay_centre[0] == pytest.approx(0.55) and abs(bay_centre[1]) < 1e-9  # straight ahead
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (lambda t: t.replace("atconsole.cell", "other"), "not a cell file"),
+        (lambda t: t.replace("version: 1", "version: 9"), "unsupported version"),
+        (lambda t: t.replace("[1.0, 0.0, 0.0, 0.0]", "[2.0, 0.0, 0.0, 0.0]"), "unit norm"),
+        (lambda t: t.replace("../arm/sda5f.urdf", "../arm/none.urdf"), "does not exist"),
+        (lambda t: t.replace("1.9, 0.0, 0.9", "9.9, 0.0, 0.9"), "joint limits"),
+    ],
+)
+def test_bad_cell_files_are_rejected(tmp_path: Path, edit, message: str) -> None:
+    source = cell_module.default_cell_path()
+    folder = tmp_path / "cell"
+    folder.mkdir()
+    for name in ("appliances", "arm", "hand"):
+        (tmp_path / name).symlink_to(source.parent.parent / name)
+    path = folder / "cell.yaml"
+    path.write_text(edit(source.read_text()))
+    with pytest.raises(CellLayoutError, match=message):
+        cell_module.load(path)
+
+
+def test_housing_and_components_are_in_the_scene(console, appliance) -> None:
+    nodes = _nodes(console.server)
+    for panel in appliance.panels:
+        assert f"/appliance/housing/{panel.name}" in nodes
+    for component in appliance.components:
+        node = nodes[f"/appliance/components/{component.name}"]
+        wxyz, position = wxyz_position_from_se3(console.scene.vis_T_object(component.name))
+        np.testing.assert_allclose(node.position, position, atol=1e-6)
+    assert any(name.startswith("/robot/arm/") for name in nodes)
+    assert f"/robot/hand/{ALL_LINK_NAMES[-1]}" in nodes
+
+
+def test_ghosts_are_batched_with_poses_and_colours(console, at_set) -> None:
+    scene = console.scene
+    scene.show_ats("C", at_set)
+    n = len(at_set.templates)
+    assert set(scene.ghosts.handles) == set(ALL_LINK_NAMES)
+    assert _instances(scene) == n
+    ids = scene.ghosts.shown_ids
+    by_id = {t.id: t for t in at_set.templates}
+    palm = scene.ghosts.handles["palm"]
+    assert palm.name == "/ats/C/palm"
+    for i, at_id in enumerate(ids):
+        expected = scene.t_map @ at_set_pose(console, at_id) @ by_id[at_id].object_T_palm
+        np.testing.assert_allclose(palm.batched_positions[i], expected[:3, 3], atol=1e-6)
+        np.testing.assert_array_equal(
+            palm.batched_colors[i], np.rint(np.array(by_id[at_id].color) * 255)
+        )
+    np.testing.assert_allclose(palm.batched_opacities, GHOST_OPACITY)
+    d_h = [by_id[i].d_h_normalized for i in ids]
+    assert d_h == sorted(d_h)  # best first
+
+
+def at_set_pose(console, at_id: str) -> np.ndarray:
+    return invert(console.scene.t_map) @ console.scene.vis_T_object("C")
+
+
+def test_filters_change_the_instance_count(console, at_set) -> None:
+    scene = console.scene
+    scene.show_ats("C", at_set)
+    n = len(at_set.templates)
+    low = sum(t.quality == "Low" for t in at_set.templates)
+    scene.quality_checkboxes["Low"].value = False
+    assert _instances(scene) == n - low
+    scene.quality_checkboxes["Low"].value = True
+    scene.top_n_slider.value = 2
+    assert _instances(scene) == 2 and scene.top_n_slider.max == n
+    scene.show_ghosts_checkbox.value = False
+    assert scene.ghosts.handles == {} and "/ats/C/palm" not in _nodes(console.server)
+    scene.show_ghosts_checkbox.value = True
+    scene.top_n_slider.value = n
+    assert _instances(scene) == n
+
+
+def test_lock_highlights_and_click_reports_the_at(console, at_set) -> None:
+    scene = console.scene
+    scene.show_ats("C", at_set)
+    ids = scene.ghosts.shown_ids
+    console.clicks.clear()
+    _click(scene.ghosts.handles["index_distal"], 1)
+    _click(scene.ghosts.handles["palm"], 99)  # out of range: ignored
+    assert console.clicks == [ids[1]]
+    scene.set_locked(ids[1])
+    handle = scene.ghosts.handles["middle_proximal"]
+    expected = np.full(len(ids), DIMMED_OPACITY)
+    expected[1] = LOCKED_OPACITY
+    np.testing.assert_allclose(handle.batched_opacities, expected)
+    colour = np.rint(np.array(at_set.templates[0].color) * 255)
+    locked_colour = np.rint(np.array(scene.ghosts.template(ids[1]).color) * 255)
+    np.testing.assert_array_equal(handle.batched_colors[1], locked_colour)
+    assert not np.array_equal(handle.batched_colors[0], colour) or len(ids) == 1
+    scene.top_n_slider.value = 1  # the locked AT stays drawn when filtered out
+    assert scene.ghosts.shown_ids == (ids[0], ids[1])
+    scene.top_n_slider.value = len(ids)
+    target = scene.vis_T_palm_of(ids[1])
+    np.testing.assert_allclose(
+        scene.ghosts.handles["palm"].batched_positions[1], target[:3, 3], atol=1e-6
+    )
+    scene.set_locked(None)
+    np.testing.assert_allclose(scene.ghosts.handles["palm"].batched_opacities, GHOST_OPACITY)
+    with pytest.raises(KeyError):
+        scene.set_locked("no-such-at")
+
+
+def test_component_selection_and_replacement(console, at_set) -> None:
+    scene = console.scene
+    console.selected.clear()
+    scene.component_dropdown.value = "B"
+    assert console.selected == ["B"]
+    scene.select_component("A")
+    assert console.selected == ["B"] and scene.component_dropdown.value == "A"
+    scene.show_ats("C", at_set)
+    other = dataclasses.replace(at_set, component="A")
+    scene.show_ats("A", other)
+    names = _nodes(console.server)
+    assert "/ats/A/palm" in names and "/ats/C/palm" not in names
+    with pytest.raises(OperatorUiError, match="not 'B'"):
+        scene.show_ats("B", at_set)
+    scene.show_ats("C", None)
+    assert scene.ghosts.handles == {}
+    scene.notify("new ATs for C")
+    scene.set_details("**C-1** d_h 0.01 m")
+    assert scene.details_markdown.content == "**C-1** d_h 0.01 m"
+
+
+def test_robot_updates_fast_and_places_the_hand_at_the_flange(console, cell) -> None:
+    scene = console.scene
+    rng = np.random.default_rng(1)
+    home = np.array(cell.home_arm_positions)
+    started = time.perf_counter()
+    for _ in range(20):
+        vis_T_palm = scene.update_robot(home + rng.uniform(-0.2, 0.2, 7), rng.integers(0, 1500, 7))
+    assert time.perf_counter() - started < 1.0
+    palm = _nodes(console.server)["/robot/hand/palm"]
+    np.testing.assert_allclose(palm.position, vis_T_palm[:3, 3], atol=1e-6)
+    with pytest.raises(ValueError, match="7 hand pulses"):
+        scene.update_robot(home, [0] * 6)
