@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from server.storage.engine import make_engine
 from server.storage.errors import NotFoundError, StorageError
 from server.storage.records import (
     ApplianceRecord,
@@ -16,7 +17,8 @@ from server.storage.records import (
     TargetLock,
 )
 from server.storage.schema import MIGRATIONS, current_version, migrate
-from server.storage.store import CSV_COLUMNS, Store, make_engine
+from server.storage.store import Store
+from server.storage.trials import CSV_COLUMNS
 
 __all__ = [
     "CSV_COLUMNS",

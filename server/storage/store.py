@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import csv
 import hashlib
-import io
 import logging
 import shutil
 import uuid
@@ -15,11 +13,11 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
-from sqlalchemy import Engine, create_engine, event, select, update
+from sqlalchemy import select, update
 from sqlalchemy.orm import Session, sessionmaker
-from sqlalchemy.pool import StaticPool
 
-from server.storage import convert
+from server.storage import convert, trials
+from server.storage.engine import make_engine
 from server.storage.errors import NotFoundError, StorageError
 from server.storage.models import (
     LOCK_ROW_ID,
@@ -36,44 +34,20 @@ from server.storage.records import (
     ApplianceRecord,
     ATRecord,
     ATSetRecord,
-    ATSuccessRate,
     ComponentRecord,
     ExtractionTrial,
     JobRecord,
-    SuccessRate,
     SuccessRates,
     TargetLock,
 )
 from server.storage.schema import migrate
 from sim import appliance as appliance_file
-from sim.affordance_template import QUALITY_LEVELS, ATSet
+from sim.affordance_template import ATSet
 
 logger = logging.getLogger(__name__)
 
 MESH_DIR = "meshes"
 ACTIVE_STATUSES = ("queued", "running")
-CSV_COLUMNS = (
-    "trial_id", "created_at", "at_id", "at_key", "component_id", "component", "quality",
-    "d_h", "d_h_normalized", "success", "note",
-)  # fmt: skip
-
-
-def make_engine(database_url: str) -> Engine:
-    """An engine for any SQLAlchemy URL; SQLite gets cross-thread use and foreign keys on."""
-    if not database_url.startswith("sqlite"):
-        return create_engine(database_url, pool_pre_ping=True)
-    options: dict[str, Any] = {"connect_args": {"check_same_thread": False, "timeout": 30}}
-    if database_url in ("sqlite://", "sqlite:///:memory:"):
-        options["poolclass"] = StaticPool
-    engine = create_engine(database_url, **options)
-
-    @event.listens_for(engine, "connect")
-    def _foreign_keys_on(connection: Any, _record: Any) -> None:
-        cursor = connection.cursor()
-        cursor.execute("PRAGMA foreign_keys=ON")
-        cursor.close()
-
-    return engine
 
 
 def file_sha256(path: Path) -> str:
@@ -311,6 +285,24 @@ class Store:
         record = self.latest_at_set_record(component_id)
         return None if record is None else record.at_set
 
+    def latest_ats(self, component_id: int) -> list[ATRecord]:
+        """The ATs of the component's newest set (rank order), with their database ids."""
+        record = self.latest_at_set_record(component_id)
+        if record is None:
+            return []
+        return [
+            ATRecord(
+                id=at_id,
+                at_set_id=record.id,
+                component_id=component_id,
+                rank=rank,
+                template=template,
+            )  # fmt: skip
+            for rank, (at_id, template) in enumerate(
+                zip(record.at_ids, record.at_set.templates, strict=True)
+            )
+        ]
+
     def get_at(self, at_id: int) -> ATRecord:
         with self._transaction() as session:
             row = self._get(session, ATRow, at_id)
@@ -450,46 +442,19 @@ class Store:
         with self._transaction() as session:
             return [convert.trial_record(r) for r in session.scalars(query)]
 
-    def _trial_rows(self, component_id: int | None) -> list[tuple[Any, ...]]:
-        query = (
-            select(ExtractionTrialRow, ATRow, ATSetRow.component_id, ATSetRow.component_name)
-            .join(ATRow, ExtractionTrialRow.at_id == ATRow.id)
-            .join(ATSetRow, ATRow.at_set_id == ATSetRow.id)
-            .order_by(ExtractionTrialRow.id)
-        )
-        if component_id is not None:
-            query = query.where(ATSetRow.component_id == component_id)
+    def _trial_lines(self, component_id: int | None) -> list[trials.TrialLine]:
         with self._transaction() as session:
-            return [tuple(r) for r in session.execute(query)]
+            rows = session.execute(trials.trial_lines_query(component_id))
+            return [trials.trial_line(*row) for row in rows]
 
     def success_rates(self, component_id: int | None = None) -> SuccessRates:
-        """Extraction success per AT and per quality level (the paper's Table I)."""
-        per_at: dict[int, tuple[ATRow, int, list[bool]]] = {}
-        per_level: dict[str, list[bool]] = {level: [] for level in QUALITY_LEVELS}
-        for trial, at, at_component, _name in self._trial_rows(component_id):
-            per_at.setdefault(at.id, (at, at_component, []))[2].append(trial.success)
-            per_level.setdefault(at.quality, []).append(trial.success)
-        return SuccessRates(
-            per_at=tuple(
-                ATSuccessRate(at.id, at.at_key, comp, at.quality, at.d_h, _rate(outcomes))
-                for at, comp, outcomes in per_at.values()
-            ),
-            per_quality={level: _rate(outcomes) for level, outcomes in per_level.items()},
-        )
+        """Extraction success per AT and per quality level (the paper's Table I), of all
+        components or of one."""
+        return trials.success_rates(self._trial_lines(component_id))
 
     def export_trials_csv(self, component_id: int | None = None) -> str:
-        """Every extraction trial with its AT as CSV (header `CSV_COLUMNS`, success 1/0)."""
-        out = io.StringIO()
-        writer = csv.writer(out)
-        writer.writerow(CSV_COLUMNS)
-        for trial, at, at_component, name in self._trial_rows(component_id):
-            created = convert.aware(trial.created_at)
-            writer.writerow([
-                trial.id, created.isoformat() if created else "", at.id, at.at_key,
-                at_component, name, at.quality, at.d_h, at.d_h_normalized,
-                int(trial.success), trial.note,
-            ])  # fmt: skip
-        return out.getvalue()
+        """Every extraction trial with its AT as CSV (header `trials.CSV_COLUMNS`)."""
+        return trials.trials_csv(self._trial_lines(component_id))
 
     # --- helpers -----------------------------------------------------------------------------
     @staticmethod
@@ -505,8 +470,3 @@ def _add_at_row(session: Session, at_set_id: int, values: dict[str, Any]) -> ATR
     session.add(row)
     session.flush()
     return row
-
-
-def _rate(outcomes: list[bool]) -> SuccessRate:
-    count, successes = len(outcomes), sum(outcomes)
-    return SuccessRate(count, successes, successes / count if count else None)

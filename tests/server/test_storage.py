@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import csv
 import io
+import threading
 from pathlib import Path
 
 import numpy as np
 import pytest
 from sqlalchemy import inspect, text
+from sqlalchemy.dialects import postgresql
+from sqlalchemy.schema import CreateTable
 
 from assets import asset_path
 from mapping.frames import se3_from_wxyz_position
@@ -22,6 +25,7 @@ from server.storage import (
     migrate,
 )
 from server.storage import store as store_module
+from server.storage.models import Base
 from sim.affordance_template import (
     QUALITY_LEVELS,
     AffordanceTemplate,
@@ -317,3 +321,49 @@ def test_trials_export_as_csv(store: Store) -> None:
     assert rows[1]["note"] == "slipped, re-grasped" and rows[0]["component"] == "A"
     assert sum(int(r["success"]) for r in rows) == 27
     assert {r["quality"] for r in rows} == {"High", "Medium", "Low"}
+
+
+def test_latest_ats_carry_their_database_ids(store: Store) -> None:
+    cid = component_id(store, "C")
+    assert store.latest_ats(cid) == []
+    saved = store.save_at_set(cid, None, sample_at_set())
+    ats = store.latest_ats(cid)
+    assert [a.id for a in ats] == list(saved.at_ids) and [a.rank for a in ats] == list(range(5))
+    assert store.get_at(ats[3].id).template.id == ats[3].template.id
+
+
+def test_one_store_shared_by_threads(store: Store) -> None:
+    cid = component_id(store, "C")
+    at_ids = store.save_at_set(cid, None, sample_at_set()).at_ids
+    job = store.start_job(store.create_job(cid, 100).id)
+    errors: list[BaseException] = []
+
+    def work(k: int) -> None:
+        try:
+            for i in range(15):
+                if k == 0:
+                    store.update_job_progress(job.id, i, 100, i // 3)
+                elif k == 1:
+                    store.set_lock(at_ids[i % 5], f"op-{k}")
+                else:
+                    store.add_extraction_trial(at_ids[i % 5], i % 2 == 0)
+                    store.success_rates()
+        except BaseException as e:
+            errors.append(e)
+
+    threads = [threading.Thread(target=work, args=(k,)) for k in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert errors == []
+    assert store.get_job(job.id).trials_done == 14
+    assert len(store.list_extraction_trials()) == 30
+
+
+def test_schema_has_nothing_sqlite_specific() -> None:
+    dialect = postgresql.dialect()
+    for table in Base.metadata.sorted_tables:
+        ddl = str(CreateTable(table).compile(dialect=dialect))
+        assert "CREATE TABLE" in ddl
+    assert "JSON" in str(CreateTable(Base.metadata.tables["ats"]).compile(dialect=dialect))
