@@ -9,7 +9,7 @@ import uuid
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -43,6 +43,9 @@ from server.storage.records import (
 from server.storage.schema import migrate
 from sim import appliance as appliance_file
 from sim.affordance_template import ATSet
+
+if TYPE_CHECKING:
+    from server.settings import Settings
 
 logger = logging.getLogger(__name__)
 
@@ -78,7 +81,7 @@ class Store:
         logger.info("store open: %s (schema v%d)", self.engine.url, self.schema_version)
 
     @classmethod
-    def from_settings(cls, settings: Any) -> Store:
+    def from_settings(cls, settings: Settings) -> Store:
         """From `server.settings.Settings` (database_url, data_dir)."""
         return cls(settings.database_url, settings.data_dir)
 

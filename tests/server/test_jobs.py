@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from assets import asset_path
-from server.jobs import JobRunner, scene_spec_for_component
+from server.jobs import GenerationJobError, JobRunner, scene_spec_for_component
 from server.settings import Settings
 from server.storage import NotFoundError, Store
 from sim import appliance
@@ -134,6 +134,8 @@ def test_job_with_a_missing_mesh_fails_and_the_runner_goes_on(
         assert failed.status == "failed" and "is missing from the data dir" in failed.message
         assert events.of(job.id)[-1]["status"] == "failed"
     assert "component_C" not in store.get_job(second.id).message  # names the stored file
+    with pytest.raises(GenerationJobError, match="meshes/.* of component 'C'"):
+        scene_spec_for_component(store, component_id(store, "C"))
     assert store.latest_at_set(component_id(store, "C")) is None
     with pytest.raises(NotFoundError):
         runner.submit(999)
