@@ -15,7 +15,7 @@ import trimesh
 import viser
 from numpy.typing import NDArray
 
-from mapping.frames import transform_sim_to_vis, wxyz_position_from_se3
+from mapping.frames import se3, transform_sim_to_vis, wxyz_position_from_se3
 from operator_ui.cell import CellLayout
 from operator_ui.errors import OperatorUiError
 from operator_ui.ghosts import GhostFilter, GhostLayer
@@ -30,6 +30,8 @@ from sim.at_selection import d_h_color
 logger = logging.getLogger(__name__)
 
 HOUSING_RGB = (150, 152, 158)
+HOUSING_OPACITY = 0.3  # see the components and ghosts through the sheet metal
+CAMERA_OFFSET = np.array([-0.2, -0.6, 0.5])  # m, from the appliance centre towards the robot
 COMPONENT_RGB = (214, 170, 90)
 LEGEND = (
     "**Ghost colour = normalised d_h** (distance of the hand's centre to the object's COM):  \n"
@@ -71,6 +73,7 @@ class ConsoleScene:
         self._at_set: ATSet | None = None
         hand = HandGeometry(cell.hand_urdf_path)
         server.scene.set_up_direction("+z")
+        self._point_camera_at_the_bay()
         self._add_housing()
         if component_meshes is None:
             from sim.component_mesh import load_component_mesh
@@ -91,6 +94,15 @@ class ConsoleScene:
     def _vis_pose(self, appliance_T_body: NDArray[np.float64]):
         return wxyz_position_from_se3(transform_sim_to_vis(self.t_map, appliance_T_body))
 
+    def _point_camera_at_the_bay(self) -> None:
+        """Start every client's camera above the operator's side, looking into the appliance."""
+        panels = [p.appliance_T_panel[:3, 3] for p in self.appliance.panels]
+        center_appliance = np.mean(panels, axis=0) if panels else np.zeros(3)
+        look_at = transform_sim_to_vis(self.t_map, se3(None, center_appliance))[:3, 3]
+        self.server.initial_camera.look_at = tuple(look_at)
+        self.server.initial_camera.position = tuple(look_at + CAMERA_OFFSET)
+        self.server.initial_camera.up = (0.0, 0.0, 1.0)
+
     def _add_housing(self) -> None:
         with self.server.atomic():
             for panel in self.appliance.panels:
@@ -101,6 +113,7 @@ class ConsoleScene:
                     dimensions=panel.size,
                     wxyz=wxyz,
                     position=position,
+                    opacity=HOUSING_OPACITY,
                 )
 
     def add_component(self, component: Component, mesh: trimesh.Trimesh) -> None:

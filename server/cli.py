@@ -1,4 +1,4 @@
-"""The `atconsole` command line: generate ATs, run protocol emulators, (later) serve the console."""
+"""The `atconsole` command line: serve the console, generate ATs, run protocol emulators."""
 
 from __future__ import annotations
 
@@ -26,12 +26,23 @@ def _run_generate(args: argparse.Namespace) -> int:
     return run_generate(args)
 
 
+def _run_serve(args: argparse.Namespace) -> int:
+    from server.serve_command import run_serve
+
+    return run_serve(args)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="atconsole", description=__doc__)
     parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
     sub = parser.add_subparsers(dest="command", required=True)
 
     from server.generate_command import add_generate_arguments
+    from server.serve_command import add_serve_arguments
+
+    serve = sub.add_parser("serve", help="run the operator console (web app + 3D scene)")
+    add_serve_arguments(serve)
+    serve.set_defaults(func=_run_serve)
 
     gen = sub.add_parser("generate", help="generate Affordance Templates in PyBullet")
     add_generate_arguments(gen)

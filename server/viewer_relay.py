@@ -10,6 +10,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import logging
+from collections.abc import Callable
 from pathlib import Path
 
 import viser
@@ -23,8 +24,9 @@ VIEWER_PATH = "/viewer"
 _CLIENT_INDEX = Path(viser.__file__).resolve().parent / "client" / "build" / "index.html"
 
 
-def viewer_router(upstream_port: int) -> APIRouter:
-    """Routes: GET /viewer/ (the viser client) and the websocket /viewer relayed to viser."""
+def viewer_router(upstream_port: Callable[[], int]) -> APIRouter:
+    """Routes: GET /viewer/ (the viser client) and the websocket /viewer relayed to viser
+    (`upstream_port()` gives the internal viser server's port)."""
     router = APIRouter(tags=["viewer"])
     index_html = _CLIENT_INDEX.read_bytes()
 
@@ -46,7 +48,7 @@ def viewer_router(upstream_port: int) -> APIRouter:
         subprotocol = next((p for p in requested if p.startswith("viser-v")), None)
         try:
             upstream = await websockets.connect(
-                f"ws://127.0.0.1:{upstream_port}",
+                f"ws://127.0.0.1:{upstream_port()}",
                 subprotocols=[subprotocol] if subprotocol else None,
                 max_size=None,
                 compression=None,

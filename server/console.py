@@ -1,0 +1,240 @@
+"""The console's runtime: the scene, the store, the jobs and the live robot, kept consistent.
+
+One `ConsoleRuntime` per server process. viser callbacks (ghost clicks, component choice) and
+HTTP routes both go through its methods; it is the only place that talks to the drivers, the
+store and the scene together (the scene itself does no I/O).
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import trimesh
+import viser
+
+from drivers import build_driver
+from operator_ui import CellLayout, ConsoleScene, default_cell_path, guidance, load_cell
+from server.settings import Settings
+from server.storage import ATRecord, ComponentRecord, Store, TargetLock
+from server.jobs import JobRunner
+from sim import appliance as appliance_data
+from sim.appliance import Appliance, Component
+from sim.affordance_template import AffordanceTemplate
+from sim.component_mesh import load_component_mesh
+
+logger = logging.getLogger(__name__)
+
+ROBOT_UPDATE_HZ = 30.0
+
+
+@dataclass(frozen=True)
+class LockView:
+    """The lock as the API shows it."""
+
+    lock: TargetLock
+    at: ATRecord | None
+
+
+class ConsoleRuntime:
+    """Owns the viser server, the scene, the store, the job runner and the robot drivers."""
+
+    def __init__(self, settings: Settings) -> None:
+        self.settings = settings
+        settings.data_dir.mkdir(parents=True, exist_ok=True)
+        self.store = Store.from_settings(settings)
+        self.jobs = JobRunner(self.store, settings, on_event=self._on_job_event)
+        self.jobs.ensure_initial_data()
+        record = self.store.list_appliances()[0]
+        self.appliance: Appliance = appliance_data.load(record.source_path)
+        self.appliance_id = record.id
+        self.cell: CellLayout = load_cell(default_cell_path())
+        self.viser = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+        self._lock = threading.RLock()
+        self._selected: str | None = None
+        self._at_ids: dict[str, int] = {}  # AT key in the shown set -> database id
+        self.scene = ConsoleScene(
+            self.viser,
+            self.appliance,
+            self.cell,
+            on_ghost_click=self.lock_by_key,
+            on_component_select=self.select_component,
+        )
+        for component in self._uploaded_components():
+            self._add_to_scene(component)
+        self.arm = build_driver("arm", {"type": settings.arm_driver})
+        self.hand = build_driver("hand", {"type": settings.hand_driver})
+        self._stop = threading.Event()
+        self._robot_thread = threading.Thread(
+            target=self._robot_loop, name="robot-view", daemon=True
+        )
+        self.robot_updates = 0
+
+    # --- life cycle ---------------------------------------------------------------------------
+    def start(self) -> None:
+        self.arm.connect()
+        self.hand.connect()
+        self.jobs.start()
+        first = self.appliance.components[0].name
+        self.select_component(first)
+        self._show_lock(self.store.get_lock())
+        self._robot_thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._robot_thread.is_alive():
+            self._robot_thread.join(timeout=2.0)
+        self.jobs.stop()
+        for driver in (self.arm, self.hand):
+            try:
+                driver.disconnect()
+            except Exception:  # a driver failing to stop must not keep the others running
+                logger.exception("driver disconnect failed")
+        self.viser.stop()
+        self.store.close()
+
+    # --- components and ATs -------------------------------------------------------------------
+    def _uploaded_components(self) -> list[ComponentRecord]:
+        shipped = {c.name for c in self.appliance.components}
+        return [
+            c
+            for c in self.store.list_components()
+            if c.source == "upload" and c.name not in shipped
+        ]
+
+    def component_by_name(self, name: str) -> ComponentRecord:
+        matches = [c for c in self.store.list_components() if c.name == name]
+        if not matches:
+            raise KeyError(f"no component named {name!r}")
+        return max(matches, key=lambda c: c.id)  # the newest of that name
+
+    def _add_to_scene(self, record: ComponentRecord) -> None:
+        mesh: trimesh.Trimesh = load_component_mesh(self.store.mesh_path(record))
+        component = Component(
+            name=record.name,
+            description=record.description,
+            mesh_path=self.store.mesh_path(record),
+            mass=record.mass,
+            com_object=record.com_object,
+            appliance_T_object=record.appliance_T_object,
+            extraction_direction=record.extraction_direction,
+            material="",
+        )
+        self.scene.add_component(component, mesh)
+
+    def component_added(self, record: ComponentRecord) -> None:
+        """An uploaded component: show it in the scene (its ATs follow when its job ends)."""
+        with self._lock:
+            self._add_to_scene(record)
+        self.scene.notify(f"component {record.name} uploaded; generating its ATs")
+
+    def select_component(self, name: str) -> None:
+        """Show the latest ATs of component `name` (viser dropdown or API)."""
+        with self._lock:
+            record = self.component_by_name(name)
+            at_set_record = self.store.latest_at_set_record(record.id)
+            self._selected = name
+            if at_set_record is None:
+                self._at_ids = {}
+                self.scene.show_ats(name, None)
+            else:
+                templates = at_set_record.at_set.templates
+                self._at_ids = {
+                    t.id: db_id for t, db_id in zip(templates, at_set_record.at_ids, strict=True)
+                }
+                self.scene.show_ats(name, at_set_record.at_set)
+            self._show_lock(self.store.get_lock())
+
+    @property
+    def selected_component(self) -> str | None:
+        return self._selected
+
+    def _on_job_event(self, event: Mapping[str, Any]) -> None:
+        """From the job thread: new ATs replace the shown ones when they are for the shown part."""
+        if event.get("type") != "ats":
+            return
+        record = self.store.get_component(int(event["component_id"]))
+        self.scene.notify(f"{event.get('count', 0)} new ATs for component {record.name}")
+        if self._selected in (None, record.name):
+            self.select_component(record.name)
+
+    # --- target lock --------------------------------------------------------------------------
+    def lock_by_key(self, at_key: str) -> None:
+        """A ghost was clicked: lock that AT of the shown set for every console."""
+        at_id = self._at_ids.get(at_key)
+        if at_id is None:
+            logger.warning("click on unknown AT %s ignored", at_key)
+            return
+        self.set_lock(at_id, by="console")
+
+    def set_lock(self, at_id: int | None, by: str) -> LockView:
+        with self._lock:
+            lock = self.store.set_lock(at_id, by)
+            if lock.at_id is not None:
+                at = self.store.get_at(lock.at_id)
+                component = self.store.get_component(at.component_id)
+                if component.name != self._selected:
+                    self.select_component(component.name)
+            self._show_lock(lock)
+            return self.lock_view(lock)
+
+    def lock_view(self, lock: TargetLock | None = None) -> LockView:
+        lock = lock or self.store.get_lock()
+        return LockView(lock, self.store.get_at(lock.at_id) if lock.at_id is not None else None)
+
+    def _show_lock(self, lock: TargetLock) -> None:
+        key = (
+            lock.at_key
+            if lock.at_id is not None and self._at_ids.get(lock.at_key) == lock.at_id
+            else None
+        )
+        self.scene.set_locked(key)
+        if key is None:
+            self.scene.set_details(
+                "**No target locked.** Click a ghost hand to lock it as the target."
+            )
+            return
+        at = self.store.get_at(lock.at_id).template
+        pulses = ", ".join(str(p) for p in at.actuation)
+        self.scene.set_details(
+            f"**Locked target: {at.id}**\n\n"
+            f"- quality: **{at.quality}**\n- d_h: {at.d_h * 1000:.1f} mm "
+            f"(normalised {at.d_h_normalized:.2f})\n- caging: {'yes' if at.caging else 'no'}\n"
+            f"- actuation pulses: [{pulses}]"
+        )
+
+    # --- live robot ---------------------------------------------------------------------------
+    def _robot_loop(self) -> None:
+        period = 1.0 / ROBOT_UPDATE_HZ
+        while not self._stop.is_set():
+            started = time.monotonic()
+            try:
+                self._update_robot_once()
+            except Exception:  # the view must survive a driver hiccup; the next cycle retries
+                logger.exception("robot view update failed")
+            self._stop.wait(max(0.0, period - (time.monotonic() - started)))
+
+    def _update_robot_once(self) -> None:
+        arm_state, hand_state = self.arm.read_state(), self.hand.read_state()
+        pulses = tuple(int(p) for p in hand_state.pulses)
+        with self._lock:
+            vis_T_palm = self.scene.update_robot(arm_state.positions, pulses)
+            self.robot_updates += 1
+            lock = self.store.get_lock() if self.robot_updates % 10 == 0 else None
+            key = self._locked_key()
+            if key is not None:
+                at = self._locked_template()
+                readout = guidance(vis_T_palm, pulses, self.scene.vis_T_palm_of(key), at.actuation)
+                self.scene.set_guidance(readout)
+            if lock is not None and lock.at_key != key:
+                self._show_lock(lock)  # another process changed it
+
+    def _locked_key(self) -> str | None:
+        return self.scene.ghosts.locked
+
+    def _locked_template(self) -> AffordanceTemplate:
+        return self.store.get_at(self._at_ids[self._locked_key()]).template

@@ -1,0 +1,31 @@
+"""Generation jobs and their progress."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from fastapi import APIRouter, HTTPException
+
+from server.deps import ConsoleDep
+from server.routes.serialize import job_json
+from server.storage import NotFoundError
+
+router = APIRouter(prefix="/api/jobs", tags=["jobs"])
+
+
+@router.get("")
+def list_jobs(console: ConsoleDep, limit: int = 50) -> list[dict[str, Any]]:
+    return [job_json(j) for j in console.store.list_jobs(limit=limit)]
+
+
+@router.get("/{job_id}")
+def get_job(job_id: int, console: ConsoleDep) -> dict[str, Any]:
+    try:
+        job = console.store.get_job(job_id)
+    except NotFoundError as e:
+        raise HTTPException(404, str(e)) from e
+    count = None
+    if job.status == "done":
+        record = console.store.latest_at_set_record(job.component_id)
+        count = len(record.at_set.templates) if record is not None else 0
+    return job_json(job, count)

@@ -1,0 +1,37 @@
+"""The target lock shared by every console."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from fastapi import APIRouter, HTTPException
+from pydantic import BaseModel
+
+from server.deps import ConsoleDep
+from server.routes.serialize import lock_json
+from server.storage import NotFoundError
+
+router = APIRouter(prefix="/api/lock", tags=["lock"])
+
+
+class LockRequest(BaseModel):
+    at_id: int
+    by: str = "api"
+
+
+@router.get("")
+def get_lock(console: ConsoleDep) -> dict[str, Any]:
+    return lock_json(console.lock_view())
+
+
+@router.put("")
+def put_lock(request: LockRequest, console: ConsoleDep) -> dict[str, Any]:
+    try:
+        return lock_json(console.set_lock(request.at_id, request.by))
+    except NotFoundError as e:
+        raise HTTPException(404, str(e)) from e
+
+
+@router.delete("")
+def delete_lock(console: ConsoleDep) -> dict[str, Any]:
+    return lock_json(console.set_lock(None, "api"))

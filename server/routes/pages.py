@@ -1,0 +1,33 @@
+"""HTML pages: the console (the viser viewer) and the upload form."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from fastapi import APIRouter
+from fastapi.responses import HTMLResponse, RedirectResponse
+
+from server.deps import ConsoleDep
+
+router = APIRouter(tags=["pages"])
+_PAGES = Path(__file__).resolve().parents[2] / "operator_ui" / "pages"
+
+
+@router.get("/", include_in_schema=False)
+def index() -> RedirectResponse:
+    return RedirectResponse("/viewer/")
+
+
+@router.get("/upload", response_class=HTMLResponse)
+def upload_page(console: ConsoleDep) -> HTMLResponse:
+    html = (_PAGES / "upload.html").read_text()
+    return HTMLResponse(html.replace("{{MAX_MB}}", f"{console.settings.max_upload_mb:g}"))
+
+
+@router.get("/api/health")
+def health(console: ConsoleDep) -> dict[str, object]:
+    return {
+        "status": "ok",
+        "robot_updates": console.robot_updates,
+        "selected": console.selected_component,
+    }
