@@ -1,0 +1,81 @@
+"""A real console server (uvicorn in a thread) and Debian's headless Chromium driven by Playwright."""
+
+from __future__ import annotations
+
+import shutil
+import socket
+import threading
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import httpx
+import pytest
+import uvicorn
+
+from server.app import create_app
+from server.console import ConsoleRuntime
+from server.settings import Settings
+
+CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
+CHROMIUM_ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-dev-shm-usage",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+    "--use-gl=angle",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+]
+VIEWPORT = {"width": 1200, "height": 800}
+
+
+@dataclass
+class RunningConsole:
+    url: str
+    console: ConsoleRuntime
+    http: httpx.Client
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="session")
+def running_console(tmp_path_factory: pytest.TempPathFactory) -> Iterator[RunningConsole]:
+    data_dir: Path = tmp_path_factory.mktemp("console-data")
+    port = _free_port()
+    settings = Settings(data_dir=data_dir, port=port, generation_trials=60, generation_workers=1)
+    app = create_app(settings)
+    server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
+    thread = threading.Thread(target=server.run, daemon=True)
+    thread.start()
+    url = f"http://127.0.0.1:{port}"
+    deadline = time.monotonic() + 60
+    while not server.started:
+        assert time.monotonic() < deadline, "console server did not start"
+        time.sleep(0.05)
+    console: ConsoleRuntime = app.state.console
+    assert console.jobs.wait_idle(timeout=180), "initial generation did not finish"
+    with httpx.Client(base_url=url, timeout=10) as http:
+        yield RunningConsole(url, console, http)
+    server.should_exit = True
+    thread.join(timeout=15)
+
+
+@pytest.fixture(scope="session")
+def browser() -> Iterator[object]:
+    if not Path(CHROMIUM).exists():
+        pytest.fail(f"Chromium not found at {CHROMIUM}: run scripts/install --dev")
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as playwright:
+        instance = playwright.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+        yield instance
+        instance.close()

@@ -1,0 +1,153 @@
+"""The console in a real browser: ghosts on screen, click-to-lock, upload with live progress."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import trimesh
+from PIL import Image
+
+from tests.browser.conftest import VIEWPORT, RunningConsole
+
+SCENE_SETTLE_MS = 6000  # software WebGL: first frames take a few seconds
+
+
+def _open_console(browser, url: str):
+    page = browser.new_page(viewport=VIEWPORT)
+    page.goto(f"{url}/")
+    page.get_by_text("Connected").wait_for(timeout=30_000)
+    page.wait_for_timeout(SCENE_SETTLE_MS)
+    return page
+
+
+def _hue_pixels(png: Path) -> tuple[int, int]:
+    """Counts of strongly red and strongly blue pixels (ghost colours) in a screenshot."""
+    rgb = np.asarray(Image.open(png).convert("RGB")).astype(int)
+    r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
+    red = (r > 150) & (r > g + 60) & (r > b + 60)
+    blue = (b > 150) & (b > r + 60) & (b > g + 30)
+    return int(red.sum()), int(blue.sum())
+
+
+def test_console_shows_colour_graded_ghosts(
+    running_console: RunningConsole, browser, tmp_path: Path
+) -> None:
+    console = running_console.console
+    console.select_component("C")
+    page = _open_console(browser, running_console.url)
+    try:
+        assert len(console.viser.get_clients()) >= 1  # connected through the app's own origin
+        shown = console.scene.ghosts.shown_ids
+        assert len(shown) >= 2
+        client = next(iter(console.viser.get_clients().values()))
+        target = console.scene.vis_T_object("C")[:3, 3]
+        client.camera.look_at = tuple(target)
+        client.camera.position = tuple(target + np.array([-0.25, -0.25, 0.3]))
+        page.wait_for_timeout(2500)
+        shot = tmp_path / "console.png"
+        page.screenshot(path=str(shot))
+        red, blue = _hue_pixels(shot)
+        # The best ghost is red and the worst blue: both colours are on screen.
+        assert red > 200 and blue > 200, (red, blue)
+        page.get_by_text("Ghost colour = normalised d_h").wait_for(timeout=5000)  # the legend
+    finally:
+        page.close()
+
+
+def _palm_center(console, at_key: str) -> np.ndarray:
+    vis_T_palm = console.scene.vis_T_palm_of(at_key)
+    return vis_T_palm[:3, :3] @ np.array([0.0, 0.0, -0.013]) + vis_T_palm[:3, 3]
+
+
+def project(client, point: np.ndarray) -> tuple[float, float]:
+    """Pixel (x, y) of a vis-frame point through the client's camera (OpenCV convention:
+    x right, y down, z forward; `fov` vertical)."""
+    from scipy.spatial.transform import Rotation
+
+    w, x, y, z = client.camera.wxyz
+    rotation = Rotation.from_quat([x, y, z, w]).as_matrix()
+    p = rotation.T @ (np.asarray(point) - np.asarray(client.camera.position))
+    focal = (VIEWPORT["height"] / 2) / np.tan(client.camera.fov / 2)
+    return VIEWPORT["width"] / 2 + focal * p[0] / p[2], VIEWPORT["height"] / 2 + focal * p[1] / p[2]
+
+
+def test_click_on_a_ghost_locks_it_in_page_and_api(
+    running_console: RunningConsole, browser
+) -> None:
+    console = running_console.console
+    console.set_lock(None, "test")
+    console.select_component("C")
+    console.scene.top_n_slider.value = 1  # a single ghost: the click target is unambiguous
+    page = _open_console(browser, running_console.url)
+    try:
+        key = console.scene.ghosts.shown_ids[0]
+        client = next(iter(console.viser.get_clients().values()))
+        center = _palm_center(console, key)
+        client.camera.position = tuple(center + np.array([-0.2, -0.2, 0.35]))
+        client.camera.look_at = tuple(center)
+        page.wait_for_timeout(2500)
+        x, y = project(client, center)
+        page.mouse.click(x, y)
+        page.get_by_text(f"Locked target: {key}").wait_for(timeout=10_000)
+        lock = running_console.http.get("/api/lock").json()
+        assert lock["at_key"] == key and lock["locked_by"] == "console"
+        assert console.scene.ghosts.locked == key
+        # Unlock over the API: the page follows.
+        running_console.http.delete("/api/lock")
+        page.get_by_text("No target locked.").wait_for(timeout=10_000)
+    finally:
+        console.scene.top_n_slider.value = console.scene.top_n_slider.max
+        page.close()
+
+
+def test_upload_shows_progress_and_new_ats_reach_an_open_console(
+    running_console: RunningConsole, browser, tmp_path: Path
+) -> None:
+    mesh = tmp_path / "relay_block.bin"  # the name says nothing: the format is sniffed
+    trimesh.creation.box((0.05, 0.035, 0.045)).export(mesh, file_type="stl")
+    watcher = _open_console(browser, running_console.url)
+    form = browser.new_page(viewport=VIEWPORT)
+    try:
+        form.goto(f"{running_console.url}/upload")
+        form.set_input_files("#mesh", str(mesh))
+        form.fill("#name", "relay block")
+        form.select_option("#units", "m")
+        form.fill("#mass", "0.25")
+        form.fill("input[name=pos_x]", "0.17")
+        form.fill("input[name=pos_y]", "-0.05")
+        form.fill("input[name=pos_z]", "0.24")
+        started = time.monotonic()
+        form.click("#submit")
+        form.locator("#job-status").filter(has_text="trials").wait_for(timeout=20_000)
+        form.locator("#job-result").filter(has_text="ATs are in the console").wait_for(
+            timeout=120_000
+        )
+        elapsed = time.monotonic() - started
+        assert elapsed < 120
+        # The open console was told and shows the new component's ATs without a reload.
+        watcher.get_by_text("new ATs for component relay block").wait_for(timeout=20_000)
+        components = running_console.http.get("/api/components").json()
+        new = next(c for c in components if c["name"] == "relay block")
+        ats = running_console.http.get(f"/api/components/{new['id']}/ats").json()
+        assert len(ats) >= 1
+    finally:
+        form.close()
+        watcher.close()
+
+
+def test_upload_form_shows_the_reason_of_a_rejection(
+    running_console: RunningConsole, browser, tmp_path: Path
+) -> None:
+    bad = tmp_path / "part.stl"
+    bad.write_bytes(b"\x89PNG\r\n\x1a\n" + b"\x00" * 200)
+    form = browser.new_page(viewport=VIEWPORT)
+    try:
+        form.goto(f"{running_console.url}/upload")
+        form.set_input_files("#mesh", str(bad))
+        form.fill("#name", "not a mesh")
+        form.click("#submit")
+        form.locator("#error").filter(has_text="unrecognised mesh format").wait_for(timeout=10_000)
+    finally:
+        form.close()
