@@ -79,9 +79,12 @@ class ConsoleRuntime:
         self.arm.connect()
         self.hand.connect()
         self.jobs.start()
+        lock = self.store.get_lock()
         first = self.appliance.components[0].name
+        if lock.component_id is not None:  # show the restored lock's component, not the first
+            first = self.store.get_component(lock.component_id).name
         self.select_component(first)
-        self._show_lock(self.store.get_lock())
+        self._show_lock(lock)
         self._robot_thread.start()
 
     def stop(self) -> None:
@@ -113,7 +116,7 @@ class ConsoleRuntime:
         return max(matches, key=lambda c: c.id)  # the newest of that name
 
     def _add_to_scene(self, record: ComponentRecord) -> None:
-        mesh: trimesh.Trimesh = load_component_mesh(self.store.mesh_path(record))
+        mesh: trimesh.Trimesh = load_component_mesh(self.store.mesh_path(record), record.mesh_units)
         component = Component(
             name=record.name,
             description=record.description,

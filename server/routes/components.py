@@ -66,13 +66,16 @@ async def upload_component(
         raise HTTPException(422, f"'fields' is not valid JSON: {e}") from e
     except ValidationError as e:
         raise HTTPException(422, _form_error(e)) from e
-    head = await mesh.read(SNIFF_BYTES)
-    await mesh.seek(0, 2)
-    size = await mesh.tell()
-    await mesh.seek(0)
+    data = await mesh.read()  # the body is capped by BodySizeLimit; the file part here
+    size = len(data)
     if size == 0:
         raise HTTPException(422, "the mesh file is empty")
-    fmt = sniff_mesh_format(head, size)
+    limit = console.settings.max_upload_bytes
+    if size > limit:
+        raise HTTPException(
+            413, f"the mesh file is {size} bytes; at most {limit} bytes are accepted"
+        )
+    fmt = sniff_mesh_format(data[:SNIFF_BYTES], size)
     if fmt is None:
         raise HTTPException(
             415,
@@ -81,7 +84,7 @@ async def upload_component(
     staging = console.settings.data_dir / "uploads"
     staging.mkdir(parents=True, exist_ok=True)
     path = staging / f"{uuid.uuid4().hex}.{fmt}"
-    path.write_bytes(await mesh.read())
+    path.write_bytes(data)
     try:
         summary = await run_in_threadpool(
             probe_mesh,

@@ -1,0 +1,60 @@
+"""Shared fixtures of the server tests: one running console app per test module."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+from fastapi.testclient import TestClient
+
+from server.app import create_app
+from server.console import ConsoleRuntime
+from server.settings import Settings
+
+STARTUP_TIMEOUT_S = 120.0
+
+
+class RunningApp:
+    """A console app under TestClient (lifespan running) that can be restarted on its data dir."""
+
+    def __init__(self, data_dir: Path) -> None:
+        self.settings = Settings(
+            data_dir=data_dir, generation_trials=30, generation_workers=1, max_upload_mb=1
+        )
+        self._running = False
+        self.client = self._open()
+
+    def _open(self) -> TestClient:
+        client = TestClient(create_app(self.settings))
+        client.__enter__()
+        self._running = True
+        return client
+
+    @property
+    def console(self) -> ConsoleRuntime:
+        return self.client.app.state.console
+
+    def wait_idle(self, timeout: float = STARTUP_TIMEOUT_S) -> None:
+        assert self.console.jobs.wait_idle(timeout=timeout), "generation jobs did not finish"
+
+    def restart(self) -> None:
+        """Stop the app (lifespan shutdown) and start a new one on the same data dir."""
+        self.close()
+        self.client = self._open()
+
+    def close(self) -> None:
+        if self._running:
+            self._running = False
+            self.client.__exit__(None, None, None)
+
+
+@pytest.fixture(scope="module")
+def running_app(tmp_path_factory: pytest.TempPathFactory) -> Iterator[RunningApp]:
+    """The app on a fresh data dir, after the shipped components' generation jobs finished."""
+    app = RunningApp(tmp_path_factory.mktemp("atconsole-data"))
+    try:
+        app.wait_idle()
+        yield app
+    finally:
+        app.close()
