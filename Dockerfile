@@ -15,5 +15,8 @@ COPY operator_ui ./operator_ui
 
 RUN scripts/install --system
 
-# Until the console server lands, the image's default job generates the microwave's ATs.
-CMD ["atconsole", "generate", "--component", "all", "--out", "/data/ats.json", "--no-progress"]
+ENV ATCONSOLE_HOST=0.0.0.0 ATCONSOLE_PORT=8000 ATCONSOLE_DATA_DIR=/data
+VOLUME /data
+EXPOSE 8000
+# The console on its embedded default: simulated arm and hand, the shipped microwave.
+CMD ["atconsole", "serve"]

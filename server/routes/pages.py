@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from pathlib import Path
+from importlib.resources import files
 
 from fastapi import APIRouter
 from fastapi.responses import HTMLResponse, RedirectResponse
@@ -10,7 +10,7 @@ from fastapi.responses import HTMLResponse, RedirectResponse
 from server.deps import ConsoleDep
 
 router = APIRouter(tags=["pages"])
-_PAGES = Path(__file__).resolve().parents[2] / "operator_ui" / "pages"
+_PAGES = files("operator_ui") / "pages"
 
 
 @router.get("/", include_in_schema=False)
@@ -20,7 +20,7 @@ def index() -> RedirectResponse:
 
 @router.get("/upload", response_class=HTMLResponse)
 def upload_page(console: ConsoleDep) -> HTMLResponse:
-    html = (_PAGES / "upload.html").read_text()
+    html = _PAGES.joinpath("upload.html").read_text()
     return HTMLResponse(html.replace("{{MAX_MB}}", f"{console.settings.max_upload_mb:g}"))
 
 
