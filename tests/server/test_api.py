@@ -25,6 +25,7 @@ if TYPE_CHECKING:
 
 BOX_EXTENTS_M = (0.05, 0.04, 0.03)
 FREE_POSITION_M = [0.0, 0.0, 0.5]  # above the housing, clear of the shipped components
+BOX_COM_M = [0.01, -0.005, 0.0]  # inside the box, off its centre
 UNKNOWN_ID = 987_654
 
 
@@ -100,13 +101,13 @@ def client(running_app: RunningApp) -> TestClient:
 def uploaded(running_app: RunningApp) -> Uploaded:
     before = stored_state(running_app)
     client = running_app.client
-    box = post_upload(client, box_stl(), fields_json(name="relay box"))
+    box = post_upload(client, box_stl(), fields_json(name="relay box", com=BOX_COM_M))
     assert box.status_code == 202, box.text
     running_app.wait_idle()
     box_mm = post_upload(
         client,
         box_stl(tuple(1000 * e for e in BOX_EXTENTS_M)),
-        fields_json(name="relay box mm", units="mm", position=[0.0, 0.0, 0.9]),
+        fields_json(name="relay box mm", units="mm", position=[0.0, 0.0, 0.9], rpy_deg=[0, 0, 90]),
     )
     assert box_mm.status_code == 202, box_mm.text
     running_app.wait_idle()
@@ -173,6 +174,10 @@ def test_accepted_upload_runs_its_job_and_lists_its_ats(
     assert client.get(f"/api/components/{uploaded.box['component']['id']}/ats").json()
     pose = np.asarray(uploaded.box["component"]["appliance_T_object"])
     assert pose[:3, 3].tolist() == pytest.approx(FREE_POSITION_M)
+    assert uploaded.box["component"]["com_object"] == pytest.approx(BOX_COM_M)
+    pose_mm = np.asarray(uploaded.box_mm["component"]["appliance_T_object"])
+    assert pose_mm[:3, :3] == pytest.approx(np.array([[0, -1, 0], [1, 0, 0], [0, 0, 1]]), abs=1e-9)
+    assert uploaded.box_mm["component"]["com_object"] == pytest.approx([0, 0, 0], abs=1e-9)
     after = stored_state(app)
     ids = (uploaded.box["component"]["id"], uploaded.box_mm["component"]["id"])
     assert after.component_ids[: len(uploaded.before.component_ids) + 2] == (
