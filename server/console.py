@@ -24,7 +24,7 @@ from server.storage import ATRecord, ComponentRecord, Store, TargetLock
 from server.jobs import JobRunner
 from sim import appliance as appliance_data
 from sim.appliance import Appliance, Component
-from sim.affordance_template import AffordanceTemplate
+from sim.affordance_template import AffordanceTemplate, ATSet
 from sim.component_mesh import load_component_mesh
 
 logger = logging.getLogger(__name__)
@@ -152,12 +152,34 @@ class ConsoleRuntime:
                 self.scene.show_ats(name, at_set_record.at_set)
             self._show_lock(self.store.get_lock())
 
+    def _show_preview(self, component_id: int, at_set: ATSet) -> None:
+        record = self.store.get_component(component_id)
+        with self._lock:
+            if self._selected not in (None, record.name) and self.store.has_at_set(
+                self.component_by_name(self._selected).id
+            ):
+                return  # the operator is looking at another part's final ATs
+            self._selected = record.name
+            self._at_ids = {}  # preview ATs are not in the database: clicks do not lock them
+            self.scene.show_ats(record.name, at_set)
+            self.scene.set_details(
+                f"**Preview of {record.name}**: {len(at_set.templates)} ATs from a first "
+                f"{at_set.stats.trials_run} trials; the full set follows when the job ends."
+            )
+        self.scene.notify(
+            f"first {len(at_set.templates)} ATs for component {record.name} (preview)"
+        )
+
     @property
     def selected_component(self) -> str | None:
         return self._selected
 
     def _on_job_event(self, event: Mapping[str, Any]) -> None:
-        """From the job thread: new ATs replace the shown ones when they are for the shown part."""
+        """From the job thread: new ATs replace the shown ones when they are for the shown part;
+        a preview (not stored, so not lockable) is shown until its job's full set arrives."""
+        if event.get("type") == "preview":
+            self._show_preview(int(event["component_id"]), event["at_set"])
+            return
         if event.get("type") != "ats":
             return
         record = self.store.get_component(int(event["component_id"]))

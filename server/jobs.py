@@ -7,7 +7,7 @@ import queue
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -215,6 +215,7 @@ class JobRunner:
                 seed=request.seed,
                 workers=self.settings.generation_workers,
             )
+            self._preview(job, spec, config)
             at_set = generate(spec, config, progress)
             progress.flush()
             record = self.store.save_at_set(job.component_id, job.id, at_set)
@@ -243,6 +244,24 @@ class JobRunner:
         )
         self._emit(job_event(done))
         logger.info("generation job %d done: %s", job.id, done.message)
+
+    def _preview(self, job: JobRecord, spec: SceneSpec, config: GenerationConfig) -> None:
+        """A quick first pass (`generation_preview_trials`) sent to the consoles at once, so the
+        operator sees ATs within seconds. It is not stored: the job's one stored set is the full
+        one, saved when the job ends (a failed job leaves none)."""
+        trials = self.settings.generation_preview_trials
+        if not 0 < trials < config.trials:
+            return
+        preview = generate(spec, replace(config, trials=trials))
+        if preview.templates:
+            self._emit(
+                {
+                    "type": "preview",
+                    "component_id": job.component_id,
+                    "job_id": job.id,
+                    "at_set": preview,
+                }
+            )
 
     def _emit(self, event: dict[str, Any]) -> None:
         if self._on_event is None:

@@ -29,6 +29,9 @@ class Settings(BaseSettings):
     hand_driver: str = "sim"
     generation_trials: int = Field(1500, ge=1, description="grasp trials per component")
     generation_keep: int = Field(20, ge=1, description="most ATs kept per component")
+    generation_preview_trials: int = Field(
+        200, ge=0, description="trials of a quick first pass shown at once (0 = none)"
+    )
     generation_workers: int | None = Field(None, ge=1, description="None = all cores")
     max_upload_mb: float = Field(50, gt=0)
     upload_parse_timeout_s: float = Field(30, gt=0)

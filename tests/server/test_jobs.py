@@ -170,3 +170,27 @@ def test_stop_abandons_the_running_job(settings: Settings, store: Store) -> None
     assert "during generation" in store.get_job(job.id).message
     assert "before the job ran" in store.get_job(queued.id).message
     assert store.latest_at_set(component_id(store, "C")) is None
+
+
+def test_preview_is_shown_first_and_not_stored(tmp_path: Path) -> None:
+    settings = Settings(
+        data_dir=tmp_path, generation_trials=90, generation_preview_trials=30, generation_workers=1
+    )
+    store = Store.from_settings(settings)
+    try:
+        store.add_appliance_from_file(MICROWAVE)
+        events = Events()
+        runner = JobRunner(store, settings, events)
+        job = runner.submit(component_id(store, "C"))
+        runner.start()
+        assert runner.wait_idle(timeout=60)
+        runner.stop()
+        kinds = [e["type"] for e in events.of(job.id) if e["type"] in ("preview", "ats")]
+        assert kinds == ["preview", "ats"]  # the preview comes before the full set
+        preview = next(e for e in events.of(job.id) if e["type"] == "preview")["at_set"]
+        assert preview.stats.trials_run == 30 and preview.templates
+        final = store.latest_at_set(component_id(store, "C"))
+        assert final is not None and final.stats.trials_run == 90
+        assert len(store.list_jobs()) == 1
+    finally:
+        store.close()
