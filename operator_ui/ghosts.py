@@ -17,12 +17,9 @@ from sim.affordance_template import QUALITY_LEVELS, AffordanceTemplate
 logger = logging.getLogger(__name__)
 
 GHOST_OPACITY = 0.35
-"""Opacity of every ghost while no AT is locked."""
-LOCKED_OPACITY = 1.0
-"""Opacity of the locked AT's ghost."""
-DIMMED_OPACITY = 0.12
-"""Opacity of the other ghosts while an AT is locked."""
-DIM_GREY_MIX = 0.5
+"""Opacity of every ghost. Fixed: changing a batch's opacities (or adding meshes) makes the
+browser rebuild it, about 1 s with software WebGL, while a colour change takes tens of ms."""
+DIM_GREY_MIX = 0.75
 """Fraction of grey mixed into the colour of the other ghosts while an AT is locked."""
 _GREY = np.array([128.0, 128.0, 128.0])
 
@@ -103,7 +100,10 @@ class GhostLayer:
         self.render()
 
     def set_locked(self, at_id: str | None) -> None:
-        """Highlight `at_id` (opaque) and dim the others; None restores every ghost."""
+        """Highlight `at_id` (its colour) and grey the others; None restores every colour.
+
+        Only the batches' per-instance colours change: cheap for the browser to apply.
+        """
         if at_id is not None and self.template(at_id) is None:
             raise KeyError(f"no AT {at_id!r} among the ghosts of {self._component!r}")
         previous, self._locked = self._locked, at_id
@@ -112,11 +112,10 @@ class GhostLayer:
         if at_id is not None and self._templates.index(self.template(at_id)) not in self._shown:
             self.render()  # the locked AT is drawn even when the filters hide it
             return
-        colors, opacities = self._appearance()
+        colors, _ = self._appearance()
         with self._server.atomic():
             for handle in self.handles.values():
                 handle.batched_colors = colors
-                handle.batched_opacities = opacities
 
     def clear(self) -> None:
         with self._server.atomic():
@@ -147,7 +146,6 @@ class GhostLayer:
             is_locked = np.array([t.id == self._locked for t in templates])
             dimmed = (1.0 - DIM_GREY_MIX) * colors + DIM_GREY_MIX * _GREY
             colors = np.where(is_locked[:, None], colors, dimmed)
-            opacities = np.where(is_locked, LOCKED_OPACITY, DIMMED_OPACITY).astype(np.float32)
         return np.rint(colors).astype(np.uint8), opacities
 
     def render(self) -> None:

@@ -14,7 +14,7 @@ import viser
 from mapping.frames import invert, wxyz_position_from_se3
 from operator_ui import cell as cell_module
 from operator_ui.errors import CellLayoutError, OperatorUiError
-from operator_ui.ghosts import DIMMED_OPACITY, GHOST_OPACITY, LOCKED_OPACITY
+from operator_ui.ghosts import DIM_GREY_MIX, GHOST_OPACITY
 from operator_ui.scene import ConsoleScene
 from sim import appliance as appliance_module
 from sim.generation import GenerationConfig, appliance_scene_specs, generate
@@ -158,13 +158,14 @@ def test_lock_highlights_and_click_reports_the_at(console, at_set) -> None:
     assert console.clicks == [ids[1]]
     scene.set_locked(ids[1])
     handle = scene.ghosts.handles["middle_proximal"]
-    expected = np.full(len(ids), DIMMED_OPACITY)
-    expected[1] = LOCKED_OPACITY
-    np.testing.assert_allclose(handle.batched_opacities, expected)
-    colour = np.rint(np.array(at_set.templates[0].color) * 255)
+    np.testing.assert_allclose(handle.batched_opacities, GHOST_OPACITY)  # only colours change
     locked_colour = np.rint(np.array(scene.ghosts.template(ids[1]).color) * 255)
     np.testing.assert_array_equal(handle.batched_colors[1], locked_colour)
-    assert not np.array_equal(handle.batched_colors[0], colour) or len(ids) == 1
+    for i, at_id in enumerate(ids):
+        if i != 1:  # every other ghost is greyed
+            own = np.array(scene.ghosts.template(at_id).color) * 255
+            greyed = np.rint((1 - DIM_GREY_MIX) * own + DIM_GREY_MIX * 128)
+            np.testing.assert_array_equal(handle.batched_colors[i], greyed)
     scene.top_n_slider.value = 1  # the locked AT stays drawn when filtered out
     assert scene.ghosts.shown_ids == (ids[0], ids[1])
     scene.top_n_slider.value = len(ids)
@@ -173,7 +174,8 @@ def test_lock_highlights_and_click_reports_the_at(console, at_set) -> None:
         scene.ghosts.handles["palm"].batched_positions[1], target[:3, 3], atol=1e-6
     )
     scene.set_locked(None)
-    np.testing.assert_allclose(scene.ghosts.handles["palm"].batched_opacities, GHOST_OPACITY)
+    own = np.rint(np.array([scene.ghosts.template(i).color for i in ids]) * 255)
+    np.testing.assert_array_equal(scene.ghosts.handles["palm"].batched_colors, own)
     with pytest.raises(KeyError):
         scene.set_locked("no-such-at")
 

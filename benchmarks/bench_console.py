@@ -1,0 +1,163 @@
+"""Console speed: upload accepted -> first AT visible and -> job done (a shipped component's mesh),
+scene update time for 200 ghosts, and click-to-lock latency in headless Chromium.
+
+    python benchmarks/bench_console.py [--clicks 10] [--json PATH]
+
+Runs a real console (uvicorn in this process, fresh data dir, default generation settings) and
+Debian's Chromium through Playwright (software WebGL). Prints medians; no verdicts.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import statistics
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from tests.browser.conftest import CHROMIUM, CHROMIUM_ARGS, VIEWPORT, _free_port  # noqa: E402
+from tests.browser.test_console_browser import _palm_center, project  # noqa: E402
+
+
+def _start_console(data_dir: Path):
+    import uvicorn
+
+    from server.app import create_app
+    from server.settings import Settings
+
+    port = _free_port()
+    app = create_app(Settings(data_dir=data_dir, port=port))
+    server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
+    threading.Thread(target=server.run, daemon=True).start()
+    while not server.started:
+        time.sleep(0.05)
+    return server, app.state.console, f"http://127.0.0.1:{port}"
+
+
+def _upload_timing(console, url: str) -> dict[str, float]:
+    import httpx
+
+    from assets import asset_path
+    from sim import appliance
+
+    shipped = appliance.load(asset_path("appliances", "microwave", "microwave.yaml")).component("A")
+    events: dict[str, float] = {}
+    original = console._on_job_event
+
+    def timed(event) -> None:
+        if event.get("type") in ("preview", "ats"):
+            original(event)  # shown in the scene when this returns
+            events.setdefault(event["type"], time.perf_counter())
+            return
+        original(event)
+
+    console._on_job_event = timed
+    console.jobs._on_event = timed
+    fields = {
+        "name": "A", "units": "m", "mass": shipped.mass, "com": shipped.com_object.tolist(),
+        "position": shipped.appliance_T_object[:3, 3].tolist(), "rpy_deg": [0, 0, 0],
+        "extraction_direction": shipped.extraction_direction.tolist(),
+    }
+    with httpx.Client(base_url=url, timeout=60) as http:
+        response = http.post(
+            "/api/components", data={"fields": json.dumps(fields)},
+            files={"mesh": ("upload.bin", shipped.mesh_path.read_bytes())},
+        )
+        accepted = time.perf_counter()
+        response.raise_for_status()
+        job_id = response.json()["job_id"]
+        while http.get(f"/api/jobs/{job_id}").json()["status"] not in ("done", "failed"):
+            time.sleep(0.05)
+        done = time.perf_counter()
+    first = min(events.values()) if events else float("nan")
+    return {"upload_to_first_at_visible_s": first - accepted, "upload_to_job_done_s": done - accepted}
+
+
+def _ghost_update_timing(console, repeats: int = 15) -> dict[str, float]:
+    from mapping.frames import se3
+
+    record = console.store.latest_at_set_record(console.component_by_name("C").id)
+    base = record.at_set
+    rng = np.random.default_rng(0)
+    templates = []
+    for i in range(200):
+        t = base.templates[i % len(base.templates)]
+        jitter = se3(None, rng.normal(0, 0.002, 3))
+        templates.append(dataclasses.replace(t, id=f"C-bench{i:03d}", object_T_palm=t.object_T_palm @ jitter))
+    at_set = dataclasses.replace(base, templates=tuple(templates))
+    times = []
+    for _ in range(repeats):
+        started = time.perf_counter()
+        console.scene.show_ats("C", at_set)
+        times.append(time.perf_counter() - started)
+    console.select_component("C")
+    return {"scene_update_200_ghosts_ms": 1000 * statistics.median(times)}
+
+
+def _click_timing(console, url: str, clicks: int) -> dict[str, float]:
+    from playwright.sync_api import sync_playwright
+
+    console.select_component("C")
+    console.scene.top_n_slider.value = 1
+    latencies = []
+    with sync_playwright() as playwright:
+        browser = playwright.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+        page = browser.new_page(viewport=VIEWPORT)
+        page.goto(f"{url}/")
+        page.get_by_text("Connected").wait_for(timeout=30_000)
+        page.wait_for_timeout(6000)
+        client = next(iter(console.viser.get_clients().values()))
+        key = console.scene.ghosts.shown_ids[0]
+        center = _palm_center(console, key)
+        client.camera.position = tuple(center + np.array([-0.2, -0.2, 0.35]))
+        client.camera.look_at = tuple(center)
+        page.wait_for_timeout(2500)
+        x, y = project(client, center)
+        for _ in range(clicks):
+            console.set_lock(None, "bench")
+            page.get_by_text("No target locked.").wait_for(timeout=10_000)
+            started = time.perf_counter()
+            page.mouse.click(x, y)
+            page.get_by_text(f"Locked target: {key}").wait_for(timeout=10_000)
+            latencies.append(time.perf_counter() - started)
+        browser.close()
+    console.scene.top_n_slider.value = console.scene.top_n_slider.max
+    ms = sorted(1000 * v for v in latencies)
+    return {"click_to_lock_p50_ms": statistics.median(ms), "click_to_lock_max_ms": ms[-1], "clicks": len(ms)}
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--clicks", type=int, default=10)
+    parser.add_argument("--json", default=None)
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        server, console, url = _start_console(Path(tmp))
+        try:
+            started = time.perf_counter()
+            console.jobs.wait_idle(timeout=600)
+            figures = {"initial_generation_s": time.perf_counter() - started}
+            figures |= _upload_timing(console, url)
+            figures |= _ghost_update_timing(console)
+            figures |= _click_timing(console, url, args.clicks)
+        finally:
+            server.should_exit = True
+    print("console figures (medians where repeated):")
+    for name, value in figures.items():
+        print(f"  {name:34s} {value:10.2f}")
+    if args.json:
+        Path(args.json).write_text(json.dumps(figures, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
