@@ -49,7 +49,8 @@ class ConsoleScene:
     """The 3D scene and side panel of one console, on a running `viser.ViserServer`.
 
     `on_ghost_click(at_id)` fires when the operator clicks a ghost; `on_component_select(name)`
-    when they pick a component in the dropdown. `component_meshes` (name -> mesh in the object
+    when they pick a component in the dropdown; `on_trial(success, note)` when they record an
+    extraction attempt. `component_meshes` (name -> mesh in the object
     frame, m) defaults to loading each component's `mesh_path` once, here.
     """
 
@@ -61,12 +62,14 @@ class ConsoleScene:
         on_ghost_click: Callable[[str], None],
         on_component_select: Callable[[str], None] | None = None,
         component_meshes: Mapping[str, trimesh.Trimesh] | None = None,
+        on_trial: Callable[[bool, str], None] | None = None,
     ) -> None:
         self.server = server
         self.appliance = appliance
         self.cell = cell
         self.t_map = cell.t_map
         self._on_component_select = on_component_select
+        self._on_trial = on_trial
         self._lock = threading.RLock()
         self._quiet = False
         self._components: dict[str, Component] = {}
@@ -162,6 +165,19 @@ class ConsoleScene:
         with gui.add_folder("Target"):
             self.details_markdown = gui.add_markdown("No AT locked.")
             self.guidance_markdown = gui.add_markdown(format_guidance(None))
+        with gui.add_folder("Extraction trials"):
+            self.trial_note = gui.add_text("Note", initial_value="")
+            self.success_button = gui.add_button("Record success")
+            self.failure_button = gui.add_button("Record failure")
+            self.rates_markdown = gui.add_markdown("No trials recorded yet.")
+
+        def record(success: bool) -> None:
+            if self._on_trial is not None:
+                self._on_trial(success, self.trial_note.value)
+                self.trial_note.value = ""
+
+        self.success_button.on_click(lambda _: record(True))
+        self.failure_button.on_click(lambda _: record(False))
 
         @self.component_dropdown.on_update
         def _(_: viser.GuiEvent) -> None:
@@ -233,6 +249,10 @@ class ConsoleScene:
 
     def set_details(self, markdown: str) -> None:
         self.details_markdown.content = markdown
+
+    def set_trial_rates(self, markdown: str) -> None:
+        """The success-rate table (per quality level and per AT) of the trials panel."""
+        self.rates_markdown.content = markdown
 
     def set_guidance(self, readout: GuidanceReadout | None) -> None:
         self.guidance_markdown.content = format_guidance(readout)

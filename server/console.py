@@ -20,7 +20,7 @@ import viser
 from drivers import build_driver
 from operator_ui import CellLayout, ConsoleScene, default_cell_path, guidance, load_cell
 from server.settings import Settings
-from server.storage import ATRecord, ComponentRecord, Store, TargetLock
+from server.storage import ATRecord, ComponentRecord, ExtractionTrial, Store, TargetLock
 from server.jobs import JobRunner
 from sim import appliance as appliance_data
 from sim.appliance import Appliance, Component
@@ -85,6 +85,7 @@ class ConsoleRuntime:
             first = self.store.get_component(lock.component_id).name
         self.select_component(first)
         self._show_lock(lock)
+        self.show_trial_rates()
         self._robot_thread.start()
 
     def stop(self) -> None:
@@ -231,6 +232,42 @@ class ConsoleRuntime:
             f"(normalised {at.d_h_normalized:.2f})\n- caging: {'yes' if at.caging else 'no'}\n"
             f"- actuation pulses: [{pulses}]"
         )
+
+    # --- extraction trials ------------------------------------------------------------------
+    def record_trial(
+        self, success: bool, note: str = "", at_id: int | None = None
+    ) -> ExtractionTrial:
+        """Record an extraction attempt against `at_id` (default: the locked AT)."""
+        at_id = at_id if at_id is not None else self.store.get_lock().at_id
+        if at_id is None:
+            raise LookupError(
+                "no AT is locked: lock a target (or give at_id) before recording a trial"
+            )
+        trial = self.store.add_extraction_trial(at_id, success, note)
+        self.show_trial_rates()
+        return trial
+
+    def record_trial_from_console(self, success: bool, note: str) -> None:
+        try:
+            trial = self.record_trial(success, note)
+        except LookupError as e:
+            self.scene.notify(str(e))
+            return
+        self.scene.notify(f"trial {trial.id} recorded: {'success' if success else 'failure'}")
+
+    def show_trial_rates(self) -> None:
+        """Table I of the paper in the console: success rate per quality level and per AT."""
+        rates = self.store.success_rates()
+        lines = ["| level | trials | successes | rate |", "|---|---|---|---|"]
+        for level, r in rates.per_quality.items():
+            rate = "-" if r.rate is None else f"{100 * r.rate:.0f} %"
+            lines.append(f"| {level} | {r.count} | {r.successes} | {rate} |")
+        if rates.per_at:
+            lines += ["", "| AT | level | trials | rate |", "|---|---|---|---|"]
+            for a in rates.per_at:
+                rate = "-" if a.result.rate is None else f"{100 * a.result.rate:.0f} %"
+                lines.append(f"| {a.at_key} | {a.quality} | {a.result.count} | {rate} |")
+        self.scene.set_trial_rates("\n".join(lines))
 
     # --- live robot ---------------------------------------------------------------------------
     def _robot_loop(self) -> None:

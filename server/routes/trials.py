@@ -22,15 +22,12 @@ class TrialRequest(BaseModel):
 
 @router.post("", status_code=201)
 def add_trial(request: TrialRequest, console: ConsoleDep) -> dict[str, Any]:
-    at_id = request.at_id if request.at_id is not None else console.store.get_lock().at_id
-    if at_id is None:
-        raise HTTPException(
-            409, "no AT is locked: lock a target (or give at_id) before recording a trial"
-        )
     try:
-        trial = console.store.add_extraction_trial(at_id, request.success, request.note)
+        trial = console.record_trial(request.success, request.note, request.at_id)
     except NotFoundError as e:
         raise HTTPException(404, str(e)) from e
+    except LookupError as e:
+        raise HTTPException(409, str(e)) from e
     return {
         "id": trial.id,
         "at_id": trial.at_id,

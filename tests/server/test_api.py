@@ -470,3 +470,23 @@ def test_restart_keeps_components_ats_and_lock(app: RunningApp, uploaded: Upload
     assert app.console.scene.ghosts.locked == at["key"]
     assert app.console.selected_component == component["name"]
     client.delete("/api/lock")
+
+
+def test_trials_panel_records_against_the_lock_and_shows_table_one(
+    app: RunningApp, client: TestClient
+) -> None:
+    console = app.console
+    _, ats = components_with_ats(client)[0]
+    client.delete("/api/lock")
+    console.record_trial_from_console(True, "no lock")  # refused: nothing recorded
+    before = client.get("/api/trials/rates").json()
+    assert client.put("/api/lock", json={"at_id": ats[0]["id"]}).status_code == 200
+    console.record_trial_from_console(True, "slid out cleanly")
+    console.record_trial_from_console(False, "slipped")
+    after = client.get("/api/trials/rates").json()
+    level = ats[0]["quality"]
+    assert after["per_quality"][level]["count"] == before["per_quality"][level]["count"] + 2
+    assert after["per_quality"][level]["successes"] == before["per_quality"][level]["successes"] + 1
+    table = console.scene.rates_markdown.content
+    assert f"| {ats[0]['key']} | {level} |" in table
+    assert f"| {level} | {after['per_quality'][level]['count']} |" in table
