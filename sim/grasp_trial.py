@@ -50,7 +50,7 @@ class TrialConfig:
     palm_gap: float = 0.0005
     penetration_tolerance: float = 0.0002
     max_step_travel: float = 0.008
-    bisection_steps: int = 5
+    bisection_steps: int = 4
     contact_distance: float = 0.001
     surround_distance: float = 0.015
     precheck_object_tolerance: float = 0.0005
