@@ -6,8 +6,8 @@ import abc
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from types import TracebackType
 
+from drivers.device import Device
 from drivers.errors import DriverError
 
 
@@ -129,25 +129,12 @@ class JointTarget:
             object.__setattr__(self, "time_from_start", float(self.time_from_start))
 
 
-class ArmDriver(abc.ABC):
+class ArmDriver(Device):
     """One arm: connect, read its state, stream joint targets, stop.
 
     `disconnect()` leaves the arm safe: motion stopped and, where the device allows it, its
     motion mode ended and servos off. Use as a context manager to guarantee that.
     """
-
-    @abc.abstractmethod
-    def connect(self) -> None:
-        """Open the device links; raise DriverError if the device does not answer."""
-
-    @abc.abstractmethod
-    def disconnect(self) -> None:
-        """Stop motion, leave the device safe and close the links (idempotent)."""
-
-    @property
-    @abc.abstractmethod
-    def is_connected(self) -> bool:
-        """True while the links are open and no fault is latched."""
 
     @property
     @abc.abstractmethod
@@ -165,15 +152,3 @@ class ArmDriver(abc.ABC):
     @abc.abstractmethod
     def stop(self) -> None:
         """Stop motion now; the next target starts a new trajectory."""
-
-    def __enter__(self) -> ArmDriver:
-        self.connect()
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.disconnect()

@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-import abc
 import importlib
 import time
 from dataclasses import dataclass
-from types import ModuleType, TracebackType
+from types import ModuleType
 
 import numpy as np
 
+from drivers.device import FrameSource
 from drivers.errors import DriverError
 
 
@@ -58,45 +58,7 @@ class CameraFrame:
         return (time.monotonic() if now is None else now) - self.stamp
 
 
-class CameraDriver(abc.ABC):
+class CameraDriver(FrameSource[CameraFrame]):
     """A source of CameraFrames that keeps only the latest one."""
 
-    @abc.abstractmethod
-    def connect(self) -> None:
-        """Open the source and start capturing; DriverError if it cannot be opened."""
-
-    @abc.abstractmethod
-    def disconnect(self) -> None:
-        """Stop capturing and release the source. Safe to call twice."""
-
-    @property
-    @abc.abstractmethod
-    def is_connected(self) -> bool:
-        """True between a successful `connect()` and `disconnect()`."""
-
-    @abc.abstractmethod
-    def latest_frame(self) -> CameraFrame | None:
-        """The newest frame, or None if none was captured yet."""
-
-    def wait_for_frame(self, timeout: float = 1.0, newer_than: int | None = None) -> CameraFrame:
-        """Wait for a frame (with frame_index > `newer_than`); DriverError after `timeout` s."""
-        deadline = time.monotonic() + timeout
-        while True:
-            frame = self.latest_frame()
-            if frame is not None and (newer_than is None or frame.frame_index > newer_than):
-                return frame
-            if time.monotonic() >= deadline:
-                raise DriverError(f"no camera frame within {timeout:.3f} s")
-            time.sleep(0.002)
-
-    def __enter__(self) -> CameraDriver:
-        self.connect()
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.disconnect()
+    kind = "camera"

@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import abc
 import time
 from dataclasses import dataclass
-from types import TracebackType
 
 import numpy as np
 
-from drivers.errors import DriverError
+from drivers.device import FrameSource
 
 FINGER_NAMES: tuple[str, ...] = ("thumb", "index", "middle", "ring", "pinky")
 
@@ -67,45 +65,7 @@ class GloveFrame:
         return (time.monotonic() if now is None else now) - self.stamp
 
 
-class GloveDriver(abc.ABC):
+class GloveDriver(FrameSource[GloveFrame]):
     """A source of GloveFrames that keeps only the latest one."""
 
-    @abc.abstractmethod
-    def connect(self) -> None:
-        """Start receiving; DriverError if the source cannot be opened."""
-
-    @abc.abstractmethod
-    def disconnect(self) -> None:
-        """Stop receiving. Safe to call twice."""
-
-    @property
-    @abc.abstractmethod
-    def is_connected(self) -> bool:
-        """True between a successful `connect()` and `disconnect()`."""
-
-    @abc.abstractmethod
-    def latest_frame(self) -> GloveFrame | None:
-        """The newest frame, or None if none arrived yet."""
-
-    def wait_for_frame(self, timeout: float = 1.0, newer_than: int | None = None) -> GloveFrame:
-        """Wait for a frame (with frame_index != `newer_than`); DriverError after `timeout` s."""
-        deadline = time.monotonic() + timeout
-        while True:
-            frame = self.latest_frame()
-            if frame is not None and (newer_than is None or frame.frame_index != newer_than):
-                return frame
-            if time.monotonic() >= deadline:
-                raise DriverError(f"no glove frame within {timeout:.3f} s")
-            time.sleep(0.001)
-
-    def __enter__(self) -> GloveDriver:
-        self.connect()
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.disconnect()
+    kind = "glove"

@@ -6,8 +6,8 @@ import abc
 import numbers
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, fields
-from types import TracebackType
 
+from drivers.device import Device
 from drivers.errors import DriverError
 
 # Actuation vector u of eq. 3, in this order.
@@ -149,25 +149,12 @@ class HandState:
         return self.pulses[ACTUATOR_NAMES.index(name)]
 
 
-class HandDriver(abc.ABC):
+class HandDriver(Device):
     """One hand: connect, command pulses, read the measured state.
 
     `disconnect()` leaves the hand holding its last position: it never homes the fingers
     nor switches the servos off (fingers would open under load).
     """
-
-    @abc.abstractmethod
-    def connect(self) -> None:
-        """Open the link and make the hand ready to move; DriverError if it cannot."""
-
-    @abc.abstractmethod
-    def disconnect(self) -> None:
-        """Close the link; the hand keeps holding its position. Safe to call twice."""
-
-    @property
-    @abc.abstractmethod
-    def is_connected(self) -> bool:
-        """True between a successful `connect()` and `disconnect()`."""
 
     @abc.abstractmethod
     def send_pulses(self, cmd: PulseCommand) -> None:
@@ -176,15 +163,3 @@ class HandDriver(abc.ABC):
     @abc.abstractmethod
     def read_state(self) -> HandState:
         """Read the measured positions and flags of the 7 actuators."""
-
-    def __enter__(self) -> HandDriver:
-        self.connect()
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.disconnect()

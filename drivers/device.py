@@ -1,0 +1,69 @@
+"""What every device driver shares: the connection life cycle and the context manager."""
+
+from __future__ import annotations
+
+import abc
+import time
+from types import TracebackType
+from typing import Generic, Protocol, Self, TypeVar
+
+from drivers.errors import DriverError
+
+
+class Device(abc.ABC):
+    """A device link. `disconnect()` leaves the device safe (what that means is each kind's:
+    the arm stops, the hand holds) and is idempotent; `with driver:` connects and always
+    disconnects."""
+
+    @abc.abstractmethod
+    def connect(self) -> None:
+        """Open the link and make the device ready; DriverError if it does not answer."""
+
+    @abc.abstractmethod
+    def disconnect(self) -> None:
+        """Leave the device safe and close the link. Safe to call twice."""
+
+    @property
+    @abc.abstractmethod
+    def is_connected(self) -> bool:
+        """True between a successful `connect()` and `disconnect()` (and no latched fault)."""
+
+    def __enter__(self) -> Self:
+        self.connect()
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.disconnect()
+
+
+class _Indexed(Protocol):
+    frame_index: int
+
+
+FrameT = TypeVar("FrameT", bound=_Indexed)
+
+
+class FrameSource(Device, Generic[FrameT]):
+    """A device that keeps only its latest frame (glove, camera)."""
+
+    kind = "device"  # used in messages
+
+    @abc.abstractmethod
+    def latest_frame(self) -> FrameT | None:
+        """The newest frame, or None if none arrived yet."""
+
+    def wait_for_frame(self, timeout: float = 1.0, newer_than: int | None = None) -> FrameT:
+        """Wait for a frame (with frame_index != `newer_than`); DriverError after `timeout` s."""
+        deadline = time.monotonic() + timeout
+        while True:
+            frame = self.latest_frame()
+            if frame is not None and (newer_than is None or frame.frame_index != newer_than):
+                return frame
+            if time.monotonic() >= deadline:
+                raise DriverError(f"no {self.kind} frame within {timeout:.3f} s")
+            time.sleep(0.001)
