@@ -189,9 +189,7 @@ class MotorosArm(ArmDriver):
         self._last_time = 0.0
         self._last_positions: tuple[float, ...] = ()
         self._count_lock = threading.Lock()
-        self._counts = dict.fromkeys(
-            (f.name for f in dataclasses.fields(MotorosLinkStats)), 0
-        )
+        self._counts = dict.fromkeys((f.name for f in dataclasses.fields(MotorosLinkStats)), 0)
 
     # -- ArmDriver -------------------------------------------------------------------------
 
@@ -260,8 +258,11 @@ class MotorosArm(ArmDriver):
                         logger.warning("disconnect: %s failed: %s", command.name, e)
                         break
                     if reply.result != Result.SUCCESS:
-                        logger.warning("disconnect: %s answered %s", command.name,
-                                       describe_result(reply.result, reply.subcode))
+                        logger.warning(
+                            "disconnect: %s answered %s",
+                            command.name,
+                            describe_result(reply.result, reply.subcode),
+                        )
             self._shutdown()
         logger.info("disconnected from MotoROS at %s", self.config.host)
 
@@ -273,9 +274,14 @@ class MotorosArm(ArmDriver):
         positions, velocities, stamp = feedback
         s = status[0] if status else RobotStatus()
         return ArmState(
-            positions=positions, velocities=velocities, stamp=stamp,
-            servo_on=s.drives_powered == 1, in_motion=s.in_motion == 1,
-            alarm=s.in_error == 1, error_code=s.error_code, e_stopped=s.e_stopped == 1,
+            positions=positions,
+            velocities=velocities,
+            stamp=stamp,
+            servo_on=s.drives_powered == 1,
+            in_motion=s.in_motion == 1,
+            alarm=s.in_error == 1,
+            error_code=s.error_code,
+            e_stopped=s.e_stopped == 1,
             motion_possible=s.motion_possible == 1,
         )
 
@@ -293,8 +299,9 @@ class MotorosArm(ArmDriver):
                 self._start_trajectory()
             last_t, last_q = self._last_time, self._last_positions
             if tfs is None:
-                tfs = last_t + max(cfg.min_segment_time,
-                                   limits.min_duration(last_q, q) / cfg.velocity_scale)
+                tfs = last_t + max(
+                    cfg.min_segment_time, limits.min_duration(last_q, q) / cfg.velocity_scale
+                )
             if not _f32(tfs) > _f32(last_t):
                 raise DriverError(
                     f"time_from_start {tfs} s must be after the previous point's {last_t} s"
@@ -308,13 +315,21 @@ class MotorosArm(ArmDriver):
             velocities = tuple((b - a) / dt for a, b in zip(last_q, q, strict=True))
             limits.check_velocities(velocities, what=f"target reached in {dt:.3f} s")
             point = JointTrajPtFull(
-                group_no=cfg.group, sequence=self._seq + 1, valid_fields=_POINT_FIELDS,
-                time=tfs, positions=q, velocities=velocities,
+                group_no=cfg.group,
+                sequence=self._seq + 1,
+                valid_fields=_POINT_FIELDS,
+                time=tfs,
+                positions=q,
+                velocities=velocities,
             )
             self._send_point(point)
             self._seq, self._last_time, self._last_positions = point.sequence, tfs, q
-            logger.debug("point %d at %.3f s sent (feedback age %.1f ms)", point.sequence, tfs,
-                         (time.monotonic() - state.stamp) * 1e3)
+            logger.debug(
+                "point %d at %.3f s sent (feedback age %.1f ms)",
+                point.sequence,
+                tfs,
+                (time.monotonic() - state.stamp) * 1e3,
+            )
 
     def stop(self) -> None:
         self._abort.set()
@@ -322,8 +337,10 @@ class MotorosArm(ArmDriver):
             with self._motion_lock:
                 self._traj_active = False
                 if self._fault is not None:
-                    logger.warning("stop: motion link faulted (%s); its closed socket stops "
-                                   "MotoROS motion", self._fault)
+                    logger.warning(
+                        "stop: motion link faulted (%s); its closed socket stops MotoROS motion",
+                        self._fault,
+                    )
                     return
                 if self._motion_sock is None:
                     return
@@ -372,8 +389,11 @@ class MotorosArm(ArmDriver):
 
         Raise DriverError if none arrives within `timeout` s.
         """
-        self._wait_until(lambda fb, st: fb is not None and fb[2] > after, timeout,
-                         f"no joint feedback for group {self.config.group} within {timeout:.2f} s")
+        self._wait_until(
+            lambda fb, st: fb is not None and fb[2] > after,
+            timeout,
+            f"no joint feedback for group {self.config.group} within {timeout:.2f} s",
+        )
         return self.read_state()
 
     def _wait_until(self, ready: Callable[[Any, Any], bool], timeout: float, message: str) -> None:
@@ -478,8 +498,12 @@ class MotorosArm(ArmDriver):
         state = self._wait_settled(t0)
         n = self.config.joint_count
         start = JointTrajPtFull(
-            group_no=self.config.group, sequence=0, valid_fields=_POINT_FIELDS, time=0.0,
-            positions=state.positions, velocities=(0.0,) * n,
+            group_no=self.config.group,
+            sequence=0,
+            valid_fields=_POINT_FIELDS,
+            time=0.0,
+            positions=state.positions,
+            velocities=(0.0,) * n,
         )
         self._send_point(start)
         self._traj_active = True
@@ -490,11 +514,19 @@ class MotorosArm(ArmDriver):
         """Latest state once feedback and status newer than `after` show the arm not moving."""
 
         def settled(fb: Any, st: Any) -> bool:
-            return (fb is not None and fb[2] > after and st is not None and st[1] > after
-                    and st[0].in_motion != 1)
+            return (
+                fb is not None
+                and fb[2] > after
+                and st is not None
+                and st[1] > after
+                and st[0].in_motion != 1
+            )
 
-        self._wait_until(settled, self.config.settle_timeout,
-                         "arm still moving or silent: cannot start a trajectory")
+        self._wait_until(
+            settled,
+            self.config.settle_timeout,
+            "arm still moving or silent: cannot start a trajectory",
+        )
         return self.read_state()
 
     def _check_state_fresh(self) -> ArmState:

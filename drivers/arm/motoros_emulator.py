@@ -169,7 +169,10 @@ class MotorosEmulator:
         self._spawn(self._state_loop)
         logger.info(
             "MotoROS emulator on %s: motion port %d, state port %d, %s-endian",
-            self.host, self.motion_port, self.state_port, self.byte_order,
+            self.host,
+            self.motion_port,
+            self.state_port,
+            self.byte_order,
         )
         return self
 
@@ -431,8 +434,9 @@ class MotorosEmulator:
                 return MotoMotionReply(msg.group_no, msg.sequence, msg.command, result, subcode)
             if isinstance(msg, JointTrajPtFull):
                 result, subcode = self._point(msg)
-                return MotoMotionReply(msg.group_no, msg.sequence, MsgType.JOINT_TRAJ_PT_FULL,
-                                       result, subcode)
+                return MotoMotionReply(
+                    msg.group_no, msg.sequence, MsgType.JOINT_TRAJ_PT_FULL, result, subcode
+                )
             return MotoMotionReply(-1, -1, msg.MSG_TYPE, Result.INVALID, InvalidSubcode.MSGTYPE)
 
     def _control(self, command: int) -> tuple[int, int]:
@@ -528,14 +532,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1)")
     parser.add_argument("--motion-port", type=int, default=50240, help="motion server port")
     parser.add_argument("--state-port", type=int, default=50241, help="state server port")
-    parser.add_argument("--byte-order", choices=BYTE_ORDERS, default="little",
-                        help="little (DX100/DX200/YRC1000) or big (FS100)")
+    parser.add_argument(
+        "--byte-order",
+        choices=BYTE_ORDERS,
+        default="little",
+        help="little (DX100/DX200/YRC1000) or big (FS100)",
+    )
     parser.add_argument("--groups", type=int, default=1, help="control groups (1..4)")
     parser.add_argument("--servo-on", action="store_true", help="start with servos on")
     args = parser.parse_args(argv)
     emulator = MotorosEmulator(
-        host=args.host, motion_port=args.motion_port, state_port=args.state_port,
-        byte_order=args.byte_order, group_count=args.groups, servo_on=args.servo_on,
+        host=args.host,
+        motion_port=args.motion_port,
+        state_port=args.state_port,
+        byte_order=args.byte_order,
+        group_count=args.groups,
+        servo_on=args.servo_on,
     )
     emulator.start()
     try:

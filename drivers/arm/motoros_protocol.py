@@ -241,7 +241,11 @@ class MotoMotionReply:
 
 
 Message = (
-    RobotStatus | JointTrajPtFull | JointFeedback | JointFeedbackEx | MotoMotionCtrl
+    RobotStatus
+    | JointTrajPtFull
+    | JointFeedback
+    | JointFeedbackEx
+    | MotoMotionCtrl
     | MotoMotionReply
 )
 
@@ -282,11 +286,25 @@ def _feedback_fields(m: JointFeedback) -> tuple[float, ...]:
 
 def _body(msg: Message) -> tuple[float, ...]:
     if isinstance(msg, RobotStatus):
-        return (msg.drives_powered, msg.e_stopped, msg.error_code, msg.in_error,
-                msg.in_motion, msg.mode, msg.motion_possible)
+        return (
+            msg.drives_powered,
+            msg.e_stopped,
+            msg.error_code,
+            msg.in_error,
+            msg.in_motion,
+            msg.mode,
+            msg.motion_possible,
+        )
     if isinstance(msg, JointTrajPtFull):
-        return (msg.group_no, msg.sequence, msg.valid_fields, msg.time,
-                *msg.positions, *msg.velocities, *msg.accelerations)
+        return (
+            msg.group_no,
+            msg.sequence,
+            msg.valid_fields,
+            msg.time,
+            *msg.positions,
+            *msg.velocities,
+            *msg.accelerations,
+        )
     if isinstance(msg, JointFeedback):
         return _feedback_fields(msg)
     if isinstance(msg, JointFeedbackEx):
@@ -314,9 +332,12 @@ def encode(msg: Message, byte_order: ByteOrder = "little") -> bytes:
 def _feedback_from(v: Sequence[float]) -> JointFeedback:
     j = MAX_JOINTS
     return JointFeedback(
-        group_no=int(v[0]), valid_fields=int(v[1]), time=v[2],
-        positions=tuple(v[3:3 + j]), velocities=tuple(v[3 + j:3 + 2 * j]),
-        accelerations=tuple(v[3 + 2 * j:3 + 3 * j]),
+        group_no=int(v[0]),
+        valid_fields=int(v[1]),
+        time=v[2],
+        positions=tuple(v[3 : 3 + j]),
+        velocities=tuple(v[3 + j : 3 + 2 * j]),
+        accelerations=tuple(v[3 + 2 * j : 3 + 3 * j]),
     )
 
 
@@ -326,15 +347,27 @@ def _build(msg_type: MsgType, comm: int, reply: int, v: tuple) -> Message:
         return RobotStatus(*v, comm_type=comm, reply_type=reply)
     if msg_type is MsgType.JOINT_TRAJ_PT_FULL:
         return JointTrajPtFull(
-            group_no=v[0], sequence=v[1], valid_fields=v[2], time=v[3],
-            positions=v[4:4 + j], velocities=v[4 + j:4 + 2 * j],
-            accelerations=v[4 + 2 * j:4 + 3 * j], comm_type=comm, reply_type=reply,
+            group_no=v[0],
+            sequence=v[1],
+            valid_fields=v[2],
+            time=v[3],
+            positions=v[4 : 4 + j],
+            velocities=v[4 + j : 4 + 2 * j],
+            accelerations=v[4 + 2 * j : 4 + 3 * j],
+            comm_type=comm,
+            reply_type=reply,
         )
     if msg_type is MsgType.JOINT_FEEDBACK:
         fb = _feedback_from(v)
         return JointFeedback(
-            fb.group_no, fb.valid_fields, fb.time, fb.positions, fb.velocities,
-            fb.accelerations, comm_type=comm, reply_type=reply,
+            fb.group_no,
+            fb.valid_fields,
+            fb.time,
+            fb.positions,
+            fb.velocities,
+            fb.accelerations,
+            comm_type=comm,
+            reply_type=reply,
         )
     if msg_type is MsgType.MOTO_JOINT_FEEDBACK_EX:
         count = v[0]
@@ -343,7 +376,7 @@ def _build(msg_type: MsgType, comm: int, reply: int, v: tuple) -> Message:
                 f"JOINT_FEEDBACK_EX claims {count} groups (accepted: 0..{MAX_GROUPS})"
             )
         groups = tuple(
-            _feedback_from(v[1 + i * _FEEDBACK_SLOT:1 + (i + 1) * _FEEDBACK_SLOT])
+            _feedback_from(v[1 + i * _FEEDBACK_SLOT : 1 + (i + 1) * _FEEDBACK_SLOT])
             for i in range(count)
         )
         return JointFeedbackEx(groups, comm_type=comm, reply_type=reply)
@@ -375,9 +408,7 @@ def check_header(length: int, msg_type: int, comm_type: int, reply_type: int) ->
             f"unknown msg_type {msg_type} (accepted: {[int(t) for t in MsgType]})"
         ) from None
     if length != FRAME_LENGTHS[known]:
-        raise ProtocolError(
-            f"{known.name} frame length {length}, expected {FRAME_LENGTHS[known]}"
-        )
+        raise ProtocolError(f"{known.name} frame length {length}, expected {FRAME_LENGTHS[known]}")
     if comm_type not in _COMM_TYPES:
         raise ProtocolError(f"comm_type {comm_type} invalid (accepted: 0..3)")
     if reply_type not in _REPLY_TYPES:

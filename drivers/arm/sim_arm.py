@@ -15,6 +15,7 @@ from typing import Any
 from drivers.arm.arm import ArmDriver, ArmState, JointLimits, JointTarget
 from drivers.arm.sda5f_limits import SDA5F_JOINT_NAMES, SDA5F_LIMITS
 from drivers.errors import DriverConfigError, DriverError
+from drivers.rate_loop import run_at_rate
 from drivers.registry import register
 from mapping.frames import Matrix4, se3_from_pybullet
 from sim.physics_scene import pybullet  # imported there with its C banner silenced
@@ -335,10 +336,7 @@ class SimArm(ArmDriver):
         return joints, flange
 
     def _loop(self, client: int, body: int, joints: list[int], flange: int) -> None:
-        period = 1.0 / self.config.rate_hz
-        next_t = time.monotonic()
-        while not self._stop.is_set():
-            now = time.monotonic()
+        def step(now: float) -> None:
             positions, velocities, moving = self._sample(now)
             for j, q, v in zip(joints, positions, velocities, strict=True):
                 pybullet.resetJointState(body, j, q, v, physicsClientId=client)
@@ -358,12 +356,8 @@ class SimArm(ArmDriver):
                 self._state, self._flange_pose = state, (link[4], link[5])
                 self._cond.notify_all()
             self._ready.set()
-            next_t += period
-            delay = next_t - time.monotonic()
-            if delay < -period:  # fell behind (loaded machine): resynchronise, do not burst
-                logger.debug("sim arm loop %.1f ms late", -delay * 1e3)
-                next_t, delay = time.monotonic(), 0.0
-            self._stop.wait(max(delay, 0.0))
+
+        run_at_rate(self._stop, self.config.rate_hz, step, "sim arm")
 
     def _shutdown(self) -> None:
         self._stop.set()

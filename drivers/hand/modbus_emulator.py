@@ -351,8 +351,7 @@ class DHandEmulator:
         end = address + len(values)
         with self._lock:
             covered = sorted(
-                (a for a in self._on_station(dev_id)
-                 if address <= a.spec.target_register < end),
+                (a for a in self._on_station(dev_id) if address <= a.spec.target_register < end),
                 key=lambda a: a.spec.target_register,
             )
             cursor, updates = address, []

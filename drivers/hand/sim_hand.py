@@ -21,6 +21,7 @@ from drivers.hand.hand import (
     PulseCommandError,
     PulseRanges,
 )
+from drivers.rate_loop import run_at_rate
 from drivers.registry import register
 from sim.finger_coupling import free_flexion, stroke_of
 from sim.hand_spec import (
@@ -311,10 +312,7 @@ class SimHand(HandDriver):
             pybullet.disconnect(physicsClientId=client)
 
     def _loop(self, client: int, body: int, joints: list[int]) -> None:
-        period = 1.0 / self.config.rate_hz
-        next_t = time.monotonic()
-        while not self._stop.is_set():
-            now = time.monotonic()
+        def step(now: float) -> None:
             with self._cond:
                 pulses = self._position_at(now)
                 target = self._target
@@ -332,12 +330,8 @@ class SimHand(HandDriver):
                 self._state, self._angles = state, angles
                 self._cond.notify_all()
             self._ready.set()
-            next_t += period
-            delay = next_t - time.monotonic()
-            if delay < -period:  # fell behind (loaded machine): resynchronise, do not burst
-                logger.debug("sim hand loop %.1f ms late", -delay * 1e3)
-                next_t, delay = time.monotonic(), 0.0
-            self._stop.wait(max(delay, 0.0))
+
+        run_at_rate(self._stop, self.config.rate_hz, step, "sim hand")
 
     def _shutdown(self) -> None:
         self._stop.set()
