@@ -171,8 +171,11 @@ class AxisStudioGlove(GloveDriver):
         return GloveStats(self._received, self._frames, self._reassembled, dict(self._dropped))
 
     def handle_datagram(self, data: bytes, stamp: float | None = None) -> GloveFrame | None:
-        """Process one datagram as the receiver thread does; returns the new frame or None."""
-        self._received += 1
+        """Process one datagram as the receiver thread does; returns the new frame or None.
+
+        `received` is counted once the datagram is fully handled, so a stats snapshot showing N
+        received datagrams also shows every frame and drop they produced.
+        """
         now = time.monotonic() if stamp is None else stamp
         try:
             packets = self._decode(data)
@@ -183,13 +186,15 @@ class AxisStudioGlove(GloveDriver):
                 self._dropped["other_avatar"] += 1
                 return None
             frame = frame_from_packet(packet, self.config.hand, self.config.rotation_order, now)
+            self._frames += 1
+            self._latest = frame
+            return frame
         except proto.GlovePacketError as e:
             self._dropped[e.reason] += 1
             logger.debug("glove datagram dropped (%s): %s", e.reason, e)
             return None
-        self._frames += 1
-        self._latest = frame
-        return frame
+        finally:
+            self._received += 1
 
     def _decode(self, data: bytes) -> list[proto.BvhPacket] | None:
         if self._partial and not data.startswith(b"\xff\xdd"):
