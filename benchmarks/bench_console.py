@@ -63,13 +63,18 @@ def _upload_timing(console, url: str) -> dict[str, float]:
     console._on_job_event = timed
     console.jobs._on_event = timed
     fields = {
-        "name": "A", "units": "m", "mass": shipped.mass, "com": shipped.com_object.tolist(),
-        "position": shipped.appliance_T_object[:3, 3].tolist(), "rpy_deg": [0, 0, 0],
+        "name": "A",
+        "units": "m",
+        "mass": shipped.mass,
+        "com": shipped.com_object.tolist(),
+        "position": shipped.appliance_T_object[:3, 3].tolist(),
+        "rpy_deg": [0, 0, 0],
         "extraction_direction": shipped.extraction_direction.tolist(),
     }
     with httpx.Client(base_url=url, timeout=60) as http:
         response = http.post(
-            "/api/components", data={"fields": json.dumps(fields)},
+            "/api/components",
+            data={"fields": json.dumps(fields)},
             files={"mesh": ("upload.bin", shipped.mesh_path.read_bytes())},
         )
         accepted = time.perf_counter()
@@ -79,7 +84,10 @@ def _upload_timing(console, url: str) -> dict[str, float]:
             time.sleep(0.05)
         done = time.perf_counter()
     first = min(events.values()) if events else float("nan")
-    return {"upload_to_first_at_visible_s": first - accepted, "upload_to_job_done_s": done - accepted}
+    return {
+        "upload_to_first_at_visible_s": first - accepted,
+        "upload_to_job_done_s": done - accepted,
+    }
 
 
 def _ghost_update_timing(console, repeats: int = 15) -> dict[str, float]:
@@ -92,7 +100,9 @@ def _ghost_update_timing(console, repeats: int = 15) -> dict[str, float]:
     for i in range(200):
         t = base.templates[i % len(base.templates)]
         jitter = se3(None, rng.normal(0, 0.002, 3))
-        templates.append(dataclasses.replace(t, id=f"C-bench{i:03d}", object_T_palm=t.object_T_palm @ jitter))
+        templates.append(
+            dataclasses.replace(t, id=f"C-bench{i:03d}", object_T_palm=t.object_T_palm @ jitter)
+        )
     at_set = dataclasses.replace(base, templates=tuple(templates))
     times = []
     for _ in range(repeats):
@@ -132,11 +142,17 @@ def _click_timing(console, url: str, clicks: int) -> dict[str, float]:
         browser.close()
     console.scene.top_n_slider.value = console.scene.top_n_slider.max
     ms = sorted(1000 * v for v in latencies)
-    return {"click_to_lock_p50_ms": statistics.median(ms), "click_to_lock_max_ms": ms[-1], "clicks": len(ms)}
+    return {
+        "click_to_lock_p50_ms": statistics.median(ms),
+        "click_to_lock_max_ms": ms[-1],
+        "clicks": len(ms),
+    }
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--clicks", type=int, default=10)
     parser.add_argument("--json", default=None)
     args = parser.parse_args()

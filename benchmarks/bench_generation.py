@@ -92,15 +92,21 @@ def main() -> int:
                 k: statistics.median(r[k] for r in runs) for k in runs[0]
             }
     print(
-        f"AT generation, {args.trials} trials per component, medians over {args.repeats} run(s), {all_workers} cores"
+        f"AT generation, {args.trials} trials per component, "
+        f"medians over {args.repeats} run(s), {all_workers} cores"
     )
-    header = f"{'comp':>4} {'workers':>7} {'trials/s':>9} {'rej/s':>8} {'first AT s':>10} {'set s':>7} {'region s':>8} {'caging':>7} {'kept':>5} {'peak MB':>8}"
+    header = (
+        f"{'comp':>4} {'workers':>7} {'trials/s':>9} {'rej/s':>8} {'first AT s':>10} "
+        f"{'set s':>7} {'region s':>8} {'caging':>7} {'kept':>5} {'peak MB':>8}"
+    )
     print(header)
     for component, by_workers in results.items():
         for name, r in by_workers.items():
             print(
-                f"{component:>4} {name.split('_')[1]:>7} {r['trials_per_s']:9.1f} {r['precheck_rejections_per_s']:8.1f} "
-                f"{r['time_to_first_caging_s']:10.2f} {r['time_to_complete_set_s']:7.2f} {r['region_time_s']:8.2f} "
+                f"{component:>4} {name.split('_')[1]:>7} {r['trials_per_s']:9.1f} "
+                f"{r['precheck_rejections_per_s']:8.1f} "
+                f"{r['time_to_first_caging_s']:10.2f} {r['time_to_complete_set_s']:7.2f} "
+                f"{r['region_time_s']:8.2f} "
                 f"{r['caging_trials']:7.0f} {r['ats_kept']:5.0f} {r['peak_memory_mb']:8.0f}"
             )
         if all_workers > 1:
@@ -110,7 +116,8 @@ def main() -> int:
             )
             results[component]["speedup_trials_per_s"] = {"ratio": ratio}
             print(
-                f"{component:>4} speed-up of trials/s, {all_workers} workers / 1 worker: {ratio:.2f}x"
+                f"{component:>4} speed-up of trials/s, "
+                f"{all_workers} workers / 1 worker: {ratio:.2f}x"
             )
     if args.json:
         with open(args.json, "w") as f:

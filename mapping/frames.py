@@ -53,7 +53,7 @@ def se3_from_pybullet(position: ArrayLike, xyzw: ArrayLike) -> Matrix4:
 
 
 def quaternion_xyzw_from_rotation(rotation: ArrayLike) -> list[float]:
-    """(x, y, z, w) unit quaternion of a rotation matrix (Shepperd's method; cheap for one matrix)."""
+    """(x, y, z, w) unit quaternion of a rotation matrix (Shepperd's method; cheap for one)."""
     m = np.asarray(rotation, dtype=np.float64)
     trace = m[0, 0] + m[1, 1] + m[2, 2]
     if trace > 0.0:

@@ -60,7 +60,8 @@ class BodySizeLimit:
         limit_mb = self.max_bytes / (1024 * 1024)
         body = json.dumps(
             {
-                "detail": f"request body larger than the {limit_mb:.0f} MB limit; upload a smaller mesh"
+                "detail": f"request body larger than the {limit_mb:.0f} MB limit; "
+                "upload a smaller mesh"
             }
         ).encode()
         await send(

@@ -19,12 +19,12 @@ import viser
 
 from drivers import build_driver
 from operator_ui import CellLayout, ConsoleScene, default_cell_path, guidance, load_cell
+from server.jobs import JobRunner
 from server.settings import Settings
 from server.storage import ATRecord, ComponentRecord, ExtractionTrial, Store, TargetLock
-from server.jobs import JobRunner
 from sim import appliance as appliance_data
-from sim.appliance import Appliance, Component
 from sim.affordance_template import AffordanceTemplate, ATSet
+from sim.appliance import Appliance, Component
 from sim.component_mesh import load_component_mesh
 
 logger = logging.getLogger(__name__)

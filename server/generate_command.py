@@ -77,7 +77,8 @@ def run_generate(args: argparse.Namespace) -> int:
             sets.append(at_set)
             stats = at_set.stats
             logger.info(
-                "%s: %d ATs from %d caging of %d trials (%d samples, %s rejected by pre-check) in %.1f s",
+                "%s: %d ATs from %d caging of %d trials "
+                "(%d samples, %s rejected by pre-check) in %.1f s",
                 spec.component,
                 len(at_set.templates),
                 stats.caging_trials,

@@ -62,7 +62,8 @@ def probe_mesh(
             "ran out of memory" if "MemoryError" in done.stderr else f"exit code {done.returncode}"
         )
         raise MeshProbeError(
-            f"the mesh parser failed ({reason}); limit {memory_mb} MB and {timeout_s:.0f} s per file"
+            f"the mesh parser failed ({reason}); "
+            f"limit {memory_mb} MB and {timeout_s:.0f} s per file"
         )
     result = json.loads(lines[-1])
     if "error" in result:

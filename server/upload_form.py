@@ -33,7 +33,8 @@ class ComponentUpload(BaseModel):
         value = value.strip()
         if not NAME_PATTERN.match(value):
             raise ValueError(
-                "1-64 characters: letters, digits, space, '_', '-', '.'; starting with a letter or digit"
+                "1-64 characters: letters, digits, space, '_', '-', '.'; "
+                "starting with a letter or digit"
             )
         return value
 

@@ -1,4 +1,4 @@
-"""Affordance Templates and AT sets as typed values, and their JSON file format (docs/at_file_format.md)."""
+"""Affordance Templates and AT sets as typed values; their JSON format is docs/at_file_format.md."""
 
 from __future__ import annotations
 
@@ -196,7 +196,8 @@ def _template_from_dict(data: Any, where: str) -> AffordanceTemplate:
     for value, actuator in zip(actuation, ACTUATORS, strict=False):
         if not actuator.pulse_min <= value <= actuator.pulse_max:
             raise ATFileError(
-                f"{where}.actuation: {actuator.name} pulse {value} outside [{actuator.pulse_min}, {actuator.pulse_max}]"
+                f"{where}.actuation: {actuator.name} pulse {value} outside "
+                f"[{actuator.pulse_min}, {actuator.pulse_max}]"
             )
     joints = r.get("joint_positions", dict)
     if set(joints) != set(ALL_JOINT_NAMES):

@@ -84,7 +84,7 @@ def normalize_d_h(d_h: Sequence[float]) -> NDArray[np.float64]:
 
 
 def d_h_color(normalized: float) -> tuple[float, float, float]:
-    """RGB in [0, 1]: red (0, best) through yellow, green and cyan to blue (1, worst), a hue sweep."""
+    """RGB in [0, 1], a hue sweep: red (0, best) via yellow, green and cyan to blue (1, worst)."""
     t = min(max(float(normalized), 0.0), 1.0)
     r, g, b = colorsys.hsv_to_rgb((2.0 / 3.0) * t, 1.0, 1.0)
     return (round(r, 6), round(g, 6), round(b, 6))

@@ -62,7 +62,8 @@ def validate_component_mesh(mesh: trimesh.Trimesh, name: str = "mesh") -> None:
         )
     if np.min(mesh.extents) < 1e-4:
         raise MeshError(
-            f"{name} is flat (smallest extent {np.min(mesh.extents) * 1000:.3f} mm); give it thickness"
+            f"{name} is flat (smallest extent {np.min(mesh.extents) * 1000:.3f} mm); "
+            "give it thickness"
         )
 
 
@@ -79,13 +80,14 @@ def _validate_arrays(vertices: NDArray[np.float64], faces: NDArray[np.int64], na
         raise MeshError(f"{name} has face indices outside its {len(vertices)} vertices")
     if len(vertices) > MAX_VERTICES or len(faces) > MAX_FACES:
         raise MeshError(
-            f"{name} has {len(vertices)} vertices / {len(faces)} faces; at most {MAX_VERTICES} vertices "
+            f"{name} has {len(vertices)} vertices / {len(faces)} faces; "
+            f"at most {MAX_VERTICES} vertices "
             f"and {MAX_FACES} faces are accepted (simplify the mesh)"
         )
 
 
 def mesh_center_of_mass(mesh: trimesh.Trimesh) -> NDArray[np.float64]:
-    """COM (3,) m of a uniform solid if the mesh encloses a volume, else its area-weighted centroid."""
+    """COM (3,) m: of a uniform solid if the mesh encloses a volume, else the area centroid."""
     if mesh.is_volume:
         return np.asarray(mesh.center_mass, dtype=np.float64)
     logger.info("mesh is not a closed volume: using the area-weighted surface centroid as COM")

@@ -259,7 +259,8 @@ def generate(
         if len(region) == 0:
             raise SimError(
                 f"component {spec.component}: no valid sampling region (no surface point has "
-                f"{config.region.clearance * 100:.0f} cm of clearance with a collision-free palm spin)"
+                f"{config.region.clearance * 100:.0f} cm of clearance "
+                "with a collision-free palm spin)"
             )
         outcomes, first_caging = _run_trials(
             spec, region, config, executor, workers, started, progress
@@ -353,7 +354,9 @@ def _assemble_set(
             trial_index=t.index,
             object_T_palm=t.object_T_palm,
             actuation=t.actuation,
-            joint_positions=dict(zip(ALL_JOINT_NAMES, (float(v) for v in t.joint_positions), strict=False)),
+            joint_positions=dict(
+                zip(ALL_JOINT_NAMES, (float(v) for v in t.joint_positions), strict=False)
+            ),
             points=t.points,
             contact_links=t.contact_links,
             surrounding_links=t.surrounding_links,
@@ -363,7 +366,9 @@ def _assemble_set(
             color=d_h_color(n),
             quality=quality_level(n),
         )
-        for t, n in sorted(zip(chosen, normalized, strict=False), key=lambda pair: (pair[0].d_h, pair[0].index))
+        for t, n in sorted(
+            zip(chosen, normalized, strict=False), key=lambda pair: (pair[0].d_h, pair[0].index)
+        )
     )
     stats = GenerationStats(
         samples_drawn=len(outcomes),

@@ -1,4 +1,4 @@
-"""One grasp trial (section III-B): palm on the surface, fingers closed until contact, evaluation."""
+"""One grasp trial (section III-B): palm on the surface, fingers closed to contact, evaluation."""
 
 from __future__ import annotations
 
@@ -36,7 +36,7 @@ class TrialConfig:
     - `penetration_tolerance`: overlap accepted as resting contact while closing; a step that
       overlaps deeper is a collision and is bisected back.
     - `max_step_travel`: bound on how far any point of a finger moves per closing step (below the
-      12 mm thinnest phalanx: a link cannot cross any surface, however thin, without overlapping it).
+      12 mm thinnest phalanx: a link cannot cross a surface, however thin, without overlapping it).
     - `bisection_steps`: halvings of a colliding step (final resolution max_step_travel / 2^n).
     - `contact_distance`: a link closer than this to the object is in contact with it.
     - `surround_distance`: a link closer than this to the object (but not in contact) surrounds
@@ -253,7 +253,8 @@ def evaluate(
     com_object: NDArray[np.float64],
     config: TrialConfig,
 ) -> tuple[tuple[str, ...], tuple[str, ...], NDArray[np.float64], bool, float, float]:
-    """Contact and surrounding links, points P (object frame), caging (eq. 1), d_h (eq. 2), penetration."""
+    """Contact and surrounding links, points P (object frame), caging (eq. 1), d_h (eq. 2),
+    penetration."""
     contact, surrounding, links = [], [], []
     for name in ALL_LINK_NAMES:
         link = scene.link_index[name]

@@ -19,7 +19,7 @@ PHALANX_NAMES: tuple[str, ...] = ("proximal", "middle", "distal")
 
 @dataclass(frozen=True)
 class PhalanxSpec:
-    """One phalanx: a box of `length` x `width` x `thickness` (m), flexing up to `flex_limit` rad."""
+    """One phalanx: a `length` x `width` x `thickness` (m) box, flexing up to `flex_limit` rad."""
 
     length: float
     width: float
@@ -29,7 +29,7 @@ class PhalanxSpec:
 
 @dataclass(frozen=True)
 class FingerSpec:
-    """A finger: its base in the palm frame (m), a fixed mount rotation about palm z (rad), phalanges."""
+    """A finger: base in the palm frame (m), fixed mount rotation about palm z (rad), phalanges."""
 
     name: str
     base_xyz: tuple[float, float, float]

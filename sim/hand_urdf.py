@@ -47,7 +47,7 @@ def _add_box_link(
     mass: float,
     rgba: str,
 ) -> None:
-    """A link whose inertial origin is the box centre, so getLinkState reports the geometric centre."""
+    """A link with inertial origin at the box centre: getLinkState reports the geometric centre."""
     link = ET.SubElement(robot, "link", name=name)
     inertial = ET.SubElement(link, "inertial")
     ET.SubElement(inertial, "origin", xyz=_fmt(center), rpy="0 0 0")

@@ -255,7 +255,7 @@ class GraspScene:
         return min((c[8] for c in points), default=float("inf"))
 
     def link_centers_world(self, links: Sequence[int]) -> NDArray[np.float64]:
-        """Geometric centres (N, 3) m of hand links in the world (inertial origins = box centres)."""
+        """Geometric centres (N, 3) m of hand links in the world (inertial origin = box centre)."""
         p = self._p
         centers = []
         for link in links:

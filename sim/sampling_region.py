@@ -1,4 +1,4 @@
-"""The valid sampling region for the palm on a component's exposed surface, and palm pose samples."""
+"""The valid sampling region for the palm on a component's exposed surface; palm pose samples."""
 
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ class SamplingRegion:
 
     Entry k is a surface point `points[k]` (m) with outward unit normal `normals[k]` and a palm spin
     sector `spins[k]` (rad, centre of a sector of width `spin_width`) in which the open hand clears
-    the housing and the other parts. `cumulative` (K,) is the cumulative sampling weight (ends at 1);
+    the housing and other parts. `cumulative` (K,) is the cumulative sampling weight (ends at 1);
     `candidates` is how many surface points were tested, `free_points` how many had clearance.
     """
 
@@ -69,7 +69,7 @@ class RegionConfig:
 
 
 def palm_rotations(normals: NDArray[np.float64], spins: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Rotations (K, 3, 3) whose z axis is -normal (palm facing the surface), spun about it (rad)."""
+    """Rotations (K, 3, 3) with z axis -normal (palm facing the surface), spun about it (rad)."""
     z = -normals / np.linalg.norm(normals, axis=1, keepdims=True)
     helper = np.eye(3)[np.argmin(np.abs(z), axis=1)]
     x = np.cross(helper, z)

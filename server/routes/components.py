@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 import uuid
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 from fastapi import APIRouter, File, Form, HTTPException, UploadFile
@@ -56,7 +56,7 @@ def _form_error(error: ValidationError) -> str:
 
 @router.post("", status_code=202)
 async def upload_component(
-    console: ConsoleDep, mesh: UploadFile = File(...), fields: str = Form(...)
+    console: ConsoleDep, mesh: Annotated[UploadFile, File()], fields: Annotated[str, Form()]
 ) -> dict[str, Any]:
     """Upload a mesh with its fields (JSON: name, units, mass, com, position, rpy_deg,
     extraction_direction); on acceptance a generation job starts (202 with its id)."""
@@ -79,7 +79,8 @@ async def upload_component(
     if fmt is None:
         raise HTTPException(
             415,
-            f"unrecognised mesh format (the file name is not trusted); accepted: {ACCEPTED_FORMATS}",
+            "unrecognised mesh format (the file name is not trusted); "
+            f"accepted: {ACCEPTED_FORMATS}",
         )
     staging = console.settings.data_dir / "uploads"
     staging.mkdir(parents=True, exist_ok=True)

@@ -1,4 +1,4 @@
-"""A real console server (uvicorn in a thread) and Debian's headless Chromium driven by Playwright."""
+"""A real console server (uvicorn in a thread) and Debian's headless Chromium, run by Playwright."""
 
 from __future__ import annotations
 
