@@ -8,6 +8,7 @@ from contextlib import asynccontextmanager
 
 from fastapi import FastAPI
 
+from server.auth import TokenAuth
 from server.body_limit import BodySizeLimit
 from server.console import ConsoleRuntime
 from server.routes import components, jobs, lock, pages, trials
@@ -40,4 +41,6 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         app.include_router(router)
     app.include_router(viewer_router(lambda: app.state.console.viser.get_port()))
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_upload_bytes + FORM_OVERHEAD_BYTES)
+    if settings.auth_token:
+        app.add_middleware(TokenAuth, token=settings.auth_token)  # outermost: checked first
     return app

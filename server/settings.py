@@ -33,6 +33,7 @@ class Settings(BaseSettings):
         200, ge=0, description="trials of a quick first pass shown at once (0 = none)"
     )
     generation_workers: int | None = Field(None, ge=1, description="None = all cores")
+    auth_token: str = Field("", description="shared token required by every request (empty = none)")
     max_upload_mb: float = Field(50, gt=0)
     upload_parse_timeout_s: float = Field(30, gt=0)
     upload_parse_memory_mb: int = Field(1024, gt=0)
