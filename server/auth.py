@@ -60,7 +60,8 @@ class TokenAuth:
             return
         body = json.dumps(
             {
-                "detail": "authentication required: send 'Authorization: Bearer <token>' or open the console once with ?token=<token>"
+                "detail": "authentication required: send 'Authorization: Bearer <token>' "
+                "or open the console once with ?token=<token>"
             }
         ).encode()
         await send(
