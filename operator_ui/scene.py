@@ -30,13 +30,24 @@ from sim.at_selection import d_h_color
 logger = logging.getLogger(__name__)
 
 HOUSING_RGB = (150, 152, 158)
-HOUSING_OPACITY = 0.3  # see the components and ghosts through the sheet metal
+HOUSING_EDGE_RGB = (85, 88, 96)
+OUTLINE_PANEL_AREA_M2 = 0.02  # panels with a larger face are drawn as outlines
 CAMERA_OFFSET = np.array([-0.2, -0.6, 0.5])  # m, from the appliance centre towards the robot
 COMPONENT_RGB = (214, 170, 90)
 LEGEND = (
     "**Ghost colour = normalised d_h** (distance of the hand's centre to the object's COM):  \n"
     "red = small d_h = best … blue = large d_h = worst. Click a ghost to lock it."
 )
+
+
+def box_edges(size: Sequence[float], vis_T_box: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The 12 edges (12, 2, 3) in the vis frame of a box of full `size` (m) posed by vis_T_box."""
+    half = np.asarray(size, dtype=np.float64) / 2.0
+    signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=float)
+    corners = signs * half @ vis_T_box[:3, :3].T + vis_T_box[:3, 3]
+    pairs = [(a, b) for a in range(8) for b in range(a + 1, 8)
+             if np.count_nonzero(signs[a] != signs[b]) == 1]  # fmt: skip
+    return np.array([[corners[a], corners[b]] for a, b in pairs])
 
 
 def legend_image(width: int = 256, height: int = 14) -> NDArray[np.uint8]:
@@ -107,16 +118,31 @@ class ConsoleScene:
         self.server.initial_camera.up = (0.0, 0.0, 1.0)
 
     def _add_housing(self) -> None:
+        """Large sheet-metal panels as outlines (a cutaway: the operator sees into the housing,
+        and big translucent faces cost the browser about 1 s per update under software WebGL);
+        brackets, clips and posts as solid boxes."""
+        edges = []
         with self.server.atomic():
             for panel in self.appliance.panels:
-                wxyz, position = self._vis_pose(panel.appliance_T_panel)
+                vis_T_panel = transform_sim_to_vis(self.t_map, panel.appliance_T_panel)
+                face_area = float(np.prod(sorted(panel.size)[1:]))
+                if face_area > OUTLINE_PANEL_AREA_M2:
+                    edges.append(box_edges(panel.size, vis_T_panel))
+                    continue
+                wxyz, position = wxyz_position_from_se3(vis_T_panel)
                 self.server.scene.add_box(
                     f"/appliance/housing/{panel.name}",
                     color=HOUSING_RGB,
                     dimensions=panel.size,
                     wxyz=wxyz,
                     position=position,
-                    opacity=HOUSING_OPACITY,
+                )
+            if edges:
+                self.server.scene.add_line_segments(
+                    "/appliance/housing/outline",
+                    np.concatenate(edges).astype(np.float32),
+                    colors=HOUSING_EDGE_RGB,
+                    line_width=1.5,
                 )
 
     def add_component(self, component: Component, mesh: trimesh.Trimesh) -> None:

@@ -15,7 +15,7 @@ from mapping.frames import invert, wxyz_position_from_se3
 from operator_ui import cell as cell_module
 from operator_ui.errors import CellLayoutError, OperatorUiError
 from operator_ui.ghosts import DIM_GREY_MIX, GHOST_OPACITY
-from operator_ui.scene import ConsoleScene
+from operator_ui.scene import OUTLINE_PANEL_AREA_M2, ConsoleScene
 from sim import appliance as appliance_module
 from sim.generation import GenerationConfig, appliance_scene_specs, generate
 from sim.hand_spec import ALL_LINK_NAMES
@@ -96,8 +96,16 @@ def test_bad_cell_files_are_rejected(tmp_path: Path, edit, message: str) -> None
 
 def test_housing_and_components_are_in_the_scene(console, appliance) -> None:
     nodes = _nodes(console.server)
+    outlined = 0
     for panel in appliance.panels:
-        assert f"/appliance/housing/{panel.name}" in nodes
+        if np.prod(sorted(panel.size)[1:]) > OUTLINE_PANEL_AREA_M2:
+            outlined += 1  # a large sheet-metal panel: drawn as outline
+            assert f"/appliance/housing/{panel.name}" not in nodes
+        else:
+            assert f"/appliance/housing/{panel.name}" in nodes  # brackets, clips: solid
+    assert outlined >= 6  # casing panels, cover, cavity wall
+    outline = nodes["/appliance/housing/outline"]
+    assert len(outline.points) == 12 * outlined  # 12 edges per outlined box
     for component in appliance.components:
         node = nodes[f"/appliance/components/{component.name}"]
         wxyz, position = wxyz_position_from_se3(console.scene.vis_T_object(component.name))
