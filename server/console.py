@@ -19,6 +19,7 @@ import viser
 
 from drivers import build_driver
 from operator_ui import CellLayout, ConsoleScene, default_cell_path, guidance, load_cell
+from server.demo_motion import DemoMotion
 from server.jobs import JobRunner
 from server.settings import Settings
 from server.storage import ATRecord, ComponentRecord, ExtractionTrial, Store, TargetLock
@@ -69,6 +70,9 @@ class ConsoleRuntime:
         self.arm = build_driver("arm", {"type": settings.arm_driver})
         self.hand = build_driver("hand", {"type": settings.hand_driver})
         self._stop = threading.Event()
+        self.demo: DemoMotion | None = None
+        if settings.demo_motion and settings.arm_driver == "sim" and settings.hand_driver == "sim":
+            self.demo = DemoMotion(self.arm, self.hand, self.cell.home_arm_positions)
         self._robot_thread = threading.Thread(
             target=self._robot_loop, name="robot-view", daemon=True
         )
@@ -87,8 +91,12 @@ class ConsoleRuntime:
         self._show_lock(lock)
         self.show_trial_rates()
         self._robot_thread.start()
+        if self.demo is not None:
+            self.demo.start()
 
     def stop(self) -> None:
+        if self.demo is not None:
+            self.demo.stop()
         self._stop.set()
         if self._robot_thread.is_alive():
             self._robot_thread.join(timeout=2.0)

@@ -33,6 +33,9 @@ class Settings(BaseSettings):
         200, ge=0, description="trials of a quick first pass shown at once (0 = none)"
     )
     generation_workers: int | None = Field(None, ge=1, description="None = all cores")
+    demo_motion: bool = Field(
+        True, description="sway the simulated arm and hand while idle (never on real drivers)"
+    )
     auth_token: str = Field("", description="shared token required by every request (empty = none)")
     max_upload_mb: float = Field(50, gt=0)
     upload_parse_timeout_s: float = Field(30, gt=0)

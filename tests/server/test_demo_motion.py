@@ -1,0 +1,32 @@
+"""The idle demo moves the simulated arm and hand through their drivers, and stops cleanly."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+
+import server.demo_motion as demo_motion
+from drivers import build_driver
+from server.demo_motion import DemoMotion
+
+HOME = (0.0, -0.2, 0.0, 1.9, 0.0, 0.9, 0.0)
+
+
+def test_demo_sways_the_sim_arm_and_closes_the_hand(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(demo_motion, "HALF_CYCLE_S", 0.4)
+    arm = build_driver("arm", {"type": "sim", "initial_positions": list(HOME)})
+    hand = build_driver("hand", {"type": "sim"})
+    with arm, hand:
+        demo = DemoMotion(arm, hand, HOME)
+        demo.start()
+        time.sleep(0.35)
+        moved = arm.read_state().positions
+        closing = hand.read_state().pulses
+        demo.stop()
+        assert abs(moved[0] - HOME[0]) > 0.05  # S swings towards home + SWAY
+        assert closing[1] > 100  # the index curls
+        time.sleep(2.0)  # the move in flight ends; a running demo would have swung back by now
+        settled = arm.read_state().positions
+        time.sleep(0.9)
+        assert arm.read_state().positions == pytest.approx(settled, abs=1e-9)
