@@ -1,5 +1,6 @@
 """Console speed: upload accepted -> first AT visible and -> job done (a shipped component's mesh),
-scene update time for 200 ghosts, and click-to-lock latency in headless Chromium.
+scene update time for 200 ghosts, and click-to-lock latency in headless Chromium, with the live
+robot moving (the embedded default's idle demo) and still.
 
     python benchmarks/bench_console.py [--clicks 10] [--json PATH]
 
@@ -164,7 +165,14 @@ def main() -> int:
             figures = {"initial_generation_s": time.perf_counter() - started}
             figures |= _upload_timing(console, url)
             figures |= _ghost_update_timing(console)
-            figures |= _click_timing(console, url, args.clicks)
+            moving = _click_timing(console, url, args.clicks)
+            figures |= {f"{k}_robot_moving": v for k, v in moving.items() if k != "clicks"}
+            if console.demo is not None:
+                console.demo.stop()  # the arm settles: the same clicks with a still robot
+                time.sleep(3.0)
+            still = _click_timing(console, url, args.clicks)
+            figures |= {f"{k}_robot_still": v for k, v in still.items() if k != "clicks"}
+            figures["clicks"] = still["clicks"]
         finally:
             server.should_exit = True
     print("console figures (medians where repeated):")

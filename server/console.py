@@ -30,7 +30,7 @@ from sim.component_mesh import load_component_mesh
 
 logger = logging.getLogger(__name__)
 
-ROBOT_UPDATE_HZ = 30.0
+ROBOT_UPDATE_HZ = 20.0
 
 
 @dataclass(frozen=True)
