@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Mapping
 from typing import Any, TypeVar
 
@@ -25,6 +26,15 @@ def register(kind: str, type_name: str) -> Callable[[Factory[T]], Factory[T]]:
         return factory
 
     return decorator
+
+
+def reject_unknown_keys(config_class: type, config: Mapping[str, Any], what: str) -> None:
+    """Raise DriverConfigError if `config` has keys that are not fields of the dataclass
+    `config_class`; the message names them and the accepted ones."""
+    accepted = sorted(f.name for f in dataclasses.fields(config_class))
+    unknown = sorted(set(config) - set(accepted))
+    if unknown:
+        raise DriverConfigError(f"unknown {what} keys {unknown} (accepted: {accepted})")
 
 
 def registered_types(kind: str) -> list[str]:

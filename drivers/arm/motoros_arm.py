@@ -34,7 +34,7 @@ from drivers.arm.motoros_protocol import (
 )
 from drivers.arm.sda5f_limits import SDA5F_JOINT_NAMES, SDA5F_LIMITS
 from drivers.errors import DriverConfigError, DriverError
-from drivers.registry import register
+from drivers.registry import register, reject_unknown_keys
 
 logger = logging.getLogger(__name__)
 
@@ -105,12 +105,7 @@ class MotorosConfig:
     @classmethod
     def from_mapping(cls, config: Mapping[str, Any]) -> MotorosConfig:
         """Build from a config mapping; `limits` may be a mapping of lower/upper/velocity lists."""
-        accepted = sorted(f.name for f in dataclasses.fields(cls))
-        unknown = sorted(set(config) - set(accepted))
-        if unknown:
-            raise DriverConfigError(
-                f"unknown motoros arm config keys {unknown} (accepted: {accepted})"
-            )
+        reject_unknown_keys(cls, config, "motoros arm config")
         if "host" not in config:
             raise DriverConfigError("motoros arm config needs 'host' (controller address)")
         params = dict(config)

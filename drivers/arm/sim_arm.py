@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import logging
 import math
 import threading
@@ -16,7 +15,7 @@ from drivers.arm.arm import ArmDriver, ArmState, JointLimits, JointTarget
 from drivers.arm.sda5f_limits import SDA5F_JOINT_NAMES, SDA5F_LIMITS
 from drivers.errors import DriverConfigError, DriverError
 from drivers.rate_loop import run_at_rate
-from drivers.registry import register
+from drivers.registry import register, reject_unknown_keys
 from mapping.frames import Matrix4, se3_from_pybullet
 from sim.physics_scene import pybullet  # imported there with its C banner silenced
 
@@ -109,10 +108,7 @@ class SimArmConfig:
     @classmethod
     def from_mapping(cls, config: Mapping[str, Any]) -> SimArmConfig:
         """Validate a registry config mapping (without its `type` key)."""
-        accepted = sorted(f.name for f in dataclasses.fields(cls))
-        unknown = sorted(set(config) - set(accepted))
-        if unknown:
-            raise DriverConfigError(f"unknown sim arm config keys {unknown} (accepted: {accepted})")
+        reject_unknown_keys(cls, config, "sim arm config")
         params = dict(config)
         if isinstance(params.get("limits"), Mapping):
             params["limits"] = _limits_from_mapping(params["limits"])

@@ -6,14 +6,14 @@ import logging
 import threading
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from drivers.camera.camera import CameraDriver, CameraFrame, load_cv2
 from drivers.errors import DriverConfigError, DriverError
-from drivers.registry import register
+from drivers.registry import register, reject_unknown_keys
 
 if TYPE_CHECKING:
     import cv2
@@ -40,10 +40,7 @@ class OpenCVCameraConfig:
     @classmethod
     def from_mapping(cls, config: Mapping[str, Any]) -> OpenCVCameraConfig:
         """Validate a registry config mapping (without its `type` key)."""
-        accepted = [f.name for f in fields(cls)]
-        unknown = sorted(set(config) - set(accepted))
-        if unknown:
-            raise DriverConfigError(f"unknown opencv camera keys {unknown} (accepted: {accepted})")
+        reject_unknown_keys(cls, config, "opencv camera")
         cfg = cls(**config)
         if isinstance(cfg.source, bool) or not isinstance(cfg.source, int | str):
             raise DriverConfigError(f"camera source must be an int or a str, got {cfg.source!r}")

@@ -7,13 +7,13 @@ import math
 import threading
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from drivers.camera.camera import CameraDriver, CameraFrame, load_cv2
 from drivers.errors import DriverConfigError, DriverError
-from drivers.registry import register
+from drivers.registry import register, reject_unknown_keys
 
 if TYPE_CHECKING:
     import cv2
@@ -33,10 +33,7 @@ class ReplayCameraConfig:
     @classmethod
     def from_mapping(cls, config: Mapping[str, Any]) -> ReplayCameraConfig:
         """Validate a registry config mapping (without its `type` key)."""
-        accepted = [f.name for f in fields(cls)]
-        unknown = sorted(set(config) - set(accepted))
-        if unknown:
-            raise DriverConfigError(f"unknown replay camera keys {unknown} (accepted: {accepted})")
+        reject_unknown_keys(cls, config, "replay camera")
         if "path" not in config:
             raise DriverConfigError("replay camera config needs 'path' (a video file)")
         cfg = cls(**config)

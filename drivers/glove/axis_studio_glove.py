@@ -8,7 +8,7 @@ import threading
 import time
 from collections import Counter
 from collections.abc import Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -23,7 +23,7 @@ from drivers.glove.axis_skeleton import (
     rotation_offsets,
 )
 from drivers.glove.glove import GloveDriver, GloveFrame
-from drivers.registry import register
+from drivers.registry import register, reject_unknown_keys
 
 logger = logging.getLogger(__name__)
 
@@ -75,12 +75,7 @@ class AxisStudioGloveConfig:
     @classmethod
     def from_mapping(cls, config: Mapping[str, Any]) -> AxisStudioGloveConfig:
         """Validate a registry config mapping (without its `type` key)."""
-        accepted = [f.name for f in fields(cls)]
-        unknown = sorted(set(config) - set(accepted))
-        if unknown:
-            raise DriverConfigError(
-                f"unknown axis_studio glove keys {unknown} (accepted: {accepted})"
-            )
+        reject_unknown_keys(cls, config, "axis_studio glove")
         cfg = cls(**config)
         if cfg.hand not in HANDS:
             raise DriverConfigError(f"glove hand must be one of {HANDS}, got {cfg.hand!r}")

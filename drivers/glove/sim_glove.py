@@ -6,7 +6,7 @@ import logging
 import math
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -16,7 +16,7 @@ from drivers.errors import DriverConfigError, DriverError
 from drivers.glove import bvh_file
 from drivers.glove.axis_skeleton import HANDS, JOINT_NAMES, finger_joints, hand_angles
 from drivers.glove.glove import GloveDriver, GloveFrame
-from drivers.registry import register
+from drivers.registry import register, reject_unknown_keys
 
 logger = logging.getLogger(__name__)
 
@@ -49,10 +49,7 @@ class SimGloveConfig:
     @classmethod
     def from_mapping(cls, config: Mapping[str, Any]) -> SimGloveConfig:
         """Validate a registry config mapping (without its `type` key)."""
-        accepted = [f.name for f in fields(cls)]
-        unknown = sorted(set(config) - set(accepted))
-        if unknown:
-            raise DriverConfigError(f"unknown replay glove keys {unknown} (accepted: {accepted})")
+        reject_unknown_keys(cls, config, "replay glove")
         cfg = cls(**config)
         if cfg.hand not in HANDS:
             raise DriverConfigError(f"glove hand must be one of {HANDS}, got {cfg.hand!r}")

@@ -6,7 +6,7 @@ import logging
 import threading
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 from drivers.errors import DriverConfigError, DriverError
@@ -19,7 +19,7 @@ from drivers.hand.register_map import (
     encode_counts,
     load,
 )
-from drivers.registry import register
+from drivers.registry import register, reject_unknown_keys
 
 logger = logging.getLogger(__name__)
 
@@ -47,10 +47,7 @@ class ModbusHandConfig:
     @classmethod
     def from_mapping(cls, config: Mapping[str, Any]) -> ModbusHandConfig:
         """Validate a registry config mapping (without its `type` key)."""
-        accepted = [f.name for f in fields(cls)]
-        unknown = sorted(set(config) - set(accepted))
-        if unknown:
-            raise DriverConfigError(f"unknown modbus hand keys {unknown} (accepted: {accepted})")
+        reject_unknown_keys(cls, config, "modbus hand")
         if "port" not in config:
             raise DriverConfigError("modbus hand config needs 'port' (e.g. /dev/ttyUSB0)")
         cfg = cls(**config)

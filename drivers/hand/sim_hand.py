@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import logging
 import math
 import threading
@@ -22,7 +21,7 @@ from drivers.hand.hand import (
     PulseRanges,
 )
 from drivers.rate_loop import run_at_rate
-from drivers.registry import register
+from drivers.registry import register, reject_unknown_keys
 from sim.finger_coupling import free_flexion, stroke_of
 from sim.hand_spec import (
     ACTUATORS,
@@ -125,10 +124,7 @@ class SimHandConfig:
     @classmethod
     def from_mapping(cls, config: Mapping[str, Any]) -> SimHandConfig:
         """Validate a registry config mapping (without its `type` key)."""
-        accepted = sorted(f.name for f in dataclasses.fields(cls))
-        unknown = sorted(set(config) - set(accepted))
-        if unknown:
-            raise DriverConfigError(f"unknown sim hand keys {unknown} (accepted: {accepted})")
+        reject_unknown_keys(cls, config, "sim hand")
         return cls(**config)
 
     @property
