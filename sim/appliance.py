@@ -85,7 +85,8 @@ def _pose(data: dict[str, Any], where: str) -> NDArray[np.float64]:
 
 
 def load(path: str | Path) -> Appliance:
-    """Load an appliance YAML file (see docs/appliance_format.md); mesh paths are relative to it."""
+    """Load an appliance YAML file (as sim/microwave_builder.py writes it); mesh paths are relative
+    to the file."""
     path = Path(path)
     try:
         data = yaml.safe_load(path.read_text())
