@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import abc
+import threading
 import time
 from types import TracebackType
 from typing import Generic, Protocol, Self, TypeVar
@@ -49,21 +50,39 @@ FrameT = TypeVar("FrameT", bound=_Indexed)
 
 
 class FrameSource(Device, Generic[FrameT]):
-    """A device that keeps only its latest frame (glove, camera)."""
+    """A device that keeps only its latest frame (glove, camera).
+
+    Drivers that receive frames on their own thread call `_notify_frame()` after storing one,
+    so `wait_for_frame` wakes at once; sources computed on demand are polled every
+    `poll_interval` s.
+    """
 
     kind = "device"  # used in messages
+    poll_interval = 0.001
+
+    def __new__(cls, *args: object, **kwargs: object) -> Self:
+        source = super().__new__(cls)
+        source._frame_ready = threading.Condition()
+        return source
 
     @abc.abstractmethod
     def latest_frame(self) -> FrameT | None:
         """The newest frame, or None if none arrived yet."""
 
+    def _notify_frame(self) -> None:
+        """Wake every `wait_for_frame` caller: a new frame is stored."""
+        with self._frame_ready:
+            self._frame_ready.notify_all()
+
     def wait_for_frame(self, timeout: float = 1.0, newer_than: int | None = None) -> FrameT:
         """Wait for a frame (with frame_index != `newer_than`); DriverError after `timeout` s."""
         deadline = time.monotonic() + timeout
-        while True:
-            frame = self.latest_frame()
-            if frame is not None and (newer_than is None or frame.frame_index != newer_than):
-                return frame
-            if time.monotonic() >= deadline:
-                raise DriverError(f"no {self.kind} frame within {timeout:.3f} s")
-            time.sleep(0.001)
+        with self._frame_ready:
+            while True:
+                frame = self.latest_frame()
+                if frame is not None and (newer_than is None or frame.frame_index != newer_than):
+                    return frame
+                remaining = deadline - time.monotonic()
+                if remaining <= 0:
+                    raise DriverError(f"no {self.kind} frame within {timeout:.3f} s")
+                self._frame_ready.wait(min(remaining, self.poll_interval))

@@ -145,6 +145,7 @@ class OpenCVCamera(CameraDriver):
                 self._counts["overwritten"] += 1
             self._latest = frame
             self._fetched = False
+        self._notify_frame()
 
     def _loop(self) -> None:
         backoff = self.config.backoff_initial_s

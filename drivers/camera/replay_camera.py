@@ -121,6 +121,7 @@ class ReplayCamera(CameraDriver):
         image, index = first, 0
         while image is not None:
             self._latest = CameraFrame(image=image, frame_index=index, stamp=time.monotonic())
+            self._notify_frame()
             index += 1
             while time.monotonic() > t0 + (index + 1) * period and cap.grab():
                 index += 1  # decoding is late: skip frames to stay on the timeline

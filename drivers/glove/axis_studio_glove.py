@@ -183,6 +183,7 @@ class AxisStudioGlove(GloveDriver):
             frame = frame_from_packet(packet, self.config.hand, self.config.rotation_order, now)
             self._frames += 1
             self._latest = frame
+            self._notify_frame()
             return frame
         except proto.GlovePacketError as e:
             self._dropped[e.reason] += 1
