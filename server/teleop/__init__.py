@@ -1,0 +1,1 @@
+"""Teleoperation: glove -> tables -> safety -> hand; camera -> wrist -> IK -> safety -> arm."""

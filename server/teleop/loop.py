@@ -1,0 +1,369 @@
+"""The teleoperation loop: glove -> pulses -> hand, camera -> IK -> arm, through the safety layer.
+
+Threads:
+
+* glove: wakes on every glove frame, maps it through the lookup tables (eq. 4 -> eq. 3) and runs
+  a control cycle at once (the loop runs at the glove rate);
+* camera: wakes on every camera frame, runs the wrist channel (landmarks, PnP, filter,
+  workspace map, IK) and runs a control cycle with the new arm target at once;
+* watchdog: runs a cycle whenever none ran for `cycle_period` s, so a silent input is held
+  within `SafetyLimits.max_input_age` (+ one period) even when nothing arrives.
+
+A control cycle passes the latest hand and arm targets, the operator's switches and the
+measured state to `server.safety.step`; the input stamp of the cycle is the OLDEST stamp over
+the active channels, so one stale input (glove or camera older than `max_input_age`) holds the
+whole robot and an old target is never replayed. On the first Hold after motion the arm is
+stopped. Driver errors latch a fault (cleared only by the operator). Each written command is
+recorded with the stamps of the inputs it came from, and every stage's duration goes to the
+LatencyLog (stage names in server/teleop/latency.py).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from drivers.arm.arm import ArmDriver, JointTarget
+from drivers.camera.camera import CameraDriver
+from drivers.errors import DriverError
+from drivers.glove.glove import GloveDriver
+from drivers.hand.hand import HandDriver, PulseCommand
+from mapping.finger_lut import FingerLookup, LutInputError, MappingState, map_glove_to_pulses
+from server import safety
+from server.teleop.controls import OperatorControls
+from server.teleop.latency import LatencyLog
+from server.teleop.wrist_channel import ArmInput, WristChannel
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class TeleopConfig:
+    """Loop settings; `limits` are the safety layer's."""
+
+    limits: safety.SafetyLimits = field(default_factory=safety.SafetyLimits)
+    hysteresis: float = 0.02  # rad, lookup-table hysteresis (mapping/finger_lut.py)
+    cycle_period: float = 0.01  # s, longest time without a control cycle
+    history: int = 2000  # written commands kept for inspection
+
+
+@dataclass(frozen=True)
+class HandInput:
+    pulses: tuple[int, ...]
+    stamp: float  # glove frame received (monotonic s)
+    frame_index: int
+
+
+@dataclass(frozen=True)
+class WrittenCommand:
+    """One command sent to the drivers, with the stamps of the inputs it was built from."""
+
+    written_at: float
+    arm: tuple[float, ...] | None
+    hand: tuple[int, ...] | None
+    glove_stamp: float | None
+    camera_stamp: float | None
+
+
+@dataclass(frozen=True)
+class TeleopStatus:
+    running: bool
+    channels: tuple[str, ...]
+    moving: bool
+    hold_reason: str | None
+    deadman: bool
+    estop_latched: bool
+    fault: str | None
+    clutch_engaged: bool
+    arm_reason: str
+    cycles: int
+    arm_commands: int
+    hand_commands: int
+    rejected_glove_frames: int
+    safety_counts: dict[str, int]
+
+    def as_dict(self) -> dict[str, Any]:
+        return dict(self.__dict__, channels=list(self.channels))
+
+
+class TeleopLoop:
+    """Runs the threads above over connected drivers; `start()` / `stop()`."""
+
+    def __init__(
+        self,
+        *,
+        arm: ArmDriver | None,
+        hand: HandDriver | None,
+        glove: GloveDriver | None,
+        lookup: FingerLookup,
+        camera: CameraDriver | None = None,
+        wrist: WristChannel | None = None,
+        config: TeleopConfig | None = None,
+        controls: OperatorControls | None = None,
+        latency: LatencyLog | None = None,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        self.config = config or TeleopConfig()
+        self.arm, self.hand, self.glove, self.camera = arm, hand, glove, camera
+        self.lookup, self.wrist = lookup, wrist
+        self.controls = controls or OperatorControls(clock)
+        self.latency = latency or LatencyLog()
+        self._clock = clock
+        self.hand_active = glove is not None and hand is not None
+        self.arm_active = camera is not None and wrist is not None and arm is not None
+        if not (self.hand_active or self.arm_active):
+            raise ValueError("teleoperation needs a glove and a hand, or a camera and an arm")
+        self.commands: deque[WrittenCommand] = deque(maxlen=self.config.history)
+        self._state = safety.SafetyState()
+        self._cycle_lock = threading.Lock()
+        self._hand_input: HandInput | None = None
+        self._arm_input: ArmInput | None = None
+        self._mapping_state = MappingState()
+        self._pending_fault: str | None = None
+        self._last_cycle = -math.inf
+        self._moving = False
+        self._hold_reason: str | None = "not started"
+        self._last_hand_sent: tuple[int, ...] | None = None
+        self._arm_q: tuple[float, ...] | None = None
+        self._cycles = self._arm_commands = self._hand_commands = self._rejected_glove = 0
+        self._running = threading.Event()
+        self._threads: list[threading.Thread] = []
+
+    # -- life cycle --------------------------------------------------------------------------
+
+    @property
+    def channels(self) -> tuple[str, ...]:
+        return tuple(n for n, on in (("hand", self.hand_active), ("arm", self.arm_active)) if on)
+
+    def start(self) -> None:
+        if self._running.is_set():
+            return
+        self._running.set()
+        targets: list[tuple[str, Callable[[], None]]] = [("teleop-watchdog", self._watchdog)]
+        if self.hand_active:
+            targets.append(("teleop-glove", self._glove_loop))
+        if self.arm_active:
+            targets.append(("teleop-camera", self._camera_loop))
+        self._threads = [threading.Thread(target=t, name=n, daemon=True) for n, t in targets]
+        for thread in self._threads:
+            thread.start()
+        logger.info("teleoperation started (%s)", ", ".join(self.channels))
+
+    def stop(self) -> None:
+        """Stop the threads and the arm; the hand keeps its last position."""
+        if not self._running.is_set():
+            return
+        self._running.clear()
+        for thread in self._threads:
+            thread.join(timeout=2.0)
+        self._threads = []
+        self._stop_arm()
+        self._moving, self._hold_reason = False, "stopped"
+        logger.info("teleoperation stopped")
+
+    @property
+    def running(self) -> bool:
+        return self._running.is_set()
+
+    # -- input threads -----------------------------------------------------------------------
+
+    def _glove_loop(self) -> None:
+        assert self.glove is not None
+        last_index: int | None = None
+        while self._running.is_set():
+            try:
+                frame = self.glove.wait_for_frame(self.config.cycle_period, last_index)
+            except DriverError:
+                continue  # nothing new: the watchdog keeps cycling
+            picked = self._clock()
+            last_index = frame.frame_index
+            started = time.perf_counter()
+            try:
+                pulses, self._mapping_state = map_glove_to_pulses(
+                    self.lookup, frame, self._mapping_state, self.config.hysteresis
+                )
+            except LutInputError as e:
+                self._rejected_glove += 1
+                logger.warning("glove frame %d rejected: %s", frame.frame_index, e)
+                continue
+            lookup_s = time.perf_counter() - started
+            self._hand_input = HandInput(pulses, frame.stamp, frame.frame_index)
+            self._cycle(
+                "glove", {"glove_pickup": picked - frame.stamp, "lookup": lookup_s}, frame.stamp
+            )
+
+    def _camera_loop(self) -> None:
+        assert self.camera is not None and self.wrist is not None
+        last_index: int | None = None
+        while self._running.is_set():
+            try:
+                frame = self.camera.wait_for_frame(0.1, last_index)
+            except DriverError:
+                continue
+            picked = self._clock()
+            last_index = frame.frame_index
+            try:
+                arm_input = self.wrist.update(frame, self._arm_q)
+            except ValueError as e:  # a non-finite pose or target: never becomes a command
+                logger.warning("camera frame %d rejected: %s", frame.frame_index, e)
+                continue
+            if arm_input is None:
+                continue
+            self._arm_input = arm_input
+            timings = {"camera_pickup": picked - frame.stamp, **arm_input.timings}
+            self._cycle("camera", timings, frame.stamp)
+
+    def _watchdog(self) -> None:
+        period = self.config.cycle_period
+        while self._running.is_set():
+            time.sleep(period / 2.0)
+            if self._clock() - self._last_cycle >= period:
+                self._cycle("watchdog", {}, None)
+
+    # -- one control cycle -------------------------------------------------------------------
+
+    def _input_stamp(self) -> float:
+        stamps = []
+        if self.hand_active:
+            stamps.append(self._hand_input.stamp if self._hand_input else -math.inf)
+        if self.arm_active:
+            stamps.append(self._arm_input.stamp if self._arm_input else -math.inf)
+        return min(stamps)
+
+    def _read_measured(self, resuming: bool) -> tuple[tuple | None, tuple | None]:
+        arm_q = hand_p = None
+        try:
+            if self.arm is not None:
+                arm_q = self.arm.read_state().positions
+                self._arm_q = arm_q
+            if self.hand is not None and resuming:  # a bus transaction: only when needed
+                hand_p = self.hand.read_state().pulses
+        except DriverError as e:
+            self._pending_fault = self._pending_fault or f"state read failed: {e}"
+        return arm_q, hand_p
+
+    def _cycle(self, trigger: str, timings: dict[str, float], input_stamp: float | None) -> None:
+        with self._cycle_lock:
+            now = self._clock()
+            self._last_cycle = now
+            self._cycles += 1
+            switches = self.controls.take(now)
+            hand_in, arm_in = self._hand_input, self._arm_input
+            arm_measured, hand_measured = self._read_measured(self._state.last_time is None)
+            inputs = safety.SafetyInputs(
+                arm_target=arm_in.q if (self.arm_active and arm_in) else None,
+                hand_target=hand_in.pulses if (self.hand_active and hand_in) else None,
+                input_stamp=self._input_stamp(),
+                deadman=switches.deadman,
+                estop=switches.estop,
+                rearm=switches.rearm,
+                driver_fault=self._pending_fault,
+                clear_fault=switches.clear_fault,
+                arm_measured=arm_measured,
+                hand_measured=hand_measured,
+            )
+            self._pending_fault = None
+            started = time.perf_counter()
+            decision, self._state, _ = safety.step(self._state, inputs, now, self.config.limits)
+            safety_s = time.perf_counter() - started
+            if isinstance(decision, safety.Hold):
+                self._hold(decision.reason.value)
+                return
+            self._moving, self._hold_reason = True, None
+            writes = self._write(decision)
+            written_at = self._clock()
+            if writes:
+                self.commands.append(
+                    WrittenCommand(
+                        written_at,
+                        decision.arm if "arm" in writes else None,
+                        decision.hand if "hand" in writes else None,
+                        hand_in.stamp if hand_in else None,
+                        arm_in.stamp if arm_in else None,
+                    )
+                )
+            self._record(trigger, timings, input_stamp, safety_s, writes, written_at)
+
+    def _write(self, command: safety.Command) -> dict[str, float]:
+        """Send the command; returns the driver write duration (s) per device written."""
+        writes: dict[str, float] = {}
+        try:
+            if command.arm is not None and self.arm is not None:
+                started = time.perf_counter()
+                self.arm.send_joint_target(JointTarget(command.arm))
+                writes["arm"] = time.perf_counter() - started
+                self._arm_commands += 1
+            if (
+                command.hand is not None
+                and self.hand is not None
+                and command.hand != self._last_hand_sent
+            ):
+                started = time.perf_counter()
+                self.hand.send_pulses(PulseCommand.from_sequence(command.hand))
+                writes["hand"] = time.perf_counter() - started
+                self._last_hand_sent = command.hand
+                self._hand_commands += 1
+        except (DriverError, ValueError) as e:
+            self._pending_fault = f"command refused: {e}"
+            logger.error("teleoperation: %s", self._pending_fault)
+            self._hold("fault")
+        return writes
+
+    def _record(
+        self,
+        trigger: str,
+        timings: dict[str, float],
+        input_stamp: float | None,
+        safety_s: float,
+        writes: dict[str, float],
+        written_at: float,
+    ) -> None:
+        device = {"glove": "hand", "camera": "arm"}.get(trigger)
+        if device is None or device not in writes or input_stamp is None:
+            return
+        self.latency.record_all(timings)
+        self.latency.record("safety", safety_s)
+        self.latency.record(f"{device}_write", writes[device])
+        self.latency.record("glove_to_hand" if device == "hand" else "camera_to_arm",
+                            written_at - input_stamp)  # fmt: skip
+
+    def _hold(self, reason: str) -> None:
+        if self._moving:
+            self._stop_arm()
+        self._moving, self._hold_reason = False, reason
+
+    def _stop_arm(self) -> None:
+        if self.arm is None:
+            return
+        try:
+            self.arm.stop()
+        except DriverError as e:
+            self._pending_fault = self._pending_fault or f"arm stop failed: {e}"
+
+    # -- operator ----------------------------------------------------------------------------
+
+    def status(self) -> TeleopStatus:
+        state = self._state
+        arm_in = self._arm_input
+        return TeleopStatus(
+            running=self.running,
+            channels=self.channels,
+            moving=self._moving,
+            hold_reason=self._hold_reason,
+            deadman=self.controls.deadman_held(),
+            estop_latched=state.estop_latched,
+            fault=state.fault,
+            clutch_engaged=self.wrist.clutch_engaged if self.wrist else False,
+            arm_reason=arm_in.reason if arm_in else "",
+            cycles=self._cycles,
+            arm_commands=self._arm_commands,
+            hand_commands=self._hand_commands,
+            rejected_glove_frames=self._rejected_glove,
+            safety_counts=dict(state.counts),
+        )

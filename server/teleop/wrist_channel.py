@@ -1,0 +1,128 @@
+"""Camera frame -> wrist pose -> workspace map (clutch, scaling) -> IK -> arm joint target."""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections import Counter
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from drivers.camera.camera import CameraFrame
+
+
+class WristObservationLike(Protocol):
+    stamp: float
+    camera_T_wrist: NDArray[np.float64]
+    timings: dict[str, float]
+
+
+class WristTrackerLike(Protocol):
+    def process(self, frame: CameraFrame) -> WristObservationLike | None: ...
+
+
+class WorkspaceLike(Protocol):
+    @property
+    def engaged(self) -> bool: ...
+    def engage(self, camera_T_wrist: NDArray, base_T_palm: NDArray) -> None: ...
+    def release(self) -> None: ...
+    def target(self, camera_T_wrist: NDArray) -> NDArray[np.float64] | None: ...
+
+
+class IKResultLike(Protocol):
+    q: tuple[float, ...]
+    reachable: bool
+    reason: str
+
+
+class IKLike(Protocol):
+    def solve(self, base_T_target: NDArray, q_seed: Sequence[float]) -> IKResultLike: ...
+
+
+@dataclass(frozen=True)
+class ArmInput:
+    """The arm channel's latest result for one camera frame.
+
+    `q` is None when there is nothing to follow (clutch released, target unreachable): the arm
+    then holds while the rest of the loop runs. `stamp` is the frame's capture time.
+    """
+
+    q: tuple[float, ...] | None
+    stamp: float
+    frame_index: int
+    reason: str = ""
+    timings: dict[str, float] = field(default_factory=dict)
+
+
+class WristChannel:
+    """Turns camera frames into arm targets; the clutch is engaged on the next tracked frame."""
+
+    def __init__(
+        self,
+        tracker: WristTrackerLike,
+        workspace: WorkspaceLike,
+        ik: IKLike,
+        base_T_palm: Callable[[Sequence[float]], NDArray[np.float64]],
+    ) -> None:
+        self.tracker = tracker
+        self.workspace = workspace
+        self.ik = ik
+        self._base_T_palm = base_T_palm
+        self._lock = threading.Lock()
+        self._engage_requested = False
+        self._seed: tuple[float, ...] | None = None
+        self.outcomes: Counter[str] = Counter()
+
+    def engage_clutch(self) -> None:
+        """Start following the wrist from its next tracked pose (no jump: relative motion)."""
+        with self._lock:
+            self._engage_requested = True
+
+    def release_clutch(self) -> None:
+        with self._lock:
+            self._engage_requested = False
+            self.workspace.release()
+
+    @property
+    def clutch_engaged(self) -> bool:
+        return bool(self.workspace.engaged)
+
+    def update(self, frame: CameraFrame, q_measured: Sequence[float] | None) -> ArmInput | None:
+        """Process one frame; None when the wrist was not tracked (no new target)."""
+        observation = self.tracker.process(frame)
+        if observation is None:
+            self.outcomes["not_tracked"] += 1
+            return None
+        timings = dict(observation.timings)
+        started = time.perf_counter()
+        with self._lock:
+            engage, self._engage_requested = self._engage_requested, False
+        if engage and q_measured is not None:
+            self.workspace.engage(observation.camera_T_wrist, self._base_T_palm(q_measured))
+            self._seed = tuple(q_measured)
+        target = self.workspace.target(observation.camera_T_wrist)
+        timings["workspace"] = time.perf_counter() - started
+        if target is None:
+            self.outcomes["clutch_released"] += 1
+            return ArmInput(None, observation.stamp, frame.frame_index, "clutch released", timings)
+        seed = self._seed if self._seed is not None else q_measured
+        if seed is None:
+            self.outcomes["no_seed"] += 1
+            return ArmInput(None, observation.stamp, frame.frame_index, "no arm state", timings)
+        started = time.perf_counter()
+        result = self.ik.solve(target, seed)
+        timings["ik"] = time.perf_counter() - started
+        if not result.reachable:
+            self.outcomes["unreachable"] += 1
+            reason = f"target unreachable: {result.reason}"
+            return ArmInput(None, observation.stamp, frame.frame_index, reason, timings)
+        self._seed = tuple(result.q)
+        self.outcomes["target"] += 1
+        return ArmInput(tuple(result.q), observation.stamp, frame.frame_index, "", timings)
+
+    def describe(self) -> dict[str, Any]:
+        return {"clutch_engaged": self.clutch_engaged, "outcomes": dict(self.outcomes)}

@@ -1,0 +1,130 @@
+"""The glove -> lookup -> safety -> hand path of the loop, over UDP with the simulated hand."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+
+from drivers.errors import DriverError
+from drivers.glove.axis_studio_sender import BvhReplaySender
+from server.teleop.loop import TeleopConfig, TeleopLoop
+
+
+def wait_until(predicate, timeout: float = 5.0, period: float = 0.005) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(period)
+    return predicate()
+
+
+@pytest.fixture
+def hand_loop(glove_stream, sim_hand, lookup):
+    loop = TeleopLoop(arm=None, hand=sim_hand, glove=glove_stream.receiver, lookup=lookup)
+    loop.start()
+    yield loop
+    loop.stop()
+
+
+def test_glove_stream_drives_the_hand_with_fresh_commands(hand_loop, glove_stream, sim_hand):
+    hand_loop.controls.press_deadman()
+    glove_stream.start(max_frames=700)  # open -> fist at 240 Hz
+    assert wait_until(lambda: max(sim_hand.read_state().pulses[:5]) > 1000, timeout=6.0)
+    glove_stream.join()
+    assert hand_loop.status().hand_commands > 20
+    commands = list(hand_loop.commands)
+    assert all(c.hand is not None and c.arm is None for c in commands)
+    ages = [c.written_at - c.glove_stamp for c in commands]
+    assert max(ages) <= hand_loop.config.limits.max_input_age
+    assert min(ages) >= 0.0
+    latencies = hand_loop.latency.summary()
+    assert {"glove_pickup", "lookup", "safety", "hand_write", "glove_to_hand"} <= set(latencies)
+    assert latencies["glove_to_hand"].count == len(
+        hand_loop.latency.samples("glove_to_hand")
+    ) > 20
+
+
+def test_silent_glove_holds_the_hand_within_the_watchdog_age(hand_loop, glove_stream, sim_hand):
+    hand_loop.controls.press_deadman()
+    glove_stream.start(max_frames=400)
+    glove_stream.join()
+    last_packet = glove_stream.receiver.latest_frame().stamp
+    assert wait_until(lambda: hand_loop.status().hold_reason == "stale_input", timeout=1.0)
+    held_at = time.monotonic()
+    assert held_at - last_packet <= 0.1 + 0.03  # max_input_age + a couple of cycles
+    late = [c for c in hand_loop.commands if c.written_at > last_packet + 0.1]
+    assert late == []  # nothing written from an input older than 100 ms
+    sent = hand_loop.status().hand_commands
+    time.sleep(0.3)
+    status = hand_loop.status()
+    assert status.hand_commands == sent and not status.moving
+    assert status.safety_counts.get("stale_input", 0) > 0
+
+
+def test_resumed_glove_after_a_stall_sends_only_new_postures(hand_loop, glove_stream):
+    hand_loop.controls.press_deadman()
+    fast = BvhReplaySender(glove_stream.sender.bvh, *glove_stream.sender.target, speed=8.0)
+    fast.run(max_frames=700)  # up to the fist
+    assert wait_until(lambda: hand_loop.status().hold_reason == "stale_input", timeout=1.0)
+    stalled_at = time.monotonic()
+    glove_stream.sender.run(glove_stream.stop, max_frames=120)  # the open hand again
+    new = [c for c in hand_loop.commands if c.written_at > stalled_at]
+    assert new and all(c.glove_stamp > stalled_at for c in new)
+
+
+def test_deadman_released_sends_nothing(hand_loop, glove_stream):
+    glove_stream.start(max_frames=240)
+    glove_stream.join()
+    status = hand_loop.status()
+    assert status.hand_commands == 0 and status.hold_reason in ("deadman", "stale_input")
+    assert status.safety_counts.get("deadman", 0) > 0
+
+
+def test_estop_latches_until_released_and_rearmed(hand_loop, glove_stream):
+    glove_stream.sender.loop = True
+    hand_loop.controls.press_deadman()
+    glove_stream.start()
+    assert wait_until(lambda: hand_loop.status().hand_commands > 5)
+    hand_loop.controls.press_estop()
+    assert wait_until(lambda: hand_loop.status().hold_reason == "estop", timeout=1.0)
+    sent = hand_loop.status().hand_commands
+    hand_loop.controls.press_deadman()  # the deadman alone does not restart motion
+    time.sleep(0.2)
+    assert hand_loop.status().hand_commands == sent and hand_loop.status().estop_latched
+    hand_loop.controls.request_rearm()  # refused while the deadman is held
+    time.sleep(0.1)
+    assert hand_loop.status().estop_latched
+    hand_loop.controls.release_deadman()
+    hand_loop.controls.request_rearm()
+    assert wait_until(lambda: not hand_loop.status().estop_latched, timeout=1.0)
+    hand_loop.controls.press_deadman()
+    assert wait_until(lambda: hand_loop.status().moving, timeout=1.0)
+
+
+def test_hand_driver_failure_latches_a_fault(hand_loop, glove_stream, sim_hand, monkeypatch):
+    glove_stream.sender.loop = True
+    hand_loop.controls.press_deadman()
+    glove_stream.start()
+    assert wait_until(lambda: hand_loop.status().hand_commands > 5)
+
+    def unplugged(_cmd) -> None:
+        raise DriverError("hand link lost")
+
+    monkeypatch.setattr(sim_hand, "send_pulses", unplugged)
+    assert wait_until(lambda: hand_loop.status().fault is not None, timeout=2.0)
+    status = hand_loop.status()
+    assert "hand link lost" in status.fault and status.hold_reason == "fault"
+    monkeypatch.undo()
+    time.sleep(0.1)
+    assert hand_loop.status().fault is not None  # latched: a working driver does not clear it
+    hand_loop.controls.release_deadman()
+    hand_loop.controls.request_clear_fault()
+    assert wait_until(lambda: hand_loop.status().fault is None, timeout=1.0)
+
+
+def test_a_loop_needs_a_complete_channel(glove_stream, lookup):
+    with pytest.raises(ValueError, match="needs a glove and a hand"):
+        TeleopLoop(arm=None, hand=None, glove=glove_stream.receiver, lookup=lookup,
+                   config=TeleopConfig())  # fmt: skip
