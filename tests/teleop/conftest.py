@@ -54,7 +54,9 @@ def glove_stream(demo_bvh) -> Iterator[GloveStream]:
     receiver = AxisStudioGlove(AxisStudioGloveConfig(host="127.0.0.1", port=0))
     receiver.connect()
     host, port = receiver.address
-    stream = GloveStream(receiver, BvhReplaySender(demo_bvh, host, port, speed=2.0), threading.Event())
+    stream = GloveStream(
+        receiver, BvhReplaySender(demo_bvh, host, port, speed=2.0), threading.Event()
+    )
     yield stream
     stream.stop.set()
     if stream.thread is not None:

@@ -41,9 +41,7 @@ def test_glove_stream_drives_the_hand_with_fresh_commands(hand_loop, glove_strea
     assert min(ages) >= 0.0
     latencies = hand_loop.latency.summary()
     assert {"glove_pickup", "lookup", "safety", "hand_write", "glove_to_hand"} <= set(latencies)
-    assert latencies["glove_to_hand"].count == len(
-        hand_loop.latency.samples("glove_to_hand")
-    ) > 20
+    assert latencies["glove_to_hand"].count == len(hand_loop.latency.samples("glove_to_hand")) > 20
 
 
 def test_silent_glove_holds_the_hand_within_the_watchdog_age(hand_loop, glove_stream, sim_hand):
