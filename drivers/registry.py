@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 from collections.abc import Callable, Mapping
 from typing import Any, TypeVar
 
@@ -41,6 +42,23 @@ def registered_types(kind: str) -> list[str]:
     """Type names registered for a device kind, sorted."""
     _import_builtin_drivers()
     return sorted(_FACTORIES.get(kind, {}))
+
+
+def parse_driver_spec(spec: str, kind: str = "device") -> dict[str, Any]:
+    """A driver config from a setting or CLI value: a type name ("sim") or a JSON object with a
+    "type" key ('{"type": "motoros", "host": "192.168.255.1"}')."""
+    text = spec.strip()
+    if not text.startswith("{"):
+        if not text:
+            raise DriverConfigError(f"{kind} driver spec is empty (a type name or a JSON object)")
+        return {"type": text}
+    try:
+        config = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise DriverConfigError(f"{kind} driver spec is not valid JSON: {e}") from e
+    if not isinstance(config, dict):
+        raise DriverConfigError(f"{kind} driver spec must be a JSON object")
+    return config
 
 
 def build_driver(kind: str, config: Mapping[str, Any]) -> Any:

@@ -26,10 +26,22 @@ def _run_generate(args: argparse.Namespace) -> int:
     return run_generate(args)
 
 
+def _run_calibrate_fingers(args: argparse.Namespace) -> int:
+    from server.calibrate_fingers_command import run_calibrate_fingers
+
+    return run_calibrate_fingers(args)
+
+
 def _run_serve(args: argparse.Namespace) -> int:
     from server.serve_command import run_serve
 
     return run_serve(args)
+
+
+def _run_calibrate_camera(args: argparse.Namespace) -> int:
+    from server.calibrate_camera_command import run_calibrate_camera
+
+    return run_calibrate_camera(args)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -37,6 +49,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
     sub = parser.add_subparsers(dest="command", required=True)
 
+    from server.calibrate_camera_command import add_calibrate_camera_arguments
+    from server.calibrate_fingers_command import add_calibrate_fingers_arguments
     from server.generate_command import add_generate_arguments
     from server.serve_command import add_serve_arguments
 
@@ -47,6 +61,16 @@ def build_parser() -> argparse.ArgumentParser:
     gen = sub.add_parser("generate", help="generate Affordance Templates in PyBullet")
     add_generate_arguments(gen)
     gen.set_defaults(func=_run_generate)
+
+    calibrate = sub.add_parser("calibrate", help="calibrate the operator-to-robot mapping")
+    targets = calibrate.add_subparsers(dest="target", required=True)
+    fingers = targets.add_parser("fingers", help="glove -> pulse lookup tables, with the operator")
+    add_calibrate_fingers_arguments(fingers)
+    fingers.set_defaults(func=_run_calibrate_fingers)
+
+    camera = targets.add_parser("camera", help="camera intrinsics from a checkerboard")
+    add_calibrate_camera_arguments(camera)
+    camera.set_defaults(func=_run_calibrate_camera)
 
     emu = sub.add_parser("emulate", help="run a device protocol emulator")
     emu.add_argument("name", choices=sorted(EMULATORS))
