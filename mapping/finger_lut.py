@@ -143,11 +143,15 @@ class PostureTable:
     ) -> int:
         """Entry index k* of eq. (4) for `posture` (D,) rad, with the hysteresis rule above."""
         x = _checked_posture(posture, self.postures.shape[1], self.actuator)
+        return self._nearest(x, previous, hysteresis)
+
+    def _nearest(self, x: NDArray[np.float64], previous: int | None, hysteresis: float) -> int:
+        """`nearest` for an already validated posture (the per-cycle path)."""
         distance, index = self.tree.query(x, k=1)
         k = int(index)
         if previous is None or previous == k or not 0 <= previous < len(self):
             return k
-        d_prev = float(np.linalg.norm(x - self.postures[previous]))
+        d_prev = math.sqrt(float(np.dot(diff := x - self.postures[previous], diff)))
         return k if d_prev - float(distance) > hysteresis else previous
 
 
@@ -248,12 +252,13 @@ def map_glove_to_pulses(
         raise LutInputError(f"MappingState needs {len(lookup.tables)} indices, got {len(previous)}")
     postures = [actuator_posture(source, t.actuator) for t in lookup.tables]
     for t, x in zip(lookup.tables, postures, strict=True):
-        if not np.all(np.isfinite(x)):
+        if x.shape != (t.postures.shape[1],) or not np.isfinite(x).all():
             raise LutInputError(
-                f"{t.actuator}: input posture {x.tolist()} is not finite (NaN/inf rejected)"
+                f"{t.actuator}: input posture {x.tolist()} is not {t.postures.shape[1]} finite "
+                "angles (rad; NaN/inf rejected)"
             )
     indices = tuple(
-        t.nearest(x, prev, hysteresis)
+        t._nearest(x, prev, hysteresis)
         for t, x, prev in zip(lookup.tables, postures, previous, strict=True)
     )
     u = tuple(int(t.pulses[k]) for t, k in zip(lookup.tables, indices, strict=True))
