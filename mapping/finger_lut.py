@@ -254,8 +254,8 @@ def map_glove_to_pulses(
     for t, x in zip(lookup.tables, postures, strict=True):
         if x.shape != (t.postures.shape[1],) or not np.isfinite(x).all():
             raise LutInputError(
-                f"{t.actuator}: input posture {x.tolist()} is not {t.postures.shape[1]} finite "
-                "angles (rad; NaN/inf rejected)"
+                f"{t.actuator}: input posture {x.tolist()} is not finite or not "
+                f"{t.postures.shape[1]} angles (rad; NaN/inf rejected)"
             )
     indices = tuple(
         t._nearest(x, prev, hysteresis)
