@@ -46,7 +46,13 @@ class RobotView:
 
     def _add(self, name: str, visual) -> viser.MeshHandle:
         return self._server.scene.add_mesh_simple(
-            name, visual.vertices, visual.faces, color=visual.rgb, flat_shading=True
+            name,
+            visual.vertices,
+            visual.faces,
+            color=visual.rgb,
+            flat_shading=True,
+            cast_shadow=False,
+            receive_shadow=False,
         )
 
     def update(self, arm_positions: Sequence[float], hand_pulses: Sequence[int]) -> NDArray:

@@ -87,6 +87,8 @@ class ConsoleScene:
         self._at_set: ATSet | None = None
         hand = HandGeometry(cell.hand_urdf_path)
         server.scene.set_up_direction("+z")
+        # No shadow maps: under software WebGL they were a large share of every frame.
+        server.scene.configure_default_lights(cast_shadow=False)
         self._point_camera_at_the_bay()
         self._add_housing()
         if component_meshes is None:
@@ -134,6 +136,8 @@ class ConsoleScene:
                     f"/appliance/housing/{panel.name}",
                     color=HOUSING_RGB,
                     dimensions=panel.size,
+                    cast_shadow=False,
+                    receive_shadow=False,
                     wxyz=wxyz,
                     position=position,
                 )
@@ -154,6 +158,8 @@ class ConsoleScene:
                 np.asarray(mesh.vertices, dtype=np.float32),
                 np.asarray(mesh.faces, dtype=np.uint32),
                 color=COMPONENT_RGB,
+                cast_shadow=False,
+                receive_shadow=False,
                 wxyz=wxyz,
                 position=position,
             )

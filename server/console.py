@@ -226,20 +226,22 @@ class ConsoleRuntime:
             if lock.at_id is not None and self._at_ids.get(lock.at_key) == lock.at_id
             else None
         )
-        self.scene.set_locked(key)
+        # The panel text first: it is the operator's immediate feedback; the ghosts' colours
+        # (a heavier update for the browser) follow in the next message.
         if key is None:
             self.scene.set_details(
                 "**No target locked.** Click a ghost hand to lock it as the target."
             )
-            return
-        at = self.store.get_at(lock.at_id).template
-        pulses = ", ".join(str(p) for p in at.actuation)
-        self.scene.set_details(
-            f"**Locked target: {at.id}**\n\n"
-            f"- quality: **{at.quality}**\n- d_h: {at.d_h * 1000:.1f} mm "
-            f"(normalised {at.d_h_normalized:.2f})\n- caging: {'yes' if at.caging else 'no'}\n"
-            f"- actuation pulses: [{pulses}]"
-        )
+        else:
+            at = self.store.get_at(lock.at_id).template
+            pulses = ", ".join(str(p) for p in at.actuation)
+            self.scene.set_details(
+                f"**Locked target: {at.id}**\n\n"
+                f"- quality: **{at.quality}**\n- d_h: {at.d_h * 1000:.1f} mm "
+                f"(normalised {at.d_h_normalized:.2f})\n- caging: {'yes' if at.caging else 'no'}"
+                f"\n- actuation pulses: [{pulses}]"
+            )
+        self.scene.set_locked(key)
 
     # --- extraction trials ------------------------------------------------------------------
     def record_trial(
