@@ -62,8 +62,10 @@ class HandInput:
 
 @dataclass(frozen=True)
 class WrittenCommand:
-    """One command sent to the drivers, with the stamps of the inputs it was built from."""
+    """One command sent to the drivers, with the stamps of the inputs it was built from:
+    `decided_at` is the safety check's clock, `written_at` when the driver calls returned."""
 
+    decided_at: float
     written_at: float
     arm: tuple[float, ...] | None
     hand: tuple[int, ...] | None
@@ -281,6 +283,7 @@ class TeleopLoop:
             if writes:
                 self.commands.append(
                     WrittenCommand(
+                        now,
                         written_at,
                         decision.arm if "arm" in writes else None,
                         decision.hand if "hand" in writes else None,

@@ -27,9 +27,9 @@ class WristTrackerLike(Protocol):
 
 class WorkspaceLike(Protocol):
     @property
-    def engaged(self) -> bool: ...
-    def engage(self, camera_T_wrist: NDArray, base_T_palm: NDArray) -> None: ...
-    def release(self) -> None: ...
+    def is_engaged(self) -> bool: ...
+    def engage(self, camera_T_wrist: NDArray, base_T_palm_now: NDArray) -> None: ...
+    def disengage(self) -> None: ...
     def target(self, camera_T_wrist: NDArray) -> NDArray[np.float64] | None: ...
 
 
@@ -67,7 +67,11 @@ class WristChannel:
         workspace: WorkspaceLike,
         ik: IKLike,
         base_T_palm: Callable[[Sequence[float]], NDArray[np.float64]],
+        max_joint_jump: float = 0.5,
     ) -> None:
+        """`max_joint_jump` (rad): a solution farther than this from the previous one on any
+        joint (an IK restart landing on another arm configuration) is not followed."""
+        self.max_joint_jump = max_joint_jump
         self.tracker = tracker
         self.workspace = workspace
         self.ik = ik
@@ -85,11 +89,11 @@ class WristChannel:
     def release_clutch(self) -> None:
         with self._lock:
             self._engage_requested = False
-            self.workspace.release()
+            self.workspace.disengage()
 
     @property
     def clutch_engaged(self) -> bool:
-        return bool(self.workspace.engaged)
+        return bool(self.workspace.is_engaged)
 
     def update(self, frame: CameraFrame, q_measured: Sequence[float] | None) -> ArmInput | None:
         """Process one frame; None when the wrist was not tracked (no new target)."""
@@ -100,8 +104,10 @@ class WristChannel:
         timings = dict(observation.timings)
         started = time.perf_counter()
         with self._lock:
-            engage, self._engage_requested = self._engage_requested, False
-        if engage and q_measured is not None:
+            engage = self._engage_requested and q_measured is not None
+            if engage:
+                self._engage_requested = False
+        if engage:
             self.workspace.engage(observation.camera_T_wrist, self._base_T_palm(q_measured))
             self._seed = tuple(q_measured)
         target = self.workspace.target(observation.camera_T_wrist)
@@ -119,6 +125,11 @@ class WristChannel:
         if not result.reachable:
             self.outcomes["unreachable"] += 1
             reason = f"target unreachable: {result.reason}"
+            return ArmInput(None, observation.stamp, frame.frame_index, reason, timings)
+        jump = float(np.max(np.abs(np.subtract(result.q, seed))))
+        if jump > self.max_joint_jump:
+            self.outcomes["configuration_jump"] += 1
+            reason = f"IK solution {jump:.2f} rad from the current configuration (not followed)"
             return ArmInput(None, observation.stamp, frame.frame_index, reason, timings)
         self._seed = tuple(result.q)
         self.outcomes["target"] += 1

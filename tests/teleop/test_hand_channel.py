@@ -36,7 +36,7 @@ def test_glove_stream_drives_the_hand_with_fresh_commands(hand_loop, glove_strea
     assert hand_loop.status().hand_commands > 20
     commands = list(hand_loop.commands)
     assert all(c.hand is not None and c.arm is None for c in commands)
-    ages = [c.written_at - c.glove_stamp for c in commands]
+    ages = [c.decided_at - c.glove_stamp for c in commands]
     assert max(ages) <= hand_loop.config.limits.max_input_age
     assert min(ages) >= 0.0
     latencies = hand_loop.latency.summary()
@@ -48,11 +48,12 @@ def test_silent_glove_holds_the_hand_within_the_watchdog_age(hand_loop, glove_st
     hand_loop.controls.press_deadman()
     glove_stream.start(max_frames=400)
     glove_stream.join()
+    time.sleep(0.01)  # the receiver drains the last datagrams
     last_packet = glove_stream.receiver.latest_frame().stamp
     assert wait_until(lambda: hand_loop.status().hold_reason == "stale_input", timeout=1.0)
     held_at = time.monotonic()
     assert held_at - last_packet <= 0.1 + 0.03  # max_input_age + a couple of cycles
-    late = [c for c in hand_loop.commands if c.written_at > last_packet + 0.1]
+    late = [c for c in hand_loop.commands if c.decided_at > last_packet + 0.1]
     assert late == []  # nothing written from an input older than 100 ms
     sent = hand_loop.status().hand_commands
     time.sleep(0.3)
