@@ -40,7 +40,10 @@ class HandLandmarkerConfig:
     hand: "Left", "Right" (after `mirror`) or "any". Among several matching hands the largest in
         the image (landmark bounding box) is reported: the operator's hand is the closest one.
     mirror: swap the model's Left/Right labels (see the module docstring).
-    num_hands: hands the model looks for (2 lets it tell the operator's hand from another).
+    num_hands: hands the model looks for. 1 (default) when the operator's hand is the only one
+        in view; 2 lets it pick the operator's hand among two, but in VIDEO mode the palm
+        detector then runs on every frame looking for the second hand (about twice the cost:
+        33 vs 17 ms median per 640x480 frame on 2 cores).
     min_detection_confidence, min_presence_confidence, min_tracking_confidence: MediaPipe's
         palm detection, hand presence and tracking thresholds in [0, 1]; a hand below them is
         not reported by the model at all.
@@ -51,7 +54,7 @@ class HandLandmarkerConfig:
 
     hand: str = "any"
     mirror: bool = False
-    num_hands: int = 2
+    num_hands: int = 1
     min_detection_confidence: float = 0.5
     min_presence_confidence: float = 0.5
     min_tracking_confidence: float = 0.5

@@ -29,13 +29,14 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from drivers.arm.arm import ArmDriver, JointTarget
+from drivers.arm.arm import ArmDriver
 from drivers.camera.camera import CameraDriver
 from drivers.errors import DriverError
 from drivers.glove.glove import GloveDriver
 from drivers.hand.hand import HandDriver, PulseCommand
 from mapping.finger_lut import FingerLookup, LutInputError, MappingState, map_glove_to_pulses
 from server import safety
+from server.teleop.arm_writer import ArmSetpoint, ArmWriter
 from server.teleop.controls import OperatorControls
 from server.teleop.latency import LatencyLog
 from server.teleop.wrist_channel import ArmInput, WristChannel
@@ -50,6 +51,10 @@ class TeleopConfig:
     limits: safety.SafetyLimits = field(default_factory=safety.SafetyLimits)
     hysteresis: float = 0.02  # rad, lookup-table hysteresis (mapping/finger_lut.py)
     cycle_period: float = 0.01  # s, longest time without a control cycle
+    # s: the arm gets a point per new wrist target (camera cycle) and otherwise only when its
+    # last one is older than this. An arm controller consumes trajectory points at its own pace
+    # (MotoROS: >= 20 ms segments); streaming every glove cycle would queue them ahead of time.
+    arm_refresh_period: float = 0.04
     history: int = 2000  # written commands kept for inspection
 
 
@@ -103,7 +108,7 @@ class TeleopLoop:
         arm: ArmDriver | None,
         hand: HandDriver | None,
         glove: GloveDriver | None,
-        lookup: FingerLookup,
+        lookup: FingerLookup | None,
         camera: CameraDriver | None = None,
         wrist: WristChannel | None = None,
         config: TeleopConfig | None = None,
@@ -119,6 +124,8 @@ class TeleopLoop:
         self._clock = clock
         self.hand_active = glove is not None and hand is not None
         self.arm_active = camera is not None and wrist is not None and arm is not None
+        if self.hand_active and lookup is None:
+            raise ValueError("the glove -> hand channel needs finger lookup tables")
         if not (self.hand_active or self.arm_active):
             raise ValueError("teleoperation needs a glove and a hand, or a camera and an arm")
         self.commands: deque[WrittenCommand] = deque(maxlen=self.config.history)
@@ -132,6 +139,10 @@ class TeleopLoop:
         self._moving = False
         self._hold_reason: str | None = "not started"
         self._last_hand_sent: tuple[int, ...] | None = None
+        self._last_arm_submit = -math.inf
+        self._arm_writer = (
+            ArmWriter(arm, self._arm_written, self._driver_error, clock) if arm else None
+        )
         self._arm_q: tuple[float, ...] | None = None
         self._cycles = self._arm_commands = self._hand_commands = self._rejected_glove = 0
         self._running = threading.Event()
@@ -147,6 +158,8 @@ class TeleopLoop:
         if self._running.is_set():
             return
         self._running.set()
+        if self._arm_writer is not None:
+            self._arm_writer.start()
         targets: list[tuple[str, Callable[[], None]]] = [("teleop-watchdog", self._watchdog)]
         if self.hand_active:
             targets.append(("teleop-glove", self._glove_loop))
@@ -166,6 +179,8 @@ class TeleopLoop:
             thread.join(timeout=2.0)
         self._threads = []
         self._stop_arm()
+        if self._arm_writer is not None:
+            self._arm_writer.close()
         self._moving, self._hold_reason = False, "stopped"
         logger.info("teleoperation stopped")
 
@@ -278,63 +293,73 @@ class TeleopLoop:
                 self._hold(decision.reason.value)
                 return
             self._moving, self._hold_reason = True, None
-            writes = self._write(decision)
-            written_at = self._clock()
-            if writes:
-                self.commands.append(
-                    WrittenCommand(
-                        now,
-                        written_at,
-                        decision.arm if "arm" in writes else None,
-                        decision.hand if "hand" in writes else None,
-                        hand_in.stamp if hand_in else None,
-                        arm_in.stamp if arm_in else None,
+            camera_stamp = arm_in.stamp if arm_in else None
+            if decision.arm is not None and self._arm_writer is not None:
+                new_target = trigger == "camera"
+                if new_target or now - self._last_arm_submit >= self.config.arm_refresh_period:
+                    self._last_arm_submit = now
+                    self._arm_writer.submit(
+                        ArmSetpoint(
+                            decision.arm,
+                            now,
+                            camera_stamp,
+                            {**timings, "safety": safety_s} if new_target else {},
+                        )
                     )
-                )
-            self._record(trigger, timings, input_stamp, safety_s, writes, written_at)
+            if decision.hand is not None and decision.hand != self._last_hand_sent:
+                self._write_hand(decision.hand, trigger, timings, input_stamp, safety_s, now,
+                                 hand_in.stamp if hand_in else None, camera_stamp)  # fmt: skip
 
-    def _write(self, command: safety.Command) -> dict[str, float]:
-        """Send the command; returns the driver write duration (s) per device written."""
-        writes: dict[str, float] = {}
-        try:
-            if command.arm is not None and self.arm is not None:
-                started = time.perf_counter()
-                self.arm.send_joint_target(JointTarget(command.arm))
-                writes["arm"] = time.perf_counter() - started
-                self._arm_commands += 1
-            if (
-                command.hand is not None
-                and self.hand is not None
-                and command.hand != self._last_hand_sent
-            ):
-                started = time.perf_counter()
-                self.hand.send_pulses(PulseCommand.from_sequence(command.hand))
-                writes["hand"] = time.perf_counter() - started
-                self._last_hand_sent = command.hand
-                self._hand_commands += 1
-        except (DriverError, ValueError) as e:
-            self._pending_fault = f"command refused: {e}"
-            logger.error("teleoperation: %s", self._pending_fault)
-            self._hold("fault")
-        return writes
-
-    def _record(
+    def _write_hand(
         self,
+        pulses: tuple[int, ...],
         trigger: str,
         timings: dict[str, float],
         input_stamp: float | None,
         safety_s: float,
-        writes: dict[str, float],
-        written_at: float,
+        decided_at: float,
+        glove_stamp: float | None,
+        camera_stamp: float | None,
     ) -> None:
-        device = {"glove": "hand", "camera": "arm"}.get(trigger)
-        if device is None or device not in writes or input_stamp is None:
+        assert self.hand is not None
+        started = time.perf_counter()
+        try:
+            self.hand.send_pulses(PulseCommand.from_sequence(pulses))
+        except (DriverError, ValueError) as e:
+            self._driver_error(f"hand command refused: {e}")
+            self._hold("fault")
             return
-        self.latency.record_all(timings)
-        self.latency.record("safety", safety_s)
-        self.latency.record(f"{device}_write", writes[device])
-        self.latency.record("glove_to_hand" if device == "hand" else "camera_to_arm",
-                            written_at - input_stamp)  # fmt: skip
+        write_s = time.perf_counter() - started
+        written_at = self._clock()
+        self._last_hand_sent = pulses
+        self._hand_commands += 1
+        self.commands.append(
+            WrittenCommand(decided_at, written_at, None, pulses, glove_stamp, camera_stamp)
+        )
+        if trigger == "glove" and input_stamp is not None:
+            self.latency.record_all(timings)
+            self.latency.record("safety", safety_s)
+            self.latency.record("hand_write", write_s)
+            self.latency.record("glove_to_hand", written_at - input_stamp)
+
+    def _arm_written(self, setpoint: ArmSetpoint, write_s: float, written_at: float) -> None:
+        """The arm writer sent `setpoint` (on its thread)."""
+        self._arm_commands += 1
+        self.commands.append(
+            WrittenCommand(
+                setpoint.decided_at, written_at, setpoint.q, None, None, setpoint.input_stamp
+            )
+        )
+        if setpoint.timings and setpoint.input_stamp is not None:
+            self.latency.record_all(setpoint.timings)
+            self.latency.record("arm_write", write_s)
+            self.latency.record("camera_to_arm", written_at - setpoint.input_stamp)
+
+    def _driver_error(self, message: str) -> None:
+        """A driver refused a command or failed: the next cycle (<= cycle_period) latches it as
+        a fault and holds. Called from the cycle and from the arm writer's thread."""
+        logger.error("teleoperation: %s", message)
+        self._pending_fault = self._pending_fault or message
 
     def _hold(self, reason: str) -> None:
         if self._moving:
@@ -342,12 +367,8 @@ class TeleopLoop:
         self._moving, self._hold_reason = False, reason
 
     def _stop_arm(self) -> None:
-        if self.arm is None:
-            return
-        try:
-            self.arm.stop()
-        except DriverError as e:
-            self._pending_fault = self._pending_fault or f"arm stop failed: {e}"
+        if self._arm_writer is not None:
+            self._arm_writer.halt()
 
     # -- operator ----------------------------------------------------------------------------
 
