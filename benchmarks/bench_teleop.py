@@ -1,13 +1,18 @@
 """Teleoperation latency per stage and end to end, with the protocol emulators: p50 / p99.
 
-* glove -> hand: the Axis Studio replay sender streams the demo recording over UDP (240 Hz) to
-  the real receiver; the loop maps each frame through the lookup tables and the safety layer
-  and writes the hand: the simulated hand, and the Modbus RTU driver on the D-Hand emulator
-  (pty, replies delayed by the 115200-baud wire time; "written" = handed to the driver's
-  writer thread, which puts it on the wire at up to max_rate_hz).
-* camera -> arm: a replayed video of a real hand photo moved along a known path (the camera
-  replay driver) -> MediaPipe landmarks -> PnP -> One Euro -> workspace map -> IK -> safety ->
-  the MotoROS driver talking to the MotoROS emulator over TCP.
+Every emulator runs in its own process (`atconsole emulate ...`), as the devices would; the
+loop and its drivers run in this one.
+
+* glove -> hand: the Axis Studio replay sender streams the demo recording over UDP to the real
+  receiver; the loop maps each frame through the lookup tables and the safety layer and writes
+  the hand: the simulated hand, or the Modbus RTU driver on the D-Hand emulator (pty, replies
+  delayed by the 115200-baud wire time). "written" = the driver call returned (the Modbus
+  driver's writer thread then puts the frame on the wire at up to max_rate_hz).
+* full loop, both channels at once: glove -> Modbus hand as above, and a replayed video of a
+  real hand photo moving on a known path (camera replay driver) -> MediaPipe landmarks -> PnP
+  -> One Euro (in the wrist tracking process) -> workspace map -> IK -> safety -> the MotoROS
+  driver (its writer thread) -> the MotoROS emulator over TCP. "written" =
+  send_joint_target returned (MotoROS replied).
 * the same glove stream through dex-retargeting (if installed) vs the lookup tables.
 
 Targets (2 cores): glove -> hand p99 < 2 ms, camera -> arm p99 < 25 ms.
@@ -19,29 +24,103 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import re
+import socket
+import subprocess
 import sys
-import threading
+import tempfile
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
 
-from drivers.glove import bvh_file  # noqa: E402
+from drivers.arm.motoros_arm import MotorosArm, MotorosConfig  # noqa: E402
 from drivers.glove.axis_studio_glove import AxisStudioGlove, AxisStudioGloveConfig  # noqa: E402
-from drivers.glove.axis_studio_sender import BvhReplaySender  # noqa: E402
-from drivers.hand.modbus_emulator import DHandEmulator  # noqa: E402
+from drivers.hand.hand import HandDriver  # noqa: E402
 from drivers.hand.modbus_hand import ModbusHand, ModbusHandConfig  # noqa: E402
 from drivers.hand.sim_hand import SimHand  # noqa: E402
+from mapping.arm_ik import ArmIK  # noqa: E402
+from mapping.arm_kinematics import base_T_palm  # noqa: E402
+from mapping.camera_intrinsics import estimate_intrinsics  # noqa: E402
 from mapping.default_lut import default_lookup  # noqa: E402
-from server.teleop.latency import GLOVE_STAGES, LatencyLog  # noqa: E402
+from mapping.synthetic_video import circle_path, write_video  # noqa: E402
+from mapping.workspace import WorkspaceMap  # noqa: E402
+from server.teleop.latency import CAMERA_STAGES, GLOVE_STAGES, LatencyLog  # noqa: E402
 from server.teleop.loop import TeleopLoop  # noqa: E402
+from server.teleop.wrist_channel import WristChannel  # noqa: E402
+from server.teleop.wrist_source import TrackingProcess  # noqa: E402
+
+PHOTO = ROOT / "tests" / "data" / "hand" / "handSrc.jpg"
+HOME_ARM = (0.0, -0.2, 0.0, 1.9, 0.0, 0.9, 0.0)
+EMULATE = [sys.executable, "-m", "server.cli", "emulate"]
+
+
+def _free_port(kind: int = socket.SOCK_STREAM) -> int:
+    with socket.socket(socket.AF_INET, kind) as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+@contextmanager
+def _process(args: list[str]) -> Iterator[subprocess.Popen]:
+    proc = subprocess.Popen(
+        EMULATE + args, cwd=ROOT, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True
+    )
+    try:
+        yield proc
+    finally:
+        proc.terminate()
+        proc.wait(timeout=5.0)
+
+
+@contextmanager
+def _dhand_emulator() -> Iterator[str]:
+    """The D-Hand emulator process; yields the pty path it logs."""
+    with _process(["dhand", "--wire-timing", "--pulse-rate", "60000"]) as proc:
+        assert proc.stderr is not None
+        for line in proc.stderr:
+            found = re.search(r"port=(\S+)", line)
+            if found:
+                yield found.group(1)
+                return
+        raise RuntimeError("the D-Hand emulator exited without a port")
+
+
+@contextmanager
+def _motoros_emulator() -> Iterator[tuple[int, int]]:
+    motion, state = _free_port(), _free_port()
+    initial = ",".join(str(q) for q in HOME_ARM)
+    args = ["motoros", "--motion-port", str(motion), "--state-port", str(state), "--servo-on",
+            "--initial-positions", initial]  # fmt: skip
+    with _process(args):
+        deadline = time.monotonic() + 10.0
+        while True:
+            try:
+                socket.create_connection(("127.0.0.1", state), timeout=0.2).close()
+                break
+            except OSError:
+                if time.monotonic() > deadline:
+                    raise
+                time.sleep(0.05)
+        yield motion, state
+
+
+@contextmanager
+def _glove_sender(port: int, speed: float) -> Iterator[None]:
+    with _process(["glove", "--port", str(port), "--loop", "--speed", str(speed)]):
+        yield
 
 
 def _figures(prefix: str, log: LatencyLog, stages: tuple[str, ...]) -> dict[str, float]:
     out: dict[str, float] = {}
-    for stage, s in log.summary(stages).items():
+    summary = log.summary(stages)
+    for stage, s in summary.items():
         out[f"{prefix}_{stage}_p50_ms"] = s.p50_ms
         out[f"{prefix}_{stage}_p99_ms"] = s.p99_ms
+    out[f"{prefix}_samples"] = float(min((s.count for s in summary.values()), default=0))
     return out
 
 
@@ -51,34 +130,70 @@ def _run_until(loop: TeleopLoop, stage: str, cycles: int, timeout: float) -> Non
         time.sleep(0.05)
 
 
-def bench_glove_to_hand(hand_kind: str, cycles: int) -> dict[str, float]:
-    demo = bvh_file.read(bvh_file.default_demo_bvh_path())
+def _glove_only(hand: HandDriver, tag: str, cycles: int) -> dict[str, float]:
     receiver = AxisStudioGlove(AxisStudioGloveConfig(host="127.0.0.1", port=0))
-    emulator = DHandEmulator(wire_timing=True).start() if hand_kind == "modbus" else None
-    hand = (
-        ModbusHand(ModbusHandConfig(port=emulator.port, max_rate_hz=250.0))
-        if emulator is not None
-        else SimHand()
-    )
-    stop = threading.Event()
-    try:
-        with receiver, hand:
-            sender = BvhReplaySender(demo, *receiver.address, loop=True, speed=2.0)
-            loop = TeleopLoop(arm=None, hand=hand, glove=receiver, lookup=default_lookup())
-            loop.controls.press_deadman()
-            loop.start()
-            threading.Thread(target=sender.run, args=(stop,), daemon=True).start()
-            _run_until(loop, "glove_to_hand", cycles, timeout=120.0)
-            stop.set()
-            loop.stop()
-            figures = _figures(f"glove_{hand_kind}", loop.latency, GLOVE_STAGES)
-            figures[f"glove_{hand_kind}_commands"] = float(loop.status().hand_commands)
-            figures[f"glove_{hand_kind}_frames_sent"] = float(sender.sent)
-    finally:
-        stop.set()
-        if emulator is not None:
-            emulator.stop()
+    with receiver, hand, _glove_sender(receiver.address[1], speed=2.0):
+        loop = TeleopLoop(arm=None, hand=hand, glove=receiver, lookup=default_lookup())
+        loop.controls.press_deadman()
+        loop.start()
+        _run_until(loop, "glove_to_hand", cycles, timeout=120.0)
+        loop.stop()
+    figures = _figures(tag, loop.latency, GLOVE_STAGES)
+    figures[f"{tag}_frames_received"] = float(receiver.stats.frames)
     return figures
+
+
+def bench_glove_to_hand(cycles: int) -> dict[str, float]:
+    figures = _glove_only(SimHand(), "glove_sim", cycles)
+    with _dhand_emulator() as port:
+        hand = ModbusHand(ModbusHandConfig(port=port, max_rate_hz=250.0))
+        figures |= _glove_only(hand, "glove_modbus", cycles)
+    return figures
+
+
+def bench_full_loop(cycles: int, video_dir: Path) -> dict[str, float]:
+    """Both channels at once: glove -> Modbus hand and camera -> MotoROS arm."""
+    import cv2
+
+    path = circle_path(300, radius_px=40.0, angle_deg=8.0)
+    video = write_video(video_dir / "hand.avi", cv2.imread(str(PHOTO)), path, fps=30.0)
+    receiver = AxisStudioGlove(AxisStudioGloveConfig(host="127.0.0.1", port=0))
+    camera = {"type": "replay", "path": str(video), "loop": True}
+    tracking = TrackingProcess(camera, estimate_intrinsics(640, 480, 60.0))
+    wrist = WristChannel(WorkspaceMap(), ArmIK(), base_T_palm)
+    with _dhand_emulator() as hand_port, _motoros_emulator() as (motion, state):
+        hand = ModbusHand(ModbusHandConfig(port=hand_port, max_rate_hz=250.0))
+        arm = MotorosArm(MotorosConfig(host="127.0.0.1", motion_port=motion, state_port=state))
+        with receiver, hand, arm, tracking, _glove_sender(receiver.address[1], 1.0):
+            loop = TeleopLoop(arm=arm, hand=hand, glove=receiver, lookup=default_lookup(),
+                              wrist_source=tracking, wrist=wrist)  # fmt: skip
+            loop.controls.press_deadman()
+            wrist.engage_clutch()
+            loop.start()
+            _run_until(loop, "camera_to_arm", cycles, timeout=cycles / 8.0)
+            loop.stop()
+            status = loop.status()
+    figures = _figures("full_glove", loop.latency, GLOVE_STAGES)
+    figures |= _figures("full_camera", loop.latency, CAMERA_STAGES)
+    figures["full_arm_commands"] = float(status.arm_commands)
+    figures["full_hand_commands"] = float(status.hand_commands)
+    figures["full_wrist_observations_superseded"] = float(tracking.superseded)
+    figures["full_tracking_cpu"] = float(-1 if tracking.cpu is None else tracking.cpu)
+    for outcome, count in sorted(wrist.outcomes.items()):
+        figures[f"full_wrist_{outcome}"] = float(count)
+    for reason, count in sorted(tracking.rejections.items()):
+        figures[f"full_tracker_rejected_{reason}"] = float(count)
+    for kind, count in sorted(status.safety_counts.items()):
+        figures[f"full_safety_{kind}"] = float(count)
+    return figures
+
+
+def bench_dex_retargeting() -> dict[str, float | str]:
+    from benchmarks.dex_retargeting_compare import compare, demo_frames
+
+    frames, skeleton = demo_frames()
+    dex = compare(frames, default_lookup(), skeleton=skeleton)
+    return {k if k.startswith("dex") else f"dex_{k}": v for k, v in dex.items()}
 
 
 def main() -> int:
@@ -90,11 +205,13 @@ def main() -> int:
     args = parser.parse_args()
     logging.basicConfig(level=logging.ERROR)
     figures: dict[str, float | str] = {}
-    for hand_kind in ("sim", "modbus"):
-        figures |= bench_glove_to_hand(hand_kind, args.cycles)
-    print("teleoperation latency (ms unless named):")
+    figures |= bench_glove_to_hand(args.cycles)
+    with tempfile.TemporaryDirectory() as tmp:
+        figures |= bench_full_loop(args.cycles, Path(tmp))
+    figures |= bench_dex_retargeting()
+    print("teleoperation latency (ms unless named; counts are totals):")
     for name, value in figures.items():
-        shown = f"{value:10.3f}" if isinstance(value, float) else f"{value:>10}"
+        shown = f"{value:10.3f}" if isinstance(value, float) else f"{value}"
         print(f"  {name:44s} {shown}")
     if args.json:
         Path(args.json).write_text(json.dumps(figures, indent=1))

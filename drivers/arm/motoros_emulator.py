@@ -540,7 +540,18 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--groups", type=int, default=1, help="control groups (1..4)")
     parser.add_argument("--servo-on", action="store_true", help="start with servos on")
+    parser.add_argument(
+        "--initial-positions",
+        default=None,
+        help="comma-separated joint angles (rad) to start at (default: all 0)",
+    )
     args = parser.parse_args(argv)
+    initial = None
+    if args.initial_positions:
+        try:
+            initial = [float(v) for v in args.initial_positions.split(",")]
+        except ValueError:
+            parser.error(f"--initial-positions: not numbers: {args.initial_positions!r}")
     emulator = MotorosEmulator(
         host=args.host,
         motion_port=args.motion_port,
@@ -548,6 +559,7 @@ def main(argv: list[str] | None = None) -> int:
         byte_order=args.byte_order,
         group_count=args.groups,
         servo_on=args.servo_on,
+        initial_positions=initial,
     )
     emulator.start()
     try:

@@ -6,6 +6,12 @@ writer sends the newest one and drops any it never got to (a newer setpoint supe
 each consecutive pair still respects the safety layer's velocity limit). `halt()` drops the
 pending setpoint and stops the arm, after an in-flight send finishes, so nothing approved
 before a Hold is sent after it.
+
+Trajectory timing is the driver's: each point gets the shortest segment its joint velocity
+limits allow (MotoROS and the sim arm: at least 20 ms). Points come once per wrist
+observation (~33 ms at 30 Hz) and the safety layer bounds each step to what its velocity limit
+allows in that time, so a segment ends before the next point arrives and the controller never
+queues points ahead of the operator.
 """
 
 from __future__ import annotations

@@ -4,8 +4,9 @@ Threads:
 
 * glove: wakes on every glove frame, maps it through the lookup tables (eq. 4 -> eq. 3) and runs
   a control cycle at once (the loop runs at the glove rate);
-* camera: wakes on every camera frame, runs the wrist channel (landmarks, PnP, filter,
-  workspace map, IK) and runs a control cycle with the new arm target at once;
+* camera: wakes on every wrist observation (server/teleop/wrist_source.py: camera frame ->
+  landmarks -> PnP -> filter, in this process or a child process), runs the wrist channel
+  (workspace map, IK) and runs a control cycle with the new arm target at once;
 * watchdog: runs a cycle whenever none ran for `cycle_period` s, so a silent input is held
   within `SafetyLimits.max_input_age` (+ one period) even when nothing arrives.
 
@@ -22,6 +23,7 @@ from __future__ import annotations
 
 import logging
 import math
+import sys
 import threading
 import time
 from collections import deque
@@ -30,7 +32,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from drivers.arm.arm import ArmDriver
-from drivers.camera.camera import CameraDriver
 from drivers.errors import DriverError
 from drivers.glove.glove import GloveDriver
 from drivers.hand.hand import HandDriver, PulseCommand
@@ -40,6 +41,7 @@ from server.teleop.arm_writer import ArmSetpoint, ArmWriter
 from server.teleop.controls import OperatorControls
 from server.teleop.latency import LatencyLog
 from server.teleop.wrist_channel import ArmInput, WristChannel
+from server.teleop.wrist_source import WristSource
 
 logger = logging.getLogger(__name__)
 
@@ -51,10 +53,9 @@ class TeleopConfig:
     limits: safety.SafetyLimits = field(default_factory=safety.SafetyLimits)
     hysteresis: float = 0.02  # rad, lookup-table hysteresis (mapping/finger_lut.py)
     cycle_period: float = 0.01  # s, longest time without a control cycle
-    # s: the arm gets a point per new wrist target (camera cycle) and otherwise only when its
-    # last one is older than this. An arm controller consumes trajectory points at its own pace
-    # (MotoROS: >= 20 ms segments); streaming every glove cycle would queue them ahead of time.
-    arm_refresh_period: float = 0.04
+    # s, the interpreter's thread switch interval while the loop runs (process-wide; Python's
+    # default 5 ms lets a busy thread, e.g. IK, delay a glove frame's cycle by up to 5 ms)
+    switch_interval: float | None = 0.0005
     history: int = 2000  # written commands kept for inspection
 
 
@@ -109,7 +110,7 @@ class TeleopLoop:
         hand: HandDriver | None,
         glove: GloveDriver | None,
         lookup: FingerLookup | None,
-        camera: CameraDriver | None = None,
+        wrist_source: WristSource | None = None,
         wrist: WristChannel | None = None,
         config: TeleopConfig | None = None,
         controls: OperatorControls | None = None,
@@ -117,17 +118,19 @@ class TeleopLoop:
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
         self.config = config or TeleopConfig()
-        self.arm, self.hand, self.glove, self.camera = arm, hand, glove, camera
+        self.arm, self.hand, self.glove, self.wrist_source = arm, hand, glove, wrist_source
         self.lookup, self.wrist = lookup, wrist
         self.controls = controls or OperatorControls(clock)
         self.latency = latency or LatencyLog()
         self._clock = clock
         self.hand_active = glove is not None and hand is not None
-        self.arm_active = camera is not None and wrist is not None and arm is not None
+        self.arm_active = wrist_source is not None and wrist is not None and arm is not None
         if self.hand_active and lookup is None:
             raise ValueError("the glove -> hand channel needs finger lookup tables")
         if not (self.hand_active or self.arm_active):
-            raise ValueError("teleoperation needs a glove and a hand, or a camera and an arm")
+            raise ValueError(
+                "teleoperation needs a glove and a hand, or a wrist source (camera) and an arm"
+            )
         self.commands: deque[WrittenCommand] = deque(maxlen=self.config.history)
         self._state = safety.SafetyState()
         self._cycle_lock = threading.Lock()
@@ -139,7 +142,6 @@ class TeleopLoop:
         self._moving = False
         self._hold_reason: str | None = "not started"
         self._last_hand_sent: tuple[int, ...] | None = None
-        self._last_arm_submit = -math.inf
         self._arm_writer = (
             ArmWriter(arm, self._arm_written, self._driver_error, clock) if arm else None
         )
@@ -158,6 +160,8 @@ class TeleopLoop:
         if self._running.is_set():
             return
         self._running.set()
+        if self.config.switch_interval is not None:
+            sys.setswitchinterval(self.config.switch_interval)
         if self._arm_writer is not None:
             self._arm_writer.start()
         targets: list[tuple[str, Callable[[], None]]] = [("teleop-watchdog", self._watchdog)]
@@ -216,25 +220,23 @@ class TeleopLoop:
             )
 
     def _camera_loop(self) -> None:
-        assert self.camera is not None and self.wrist is not None
-        last_index: int | None = None
+        assert self.wrist_source is not None and self.wrist is not None
         while self._running.is_set():
             try:
-                frame = self.camera.wait_for_frame(0.1, last_index)
-            except DriverError:
+                observation = self.wrist_source.next_observation(0.1)
+            except DriverError as e:
+                self._driver_error(f"wrist tracking failed: {e}")
+                time.sleep(0.1)
                 continue
-            picked = self._clock()
-            last_index = frame.frame_index
+            if observation is None:
+                continue  # not tracked: no new target (the watchdog holds when it gets old)
             try:
-                arm_input = self.wrist.update(frame, self._arm_q)
+                arm_input = self.wrist.follow(observation, self._arm_q)
             except ValueError as e:  # a non-finite pose or target: never becomes a command
-                logger.warning("camera frame %d rejected: %s", frame.frame_index, e)
-                continue
-            if arm_input is None:
+                logger.warning("wrist observation rejected: %s", e)
                 continue
             self._arm_input = arm_input
-            timings = {"camera_pickup": picked - frame.stamp, **arm_input.timings}
-            self._cycle("camera", timings, frame.stamp)
+            self._cycle("camera", arm_input.timings, observation.stamp)
 
     def _watchdog(self) -> None:
         period = self.config.cycle_period
@@ -294,18 +296,14 @@ class TeleopLoop:
                 return
             self._moving, self._hold_reason = True, None
             camera_stamp = arm_in.stamp if arm_in else None
-            if decision.arm is not None and self._arm_writer is not None:
-                new_target = trigger == "camera"
-                if new_target or now - self._last_arm_submit >= self.config.arm_refresh_period:
-                    self._last_arm_submit = now
-                    self._arm_writer.submit(
-                        ArmSetpoint(
-                            decision.arm,
-                            now,
-                            camera_stamp,
-                            {**timings, "safety": safety_s} if new_target else {},
-                        )
-                    )
+            # The arm gets one point per wrist observation (camera cycles): a controller
+            # consumes trajectory points at its own pace (MotoROS: >= 20 ms segments), and
+            # streaming every glove cycle would queue them ahead of the operator. Glove cycles
+            # still pass the arm target through the safety layer, so its limiter runs on.
+            if trigger == "camera" and decision.arm is not None and self._arm_writer is not None:
+                self._arm_writer.submit(
+                    ArmSetpoint(decision.arm, now, camera_stamp, {**timings, "safety": safety_s})
+                )
             if decision.hand is not None and decision.hand != self._last_hand_sent:
                 self._write_hand(decision.hand, trigger, timings, input_stamp, safety_s, now,
                                  hand_in.stamp if hand_in else None, camera_stamp)  # fmt: skip

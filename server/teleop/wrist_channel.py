@@ -1,4 +1,4 @@
-"""Camera frame -> wrist pose -> workspace map (clutch, scaling) -> IK -> arm joint target."""
+"""Wrist observation -> workspace map (clutch, scaling) -> IK -> arm joint target."""
 
 from __future__ import annotations
 
@@ -12,17 +12,11 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from drivers.camera.camera import CameraFrame
-
 
 class WristObservationLike(Protocol):
     stamp: float
     camera_T_wrist: NDArray[np.float64]
     timings: dict[str, float]
-
-
-class WristTrackerLike(Protocol):
-    def process(self, frame: CameraFrame) -> WristObservationLike | None: ...
 
 
 class WorkspaceLike(Protocol):
@@ -59,11 +53,10 @@ class ArmInput:
 
 
 class WristChannel:
-    """Turns camera frames into arm targets; the clutch is engaged on the next tracked frame."""
+    """Turns wrist observations into arm targets; the clutch engages on the next observation."""
 
     def __init__(
         self,
-        tracker: WristTrackerLike,
         workspace: WorkspaceLike,
         ik: IKLike,
         base_T_palm: Callable[[Sequence[float]], NDArray[np.float64]],
@@ -72,7 +65,6 @@ class WristChannel:
         """`max_joint_jump` (rad): a solution farther than this from the previous one on any
         joint (an IK restart landing on another arm configuration) is not followed."""
         self.max_joint_jump = max_joint_jump
-        self.tracker = tracker
         self.workspace = workspace
         self.ik = ik
         self._base_T_palm = base_T_palm
@@ -95,12 +87,11 @@ class WristChannel:
     def clutch_engaged(self) -> bool:
         return bool(self.workspace.is_engaged)
 
-    def update(self, frame: CameraFrame, q_measured: Sequence[float] | None) -> ArmInput | None:
-        """Process one frame; None when the wrist was not tracked (no new target)."""
-        observation = self.tracker.process(frame)
-        if observation is None:
-            self.outcomes["not_tracked"] += 1
-            return None
+    def follow(
+        self, observation: WristObservationLike, q_measured: Sequence[float] | None
+    ) -> ArmInput:
+        """The arm target for one observation (q None when there is nothing to follow)."""
+        frame_index = int(getattr(observation, "frame_index", -1))
         timings = dict(observation.timings)
         started = time.perf_counter()
         with self._lock:
@@ -114,26 +105,26 @@ class WristChannel:
         timings["workspace"] = time.perf_counter() - started
         if target is None:
             self.outcomes["clutch_released"] += 1
-            return ArmInput(None, observation.stamp, frame.frame_index, "clutch released", timings)
+            return ArmInput(None, observation.stamp, frame_index, "clutch released", timings)
         seed = self._seed if self._seed is not None else q_measured
         if seed is None:
             self.outcomes["no_seed"] += 1
-            return ArmInput(None, observation.stamp, frame.frame_index, "no arm state", timings)
+            return ArmInput(None, observation.stamp, frame_index, "no arm state", timings)
         started = time.perf_counter()
         result = self.ik.solve(target, seed)
         timings["ik"] = time.perf_counter() - started
         if not result.reachable:
             self.outcomes["unreachable"] += 1
             reason = f"target unreachable: {result.reason}"
-            return ArmInput(None, observation.stamp, frame.frame_index, reason, timings)
+            return ArmInput(None, observation.stamp, frame_index, reason, timings)
         jump = float(np.max(np.abs(np.subtract(result.q, seed))))
         if jump > self.max_joint_jump:
             self.outcomes["configuration_jump"] += 1
             reason = f"IK solution {jump:.2f} rad from the current configuration (not followed)"
-            return ArmInput(None, observation.stamp, frame.frame_index, reason, timings)
+            return ArmInput(None, observation.stamp, frame_index, reason, timings)
         self._seed = tuple(result.q)
         self.outcomes["target"] += 1
-        return ArmInput(tuple(result.q), observation.stamp, frame.frame_index, "", timings)
+        return ArmInput(tuple(result.q), observation.stamp, frame_index, "", timings)
 
     def describe(self) -> dict[str, Any]:
         return {"clutch_engaged": self.clutch_engaged, "outcomes": dict(self.outcomes)}

@@ -4,8 +4,8 @@ test_end_to_end.py), so the wrist motion is known exactly."""
 
 from __future__ import annotations
 
-import threading
 import time
+from collections import Counter
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -19,6 +19,7 @@ from mapping.frames import se3
 from mapping.workspace import WorkspaceMap
 from server.teleop.loop import TeleopLoop
 from server.teleop.wrist_channel import WristChannel
+from server.teleop.wrist_source import InProcessWristSource
 from tests.teleop.test_hand_channel import wait_until
 
 cv2 = pytest.importorskip("cv2")
@@ -36,10 +37,11 @@ class ScriptedTracker:
 
     def __init__(self, speed: float = 0.05) -> None:
         self.speed, self.visible, self.t0 = speed, True, None
-        self.lock = threading.Lock()
+        self.rejections: Counter[str] = Counter()
 
     def process(self, frame) -> Observation | None:
         if not self.visible:
+            self.rejections["no_hand"] += 1
             return None
         self.t0 = self.t0 or frame.stamp
         x = self.speed * min(frame.stamp - self.t0, 2.0)
@@ -60,10 +62,12 @@ def blank_video(tmp_path_factory):
 def arm_loop(sim_arm, blank_video):
     camera = ReplayCamera(ReplayCameraConfig(path=str(blank_video), loop=True))
     tracker = ScriptedTracker()
-    wrist = WristChannel(tracker, WorkspaceMap(), ArmIK(), base_T_palm)
+    wrist = WristChannel(WorkspaceMap(), ArmIK(), base_T_palm)
     with camera:
-        loop = TeleopLoop(arm=sim_arm, hand=None, glove=None, lookup=None, camera=camera,
-                          wrist=wrist)  # fmt: skip
+        source = InProcessWristSource(camera, tracker)
+        loop = TeleopLoop(
+            arm=sim_arm, hand=None, glove=None, lookup=None, wrist_source=source, wrist=wrist
+        )
         loop.start()
         yield loop, tracker, wrist
         loop.stop()

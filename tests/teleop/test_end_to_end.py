@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drivers.camera.replay_camera import ReplayCamera, ReplayCameraConfig
+from drivers.errors import DriverError
 from mapping.arm_ik import ArmIK
 from mapping.arm_kinematics import base_T_palm
 from mapping.camera_intrinsics import estimate_intrinsics
@@ -17,11 +17,11 @@ from mapping.synthetic_video import circle_path, write_video
 from mapping.workspace import WorkspaceMap
 from server.teleop.loop import TeleopLoop
 from server.teleop.wrist_channel import WristChannel
+from server.teleop.wrist_source import TrackingProcess
 from tests.teleop.conftest import HOME_ARM
 
 cv2 = pytest.importorskip("cv2")
 pytest.importorskip("mediapipe", reason="wrist tracking needs mediapipe (scripts/install)")
-from mapping.wrist_tracker import WristTracker  # noqa: E402
 
 PHOTO = Path(__file__).resolve().parents[1] / "data" / "hand" / "handSrc.jpg"
 
@@ -35,13 +35,13 @@ def hand_video(tmp_path_factory) -> Path:
 
 def test_glove_and_camera_drive_the_simulated_robot(glove_stream, sim_hand, sim_arm, lookup,
                                                     hand_video):  # fmt: skip
-    camera = ReplayCamera(ReplayCameraConfig(path=str(hand_video), loop=True))
-    tracker = WristTracker(estimate_intrinsics(640, 480, 60.0))
-    wrist = WristChannel(tracker, WorkspaceMap(), ArmIK(), base_T_palm)
+    camera = {"type": "replay", "path": str(hand_video), "loop": True}
+    tracking = TrackingProcess(camera, estimate_intrinsics(640, 480, 60.0))
+    wrist = WristChannel(WorkspaceMap(), ArmIK(), base_T_palm)
     glove_stream.sender.loop = True
-    with camera, tracker:
+    with tracking:
         loop = TeleopLoop(arm=sim_arm, hand=sim_hand, glove=glove_stream.receiver, lookup=lookup,
-                          camera=camera, wrist=wrist)  # fmt: skip
+                          wrist_source=tracking, wrist=wrist)  # fmt: skip
         loop.controls.press_deadman()
         wrist.engage_clutch()
         glove_stream.start()
@@ -55,9 +55,13 @@ def test_glove_and_camera_drive_the_simulated_robot(glove_stream, sim_hand, sim_
         finally:
             loop.stop()
     status = loop.status()
-    assert status.fault is None and status.clutch_engaged, (wrist.outcomes, tracker.rejections)
+    assert status.fault is None and status.clutch_engaged, (wrist.outcomes, tracking.rejections)
     assert status.hand_commands >= 40, status
-    assert len(loop.latency.samples("camera_to_arm")) >= 40, (status, wrist.outcomes)
+    assert len(loop.latency.samples("camera_to_arm")) >= 40, (
+        status,
+        wrist.outcomes,
+        tracking.rejections,
+    )
     # The arm followed the hand on the video: it left the home pose, inside its limits.
     q = np.array(sim_arm.read_state().positions)
     assert np.linalg.norm(q - HOME_ARM) > 0.01
@@ -68,6 +72,13 @@ def test_glove_and_camera_drive_the_simulated_robot(glove_stream, sim_hand, sim_
         stamps = [s for s in (c.glove_stamp, c.camera_stamp) if s is not None]
         assert all(0.0 <= c.decided_at - s <= 0.1 for s in stamps), c
     stages = loop.latency.summary()
-    for stage in ("landmarks", "pnp", "filter", "workspace", "ik", "arm_write", "camera_to_arm"):
+    stages_run = ("camera_pickup", "landmarks", "pnp", "filter", "workspace", "ik", "arm_write")
+    for stage in (*stages_run, "camera_to_arm"):
         assert stages[stage].count > 0, stage
     assert stages["camera_to_arm"].p50_ms < 100.0
+
+
+def test_tracking_process_reports_a_camera_that_cannot_open(tmp_path):
+    missing = {"type": "replay", "path": str(tmp_path / "none.avi")}
+    with pytest.raises(DriverError, match="failed to start"):
+        TrackingProcess(missing, estimate_intrinsics(640, 480, 60.0)).start()
