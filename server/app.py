@@ -11,7 +11,7 @@ from fastapi import FastAPI
 from server.auth import TokenAuth
 from server.body_limit import BodySizeLimit
 from server.console import ConsoleRuntime
-from server.routes import components, jobs, lock, pages, trials
+from server.routes import components, jobs, lock, pages, teleop, trials
 from server.settings import Settings, get_settings
 from server.viewer_relay import viewer_router
 
@@ -37,8 +37,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             console.stop()
 
     app = FastAPI(title="atconsole", version="0.1.0", lifespan=lifespan)
-    for router in (components.router, jobs.router, lock.router, trials.router, pages.router):
-        app.include_router(router)
+    routers = (components, jobs, lock, trials, teleop, pages)
+    for module in routers:
+        app.include_router(module.router)
     app.include_router(viewer_router(lambda: app.state.console.viser.get_port()))
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_upload_bytes + FORM_OVERHEAD_BYTES)
     if settings.auth_token:

@@ -17,12 +17,14 @@ from typing import Any
 import trimesh
 import viser
 
-from drivers import build_driver
+from drivers import build_driver, parse_driver_spec
 from operator_ui import CellLayout, ConsoleScene, default_cell_path, guidance, load_cell
+from operator_ui.teleop_panel import TeleopActions, TeleopPanel
 from server.demo_motion import DemoMotion
 from server.jobs import JobRunner
 from server.settings import Settings
 from server.storage import ATRecord, ComponentRecord, ExtractionTrial, Store, TargetLock
+from server.teleop.service import TeleopService
 from sim import appliance as appliance_data
 from sim.affordance_template import AffordanceTemplate, ATSet
 from sim.appliance import Appliance, Component
@@ -31,6 +33,7 @@ from sim.component_mesh import load_component_mesh
 logger = logging.getLogger(__name__)
 
 ROBOT_UPDATE_HZ = 20.0
+TELEOP_STATUS_EVERY = 5  # robot updates per refresh of the teleoperation panel (4 Hz)
 
 
 @dataclass(frozen=True)
@@ -67,12 +70,27 @@ class ConsoleRuntime:
         )
         for component in self._uploaded_components():
             self._add_to_scene(component)
-        self.arm = build_driver("arm", {"type": settings.arm_driver})
-        self.hand = build_driver("hand", {"type": settings.hand_driver})
+        self.arm = build_driver("arm", parse_driver_spec(settings.arm_driver, "arm"))
+        self.hand = build_driver("hand", parse_driver_spec(settings.hand_driver, "hand"))
         self._stop = threading.Event()
         self.demo: DemoMotion | None = None
         if settings.demo_motion and settings.arm_driver == "sim" and settings.hand_driver == "sim":
             self.demo = DemoMotion(self.arm, self.hand, self.cell.home_arm_positions)
+        self.teleop = TeleopService(settings, self.arm, self.hand, before_start=self._stop_demo)
+        self.teleop_panel = TeleopPanel(
+            self.viser,
+            TeleopActions(
+                start=self.teleop.start,
+                stop=self.teleop.stop,
+                deadman=self.teleop.set_deadman,
+                estop=self.teleop.press_estop,
+                rearm=self.teleop.rearm,
+                clear_fault=self.teleop.clear_fault,
+                clutch=self.teleop.set_clutch,
+            ),
+            notify=self.scene.notify,
+        )
+        self.viser.on_client_disconnect(self._release_deadman)
         self._robot_thread = threading.Thread(
             target=self._robot_loop, name="robot-view", daemon=True
         )
@@ -94,7 +112,17 @@ class ConsoleRuntime:
         if self.demo is not None:
             self.demo.start()
 
+    def _stop_demo(self) -> None:
+        if self.demo is not None:
+            self.demo.stop()
+
+    def _release_deadman(self, _client: viser.ClientHandle) -> None:
+        """A console went away: its enable switch must not stay held."""
+        self.teleop.set_deadman(False)
+        self.teleop_panel.enable_checkbox.value = False
+
     def stop(self) -> None:
+        self.teleop.stop()
         if self.demo is not None:
             self.demo.stop()
         self._stop.set()
@@ -296,6 +324,8 @@ class ConsoleRuntime:
         with self._lock:
             vis_T_palm = self.scene.update_robot(arm_state.positions, pulses)
             self.robot_updates += 1
+            if self.robot_updates % TELEOP_STATUS_EVERY == 0:
+                self.teleop_panel.show(self.teleop.status())
             lock = self.store.get_lock() if self.robot_updates % 10 == 0 else None
             key = self._locked_key()
             if key is not None:

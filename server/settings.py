@@ -25,8 +25,22 @@ class Settings(BaseSettings):
     port: int = Field(8000, ge=1, le=65535)
     data_dir: Path = Path("./atconsole-data")
     database_url: str = Field("", validate_default=True)
-    arm_driver: str = "sim"
-    hand_driver: str = "sim"
+    arm_driver: str = Field("sim", description='a type name or a JSON config ({"type": ...})')
+    hand_driver: str = Field("sim", description="a type name or a JSON config")
+    glove_driver: str = Field(
+        "replay", description="teleoperation glove (default: the shipped recording, looping)"
+    )
+    camera_driver: str = Field(
+        "", description="teleoperation camera, e.g. opencv / a replay JSON config (empty = none)"
+    )
+    finger_lut: str = Field("", description="lookup-table file (empty = the shipped default)")
+    camera_intrinsics: str = Field(
+        "", description="intrinsics file from `atconsole calibrate camera` (empty = estimated)"
+    )
+    camera_size: str = Field("640x480", description="frame size the estimate is made for")
+    workspace_calibration: str = Field("", description="camera -> arm base file (empty = default)")
+    tracked_hand: str = Field("any", description="Left, Right or any (mapping/hand_landmarks.py)")
+    motion_scale: float = Field(1.0, gt=0, description="robot m per operator m, about the clutch")
     generation_trials: int = Field(1500, ge=1, description="grasp trials per component")
     generation_keep: int = Field(20, ge=1, description="most ATs kept per component")
     generation_preview_trials: int = Field(

@@ -1,0 +1,118 @@
+"""The console's teleoperation panel: start/stop, enable (deadman), e-stop, re-arm, clutch, and
+the loop's state with per-stage latency."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import viser
+
+STAGE_ROWS = (
+    ("glove_to_hand", "glove -> hand"),
+    ("lookup", "lookup tables"),
+    ("camera_to_arm", "camera -> arm"),
+    ("landmarks", "hand landmarks"),
+    ("pnp", "PnP"),
+    ("ik", "IK"),
+    ("safety", "safety"),
+)
+
+
+@dataclass(frozen=True)
+class TeleopActions:
+    """What the panel's controls call (each may raise; the panel shows the message)."""
+
+    start: Callable[[], None]
+    stop: Callable[[], None]
+    deadman: Callable[[bool], None]
+    estop: Callable[[], None]
+    rearm: Callable[[], None]
+    clear_fault: Callable[[], None]
+    clutch: Callable[[bool], None]
+
+
+def format_status(status: Mapping[str, Any]) -> str:
+    """Markdown of the service's status dict."""
+    if not status.get("running"):
+        error = status.get("last_error")
+        return f"**Stopped.** {error}" if error else "**Stopped.** Start to follow the operator."
+    if status.get("estop_latched"):
+        state = "**E-STOP latched**: release the enable switch, then re-arm."
+    elif status.get("fault"):
+        state = f"**Fault latched**: {status['fault']} (clear it to continue)."
+    elif status.get("moving"):
+        state = "**Following the operator.**"
+    else:
+        state = f"**Holding** ({status.get('hold_reason')})."
+    lines = [
+        state,
+        "",
+        f"channels: {', '.join(status.get('channels', []))} · clutch "
+        f"{'engaged' if status.get('clutch_engaged') else 'released'} · commands: arm "
+        f"{status.get('arm_commands', 0)}, hand {status.get('hand_commands', 0)}",
+    ]
+    if status.get("arm_reason"):
+        lines.append(f"arm: {status['arm_reason']}")
+    latency = status.get("latency_ms", {})
+    rows = [(label, latency[key]) for key, label in STAGE_ROWS if key in latency]
+    if rows:
+        lines += ["", "| stage | p50 ms | p99 ms |", "|---|---|---|"]
+        lines += [f"| {label} | {s['p50_ms']:.2f} | {s['p99_ms']:.2f} |" for label, s in rows]
+    counts = status.get("safety_counts", {})
+    if counts:
+        lines += ["", "safety: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items()))]
+    return "\n".join(lines)
+
+
+class TeleopPanel:
+    """A "Teleoperation" folder in the GUI of `server`."""
+
+    def __init__(
+        self,
+        server: viser.ViserServer,
+        actions: TeleopActions,
+        notify: Callable[[str], None],
+    ) -> None:
+        gui = server.gui
+        self._notify = notify
+        with gui.add_folder("Teleoperation"):
+            self.start_button = gui.add_button("Start teleoperation")
+            self.stop_button = gui.add_button("Stop teleoperation")
+            self.enable_checkbox = gui.add_checkbox("Enable motion (deadman)", False)
+            self.clutch_checkbox = gui.add_checkbox("Clutch: follow the wrist", False)
+            self.estop_button = gui.add_button("E-STOP", color="red")
+            self.rearm_button = gui.add_button("Re-arm e-stop")
+            self.clear_fault_button = gui.add_button("Clear fault")
+            self.status_markdown = gui.add_markdown(format_status({}))
+        self._bind(self.start_button, actions.start)
+        self._bind(self.stop_button, actions.stop)
+        self._bind(self.estop_button, self._estop(actions))
+        self._bind(self.rearm_button, actions.rearm)
+        self._bind(self.clear_fault_button, actions.clear_fault)
+        self.enable_checkbox.on_update(
+            lambda _: self._run(lambda: actions.deadman(bool(self.enable_checkbox.value)))
+        )
+        self.clutch_checkbox.on_update(
+            lambda _: self._run(lambda: actions.clutch(bool(self.clutch_checkbox.value)))
+        )
+
+    def _estop(self, actions: TeleopActions) -> Callable[[], None]:
+        def press() -> None:
+            actions.estop()
+            self.enable_checkbox.value = False  # the e-stop releases the enable switch
+
+        return press
+
+    def _bind(self, button: viser.GuiButtonHandle, action: Callable[[], None]) -> None:
+        button.on_click(lambda _: self._run(action))
+
+    def _run(self, action: Callable[[], None]) -> None:
+        try:
+            action()
+        except Exception as e:  # shown to the operator; the console keeps running
+            self._notify(str(e))
+
+    def show(self, status: Mapping[str, Any]) -> None:
+        self.status_markdown.content = format_status(status)
