@@ -24,8 +24,5 @@ def get_job(job_id: int, console: ConsoleDep) -> dict[str, Any]:
         job = console.store.get_job(job_id)
     except NotFoundError as e:
         raise HTTPException(404, str(e)) from e
-    count = None
-    if job.status == "done":
-        record = console.store.latest_at_set_record(job.component_id)
-        count = len(record.at_set.templates) if record is not None else 0
+    count = console.store.job_ats_count(job_id) if job.status == "done" else None
     return job_json(job, count)

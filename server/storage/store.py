@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike
-from sqlalchemy import select, update
+from sqlalchemy import func, select, update
 from sqlalchemy.orm import Session, sessionmaker
 
 from server.storage import convert, trials
@@ -250,6 +250,17 @@ class Store:
             )
         logger.info("saved %d ATs of component %d", len(at_rows), component_id)
         return record
+
+    def job_ats_count(self, job_id: int) -> int:
+        """How many ATs the sets stored by job `job_id` hold (0 if it stored none)."""
+        with self._transaction() as session:
+            self._get(session, GenerationJobRow, job_id)
+            count = session.scalar(
+                select(func.count(ATRow.id))
+                .join(ATSetRow, ATRow.at_set_id == ATSetRow.id)
+                .where(ATSetRow.job_id == job_id)
+            )
+            return int(count or 0)
 
     def latest_at_set_record(self, component_id: int) -> ATSetRecord | None:
         """The newest stored set of a component with the database ids of its ATs, or None."""

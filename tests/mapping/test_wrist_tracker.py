@@ -15,6 +15,7 @@ from scipy.spatial.transform import Rotation
 from drivers.camera import CameraFrame
 from mapping.camera_intrinsics import estimate_intrinsics
 from mapping.hand_landmarks import HandLandmarkDetector, HandLandmarkerConfig
+from mapping.synthetic_video import ImageMotion, write_video
 from mapping.tracking_errors import IntrinsicsError
 from mapping.wrist_tracker import WristObservation, WristTracker, WristTrackerConfig
 
@@ -142,23 +143,11 @@ def _motion() -> list[tuple[float, float, float, float]]:
     return still + rotate + back + shift + home + scale
 
 
-def _write_video(path: Path, photo: np.ndarray, motion) -> Path:
-    background = tuple(float(v) for v in np.median(photo[:60, -100:].reshape(-1, 3), axis=0))
-    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), FPS, (W, H))
-    assert writer.isOpened()
-    for angle, scale, dx, dy in motion:
-        m = cv2.getRotationMatrix2D((W / 2, H / 2), angle, 0.6 * scale)
-        m[:, 2] += (dx, dy)
-        writer.write(cv2.warpAffine(photo, m, (W, H), borderValue=background))
-    writer.release()
-    return path
-
-
 def test_synthetic_video_motion_is_recovered(
     detector: HandLandmarkDetector, photo, tmp_path: Path
 ) -> None:
     motion = _motion()
-    video = _write_video(tmp_path / "hand.avi", photo, motion)
+    video = write_video(tmp_path / "hand.avi", photo, [ImageMotion(*m) for m in motion], FPS)
     intrinsics = estimate_intrinsics(W, H, 60.0)
     tracker = WristTracker(intrinsics, detector=detector)
     capture = cv2.VideoCapture(str(video))

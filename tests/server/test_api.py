@@ -227,6 +227,7 @@ REJECTIONS = [
         r"com lies outside the mesh's bounding box",
     ),
     ("empty-file", b"", "p.stl", fields_json(), 422, r"the mesh file is empty"),
+    ("shipped-name", box_stl(), "p.stl", fields_json(name="A"), 409, r"'A' belongs to a shipped"),
     ("png-named-stl", PNG, "part.stl", fields_json(), 415, r"unrecognised mesh format.*STL"),
     ("random-named-stl", RANDOM_BYTES, "p.stl", fields_json(), 415, r"file name is not trusted"),
     (
