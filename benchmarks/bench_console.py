@@ -64,7 +64,7 @@ def _upload_timing(console, url: str) -> dict[str, float]:
     console._on_job_event = timed
     console.jobs._on_event = timed
     fields = {
-        "name": "A-uploaded",
+        "name": "A",  # a new version of shipped A: replaces it
         "units": "m",
         "mass": shipped.mass,
         "com": shipped.com_object.tolist(),

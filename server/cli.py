@@ -1,4 +1,4 @@
-"""The `atconsole` command line: serve the console, generate ATs, run protocol emulators."""
+"""The `atconsole` command line: serve the console, generate ATs, calibrate, run emulators."""
 
 from __future__ import annotations
 
@@ -6,6 +6,7 @@ import argparse
 import importlib
 import logging
 import sys
+from collections.abc import Callable
 
 # `atconsole emulate <name> ...` -> module whose `main(argv) -> int` runs that emulator.
 EMULATORS: dict[str, str] = {
@@ -14,63 +15,56 @@ EMULATORS: dict[str, str] = {
     "glove": "drivers.glove.axis_studio_sender",
 }
 
+# (words, help, module, name): `module` has add_<name>_arguments(parser) and run_<name>(args).
+COMMANDS: tuple[tuple[tuple[str, ...], str, str, str], ...] = (
+    (("serve",), "run the operator console (web app + 3D scene)", "serve_command", "serve"),
+    (("generate",), "generate Affordance Templates in PyBullet", "generate_command", "generate"),
+    (
+        ("calibrate", "fingers"),
+        "glove -> pulse lookup tables, with the operator",
+        "calibrate_fingers_command",
+        "calibrate_fingers",
+    ),
+    (
+        ("calibrate", "camera"),
+        "camera intrinsics from a checkerboard",
+        "calibrate_camera_command",
+        "calibrate_camera",
+    ),
+    (
+        ("calibrate", "workspace"),
+        "camera -> arm base transform from poses the operator holds",
+        "calibrate_workspace_command",
+        "calibrate_workspace",
+    ),
+)
+
 
 def _run_emulator(args: argparse.Namespace) -> int:
     module = importlib.import_module(EMULATORS[args.name])
     return int(module.main(args.rest))
 
 
-def _run_generate(args: argparse.Namespace) -> int:
-    from server.generate_command import run_generate
-
-    return run_generate(args)
-
-
-def _run_calibrate_fingers(args: argparse.Namespace) -> int:
-    from server.calibrate_fingers_command import run_calibrate_fingers
-
-    return run_calibrate_fingers(args)
-
-
-def _run_serve(args: argparse.Namespace) -> int:
-    from server.serve_command import run_serve
-
-    return run_serve(args)
-
-
-def _run_calibrate_camera(args: argparse.Namespace) -> int:
-    from server.calibrate_camera_command import run_calibrate_camera
-
-    return run_calibrate_camera(args)
+def _runner(module: object, name: str) -> Callable[[argparse.Namespace], int]:
+    return lambda args: int(getattr(module, f"run_{name}")(args))
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="atconsole", description=__doc__)
     parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
     sub = parser.add_subparsers(dest="command", required=True)
-
-    from server.calibrate_camera_command import add_calibrate_camera_arguments
-    from server.calibrate_fingers_command import add_calibrate_fingers_arguments
-    from server.generate_command import add_generate_arguments
-    from server.serve_command import add_serve_arguments
-
-    serve = sub.add_parser("serve", help="run the operator console (web app + 3D scene)")
-    add_serve_arguments(serve)
-    serve.set_defaults(func=_run_serve)
-
-    gen = sub.add_parser("generate", help="generate Affordance Templates in PyBullet")
-    add_generate_arguments(gen)
-    gen.set_defaults(func=_run_generate)
-
-    calibrate = sub.add_parser("calibrate", help="calibrate the operator-to-robot mapping")
-    targets = calibrate.add_subparsers(dest="target", required=True)
-    fingers = targets.add_parser("fingers", help="glove -> pulse lookup tables, with the operator")
-    add_calibrate_fingers_arguments(fingers)
-    fingers.set_defaults(func=_run_calibrate_fingers)
-
-    camera = targets.add_parser("camera", help="camera intrinsics from a checkerboard")
-    add_calibrate_camera_arguments(camera)
-    camera.set_defaults(func=_run_calibrate_camera)
+    groups: dict[str, argparse._SubParsersAction] = {}
+    for words, help_text, module_name, name in COMMANDS:
+        parent = sub
+        if len(words) == 2:
+            if words[0] not in groups:
+                group = sub.add_parser(words[0], help="calibrate the operator-to-robot mapping")
+                groups[words[0]] = group.add_subparsers(dest="target", required=True)
+            parent = groups[words[0]]
+        command = parent.add_parser(words[-1], help=help_text)
+        module = importlib.import_module(f"server.{module_name}")
+        getattr(module, f"add_{name}_arguments")(command)
+        command.set_defaults(func=_runner(module, name))
 
     emu = sub.add_parser("emulate", help="run a device protocol emulator")
     emu.add_argument("name", choices=sorted(EMULATORS))

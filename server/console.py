@@ -139,12 +139,10 @@ class ConsoleRuntime:
 
     # --- components and ATs -------------------------------------------------------------------
     def _uploaded_components(self) -> list[ComponentRecord]:
-        shipped = {c.name for c in self.appliance.components}
-        return [
-            c
-            for c in self.store.list_components()
-            if c.source == "upload" and c.name not in shipped
-        ]
+        """Uploaded components, oldest first: drawn in that order, the newest version of a name
+        (a shipped component's too) is the one shown, as `component_by_name` picks it."""
+        uploads = [c for c in self.store.list_components() if c.source == "upload"]
+        return sorted(uploads, key=lambda c: c.id)
 
     def component_by_name(self, name: str) -> ComponentRecord:
         matches = [c for c in self.store.list_components() if c.name == name]

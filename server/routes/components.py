@@ -66,13 +66,6 @@ async def upload_component(
         raise HTTPException(422, f"'fields' is not valid JSON: {e}") from e
     except ValidationError as e:
         raise HTTPException(422, _form_error(e)) from e
-    shipped = {c.name for c in console.appliance.components}
-    if form.name in shipped:
-        raise HTTPException(
-            409,
-            f"name {form.name!r} belongs to a shipped component of the {console.appliance.name}"
-            f" (reserved: {sorted(shipped)}); choose another name",
-        )
     data = await mesh.read()  # the body is capped by BodySizeLimit; the file part here
     size = len(data)
     if size == 0:

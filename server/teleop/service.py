@@ -26,7 +26,7 @@ class TeleopError(RuntimeError):
     """Teleoperation cannot start (a device or a file is missing or broken)."""
 
 
-def _camera_size(text: str) -> tuple[int, int]:
+def camera_size(text: str) -> tuple[int, int]:
     try:
         width, height = (int(v) for v in text.lower().split("x"))
     except ValueError as e:
@@ -52,7 +52,7 @@ def _wrist_parts(settings: Settings) -> tuple[Any, WristChannel]:
     if settings.camera_intrinsics:
         intrinsics = camera_intrinsics.load(settings.camera_intrinsics)
     else:
-        intrinsics = camera_intrinsics.estimate_intrinsics(*_camera_size(settings.camera_size))
+        intrinsics = camera_intrinsics.estimate_intrinsics(*camera_size(settings.camera_size))
     calibration = (
         load_calibration(settings.workspace_calibration)
         if settings.workspace_calibration

@@ -227,7 +227,6 @@ REJECTIONS = [
         r"com lies outside the mesh's bounding box",
     ),
     ("empty-file", b"", "p.stl", fields_json(), 422, r"the mesh file is empty"),
-    ("shipped-name", box_stl(), "p.stl", fields_json(name="A"), 409, r"'A' belongs to a shipped"),
     ("png-named-stl", PNG, "part.stl", fields_json(), 415, r"unrecognised mesh format.*STL"),
     ("random-named-stl", RANDOM_BYTES, "p.stl", fields_json(), 415, r"file name is not trusted"),
     (
@@ -491,3 +490,15 @@ def test_trials_panel_records_against_the_lock_and_shows_table_one(
     table = console.scene.rates_markdown.content
     assert f"| {ats[0]['key']} | {level} |" in table
     assert f"| {level} | {after['per_quality'][level]['count']} |" in table
+
+
+def test_an_upload_replacing_a_shipped_component_is_shown_after_restart(app: RunningApp) -> None:
+    shipped_pose = app.console.scene.vis_T_object("B")
+    response = post_upload(app.client, box_stl(), fields_json(name="B"), "new-b.stl")
+    assert response.status_code == 202, response.text
+    app.wait_idle()
+    replaced_pose = app.console.scene.vis_T_object("B")
+    assert not np.allclose(replaced_pose, shipped_pose)  # the upload is where it was placed
+    app.restart()
+    assert np.allclose(app.console.scene.vis_T_object("B"), replaced_pose)
+    assert app.console.component_by_name("B").source == "upload"
