@@ -20,7 +20,9 @@ def add_calibrate_camera_arguments(parser: argparse.ArgumentParser) -> None:
         "--views", type=int, default=20, help="board views to capture with --camera (default 20)"
     )
     parser.add_argument(
-        "--interval", type=float, default=1.0,
+        "--interval",
+        type=float,
+        default=1.0,
         help="least time between captured views, s: move the board meanwhile (default 1.0)",
     )
     parser.add_argument(
@@ -93,7 +95,14 @@ def run_calibrate_camera(args: argparse.Namespace) -> int:
     k = result.intrinsics
     logger.info(
         "wrote %s: %d of %d views used, RMS %.3f px, fx %.1f fy %.1f cx %.1f cy %.1f px",
-        args.out, result.views_used, result.views_total, result.rms_px, k.fx, k.fy, k.cx, k.cy,
+        args.out,
+        result.views_used,
+        result.views_total,
+        result.rms_px,
+        k.fx,
+        k.fy,
+        k.cx,
+        k.cy,
     )
     if result.rms_px > 1.0:
         logger.warning("RMS above 1 px: check the board size and that the board is flat")
