@@ -1,5 +1,5 @@
-"""The console's teleoperation panel: start/stop, enable (deadman), e-stop, re-arm, clutch, and
-the loop's state with per-stage latency."""
+"""The console's teleoperation panels: start/stop, enable (deadman), e-stop, re-arm, clutch and
+the loop's state with per-stage latency; the guided finger calibration."""
 
 from __future__ import annotations
 
@@ -20,6 +20,14 @@ STAGE_ROWS = (
 )
 
 
+def run_reporting(action: Callable[[], None], notify: Callable[[str], None]) -> None:
+    """Run a panel action; an error is shown to the operator and the console keeps running."""
+    try:
+        action()
+    except Exception as e:  # any failure of a device or a request ends up here, reported
+        notify(str(e))
+
+
 @dataclass(frozen=True)
 class TeleopActions:
     """What the panel's controls call (each may raise; the panel shows the message)."""
@@ -31,6 +39,19 @@ class TeleopActions:
     rearm: Callable[[], None]
     clear_fault: Callable[[], None]
     clutch: Callable[[bool], None]
+
+    @classmethod
+    def of(cls, service: Any) -> TeleopActions:
+        """The actions of a server.teleop.service.TeleopService."""
+        return cls(
+            start=service.start,
+            stop=service.stop,
+            deadman=service.set_deadman,
+            estop=service.press_estop,
+            rearm=service.rearm,
+            clear_fault=service.clear_fault,
+            clutch=service.set_clutch,
+        )
 
 
 def format_status(status: Mapping[str, Any]) -> str:
@@ -109,10 +130,61 @@ class TeleopPanel:
         button.on_click(lambda _: self._run(action))
 
     def _run(self, action: Callable[[], None]) -> None:
-        try:
-            action()
-        except Exception as e:  # shown to the operator; the console keeps running
-            self._notify(str(e))
+        run_reporting(action, self._notify)
 
     def show(self, status: Mapping[str, Any]) -> None:
         self.status_markdown.content = format_status(status)
+
+
+@dataclass(frozen=True)
+class CalibrationActions:
+    start: Callable[[], None]
+    record: Callable[[], None]
+    skip: Callable[[], None]
+    finish: Callable[[], None]
+    cancel: Callable[[], None]
+
+    @classmethod
+    def of(cls, service: Any) -> CalibrationActions:
+        """The actions of a server.finger_calibration_service.FingerCalibrationService."""
+        return cls(service.start, service.record, service.skip, service.finish, service.cancel)
+
+
+def format_calibration(status: Mapping[str, Any]) -> str:
+    if status.get("running"):
+        return (
+            f"**{status['prompt']}**, then *Record step* "
+            f"({status['done_steps']}/{status['steps']} done)."
+        )
+    lines = ["The hand shows each posture; mimic it and record."]
+    if status.get("last_saved"):
+        lines.append(f"Last tables: `{status['last_saved']}` (used by the next start).")
+    lines += [f"- {issue}" for issue in status.get("last_issues", [])]
+    return "\n\n".join(lines)
+
+
+class CalibrationPanel:
+    """A "Finger calibration" folder: start, record/skip each step, finish (save) or cancel."""
+
+    def __init__(
+        self, server: viser.ViserServer, actions: CalibrationActions, notify: Callable[[str], None]
+    ) -> None:
+        gui = server.gui
+        self._notify = notify
+        with gui.add_folder("Finger calibration", expand_by_default=False):
+            buttons = {
+                "Start calibration": actions.start,
+                "Record step": actions.record,
+                "Skip step": actions.skip,
+                "Finish and save": actions.finish,
+                "Cancel calibration": actions.cancel,
+            }
+            for label, action in buttons.items():
+                gui.add_button(label).on_click(lambda _, a=action: self._run(a))
+            self.markdown = gui.add_markdown(format_calibration({}))
+
+    def _run(self, action: Callable[[], None]) -> None:
+        run_reporting(action, self._notify)
+
+    def show(self, status: Mapping[str, Any]) -> None:
+        self.markdown.content = format_calibration(status)

@@ -11,7 +11,7 @@ from fastapi import FastAPI
 from server.auth import TokenAuth
 from server.body_limit import BodySizeLimit
 from server.console import ConsoleRuntime
-from server.routes import components, jobs, lock, pages, teleop, trials
+from server.routes import calibration, components, jobs, lock, pages, teleop, trials
 from server.settings import Settings, get_settings
 from server.viewer_relay import viewer_router
 
@@ -37,7 +37,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             console.stop()
 
     app = FastAPI(title="atconsole", version="0.1.0", lifespan=lifespan)
-    routers = (components, jobs, lock, trials, teleop, pages)
+    routers = (components, jobs, lock, trials, teleop, calibration, pages)
     for module in routers:
         app.include_router(module.router)
     app.include_router(viewer_router(lambda: app.state.console.viser.get_port()))

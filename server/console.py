@@ -19,8 +19,14 @@ import viser
 
 from drivers import build_driver, parse_driver_spec
 from operator_ui import CellLayout, ConsoleScene, default_cell_path, guidance, load_cell
-from operator_ui.teleop_panel import TeleopActions, TeleopPanel
+from operator_ui.teleop_panel import (
+    CalibrationActions,
+    CalibrationPanel,
+    TeleopActions,
+    TeleopPanel,
+)
 from server.demo_motion import DemoMotion
+from server.finger_calibration_service import FingerCalibrationService
 from server.jobs import JobRunner
 from server.settings import Settings
 from server.storage import ATRecord, ComponentRecord, ExtractionTrial, Store, TargetLock
@@ -76,19 +82,22 @@ class ConsoleRuntime:
         self.demo: DemoMotion | None = None
         if settings.demo_motion and settings.arm_driver == "sim" and settings.hand_driver == "sim":
             self.demo = DemoMotion(self.arm, self.hand, self.cell.home_arm_positions)
-        self.teleop = TeleopService(settings, self.arm, self.hand, before_start=self._stop_demo)
-        self.teleop_panel = TeleopPanel(
-            self.viser,
-            TeleopActions(
-                start=self.teleop.start,
-                stop=self.teleop.stop,
-                deadman=self.teleop.set_deadman,
-                estop=self.teleop.press_estop,
-                rearm=self.teleop.rearm,
-                clear_fault=self.teleop.clear_fault,
-                clutch=self.teleop.set_clutch,
+        self.teleop = TeleopService(
+            settings,
+            self.arm,
+            self.hand,
+            before_start=self._stop_demo,
+            busy=lambda: (
+                "a finger calibration is running" if self.finger_calibration.session else None
             ),
-            notify=self.scene.notify,
+        )
+        self.finger_calibration = FingerCalibrationService(
+            settings, self.hand, lambda: self.teleop.running, before_start=self._stop_demo
+        )
+        notify = self.scene.notify
+        self.teleop_panel = TeleopPanel(self.viser, TeleopActions.of(self.teleop), notify)
+        self.calibration_panel = CalibrationPanel(
+            self.viser, CalibrationActions.of(self.finger_calibration), notify
         )
         self.viser.on_client_disconnect(self._release_deadman)
         self._robot_thread = threading.Thread(
@@ -123,6 +132,7 @@ class ConsoleRuntime:
 
     def stop(self) -> None:
         self.teleop.stop()
+        self.finger_calibration.cancel()
         if self.demo is not None:
             self.demo.stop()
         self._stop.set()
@@ -324,6 +334,7 @@ class ConsoleRuntime:
             self.robot_updates += 1
             if self.robot_updates % TELEOP_STATUS_EVERY == 0:
                 self.teleop_panel.show(self.teleop.status())
+                self.calibration_panel.show(self.finger_calibration.status())
             lock = self.store.get_lock() if self.robot_updates % 10 == 0 else None
             key = self._locked_key()
             if key is not None:

@@ -6,6 +6,7 @@ from __future__ import annotations
 import logging
 import threading
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 from drivers import build_driver, parse_driver_spec
@@ -13,7 +14,7 @@ from drivers.arm.arm import ArmDriver
 from drivers.errors import DriverError
 from drivers.hand.hand import HandDriver
 from mapping import lut_file
-from mapping.default_lut import DEFAULT_LUT_PATH
+from server.finger_calibration_service import lookup_path
 from server.settings import Settings
 from server.teleop.latency import CAMERA_STAGES, GLOVE_STAGES
 from server.teleop.loop import TeleopLoop
@@ -76,14 +77,18 @@ class TeleopService:
         arm: ArmDriver,
         hand: HandDriver,
         before_start: Callable[[], None] = lambda: None,
+        busy: Callable[[], str | None] = lambda: None,
     ) -> None:
+        """`before_start()` runs once the inputs are up; `busy()` names another user of the
+        hand (e.g. a finger calibration) that blocks starting, or None."""
         self.settings, self.arm, self.hand = settings, arm, hand
-        self._before_start = before_start
+        self._before_start, self._busy = before_start, busy
         self._lock = threading.Lock()
         self.loop: TeleopLoop | None = None
         self._glove: Any = None
         self._tracking: Any = None
         self.last_error: str | None = None
+        self.lookup_path: Path | None = None
 
     @property
     def running(self) -> bool:
@@ -95,6 +100,9 @@ class TeleopService:
         with self._lock:
             if self.running:
                 return
+            reason = self._busy()
+            if reason:
+                raise TeleopError(f"teleoperation not started: {reason}")
             try:
                 self._start()
             except (DriverError, OSError, ValueError) as e:
@@ -105,7 +113,8 @@ class TeleopService:
 
     def _start(self) -> None:
         settings = self.settings
-        lookup = lut_file.load(settings.finger_lut or DEFAULT_LUT_PATH)
+        self.lookup_path = lookup_path(settings)
+        lookup = lut_file.load(self.lookup_path)
         self._glove = build_driver("glove", parse_driver_spec(settings.glove_driver, "glove"))
         self._glove.connect()
         wrist = None
@@ -179,6 +188,7 @@ class TeleopService:
         out: dict[str, Any] = {"running": self.running, "last_error": self.last_error}
         if loop is None:
             return out
+        out["finger_lut"] = str(self.lookup_path)
         out |= loop.status().as_dict()
         out["running"] = self.running
         out["latency_ms"] = {

@@ -8,6 +8,7 @@ import time
 import pytest
 
 from drivers.hand.sim_hand import SimHand
+from mapping import lut_file
 from server.settings import Settings
 from server.teleop.service import TeleopError, TeleopService
 
@@ -85,3 +86,39 @@ def test_a_broken_glove_config_is_reported_and_nothing_starts(tmp_path) -> None:
         service.start()
     assert service.status() == {"running": False, "last_error": service.last_error}
     assert "no-such-glove" in service.last_error
+
+
+def test_finger_calibration_from_the_console_saves_tables_used_by_teleoperation(
+    running_app,
+) -> None:
+    client = running_app.client
+    assert client.post("/api/calibration/fingers/record").status_code == 409  # none running
+    body = {"actuators": ["index_flex"], "flex_step": 1500, "samples": 2}
+    started = client.post("/api/calibration/fingers/start", json=body)
+    assert started.status_code == 200, started.text
+    assert started.json()["steps"] == 5 and "index_flex at 0 pulses" in started.json()["prompt"]
+    assert client.post("/api/calibration/fingers/start", json=body).status_code == 409
+    refused = client.post("/api/teleop/start")
+    assert refused.status_code == 409 and "finger calibration is running" in refused.text
+    assert client.post("/api/calibration/fingers/skip").json()["done_steps"] == 1
+    for _ in range(4):
+        assert client.post("/api/calibration/fingers/record").status_code == 200
+    finished = client.post("/api/calibration/fingers/finish").json()
+    assert not finished["running"] and finished["last_saved"].endswith(".json")
+    # Pulse 0 was skipped on the way up and recorded on the way down: all 3 pulses are in.
+    saved = lut_file.load(finished["last_saved"])
+    assert saved.table("index_flex").pulses.tolist() == [0, 1500, 3000]
+    assert isinstance(finished["last_issues"], list)
+    assert client.post("/api/teleop/start").is_success
+    try:
+        assert status(running_app)["finger_lut"] == finished["last_saved"]
+    finally:
+        client.post("/api/teleop/stop")
+
+
+def test_malformed_calibration_requests_are_rejected(running_app) -> None:
+    client = running_app.client
+    assert client.post("/api/calibration/fingers/start", json={"samples": 0}).status_code == 422
+    bad = client.post("/api/calibration/fingers/start", json={"actuators": ["wrist_flex"]})
+    assert bad.status_code == 409 and "unknown actuator 'wrist_flex'" in bad.text
+    assert not client.get("/api/calibration/fingers").json()["running"]
