@@ -145,6 +145,7 @@ def _click_timing(console, url: str, clicks: int) -> dict[str, float]:
     ms = sorted(1000 * v for v in latencies)
     return {
         "click_to_lock_p50_ms": statistics.median(ms),
+        "click_to_lock_p90_ms": float(np.percentile(ms, 90)),
         "click_to_lock_max_ms": ms[-1],
         "clicks": len(ms),
     }
