@@ -52,13 +52,13 @@ FrameT = TypeVar("FrameT", bound=_Indexed)
 class FrameSource(Device, Generic[FrameT]):
     """A device that keeps only its latest frame (glove, camera).
 
-    Drivers that receive frames on their own thread call `_notify_frame()` after storing one,
-    so `wait_for_frame` wakes at once; sources computed on demand are polled every
-    `poll_interval` s.
+    Drivers that receive frames on their own thread call `_notify_frame()` after storing one
+    and set `poll_interval = None`, so `wait_for_frame` sleeps until then; sources computed on
+    demand are polled every `poll_interval` s.
     """
 
     kind = "device"  # used in messages
-    poll_interval = 0.001
+    poll_interval: float | None = 0.001
 
     def __new__(cls, *args: object, **kwargs: object) -> Self:
         source = super().__new__(cls)
@@ -85,4 +85,5 @@ class FrameSource(Device, Generic[FrameT]):
                 remaining = deadline - time.monotonic()
                 if remaining <= 0:
                     raise DriverError(f"no {self.kind} frame within {timeout:.3f} s")
-                self._frame_ready.wait(min(remaining, self.poll_interval))
+                poll = self.poll_interval
+                self._frame_ready.wait(remaining if poll is None else min(remaining, poll))

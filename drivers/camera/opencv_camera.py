@@ -64,6 +64,8 @@ class CameraStats:
 class OpenCVCamera(CameraDriver):
     """Captures continuously on a thread and keeps the newest frame only."""
 
+    poll_interval = None  # frames are notified as they arrive
+
     def __init__(self, config: OpenCVCameraConfig | None = None) -> None:
         self.config = config or OpenCVCameraConfig()
         self._cap: cv2.VideoCapture | None = None

@@ -49,6 +49,8 @@ class ReplayCamera(CameraDriver):
     `loop` the last frame stays the latest one and `finished` becomes True.
     """
 
+    poll_interval = None  # frames are notified as they arrive
+
     def __init__(self, config: ReplayCameraConfig) -> None:
         self.config = config
         self._cap: cv2.VideoCapture | None = None

@@ -103,6 +103,8 @@ class AxisStudioGlove(GloveDriver):
     reason and dropped; a binary frame split over two datagrams is put back together.
     """
 
+    poll_interval = None  # frames are notified as they arrive
+
     def __init__(self, config: AxisStudioGloveConfig | None = None) -> None:
         self.config = config or AxisStudioGloveConfig()
         self._sock: socket.socket | None = None
