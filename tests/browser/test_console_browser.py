@@ -151,3 +151,23 @@ def test_upload_form_shows_the_reason_of_a_rejection(
         form.locator("#error").filter(has_text="unrecognised mesh format").wait_for(timeout=10_000)
     finally:
         form.close()
+
+
+def test_teleoperation_panel_starts_enables_and_stops_the_loop(
+    running_console: RunningConsole, browser
+) -> None:
+    http = running_console.http
+    page = _open_console(browser, running_console.url)
+    try:
+        page.get_by_role("button", name="Start teleoperation").click()
+        page.get_by_text("Holding (deadman).").wait_for(timeout=10_000)
+        page.get_by_text("Enable motion (deadman)").click()
+        page.get_by_text("Following the operator.").wait_for(timeout=10_000)
+        assert http.get("/api/teleop").json()["hand_commands"] > 0
+        page.get_by_role("button", name="E-STOP", exact=True).click()
+        page.get_by_text("E-STOP latched").wait_for(timeout=10_000)
+        status = http.get("/api/teleop").json()
+        assert status["estop_latched"] and not status["deadman"]  # the e-stop released it
+    finally:
+        http.post("/api/teleop/stop")
+        page.close()
