@@ -8,11 +8,11 @@ loop and its drivers run in this one.
   the hand: the simulated hand, or the Modbus RTU driver on the D-Hand emulator (pty, replies
   delayed by the 115200-baud wire time). "written" = the driver call returned (the Modbus
   driver's writer thread then puts the frame on the wire at up to max_rate_hz).
-* full loop, both channels at once: glove -> Modbus hand as above, and a replayed video of a
-  real hand photo moving on a known path (camera replay driver) -> MediaPipe landmarks -> PnP
-  -> One Euro (in the wrist tracking process) -> workspace map -> IK -> safety -> the MotoROS
-  driver (its writer thread) -> the MotoROS emulator over TCP. "written" =
-  send_joint_target returned (MotoROS replied).
+* full loop, both channels at once, with the lite and with the full landmark model: glove ->
+  Modbus hand as above, and a replayed video of a real hand photo moving on a known path
+  (camera replay driver) -> MediaPipe landmarks -> PnP -> One Euro (in the wrist tracking
+  process) -> workspace map -> IK -> safety -> the MotoROS driver (its writer thread) -> the
+  MotoROS emulator over TCP. "written" = send_joint_target returned (MotoROS replied).
 * the same glove stream through dex-retargeting (if installed) vs the lookup tables.
 
 Targets (2 cores): glove -> hand p99 < 2 ms, camera -> arm p99 < 25 ms.
@@ -151,15 +151,21 @@ def bench_glove_to_hand(cycles: int) -> dict[str, float]:
     return figures
 
 
-def bench_full_loop(cycles: int, video_dir: Path) -> dict[str, float]:
+def bench_full_loop(cycles: int, video_dir: Path, model: str) -> dict[str, float]:
     """Both channels at once: glove -> Modbus hand and camera -> MotoROS arm."""
     import cv2
+
+    from mapping.hand_landmarks import HandLandmarkerConfig
+    from mapping.wrist_tracker import WristTrackerConfig
 
     path = circle_path(300, radius_px=40.0, angle_deg=8.0)
     video = write_video(video_dir / "hand.avi", cv2.imread(str(PHOTO)), path, fps=30.0)
     receiver = AxisStudioGlove(AxisStudioGloveConfig(host="127.0.0.1", port=0))
     camera = {"type": "replay", "path": str(video), "loop": True}
-    tracking = TrackingProcess(camera, estimate_intrinsics(640, 480, 60.0))
+    landmarks = HandLandmarkerConfig(model=model)
+    tracking = TrackingProcess(
+        camera, estimate_intrinsics(640, 480, 60.0), WristTrackerConfig(landmarks=landmarks)
+    )
     wrist = WristChannel(WorkspaceMap(), ArmIK(), base_T_palm)
     with _dhand_emulator() as hand_port, _motoros_emulator() as (motion, state):
         hand = ModbusHand(ModbusHandConfig(port=hand_port, max_rate_hz=250.0))
@@ -173,18 +179,19 @@ def bench_full_loop(cycles: int, video_dir: Path) -> dict[str, float]:
             _run_until(loop, "camera_to_arm", cycles, timeout=cycles / 8.0)
             loop.stop()
             status = loop.status()
-    figures = _figures("full_glove", loop.latency, GLOVE_STAGES)
-    figures |= _figures("full_camera", loop.latency, CAMERA_STAGES)
-    figures["full_arm_commands"] = float(status.arm_commands)
-    figures["full_hand_commands"] = float(status.hand_commands)
-    figures["full_wrist_observations_superseded"] = float(tracking.superseded)
-    figures["full_tracking_cpu"] = float(-1 if tracking.cpu is None else tracking.cpu)
+    tag = f"loop_{model}"
+    figures = _figures(f"{tag}_glove", loop.latency, GLOVE_STAGES)
+    figures |= _figures(f"{tag}_camera", loop.latency, CAMERA_STAGES)
+    figures[f"{tag}_arm_commands"] = float(status.arm_commands)
+    figures[f"{tag}_hand_commands"] = float(status.hand_commands)
+    figures[f"{tag}_wrist_observations_superseded"] = float(tracking.superseded)
+    figures[f"{tag}_tracking_cpu"] = float(-1 if tracking.cpu is None else tracking.cpu)
     for outcome, count in sorted(wrist.outcomes.items()):
-        figures[f"full_wrist_{outcome}"] = float(count)
+        figures[f"{tag}_wrist_{outcome}"] = float(count)
     for reason, count in sorted(tracking.rejections.items()):
-        figures[f"full_tracker_rejected_{reason}"] = float(count)
+        figures[f"{tag}_tracker_rejected_{reason}"] = float(count)
     for kind, count in sorted(status.safety_counts.items()):
-        figures[f"full_safety_{kind}"] = float(count)
+        figures[f"{tag}_safety_{kind}"] = float(count)
     return figures
 
 
@@ -207,7 +214,8 @@ def main() -> int:
     figures: dict[str, float | str] = {}
     figures |= bench_glove_to_hand(args.cycles)
     with tempfile.TemporaryDirectory() as tmp:
-        figures |= bench_full_loop(args.cycles, Path(tmp))
+        for model in ("lite", "full"):  # the console's default landmark model first
+            figures |= bench_full_loop(args.cycles, Path(tmp), model)
     figures |= bench_dex_retargeting()
     print("teleoperation latency (ms unless named; counts are totals):")
     for name, value in figures.items():

@@ -24,13 +24,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from drivers.camera.camera import CameraFrame, load_cv2
-from mapping.model_bundle import hand_landmarker_path
+from mapping.model_bundle import BUNDLES, hand_landmarker_path
 from mapping.tracking_errors import TrackingError
 
 logger = logging.getLogger(__name__)
 
 NUM_LANDMARKS = 21
 HANDS: tuple[str, ...] = ("Left", "Right", "any")
+MODEL_VARIANTS: tuple[str, ...] = tuple(BUNDLES)
 
 
 @dataclass(frozen=True)
@@ -49,7 +50,10 @@ class HandLandmarkerConfig:
         not reported by the model at all.
     min_handedness_score: a hand whose label score is lower is rejected when `hand` names a
         side ("any" ignores the label).
-    model_path: another HandLandmarker bundle (default: the installed one).
+    model: the installed bundle to use: "full" (default) or "lite" (the lite landmark model:
+        about half the cost per frame, landmarks within about 3 px of the full model's on the
+        640x480 test photo; mapping/model_bundle.py).
+    model_path: another HandLandmarker bundle (overrides `model`).
     """
 
     hand: str = "any"
@@ -59,11 +63,14 @@ class HandLandmarkerConfig:
     min_presence_confidence: float = 0.5
     min_tracking_confidence: float = 0.5
     min_handedness_score: float = 0.6
+    model: str = "full"
     model_path: str | None = None
 
     def __post_init__(self) -> None:
         if self.hand not in HANDS:
             raise ValueError(f"hand must be one of {HANDS}, got {self.hand!r}")
+        if self.model not in MODEL_VARIANTS:
+            raise ValueError(f"model must be one of {MODEL_VARIANTS}, got {self.model!r}")
         if not 1 <= self.num_hands <= 4:
             raise ValueError(f"num_hands must be in 1..4, got {self.num_hands}")
         for name in (
@@ -125,7 +132,8 @@ class HandLandmarkDetector:
                 "hand tracking needs mediapipe: run scripts/install "
                 "(it installs mediapipe without opencv-contrib-python)"
             ) from e
-        path = Path(self.config.model_path) if self.config.model_path else hand_landmarker_path()
+        config = self.config
+        path = Path(config.model_path) if config.model_path else hand_landmarker_path(config.model)
         options = vision.HandLandmarkerOptions(
             base_options=BaseOptions(model_asset_path=str(path)),
             running_mode=vision.RunningMode.VIDEO,

@@ -2,10 +2,13 @@
 
 `mediapipe` 1.x ships no model files. The `mediapipe==0.10.21` wheel does (Apache-2.0): its palm
 detector and hand landmark models, repacked uncompressed into a Tasks bundle, are what
-`HandLandmarker` loads. `scripts/install` downloads that wheel with pip and runs::
+`HandLandmarker` loads. Two bundles share the (full) palm detector: "full" with the full hand
+landmark model and "lite" with the lite one (about half the cost per frame; landmarks within
+about 3 px of the full model's on the test photo at 640 x 480). `scripts/install` downloads
+that wheel with pip and runs, per variant::
 
-    python -m mapping.model_bundle --wheel mediapipe-0.10.21-<tags>.whl \
-        --out assets/models/hand_landmarker.task
+    python -m mapping.model_bundle --wheel mediapipe-0.10.21-<tags>.whl --variant lite \
+        --out assets/models/hand_landmarker_lite.task
 
 Nothing is downloaded at run time. This module uses the standard library only, so the install
 step can run it before the package's dependencies are installed.
@@ -26,33 +29,51 @@ logger = logging.getLogger(__name__)
 MODEL_WHEEL_VERSION = "0.10.21"
 """The mediapipe release whose wheel carries the models."""
 
-BUNDLE_MEMBERS: dict[str, str] = {
-    "hand_detector.tflite": "mediapipe/modules/palm_detection/palm_detection_full.tflite",
-    "hand_landmarks_detector.tflite": "mediapipe/modules/hand_landmark/hand_landmark_full.tflite",
+_PALM = "mediapipe/modules/palm_detection/palm_detection_full.tflite"
+_LANDMARKS = "mediapipe/modules/hand_landmark/hand_landmark_{}.tflite"
+BUNDLES: dict[str, dict[str, str]] = {
+    variant: {
+        "hand_detector.tflite": _PALM,
+        "hand_landmarks_detector.tflite": _LANDMARKS.format(variant),
+    }
+    for variant in ("full", "lite")
 }
-"""Bundle member name -> path of the model inside the mediapipe wheel."""
+"""Variant -> bundle member name -> path of the model inside the mediapipe wheel. (The lite
+palm detector lacks the metadata the Tasks API needs, so both variants use the full one.)"""
 
-BUNDLE_ASSET: tuple[str, ...] = ("models", "hand_landmarker.task")
-"""Location of the built bundle under `assets/`."""
+BUNDLE_MEMBERS = BUNDLES["full"]
+
+BUNDLE_ASSETS: dict[str, tuple[str, ...]] = {
+    "full": ("models", "hand_landmarker.task"),
+    "lite": ("models", "hand_landmarker_lite.task"),
+}
+"""Location of each built bundle under `assets/`."""
 
 
-def build_bundle(wheel: str | Path, out: str | Path) -> Path:
-    """Write the HandLandmarker bundle `out` (a ZIP_STORED zip) from a mediapipe wheel.
+def _members(variant: str) -> dict[str, str]:
+    if variant not in BUNDLES:
+        raise ModelBundleError(f"unknown model variant {variant!r} (accepted: {sorted(BUNDLES)})")
+    return BUNDLES[variant]
 
-    Raises ModelBundleError when the wheel is unreadable or lacks one of BUNDLE_MEMBERS.
+
+def build_bundle(wheel: str | Path, out: str | Path, variant: str = "full") -> Path:
+    """Write the HandLandmarker bundle `out` (a ZIP_STORED zip) of `variant` from a wheel.
+
+    Raises ModelBundleError when the wheel is unreadable or lacks one of the variant's models.
     The bundle is written to a temporary file and renamed, so `out` is never left half-written.
     """
     wheel, out = Path(wheel), Path(out)
+    members = _members(variant)
     try:
         with zipfile.ZipFile(wheel) as source:
             names = set(source.namelist())
-            missing = [path for path in BUNDLE_MEMBERS.values() if path not in names]
+            missing = [path for path in members.values() if path not in names]
             if missing:
                 raise ModelBundleError(
                     f"{wheel} lacks {', '.join(missing)}: need a mediapipe wheel that ships the "
                     f"hand models (mediapipe=={MODEL_WHEEL_VERSION})"
                 )
-            blobs = {member: source.read(path) for member, path in BUNDLE_MEMBERS.items()}
+            blobs = {member: source.read(path) for member, path in members.items()}
     except (OSError, zipfile.BadZipFile) as e:
         raise ModelBundleError(f"cannot read mediapipe wheel {wheel}: {e}") from e
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -65,14 +86,15 @@ def build_bundle(wheel: str | Path, out: str | Path) -> Path:
     return out
 
 
-def hand_landmarker_path() -> Path:
-    """Path of the installed HandLandmarker bundle.
+def hand_landmarker_path(variant: str = "full") -> Path:
+    """Path of the installed HandLandmarker bundle of `variant` ("full" or "lite").
 
     Raises ModelBundleError (a FileNotFoundError) telling to run scripts/install when it is missing.
     """
     from importlib.resources import files
 
-    path = Path(str(files("assets").joinpath(*BUNDLE_ASSET)))
+    _members(variant)
+    path = Path(str(files("assets").joinpath(*BUNDLE_ASSETS[variant])))
     if not path.is_file():
         raise ModelBundleError(
             f"hand landmark model bundle not found at {path}: run scripts/install "
@@ -87,10 +109,11 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--wheel", required=True, help=f"mediapipe=={MODEL_WHEEL_VERSION} wheel")
     parser.add_argument("--out", required=True, help="bundle to write (.task)")
+    parser.add_argument("--variant", choices=sorted(BUNDLES), default="full", help="models")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="model_bundle: %(message)s")
     try:
-        build_bundle(args.wheel, args.out)
+        build_bundle(args.wheel, args.out, args.variant)
     except ModelBundleError as e:
         logger.error("%s", e)
         return 1

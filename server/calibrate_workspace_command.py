@@ -21,6 +21,7 @@ def add_calibrate_workspace_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--intrinsics", default="", help="file from `atconsole calibrate camera`")
     parser.add_argument("--camera-size", default="640x480", help="frame size without --intrinsics")
     parser.add_argument("--hand", default="any", help="tracked hand: Left, Right or any")
+    parser.add_argument("--model", default="lite", help="landmark model: lite or full")
     parser.add_argument("--reach", type=float, default=0.08, help="robot offset per pose (m)")
     parser.add_argument("--samples", type=int, default=15, help="observations averaged per pose")
     parser.add_argument(
@@ -54,7 +55,8 @@ def run_calibrate_workspace(args: argparse.Namespace) -> int:
             if args.intrinsics
             else camera_intrinsics.estimate_intrinsics(*camera_size(args.camera_size))
         )
-        config = WristTrackerConfig(landmarks=HandLandmarkerConfig(hand=args.hand))
+        landmarks = HandLandmarkerConfig(hand=args.hand, model=args.model)
+        config = WristTrackerConfig(landmarks=landmarks)
         home = base_T_palm(load_cell(default_cell_path()).home_arm_positions)[:3, 3]
         tracking = TrackingProcess(camera, intrinsics, config)
         tracking.start()

@@ -62,7 +62,8 @@ def _wrist_parts(settings: Settings) -> tuple[Any, WristChannel]:
     workspace = WorkspaceMap(
         WorkspaceMapConfig(calibration=calibration, motion_scale=settings.motion_scale)
     )
-    tracker_config = WristTrackerConfig(landmarks=HandLandmarkerConfig(hand=settings.tracked_hand))
+    landmarks = HandLandmarkerConfig(hand=settings.tracked_hand, model=settings.hand_model)
+    tracker_config = WristTrackerConfig(landmarks=landmarks)
     camera = parse_driver_spec(settings.camera_driver, "camera")
     tracking = TrackingProcess(camera, intrinsics, tracker_config)
     return tracking, WristChannel(workspace, ArmIK(), base_T_palm)

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from mapping import model_bundle
-from mapping.model_bundle import BUNDLE_MEMBERS, build_bundle, hand_landmarker_path
+from mapping.model_bundle import BUNDLE_MEMBERS, BUNDLES, build_bundle, hand_landmarker_path
 from mapping.tracking_errors import ModelBundleError
 
 
@@ -49,7 +49,7 @@ def test_missing_member_or_bad_wheel_is_a_clear_error(tmp_path: Path) -> None:
 
 
 def test_missing_bundle_says_to_run_the_installer(monkeypatch, tmp_path: Path) -> None:
-    monkeypatch.setattr(model_bundle, "BUNDLE_ASSET", ("models", "absent.task"))
+    monkeypatch.setitem(model_bundle.BUNDLE_ASSETS, "full", ("models", "absent.task"))
     with pytest.raises(ModelBundleError, match="run scripts/install"):
         hand_landmarker_path()
     with pytest.raises(FileNotFoundError):  # ModelBundleError is one
@@ -59,3 +59,17 @@ def test_missing_bundle_says_to_run_the_installer(monkeypatch, tmp_path: Path) -
 def test_installed_bundle_is_found() -> None:
     path = hand_landmarker_path()
     assert path.name == "hand_landmarker.task" and path.stat().st_size > 1_000_000
+
+
+def test_lite_bundle_is_built_from_the_lite_landmark_model(tmp_path: Path) -> None:
+    wheel = tmp_path / "mediapipe-0.10.21-cp311-none-any.whl"
+    paths = {p for variant in BUNDLES.values() for p in variant.values()}
+    with zipfile.ZipFile(wheel, "w") as z:
+        for path in paths:
+            z.writestr(path, path.encode())
+    out = build_bundle(wheel, tmp_path / "lite.task", variant="lite")
+    with zipfile.ZipFile(out) as bundle:
+        assert bundle.read("hand_landmarks_detector.tflite").endswith(b"hand_landmark_lite.tflite")
+        assert bundle.read("hand_detector.tflite").endswith(b"palm_detection_full.tflite")
+    with pytest.raises(ModelBundleError, match="unknown model variant 'huge'"):
+        build_bundle(wheel, tmp_path / "x.task", variant="huge")

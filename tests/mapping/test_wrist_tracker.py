@@ -184,3 +184,15 @@ def test_synthetic_video_motion_is_recovered(
     # The filtered pose follows: at the end of the still 1.3x segment it is within 2 cm.
     final = observations[-1]
     assert np.linalg.norm(final.camera_T_wrist[:3, 3] - final.raw_camera_T_wrist[:3, 3]) < 0.02
+
+
+def test_lite_model_finds_the_same_landmarks_within_a_few_pixels(
+    detector: HandLandmarkDetector, photo
+) -> None:
+    full = [detector.detect(Clock.frame(photo)) for _ in range(3)][-1]
+    with HandLandmarkDetector(HandLandmarkerConfig(model="lite")) as lite_detector:
+        lite = [lite_detector.detect(Clock.frame(photo)) for _ in range(3)][-1]
+    assert full is not None and lite is not None
+    error = np.linalg.norm(lite.image_px - full.image_px, axis=1) / full.extent_px
+    # Measured: mean 4.6 px, max 12.7 px (a thumb joint) on this photo.
+    assert error.mean() < 0.03 and error.max() < 0.08, (error, full.extent_px)

@@ -22,6 +22,8 @@ from tests.teleop.conftest import HOME_ARM
 
 cv2 = pytest.importorskip("cv2")
 pytest.importorskip("mediapipe", reason="wrist tracking needs mediapipe (scripts/install)")
+from mapping.hand_landmarks import HandLandmarkerConfig  # noqa: E402
+from mapping.wrist_tracker import WristTrackerConfig  # noqa: E402
 
 PHOTO = Path(__file__).resolve().parents[1] / "data" / "hand" / "handSrc.jpg"
 
@@ -36,7 +38,8 @@ def hand_video(tmp_path_factory) -> Path:
 def test_glove_and_camera_drive_the_simulated_robot(glove_stream, sim_hand, sim_arm, lookup,
                                                     hand_video):  # fmt: skip
     camera = {"type": "replay", "path": str(hand_video), "loop": True}
-    tracking = TrackingProcess(camera, estimate_intrinsics(640, 480, 60.0))
+    config = WristTrackerConfig(landmarks=HandLandmarkerConfig(model="lite"))  # the console's
+    tracking = TrackingProcess(camera, estimate_intrinsics(640, 480, 60.0), config)
     wrist = WristChannel(WorkspaceMap(), ArmIK(), base_T_palm)
     glove_stream.sender.loop = True
     with tracking:
