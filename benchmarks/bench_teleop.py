@@ -37,7 +37,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from assets import asset_path  # noqa: E402
 from drivers.arm.motoros_arm import MotorosArm, MotorosConfig  # noqa: E402
+from drivers.camera.synthetic_video import circle_path, write_video  # noqa: E402
 from drivers.glove.axis_studio_glove import AxisStudioGlove, AxisStudioGloveConfig  # noqa: E402
 from drivers.hand.hand import HandDriver  # noqa: E402
 from drivers.hand.modbus_hand import ModbusHand, ModbusHandConfig  # noqa: E402
@@ -46,14 +48,13 @@ from mapping.arm_ik import ArmIK  # noqa: E402
 from mapping.arm_kinematics import base_T_palm  # noqa: E402
 from mapping.camera_intrinsics import estimate_intrinsics  # noqa: E402
 from mapping.default_lut import default_lookup  # noqa: E402
-from mapping.synthetic_video import circle_path, write_video  # noqa: E402
 from mapping.workspace import WorkspaceMap  # noqa: E402
 from server.teleop.latency import CAMERA_STAGES, GLOVE_STAGES, LatencyLog  # noqa: E402
 from server.teleop.loop import TeleopLoop  # noqa: E402
 from server.teleop.wrist_channel import WristChannel  # noqa: E402
 from server.teleop.wrist_source import TrackingProcess  # noqa: E402
 
-PHOTO = ROOT / "tests" / "data" / "hand" / "handSrc.jpg"
+PHOTO = asset_path("camera", "hand_photo.jpg")
 HOME_ARM = (0.0, -0.2, 0.0, 1.9, 0.0, 0.9, 0.0)
 EMULATE = [sys.executable, "-m", "server.cli", "emulate"]
 

@@ -6,7 +6,7 @@ Landmark indices are MediaPipe's: 0 wrist; thumb 1-4 (CMC, MCP, IP, tip); index 
 Handedness: `HandLandmarks.handedness` is the label the model gives the hand *as it appears in
 the image* ("Left" or "Right"), swapped when `HandLandmarkerConfig.mirror` is set. With the
 bundled model (mapping/model_bundle.py) and mediapipe 1.2.3, a left palm photographed by an
-ordinary, unmirrored camera is labelled "Left" (tests/data/hand/handSrc.jpg), and the same photo
+ordinary, unmirrored camera is labelled "Left" (assets/camera/hand_photo.jpg), and the same photo
 flipped horizontally "Right". Other mediapipe APIs and versions label differently, so check the
 label on the real camera once and set `mirror` if it names the other hand (and always for a
 camera that delivers mirrored, selfie-view images).

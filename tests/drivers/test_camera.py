@@ -159,3 +159,27 @@ def test_missing_opencv_is_a_clear_driver_error(monkeypatch, video):
     monkeypatch.setitem(sys.modules, "cv2", None)  # as if opencv were not installed
     with pytest.raises(DriverError, match="pip install opencv-python-headless"):
         ReplayCamera(ReplayCameraConfig(path=str(video))).connect()
+
+
+def test_demo_camera_replays_the_hand_photo_on_a_circle() -> None:
+    from drivers import build_driver
+    from drivers.camera.demo_camera import DemoCameraConfig, demo_video
+
+    config = DemoCameraConfig(period_s=1.0, fps=10.0)
+    assert demo_video(config) == demo_video(config)  # rendered once, then reused
+    camera = build_driver("camera", {"type": "demo", "period_s": 1.0, "fps": 10.0})
+    with camera:
+        first = camera.wait_for_frame(3.0)
+        later = camera.wait_for_frame(3.0, newer_than=first.frame_index)
+    assert first.size == (640, 480) and later.frame_index > first.frame_index
+
+
+@pytest.mark.parametrize(
+    ("config", "message"),
+    [({"fps": 0}, "fps in"), ({"radius_px": float("nan")}, "finite"), ({"size": 2}, "unknown")],
+)
+def test_demo_camera_rejects_bad_settings(config, message) -> None:
+    from drivers import build_driver
+
+    with pytest.raises(DriverConfigError, match=message):
+        build_driver("camera", {"type": "demo", **config})

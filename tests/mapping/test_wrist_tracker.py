@@ -12,17 +12,18 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from assets import asset_path
 from drivers.camera import CameraFrame
+from drivers.camera.synthetic_video import ImageMotion, write_video
 from mapping.camera_intrinsics import estimate_intrinsics
 from mapping.hand_landmarks import HandLandmarkDetector, HandLandmarkerConfig
-from mapping.synthetic_video import ImageMotion, write_video
 from mapping.tracking_errors import IntrinsicsError
 from mapping.wrist_tracker import WristObservation, WristTracker, WristTrackerConfig
 
 cv2 = pytest.importorskip("cv2")
 pytest.importorskip("mediapipe", reason="hand tracking needs mediapipe (scripts/install)")
 
-PHOTO = Path(__file__).resolve().parents[1] / "data" / "hand" / "handSrc.jpg"
+PHOTO = asset_path("camera", "hand_photo.jpg")
 W, H, FPS = 640, 480, 30.0
 SETTLE = 8
 

@@ -122,3 +122,27 @@ def test_malformed_calibration_requests_are_rejected(running_app) -> None:
     bad = client.post("/api/calibration/fingers/start", json={"actuators": ["wrist_flex"]})
     assert bad.status_code == 409 and "unknown actuator 'wrist_flex'" in bad.text
     assert not client.get("/api/calibration/fingers").json()["running"]
+
+
+def test_demo_camera_drives_the_arm_through_the_service(tmp_path) -> None:
+    pytest.importorskip("mediapipe", reason="wrist tracking needs mediapipe (scripts/install)")
+    from drivers.arm.sim_arm import SimArm, SimArmConfig
+
+    home = (0.0, -0.2, 0.0, 1.9, 0.0, 0.9, 0.0)
+    settings = Settings(data_dir=tmp_path, camera_driver="demo")
+    with SimArm(SimArmConfig(initial_positions=home)) as arm, SimHand() as hand:
+        service = TeleopService(settings, arm, hand)
+        service.start()
+        try:
+            assert service.status()["channels"] == ["hand", "arm"]
+            service.set_deadman(True)
+            service.set_clutch(True)
+            deadline = time.monotonic() + 15.0
+            while service.status()["arm_commands"] < 10 and time.monotonic() < deadline:
+                time.sleep(0.1)
+            current = service.status()
+            assert current["arm_commands"] >= 10, current
+            assert current["clutch_engaged"] and current["fault"] is None
+        finally:
+            service.stop()
+    assert not service.running

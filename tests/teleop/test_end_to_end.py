@@ -9,11 +9,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from assets import asset_path
+from drivers.camera.synthetic_video import circle_path, write_video
 from drivers.errors import DriverError
 from mapping.arm_ik import ArmIK
 from mapping.arm_kinematics import base_T_palm
 from mapping.camera_intrinsics import estimate_intrinsics
-from mapping.synthetic_video import circle_path, write_video
 from mapping.workspace import WorkspaceMap
 from server.teleop.loop import TeleopLoop
 from server.teleop.wrist_channel import WristChannel
@@ -25,7 +26,7 @@ pytest.importorskip("mediapipe", reason="wrist tracking needs mediapipe (scripts
 from mapping.hand_landmarks import HandLandmarkerConfig  # noqa: E402
 from mapping.wrist_tracker import WristTrackerConfig  # noqa: E402
 
-PHOTO = Path(__file__).resolve().parents[1] / "data" / "hand" / "handSrc.jpg"
+PHOTO = asset_path("camera", "hand_photo.jpg")
 
 
 @pytest.fixture(scope="module")

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from assets import asset_path
 from mapping.frames import se3
 from mapping.workspace import load_calibration
 from server.cli import main
@@ -99,9 +100,9 @@ def test_cli_refuses_a_bad_camera_spec(tmp_path: Path, caplog) -> None:
 def test_cli_with_a_still_hand_on_video_cannot_fit(tmp_path: Path, capsys) -> None:
     cv2 = pytest.importorskip("cv2")
     pytest.importorskip("mediapipe", reason="wrist tracking needs mediapipe (scripts/install)")
-    from mapping.synthetic_video import ImageMotion, write_video
+    from drivers.camera.synthetic_video import ImageMotion, write_video
 
-    photo = cv2.imread(str(Path(__file__).resolve().parents[1] / "data/hand/handSrc.jpg"))
+    photo = cv2.imread(str(asset_path("camera", "hand_photo.jpg")))
     video = write_video(tmp_path / "still.avi", photo, [ImageMotion()] * 30, fps=30.0)
     camera = f'{{"type": "replay", "path": "{video}", "loop": true}}'
     out = tmp_path / "workspace.json"
