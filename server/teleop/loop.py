@@ -247,12 +247,13 @@ class TeleopLoop:
 
     # -- one control cycle -------------------------------------------------------------------
 
-    def _input_stamp(self) -> float:
+    def _input_stamp(self, hand_in: HandInput | None, arm_in: ArmInput | None) -> float:
+        """The oldest stamp over the active channels (-inf if one has no input yet)."""
         stamps = []
         if self.hand_active:
-            stamps.append(self._hand_input.stamp if self._hand_input else -math.inf)
+            stamps.append(hand_in.stamp if hand_in else -math.inf)
         if self.arm_active:
-            stamps.append(self._arm_input.stamp if self._arm_input else -math.inf)
+            stamps.append(arm_in.stamp if arm_in else -math.inf)
         return min(stamps)
 
     def _read_measured(self, resuming: bool) -> tuple[tuple | None, tuple | None]:
@@ -269,16 +270,18 @@ class TeleopLoop:
 
     def _cycle(self, trigger: str, timings: dict[str, float], input_stamp: float | None) -> None:
         with self._cycle_lock:
+            # Inputs first, then the clock: an input stored by another thread meanwhile is then
+            # never younger than `now` (which the safety layer would hold as from the future).
+            hand_in, arm_in = self._hand_input, self._arm_input
             now = self._clock()
             self._last_cycle = now
             self._cycles += 1
             switches = self.controls.take(now)
-            hand_in, arm_in = self._hand_input, self._arm_input
             arm_measured, hand_measured = self._read_measured(self._state.last_time is None)
             inputs = safety.SafetyInputs(
                 arm_target=arm_in.q if (self.arm_active and arm_in) else None,
                 hand_target=hand_in.pulses if (self.hand_active and hand_in) else None,
-                input_stamp=self._input_stamp(),
+                input_stamp=self._input_stamp(hand_in, arm_in),
                 deadman=switches.deadman,
                 estop=switches.estop,
                 rearm=switches.rearm,
