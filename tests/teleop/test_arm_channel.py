@@ -94,7 +94,11 @@ def test_lost_wrist_holds_the_arm_within_the_watchdog_age(arm_loop):
     tracker.visible = False
     lost_at = time.monotonic()
     assert wait_until(lambda: loop.status().hold_reason == "stale_input", timeout=1.0)
-    assert time.monotonic() - lost_at < 0.1 + 0.04  # one camera period + the watchdog age
+    # The watchdog age, plus the last frame's age when lost (one camera period, 33 ms), a cycle
+    # and this test's polling; nothing is decided from an older input either way.
+    assert time.monotonic() - lost_at < 0.1 + 0.06
+    stamps = [(c.decided_at, c.camera_stamp) for c in loop.commands if c.camera_stamp is not None]
+    assert stamps and all(0.0 <= decided - stamp <= 0.1 for decided, stamp in stamps)
     sent = loop.status().arm_commands
     time.sleep(0.3)
     assert loop.status().arm_commands == sent

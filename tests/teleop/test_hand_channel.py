@@ -52,7 +52,7 @@ def test_silent_glove_holds_the_hand_within_the_watchdog_age(hand_loop, glove_st
     last_packet = glove_stream.receiver.latest_frame().stamp
     assert wait_until(lambda: hand_loop.status().hold_reason == "stale_input", timeout=1.0)
     held_at = time.monotonic()
-    assert held_at - last_packet <= 0.1 + 0.03  # max_input_age + a couple of cycles
+    assert held_at - last_packet <= 0.1 + 0.04  # max_input_age + cycles + this test's polling
     late = [c for c in hand_loop.commands if c.decided_at > last_packet + 0.1]
     assert late == []  # nothing written from an input older than 100 ms
     sent = hand_loop.status().hand_commands
