@@ -332,9 +332,7 @@ class ConsoleRuntime:
         with self._lock:
             vis_T_palm = self.scene.update_robot(arm_state.positions, pulses)
             self.robot_updates += 1
-            if self.robot_updates % TELEOP_STATUS_EVERY == 0:
-                self.teleop_panel.show(self.teleop.status())
-                self.calibration_panel.show(self.finger_calibration.status())
+            refresh_panels = self.robot_updates % TELEOP_STATUS_EVERY == 0
             lock = self.store.get_lock() if self.robot_updates % 10 == 0 else None
             key = self._locked_key()
             if key is not None:
@@ -343,6 +341,9 @@ class ConsoleRuntime:
                 self.scene.set_guidance(readout)
             if lock is not None and lock.at_key != key:
                 self._show_lock(lock)  # another process changed it
+        if refresh_panels:  # their own state, not the scene's: outside the console lock
+            self.teleop_panel.show(self.teleop.status())
+            self.calibration_panel.show(self.finger_calibration.status())
 
     def _locked_key(self) -> str | None:
         return self.scene.ghosts.locked

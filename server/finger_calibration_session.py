@@ -44,10 +44,6 @@ class FingerCalibrationSession:
         self._lock = threading.Lock()
 
     @property
-    def state(self) -> calib.CalibrationState:
-        return self._state
-
-    @property
     def done(self) -> bool:
         return self._state.done
 

@@ -80,7 +80,3 @@ class LatencyLog:
             )
             for name, values in data.items()
         }
-
-    def clear(self) -> None:
-        with self._lock:
-            self._samples.clear()

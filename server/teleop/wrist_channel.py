@@ -7,7 +7,7 @@ import time
 from collections import Counter
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -125,6 +125,3 @@ class WristChannel:
         self._seed = tuple(result.q)
         self.outcomes["target"] += 1
         return ArmInput(tuple(result.q), observation.stamp, frame_index, "", timings)
-
-    def describe(self) -> dict[str, Any]:
-        return {"clutch_engaged": self.clutch_engaged, "outcomes": dict(self.outcomes)}
