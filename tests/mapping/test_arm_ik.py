@@ -10,6 +10,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
+from benchmarks.bench_ik import smooth_joint_path
 from drivers.arm.sda5f_limits import SDA5F_LIMITS
 from mapping.arm_ik import ArmIK, IKConfig, IKResult, rotation_log
 from mapping.arm_kinematics import KinematicsError, base_T_palm
@@ -17,7 +18,6 @@ from mapping.frames import rotation_angle_between, se3
 
 LOWER = np.array(SDA5F_LIMITS.lower)
 UPPER = np.array(SDA5F_LIMITS.upper)
-MID, HALF = (LOWER + UPPER) / 2, (UPPER - LOWER) / 2
 HOME = np.array([0.0, -0.2, 0.0, 1.9, 0.0, 0.9, 0.0])  # assets/cell/default_cell.yaml
 IK = ArmIK()
 
@@ -29,17 +29,6 @@ def _inside(q: tuple[float, ...]) -> bool:
 def limit_margin(q: np.ndarray) -> float:
     """Smallest distance of any joint to its nearer limit, as a share of that joint's range."""
     return float(np.min(np.minimum(q - LOWER, UPPER - q) / (UPPER - LOWER)))
-
-
-def smooth_joint_path(samples: int, rate_hz: float, seed: int, span: float = 0.8) -> np.ndarray:
-    """(samples, 7) rad: sums of slow sines within `span` of each joint's half range."""
-    rng = np.random.default_rng(seed)
-    t = np.arange(samples) / rate_hz
-    freq = rng.uniform(0.03, 0.15, (7, 3))
-    phase = rng.uniform(0, 2 * np.pi, (7, 3))
-    amp = rng.uniform(0.3, 1.0, (7, 3))
-    waves = np.sin(2 * np.pi * freq[None] * t[:, None, None] + phase[None])
-    return MID + span * HALF * np.einsum("jk,tjk->tj", amp, waves) / amp.sum(axis=1)
 
 
 def _check(result: IKResult, target: np.ndarray) -> None:
