@@ -142,8 +142,11 @@ class TeleopLoop:
         self._moving = False
         self._hold_reason: str | None = "not started"
         self._last_hand_sent: tuple[int, ...] | None = None
+        # Only a loop that drives the arm talks to it (reads, points, stops).
         self._arm_writer = (
-            ArmWriter(arm, self._arm_written, self._driver_error, clock) if arm else None
+            ArmWriter(arm, self._arm_written, self._driver_error, clock)
+            if self.arm_active
+            else None
         )
         self._arm_q: tuple[float, ...] | None = None
         self._cycles = self._arm_commands = self._hand_commands = self._rejected_glove = 0
@@ -259,10 +262,10 @@ class TeleopLoop:
     def _read_measured(self, resuming: bool) -> tuple[tuple | None, tuple | None]:
         arm_q = hand_p = None
         try:
-            if self.arm is not None:
+            if self.arm_active:
                 arm_q = self.arm.read_state().positions
                 self._arm_q = arm_q
-            if self.hand is not None and resuming:  # a bus transaction: only when needed
+            if self.hand_active and resuming:  # a bus transaction: only when needed
                 hand_p = self.hand.read_state().pulses
         except DriverError as e:
             self._pending_fault = self._pending_fault or f"state read failed: {e}"
