@@ -6,6 +6,7 @@ WORKDIR /opt/atconsole
 
 COPY pyproject.toml README.md ./
 COPY scripts ./scripts
+COPY requirements ./requirements
 COPY assets ./assets
 COPY sim ./sim
 COPY mapping ./mapping

@@ -140,12 +140,46 @@ def test_mesh_in_wrong_units_and_nan_are_refused(tmp_path: Path) -> None:
         load_component_mesh(obj)
 
 
+def _surface_distance(a: trimesh.Trimesh, b: trimesh.Trimesh, samples: int = 1500) -> float:
+    """Largest distance (m) from points sampled on either surface to the other surface."""
+    worst = 0.0
+    for source, target in ((a, b), (b, a)):
+        points, _ = trimesh.sample.sample_surface(source, samples, seed=0)
+        _, distance, _ = trimesh.proximity.closest_point_naive(target, points)
+        worst = max(worst, float(distance.max()))
+    return worst
+
+
+def assert_same_solid(generated: trimesh.Trimesh, shipped: trimesh.Trimesh, name: str) -> None:
+    """Same solid, whatever the boolean kernel's triangulation: watertight volume, bounds,
+    volume and area, and every surface point of each within 0.1 mm of the other."""
+    assert generated.is_volume, f"{name}: not a watertight volume"
+    np.testing.assert_allclose(generated.bounds, shipped.bounds, atol=1e-5, err_msg=name)
+    assert generated.volume == pytest.approx(shipped.volume, rel=1e-4), name
+    assert generated.area == pytest.approx(shipped.area, rel=1e-4), name
+    assert _surface_distance(generated, shipped) < 1e-4, name
+
+
 def test_shipped_assets_are_what_the_generators_write(tmp_path: Path) -> None:
     assert asset_path("hand", "dhand5st.urdf").read_text() == build_hand_urdf()
     build(tmp_path)
     shipped = MICROWAVE.parent
-    for name in ("microwave.yaml", "component_A.stl", "component_B.stl", "component_C.stl"):
-        assert (tmp_path / name).read_bytes() == (shipped / name).read_bytes(), name
+    assert (tmp_path / "microwave.yaml").read_text() == (shipped / "microwave.yaml").read_text()
+    for name in ("component_A.stl", "component_B.stl", "component_C.stl"):
+        assert_same_solid(trimesh.load(tmp_path / name), trimesh.load(shipped / name), name)
+
+
+def test_a_changed_part_fails_the_geometry_comparison() -> None:
+    shipped = trimesh.load(MICROWAVE.parent / "component_A.stl")
+    top_centre = [0.0, 0.0, shipped.bounds[1][2]]
+    pocket = trimesh.creation.box(
+        (0.01, 0.01, 0.01), trimesh.transformations.translation_matrix(top_centre)
+    )
+    notched = trimesh.boolean.difference([shipped, pocket], engine="manifold")
+    assert notched.volume < shipped.volume - 4e-7  # a 10 x 10 x 5 mm pocket was cut
+    with pytest.raises(AssertionError):
+        assert_same_solid(notched, shipped, "A with a 5 mm deep pocket")
+    assert_same_solid(shipped.copy(), shipped, "A itself")
 
 
 def test_microwave_components_have_mass_com_pose_and_extraction() -> None:
