@@ -11,6 +11,7 @@ from operator_ui.guidance import (
     GuidanceReadout,
     format_guidance,
     guidance,
+    staged_guidance,
 )
 from operator_ui.hand_geometry import HandGeometry, default_hand_geometry, joints_from_pulses
 from operator_ui.robot_view import RobotView
@@ -36,6 +37,7 @@ __all__ = [
     "default_hand_geometry",
     "format_guidance",
     "guidance",
+    "staged_guidance",
     "joints_from_pulses",
     "load_cell",
 ]

@@ -13,6 +13,7 @@ from numpy.typing import NDArray
 from operator_ui.hand_geometry import HandGeometry
 from operator_ui.urdf_model import wxyz_positions
 from sim.affordance_template import QUALITY_LEVELS, AffordanceTemplate
+from sim.at_selection import d_h_color
 
 logger = logging.getLogger(__name__)
 
@@ -26,11 +27,24 @@ _GREY = np.array([128.0, 128.0, 128.0])
 
 @dataclass(frozen=True)
 class GhostFilter:
-    """Which ATs are drawn: quality levels shown, at most `top_n` (best d_h first), or none."""
+    """Which ATs are drawn: quality levels shown, at most `top_n` (in the set's rank order:
+    grasps that hold first), or none; and what their colour shows: `color_by` "d_h" (the
+    paper's normalised d_h, red best) or "robustness" (the simulated validation, red = 1)."""
 
     qualities: frozenset[str] = frozenset(QUALITY_LEVELS)
     top_n: int | None = None
     visible: bool = True
+    color_by: str = "d_h"
+
+
+COLOR_MODES = ("d_h", "robustness")
+
+
+def ghost_color(template: AffordanceTemplate, color_by: str) -> tuple[float, float, float]:
+    """RGB in [0, 1] of a ghost in a colour mode (COLOR_MODES)."""
+    if color_by == "robustness":
+        return d_h_color(1.0 - template.robustness)
+    return template.color
 
 
 class GhostLayer:
@@ -82,7 +96,7 @@ class GhostLayer:
     ) -> None:
         """Replace the ghosts by `templates` of `component`, placed by `vis_T_object` (4x4)."""
         self._component = component
-        self._templates = tuple(sorted(templates, key=lambda t: t.d_h_normalized))
+        self._templates = tuple(templates)  # the set's rank order
         if self._locked is not None and self.template(self._locked) is None:
             self._locked = None
         if self._templates:
@@ -140,7 +154,12 @@ class GhostLayer:
 
     def _appearance(self) -> tuple[NDArray[np.uint8], NDArray[np.float32]]:
         templates = [self._templates[i] for i in self._shown]
-        colors = np.array([t.color for t in templates], dtype=np.float64).reshape(-1, 3) * 255.0
+        colors = (
+            np.array(
+                [ghost_color(t, self._filter.color_by) for t in templates], dtype=np.float64
+            ).reshape(-1, 3)
+            * 255.0
+        )
         opacities = np.full(len(templates), GHOST_OPACITY, dtype=np.float32)
         if self._locked is not None:
             is_locked = np.array([t.id == self._locked for t in templates])

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -29,6 +29,20 @@ FLEXION_ACTUATORS: tuple[int, ...] = tuple(
 )
 
 
+THUMB_ACTUATORS: tuple[int, ...] = tuple(
+    i for i, a in enumerate(ACTUATORS) if not a.name.endswith("_flex")
+)
+THUMB_TOLERANCE_PULSES = 150
+"""The approach needs thumb yaw and roll within this many pulses of the AT's (10 % of 1500)."""
+APPROACH_PATH_TOLERANCE_M = 0.010
+"""On the approach the palm stays within this distance (m) of the straight approach line."""
+
+STAGE_APPROACH = "approach"  # wrist to the pre-grasp pose, pre-shape and thumb set
+STAGE_MOVE_IN = "move in"  # along the approach line to the grasp pose, hand still pre-shaped
+STAGE_CLOSE = "close"  # aligned: close the hand to the commanded pulses
+STAGE_COMPLETE = "complete"  # grasp complete
+
+
 @dataclass(frozen=True)
 class GuidanceReadout:
     """How far the live robot is from the target AT.
@@ -46,6 +60,7 @@ class GuidanceReadout:
     orientation_ok: bool
     fingers_ok: bool
     aligned: bool
+    stage: str = STAGE_CLOSE
 
 
 def _pose(value: ArrayLike, name: str) -> NDArray[np.float64]:
@@ -93,8 +108,65 @@ def guidance(
     )
 
 
+def staged_guidance(
+    vis_T_palm_live: ArrayLike,
+    live_pulses: Sequence[int],
+    target_vis_T_palm: ArrayLike,
+    standoff_m: float,
+    preshape_actuation: Sequence[int],
+    commanded_actuation: Sequence[int],
+) -> GuidanceReadout:
+    """Two-stage guidance onto an AT: approach (palm to the pre-grasp pose `standoff_m` m back
+    along the target palm's normal, fingers in the pre-shape, thumb yaw and roll set), move in
+    (along the approach line, still pre-shaped), then close (flexion to the commanded pulses,
+    which include the preload) until complete. The stage follows from the live state alone."""
+    live = _pose(vis_T_palm_live, "vis_T_palm_live")
+    target = _pose(target_vis_T_palm, "target_vis_T_palm")
+    pregrasp = target.copy()
+    pregrasp[:3, 3] -= standoff_m * target[:3, 2]
+    at_grasp = guidance(live, live_pulses, target, commanded_actuation)
+    if at_grasp.position_ok and at_grasp.orientation_ok:
+        stage = STAGE_COMPLETE if at_grasp.fingers_ok else STAGE_CLOSE
+        return replace(at_grasp, stage=stage, aligned=True)
+    # Not at the grasp pose: is the palm on the approach line, oriented, fingers pre-shaped?
+    preshaped = guidance(live, live_pulses, target, preshape_actuation)
+    behind = float((target[:3, 3] - live[:3, 3]) @ target[:3, 2])  # m along the approach
+    off_line = target[:3, 3] - live[:3, 3] - behind * target[:3, 2]
+    thumb_ok = bool(
+        np.all(
+            np.abs(np.asarray(preshaped.pulse_error)[list(THUMB_ACTUATORS)])
+            <= THUMB_TOLERANCE_PULSES
+        )
+    )
+    on_line = (
+        -POSITION_TOLERANCE_M <= behind <= standoff_m + POSITION_TOLERANCE_M
+        and float(np.linalg.norm(off_line)) < APPROACH_PATH_TOLERANCE_M
+        and preshaped.orientation_ok
+        and preshaped.fingers_ok
+        and thumb_ok
+    )
+    if on_line:
+        return replace(preshaped, stage=STAGE_MOVE_IN, aligned=False)
+    to_pregrasp = guidance(live, live_pulses, pregrasp, preshape_actuation)
+    return replace(
+        to_pregrasp,
+        stage=STAGE_APPROACH,
+        fingers_ok=to_pregrasp.fingers_ok and thumb_ok,
+        aligned=False,
+    )
+
+
+_STAGE_HEADS = {
+    STAGE_APPROACH: "### Stage 1 of 2: approach — palm to the pre-grasp pose, hand pre-shaped",
+    STAGE_MOVE_IN: "### Stage 1 of 2: move in along the approach, keep the pre-shape",
+    STAGE_CLOSE: "### ALIGNED — stage 2 of 2: close the hand",
+    STAGE_COMPLETE: "### GRASP COMPLETE — extract along the extraction direction",
+}
+
+
 def _mark(ok: bool) -> str:
-    return "✅" if ok else "⬜"
+    """A pass/fail mark that renders without an emoji font."""
+    return "[OK]" if ok else "[--]"
 
 
 def format_guidance(readout: GuidanceReadout | None) -> str:
@@ -102,15 +174,15 @@ def format_guidance(readout: GuidanceReadout | None) -> str:
     if readout is None:
         return "**Guidance** — click a ghost hand to lock it as the target."
     dx, dy, dz = (1000.0 * readout.position_error).tolist()
-    head = "### ✅ ALIGNED — close the hand" if readout.aligned else "### Guidance"
+    head = _STAGE_HEADS.get(readout.stage, "### Guidance")
     lines = [
         head,
         f"{_mark(readout.position_ok)} **Position** {1000 * readout.position_error_norm:.1f} mm "
         f"(move x {dx:+.0f}, y {dy:+.0f}, z {dz:+.0f} mm; tol "
-        f"{1000 * POSITION_TOLERANCE_M:.0f} mm)",
+        f"{1000 * POSITION_TOLERANCE_M:.0f} mm)  ",
         f"{_mark(readout.orientation_ok)} **Orientation** "
         f"{math.degrees(readout.orientation_error):.1f}° (tol "
-        f"{math.degrees(ORIENTATION_TOLERANCE_RAD):.0f}°)",
+        f"{math.degrees(ORIENTATION_TOLERANCE_RAD):.0f}°)  ",
         f"{_mark(readout.fingers_ok)} **Fingers** (target − live, pulses; tol "
         f"±{FLEXION_TOLERANCE_PULSES})",
         "",

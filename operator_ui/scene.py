@@ -36,8 +36,11 @@ CAMERA_OFFSET = np.array([-0.2, -0.6, 0.5])  # m, from the appliance centre towa
 COMPONENT_RGB = (214, 170, 90)
 LEGEND = (
     "**Ghost colour = normalised d_h** (distance of the hand's centre to the object's COM):  \n"
-    "red = small d_h = best … blue = large d_h = worst. Click a ghost to lock it."
+    "red = small d_h = best … blue = large d_h = worst; or, colouring by **robustness** (the "
+    "simulated hold and extraction), red = 1 … blue = 0. Every ghost extracted its part in "
+    "simulation; Top N follows the ranking (grasps that hold best first). Click one to lock it."
 )
+COLOR_MODE_LABELS = {"d_h (paper)": "d_h", "robustness (simulated)": "robustness"}
 
 
 def box_edges(size: Sequence[float], vis_T_box: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -194,6 +197,10 @@ class ConsoleScene:
             self.quality_checkboxes = {q: gui.add_checkbox(q, True) for q in QUALITY_LEVELS}
             self.top_n_slider = gui.add_slider("Top N", min=1, max=20, step=1, initial_value=20)
             self.show_ghosts_checkbox = gui.add_checkbox("Show ghosts", True)
+            labels = tuple(COLOR_MODE_LABELS)
+            self.color_mode_dropdown = gui.add_dropdown(
+                "Colour by", labels, initial_value=labels[0]
+            )
         with gui.add_folder("Target"):
             self.details_markdown = gui.add_markdown("No AT locked.")
             self.guidance_markdown = gui.add_markdown(format_guidance(None))
@@ -219,6 +226,7 @@ class ConsoleScene:
         for handle in (*self.quality_checkboxes.values(), self.top_n_slider):
             handle.on_update(self._filters_changed)
         self.show_ghosts_checkbox.on_update(self._filters_changed)
+        self.color_mode_dropdown.on_update(self._filters_changed)
 
     def _filters_changed(self, _: viser.GuiEvent | None = None) -> None:
         if self._quiet:
@@ -233,6 +241,7 @@ class ConsoleScene:
                     ),
                     top_n=None if top_n >= count else top_n,
                     visible=bool(self.show_ghosts_checkbox.value),
+                    color_by=COLOR_MODE_LABELS[self.color_mode_dropdown.value],
                 )
             )
 

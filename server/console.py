@@ -18,7 +18,7 @@ import trimesh
 import viser
 
 from drivers import build_driver, parse_driver_spec
-from operator_ui import CellLayout, ConsoleScene, default_cell_path, guidance, load_cell
+from operator_ui import CellLayout, ConsoleScene, default_cell_path, load_cell, staged_guidance
 from operator_ui.teleop_panel import (
     CalibrationActions,
     CalibrationPanel,
@@ -271,11 +271,18 @@ class ConsoleRuntime:
         else:
             at = self.store.get_at(lock.at_id).template
             pulses = ", ".join(str(p) for p in at.actuation)
+            v = at.validation
+            held = ", ".join(d for d, ok in v.holds.items() if ok) or "none"
+            loose = ", ".join(at.fingers_without_contact) or "none"
             self.scene.set_details(
                 f"**Locked target: {at.id}**\n\n"
                 f"- quality: **{at.quality}**\n- d_h: {at.d_h * 1000:.1f} mm "
                 f"(normalised {at.d_h_normalized:.2f})\n- caging: {'yes' if at.caging else 'no'}"
-                f"\n- actuation pulses: [{pulses}]"
+                f"\n- robustness: **{at.robustness:.2f}** (simulated: holds against gravity "
+                f"along {held}; extraction {'OK' if v.extracted else 'FAILED'}, part moved "
+                f"{1000 * v.extraction_translation_m:.0f} mm in the hand)"
+                f"\n- fingers touching nothing: {loose}"
+                f"\n- commanded pulses (with preload): [{pulses}]"
             )
         self.scene.set_locked(key)
 
@@ -337,7 +344,14 @@ class ConsoleRuntime:
             key = self._locked_key()
             if key is not None:
                 at = self._locked_template()
-                readout = guidance(vis_T_palm, pulses, self.scene.vis_T_palm_of(key), at.actuation)
+                readout = staged_guidance(
+                    vis_T_palm,
+                    pulses,
+                    self.scene.vis_T_palm_of(key),
+                    at.approach.standoff_m,
+                    at.approach.preshape_actuation,
+                    at.actuation,
+                )
                 self.scene.set_guidance(readout)
             if lock is not None and lock.at_key != key:
                 self._show_lock(lock)  # another process changed it

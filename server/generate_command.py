@@ -26,6 +26,16 @@ def add_generate_arguments(parser: argparse.ArgumentParser) -> None:
         "--com", type=float, nargs=3, default=None, help="COM of --mesh in its frame (m)"
     )
     parser.add_argument(
+        "--mass", type=float, default=0.3, help="mass of --mesh in kg, for its validation"
+    )
+    parser.add_argument(
+        "--extraction",
+        type=float,
+        nargs=3,
+        default=(0.0, 0.0, 1.0),
+        help="extraction direction of --mesh in its frame (default +z)",
+    )
+    parser.add_argument(
         "--trials", type=int, default=None, help="trials per component (default 1500)"
     )
     parser.add_argument(
@@ -42,7 +52,7 @@ def add_generate_arguments(parser: argparse.ArgumentParser) -> None:
 def run_generate(args: argparse.Namespace) -> int:
     from assets import asset_path
     from sim import appliance as appliance_data
-    from sim.affordance_template import dump
+    from sim.at_file import dump
     from sim.errors import SimError
     from sim.generation import GenerationConfig, appliance_scene_specs, generate, mesh_scene_spec
 
@@ -52,7 +62,15 @@ def run_generate(args: argparse.Namespace) -> int:
     config = GenerationConfig(seed=args.seed, workers=args.workers, **overrides)
     try:
         if args.mesh:
-            specs = [mesh_scene_spec(args.mesh, args.units, args.com)]
+            specs = [
+                mesh_scene_spec(
+                    args.mesh,
+                    args.units,
+                    args.com,
+                    mass=args.mass,
+                    extraction_direction=args.extraction,
+                )
+            ]
         else:
             path = args.appliance or asset_path("appliances", "microwave", "microwave.yaml")
             appliance = appliance_data.load(path)
@@ -78,7 +96,7 @@ def run_generate(args: argparse.Namespace) -> int:
             stats = at_set.stats
             logger.info(
                 "%s: %d ATs from %d caging of %d trials "
-                "(%d samples, %s rejected by pre-check) in %.1f s",
+                "(%d samples, %s rejected by pre-check) in %.1f s; %s",
                 spec.component,
                 len(at_set.templates),
                 stats.caging_trials,
@@ -86,6 +104,7 @@ def run_generate(args: argparse.Namespace) -> int:
                 stats.samples_drawn,
                 sum(stats.rejected_precheck.values()),
                 stats.wall_time_s,
+                stats.validation.verdict,
             )
         dump(sets, args.out)
     except (SimError, FileNotFoundError) as e:

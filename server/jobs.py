@@ -67,6 +67,8 @@ def scene_spec_for_component(store: Store, component_id: int) -> SceneSpec:
             target=_mesh_body(store, component, np.eye(4)),
             com_object=component.com_object,
             hand_urdf=default_hand_urdf(),
+            mass=component.mass,
+            extraction_direction=_unit(component.extraction_direction),
         )
     appliance = store.get_appliance(component.appliance_id)
     others = [
@@ -82,7 +84,14 @@ def scene_spec_for_component(store: Store, component_id: int) -> SceneSpec:
         boxes=tuple(BoxObstacle(p.size, p.appliance_T_panel) for p in appliance.panels),
         obstacles=tuple(_mesh_body(store, c, c.appliance_T_object) for c in others),
         hand_urdf=default_hand_urdf(),
+        mass=component.mass,
+        extraction_direction=_unit(component.extraction_direction),
     )
+
+
+def _unit(vector: np.ndarray) -> tuple[float, float, float]:
+    v = np.asarray(vector, dtype=np.float64)
+    return tuple(float(x) for x in v / np.linalg.norm(v))  # type: ignore[return-value]
 
 
 def job_event(job: JobRecord) -> dict[str, Any]:
@@ -231,7 +240,7 @@ class JobRunner:
         done = self.store.finish_job(
             job.id,
             f"{len(at_set.templates)} ATs from {stats.caging_trials} caging of "
-            f"{stats.trials_run} trials in {stats.wall_time_s:.1f} s",
+            f"{stats.trials_run} trials in {stats.wall_time_s:.1f} s; {stats.validation.verdict}",
         )
         self._emit(
             {

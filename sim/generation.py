@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import hashlib
 import logging
-import multiprocessing
 import os
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures import Future
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -16,27 +15,40 @@ import numpy as np
 import trimesh
 from numpy.typing import NDArray
 
-from mapping.frames import invert
-from sim.affordance_template import AffordanceTemplate, ATSet, GenerationStats
+from sim.affordance_template import ATSet, GenerationStats
 from sim.appliance import Appliance
-from sim.at_selection import d_h_color, normalize_d_h, quality_level, select_diverse
 from sim.component_mesh import load_component_mesh, mesh_center_of_mass
 from sim.errors import SimError
-from sim.grasp_trial import REJECTION_REASONS, GraspTrialResult, TrialConfig, run_trial
+from sim.generation_workers import (
+    Executor,
+    Outcome,
+    ValidationJob,
+    make_executor,
+    scene_for,
+    sectors_task,
+    trials_task,
+    validation_task,
+)
+from sim.grasp_command import commanded_joints, joint_vector, pulses_for
+from sim.grasp_trial import REJECTION_REASONS, TrialConfig
+from sim.grasp_validation import ValidationConfig
 from sim.hand_spec import ALL_JOINT_NAMES, HAND_MODEL_ID
-from sim.physics_scene import BoxObstacle, GraspScene, MeshBody
+from sim.physics_scene import BoxObstacle, MeshBody
 from sim.sampling_region import (
     RegionConfig,
     SamplingRegion,
     assemble_region,
     candidate_points,
-    free_sectors,
-    sample_palm_pose,
+)
+from sim.set_assembly import (
+    ValidatedGrasp,
+    choose_templates,
+    object_T_world,
+    validation_stats,
 )
 
 logger = logging.getLogger(__name__)
 
-Outcome = GraspTrialResult | str  # a trial result or a pre-check rejection reason
 ProgressCallback = Callable[[int, int, int], None]  # (trials done, trials wanted, caging so far)
 
 
@@ -51,6 +63,8 @@ class SceneSpec:
     boxes: tuple[BoxObstacle, ...] = ()
     obstacles: tuple[MeshBody, ...] = ()
     hand_urdf: str = ""
+    mass: float = 0.3  # kg
+    extraction_direction: tuple[float, float, float] = (0.0, 0.0, 1.0)  # unit, world frame
 
     @property
     def key(self) -> str:
@@ -63,6 +77,7 @@ class SceneSpec:
             self.com_object,
         ):
             digest.update(np.ascontiguousarray(array).tobytes())
+        digest.update(np.asarray([self.mass, *self.extraction_direction]).tobytes())
         for box in self.boxes:
             digest.update(
                 np.asarray(box.size).tobytes() + np.ascontiguousarray(box.world_T_box).tobytes()
@@ -84,16 +99,19 @@ class SceneSpec:
 @dataclass(frozen=True)
 class GenerationConfig:
     """Run parameters. `trials` = samples that pass the pre-check and are closed and evaluated;
-    `keep` = most ATs in the representative set; `workers` None = all cores."""
+    `keep` = most ATs in the representative set; `candidates` = diverse caging trials validated
+    dynamically (the set is chosen among those that hold); `workers` None = all cores."""
 
     trials: int = 1500
     keep: int = 20
+    candidates: int = 48
     seed: int = 0
     workers: int | None = None
     chunk: int = 16
     max_samples_per_trial: int = 25
     trial: TrialConfig = field(default_factory=TrialConfig)
     region: RegionConfig = field(default_factory=RegionConfig)
+    validation: ValidationConfig = field(default_factory=ValidationConfig)
 
 
 def default_hand_urdf() -> str:
@@ -136,15 +154,33 @@ def appliance_scene_specs(
                 boxes=boxes,
                 obstacles=others,
                 hand_urdf=default_hand_urdf(),
+                mass=component.mass,
+                extraction_direction=_unit(component.extraction_direction),
             )
         )
     return specs
 
 
+def _unit(vector: Sequence[float]) -> tuple[float, float, float]:
+    v = np.asarray(vector, dtype=np.float64)
+    norm = float(np.linalg.norm(v))
+    if not np.all(np.isfinite(v)) or norm < 1e-9:
+        raise SimError(f"extraction direction {list(vector)} is not a non-zero finite vector")
+    return tuple(float(x) for x in v / norm)  # type: ignore[return-value]
+
+
 def mesh_scene_spec(
-    path: str | Path, units: str = "m", com: Sequence[float] | None = None, name: str | None = None
+    path: str | Path,
+    units: str = "m",
+    com: Sequence[float] | None = None,
+    name: str | None = None,
+    mass: float = 0.3,
+    extraction_direction: Sequence[float] = (0.0, 0.0, 1.0),
 ) -> SceneSpec:
-    """A free-standing component (no housing): world frame = object frame."""
+    """A free-standing component (no housing): world frame = object frame; `mass` kg and the
+    extraction direction (object frame) are those of its validation."""
+    if not (np.isfinite(mass) and mass > 0):
+        raise SimError(f"mass must be a positive number of kg, got {mass}")
     mesh = load_component_mesh(path, units)
     com_object = np.asarray(com, dtype=np.float64) if com is not None else mesh_center_of_mass(mesh)
     return SceneSpec(
@@ -153,85 +189,25 @@ def mesh_scene_spec(
         target=MeshBody(np.asarray(mesh.vertices), np.asarray(mesh.faces), np.eye(4)),
         com_object=com_object,
         hand_urdf=default_hand_urdf(),
+        mass=float(mass),
+        extraction_direction=_unit(extraction_direction),
     )
-
-
-# --- worker side -------------------------------------------------------------------------
-_SCENES: dict[str, GraspScene] = {}
-
-
-def _scene_for(spec: SceneSpec) -> GraspScene:
-    key = spec.key
-    if key not in _SCENES:
-        _SCENES[key] = GraspScene(spec.hand_urdf, spec.target, spec.boxes, spec.obstacles)
-    return _SCENES[key]
-
-
-def _sectors_task(
-    spec: SceneSpec,
-    points: NDArray[np.float64],
-    normals: NDArray[np.float64],
-    offset: int,
-    config: RegionConfig,
-) -> list[tuple[int, float]]:
-    scene = _scene_for(spec)
-    return [
-        (k + offset, s)
-        for k, s in free_sectors(scene, spec.target.world_T_body, points, normals, config)
-    ]
-
-
-def _trials_task(
-    spec: SceneSpec, region: SamplingRegion, seed: int, start: int, stop: int, config: TrialConfig
-) -> list[Outcome]:
-    scene = _scene_for(spec)
-    return [
-        run_trial(
-            scene,
-            spec.target.world_T_body,
-            spec.com_object,
-            sample_palm_pose(region, spec.com_object, seed, index, config.palm_gap),
-            config,
-        )
-        for index in range(start, stop)
-    ]
-
-
-# --- executors: a process pool, or inline for one worker -----------------------------------
-class _InlineExecutor:
-    """Runs tasks in the calling process (one worker): same code path, no pickling."""
-
-    def submit(self, fn: Callable, *args: object) -> Future:
-        future: Future = Future()
-        future.set_result(fn(*args))
-        return future
-
-    def shutdown(self, cancel_futures: bool = False) -> None:
-        return None
-
-
-def _make_executor(workers: int) -> ProcessPoolExecutor | _InlineExecutor:
-    if workers <= 1:
-        return _InlineExecutor()
-    context = multiprocessing.get_context("forkserver")
-    context.set_forkserver_preload(["sim.generation"])
-    return ProcessPoolExecutor(max_workers=workers, mp_context=context)
 
 
 def _build_region(
     spec: SceneSpec,
     config: GenerationConfig,
-    executor: ProcessPoolExecutor | _InlineExecutor,
+    executor: Executor,
     workers: int,
 ) -> SamplingRegion:
     mesh = trimesh.Trimesh(spec.target.vertices, spec.target.faces, process=False)
-    probe = _scene_for(spec)
+    probe = scene_for(spec)
     points, normals = candidate_points(
         mesh, spec.com_object, spec.target.world_T_body, probe, config.seed, config.region
     )
     bounds = np.linspace(0, len(points), workers * 2 + 1).astype(int)
     futures = [
-        executor.submit(_sectors_task, spec, points[a:b], normals[a:b], int(a), config.region)
+        executor.submit(sectors_task, spec, points[a:b], normals[a:b], int(a), config.region)
         for a, b in zip(bounds[:-1], bounds[1:], strict=False)
         if b > a
     ]
@@ -244,15 +220,17 @@ def generate(
     config: GenerationConfig = GenerationConfig(),
     progress: ProgressCallback | None = None,
 ) -> ATSet:
-    """Generate the AT set of one component.
+    """Generate the AT set of one component: sampling region, grasp trials, dynamic validation
+    of `candidates` diverse caging trials, and the representative set among those that hold.
 
     Sample i is drawn from its own RNG stream (seed, i) and the run keeps the first `trials`
     samples (in index order) that pass the pre-check, so the set does not depend on the number of
-    workers; chunks of samples run in parallel and results are merged in index order.
+    workers; chunks of samples run in parallel and results are merged in index order, and each
+    validation is a deterministic simulation of its own.
     """
     started = time.perf_counter()
     workers = config.workers or os.cpu_count() or 1
-    executor = _make_executor(workers)
+    executor = make_executor(workers)
     try:
         region = _build_region(spec, config, executor, workers)
         region_time = time.perf_counter() - started
@@ -265,6 +243,9 @@ def generate(
         outcomes, first_caging = _run_trials(
             spec, region, config, executor, workers, started, progress
         )
+        validation_started = time.perf_counter()
+        validated = _validate(spec, config, outcomes, executor, workers)
+        validation_time = time.perf_counter() - validation_started
     finally:
         executor.shutdown(cancel_futures=True)
     return _assemble_set(
@@ -272,18 +253,59 @@ def generate(
         config,
         region,
         outcomes,
+        validated,
         workers,
         time.perf_counter() - started,
         region_time,
         first_caging,
+        validation_time,
     )
+
+
+def _validate(
+    spec: SceneSpec,
+    config: GenerationConfig,
+    outcomes: list[Outcome],
+    executor: Executor,
+    workers: int,
+) -> list[ValidatedGrasp]:
+    """Validate a diverse choice of `candidates` caging trials (farthest-point, best d_h first)
+    in the workers, in chunks; results in the candidates' order."""
+    from sim.at_selection import select_diverse
+
+    caging = [o for o in outcomes if not isinstance(o, str) and o.caging]
+    candidates = select_diverse(caging, config.candidates)
+    preload = config.validation.preload_rad
+    commanded = []
+    jobs: list[ValidationJob] = []
+    for trial in candidates:
+        contact = dict(zip(ALL_JOINT_NAMES, (float(v) for v in trial.joint_positions), strict=True))
+        target = commanded_joints(contact, preload)
+        commanded.append(target)
+        jobs.append(
+            (
+                spec.target.world_T_body @ trial.object_T_palm,
+                joint_vector(contact),
+                joint_vector(target),
+            )
+        )
+    chunk = max(1, -(-len(jobs) // (2 * workers)))
+    futures = [
+        executor.submit(validation_task, spec, config.validation, jobs[i : i + chunk])
+        for i in range(0, len(jobs), chunk)
+    ]
+    results = [v for f in futures for v in f.result()]
+    return [
+        ValidatedGrasp(trial, target, pulses_for(target), validation)
+        for trial, target, validation in zip(candidates, commanded, results, strict=True)
+    ]
 
 
 def _run_trials(
     spec: SceneSpec,
     region: SamplingRegion,
     config: GenerationConfig,
-    executor: ProcessPoolExecutor | _InlineExecutor,
+    executor: Executor,
     workers: int,
     started: float,
     progress: ProgressCallback | None,
@@ -297,7 +319,7 @@ def _run_trials(
         while len(pending) < 2 * workers and next_start < max_samples:
             stop = min(next_start + config.chunk, max_samples)
             pending[next_start] = executor.submit(
-                _trials_task, spec, region, config.seed, next_start, stop, config.trial
+                trials_task, spec, region, config.seed, next_start, stop, config.trial
             )
             next_start = stop
         start = min(pending)  # the chunk that extends the contiguous prefix
@@ -339,37 +361,17 @@ def _assemble_set(
     config: GenerationConfig,
     region: SamplingRegion,
     outcomes: list[Outcome],
+    validated: list[ValidatedGrasp],
     workers: int,
     wall_time: float,
     region_time: float,
     first_caging: float | None,
+    validation_time: float,
 ) -> ATSet:
     trials = [o for o in outcomes if not isinstance(o, str)]
     caging = [t for t in trials if t.caging]
-    chosen = select_diverse(caging, config.keep)
-    normalized = normalize_d_h([t.d_h for t in chosen])
-    templates = tuple(
-        AffordanceTemplate(
-            id=f"{spec.component}-{t.index:06d}",
-            trial_index=t.index,
-            object_T_palm=t.object_T_palm,
-            actuation=t.actuation,
-            joint_positions=dict(
-                zip(ALL_JOINT_NAMES, (float(v) for v in t.joint_positions), strict=False)
-            ),
-            points=t.points,
-            contact_links=t.contact_links,
-            surrounding_links=t.surrounding_links,
-            caging=t.caging,
-            d_h=t.d_h,
-            d_h_normalized=float(n),
-            color=d_h_color(n),
-            quality=quality_level(n),
-        )
-        for t, n in sorted(
-            zip(chosen, normalized, strict=False), key=lambda pair: (pair[0].d_h, pair[0].index)
-        )
-    )
+    standoff = config.trial.approach.standoff_m
+    templates = choose_templates(validated, config.keep, standoff, spec.component)
     stats = GenerationStats(
         samples_drawn=len(outcomes),
         rejected_precheck={r: sum(o == r for o in outcomes) for r in REJECTION_REASONS},
@@ -382,15 +384,29 @@ def _assemble_set(
         region_entries=len(region),
         max_penetration_m=max((t.max_penetration for t in trials), default=0.0),
         workers=workers,
+        validation=validation_stats(validated, templates, spec.mass, validation_time),
     )
+    v = config.validation
     parameters = {
         "trials": config.trials,
         "keep": config.keep,
+        "candidates": config.candidates,
         "contact_distance_m": config.trial.contact_distance,
         "surround_distance_m": config.trial.surround_distance,
         "max_step_travel_m": config.trial.max_step_travel,
         "penetration_tolerance_m": config.trial.penetration_tolerance,
-        "object_T_world": np.round(invert(spec.target.world_T_body), 9).tolist(),
+        "approach_standoff_m": standoff,
+        "joint_effort_limit_nm": v.joint_effort_limit_nm,
+        "preload_rad": v.preload_rad,
+        "friction": v.friction,
+        "gravity_s": v.gravity_s,
+        "extraction_distance_m": v.extraction_distance_m,
+        "resistance_weights": v.resistance_weights,
+        "hold_max_translation_m": v.max_translation_m,
+        "hold_max_rotation_rad": round(v.max_rotation_rad, 9),
+        "mass_kg": spec.mass,
+        "extraction_direction": list(spec.extraction_direction),
+        "object_T_world": object_T_world(spec.target.world_T_body),
     }
     return ATSet(
         component=spec.component,

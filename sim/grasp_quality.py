@@ -7,8 +7,11 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import linprog
 from scipy.spatial import ConvexHull, QhullError
 
-# Points whose spread along the thinnest principal direction is below this are coplanar (m).
-COPLANAR_TOLERANCE = 1e-6
+# Points whose spread along their thinnest principal direction is below this share of their
+# spread along the widest are coplanar: a slab 0.1 mm thick on a 10 cm hand encloses nothing.
+COPLANAR_RELATIVE_TOLERANCE = 1e-3
+# ... and below this absolute spread (m) whatever their size (numerical noise).
+COPLANAR_TOLERANCE = 1e-9
 # Equality tolerance of the feasibility problem (m): a COM on the hull boundary counts as inside.
 FEASIBILITY_TOLERANCE = 1e-9
 
@@ -19,8 +22,13 @@ def is_degenerate(points: ArrayLike) -> bool:
     if len(pts) < 4 or not np.all(np.isfinite(pts)):
         return True
     singular_values = np.linalg.svd(pts - pts.mean(axis=0), compute_uv=False)
-    # Smallest singular value / sqrt(N) is the RMS spread off the best-fit plane.
-    return bool(singular_values[-1] / np.sqrt(len(pts)) < COPLANAR_TOLERANCE)
+    # Singular value / sqrt(N) is the RMS spread along a principal direction; the smallest is
+    # the spread off the best-fit plane.
+    thinnest, widest = singular_values[-1], singular_values[0]
+    return bool(
+        thinnest / np.sqrt(len(pts)) < COPLANAR_TOLERANCE
+        or thinnest < COPLANAR_RELATIVE_TOLERANCE * widest
+    )
 
 
 def cages(points: ArrayLike, com: ArrayLike) -> bool:

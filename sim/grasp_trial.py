@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
 from mapping.frames import invert, transform_points
+from sim.approach import ApproachConfig, approach_is_clear
 from sim.finger_coupling import Joints, advance, free_flexion, max_budget_for_travel, stroke_of
 from sim.grasp_quality import cages, hull_com_distance, is_degenerate
 from sim.hand_spec import (
@@ -25,7 +26,8 @@ from sim.sampling_region import PalmSample
 REJECT_HOUSING = "housing"
 REJECT_OBJECT = "object"
 REJECT_SELF = "self"
-REJECTION_REASONS = (REJECT_HOUSING, REJECT_OBJECT, REJECT_SELF)
+REJECT_APPROACH = "approach"  # the straight approach from the pre-grasp pose collides
+REJECTION_REASONS = (REJECT_HOUSING, REJECT_OBJECT, REJECT_SELF, REJECT_APPROACH)
 
 
 @dataclass(frozen=True)
@@ -37,8 +39,10 @@ class TrialConfig:
       overlaps deeper is a collision and is bisected back.
     - `max_step_travel`: bound on how far any point of a finger moves per closing step (below the
       12 mm thinnest phalanx: a link cannot cross a surface, however thin, without overlapping it).
-    - `bisection_steps`: halvings of a colliding step (final resolution max_step_travel / 2^n).
-    - `contact_distance`: a link closer than this to the object is in contact with it.
+    - `bisection_steps`: halvings of a colliding step (final resolution max_step_travel / 2^n,
+      62.5 µm: a finger stopped by the bisection is within 0.2 mm of what stopped it).
+    - `contact_distance`: a link closer than this to the object is in contact with it (true
+      distances: mesh collision margins are zero, sim/physics_scene.py).
     - `surround_distance`: a link closer than this to the object (but not in contact) surrounds
       it; contact and surrounding links give the representative points P of eq. (1).
     - `precheck_object_tolerance`: the open hand may overlap the object this much before the
@@ -47,14 +51,15 @@ class TrialConfig:
       clear the object before the sample is given up (approach_until_free).
     """
 
-    palm_gap: float = 0.0005
+    palm_gap: float = 0.0001
     penetration_tolerance: float = 0.0002
     max_step_travel: float = 0.008
-    bisection_steps: int = 4
-    contact_distance: float = 0.001
+    bisection_steps: int = 7
+    contact_distance: float = 0.0002
     surround_distance: float = 0.015
     precheck_object_tolerance: float = 0.0005
     max_approach_backoff: float = 0.04
+    approach: ApproachConfig = field(default_factory=ApproachConfig)
 
 
 @dataclass(frozen=True)
@@ -63,14 +68,16 @@ class GraspTrialResult:
 
     index: int
     object_T_palm: NDArray[np.float64]
-    actuation: tuple[int, ...]  # the 7 pulses of eq. (3) at grasp completion
-    joint_positions: NDArray[np.float64]  # (17,) rad, ALL_JOINT_NAMES order
+    actuation: tuple[int, ...]  # the 7 pulses of eq. (3) of the contact posture
+    joint_positions: NDArray[np.float64]  # (17,) rad, ALL_JOINT_NAMES order: contact posture
     contact_links: tuple[str, ...]
     surrounding_links: tuple[str, ...]
     points: NDArray[np.float64]
     caging: bool
     d_h: float  # m; nan when the points span no volume
     max_penetration: float  # m, deepest overlap of the hand with anything at grasp completion
+    preshape_actuation: tuple[int, ...] = (0, 0, 0, 0, 0, 0, 0)  # pulses of the approach pre-shape
+    fingers_without_contact: tuple[str, ...] = ()  # fingers none of whose phalanges touch the part
 
 
 @dataclass
@@ -303,6 +310,8 @@ def run_trial(
     rejection = precheck(scene, config)
     if rejection is not None:
         return rejection
+    if not approach_is_clear(scene, world_T_palm, config.approach):
+        return REJECT_APPROACH
     states = close_fingers(scene, config, preshape)
     contact, surrounding, points, caging, d_h, penetration = evaluate(
         scene, world_T_object, com_object, config
@@ -310,11 +319,19 @@ def run_trial(
     flex_pulses = tuple(
         int(round(FLEX_PULSE_MAX * stroke_of(states[f.name].q, _LIMITS[f.name]))) for f in FINGERS
     )
+    preshape_pulses = tuple(
+        int(round(FLEX_PULSE_MAX * stroke_of(preshape[f.name], _LIMITS[f.name]))) for f in FINGERS
+    )
+    thumb_pulses = (sample.thumb_yaw_pulse, sample.thumb_roll_pulse)
     return GraspTrialResult(
         index=sample.index,
         object_T_palm=invert(world_T_object) @ world_T_palm,
-        actuation=flex_pulses + (sample.thumb_yaw_pulse, sample.thumb_roll_pulse),
+        actuation=flex_pulses + thumb_pulses,
         joint_positions=scene.joint_positions(),
+        preshape_actuation=preshape_pulses + thumb_pulses,
+        fingers_without_contact=tuple(
+            f.name for f in FINGERS if not any(link in contact for link in f.link_names)
+        ),
         contact_links=contact,
         surrounding_links=surrounding,
         points=points,

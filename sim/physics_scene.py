@@ -39,9 +39,19 @@ def _quiet_c_output() -> Iterator[None]:
 with _quiet_c_output():
     import pybullet
 
-from sim.hand_spec import ALL_JOINT_NAMES, ALL_LINK_NAMES, FINGERS  # noqa: E402
+from sim.hand_spec import ALL_JOINT_NAMES, ALL_LINK_NAMES, FINGERS, PALM  # noqa: E402
 
 PALM_LINK = -1  # PyBullet's index of the base link
+
+# The wrist behind the hand: the flange adapter and the tool flange (r = 3 cm, 2 cm along
+# the tool axis, palm -y, through the middle of the palm's thickness). The links beyond it move
+# with the arm's posture; they are the arm's own collision check, not the grasp's.
+WRIST_RADIUS = 0.03  # m
+WRIST_LENGTH = 0.02  # m
+PALM_T_WRIST = se3(
+    [[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]],  # cylinder z along palm -y
+    [0.0, -PALM.length / 2.0 - WRIST_LENGTH / 2.0, -PALM.thickness / 2.0],
+)
 
 
 @dataclass(frozen=True)
@@ -127,6 +137,7 @@ class GraspScene:
         dynamics = pybullet.getDynamicsInfo(self.hand_id, PALM_LINK, physicsClientId=self.client)
         self._palm_T_inertial = se3_from_pybullet(dynamics[3], dynamics[4])
         self._inertial_T_palm = invert(self._palm_T_inertial)
+        self.wrist_id = self._add_wrist()
         self.self_collision_pairs = self_collision_pairs(self.link_index)
         self.self_collision_links = sorted(
             {link for pair in self.self_collision_pairs for link in pair}
@@ -144,7 +155,23 @@ class GraspScene:
         if shape < 0:
             raise RuntimeError("PyBullet refused the collision mesh")
         position, xyzw = pybullet_from_se3(body.world_T_body)
-        return p.createMultiBody(0.0, shape, -1, position, xyzw, physicsClientId=self.client)
+        body_id = p.createMultiBody(0.0, shape, -1, position, xyzw, physicsClientId=self.client)
+        # Mesh shapes get a 1 mm collision margin by default, and every distance query on them
+        # then reads 1 mm short; at zero margin the distances are the true ones.
+        p.changeDynamics(body_id, -1, collisionMargin=0.0, physicsClientId=self.client)
+        return body_id
+
+    def _add_wrist(self) -> int:
+        """The arm's wrist behind the hand (flange adapter, T and B links: a cylinder along the
+        tool axis, palm -y), as a separate body placed with `set_wrist_pose`; parked far away."""
+        p = self._p
+        shape = p.createCollisionShape(
+            p.GEOM_CYLINDER,
+            radius=WRIST_RADIUS,
+            height=WRIST_LENGTH,
+            physicsClientId=self.client,
+        )
+        return p.createMultiBody(0.0, shape, -1, [1e3, -1e3, 1e3], physicsClientId=self.client)
 
     def _add_boxes(self, boxes: Sequence[BoxObstacle]) -> int:
         p = self._p
@@ -169,6 +196,22 @@ class GraspScene:
         position, xyzw = pybullet_from_se3(world_T_palm @ self._palm_T_inertial)
         self._p.resetBasePositionAndOrientation(
             self.hand_id, position, xyzw, physicsClientId=self.client
+        )
+
+    def set_wrist_pose(self, world_T_palm: NDArray[np.float64] | None) -> None:
+        """Put the wrist where it is with the palm at `world_T_palm` (None: park it)."""
+        pose = se3(None, [1e3, -1e3, 1e3]) if world_T_palm is None else world_T_palm @ PALM_T_WRIST
+        position, xyzw = pybullet_from_se3(pose)
+        self._p.resetBasePositionAndOrientation(
+            self.wrist_id, position, xyzw, physicsClientId=self.client
+        )
+
+    def wrist_touches_environment(self) -> bool:
+        """True if the wrist overlaps the housing or another part."""
+        return any(
+            c[8] < 0.0
+            for body in self.environment_ids
+            for c in self._p.getClosestPoints(self.wrist_id, body, 0.0, physicsClientId=self.client)
         )
 
     def open_hand(self, thumb_yaw: float, thumb_roll: float) -> None:

@@ -65,7 +65,7 @@ class RegionConfig:
     candidates: int = 1024
     clearance: float = 0.05
     spin_sectors: int = 12
-    palm_gap: float = 0.0005
+    palm_gap: float = 0.0001
 
 
 def palm_rotations(normals: NDArray[np.float64], spins: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -109,7 +109,8 @@ def free_sectors(
     normals: NDArray[np.float64],
     config: RegionConfig,
 ) -> list[tuple[int, float]]:
-    """(point index, sector-centre spin) pairs where the open hand clears the environment."""
+    """(point index, sector-centre spin) pairs where the open hand and the wrist behind it clear
+    the environment."""
     spin_width = 2.0 * np.pi / config.spin_sectors
     yaw = ACTUATORS[5]
     scene.open_hand(thumb_yaw=0.5 * (yaw.joint_min + yaw.joint_max), thumb_roll=0.0)
@@ -118,9 +119,12 @@ def free_sectors(
         for sector in range(config.spin_sectors):
             spin = (sector + 0.5) * spin_width
             object_T_palm = se3(palm_rotation(normal, spin), point + config.palm_gap * normal)
-            scene.set_palm_pose(world_T_object @ object_T_palm)
-            if not scene.touches_environment():
+            world_T_palm = world_T_object @ object_T_palm
+            scene.set_palm_pose(world_T_palm)
+            scene.set_wrist_pose(world_T_palm)
+            if not scene.touches_environment() and not scene.wrist_touches_environment():
                 free.append((k, spin))
+    scene.set_wrist_pose(None)
     return free
 
 

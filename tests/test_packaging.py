@@ -26,14 +26,19 @@ def test_dockerfile_copies_existing_paths_and_runs_the_console() -> None:
 def test_wheel_carries_the_assets(tmp_path: Path) -> None:
     subprocess.run(
         [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(tmp_path), str(ROOT)],
-        check=True, capture_output=True,
+        check=True,
+        capture_output=True,
     )
     (wheel,) = tmp_path.glob("atconsole-*.whl")
     names = set(zipfile.ZipFile(wheel).namelist())
     for asset in (
-        "assets/hand/dhand5st.urdf", "assets/appliances/microwave/microwave.yaml",
-        "assets/appliances/microwave/component_C.stl", "assets/arm/sda5f.urdf",
-        "assets/cell/default_cell.yaml", "assets/hand/dhand5st_modbus.yaml",
-        "assets/lut/dhand5st_default.json", "operator_ui/pages/upload.html",
+        "assets/hand/dhand5st.urdf",
+        "assets/appliances/microwave/microwave.yaml",
+        "assets/appliances/microwave/component_C.stl",
+        "assets/arm/sda5f.urdf",
+        "assets/cell/default_cell.yaml",
+        "assets/hand/dhand5st_modbus.yaml",
+        "assets/lut/dhand5st_default.json",
+        "operator_ui/pages/upload.html",
     ):
         assert asset in names, f"{asset} missing from the wheel"

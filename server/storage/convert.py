@@ -23,8 +23,9 @@ from server.storage.records import (
     ExtractionTrial,
     JobRecord,
 )
-from sim.affordance_template import ATSet, set_from_dict, set_to_dict
+from sim.affordance_template import QUALITY_LEVELS, ATSet
 from sim.appliance import Panel
+from sim.at_file import AT_FILE_VERSION, set_from_dict, set_to_dict
 from sim.errors import ATFileError
 
 # Fields of one AT in `set_to_dict` stored in ATRow columns of the same name ("id" -> at_key).
@@ -41,6 +42,12 @@ AT_FIELDS = (
     "d_h_normalized",
     "color",
     "quality",
+    "contact_actuation",
+    "target_joint_positions",
+    "fingers_without_contact",
+    "approach",
+    "validation",
+    "robustness",
 )
 
 
@@ -144,6 +151,7 @@ def set_row_and_at_rows(
         mesh_sha256=data["mesh_sha256"],
         stats=data["stats"],
         parameters=data["parameters"],
+        format_version=AT_FILE_VERSION,
     )
     at_values = [
         {"at_key": at["id"], "rank": rank, **{name: at[name] for name in AT_FIELDS}}
@@ -211,4 +219,12 @@ _EMPTY_STATS: dict[str, Any] = {
     "region_entries": 0,
     "max_penetration_m": 0.0,
     "workers": 1,
+    "validation": {
+        "candidates": 0,
+        "extracted": 0,
+        "time_s": 0.0,
+        "spearman_d_h_robustness": None,
+        "table_i": {level: {"attempts": 0, "extracted": 0} for level in QUALITY_LEVELS},
+        "verdict": "",
+    },
 }

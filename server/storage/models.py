@@ -109,6 +109,8 @@ class ATSetRow(Base):
     mesh_sha256: Mapped[str] = mapped_column(String(64))
     stats: Mapped[dict[str, Any]] = mapped_column(JSON)
     parameters: Mapped[dict[str, Any]] = mapped_column(JSON)
+    # The AT file format version its ATs follow; only sets of the current version are offered.
+    format_version: Mapped[int] = mapped_column(Integer, default=1, server_default="1")
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utc_now)
 
 
@@ -134,6 +136,13 @@ class ATRow(Base):
     d_h_normalized: Mapped[float] = mapped_column(Float)
     color: Mapped[list[Any]] = mapped_column(JSON)
     quality: Mapped[str] = mapped_column(String(16))
+    # Format version 2 (nullable: rows of version 1 sets predate them).
+    contact_actuation: Mapped[list[Any] | None] = mapped_column(JSON, nullable=True)
+    target_joint_positions: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)
+    fingers_without_contact: Mapped[list[Any] | None] = mapped_column(JSON, nullable=True)
+    approach: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)
+    validation: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)
+    robustness: Mapped[float | None] = mapped_column(Float, nullable=True)
 
 
 class TargetLockRow(Base):

@@ -16,6 +16,7 @@ from sqlalchemy import (
     func,
     inspect,
     select,
+    text,
 )
 
 from server.storage.errors import StorageError
@@ -40,11 +41,46 @@ def _v1_create_tables(connection: Connection) -> None:
     Base.metadata.create_all(connection, checkfirst=True)
 
 
+_V2_AT_COLUMNS = (
+    ("contact_actuation", "JSON"),
+    ("target_joint_positions", "JSON"),
+    ("fingers_without_contact", "JSON"),
+    ("approach", "JSON"),
+    ("validation", "JSON"),
+    ("robustness", "FLOAT"),
+)
+
+
+def _v2_validated_ats(connection: Connection) -> None:
+    # Sets stored before dynamic validation stay (their extraction trials keep their history)
+    # as format 1, which the console no longer offers; a lock on one of their ATs is released.
+    columns = {c["name"] for c in inspect(connection).get_columns("at_sets")}
+    if "format_version" not in columns:
+        connection.execute(
+            text("ALTER TABLE at_sets ADD COLUMN format_version INTEGER NOT NULL DEFAULT 1")
+        )
+    at_columns = {c["name"] for c in inspect(connection).get_columns("ats")}
+    for name, kind in _V2_AT_COLUMNS:
+        if name not in at_columns:
+            connection.execute(text(f"ALTER TABLE ats ADD COLUMN {name} {kind}"))
+    connection.execute(
+        text(
+            "UPDATE target_lock SET at_id = NULL WHERE at_id IN (SELECT ats.id FROM ats "
+            "JOIN at_sets ON ats.at_set_id = at_sets.id WHERE at_sets.format_version < 2)"
+        )
+    )
+
+
 MIGRATIONS: tuple[Migration, ...] = (
     (
         1,
         "appliances, components, AT sets, ATs, generation jobs, target lock, extraction trials",
         _v1_create_tables,
+    ),
+    (
+        2,
+        "validated ATs: commanded posture, approach, validation, robustness; set format version",
+        _v2_validated_ats,
     ),
 )
 

@@ -43,6 +43,7 @@ from server.storage.records import (
 from server.storage.schema import migrate
 from sim import appliance as appliance_file
 from sim.affordance_template import ATSet
+from sim.at_file import AT_FILE_VERSION
 
 if TYPE_CHECKING:
     from server.settings import Settings
@@ -269,6 +270,7 @@ class Store:
             set_row = session.scalar(
                 select(ATSetRow)
                 .where(ATSetRow.component_id == component_id)
+                .where(ATSetRow.format_version == AT_FILE_VERSION)
                 .order_by(ATSetRow.id.desc())
                 .limit(1)
             )
@@ -289,9 +291,14 @@ class Store:
             )
 
     def has_at_set(self, component_id: int) -> bool:
-        """Whether any AT set (even an empty one) is stored for the component."""
+        """Whether any AT set (even an empty one) of the current format is stored for it."""
         with self._transaction() as session:
-            query = select(ATSetRow.id).where(ATSetRow.component_id == component_id).limit(1)
+            query = (
+                select(ATSetRow.id)
+                .where(ATSetRow.component_id == component_id)
+                .where(ATSetRow.format_version == AT_FILE_VERSION)
+                .limit(1)
+            )
             return session.scalar(query) is not None
 
     def latest_at_set(self, component_id: int) -> ATSet | None:

@@ -44,10 +44,15 @@ def wait_for(predicate: Callable[[], bool], timeout: float = 1.0, what: str = "c
 
 
 def make_arm(emu: MotorosEmulator, **overrides) -> MotorosArm:
-    return MotorosArm(MotorosConfig(
-        host="127.0.0.1", motion_port=emu.motion_port, state_port=emu.state_port,
-        byte_order=emu.byte_order, **overrides,
-    ))
+    return MotorosArm(
+        MotorosConfig(
+            host="127.0.0.1",
+            motion_port=emu.motion_port,
+            state_port=emu.state_port,
+            byte_order=emu.byte_order,
+            **overrides,
+        )
+    )
 
 
 def points(emu: MotorosEmulator) -> list[JointTrajPtFull]:
@@ -82,8 +87,9 @@ def arm(emu: MotorosEmulator) -> Iterator[MotorosArm]:
 
 @pytest.mark.parametrize("order", ["little", "big"])
 def test_connect_and_read_feedback(order: str) -> None:
-    with MotorosEmulator(motion_port=0, state_port=0, byte_order=order,
-                         initial_positions=Q0) as emulator:
+    with MotorosEmulator(
+        motion_port=0, state_port=0, byte_order=order, initial_positions=Q0
+    ) as emulator:
         with make_arm(emulator) as driver:
             state = driver.read_state()
             assert state.positions == pytest.approx(Q0, abs=1e-6)
@@ -348,11 +354,16 @@ def test_not_connected_refuses() -> None:
 
 def test_byte_order_mismatch_fails_connect() -> None:
     with MotorosEmulator(motion_port=0, state_port=0, byte_order="big") as emulator:
-        driver = MotorosArm(MotorosConfig(
-            host="127.0.0.1", motion_port=emulator.motion_port,
-            state_port=emulator.state_port, byte_order="little", connect_timeout=0.3,
-            reply_timeout=0.3,
-        ))
+        driver = MotorosArm(
+            MotorosConfig(
+                host="127.0.0.1",
+                motion_port=emulator.motion_port,
+                state_port=emulator.state_port,
+                byte_order="little",
+                connect_timeout=0.3,
+                reply_timeout=0.3,
+            )
+        )
         with pytest.raises(DriverError, match="byte_order='little'"):
             driver.connect()
         assert not driver.is_connected
@@ -365,8 +376,7 @@ def test_disconnect_leaves_controller_safe(emu: MotorosEmulator) -> None:
         assert emu.status().servo_on
     status = emu.status()
     assert not status.servo_on and not status.traj_mode and not status.in_motion
-    assert commands(emu)[-3:] == [Command.STOP_MOTION, Command.STOP_TRAJ_MODE,
-                                  Command.STOP_SERVOS]
+    assert commands(emu)[-3:] == [Command.STOP_MOTION, Command.STOP_TRAJ_MODE, Command.STOP_SERVOS]
     assert not driver.is_connected
     driver.disconnect()  # idempotent
 
@@ -406,15 +416,15 @@ def test_emulator_checks_points() -> None:
             assert point(0, 0.0, Q0) == (Result.NOT_READY, NotReadySubcode.SERVO_OFF)
             assert request(MotoMotionCtrl(0, 1, Command.START_TRAJ_MODE)) == (Result.SUCCESS, 0)
             assert point(1, 0.1, Q0) == (Result.INVALID, InvalidSubcode.SEQUENCE)
-            assert point(0, 0.0, offset(Q0, 0.01)) == (Result.INVALID,
-                                                       InvalidSubcode.DATA_START_POS)
-            assert point(0, 0.0, Q0, fields=2) == (Result.INVALID,
-                                                   InvalidSubcode.DATA_INSUFFICIENT)
+            assert point(0, 0.0, offset(Q0, 0.01)) == (
+                Result.INVALID,
+                InvalidSubcode.DATA_START_POS,
+            )
+            assert point(0, 0.0, Q0, fields=2) == (Result.INVALID, InvalidSubcode.DATA_INSUFFICIENT)
             assert point(0, 0.0, Q0) == (Result.SUCCESS, 0)
             assert point(1, 0.0, Q0) == (Result.INVALID, InvalidSubcode.DATA_TIME)
             assert point(1, 0.1, Q0, v=(9.0,) * 7) == (Result.INVALID, InvalidSubcode.DATA_SPEED)
-            assert point(1, 0.1, offset(Q0, 5.0)) == (Result.INVALID,
-                                                      InvalidSubcode.DATA_POSITION)
+            assert point(1, 0.1, offset(Q0, 5.0)) == (Result.INVALID, InvalidSubcode.DATA_POSITION)
             assert point(1, 0.5, offset(Q0, 0.2)) == (Result.SUCCESS, 0)
             assert point(2, 1.0, offset(Q0, 0.3)) == (Result.SUCCESS, 0)  # previous one started
             assert point(3, 1.5, offset(Q0, 0.4)) == (Result.BUSY, 0)  # one already pending
@@ -433,8 +443,9 @@ def test_emulator_interpolates_within_velocity_limits() -> None:
             assert read_reply(sock).result == Result.SUCCESS
             t0 = time.monotonic()
             # asks 1 rad on T in 1 ms; T may move 6.1 rad/s, so it takes ~0.16 s
-            sock.sendall(encode(JointTrajPtFull(0, 1, 7, 0.001, (0.0,) * 6 + (1.0,),
-                                                (0.0,) * 6 + (6.0,))))
+            sock.sendall(
+                encode(JointTrajPtFull(0, 1, 7, 0.001, (0.0,) * 6 + (1.0,), (0.0,) * 6 + (6.0,)))
+            )
             assert read_reply(sock).result == Result.SUCCESS
             time.sleep(0.05)
             moved = emulator.status().positions[0][6]
@@ -447,8 +458,10 @@ def test_emulator_main_runs_until_interrupted(monkeypatch: pytest.MonkeyPatch) -
         raise KeyboardInterrupt
 
     monkeypatch.setattr(motoros_emulator, "_wait_forever", interrupt)
-    assert motoros_emulator.main(["--motion-port", "0", "--state-port", "0",
-                                  "--byte-order", "big"]) == 0
+    assert (
+        motoros_emulator.main(["--motion-port", "0", "--state-port", "0", "--byte-order", "big"])
+        == 0
+    )
     with pytest.raises(SystemExit):
         motoros_emulator.main(["--byte-order", "middle"])
 
@@ -457,17 +470,28 @@ def test_emulator_main_runs_until_interrupted(monkeypatch: pytest.MonkeyPatch) -
 
 
 def test_registry_builds_motoros_arm() -> None:
-    driver = build_driver("arm", {"type": "motoros", "host": "10.0.0.2", "byte_order": "big",
-                                  "group": 1, "reply_timeout": 0.5})
+    driver = build_driver(
+        "arm",
+        {
+            "type": "motoros",
+            "host": "10.0.0.2",
+            "byte_order": "big",
+            "group": 1,
+            "reply_timeout": 0.5,
+        },
+    )
     assert isinstance(driver, MotorosArm)
     assert driver.config.byte_order == "big" and driver.config.group == 1
     assert driver.limits == SDA5F_LIMITS
 
 
 def test_config_limits_override() -> None:
-    cfg = MotorosConfig.from_mapping({
-        "host": "h", "limits": {"lower": [-1.0] * 7, "upper": [1.0] * 7, "velocity": [0.5] * 7},
-    })
+    cfg = MotorosConfig.from_mapping(
+        {
+            "host": "h",
+            "limits": {"lower": [-1.0] * 7, "upper": [1.0] * 7, "velocity": [0.5] * 7},
+        }
+    )
     assert isinstance(cfg.limits, JointLimits) and cfg.limits.velocity == (0.5,) * 7
 
 

@@ -55,15 +55,19 @@ CTRL_CHECK_READY_BE = hexbytes(
 TRAJ_PT_LE = hexbytes(
     "94000000 0e000000 02000000 00000000",  # length 148, type 14, request
     "01000000 03000000 07000000 0000003f",  # group 1, seq 3, time|pos|vel, time 0.5
-    "0000803f 000000c0", Z * 8,  # pos = 1.0, -2.0, 0...
-    "0000803e", Z * 9,  # vel = 0.25, 0...
+    "0000803f 000000c0",
+    Z * 8,  # pos = 1.0, -2.0, 0...
+    "0000803e",
+    Z * 9,  # vel = 0.25, 0...
     Z * 10,  # acc
 )
 TRAJ_PT_BE = hexbytes(
     "00000094 0000000e 00000002 00000000",
     "00000001 00000003 00000007 3f000000",
-    "3f800000 c0000000", Z * 8,
-    "3e800000", Z * 9,
+    "3f800000 c0000000",
+    Z * 8,
+    "3e800000",
+    Z * 9,
     Z * 10,
 )
 TRAJ_PT = JointTrajPtFull(
@@ -92,34 +96,50 @@ STATUS_BE = hexbytes(
     "00000028 0000000d 00000001 00000000",
     "00000001 00000000 00000000 00000000 00000001 00000002 00000001",
 )
-STATUS = RobotStatus(drives_powered=1, e_stopped=0, error_code=0, in_error=0, in_motion=1,
-                     mode=2, motion_possible=1)
+STATUS = RobotStatus(
+    drives_powered=1, e_stopped=0, error_code=0, in_error=0, in_motion=1, mode=2, motion_possible=1
+)
 FEEDBACK_LE = hexbytes(
     "90000000 0f000000 01000000 00000000",  # length 144, type 15, topic
-    "01000000 06000000", Z,  # group 1, pos|vel, time 0
-    "0000c03f", Z * 9,  # pos = 1.5, 0...
-    Z * 6, "000000bf", Z * 3,  # vel[6] = -0.5
+    "01000000 06000000",
+    Z,  # group 1, pos|vel, time 0
+    "0000c03f",
+    Z * 9,  # pos = 1.5, 0...
+    Z * 6,
+    "000000bf",
+    Z * 3,  # vel[6] = -0.5
     Z * 10,
 )
 FEEDBACK_BE = hexbytes(
     "00000090 0000000f 00000001 00000000",
-    "00000001 00000006", Z,
-    "3fc00000", Z * 9,
-    Z * 6, "bf000000", Z * 3,
+    "00000001 00000006",
+    Z,
+    "3fc00000",
+    Z * 9,
+    Z * 6,
+    "bf000000",
+    Z * 3,
     Z * 10,
 )
-FEEDBACK = JointFeedback(group_no=1, valid_fields=6, positions=(1.5,),
-                         velocities=(0, 0, 0, 0, 0, 0, -0.5))
+FEEDBACK = JointFeedback(
+    group_no=1, valid_fields=6, positions=(1.5,), velocities=(0, 0, 0, 0, 0, 0, -0.5)
+)
 
 
 @pytest.mark.parametrize(
     ("msg", "little", "big"),
     [
-        (MotoMotionCtrl(0, 1, Command.CHECK_MOTION_READY), CTRL_CHECK_READY_LE,
-         CTRL_CHECK_READY_BE),
+        (
+            MotoMotionCtrl(0, 1, Command.CHECK_MOTION_READY),
+            CTRL_CHECK_READY_LE,
+            CTRL_CHECK_READY_BE,
+        ),
         (TRAJ_PT, TRAJ_PT_LE, TRAJ_PT_BE),
-        (MotoMotionReply(0, 5, MsgType.JOINT_TRAJ_PT_FULL, Result.BUSY), REPLY_BUSY_LE,
-         REPLY_BUSY_BE),
+        (
+            MotoMotionReply(0, 5, MsgType.JOINT_TRAJ_PT_FULL, Result.BUSY),
+            REPLY_BUSY_LE,
+            REPLY_BUSY_BE,
+        ),
         (STATUS, STATUS_LE, STATUS_BE),
         (FEEDBACK, FEEDBACK_LE, FEEDBACK_BE),
     ],
@@ -144,8 +164,9 @@ def test_golden_joint_feedback_ex() -> None:
     slot0 = ["00000000 02000000", Z, "0000803f", Z * 9, Z * 10, Z * 10]  # group 0, pos[0]=1
     slot1 = ["01000000 02000000", Z, Z, "00000040", Z * 8, Z * 10, Z * 10]  # group 1, pos[1]=2
     empty = [Z * 33]
-    frame = hexbytes("20020000 e1070000 01000000 00000000", "02000000",
-                     *slot0, *slot1, *empty, *empty)
+    frame = hexbytes(
+        "20020000 e1070000 01000000 00000000", "02000000", *slot0, *slot1, *empty, *empty
+    )
     assert len(frame) == 4 + FRAME_LENGTHS[MsgType.MOTO_JOINT_FEEDBACK_EX] == 548
     msg = decode(frame, "little")
     assert isinstance(msg, JointFeedbackEx)
@@ -222,8 +243,9 @@ orders = st.sampled_from(["little", "big"])
 
 
 @settings(derandomize=True, max_examples=60, deadline=None)
-@given(group=i32, seq=i32, valid=st.integers(0, 15), t=f32, q=joints, v=joints, a=joints,
-       order=orders)
+@given(
+    group=i32, seq=i32, valid=st.integers(0, 15), t=f32, q=joints, v=joints, a=joints, order=orders
+)
 def test_round_trip_traj_point(group, seq, valid, t, q, v, a, order) -> None:
     msg = JointTrajPtFull(group, seq, valid, t, q, v, a)
     assert decode(encode(msg, order), order) == msg
@@ -261,7 +283,7 @@ def test_frame_reader_byte_by_byte(order) -> None:
     reader = FrameReader(order)
     out = []
     for i in range(len(data)):
-        out += reader.feed(data[i:i + 1])
+        out += reader.feed(data[i : i + 1])
     assert out == STREAM
     assert reader.buffered == 0 and reader.errors == 0 and reader.frames == len(STREAM)
 

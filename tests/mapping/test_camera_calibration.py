@@ -38,8 +38,7 @@ def _view(texture: np.ndarray, camera_T_board: np.ndarray) -> np.ndarray:
     # Texture pixel centres sit at integer coordinates; the board's corners at pixel edges.
     half = np.array([[1, 0, 0.5], [0, 1, 0.5], [0, 0, 1]])
     homography = K @ plane @ texture_to_board @ half
-    grey = cv2.warpPerspective(texture, homography, (W, H), flags=cv2.INTER_LINEAR,
-                               borderValue=200)
+    grey = cv2.warpPerspective(texture, homography, (W, H), flags=cv2.INTER_LINEAR, borderValue=200)
     return cv2.cvtColor(grey, cv2.COLOR_GRAY2BGR)
 
 
@@ -108,8 +107,18 @@ def test_cli_writes_the_intrinsics_file(views, tmp_path: Path, caplog) -> None:
     for i, view in enumerate(views):
         cv2.imwrite(str(tmp_path / f"view_{i:02d}.png"), view)
     out = tmp_path / "camera.json"
-    argv = ["calibrate", "camera", "--images", str(tmp_path / "view_*.png"),
-            "--board", "8x5", "--square", "30", "--out", str(out)]
+    argv = [
+        "calibrate",
+        "camera",
+        "--images",
+        str(tmp_path / "view_*.png"),
+        "--board",
+        "8x5",
+        "--square",
+        "30",
+        "--out",
+        str(out),
+    ]
     assert cli_main(argv) == 0
     loaded = camera_intrinsics.load(out)
     assert loaded.views == 8 and abs(loaded.fx - 620) < 12

@@ -29,10 +29,13 @@ from server.storage.models import Base
 from sim.affordance_template import (
     QUALITY_LEVELS,
     AffordanceTemplate,
+    Approach,
     ATSet,
     GenerationStats,
-    set_to_dict,
+    ValidationStats,
 )
+from sim.at_file import set_to_dict
+from sim.grasp_validation import GRAVITY_DIRECTIONS, GraspValidation
 from sim.at_selection import d_h_color, quality_level
 from sim.hand_spec import ACTUATORS, ALL_JOINT_NAMES, HAND_MODEL_ID
 
@@ -66,12 +69,28 @@ def sample_at_set(component: str = "C", count: int = 5, seed: int = 0) -> ATSet:
                 d_h_normalized=normalized,
                 color=d_h_color(normalized),
                 quality=quality_level(normalized),
+                target_joint_positions={name: float(rng.uniform(-1, 1)) for name in ALL_JOINT_NAMES},
+                contact_actuation=tuple(int(rng.integers(a.pulse_min, a.pulse_max + 1)) for a in ACTUATORS),
+                fingers_without_contact=("pinky",),
+                approach=Approach(pose, (0, 0, 0, 0, 0, 700, 700), 0.05),
+                validation=GraspValidation(
+                    holds={d: bool(rng.random() < 0.5) for d in GRAVITY_DIRECTIONS},
+                    translation_m={d: float(rng.uniform(0, 0.05)) for d in GRAVITY_DIRECTIONS},
+                    rotation_rad={d: float(rng.uniform(0, 0.5)) for d in GRAVITY_DIRECTIONS},
+                    extracted=bool(k % 2 == 0), extraction_translation_m=0.01,
+                    extraction_rotation_rad=0.05, extraction_travel_m=0.095,
+                ),
             )
         )  # fmt: skip
     stats = GenerationStats(
         samples_drawn=60, rejected_precheck={"palm_collision": 10}, trials_run=50,
         caging_trials=9, wall_time_s=1.25, region_time_s=0.5, time_to_first_caging_s=0.75,
         region_candidates=400, region_entries=120, max_penetration_m=0.0005, workers=1,
+        validation=ValidationStats(
+            candidates=9, extracted=4, time_s=2.0, spearman_d_h_robustness=-0.3,
+            table_i={q: {"attempts": 3, "extracted": 1} for q in QUALITY_LEVELS},
+            verdict="BELOW target: sample",
+        ),
     )  # fmt: skip
     return ATSet(
         component=component,
@@ -105,37 +124,64 @@ def component_id(store: Store, name: str) -> int:
 # --- schema --------------------------------------------------------------------------------
 def test_migrations_are_versioned_and_idempotent(tmp_path: Path) -> None:
     s = open_store(tmp_path)
-    assert s.schema_version == len(MIGRATIONS) == 1
+    assert s.schema_version == len(MIGRATIONS) == 2
     assert TABLES <= set(inspect(s.engine).get_table_names())
-    assert migrate(s.engine) == 1  # nothing left to apply
+    assert migrate(s.engine) == 2  # nothing left to apply
     with s.engine.connect() as c:
-        assert c.execute(text("SELECT version FROM schema_version")).scalars().all() == [1]
+        assert c.execute(text("SELECT version FROM schema_version")).scalars().all() == [1, 2]
     s.close()
     again = open_store(tmp_path)  # reopening does not re-run migration 1
-    assert again.schema_version == 1
+    assert again.schema_version == 2
     again.close()
+
+
+def test_a_version_1_database_keeps_its_trials_and_offers_no_unvalidated_set(
+    tmp_path: Path,
+) -> None:
+    """Migration 2 on a database written before dynamic validation: the old set and its trial
+    history stay, the set is no longer offered, and the lock on its AT is released."""
+    s = open_store(tmp_path)
+    s.add_appliance_from_file(MICROWAVE)
+    cid = component_id(s, "C")
+    record = s.save_at_set(cid, None, sample_at_set())
+    s.add_extraction_trial(record.at_ids[0], True, "before the upgrade")
+    s.set_lock(record.at_ids[0], "test")
+    with s.engine.begin() as c:  # make it look like a version 1 set
+        c.execute(text("UPDATE at_sets SET format_version = 1"))
+        c.execute(text("DELETE FROM schema_version WHERE version = 2"))
+    from server.storage.schema import _v2_validated_ats
+
+    with s.engine.begin() as c:
+        _v2_validated_ats(c)
+    assert s.latest_at_set(cid) is None and not s.has_at_set(cid)
+    assert s.get_lock().at_id is None
+    assert s.success_rates().per_quality  # the trial history is still there
+    with s.engine.connect() as c:
+        assert c.execute(text("SELECT count(*) FROM extraction_trials")).scalar() == 1
+    s.close()
 
 
 def test_later_migrations_apply_once_in_order(tmp_path: Path) -> None:
     s = open_store(tmp_path)
     applied: list[int] = []
+    n = len(MIGRATIONS)
 
-    def v2(connection) -> None:
-        applied.append(2)
+    def extra_table(connection) -> None:
+        applied.append(n + 1)
         connection.execute(text("CREATE TABLE extra_two (id INTEGER PRIMARY KEY)"))
 
-    def v3(connection) -> None:
-        applied.append(3)
+    def extra_row(connection) -> None:
+        applied.append(n + 2)
         connection.execute(text("INSERT INTO extra_two (id) VALUES (7)"))
 
-    migrations = (*MIGRATIONS, (2, "extra table", v2), (3, "a row in it", v3))
-    assert migrate(s.engine, migrations) == 3
-    assert migrate(s.engine, migrations) == 3
-    assert applied == [2, 3] and current_version(s.engine) == 3
+    migrations = (*MIGRATIONS, (n + 1, "extra table", extra_table), (n + 2, "a row", extra_row))
+    assert migrate(s.engine, migrations) == n + 2
+    assert migrate(s.engine, migrations) == n + 2
+    assert applied == [n + 1, n + 2] and current_version(s.engine) == n + 2
     with pytest.raises(StorageError, match="newer than this atconsole"):
-        migrate(s.engine)  # the database is at 3, this code knows only 1
+        migrate(s.engine)  # the database is newer than the migrations this code knows
     with pytest.raises(StorageError, match="numbered 1, 2"):
-        migrate(s.engine, (MIGRATIONS[0], (3, "gap", v3)))
+        migrate(s.engine, (MIGRATIONS[0], (3, "gap", extra_row)))
     s.close()
 
 

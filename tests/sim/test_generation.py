@@ -10,7 +10,7 @@ import pytest
 import trimesh
 
 from assets import asset_path
-from sim import affordance_template, appliance
+from sim import appliance, at_file
 from sim.component_mesh import load_component_mesh
 from sim.errors import AssetError, ATFileError, MeshError
 from sim.generation import GenerationConfig, appliance_scene_specs, generate, mesh_scene_spec
@@ -48,13 +48,34 @@ def test_generated_set_is_consistent(set_one_worker) -> None:
     assert all(t.caging for t in s.templates)
     normalized = [t.d_h_normalized for t in s.templates]
     assert min(normalized) == 0.0 and max(normalized) == 1.0
-    assert s.templates[0].color == (1.0, 0.0, 0.0) and s.templates[-1].color == (0.0, 0.0, 1.0)
+    best = min(s.templates, key=lambda t: t.d_h)
+    worst = max(s.templates, key=lambda t: t.d_h)
+    assert best.color == (1.0, 0.0, 0.0) and worst.color == (0.0, 0.0, 1.0)
+    # Ranked: every AT that extracted its part in simulation comes before any that did not.
+    extracted = [t.validation.extracted for t in s.templates]
+    assert extracted == sorted(extracted, reverse=True)
+    v = s.stats.validation
+    assert 0 < v.candidates <= s.stats.caging_trials and 0 <= v.extracted <= v.candidates
+    assert sum(row["attempts"] for row in v.table_i.values()) == v.candidates
+    assert v.verdict.startswith(("meets", "BELOW"))
+    for t in s.templates:
+        assert 0.0 <= t.robustness <= 1.0 and len(t.validation.holds) == 6
+        assert t.target_joint_positions.keys() == t.joint_positions.keys()
+        assert all(
+            t.target_joint_positions[n] >= t.joint_positions[n] - 1e-12 for n in t.joint_positions
+        )  # the commanded posture is the contact posture plus a preload
+        assert t.actuation[:5] >= t.contact_actuation[:5] or t.actuation != t.contact_actuation
+        assert np.isclose(
+            np.linalg.norm(t.object_T_palm[:3, 3] - t.approach.object_T_pregrasp[:3, 3]),
+            t.approach.standoff_m,
+        )
+    assert s.parameters["joint_effort_limit_nm"] <= 3.0
 
 
 def test_json_round_trip(tmp_path: Path, set_one_worker) -> None:
     path = tmp_path / "ats.json"
-    affordance_template.dump([set_one_worker], path)
-    (loaded,) = affordance_template.load(path)
+    at_file.dump([set_one_worker], path)
+    (loaded,) = at_file.load(path)
     assert loaded.component == "C"
     assert [t.id for t in loaded.templates] == [t.id for t in set_one_worker.templates]
     for a, b in zip(loaded.templates, set_one_worker.templates, strict=False):
@@ -66,7 +87,7 @@ def test_json_round_trip(tmp_path: Path, set_one_worker) -> None:
 
 def _valid_document(tmp_path: Path, set_one_worker) -> dict:
     path = tmp_path / "ok.json"
-    affordance_template.dump([set_one_worker], path)
+    at_file.dump([set_one_worker], path)
     return json.loads(path.read_text())
 
 
@@ -74,6 +95,11 @@ def _valid_document(tmp_path: Path, set_one_worker) -> dict:
     ("mutate", "message"),
     [
         (lambda d: d.update(version=99), "unsupported version"),
+        (lambda d: d.update(version=1), "never shown to hold; regenerate"),
+        (lambda d: d["sets"][0]["ats"][0].update(robustness=0.123), "does not match"),
+        (lambda d: d["sets"][0]["ats"][0]["validation"]["holds"].pop("+x"), "directions"),
+        (lambda d: d["sets"][0]["ats"][0].pop("target_joint_positions"), "missing field"),
+        (lambda d: d["sets"][0]["ats"][0]["approach"].pop("object_T_pregrasp"), "missing"),
         (lambda d: d["sets"][0]["ats"][0].pop("d_h"), "missing field 'd_h'"),
         (lambda d: d["sets"][0]["ats"][0].update(actuation=[1, 2, 3]), "7 integer pulses"),
         (lambda d: d["sets"][0]["ats"][0].update(actuation=[0, 0, 0, 0, 99999, 0, 0]), "outside"),
@@ -93,14 +119,14 @@ def test_malformed_at_file_gives_clear_error(
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps(document))
     with pytest.raises(ATFileError, match=message):
-        affordance_template.load(bad)
+        at_file.load(bad)
 
 
 def test_not_json_gives_clear_error(tmp_path: Path) -> None:
     bad = tmp_path / "bad.json"
     bad.write_text("{not json")
     with pytest.raises(ATFileError, match="not valid JSON"):
-        affordance_template.load(bad)
+        at_file.load(bad)
 
 
 def test_generation_on_an_arbitrary_mesh(tmp_path: Path) -> None:

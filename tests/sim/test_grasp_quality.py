@@ -65,3 +65,14 @@ def test_d_h_hand_computed_tetrahedron() -> None:
 def test_d_h_of_degenerate_set_raises() -> None:
     with pytest.raises(ValueError, match="span no volume"):
         hull_vertex_centroid(CUBE[:3])
+
+
+def test_coplanarity_is_relative_to_the_hull_size() -> None:
+    # A 5 µm-thick sliver of a 10 cm square: no volume to enclose a COM, whatever its spread.
+    sliver = np.array([[x, y, z] for x in (0.0, 0.1) for y in (0.0, 0.1) for z in (0.0, 5e-6)])
+    assert is_degenerate(sliver)
+    assert not cages(sliver, [0.05, 0.05, 2.5e-6])
+    # The same thickness ratio is degenerate at any scale; a 1 cm-thick slab of it is not.
+    assert is_degenerate(sliver * 1000.0)
+    slab = sliver * np.array([1.0, 1.0, 2000.0])
+    assert not is_degenerate(slab) and cages(slab, [0.05, 0.05, 0.005])

@@ -1,0 +1,108 @@
+"""The worker side of AT generation: per-process scene caches, the tasks, and the executors
+(a process pool, or inline for one worker)."""
+
+from __future__ import annotations
+
+import multiprocessing
+from collections.abc import Callable, Sequence
+from concurrent.futures import Future, ProcessPoolExecutor
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sim.grasp_trial import GraspTrialResult, TrialConfig, run_trial
+from sim.grasp_validation import GraspValidation, PartSpec, ValidationConfig, ValidationScene
+from sim.physics_scene import GraspScene
+from sim.sampling_region import RegionConfig, SamplingRegion, free_sectors, sample_palm_pose
+
+if TYPE_CHECKING:
+    from sim.generation import SceneSpec
+
+Outcome = GraspTrialResult | str  # a trial result or a pre-check rejection reason
+# One grasp to validate: (world_T_palm 4x4, contact posture (17,) rad, commanded posture (17,) rad)
+ValidationJob = tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]
+
+_SCENES: dict[str, GraspScene] = {}
+_VALIDATION_SCENES: dict[tuple[str, ValidationConfig], ValidationScene] = {}
+
+
+def scene_for(spec: SceneSpec) -> GraspScene:
+    """This process's trial scene of `spec` (built once per process)."""
+    key = spec.key
+    if key not in _SCENES:
+        _SCENES[key] = GraspScene(spec.hand_urdf, spec.target, spec.boxes, spec.obstacles)
+    return _SCENES[key]
+
+
+def validation_scene_for(spec: SceneSpec, config: ValidationConfig) -> ValidationScene:
+    """This process's validation scene of `spec` under `config` (built once per process)."""
+    key = (spec.key, config)
+    if key not in _VALIDATION_SCENES:
+        part = PartSpec(
+            spec.target, spec.mass, spec.com_object, np.asarray(spec.extraction_direction)
+        )
+        _VALIDATION_SCENES[key] = ValidationScene(
+            spec.hand_urdf, part, spec.boxes, spec.obstacles, config
+        )
+    return _VALIDATION_SCENES[key]
+
+
+def sectors_task(
+    spec: SceneSpec,
+    points: NDArray[np.float64],
+    normals: NDArray[np.float64],
+    offset: int,
+    config: RegionConfig,
+) -> list[tuple[int, float]]:
+    scene = scene_for(spec)
+    return [
+        (k + offset, s)
+        for k, s in free_sectors(scene, spec.target.world_T_body, points, normals, config)
+    ]
+
+
+def trials_task(
+    spec: SceneSpec, region: SamplingRegion, seed: int, start: int, stop: int, config: TrialConfig
+) -> list[Outcome]:
+    scene = scene_for(spec)
+    return [
+        run_trial(
+            scene,
+            spec.target.world_T_body,
+            spec.com_object,
+            sample_palm_pose(region, spec.com_object, seed, index, config.palm_gap),
+            config,
+        )
+        for index in range(start, stop)
+    ]
+
+
+def validation_task(
+    spec: SceneSpec, config: ValidationConfig, jobs: Sequence[ValidationJob]
+) -> list[GraspValidation]:
+    scene = validation_scene_for(spec, config)
+    return [scene.validate(pose, contact, target) for pose, contact, target in jobs]
+
+
+class InlineExecutor:
+    """Runs tasks in the calling process (one worker): same code path, no pickling."""
+
+    def submit(self, fn: Callable, *args: object) -> Future:
+        future: Future = Future()
+        future.set_result(fn(*args))
+        return future
+
+    def shutdown(self, cancel_futures: bool = False) -> None:
+        return None
+
+
+Executor = ProcessPoolExecutor | InlineExecutor
+
+
+def make_executor(workers: int) -> Executor:
+    if workers <= 1:
+        return InlineExecutor()
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload(["sim.generation"])
+    return ProcessPoolExecutor(max_workers=workers, mp_context=context)

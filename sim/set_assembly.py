@@ -1,0 +1,166 @@
+"""From validated grasp trials to the AT set: selection of the grasps that hold, ranking,
+normalisation, colours, and the validation statistics (Spearman, simulated Table I)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.stats import spearmanr
+
+from mapping.frames import invert
+from sim.affordance_template import (
+    QUALITY_LEVELS,
+    AffordanceTemplate,
+    Approach,
+    ValidationStats,
+)
+from sim.approach import pregrasp_pose
+from sim.at_selection import d_h_color, normalize_d_h, quality_level, select_diverse
+from sim.grasp_trial import GraspTrialResult
+from sim.grasp_validation import GraspValidation
+from sim.hand_spec import ALL_JOINT_NAMES
+
+# Targets of a set (issue "Grasps that hold"): the share of its ATs that extract the part.
+EXTRACTION_TARGET = 0.8
+HEAVY_PART_KG = 2.0
+HEAVY_EXTRACTION_TARGET = 0.4
+
+
+@dataclass(frozen=True)
+class ValidatedGrasp:
+    """A caging trial with its commanded posture (17 joints rad by name, and its 7 pulses) and
+    what the dynamic validation of it showed."""
+
+    trial: GraspTrialResult
+    target_joints: dict[str, float]
+    actuation: tuple[int, ...]
+    validation: GraspValidation
+
+
+def rank_key(grasp: ValidatedGrasp) -> tuple[float, ...]:
+    """The default order: grasps that extract first, then by directions held, then by d_h."""
+    v = grasp.validation
+    return (-float(v.extracted), -v.directions_held, grasp.trial.d_h, grasp.trial.index)
+
+
+def choose_templates(
+    validated: Sequence[ValidatedGrasp],
+    keep: int,
+    standoff_m: float,
+    component: str,
+) -> tuple[AffordanceTemplate, ...]:
+    """The representative set: a diverse choice (farthest-point) among the grasps that extracted
+    the part, then, only if fewer than `keep` did, a diverse choice among the rest, which are
+    ranked after every grasp that holds (and marked by their validation). Ranked by `rank_key`,
+    d_h normalised over the set."""
+    holding = [g for g in validated if g.validation.extracted]
+    failing = [g for g in validated if not g.validation.extracted]
+    by_index = {g.trial.index: g for g in validated}
+    picked = select_diverse([g.trial for g in holding], keep)
+    picked += select_diverse([g.trial for g in failing], keep - len(picked))
+    chosen = sorted((by_index[t.index] for t in picked), key=rank_key)
+    normalized = normalize_d_h([g.trial.d_h for g in chosen])
+    return tuple(
+        _template(g, float(n), standoff_m, component)
+        for g, n in zip(chosen, normalized, strict=True)
+    )
+
+
+def _template(
+    grasp: ValidatedGrasp, normalized: float, standoff_m: float, component: str
+) -> AffordanceTemplate:
+    t = grasp.trial
+    return AffordanceTemplate(
+        id=f"{component}-{t.index:06d}",
+        trial_index=t.index,
+        object_T_palm=t.object_T_palm,
+        actuation=grasp.actuation,
+        joint_positions=dict(
+            zip(ALL_JOINT_NAMES, (float(v) for v in t.joint_positions), strict=True)
+        ),
+        points=t.points,
+        contact_links=t.contact_links,
+        surrounding_links=t.surrounding_links,
+        caging=t.caging,
+        d_h=t.d_h,
+        d_h_normalized=normalized,
+        color=d_h_color(normalized),
+        quality=quality_level(normalized),
+        target_joint_positions=dict(grasp.target_joints),
+        contact_actuation=t.actuation,
+        fingers_without_contact=t.fingers_without_contact,
+        approach=Approach(
+            object_T_pregrasp=pregrasp_pose(t.object_T_palm, standoff_m),
+            preshape_actuation=t.preshape_actuation,
+            standoff_m=standoff_m,
+        ),
+        validation=grasp.validation,
+    )
+
+
+def _spearman(x: NDArray[np.float64], y: NDArray[np.float64]) -> float | None:
+    if len(x) < 3 or np.ptp(x) == 0 or np.ptp(y) == 0:
+        return None
+    value = float(spearmanr(x, y).statistic)
+    return value if math.isfinite(value) else None
+
+
+def validation_stats(
+    validated: Sequence[ValidatedGrasp],
+    templates: Sequence[AffordanceTemplate],
+    mass: float,
+    time_s: float,
+) -> ValidationStats:
+    """Statistics over the validated candidates, and the set's verdict against its target."""
+    d_h = np.array([g.trial.d_h for g in validated], dtype=np.float64)
+    robustness = np.array([g.validation.robustness for g in validated], dtype=np.float64)
+    levels = [quality_level(float(n)) for n in normalize_d_h(d_h)]
+    table = {
+        level: {
+            "attempts": sum(lv == level for lv in levels),
+            "extracted": sum(
+                lv == level and g.validation.extracted
+                for lv, g in zip(levels, validated, strict=True)
+            ),
+        }
+        for level in QUALITY_LEVELS
+    }
+    extracted = sum(g.validation.extracted for g in validated)
+    return ValidationStats(
+        candidates=len(validated),
+        extracted=extracted,
+        time_s=time_s,
+        spearman_d_h_robustness=_spearman(d_h, robustness),
+        table_i=table,
+        verdict=_verdict(validated, templates, mass),
+    )
+
+
+def _verdict(
+    validated: Sequence[ValidatedGrasp], templates: Sequence[AffordanceTemplate], mass: float
+) -> str:
+    """One sentence: how many of the set's ATs extract the part in simulation, against the
+    target (80 %, 40 % for a part of 2 kg or more), and how the first three hold."""
+    target = HEAVY_EXTRACTION_TARGET if mass >= HEAVY_PART_KG else EXTRACTION_TARGET
+    if not templates:
+        return "no caging grasp to validate: the set is empty"
+    extracting = sum(t.validation.extracted for t in templates)
+    share = extracting / len(templates)
+    top = templates[:3]
+    top_ok = all(t.validation.directions_held >= 4 and t.validation.extracted for t in top)
+    held = ", ".join(str(t.validation.directions_held) for t in top)
+    met = share >= target and top_ok
+    return (
+        f"{'meets' if met else 'BELOW'} target: {extracting} of {len(templates)} ATs extract "
+        f"the {mass:g} kg part in simulation ({share:.0%}, target {target:.0%}; "
+        f"{sum(g.validation.extracted for g in validated)} of {len(validated)} candidates); "
+        f"the first {len(top)} hold in {held} of 6 directions (target: 4 or more, and extract)"
+    )
+
+
+def object_T_world(world_T_object: NDArray[np.float64]) -> list[list[float]]:
+    return np.round(invert(world_T_object), 9).tolist()

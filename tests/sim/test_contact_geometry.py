@@ -1,0 +1,64 @@
+"""Distances are true distances: a hand link at a known gap from a meshed part reads that gap in
+every query that decides something (PyBullet gives meshes a 1 mm margin unless told not to)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+
+from mapping.frames import se3
+from sim.generation import default_hand_urdf
+from sim.grasp_trial import TrialConfig, evaluate, precheck
+from sim.physics_scene import PALM_LINK, GraspScene, MeshBody
+
+PALM_DOWN = np.diag([1.0, -1.0, -1.0])  # palm normal (+z) pointing at world -z
+SIZE = 0.06
+
+
+def _scene_with_palm_at_gap(gap: float, as_obstacle: bool = False) -> GraspScene:
+    """A 6 cm meshed cube at the origin, the open hand's palm face `gap` m above its top face
+    (the part as the grasp target, or as an obstacle of the housing)."""
+    cube = trimesh.creation.box((SIZE, SIZE, SIZE))
+    body = MeshBody(cube.vertices, cube.faces, np.eye(4))
+    far = MeshBody(cube.vertices, cube.faces, se3(None, [5.0, 5.0, 5.0]))
+    scene = (
+        GraspScene(default_hand_urdf(), far, obstacles=(body,))
+        if as_obstacle
+        else GraspScene(default_hand_urdf(), body)
+    )
+    scene.open_hand(0.0, 0.0)
+    scene.set_palm_pose(se3(PALM_DOWN, [0.0, 0.0, SIZE / 2 + gap]))
+    return scene
+
+
+@pytest.mark.parametrize("gap", [0.005, 0.001, 0.0003])
+def test_palm_distance_to_a_mesh_is_the_true_gap(gap: float) -> None:
+    scene = _scene_with_palm_at_gap(gap)
+    assert scene.link_distance(PALM_LINK, scene.object_id, 0.02) == pytest.approx(gap, abs=2e-5)
+    assert scene.object_overlap() == 0.0
+    assert scene.overlaps(0.0) == []
+
+
+def test_contact_is_real_contact() -> None:
+    config = TrialConfig()
+    near = _scene_with_palm_at_gap(0.0001)  # 0.1 mm: touching
+    contact, *_ = evaluate(near, np.eye(4), np.zeros(3), config)
+    assert "palm" in contact
+    apart = _scene_with_palm_at_gap(0.0005)  # 0.5 mm: surrounding, not touching
+    contact, surrounding, *_ = evaluate(apart, np.eye(4), np.zeros(3), config)
+    assert "palm" not in contact and "palm" in surrounding
+
+
+def test_penetration_depth_is_the_true_depth() -> None:
+    scene = _scene_with_palm_at_gap(-0.0004)  # 0.4 mm into the part
+    assert scene.object_overlap() == pytest.approx(0.0004, abs=2e-5)
+    assert precheck(scene, TrialConfig()) is None  # within the 0.5 mm pre-check tolerance
+    deeper = _scene_with_palm_at_gap(-0.0008)
+    assert precheck(deeper, TrialConfig()) == "object"
+
+
+def test_housing_mesh_distances_are_true_too() -> None:
+    assert not _scene_with_palm_at_gap(0.0003, as_obstacle=True).touches_environment()
+    assert _scene_with_palm_at_gap(-0.0001, as_obstacle=True).touches_environment()
+    assert precheck(_scene_with_palm_at_gap(0.0003, as_obstacle=True), TrialConfig()) is None
