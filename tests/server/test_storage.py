@@ -35,8 +35,8 @@ from sim.affordance_template import (
     ValidationStats,
 )
 from sim.at_file import set_to_dict
-from sim.grasp_validation import GRAVITY_DIRECTIONS, GraspValidation
 from sim.at_selection import d_h_color, quality_level
+from sim.grasp_validation import GRAVITY_DIRECTIONS, GraspValidation
 from sim.hand_spec import ACTUATORS, ALL_JOINT_NAMES, HAND_MODEL_ID
 
 MICROWAVE = asset_path("appliances", "microwave", "microwave.yaml")
@@ -69,8 +69,8 @@ def sample_at_set(component: str = "C", count: int = 5, seed: int = 0) -> ATSet:
                 d_h_normalized=normalized,
                 color=d_h_color(normalized),
                 quality=quality_level(normalized),
-                target_joint_positions={name: float(rng.uniform(-1, 1)) for name in ALL_JOINT_NAMES},
-                contact_actuation=tuple(int(rng.integers(a.pulse_min, a.pulse_max + 1)) for a in ACTUATORS),
+                target_joint_positions={n: float(rng.uniform(-1, 1)) for n in ALL_JOINT_NAMES},
+                contact_actuation=tuple(int(rng.integers(0, a.pulse_max + 1)) for a in ACTUATORS),
                 fingers_without_contact=("pinky",),
                 approach=Approach(pose, (0, 0, 0, 0, 0, 700, 700), 0.05),
                 validation=GraspValidation(
