@@ -174,7 +174,8 @@ def format_guidance(readout: GuidanceReadout | None) -> str:
     if readout is None:
         return "**Guidance** — click a ghost hand to lock it as the target."
     dx, dy, dz = (1000.0 * readout.position_error).tolist()
-    head = _STAGE_HEADS.get(readout.stage, "### Guidance")
+    staged = readout.stage != STAGE_CLOSE or readout.aligned
+    head = _STAGE_HEADS.get(readout.stage, "### Guidance") if staged else "### Guidance"
     lines = [
         head,
         f"{_mark(readout.position_ok)} **Position** {1000 * readout.position_error_norm:.1f} mm "

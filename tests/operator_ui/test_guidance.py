@@ -14,8 +14,14 @@ from operator_ui.guidance import (
     FLEXION_TOLERANCE_PULSES,
     ORIENTATION_TOLERANCE_RAD,
     POSITION_TOLERANCE_M,
+    STAGE_APPROACH,
+    STAGE_CLOSE,
+    STAGE_COMPLETE,
+    STAGE_MOVE_IN,
+    GuidanceReadout,
     format_guidance,
     guidance,
+    staged_guidance,
 )
 
 TARGET = se3(Rotation.from_euler("xyz", [0.3, -0.2, 1.1]).as_matrix(), [0.4, 0.1, 0.2])
@@ -94,3 +100,40 @@ def test_bad_inputs_are_rejected() -> None:
         guidance(TARGET, PULSES[:6], TARGET, PULSES)
     with pytest.raises(OperatorUiError, match="rigid"):
         guidance(np.full((4, 4), np.nan), PULSES, TARGET, PULSES)
+
+
+PRESHAPE = (300, 400, 400, 400, 300, 700, 300)  # same thumb yaw and roll as PULSES
+
+
+def _staged(live: np.ndarray, pulses) -> GuidanceReadout:
+    return staged_guidance(live, pulses, TARGET, 0.05, PRESHAPE, PULSES)
+
+
+def _behind(distance: float, sideways: float = 0.0) -> np.ndarray:
+    pose = TARGET.copy()  # `distance` m back along the palm normal, `sideways` along palm x
+    pose[:3, 3] += -distance * TARGET[:3, 2] + sideways * TARGET[:3, 0]
+    return pose
+
+
+def test_two_stage_guidance_follows_the_approach() -> None:
+    # Far off the approach line: go to the pre-grasp pose, 5 cm behind the grasp pose.
+    far = _staged(_behind(0.05, sideways=0.1), PRESHAPE)
+    assert far.stage == STAGE_APPROACH and not far.aligned
+    assert far.position_error_norm == pytest.approx(0.1, abs=1e-9)
+    # On the line, pre-shaped: move in towards the grasp pose.
+    moving = _staged(_behind(0.03), PRESHAPE)
+    assert moving.stage == STAGE_MOVE_IN and moving.position_error_norm == pytest.approx(0.03)
+    # On the line but with the hand already closed: back to the approach (pre-shape first).
+    assert _staged(_behind(0.03), PULSES).stage == STAGE_APPROACH
+    # At the grasp pose, still pre-shaped: aligned, close the hand to the commanded pulses.
+    closing = _staged(TARGET, PRESHAPE)
+    assert closing.stage == STAGE_CLOSE and closing.aligned and not closing.fingers_ok
+    assert "close the hand" in format_guidance(closing)
+    done = _staged(TARGET, PULSES)
+    assert done.stage == STAGE_COMPLETE and "GRASP COMPLETE" in format_guidance(done)
+
+
+def test_guidance_marks_render_without_emoji() -> None:
+    text = format_guidance(_staged(TARGET, PRESHAPE))
+    assert "[OK]" in text and "[--]" in text
+    assert all(ord(ch) < 0x2600 for ch in text)  # no emoji code points
