@@ -261,7 +261,7 @@ class JobRunner:
         trials = self.settings.generation_preview_trials
         if not 0 < trials < config.trials:
             return
-        preview = generate(spec, replace(config, trials=trials))
+        preview = generate(spec, replace(config, trials=trials), self._check_stopping)
         if preview.templates:
             self._emit(
                 {
@@ -271,6 +271,11 @@ class JobRunner:
                     "at_set": preview,
                 }
             )
+
+    def _check_stopping(self, *_: int) -> None:
+        """A progress callback that only lets a stop interrupt the run."""
+        if self._stopping.is_set():
+            raise _Stopped
 
     def _emit(self, event: dict[str, Any]) -> None:
         if self._on_event is None:

@@ -30,7 +30,7 @@ from sim.generation_workers import (
     validation_task,
 )
 from sim.grasp_command import commanded_joints, joint_vector, pulses_for
-from sim.grasp_trial import REJECTION_REASONS, TrialConfig
+from sim.grasp_trial import REJECTION_REASONS, GraspTrialResult, TrialConfig
 from sim.grasp_validation import ValidationConfig
 from sim.hand_spec import ALL_JOINT_NAMES, HAND_MODEL_ID
 from sim.physics_scene import BoxObstacle, MeshBody
@@ -244,7 +244,7 @@ def generate(
             spec, region, config, executor, workers, started, progress
         )
         validation_started = time.perf_counter()
-        validated = _validate(spec, config, outcomes, executor, workers)
+        validated = _validate(spec, config, outcomes, executor, workers, progress)
         validation_time = time.perf_counter() - validation_started
     finally:
         executor.shutdown(cancel_futures=True)
@@ -262,19 +262,32 @@ def generate(
     )
 
 
+def _opposes(trial: GraspTrialResult) -> bool:
+    """The thumb and at least two of the four fingers touch the part."""
+    loose = set(trial.fingers_without_contact)
+    return "thumb" not in loose and len(loose) <= 2
+
+
 def _validate(
     spec: SceneSpec,
     config: GenerationConfig,
     outcomes: list[Outcome],
     executor: Executor,
     workers: int,
+    progress: ProgressCallback | None = None,
 ) -> list[ValidatedGrasp]:
     """Validate a diverse choice of `candidates` caging trials (farthest-point, best d_h first)
     in the workers, in chunks; results in the candidates' order."""
     from sim.at_selection import select_diverse
 
     caging = [o for o in outcomes if not isinstance(o, str) and o.caging]
-    candidates = select_diverse(caging, config.candidates)
+    # Grasps whose thumb opposes at least two touching fingers first: a hand that touches the
+    # part from one side only pushes it away when it squeezes.
+    opposed = [t for t in caging if _opposes(t)]
+    candidates = select_diverse(opposed, config.candidates)
+    candidates += select_diverse(
+        [t for t in caging if not _opposes(t)], config.candidates - len(candidates)
+    )
     preload = config.validation.preload_rad
     commanded = []
     jobs: list[ValidationJob] = []
@@ -294,7 +307,12 @@ def _validate(
         executor.submit(validation_task, spec, config.validation, jobs[i : i + chunk])
         for i in range(0, len(jobs), chunk)
     ]
-    results = [v for f in futures for v in f.result()]
+    results = []
+    trials = sum(not isinstance(o, str) for o in outcomes)
+    for future in futures:
+        results += future.result()
+        if progress is not None:  # lets a caller stop the run between chunks
+            progress(trials, config.trials, len(caging))
     return [
         ValidatedGrasp(trial, target, pulses_for(target), validation)
         for trial, target, validation in zip(candidates, commanded, results, strict=True)

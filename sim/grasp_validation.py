@@ -71,6 +71,8 @@ class ValidationConfig:
     min_extraction_travel: float = 0.8
     palm_constraint_force_n: float = 2000.0
     joint_max_velocity: float = 1.0  # rad/s: the fingers close onto the part, not slam into it
+    finger_drive: str = "tendon"  # "tendon" (torque at the effort limit) or "position"
+    joint_damping: float = 0.05  # N m s/rad, of every flexion joint
 
 
 @dataclass(frozen=True)
@@ -164,6 +166,14 @@ class ValidationScene:
         for j in range(p.getNumJoints(self.hand_id, physicsClientId=self.client)):
             joints[p.getJointInfo(self.hand_id, j, physicsClientId=self.client)[1].decode()] = j
         self.joint_indices = [joints[n] for n in ALL_JOINT_NAMES]
+        self._is_flexion = ["_flex" in n for n in ALL_JOINT_NAMES]
+        self._flexion_indices = [
+            j for j, f in zip(self.joint_indices, self._is_flexion, strict=True) if f
+        ]
+        for index in self._flexion_indices:
+            p.changeDynamics(
+                self.hand_id, index, jointDamping=config.joint_damping, physicsClientId=self.client
+            )
         self._limit_self_collision(joints)
         dynamics = p.getDynamicsInfo(self.hand_id, PALM_LINK, physicsClientId=self.client)
         self._palm_T_inertial = se3_from_pybullet(dynamics[3], dynamics[4])
@@ -317,7 +327,28 @@ class ValidationScene:
         p.resetBaseVelocity(self.hand_id, [0, 0, 0], [0, 0, 0], physicsClientId=self.client)
         for index, angle in zip(self.joint_indices, contact_q, strict=True):
             p.resetJointState(self.hand_id, index, float(angle), 0.0, physicsClientId=self.client)
-        for index, angle in zip(self.joint_indices, target_q, strict=True):
+        self._drive_fingers(target_q)
+        self._hold_palm(world_T_palm)
+        self._reset_part()
+
+    def _drive_fingers(self, target_q: NDArray[np.float64]) -> None:
+        """The hand's drive (re-applied after every restoreState, which does not keep motor
+        settings): with `finger_drive` "tendon", every flexion joint is pulled closed with the
+        effort limit (an underactuated finger at its actuator's current limit: equal moment
+        arms, equal torques; a free joint curls on to its limit) and thumb yaw and roll are
+        position-held; with "position", every joint is position-controlled towards `target_q`
+        (17,) rad under the effort limit."""
+        p = self._p
+        tendon = self.config.finger_drive == "tendon"
+        for index, angle, flexion in zip(
+            self.joint_indices, target_q, self._is_flexion, strict=True
+        ):
+            if tendon and flexion:
+                p.setJointMotorControl2(
+                    self.hand_id, index, p.VELOCITY_CONTROL, force=0.0,
+                    physicsClientId=self.client,
+                )  # fmt: skip
+                continue
             p.setJointMotorControl2(
                 self.hand_id,
                 index,
@@ -327,7 +358,9 @@ class ValidationScene:
                 maxVelocity=self.config.joint_max_velocity,
                 physicsClientId=self.client,
             )
-        self._hold_palm(world_T_palm)
+
+    def _reset_part(self) -> None:
+        p = self._p
         part_position, part_xyzw = pybullet_from_se3(
             self.part.target.world_T_body @ self._object_T_inertial
         )
@@ -336,6 +369,18 @@ class ValidationScene:
         )
         p.resetBaseVelocity(self.part_id, [0, 0, 0], [0, 0, 0], physicsClientId=self.client)
         p.setGravity(0, 0, 0, physicsClientId=self.client)
+
+    def _step(self) -> None:
+        """One simulation step, with the tendon torques applied first (they last one step)."""
+        if self.config.finger_drive == "tendon":
+            self._p.setJointMotorControlArray(
+                self.hand_id,
+                self._flexion_indices,
+                self._p.TORQUE_CONTROL,
+                forces=[self.config.joint_effort_limit_nm] * len(self._flexion_indices),
+                physicsClientId=self.client,
+            )
+        self._p.stepSimulation(physicsClientId=self.client)
 
     def _steps(self, seconds: float) -> int:
         return max(1, int(round(seconds / self.config.time_step_s)))
@@ -361,14 +406,16 @@ class ValidationScene:
         self._reset(world_T_palm, contact_q, target_q)
         self._set_part_collides_with_environment(False)
         for _ in range(self._steps(c.squeeze_s)):
-            p.stepSimulation(physicsClientId=self.client)
+            self._step()
         squeezed = p.saveState(physicsClientId=self.client)
         holds, translations, rotations = {}, {}, {}
         for name, direction in GRAVITY_DIRECTIONS.items():
             p.restoreState(stateId=squeezed, physicsClientId=self.client)
+            self._drive_fingers(target_q)
+            self._hold_palm(world_T_palm)
             p.setGravity(*(GRAVITY * np.asarray(direction)), physicsClientId=self.client)
             for _ in range(self._steps(c.gravity_s)):
-                p.stepSimulation(physicsClientId=self.client)
+                self._step()
             translations[name], rotations[name] = self._displacement(palm_T_part_start)
             holds[name] = bool(
                 translations[name] < c.max_translation_m and rotations[name] < c.max_rotation_rad
@@ -407,7 +454,7 @@ class ValidationScene:
             p.applyExternalForce(
                 self.part_id, -1, resistance, position, p.WORLD_FRAME, physicsClientId=self.client
             )
-            p.stepSimulation(physicsClientId=self.client)
+            self._step()
 
         for _ in range(self._steps(c.squeeze_s)):
             step()

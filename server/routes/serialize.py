@@ -6,6 +6,7 @@ from typing import Any
 
 from server.console import LockView
 from server.storage import ATRecord, ComponentRecord, JobRecord
+from sim.at_file import validation_to_dict
 
 
 def component_json(c: ComponentRecord) -> dict[str, Any]:
@@ -41,6 +42,16 @@ def at_json(at: ATRecord) -> dict[str, Any]:
         "quality": t.quality,
         "points": t.points.tolist(),
         "contact_links": list(t.contact_links),
+        "contact_actuation": list(t.contact_actuation),
+        "target_joint_positions": t.target_joint_positions,
+        "fingers_without_contact": list(t.fingers_without_contact),
+        "approach": {
+            "object_T_pregrasp": t.approach.object_T_pregrasp.tolist(),
+            "preshape_actuation": list(t.approach.preshape_actuation),
+            "standoff_m": t.approach.standoff_m,
+        },
+        "validation": validation_to_dict(t.validation),
+        "robustness": t.robustness,
     }
 
 

@@ -142,8 +142,11 @@ def test_shipped_components_are_listed_with_their_ats(client: TestClient) -> Non
         ats = client.get(f"/api/components/{component['id']}/ats").json()
         assert [a["rank"] for a in ats] == sorted(a["rank"] for a in ats)
         assert all(a["component_id"] == component["id"] for a in ats)
-        d_h = [a["d_h"] for a in ats]
-        assert d_h == sorted(d_h)  # best (smallest d_h) first
+        order = [
+            (not a["validation"]["extracted"], -a["validation"]["directions_held"], a["d_h"])
+            for a in ats
+        ]
+        assert order == sorted(order)  # grasps that hold first, then by directions, then d_h
     assert sum(len(client.get(f"/api/components/{c['id']}/ats").json()) for c in shipped) > 0
 
 
