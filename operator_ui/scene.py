@@ -146,7 +146,8 @@ class ConsoleScene:
                     "/appliance/housing/outline",
                     np.concatenate(edges).astype(np.float32),
                     colors=HOUSING_EDGE_RGB,
-                    line_width=1.5,
+                    thickness=1.5,
+                    thickness_units="screen",
                 )
 
     def add_component(self, component: Component, mesh: trimesh.Trimesh) -> None:
