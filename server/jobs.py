@@ -1,4 +1,5 @@
-"""Background AT generation: one job at a time on a thread, progress in the store and as events."""
+"""Background AT generation: one job at a time, each in its own process group (see
+server/generation_process.py), progress in the store and as events."""
 
 from __future__ import annotations
 
@@ -7,16 +8,21 @@ import queue
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from server.errors import ServerError
+from server.generation_process import GenerationRequest, GenerationStopped, run_generation
+from server.generation_scene import GenerationJobError, scene_spec_for_component
+from server.job_report import clearance_clause, job_summary, part_clearance
 from server.settings import Settings
-from server.storage import ComponentRecord, JobRecord, Store
+from server.storage import JobRecord, Store
 from server.storage.store import ACTIVE_STATUSES
-from sim.generation import GenerationConfig, SceneSpec, default_hand_urdf, generate
-from sim.physics_scene import BoxObstacle, MeshBody
+from server.worker_registry import WorkerRegistry
+from sim.affordance_template import ATSet
+from sim.generation import GenerationConfig, SceneSpec
 
 logger = logging.getLogger(__name__)
 
@@ -24,65 +30,11 @@ EventCallback = Callable[[dict[str, Any]], None]
 SHIPPED_APPLIANCE = ("appliances", "microwave", "microwave.yaml")
 
 
-class GenerationJobError(RuntimeError):
-    """A generation job cannot run (its component's data is missing or unusable)."""
-
-
-class _Stopped(Exception):
-    """Raised from the progress callback to abandon a run when the runner stops."""
-
-
 @dataclass(frozen=True)
 class _Request:
     job_id: int
     seed: int
     trials: int
-
-
-def _mesh_body(store: Store, component: ComponentRecord, world_T_body: np.ndarray) -> MeshBody:
-    from sim.component_mesh import load_component_mesh
-
-    path = store.mesh_path(component)
-    if not path.is_file():
-        raise GenerationJobError(
-            f"mesh file {component.mesh_file} of component {component.name!r} "
-            f"(id {component.id}) is missing from the data dir {store.data_dir}"
-        )
-    mesh = load_component_mesh(path, component.mesh_units)
-    return MeshBody(np.asarray(mesh.vertices), np.asarray(mesh.faces), world_T_body)
-
-
-def scene_spec_for_component(store: Store, component_id: int) -> SceneSpec:
-    """The generation scene of a stored component.
-
-    In an appliance (world = appliance frame): the housing panels and the appliance's other
-    components are the environment; a component with the same name is left out (an upload of
-    that name replaces it). Free-standing (world = object frame): no environment.
-    """
-    component = store.get_component(component_id)
-    if component.appliance_id is None:
-        return SceneSpec(
-            component=component.name,
-            appliance=None,
-            target=_mesh_body(store, component, np.eye(4)),
-            com_object=component.com_object,
-            hand_urdf=default_hand_urdf(),
-        )
-    appliance = store.get_appliance(component.appliance_id)
-    others = [
-        c
-        for c in store.list_components(appliance.id)
-        if c.id != component.id and c.name != component.name
-    ]
-    return SceneSpec(
-        component=component.name,
-        appliance=appliance.name,
-        target=_mesh_body(store, component, component.appliance_T_object),
-        com_object=component.com_object,
-        boxes=tuple(BoxObstacle(p.size, p.appliance_T_panel) for p in appliance.panels),
-        obstacles=tuple(_mesh_body(store, c, c.appliance_T_object) for c in others),
-        hand_urdf=default_hand_urdf(),
-    )
 
 
 def job_event(job: JobRecord) -> dict[str, Any]:
@@ -102,7 +54,8 @@ class JobRunner:
     """Runs generation jobs one at a time on a background thread.
 
     Constructing it marks jobs a previous process left queued or running as failed (one runner
-    per database). `on_event(dict)` is called from the job thread (and from `submit`'s caller)
+    per database) and ends the worker processes a killed server left behind (recorded in the
+    data dir). `on_event(dict)` is called from the job thread (and from `submit`'s caller)
     with {"type": "job", ...} on every status change and throttled progress, and
     {"type": "ats", "component_id", "at_set_id", "job_id", "count"} when a set is saved;
     a server marshals it to its event loop itself.
@@ -123,6 +76,8 @@ class JobRunner:
         self._idle = threading.Condition()
         self._unfinished = 0
         self._thread: threading.Thread | None = None
+        self.workers = WorkerRegistry(settings.data_dir)
+        self.workers.sweep()
         store.mark_interrupted_jobs_failed()
 
     # --- control -----------------------------------------------------------------------------
@@ -134,8 +89,8 @@ class JobRunner:
         logger.info("generation job runner started")
 
     def stop(self, timeout: float = 30.0) -> None:
-        """Stop after abandoning the running job at its next progress step (it is marked
-        failed); jobs still queued are marked failed. Waits up to `timeout` s for the thread."""
+        """Stop after ending the running job's processes (it is marked failed); jobs still
+        queued are marked failed. Waits up to `timeout` s for the thread."""
         self._stopping.set()
         self._queue.put(None)
         if self._thread is not None:
@@ -207,32 +162,38 @@ class JobRunner:
         job = self.store.start_job(request.job_id)
         self._emit(job_event(job))
         progress = _Progress(self, job.id)
+        spec: SceneSpec | None = None
         try:
             spec = scene_spec_for_component(self.store, job.component_id)
-            config = GenerationConfig(
-                trials=request.trials,
-                keep=self.settings.generation_keep,
-                seed=request.seed,
-                workers=self.settings.generation_workers,
+            generation = GenerationRequest(
+                spec,
+                GenerationConfig(
+                    trials=request.trials,
+                    keep=self.settings.generation_keep,
+                    seed=request.seed,
+                    workers=self.settings.generation_workers,
+                ),
+                self.settings.generation_preview_trials,
             )
-            self._preview(job, spec, config)
-            at_set = generate(spec, config, progress)
+            at_set = run_generation(
+                generation,
+                self.workers,
+                self._stopping,
+                progress,
+                lambda preview: self._emit_preview(job, preview),
+            )
             progress.flush()
             record = self.store.save_at_set(job.component_id, job.id, at_set)
-        except _Stopped:
-            failed = self.store.fail_job(job.id, "stopped: the server shut down during generation")
-            self._emit(job_event(failed))
+        except GenerationStopped as e:
+            self._emit(job_event(self.store.fail_job(job.id, str(e))))
             return
         except Exception as e:
             logger.exception("generation job %d failed", job.id)
-            self._emit(job_event(self.store.fail_job(job.id, f"{type(e).__name__}: {e}")))
+            message = str(e) if isinstance(e, ServerError) else f"{type(e).__name__}: {e}"
+            self._emit(job_event(self.store.fail_job(job.id, message + self._hint(spec))))
             return
-        stats = at_set.stats
-        done = self.store.finish_job(
-            job.id,
-            f"{len(at_set.templates)} ATs from {stats.caging_trials} caging of "
-            f"{stats.trials_run} trials in {stats.wall_time_s:.1f} s",
-        )
+        clearance = part_clearance(spec) if not at_set.templates else None
+        done = self.store.finish_job(job.id, job_summary(at_set, clearance))
         self._emit(
             {
                 "type": "ats",
@@ -245,23 +206,29 @@ class JobRunner:
         self._emit(job_event(done))
         logger.info("generation job %d done: %s", job.id, done.message)
 
-    def _preview(self, job: JobRecord, spec: SceneSpec, config: GenerationConfig) -> None:
+    @staticmethod
+    def _hint(spec: SceneSpec | None) -> str:
+        """The clearance clause for a failed run's message (empty when the part has room)."""
+        if spec is None:
+            return ""
+        try:
+            return clearance_clause(part_clearance(spec))
+        except Exception:  # a hint only: the failure itself is already reported
+            logger.exception("clearance of the failed job's part could not be computed")
+            return ""
+
+    def _emit_preview(self, job: JobRecord, preview: ATSet) -> None:
         """A quick first pass (`generation_preview_trials`) sent to the consoles at once, so the
         operator sees ATs within seconds. It is not stored: the job's one stored set is the full
         one, saved when the job ends (a failed job leaves none)."""
-        trials = self.settings.generation_preview_trials
-        if not 0 < trials < config.trials:
-            return
-        preview = generate(spec, replace(config, trials=trials))
-        if preview.templates:
-            self._emit(
-                {
-                    "type": "preview",
-                    "component_id": job.component_id,
-                    "job_id": job.id,
-                    "at_set": preview,
-                }
-            )
+        self._emit(
+            {
+                "type": "preview",
+                "component_id": job.component_id,
+                "job_id": job.id,
+                "at_set": preview,
+            }
+        )
 
     def _emit(self, event: dict[str, Any]) -> None:
         if self._on_event is None:
@@ -283,8 +250,6 @@ class _Progress:
         self.written: tuple[int, int, int] | None = None
 
     def __call__(self, done: int, total: int, caging: int) -> None:
-        if self.runner._stopping.is_set():
-            raise _Stopped
         first_caging = caging > 0 and (self.written is None or self.written[2] == 0)
         self.latest = (done, total, caging)
         if first_caging or time.monotonic() - self.last_write >= self.runner._interval:

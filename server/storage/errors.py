@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+from server.errors import ServerError
 
-class StorageError(Exception):
+
+class StorageError(ServerError):
     """Base error of the storage package (bad input, inconsistent or unreadable stored data)."""
 
 
