@@ -11,12 +11,25 @@ from fastapi import FastAPI
 from server.auth import TokenAuth
 from server.body_limit import BodySizeLimit
 from server.console import ConsoleRuntime
+from server.head_requests import HeadAsGet
+from server.log_redaction import install_redaction
+from server.origins import WILDCARD_HOSTS, OriginPolicy
+from server.parse_pool import ParsePool
 from server.routes import calibration, components, jobs, lock, pages, teleop, trials
+from server.same_origin import SameOriginGuard
 from server.settings import Settings, get_settings
 from server.viewer_relay import viewer_router
 
 logger = logging.getLogger(__name__)
 FORM_OVERHEAD_BYTES = 256 * 1024  # the upload's text fields and multipart framing
+
+
+def console_url(settings: Settings) -> str:
+    """The URL an operator opens: http://host:port/ (127.0.0.1 when listening everywhere)."""
+    host = "127.0.0.1" if settings.host in WILDCARD_HOSTS else settings.host
+    if ":" in host:
+        host = f"[{host}]"
+    return f"http://{host}:{settings.port}/"
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
@@ -25,12 +38,19 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        install_redaction((settings.auth_token,))
         console = ConsoleRuntime(settings)
         console.start()
         app.state.console = console
-        logger.info(
-            "console ready (viser on 127.0.0.1:%d, relayed at /viewer/)", console.viser.get_port()
+        app.state.parse_pool = ParsePool(
+            settings.parse_workers,
+            settings.upload_parse_queue,
+            settings.upload_parse_cpu_s,
+            settings.upload_parse_memory_mb,
         )
+        everywhere = " (listening on all interfaces)" if settings.host in WILDCARD_HOSTS else ""
+        logger.info("console ready at %s%s", console_url(settings), everywhere)
+        logger.debug("internal viser server on 127.0.0.1:%d", console.viser.get_port())
         try:
             yield
         finally:
@@ -41,7 +61,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     for module in routers:
         app.include_router(module.router)
     app.include_router(viewer_router(lambda: app.state.console.viser.get_port()))
+    # Added innermost first: a request passes the token check, then the origin check, then the
+    # body cap; HEAD is turned into GET last.
+    app.add_middleware(HeadAsGet)
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_upload_bytes + FORM_OVERHEAD_BYTES)
+    policy = OriginPolicy(settings.extra_origins, settings.host)
+    app.add_middleware(SameOriginGuard, policy=policy)
     if settings.auth_token:
         app.add_middleware(TokenAuth, token=settings.auth_token)  # outermost: checked first
     return app

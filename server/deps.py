@@ -7,6 +7,7 @@ from typing import Annotated
 from fastapi import Depends, Request
 
 from server.console import ConsoleRuntime
+from server.parse_pool import ParsePool
 
 
 def get_console(request: Request) -> ConsoleRuntime:
@@ -14,3 +15,10 @@ def get_console(request: Request) -> ConsoleRuntime:
 
 
 ConsoleDep = Annotated[ConsoleRuntime, Depends(get_console)]
+
+
+def get_parse_pool(request: Request) -> ParsePool:
+    return request.app.state.parse_pool
+
+
+ParsePoolDep = Annotated[ParsePool, Depends(get_parse_pool)]

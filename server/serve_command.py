@@ -23,7 +23,8 @@ def add_serve_arguments(parser: argparse.ArgumentParser) -> None:
 def run_serve(args: argparse.Namespace) -> int:
     import uvicorn
 
-    from server.app import create_app
+    from server.app import console_url, create_app
+    from server.log_redaction import install_redaction
     from server.settings import Settings
 
     overrides = {
@@ -32,17 +33,14 @@ def run_serve(args: argparse.Namespace) -> int:
         if v is not None
     }
     settings = Settings(**overrides)
-    logger.info(
-        "serving the console at http://%s:%d/ (data in %s)",
-        settings.host,
-        settings.port,
-        settings.data_dir,
-    )
-    uvicorn.run(
+    logger.info("serving the console at %s (data in %s)", console_url(settings), settings.data_dir)
+    config = uvicorn.Config(
         create_app(settings),
         host=settings.host,
         port=settings.port,
         log_level="info",
-        ws="websockets",
+        ws="websockets-sansio",
     )
+    install_redaction((settings.auth_token,))  # uvicorn has set up its loggers by now
+    uvicorn.Server(config).run()
     return 0

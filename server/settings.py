@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import os
 from functools import lru_cache
 from pathlib import Path
 
 from pydantic import Field, ValidationInfo, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
+
+from server.origins import normalize_origin, split_origins
 
 
 class Settings(BaseSettings):
@@ -52,9 +55,18 @@ class Settings(BaseSettings):
         True, description="sway the simulated arm and hand while idle (never on real drivers)"
     )
     auth_token: str = Field("", description="shared token required by every request (empty = none)")
+    allowed_origins: str = Field(
+        "",
+        description="origins besides the console's own that may change state and open the "
+        "viewer, comma-separated (e.g. https://console.lab.example); their hosts are accepted too",
+    )
     max_upload_mb: float = Field(50, gt=0)
-    upload_parse_timeout_s: float = Field(30, gt=0)
-    upload_parse_memory_mb: int = Field(1024, gt=0)
+    upload_parse_cpu_s: float = Field(30, gt=0, description="CPU time one mesh parse may use")
+    upload_parse_memory_mb: int = Field(1024, gt=0, description="memory one mesh parse may add")
+    upload_parse_workers: int | None = Field(
+        None, ge=1, le=64, description="mesh parses at once (None = the number of cores)"
+    )
+    upload_parse_queue: int = Field(32, ge=0, description="uploads waiting beyond those (then 503)")
 
     @field_validator("database_url")
     @classmethod
@@ -66,9 +78,25 @@ class Settings(BaseSettings):
             return value
         return f"sqlite:///{Path(data_dir) / 'atconsole.db'}"
 
+    @field_validator("allowed_origins")
+    @classmethod
+    def _origins(cls, value: str) -> str:
+        for origin in split_origins(value):
+            normalize_origin(origin)  # raises ValueError naming the bad one
+        return value
+
     @property
     def max_upload_bytes(self) -> int:
         return int(self.max_upload_mb * 1024 * 1024)
+
+    @property
+    def extra_origins(self) -> frozenset[str]:
+        """`allowed_origins`, normalised (scheme://host[:port], default ports dropped)."""
+        return frozenset(normalize_origin(o) for o in split_origins(self.allowed_origins))
+
+    @property
+    def parse_workers(self) -> int:
+        return self.upload_parse_workers or os.cpu_count() or 1
 
 
 @lru_cache(maxsize=1)

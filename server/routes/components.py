@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import uuid
 from typing import Annotated, Any
 
 import numpy as np
@@ -13,15 +12,17 @@ from pydantic import ValidationError
 from scipy.spatial.transform import Rotation
 
 from mapping.frames import se3
-from server.deps import ConsoleDep
-from server.mesh_probe import MeshProbeError, probe_mesh
-from server.mesh_sniff import ACCEPTED_FORMATS, sniff_mesh_format
+from server.console import ConsoleRuntime
+from server.deps import ConsoleDep, ParsePoolDep
+from server.mesh_probe import MeshParserStalled, MeshProbeError, MeshSummary
+from server.parse_pool import ParseQueueFull
+from server.routes.params import IdPath
 from server.routes.serialize import at_json, component_json, job_json
-from server.storage import NotFoundError
+from server.storage import ComponentRecord, NotFoundError, StorageError
 from server.upload_form import ComponentUpload
+from server.upload_staging import StagedMesh, UploadRefused, stage_upload
 
 router = APIRouter(prefix="/api/components", tags=["components"])
-SNIFF_BYTES = 4096
 
 
 @router.get("")
@@ -30,7 +31,7 @@ def list_components(console: ConsoleDep) -> list[dict[str, Any]]:
 
 
 @router.get("/{component_id}")
-def get_component(component_id: int, console: ConsoleDep) -> dict[str, Any]:
+def get_component(component_id: IdPath, console: ConsoleDep) -> dict[str, Any]:
     try:
         return component_json(console.store.get_component(component_id))
     except NotFoundError as e:
@@ -38,7 +39,7 @@ def get_component(component_id: int, console: ConsoleDep) -> dict[str, Any]:
 
 
 @router.get("/{component_id}/ats")
-def component_ats(component_id: int, console: ConsoleDep) -> list[dict[str, Any]]:
+def component_ats(component_id: IdPath, console: ConsoleDep) -> list[dict[str, Any]]:
     """The ATs of the component's latest set, best d_h first."""
     try:
         console.store.get_component(component_id)
@@ -54,73 +55,87 @@ def _form_error(error: ValidationError) -> str:
     return "invalid upload fields: " + "; ".join(parts)
 
 
-@router.post("", status_code=202)
-async def upload_component(
-    console: ConsoleDep, mesh: Annotated[UploadFile, File()], fields: Annotated[str, Form()]
-) -> dict[str, Any]:
-    """Upload a mesh with its fields (JSON: name, units, mass, com, position, rpy_deg,
-    extraction_direction); on acceptance a generation job starts (202 with its id)."""
+def _parse_fields(fields: str) -> ComponentUpload:
     try:
-        form = ComponentUpload.model_validate(json.loads(fields))
+        return ComponentUpload.model_validate(json.loads(fields))
     except json.JSONDecodeError as e:
         raise HTTPException(422, f"'fields' is not valid JSON: {e}") from e
     except ValidationError as e:
         raise HTTPException(422, _form_error(e)) from e
-    data = await mesh.read()  # the body is capped by BodySizeLimit; the file part here
-    size = len(data)
-    if size == 0:
-        raise HTTPException(422, "the mesh file is empty")
-    limit = console.settings.max_upload_bytes
-    if size > limit:
-        raise HTTPException(
-            413, f"the mesh file is {size} bytes; at most {limit} bytes are accepted"
-        )
-    fmt = sniff_mesh_format(data[:SNIFF_BYTES], size)
-    if fmt is None:
-        raise HTTPException(
-            415,
-            "unrecognised mesh format (the file name is not trusted); "
-            f"accepted: {ACCEPTED_FORMATS}",
-        )
-    staging = console.settings.data_dir / "uploads"
-    staging.mkdir(parents=True, exist_ok=True)
-    path = staging / f"{uuid.uuid4().hex}.{fmt}"
-    path.write_bytes(data)
+
+
+def _busy(message: str, retry_after_s: int) -> HTTPException:
+    return HTTPException(503, message, headers={"Retry-After": str(retry_after_s)})
+
+
+UPLOAD_RESPONSES: dict[int | str, dict[str, Any]] = {
+    413: {"description": "the mesh file or the request body is over the size limit"},
+    415: {"description": "the file's bytes are no accepted mesh format"},
+    422: {"description": "the fields or the mesh were refused; `detail` says why"},
+    503: {"description": "the parse queue is full: retry after `Retry-After` seconds"},
+}
+
+
+@router.post("", status_code=202, responses=UPLOAD_RESPONSES)
+async def upload_component(
+    console: ConsoleDep,
+    pool: ParsePoolDep,
+    mesh: Annotated[UploadFile, File()],
+    fields: Annotated[str, Form()],
+) -> dict[str, Any]:
+    """Upload a mesh with its fields (JSON: name, units, mass, com, position, rpy_deg,
+    extraction_direction); on acceptance a generation job starts (202 with its id).
+
+    Meshes are parsed a few at a time (ATCONSOLE_UPLOAD_PARSE_WORKERS) with CPU-time and memory
+    limits; further uploads wait in a queue (ATCONSOLE_UPLOAD_PARSE_QUEUE) and beyond it get 503
+    with Retry-After."""
+    form = _parse_fields(fields)
     try:
-        summary = await run_in_threadpool(
-            probe_mesh,
-            path,
-            form.units,
-            console.settings.upload_parse_timeout_s,
-            console.settings.upload_parse_memory_mb,
-        )
-        if form.com is not None and not (
-            np.all(np.asarray(form.com) >= np.asarray(summary.bounds_min) - 1e-9)
-            and np.all(np.asarray(form.com) <= np.asarray(summary.bounds_max) + 1e-9)
-        ):
-            raise HTTPException(
-                422, "com lies outside the mesh's bounding box (give it in the mesh frame, m)"
+        async with pool.admission():
+            staged = await stage_upload(
+                mesh, console.settings.data_dir / "uploads", console.settings.max_upload_bytes
             )
-        pose = se3(
-            Rotation.from_euler("xyz", form.rpy_deg, degrees=True).as_matrix(), form.position
-        )
-        record = await run_in_threadpool(
-            lambda: console.store.add_uploaded_component(
-                form.name,
-                path,
-                form.mass,
-                mesh_suffix=f".{fmt}",
-                mesh_units=form.units,
-                com_object=form.com,
-                appliance_id=console.appliance_id,
-                appliance_T_object=pose,
-                extraction_direction=form.extraction_direction,
-            )
-        )
+            try:
+                summary = await pool.probe(staged.path, form.units)
+                record = await run_in_threadpool(_register, console, form, staged, summary)
+            finally:
+                staged.path.unlink(missing_ok=True)
+    except ParseQueueFull as e:
+        raise _busy(str(e), e.retry_after_s) from e
+    except MeshParserStalled as e:
+        raise _busy(f"mesh not parsed: {e}", pool.retry_after_s()) from e
     except MeshProbeError as e:
         raise HTTPException(422, f"mesh refused: {e}") from e
-    finally:
-        path.unlink(missing_ok=True)
+    except UploadRefused as e:
+        raise HTTPException(e.status, str(e)) from e
     job = console.jobs.submit(record.id)
     await run_in_threadpool(console.component_added, record)
     return {"component": component_json(record), "job_id": job.id, "job": job_json(job)}
+
+
+def _register(
+    console: ConsoleRuntime, form: ComponentUpload, staged: StagedMesh, summary: MeshSummary
+) -> ComponentRecord:
+    """Store the parsed mesh as a component (its COM from the form or from the parser)."""
+    if form.com is not None and not (
+        np.all(np.asarray(form.com) >= np.asarray(summary.bounds_min) - 1e-9)
+        and np.all(np.asarray(form.com) <= np.asarray(summary.bounds_max) + 1e-9)
+    ):
+        raise HTTPException(
+            422, "com lies outside the mesh's bounding box (give it in the mesh frame, m)"
+        )
+    pose = se3(Rotation.from_euler("xyz", form.rpy_deg, degrees=True).as_matrix(), form.position)
+    try:
+        return console.store.add_uploaded_component(
+            form.name,
+            staged.path,
+            form.mass,
+            mesh_suffix=f".{staged.fmt}",
+            mesh_units=form.units,
+            com_object=form.com if form.com is not None else summary.com,
+            appliance_id=console.appliance_id,
+            appliance_T_object=pose,
+            extraction_direction=form.extraction_direction,
+        )
+    except StorageError as e:
+        raise HTTPException(422, f"component not stored: {e}") from e

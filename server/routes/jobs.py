@@ -7,6 +7,7 @@ from typing import Any
 from fastapi import APIRouter, HTTPException
 
 from server.deps import ConsoleDep
+from server.routes.params import IdPath, LimitQuery
 from server.routes.serialize import job_json
 from server.storage import NotFoundError
 
@@ -14,12 +15,12 @@ router = APIRouter(prefix="/api/jobs", tags=["jobs"])
 
 
 @router.get("")
-def list_jobs(console: ConsoleDep, limit: int = 50) -> list[dict[str, Any]]:
+def list_jobs(console: ConsoleDep, limit: LimitQuery = 50) -> list[dict[str, Any]]:
     return [job_json(j) for j in console.store.list_jobs(limit=limit)]
 
 
 @router.get("/{job_id}")
-def get_job(job_id: int, console: ConsoleDep) -> dict[str, Any]:
+def get_job(job_id: IdPath, console: ConsoleDep) -> dict[str, Any]:
     try:
         job = console.store.get_job(job_id)
     except NotFoundError as e:

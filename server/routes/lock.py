@@ -5,9 +5,10 @@ from __future__ import annotations
 from typing import Any
 
 from fastapi import APIRouter, HTTPException
-from pydantic import BaseModel
+from pydantic import BaseModel, Field
 
 from server.deps import ConsoleDep
+from server.routes.params import IdField
 from server.routes.serialize import lock_json
 from server.storage import NotFoundError
 
@@ -15,8 +16,8 @@ router = APIRouter(prefix="/api/lock", tags=["lock"])
 
 
 class LockRequest(BaseModel):
-    at_id: int
-    by: str = "api"
+    at_id: IdField
+    by: str = Field("api", max_length=64, description="who locks it")
 
 
 @router.get("")

@@ -9,6 +9,7 @@ from fastapi.responses import PlainTextResponse
 from pydantic import BaseModel, Field
 
 from server.deps import ConsoleDep
+from server.routes.params import IdField, IdQuery
 from server.storage import NotFoundError
 
 router = APIRouter(prefix="/api/trials", tags=["trials"])
@@ -17,7 +18,7 @@ router = APIRouter(prefix="/api/trials", tags=["trials"])
 class TrialRequest(BaseModel):
     success: bool
     note: str = Field("", max_length=2000)
-    at_id: int | None = None  # default: the locked AT
+    at_id: IdField | None = None  # default: the locked AT
 
 
 @router.post("", status_code=201)
@@ -38,7 +39,7 @@ def add_trial(request: TrialRequest, console: ConsoleDep) -> dict[str, Any]:
 
 
 @router.get("/rates")
-def success_rates(console: ConsoleDep, component_id: int | None = None) -> dict[str, Any]:
+def success_rates(console: ConsoleDep, component_id: IdQuery = None) -> dict[str, Any]:
     """Success rate per AT and per quality level (the paper's Table I)."""
     rates = console.store.success_rates(component_id)
     return {
@@ -63,7 +64,7 @@ def success_rates(console: ConsoleDep, component_id: int | None = None) -> dict[
 
 
 @router.get(".csv", response_class=PlainTextResponse)
-def trials_csv(console: ConsoleDep, component_id: int | None = None) -> PlainTextResponse:
+def trials_csv(console: ConsoleDep, component_id: IdQuery = None) -> PlainTextResponse:
     return PlainTextResponse(
         console.store.export_trials_csv(component_id),
         media_type="text/csv",

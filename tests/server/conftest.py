@@ -13,6 +13,7 @@ from server.console import ConsoleRuntime
 from server.settings import Settings
 
 STARTUP_TIMEOUT_S = 120.0
+BASE_URL = "http://127.0.0.1:8000"  # a name the console serves (not TestClient's 'testserver')
 
 
 class RunningApp:
@@ -26,7 +27,7 @@ class RunningApp:
         self.client = self._open()
 
     def _open(self) -> TestClient:
-        client = TestClient(create_app(self.settings))
+        client = TestClient(create_app(self.settings), base_url=BASE_URL)
         client.__enter__()
         self._running = True
         return client

@@ -80,7 +80,7 @@ def test_probe_survives_a_parser_that_runs_out_of_memory(tmp_path: Path) -> None
         f.write(b"\x00" * 80 + count.to_bytes(4, "little"))
         f.write(b"\x00" * (50 * count))
     with pytest.raises(MeshProbeError, match="limit 200 MB|faces|degenerate|failed"):
-        probe_mesh(path, "m", timeout_s=20, memory_mb=200)
+        probe_mesh(path, "m", cpu_s=20, memory_mb=200)
 
 
 def test_form_fields_are_validated() -> None:
