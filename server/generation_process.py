@@ -23,6 +23,7 @@ from server.errors import ServerError
 from server.process_guard import group_members, kill_group, lead_group_tied_to
 from server.worker_registry import WorkerRegistry
 from sim.affordance_template import ATSet
+from sim.errors import SimError
 from sim.generation import GenerationConfig, SceneSpec
 
 logger = logging.getLogger(__name__)
@@ -167,6 +168,8 @@ def _child_main(sender: Connection, parent_pid: int, request: GenerationRequest)
         at_set = generate(request.spec, config, lambda *p: send("progress", *p))
         logger.debug("generation ran %.1f s", time.perf_counter() - started)
         send("done", at_set)
+    except SimError as e:  # the generation's own refusal: its message says what was wrong
+        send("error", str(e))
     except Exception as e:  # reported to the job; the child has nothing else to do with it
         send("error", f"{type(e).__name__}: {e}")
     finally:

@@ -42,9 +42,10 @@ def test_bearer_header_and_query_token_then_cookie() -> None:
     # The token leaves the URL at once: a redirect to the same URL without it sets the cookie.
     assert first.status_code == 303 and first.headers["location"] == "/api/health?x=1"
     assert f"{COOKIE}=s3cret" in first.headers["set-cookie"]
-    assert "HttpOnly" in first.headers["set-cookie"] and "SameSite=Strict" in first.headers[
-        "set-cookie"
-    ]
+    assert (
+        "HttpOnly" in first.headers["set-cookie"]
+        and "SameSite=Strict" in first.headers["set-cookie"]
+    )
     assert client.get("/api/health").status_code == 200  # the cookie now carries it
 
 
@@ -67,7 +68,7 @@ def test_token_redirect_stays_on_the_site_and_wrong_tokens_are_refused() -> None
     fresh = _client()
     assert fresh.get("/api/health?token=wrong", follow_redirects=False).status_code == 401
     assert fresh.get("/api/health", headers={"Cookie": "atconsole_token=s3cret"}).status_code == 200
-    assert fresh.get("/api/health", headers={"Cookie": "a=\"\\"}).status_code == 401
+    assert fresh.get("/api/health", headers={"Cookie": 'a="\\'}).status_code == 401
 
 
 def test_websocket_needs_the_token() -> None:
