@@ -42,10 +42,10 @@ def job_summary(at_set: ATSet, clearance: Clearance | None = None) -> str:
         return f"0 ATs: {explain_no_ats(stats, clearance)}"
     wall = getattr(stats, "wall_time_s", None)
     took = f" in {wall:.1f} s" if isinstance(wall, (int, float)) else ""
-    return (
-        f"{count} ATs from {_stat(stats, 'caging_trials')} caging of "
-        f"{_stat(stats, 'trials_run')} trials{took}"
-    )
+    caging, trials = _stat(stats, "caging_trials"), _stat(stats, "trials_run")
+    if caging is None or trials is None:
+        return f"{count} ATs{took}"
+    return f"{count} ATs from {caging} caging of {trials} trials{took}"
 
 
 def explain_no_ats(stats: object, clearance: Clearance | None) -> str:
@@ -61,10 +61,12 @@ def explain_no_ats(stats: object, clearance: Clearance | None) -> str:
         reason = "no surface point has room for an open hand (no sampling region)"
     elif trials == 0:
         reason = f"every one of {drawn} sampled hand poses collided before closing"
-    elif caging == 0:
+    elif caging == 0 and trials is not None:
         reason = f"0 caging of {trials} trials"
-    else:
+    elif caging is not None and trials is not None:
         reason = f"{caging} caging of {trials} trials, none kept by the selection"
+    else:
+        reason = "no AT was kept (the run's statistics do not say why)"
     if rejected and trials != 0:
         total = sum(rejected.values())
         parts = ", ".join(f"{k} {v}" for k, v in sorted(rejected.items()))
