@@ -1,7 +1,9 @@
-"""The console in a real browser: ghosts on screen, click-to-lock, upload with live progress."""
+"""The console in a real browser: ghosts on screen, click-to-lock, upload with live progress,
+and what a page of another origin cannot do."""
 
 from __future__ import annotations
 
+import threading
 import time
 from pathlib import Path
 
@@ -171,3 +173,80 @@ def test_teleoperation_panel_starts_enables_and_stops_the_loop(
     finally:
         http.post("/api/teleop/stop")
         page.close()
+
+
+def test_upload_form_says_why_a_part_got_no_ats(
+    running_console: RunningConsole, browser, tmp_path: Path
+) -> None:
+    mesh = tmp_path / "corner.stl"
+    trimesh.creation.box((0.05, 0.04, 0.03)).export(mesh)
+    form = browser.new_page(viewport=VIEWPORT)
+    try:
+        form.goto(f"{running_console.url}/upload")
+        form.set_input_files("#mesh", str(mesh))
+        form.fill("#name", "corner block")
+        form.select_option("#units", "m")
+        for axis, value in zip("xyz", ("0.228", "0.163", "0.0165"), strict=True):
+            form.fill(f"input[name=pos_{axis}]", value)  # into the housing's corner
+        form.click("#submit")
+        result = form.locator("#job-result.bad").filter(has_text="no room for the fingers")
+        result.wait_for(timeout=120_000)
+        assert "mm from the walls" in result.inner_text()
+    finally:
+        form.close()
+
+
+class _ForeignSite:
+    """A page on another port of 127.0.0.1 (same site, other origin) that tries the console."""
+
+    def __init__(self, console_url: str) -> None:
+        import http.server
+
+        page = f"""<!doctype html><title>start</title><script>
+const ws = new WebSocket("{console_url.replace("http", "ws")}/viewer");
+ws.onopen = () => {{ document.title = "ws open"; }};
+ws.onclose = () => {{ if (document.title !== "ws open") document.title = "ws refused"; }};
+fetch("{console_url}/api/teleop/stop", {{method: "POST", mode: "no-cors"}})
+  .then(() => {{ document.body.dataset.posted = "1"; }});
+</script><body></body>""".encode()
+
+        class Handler(http.server.BaseHTTPRequestHandler):
+            def do_GET(self) -> None:  # noqa: N802 (the stdlib's name)
+                self.send_response(200)
+                self.send_header("Content-Type", "text/html")
+                self.end_headers()
+                self.wfile.write(page)
+
+            def log_message(self, *args: object) -> None:
+                return None
+
+        self.server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), Handler)
+        self.url = f"http://127.0.0.1:{self.server.server_address[1]}/"
+        self.thread = threading.Thread(target=self.server.serve_forever, daemon=True)
+        self.thread.start()
+
+    def close(self) -> None:
+        self.server.shutdown()
+        self.server.server_close()
+
+
+def test_a_page_on_another_port_can_neither_open_the_viewer_nor_stop_teleoperation(
+    running_console: RunningConsole, browser, caplog
+) -> None:
+    http = running_console.http
+    assert http.post("/api/teleop/start").status_code == 200
+    site = _ForeignSite(running_console.url)
+    page = browser.new_page(viewport=VIEWPORT)
+    try:
+        page.goto(site.url)
+        page.wait_for_function("document.title === 'ws refused'", timeout=15_000)
+        page.wait_for_function("document.body.dataset.posted === '1'", timeout=15_000)
+        time.sleep(0.5)
+        assert http.get("/api/teleop").json()["running"]  # the cross-site POST was refused
+        refusals = [r.getMessage() for r in caplog.records if r.name == "server.same_origin"]
+        assert any(m.startswith("refused POST /api/teleop/stop: Origin") for m in refusals)
+        assert any(m.startswith("refused WEBSOCKET /viewer: Origin") for m in refusals)
+    finally:
+        page.close()
+        site.close()
+        http.post("/api/teleop/stop")
