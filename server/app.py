@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+import io
 import logging
-from collections.abc import AsyncIterator
-from contextlib import asynccontextmanager
+from collections.abc import AsyncIterator, Iterator
+from contextlib import asynccontextmanager, contextmanager
 
 from fastapi import FastAPI
 
@@ -32,6 +33,22 @@ def console_url(settings: Settings) -> str:
     return f"http://{host}:{settings.port}/"
 
 
+@contextmanager
+def _internal_viser_quiet() -> Iterator[None]:
+    """viser prints a banner naming its internal port, and its websocket server logs it: neither
+    is the URL to open (the console's is), so both are kept out of the start-up output."""
+    import rich
+
+    logging.getLogger("websockets.server").setLevel(logging.WARNING)
+    console = rich.get_console()
+    saved = console._file  # None: rich's default, sys.stdout at the time of writing
+    console.file = io.StringIO()
+    try:
+        yield
+    finally:
+        console._file = saved
+
+
 def create_app(settings: Settings | None = None) -> FastAPI:
     """The console app; its lifespan starts the store, jobs, drivers and the viser server."""
     settings = settings or get_settings()
@@ -39,7 +56,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         install_redaction((settings.auth_token,))
-        console = ConsoleRuntime(settings)
+        with _internal_viser_quiet():
+            console = ConsoleRuntime(settings)
         console.start()
         app.state.console = console
         app.state.parse_pool = ParsePool(

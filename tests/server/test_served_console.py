@@ -67,9 +67,15 @@ def test_a_token_session_leaves_no_token_in_the_logs(served: ServedConsole) -> N
     assert "wrong-token" not in log
 
 
-def test_the_start_up_line_names_the_console_url(served: ServedConsole) -> None:
-    (ready,) = [line for line in served.log().splitlines() if "console ready at" in line]
+def test_the_start_up_output_names_the_console_url_and_no_other_port(
+    served: ServedConsole,
+) -> None:
+    log = served.log()
+    (ready,) = [line for line in log.splitlines() if "console ready at" in line]
     assert ready.endswith(f"console ready at http://127.0.0.1:{served.port}/")
+    start_up = log[: log.index("Uvicorn running on")]
+    ports = set(re.findall(r"(?:127\.0\.0\.1|localhost):(\d+)", start_up))
+    assert ports == {str(served.port)}, ports  # viser's internal port is not shown
 
 
 @pytest.mark.parametrize(
