@@ -37,10 +37,22 @@ COMPONENT_RGB = (214, 170, 90)
 LEGEND = (
     "**Ghost colour = normalised d_h** (distance of the hand's centre to the object's COM):  \n"
     "red = small d_h = best … blue = large d_h = worst; or, colouring by **robustness** (the "
-    "simulated hold and extraction), red = 1 … blue = 0. Every ghost extracted its part in "
-    "simulation; Top N follows the ranking (grasps that hold best first). Click one to lock it."
+    "simulated hold and extraction), red = 1 … blue = 0. Top N follows the ranking: grasps that "
+    "extracted the part in simulation first. Click one to lock it."
 )
 COLOR_MODE_LABELS = {"d_h (paper)": "d_h", "robustness (simulated)": "robustness"}
+
+
+def format_validation(at_set: ATSet | None) -> str:
+    """The set's simulated validation in one block: how many ATs extract, and its verdict."""
+    if at_set is None:
+        return "No AT set for this component yet."
+    count = len(at_set.templates)
+    extracting = sum(t.validation.extracted for t in at_set.templates)
+    return (
+        f"**Validation:** {extracting} of {count} ATs extract the part in simulation.  \n"
+        f"{at_set.stats.validation.verdict}"
+    )
 
 
 def box_edges(size: Sequence[float], vis_T_box: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -194,6 +206,7 @@ class ConsoleScene:
             self.component_dropdown = gui.add_dropdown("Component", names, initial_value=names[0])
         with gui.add_folder("Ghosts"):
             gui.add_markdown(LEGEND)
+            self.validation_markdown = gui.add_markdown(format_validation(None))
             gui.add_image(legend_image(), label="best (red) → worst (blue)", format="png")
             self.quality_checkboxes = {q: gui.add_checkbox(q, True) for q in QUALITY_LEVELS}
             self.top_n_slider = gui.add_slider("Top N", min=1, max=20, step=1, initial_value=20)
@@ -268,6 +281,7 @@ class ConsoleScene:
             vis_T_object = self.vis_T_object(component_name)
             self.select_component(component_name)
             self._at_set = at_set
+            self.validation_markdown.content = format_validation(at_set)
             count = len(at_set.templates) if at_set else 0
             self._quiet = True
             try:

@@ -45,6 +45,8 @@ def validation_to_dict(v: GraspValidation) -> dict[str, Any]:
         "extraction_translation_m": _r(v.extraction_translation_m),
         "extraction_rotation_rad": _r(v.extraction_rotation_rad),
         "extraction_travel_m": _r(v.extraction_travel_m),
+        "settle_translation_m": _r(v.settle_translation_m),
+        "settle_rotation_rad": _r(v.settle_rotation_rad),
     }
 
 
@@ -179,6 +181,8 @@ def validation_from_dict(r: FieldReader) -> GraspValidation:
         extraction_translation_m=r.number("extraction_translation_m", 0.0),
         extraction_rotation_rad=r.number("extraction_rotation_rad", 0.0),
         extraction_travel_m=r.number("extraction_travel_m"),
+        settle_translation_m=r.number("settle_translation_m", 0.0),
+        settle_rotation_rad=r.number("settle_rotation_rad", 0.0),
     )
 
 

@@ -17,7 +17,7 @@ from sim.physics_scene import GraspScene
 from sim.sampling_region import RegionConfig, SamplingRegion, free_sectors, sample_palm_pose
 
 if TYPE_CHECKING:
-    from sim.generation import SceneSpec
+    from sim.scene_spec import SceneSpec
 
 Outcome = GraspTrialResult | str  # a trial result or a pre-check rejection reason
 # One grasp to validate: (world_T_palm 4x4, contact posture (17,) rad, commanded posture (17,) rad)

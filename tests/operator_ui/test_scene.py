@@ -17,6 +17,7 @@ from operator_ui.errors import CellLayoutError, OperatorUiError
 from operator_ui.ghosts import DIM_GREY_MIX, GHOST_OPACITY
 from operator_ui.scene import OUTLINE_PANEL_AREA_M2, ConsoleScene
 from sim import appliance as appliance_module
+from sim.at_selection import d_h_color
 from sim.generation import GenerationConfig, appliance_scene_specs, generate
 from sim.hand_spec import ALL_LINK_NAMES
 
@@ -131,8 +132,23 @@ def test_ghosts_are_batched_with_poses_and_colours(console, at_set) -> None:
             palm.batched_colors[i], np.rint(np.array(by_id[at_id].color) * 255)
         )
     np.testing.assert_allclose(palm.batched_opacities, GHOST_OPACITY)
-    d_h = [by_id[i].d_h_normalized for i in ids]
-    assert d_h == sorted(d_h)  # best first
+    assert list(ids) == [t.id for t in at_set.templates]  # the set's rank order: holders first
+
+
+def test_colour_by_robustness(console, at_set) -> None:
+    scene = console.scene
+    scene.show_ats("C", at_set)
+    scene.color_mode_dropdown.value = "robustness (simulated)"
+    scene._filters_changed()
+    palm = scene.ghosts.handles["palm"]
+    by_id = {t.id: t for t in at_set.templates}
+    for i, at_id in enumerate(scene.ghosts.shown_ids):
+        expected = np.rint(np.array(d_h_color(1.0 - by_id[at_id].robustness)) * 255)
+        np.testing.assert_array_equal(palm.batched_colors[i], expected)
+    scene.color_mode_dropdown.value = "d_h (paper)"
+    scene._filters_changed()
+    assert "Validation:" in scene.validation_markdown.content
+    assert at_set.stats.validation.verdict in scene.validation_markdown.content
 
 
 def at_set_pose(console, at_id: str) -> np.ndarray:

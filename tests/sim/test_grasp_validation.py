@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
 import trimesh
 
 from mapping.frames import se3
@@ -16,7 +15,7 @@ from sim.physics_scene import GraspScene, MeshBody
 from sim.sampling_region import PalmSample
 
 PALM_DOWN = np.diag([1.0, -1.0, -1.0])
-SIZE = 0.045
+SIZE = 0.05
 
 
 def _part() -> MeshBody:
@@ -30,28 +29,25 @@ def _validation_scene(mass: float = 0.1) -> ValidationScene:
 
 
 def _wrapping_grasp() -> tuple[np.ndarray, dict[str, float]]:
-    """A top grasp of the cube (palm on its top face, COM under the fingers and thumb), closed to
-    contact by a real trial."""
+    """A top grasp of the 5 cm cube (palm on its top face, the cube's far edge just short of the
+    knuckles, the thumb rolled towards the fingers), closed to contact by a real trial: every
+    finger wraps a side face."""
     scene = GraspScene(default_hand_urdf(), _part())
-    position = -PALM_DOWN[:, :2] @ np.array((0.015, 0.03))
+    position = -PALM_DOWN[:, :2] @ np.array((0.0, 0.02))
     position[2] = SIZE / 2 + TrialConfig().palm_gap
     result = run_trial(
         scene,
         np.eye(4),
         np.zeros(3),
-        PalmSample(0, se3(PALM_DOWN, position), 0, 500),
+        PalmSample(0, se3(PALM_DOWN, position), 0, 1500),
         TrialConfig(),
     )
     assert not isinstance(result, str) and result.caging
+    assert result.fingers_without_contact == ()
     scene.close()
     return result.object_T_palm, dict(zip(ALL_JOINT_NAMES, result.joint_positions, strict=True))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="open problem (issue 'Grasps that hold'): a top grasp closed to contact and preloaded "
-    "at 2 N m does not yet hold a 0.1 kg cube in simulation",
-)
 def test_a_wrapping_grasp_holds_and_extracts() -> None:
     world_T_palm, contact = _wrapping_grasp()
     target = commanded_joints(contact, 0.25)
@@ -60,7 +56,7 @@ def test_a_wrapping_grasp_holds_and_extracts() -> None:
     )
     assert validation.extracted, validation
     assert validation.extraction_travel_m > 0.08
-    assert validation.directions_held >= 4, validation.holds
+    assert validation.directions_held == 6, validation.holds
     assert 0.75 <= validation.robustness <= 1.0
     assert pulses_for(target)[:5] > pulses_for(contact)[:5]  # the preload is in the pulses
 

@@ -1,0 +1,299 @@
+"""The PyBullet world of a grasp validation: housing and other parts static, the part a free
+body of convex pieces, the hand held at the palm by a constraint and position-driven."""
+
+from __future__ import annotations
+
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import trimesh
+from numpy.typing import NDArray
+
+from mapping.frames import invert, pybullet_from_se3, rotation_angle_between, se3_from_pybullet
+from sim.convex_parts import convex_pieces
+from sim.hand_spec import ALL_JOINT_NAMES
+from sim.physics_scene import (
+    PALM_LINK,
+    BoxObstacle,
+    MeshBody,
+    _quiet_c_output,
+    pybullet,
+    self_collision_pairs,
+)
+from sim.validation_types import PartSpec, ValidationConfig
+
+
+def inertia_about_com(
+    vertices: NDArray[np.float64], faces: NDArray[np.int64], mass: float, com: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Principal moments (3,) kg m^2 and principal axes (3, 3; columns, object frame) of a solid
+    of uniform density and total `mass` kg, about the point `com` (m)."""
+    mesh = trimesh.Trimesh(vertices, faces, process=False)
+    volume = abs(float(mesh.volume))
+    if not mesh.is_volume or volume <= 0.0:
+        extent = np.ptp(np.asarray(vertices), axis=0)  # fall back on the bounding box
+        moments = mass * (np.sum(extent**2) - extent**2) / 12.0
+        return np.maximum(moments, 1e-9), np.eye(3)
+    tensor = np.asarray(mesh.moment_inertia) * (mass / volume)
+    offset = np.asarray(com, dtype=np.float64) - np.asarray(mesh.center_mass)
+    tensor = tensor + mass * (float(offset @ offset) * np.eye(3) - np.outer(offset, offset))
+    moments, axes = np.linalg.eigh(tensor)
+    if np.linalg.det(axes) < 0:
+        axes[:, 0] = -axes[:, 0]
+    return np.maximum(moments, 1e-9), axes
+
+
+class ValidationWorld:
+    """A PyBullet DIRECT client with the static housing and other parts, the part as a free body
+    and the hand, whose palm is held (and moved) by a fixed constraint. `_build` recreates the
+    whole world, so that what runs next does not depend on what ran before."""
+
+    def __init__(
+        self,
+        hand_urdf: str,
+        part: PartSpec,
+        boxes: Sequence[BoxObstacle] = (),
+        obstacles: Sequence[MeshBody] = (),
+        config: ValidationConfig | None = None,
+    ) -> None:
+        self.config, self.part = config or ValidationConfig(), part
+        self._hand_urdf, self._boxes, self._obstacles = hand_urdf, tuple(boxes), tuple(obstacles)
+        self._folder = tempfile.TemporaryDirectory(prefix="atconsole-part-")
+        self._piece_files = _write_pieces(
+            convex_pieces(part.target.vertices, part.target.faces), Path(self._folder.name)
+        )
+        moments, axes = inertia_about_com(
+            part.target.vertices, part.target.faces, part.mass, part.com_object
+        )
+        self._moments = moments
+        self._axes_xyzw = pybullet_from_se3(np.block([[axes, np.zeros((3, 1))], [0, 0, 0, 1]]))[1]
+        self._object_T_inertial = se3_from_pybullet(np.asarray(part.com_object), self._axes_xyzw)
+        p = pybullet
+        with _quiet_c_output():
+            self.client = p.connect(p.DIRECT)
+        self._p = p
+        self._build()
+
+    def _build(self) -> None:
+        """(Re)create the whole world: an empty simulation, then housing, part, hand."""
+        p, config = self._p, self.config
+        p.resetSimulation(physicsClientId=self.client)
+        p.setTimeStep(config.time_step_s, physicsClientId=self.client)
+        p.setPhysicsEngineParameter(
+            numSolverIterations=config.solver_iterations, physicsClientId=self.client
+        )
+        self.environment_ids: list[int] = []
+        if self._boxes:
+            self.environment_ids.append(self._add_boxes(self._boxes))
+        self.environment_ids += [self._add_static_mesh(m) for m in self._obstacles]
+        self.part_id = self._add_part(self.part)
+        self._set_part_collides_with_environment(False)
+        with _quiet_c_output():
+            self.hand_id = p.loadURDF(
+                self._hand_urdf,
+                useFixedBase=False,
+                flags=p.URDF_USE_SELF_COLLISION | p.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT,
+                physicsClientId=self.client,
+            )
+        joints = {}
+        for j in range(p.getNumJoints(self.hand_id, physicsClientId=self.client)):
+            joints[p.getJointInfo(self.hand_id, j, physicsClientId=self.client)[1].decode()] = j
+        self.joint_indices = [joints[n] for n in ALL_JOINT_NAMES]
+        self._limit_self_collision(joints)
+        dynamics = p.getDynamicsInfo(self.hand_id, PALM_LINK, physicsClientId=self.client)
+        self._palm_T_inertial = se3_from_pybullet(dynamics[3], dynamics[4])
+        for body in (*self.environment_ids, self.part_id):
+            p.changeDynamics(body, -1, lateralFriction=config.friction, physicsClientId=self.client)
+        for link in [PALM_LINK, *self.joint_indices]:
+            p.changeDynamics(
+                self.hand_id, link, lateralFriction=config.friction, physicsClientId=self.client
+            )
+        self.constraint = p.createConstraint(
+            self.hand_id, -1, -1, -1, p.JOINT_FIXED, [0, 0, 0], [0, 0, 0], [0, 0, 0],
+            physicsClientId=self.client,
+        )  # fmt: skip
+
+    # --- building -----------------------------------------------------------------------
+    def _limit_self_collision(self, joints: dict[str, int]) -> None:
+        """Only the link pairs that can really meet collide (physics_scene.self_collision_pairs,
+        as in the trials): the thumb's metacarpal sits inside the palm's thenar region by
+        design, and a simulated overlap there would throw the thumb open."""
+        p = self._p
+        links = {"palm": PALM_LINK}
+        for j in range(p.getNumJoints(self.hand_id, physicsClientId=self.client)):
+            info = p.getJointInfo(self.hand_id, j, physicsClientId=self.client)
+            links[info[12].decode()] = j
+        allowed = {frozenset(pair) for pair in self_collision_pairs(links)}
+        indices = sorted(links.values())
+        for a in indices:
+            for b in indices:
+                if a < b:
+                    p.setCollisionFilterPair(
+                        self.hand_id, self.hand_id, a, b, int(frozenset((a, b)) in allowed),
+                        physicsClientId=self.client,
+                    )  # fmt: skip
+
+    def _add_boxes(self, boxes: Sequence[BoxObstacle]) -> int:
+        p = self._p
+        poses = [pybullet_from_se3(b.world_T_box) for b in boxes]
+        shape = p.createCollisionShapeArray(
+            shapeTypes=[p.GEOM_BOX] * len(boxes),
+            halfExtents=[[s / 2.0 for s in b.size] for b in boxes],
+            collisionFramePositions=[pose[0] for pose in poses],
+            collisionFrameOrientations=[pose[1] for pose in poses],
+            physicsClientId=self.client,
+        )
+        return p.createMultiBody(
+            0.0, shape, -1, [0, 0, 0], [0, 0, 0, 1], physicsClientId=self.client
+        )
+
+    def _add_static_mesh(self, body: MeshBody) -> int:
+        p = self._p
+        shape = p.createCollisionShape(
+            p.GEOM_MESH,
+            vertices=np.asarray(body.vertices, dtype=np.float64).tolist(),
+            indices=np.asarray(body.faces, dtype=np.int32).reshape(-1).tolist(),
+            flags=p.GEOM_FORCE_CONCAVE_TRIMESH,
+            physicsClientId=self.client,
+        )
+        position, xyzw = pybullet_from_se3(body.world_T_body)
+        body_id = p.createMultiBody(0.0, shape, -1, position, xyzw, physicsClientId=self.client)
+        p.changeDynamics(body_id, -1, collisionMargin=0.0, physicsClientId=self.client)
+        return body_id
+
+    def _add_part(self, part: PartSpec) -> int:
+        """The part as a compound of its convex pieces, its inertial frame at the given COM
+        along its principal axes."""
+        p = self._p
+        shape = p.createCollisionShapeArray(
+            shapeTypes=[p.GEOM_MESH] * len(self._piece_files),
+            fileNames=self._piece_files,
+            physicsClientId=self.client,
+        )
+        if shape < 0:
+            raise RuntimeError("PyBullet refused the part's convex pieces")
+        position, xyzw = pybullet_from_se3(part.target.world_T_body)
+        body = p.createMultiBody(
+            part.mass,
+            shape,
+            -1,
+            position,
+            xyzw,
+            baseInertialFramePosition=np.asarray(part.com_object).tolist(),
+            baseInertialFrameOrientation=self._axes_xyzw,
+            physicsClientId=self.client,
+        )
+        p.changeDynamics(
+            body, -1, localInertiaDiagonal=self._moments.tolist(), collisionMargin=0.0,
+            physicsClientId=self.client,
+        )  # fmt: skip
+        return body
+
+    def close(self) -> None:
+        try:
+            self._p.disconnect(self.client)
+        except Exception:  # noqa: BLE001 - already gone
+            pass
+        self._folder.cleanup()
+
+    # --- state ----------------------------------------------------------------------------
+    def _part_pose(self) -> NDArray[np.float64]:
+        position, xyzw = self._p.getBasePositionAndOrientation(
+            self.part_id, physicsClientId=self.client
+        )
+        return se3_from_pybullet(position, xyzw) @ invert(self._object_T_inertial)
+
+    def _palm_pose(self) -> NDArray[np.float64]:
+        position, xyzw = self._p.getBasePositionAndOrientation(
+            self.hand_id, physicsClientId=self.client
+        )
+        return se3_from_pybullet(position, xyzw) @ invert(self._palm_T_inertial)
+
+    def _hold_palm(self, world_T_palm: NDArray[np.float64]) -> None:
+        position, xyzw = pybullet_from_se3(world_T_palm @ self._palm_T_inertial)
+        self._p.changeConstraint(
+            self.constraint,
+            jointChildPivot=position,
+            jointChildFrameOrientation=xyzw,
+            maxForce=self.config.palm_constraint_force_n,
+            physicsClientId=self.client,
+        )
+
+    def _set_part_collides_with_environment(self, enabled: bool) -> None:
+        for body in self.environment_ids:
+            self._p.setCollisionFilterPair(
+                self.part_id, body, -1, -1, int(enabled), physicsClientId=self.client
+            )
+
+    def _reset(
+        self,
+        world_T_palm: NDArray[np.float64],
+        contact_q: NDArray[np.float64],
+        target_q: NDArray[np.float64],
+    ) -> None:
+        p = self._p
+        position, xyzw = pybullet_from_se3(world_T_palm @ self._palm_T_inertial)
+        p.resetBasePositionAndOrientation(self.hand_id, position, xyzw, physicsClientId=self.client)
+        p.resetBaseVelocity(self.hand_id, [0, 0, 0], [0, 0, 0], physicsClientId=self.client)
+        for index, angle in zip(self.joint_indices, contact_q, strict=True):
+            p.resetJointState(self.hand_id, index, float(angle), 0.0, physicsClientId=self.client)
+        self._drive_fingers(target_q)
+        self._hold_palm(world_T_palm)
+        self._reset_part()
+
+    def _drive_fingers(self, target_q: NDArray[np.float64]) -> None:
+        """Position control of every joint towards `target_q` (17,) rad under the effort limit
+        (re-applied after every restoreState, which does not keep motor settings): a blocked
+        finger presses with at most the effort limit."""
+        p = self._p
+        for index, angle in zip(self.joint_indices, target_q, strict=True):
+            p.setJointMotorControl2(
+                self.hand_id,
+                index,
+                p.POSITION_CONTROL,
+                targetPosition=float(angle),
+                force=self.config.joint_effort_limit_nm,
+                maxVelocity=self.config.joint_max_velocity,
+                positionGain=self.config.position_gain,
+                physicsClientId=self.client,
+            )
+
+    def _reset_part(self) -> None:
+        p = self._p
+        part_position, part_xyzw = pybullet_from_se3(
+            self.part.target.world_T_body @ self._object_T_inertial
+        )
+        p.resetBasePositionAndOrientation(
+            self.part_id, part_position, part_xyzw, physicsClientId=self.client
+        )
+        p.resetBaseVelocity(self.part_id, [0, 0, 0], [0, 0, 0], physicsClientId=self.client)
+        p.setGravity(0, 0, 0, physicsClientId=self.client)
+
+    def _step(self) -> None:
+        self._p.stepSimulation(physicsClientId=self.client)
+
+    def _steps(self, seconds: float) -> int:
+        return max(1, int(round(seconds / self.config.time_step_s)))
+
+    def _displacement(self, palm_T_part_start: NDArray[np.float64]) -> tuple[float, float]:
+        palm_T_part = invert(self._palm_pose()) @ self._part_pose()
+        translation = float(np.linalg.norm(palm_T_part[:3, 3] - palm_T_part_start[:3, 3]))
+        return translation, rotation_angle_between(palm_T_part, palm_T_part_start)
+
+    # --- the protocol -------------------------------------------------------------------
+
+
+def _write_pieces(pieces: Sequence[NDArray[np.float64]], folder: Path) -> list[str]:
+    """Each convex piece as an OBJ file of its hull (PyBullet builds a compound from files)."""
+    files = []
+    for k, piece in enumerate(pieces):
+        hull = trimesh.convex.convex_hull(piece)
+        path = folder / f"piece{k}.obj"
+        path.write_text(
+            "".join(f"v {x:.9g} {y:.9g} {z:.9g}\n" for x, y, z in hull.vertices)
+            + "".join(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in hull.faces)
+        )
+        files.append(str(path))
+    return files
