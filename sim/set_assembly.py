@@ -53,15 +53,13 @@ def choose_templates(
     standoff_m: float,
     component: str,
 ) -> tuple[AffordanceTemplate, ...]:
-    """The representative set: a diverse choice (farthest-point) among the grasps that extracted
-    the part, then, only if fewer than `keep` did, a diverse choice among the rest, which are
-    ranked after every grasp that holds (and marked by their validation). Ranked by `rank_key`,
-    d_h normalised over the set."""
+    """The representative set: a diverse choice (farthest-point) of up to `keep` among the
+    grasps that extracted the part in simulation. A grasp that failed validation is never
+    offered: a part no grasp holds gets an empty set, and its verdict says so. Ranked by
+    `rank_key`, d_h normalised over the set."""
     holding = [g for g in validated if g.validation.extracted]
-    failing = [g for g in validated if not g.validation.extracted]
-    by_index = {g.trial.index: g for g in validated}
+    by_index = {g.trial.index: g for g in holding}
     picked = select_diverse([g.trial for g in holding], keep)
-    picked += select_diverse([g.trial for g in failing], keep - len(picked))
     chosen = sorted((by_index[t.index] for t in picked), key=rank_key)
     normalized = normalize_d_h([g.trial.d_h for g in chosen])
     return tuple(
@@ -143,22 +141,27 @@ def validation_stats(
 def _verdict(
     validated: Sequence[ValidatedGrasp], templates: Sequence[AffordanceTemplate], mass: float
 ) -> str:
-    """One sentence: how many of the set's ATs extract the part in simulation, against the
-    target (80 %, 40 % for a part of 2 kg or more), and how the first three hold."""
+    """One sentence: the share of validated candidates that extract the part against the
+    target (80 %, 40 % for a part of 2 kg or more), and how the first three ATs hold."""
     target = HEAVY_EXTRACTION_TARGET if mass >= HEAVY_PART_KG else EXTRACTION_TARGET
+    if not validated:
+        return "no caging grasp to validate: no AT"
+    extracting = sum(g.validation.extracted for g in validated)
+    share = extracting / len(validated)
     if not templates:
-        return "no caging grasp to validate: the set is empty"
-    extracting = sum(t.validation.extracted for t in templates)
-    share = extracting / len(templates)
+        return (
+            f"BELOW target: none of {len(validated)} validated candidates extracts the "
+            f"{mass:g} kg part against its weight with this hand: no AT is offered"
+        )
     top = templates[:3]
-    top_ok = all(t.validation.directions_held >= 4 and t.validation.extracted for t in top)
+    top_ok = len(top) == 3 and all(t.validation.directions_held >= 4 for t in top)
     held = ", ".join(str(t.validation.directions_held) for t in top)
     met = share >= target and top_ok
     return (
-        f"{'meets' if met else 'BELOW'} target: {extracting} of {len(templates)} ATs extract "
-        f"the {mass:g} kg part in simulation ({share:.0%}, target {target:.0%}; "
-        f"{sum(g.validation.extracted for g in validated)} of {len(validated)} candidates); "
-        f"the first {len(top)} hold in {held} of 6 directions (target: 4 or more, and extract)"
+        f"{'meets' if met else 'BELOW'} target: {extracting} of {len(validated)} validated "
+        f"candidates extract the {mass:g} kg part ({share:.0%}, target {target:.0%}); "
+        f"the {len(templates)} ATs offered all do, the first {len(top)} hold in {held} of 6 "
+        "directions (target: three ATs, 4 or more)"
     )
 
 

@@ -34,8 +34,11 @@ def appliance(cell):
 
 @pytest.fixture(scope="module")
 def at_set(appliance):
-    spec = appliance_scene_specs(appliance, ["C"])[0]
-    return generate(spec, GenerationConfig(trials=40, keep=8, seed=0, workers=1))
+    spec = appliance_scene_specs(appliance, ["B"])[0]
+    # B (the board) is the part the hand holds best: enough trials for a few validated ATs.
+    at_set = generate(spec, GenerationConfig(trials=300, keep=8, candidates=16, workers=1))
+    assert len(at_set.templates) >= 2, at_set.stats.validation.verdict
+    return at_set
 
 
 @pytest.fixture(scope="module")
@@ -117,14 +120,14 @@ def test_housing_and_components_are_in_the_scene(console, appliance) -> None:
 
 def test_ghosts_are_batched_with_poses_and_colours(console, at_set) -> None:
     scene = console.scene
-    scene.show_ats("C", at_set)
+    scene.show_ats("B", at_set)
     n = len(at_set.templates)
     assert set(scene.ghosts.handles) == set(ALL_LINK_NAMES)
     assert _instances(scene) == n
     ids = scene.ghosts.shown_ids
     by_id = {t.id: t for t in at_set.templates}
     palm = scene.ghosts.handles["palm"]
-    assert palm.name == "/ats/C/palm"
+    assert palm.name == "/ats/B/palm"
     for i, at_id in enumerate(ids):
         expected = scene.t_map @ at_set_pose(console, at_id) @ by_id[at_id].object_T_palm
         np.testing.assert_allclose(palm.batched_positions[i], expected[:3, 3], atol=1e-6)
@@ -137,7 +140,7 @@ def test_ghosts_are_batched_with_poses_and_colours(console, at_set) -> None:
 
 def test_colour_by_robustness(console, at_set) -> None:
     scene = console.scene
-    scene.show_ats("C", at_set)
+    scene.show_ats("B", at_set)
     scene.color_mode_dropdown.value = "robustness (simulated)"
     scene._filters_changed()
     palm = scene.ghosts.handles["palm"]
@@ -152,12 +155,12 @@ def test_colour_by_robustness(console, at_set) -> None:
 
 
 def at_set_pose(console, at_id: str) -> np.ndarray:
-    return invert(console.scene.t_map) @ console.scene.vis_T_object("C")
+    return invert(console.scene.t_map) @ console.scene.vis_T_object("B")
 
 
 def test_filters_change_the_instance_count(console, at_set) -> None:
     scene = console.scene
-    scene.show_ats("C", at_set)
+    scene.show_ats("B", at_set)
     n = len(at_set.templates)
     low = sum(t.quality == "Low" for t in at_set.templates)
     scene.quality_checkboxes["Low"].value = False
@@ -166,7 +169,7 @@ def test_filters_change_the_instance_count(console, at_set) -> None:
     scene.top_n_slider.value = 2
     assert _instances(scene) == 2 and scene.top_n_slider.max == n
     scene.show_ghosts_checkbox.value = False
-    assert scene.ghosts.handles == {} and "/ats/C/palm" not in _nodes(console.server)
+    assert scene.ghosts.handles == {} and "/ats/B/palm" not in _nodes(console.server)
     scene.show_ghosts_checkbox.value = True
     scene.top_n_slider.value = n
     assert _instances(scene) == n
@@ -174,7 +177,7 @@ def test_filters_change_the_instance_count(console, at_set) -> None:
 
 def test_lock_highlights_and_click_reports_the_at(console, at_set) -> None:
     scene = console.scene
-    scene.show_ats("C", at_set)
+    scene.show_ats("B", at_set)
     ids = scene.ghosts.shown_ids
     console.clicks.clear()
     _click(scene.ghosts.handles["index_distal"], 1)
@@ -211,14 +214,14 @@ def test_component_selection_and_replacement(console, at_set) -> None:
     assert console.selected == ["B"]
     scene.select_component("A")
     assert console.selected == ["B"] and scene.component_dropdown.value == "A"
-    scene.show_ats("C", at_set)
+    scene.show_ats("B", at_set)
     other = dataclasses.replace(at_set, component="A")
     scene.show_ats("A", other)
     names = _nodes(console.server)
-    assert "/ats/A/palm" in names and "/ats/C/palm" not in names
-    with pytest.raises(OperatorUiError, match="not 'B'"):
-        scene.show_ats("B", at_set)
-    scene.show_ats("C", None)
+    assert "/ats/A/palm" in names and "/ats/B/palm" not in names
+    with pytest.raises(OperatorUiError, match="not 'C'"):
+        scene.show_ats("C", at_set)
+    scene.show_ats("B", None)
     assert scene.ghosts.handles == {}
     scene.notify("new ATs for C")
     scene.set_details("**C-1** d_h 0.01 m")

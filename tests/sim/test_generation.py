@@ -14,6 +14,7 @@ from sim import appliance, at_file
 from sim.component_mesh import load_component_mesh
 from sim.errors import AssetError, ATFileError, MeshError
 from sim.generation import GenerationConfig, appliance_scene_specs, generate, mesh_scene_spec
+from sim.grasp_validation import ValidationConfig
 from sim.hand_urdf import build_hand_urdf
 from sim.microwave_builder import build
 
@@ -21,17 +22,20 @@ MICROWAVE = asset_path("appliances", "microwave", "microwave.yaml")
 
 
 @pytest.fixture(scope="module")
-def spec_c():
-    return appliance_scene_specs(appliance.load(MICROWAVE), ["C"])[0]
+def spec_c(tmp_path_factory):
+    """A 5 cm cube of 0.1 kg, free-standing, lifted along +z: a part the hand can hold."""
+    path = tmp_path_factory.mktemp("cube") / "cube.stl"
+    trimesh.creation.box((0.05, 0.05, 0.05)).export(path)
+    return mesh_scene_spec(path, mass=0.1, name="cube")
 
 
 @pytest.fixture(scope="module")
 def set_one_worker(spec_c):
-    return generate(spec_c, GenerationConfig(trials=48, keep=8, seed=3, workers=1))
+    return generate(spec_c, GenerationConfig(trials=48, keep=8, candidates=12, seed=3, workers=1))
 
 
 def test_same_seed_same_set_whatever_the_worker_count(spec_c, set_one_worker) -> None:
-    two = generate(spec_c, GenerationConfig(trials=48, keep=8, seed=3, workers=2))
+    two = generate(spec_c, GenerationConfig(trials=48, keep=8, candidates=12, seed=3, workers=2))
     assert [t.id for t in two.templates] == [t.id for t in set_one_worker.templates]
     for a, b in zip(two.templates, set_one_worker.templates, strict=False):
         np.testing.assert_array_equal(a.object_T_palm, b.object_T_palm)
@@ -51,9 +55,10 @@ def test_generated_set_is_consistent(set_one_worker) -> None:
     best = min(s.templates, key=lambda t: t.d_h)
     worst = max(s.templates, key=lambda t: t.d_h)
     assert best.color == (1.0, 0.0, 0.0) and worst.color == (0.0, 0.0, 1.0)
-    # Ranked: every AT that extracted its part in simulation comes before any that did not.
-    extracted = [t.validation.extracted for t in s.templates]
-    assert extracted == sorted(extracted, reverse=True)
+    # Only grasps that extracted the part are offered, ranked by directions held, then d_h.
+    assert all(t.validation.extracted for t in s.templates)
+    order = [(-t.validation.directions_held, t.d_h) for t in s.templates]
+    assert order == sorted(order)
     v = s.stats.validation
     assert 0 < v.candidates <= s.stats.caging_trials and 0 <= v.extracted <= v.candidates
     assert sum(row["attempts"] for row in v.table_i.values()) == v.candidates
@@ -76,7 +81,7 @@ def test_json_round_trip(tmp_path: Path, set_one_worker) -> None:
     path = tmp_path / "ats.json"
     at_file.dump([set_one_worker], path)
     (loaded,) = at_file.load(path)
-    assert loaded.component == "C"
+    assert loaded.component == "cube"
     assert [t.id for t in loaded.templates] == [t.id for t in set_one_worker.templates]
     for a, b in zip(loaded.templates, set_one_worker.templates, strict=False):
         np.testing.assert_allclose(a.object_T_palm, b.object_T_palm, atol=1e-8)
@@ -223,3 +228,31 @@ def test_microwave_components_have_mass_com_pose_and_extraction() -> None:
     assert data.component("C").mass > data.component("A").mass  # C is the heavy one
     with pytest.raises(AssetError, match="no component 'Z'"):
         data.component("Z")
+
+
+def test_a_part_no_grasp_holds_gets_no_at_and_says_why(tmp_path: Path) -> None:
+    path = tmp_path / "anvil.stl"
+    trimesh.creation.box((0.05, 0.05, 0.05)).export(path)
+    heavy = mesh_scene_spec(path, mass=50.0, name="anvil")  # 490 N of weight
+    # An arm that holds the palm with at most 200 N can neither lift it from below nor push it:
+    # and 2 N m fingers cannot hold 490 N by friction.
+    weak_arm = ValidationConfig(palm_constraint_force_n=200.0)
+    at_set = generate(
+        heavy,
+        GenerationConfig(trials=32, keep=8, candidates=6, workers=1, validation=weak_arm),
+    )
+    v = at_set.stats.validation
+    assert at_set.stats.caging_trials > 0 and v.candidates > 0
+    assert v.extracted == 0 and at_set.templates == ()
+    assert v.verdict.startswith("BELOW target: none of") and "50 kg" in v.verdict
+
+
+def test_the_shipped_parts_sets_are_validated_and_say_how_they_fare() -> None:
+    (spec,) = appliance_scene_specs(appliance.load(MICROWAVE), ["B"])
+    assert spec.mass == pytest.approx(0.18) and spec.extraction_direction == (0.0, 0.0, 1.0)
+    at_set = generate(spec, GenerationConfig(trials=60, keep=4, candidates=6, workers=1))
+    v = at_set.stats.validation
+    assert 0 < v.candidates <= 6 and len(at_set.templates) <= min(4, v.extracted)
+    assert (v.extracted > 0) == (len(at_set.templates) > 0)
+    assert all(t.validation.extracted for t in at_set.templates)
+    assert v.verdict.startswith(("meets", "BELOW"))
