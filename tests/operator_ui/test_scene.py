@@ -210,10 +210,10 @@ def test_lock_highlights_and_click_reports_the_at(console, at_set) -> None:
 def test_component_selection_and_replacement(console, at_set) -> None:
     scene = console.scene
     console.selected.clear()
-    scene.component_dropdown.value = "B"
-    assert console.selected == ["B"]
+    scene.component_dropdown.value = "C"
+    assert console.selected == ["C"]
     scene.select_component("A")
-    assert console.selected == ["B"] and scene.component_dropdown.value == "A"
+    assert console.selected == ["C"] and scene.component_dropdown.value == "A"
     scene.show_ats("B", at_set)
     other = dataclasses.replace(at_set, component="A")
     scene.show_ats("A", other)
