@@ -1,5 +1,6 @@
-"""AT generation speed: trials/s, pre-check rejections/s, time to first caging AT and to the
-complete set, peak memory, for components A, B, C with 1 worker and with all workers.
+"""AT generation speed: trials/s, pre-check rejections/s, time to first caging AT, dynamic
+validation time and validations/s, time to the complete (validated) set, peak memory, and the
+extraction figures, for components A, B, C with 1 worker and with all workers.
 
     python benchmarks/bench_generation.py [--trials 1500] [--repeats 1] [--json PATH]
 
@@ -35,8 +36,16 @@ def _one(component: str, workers: int, trials: int, seed: int) -> dict[str, floa
         resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
         + resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
     )
+    validation = stats.validation
+    trial_phase -= validation.time_s
     return {
         "trials_per_s": stats.trials_run / trial_phase,
+        "validation_time_s": validation.time_s,
+        "validations_per_s": validation.candidates / validation.time_s
+        if validation.time_s > 0
+        else float("nan"),
+        "candidates_validated": validation.candidates,
+        "candidates_extracting": validation.extracted,
         "precheck_rejections_per_s": rejected / trial_phase,
         "time_to_first_caging_s": stats.time_to_first_caging_s
         if stats.time_to_first_caging_s is not None
@@ -97,6 +106,7 @@ def main() -> int:
     )
     header = (
         f"{'comp':>4} {'workers':>7} {'trials/s':>9} {'rej/s':>8} {'first AT s':>10} "
+        f"{'valid s':>7} {'val/s':>6} {'extract':>8} "
         f"{'set s':>7} {'region s':>8} {'caging':>7} {'kept':>5} {'peak MB':>8}"
     )
     print(header)
@@ -105,7 +115,10 @@ def main() -> int:
             print(
                 f"{component:>4} {name.split('_')[1]:>7} {r['trials_per_s']:9.1f} "
                 f"{r['precheck_rejections_per_s']:8.1f} "
-                f"{r['time_to_first_caging_s']:10.2f} {r['time_to_complete_set_s']:7.2f} "
+                f"{r['time_to_first_caging_s']:10.2f} {r['validation_time_s']:7.2f} "
+                f"{r['validations_per_s']:6.2f} "
+                f"{r['candidates_extracting']:3.0f}/{r['candidates_validated']:<4.0f} "
+                f"{r['time_to_complete_set_s']:7.2f} "
                 f"{r['region_time_s']:8.2f} "
                 f"{r['caging_trials']:7.0f} {r['ats_kept']:5.0f} {r['peak_memory_mb']:8.0f}"
             )
