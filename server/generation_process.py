@@ -147,6 +147,10 @@ def _resource_tracker_pid() -> list[int]:
     return [pid] if isinstance(pid, int) else []
 
 
+# The preview validates a few candidates only: its point is to show held grasps within seconds.
+PREVIEW_CANDIDATES = 12
+
+
 def _child_main(sender: Connection, parent_pid: int, request: GenerationRequest) -> None:
     lead_group_tied_to(parent_pid, spare=_resource_tracker_pid)
     try:
@@ -161,7 +165,14 @@ def _child_main(sender: Connection, parent_pid: int, request: GenerationRequest)
     try:
         config = request.config
         if 0 < request.preview_trials < config.trials:
-            preview = generate(request.spec, replace(config, trials=request.preview_trials))
+            preview = generate(
+                request.spec,
+                replace(
+                    config,
+                    trials=request.preview_trials,
+                    candidates=min(config.candidates, PREVIEW_CANDIDATES),
+                ),
+            )
             if preview.templates:
                 send("preview", preview)
         started = time.perf_counter()
