@@ -41,6 +41,12 @@ def add_generate_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--keep", type=int, default=None, help="most ATs kept per component (default 20)"
     )
+    parser.add_argument(
+        "--candidates",
+        type=int,
+        default=None,
+        help="caging trials validated dynamically per component (default 48)",
+    )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument(
         "--workers", type=int, default=None, help="worker processes (default: all cores)"
@@ -56,9 +62,8 @@ def run_generate(args: argparse.Namespace) -> int:
     from sim.errors import SimError
     from sim.generation import GenerationConfig, appliance_scene_specs, generate, mesh_scene_spec
 
-    overrides = {
-        k: v for k, v in {"trials": args.trials, "keep": args.keep}.items() if v is not None
-    }
+    chosen = {"trials": args.trials, "keep": args.keep, "candidates": args.candidates}
+    overrides = {k: v for k, v in chosen.items() if v is not None}
     config = GenerationConfig(seed=args.seed, workers=args.workers, **overrides)
     try:
         if args.mesh:

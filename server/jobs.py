@@ -170,6 +170,7 @@ class JobRunner:
                 GenerationConfig(
                     trials=request.trials,
                     keep=self.settings.generation_keep,
+                    candidates=self.settings.generation_candidates,
                     seed=request.seed,
                     workers=self.settings.generation_workers,
                 ),

@@ -47,6 +47,9 @@ class Settings(BaseSettings):
     motion_scale: float = Field(1.0, gt=0, description="robot m per operator m, about the clutch")
     generation_trials: int = Field(1500, ge=1, description="grasp trials per component")
     generation_keep: int = Field(20, ge=1, description="most ATs kept per component")
+    generation_candidates: int = Field(
+        48, ge=1, le=1000, description="caging trials validated dynamically per component"
+    )
     generation_preview_trials: int = Field(
         200, ge=0, description="trials of a quick first pass shown at once (0 = none)"
     )

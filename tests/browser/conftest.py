@@ -51,7 +51,15 @@ def _free_port() -> int:
 def running_console(tmp_path_factory: pytest.TempPathFactory) -> Iterator[RunningConsole]:
     data_dir: Path = tmp_path_factory.mktemp("console-data")
     port = _free_port()
-    settings = Settings(data_dir=data_dir, port=port, generation_trials=60, generation_workers=1)
+    # B is the shipped part the hand holds best: 300 trials give it a few validated ATs.
+    settings = Settings(
+        data_dir=data_dir,
+        port=port,
+        generation_trials=300,
+        generation_candidates=12,
+        generation_preview_trials=0,
+        generation_workers=1,
+    )
     app = create_app(settings)
     server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
     thread = threading.Thread(target=server.run, daemon=True)

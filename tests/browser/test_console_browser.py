@@ -37,14 +37,14 @@ def test_console_shows_colour_graded_ghosts(
     running_console: RunningConsole, browser, tmp_path: Path
 ) -> None:
     console = running_console.console
-    console.select_component("C")
+    console.select_component("B")
     page = _open_console(browser, running_console.url)
     try:
         assert len(console.viser.get_clients()) >= 1  # connected through the app's own origin
         shown = console.scene.ghosts.shown_ids
         assert len(shown) >= 2
         client = next(iter(console.viser.get_clients().values()))
-        target = console.scene.vis_T_object("C")[:3, 3]
+        target = console.scene.vis_T_object("B")[:3, 3]
         client.camera.look_at = tuple(target)
         client.camera.position = tuple(target + np.array([-0.25, -0.25, 0.3]))
         page.wait_for_timeout(2500)
@@ -80,7 +80,7 @@ def test_click_on_a_ghost_locks_it_in_page_and_api(
 ) -> None:
     console = running_console.console
     console.set_lock(None, "test")
-    console.select_component("C")
+    console.select_component("B")
     console.scene.top_n_slider.value = 1  # a single ghost: the click target is unambiguous
     page = _open_console(browser, running_console.url)
     try:

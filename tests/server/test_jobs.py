@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import trimesh
 
 from assets import asset_path
 from server.jobs import GenerationJobError, JobRunner, scene_spec_for_component
@@ -37,7 +38,9 @@ class Events:
 
 @pytest.fixture
 def settings(tmp_path: Path) -> Settings:
-    return Settings(data_dir=tmp_path, generation_trials=30, generation_workers=1)
+    return Settings(
+        data_dir=tmp_path, generation_trials=30, generation_candidates=6, generation_workers=1
+    )
 
 
 @pytest.fixture
@@ -90,9 +93,16 @@ def test_scene_of_an_uploaded_component(store: Store) -> None:
     assert spec.appliance == "microwave" and len(spec.obstacles) == 2  # B and C, not the old A
 
 
+def _holdable_cube(store: Store) -> int:
+    """A free-standing 5 cm cube of 0.1 kg: a part the hand holds (most of the shipped parts'
+    grasps fail validation at the few trials these tests run)."""
+    mesh = trimesh.exchange.stl.export_stl(trimesh.creation.box((0.05, 0.05, 0.05)))
+    return store.add_uploaded_component("cube", mesh, 0.1).id
+
+
 def test_generation_job_runs_to_done(settings: Settings, store: Store) -> None:
     store.add_appliance_from_file(MICROWAVE)
-    cid = component_id(store, "C")
+    cid = _holdable_cube(store)
     events = Events()
     runner = JobRunner(store, settings, events)
     job = runner.submit(cid)
@@ -111,8 +121,8 @@ def test_generation_job_runs_to_done(settings: Settings, store: Store) -> None:
     (ats_event,) = [e for e in events.of(job.id) if e["type"] == "ats"]
     at_set = store.latest_at_set(cid)
     assert ats_event["component_id"] == cid and ats_event["count"] == len(at_set.templates) >= 1
-    assert at_set.component == "C" and at_set.parameters["trials"] == 30
-    assert all(t.caging for t in at_set.templates)
+    assert at_set.component == "cube" and at_set.parameters["trials"] == 30
+    assert all(t.caging and t.validation.extracted for t in at_set.templates)
     assert store.latest_at_set_record(cid).job_id == job.id
 
 
@@ -174,14 +184,19 @@ def test_stop_abandons_the_running_job(settings: Settings, store: Store) -> None
 
 def test_preview_is_shown_first_and_not_stored(tmp_path: Path) -> None:
     settings = Settings(
-        data_dir=tmp_path, generation_trials=90, generation_preview_trials=30, generation_workers=1
+        data_dir=tmp_path,
+        generation_trials=90,
+        generation_preview_trials=30,
+        generation_candidates=6,
+        generation_workers=1,
     )
     store = Store.from_settings(settings)
     try:
         store.add_appliance_from_file(MICROWAVE)
         events = Events()
         runner = JobRunner(store, settings, events)
-        job = runner.submit(component_id(store, "C"))
+        cube = _holdable_cube(store)
+        job = runner.submit(cube)
         runner.start()
         assert runner.wait_idle(timeout=60)
         runner.stop()
@@ -189,7 +204,7 @@ def test_preview_is_shown_first_and_not_stored(tmp_path: Path) -> None:
         assert kinds == ["preview", "ats"]  # the preview comes before the full set
         preview = next(e for e in events.of(job.id) if e["type"] == "preview")["at_set"]
         assert preview.stats.trials_run == 30 and preview.templates
-        final = store.latest_at_set(component_id(store, "C"))
+        final = store.latest_at_set(cube)
         assert final is not None and final.stats.trials_run == 90
         assert len(store.list_jobs()) == 1
     finally:
