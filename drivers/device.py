@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 import abc
+import logging
+import math
 import threading
 import time
 from types import TracebackType
 from typing import Generic, Protocol, Self, TypeVar
 
-from drivers.errors import DriverError
+from drivers.errors import DriverError, MotionHaltedError, TargetExpiredError
+
+logger = logging.getLogger(__name__)
 
 
 class Device(abc.ABC):
@@ -40,6 +44,62 @@ class Device(abc.ABC):
         tb: TracebackType | None,
     ) -> None:
         self.disconnect()
+
+
+class MotionDevice(Device):
+    """A device that moves (arm, hand) and can be halted.
+
+    `halt()` is the e-stop of the driver: motion stops now and every motion command raises
+    MotionHaltedError until `resume()` is called explicitly (the console does so on re-arm). It
+    is idempotent and thread-safe, may be called while another thread is inside a command, and
+    returns once nothing more can reach the device. `stop()`-like holds of a device kind are
+    separate and do not latch.
+    """
+
+    def __new__(cls, *args: object, **kwargs: object) -> Self:
+        device = super().__new__(cls)
+        device._halted = threading.Event()
+        return device
+
+    @property
+    def halted(self) -> bool:
+        """True between `halt()` and `resume()`."""
+        return self._halted.is_set()
+
+    def halt(self) -> None:
+        """Stop motion and refuse every motion command until `resume()`."""
+        first = not self._halted.is_set()
+        self._halted.set()
+        self._halt_motion()
+        if first:
+            logger.warning("%s halted: motion refused until resume()", type(self).__name__)
+
+    def resume(self) -> None:
+        """Accept motion commands again after `halt()` (the device does not move by itself)."""
+        if self._halted.is_set():
+            self._halted.clear()
+            self._resume_motion()
+            logger.info("%s resumed", type(self).__name__)
+
+    @abc.abstractmethod
+    def _halt_motion(self) -> None:
+        """Stop the device's motion and drop anything queued (the halted flag is already set)."""
+
+    def _resume_motion(self) -> None:
+        """Undo what `_halt_motion` latched in the driver (the flag is already cleared)."""
+
+    def _refuse_if_halted(self, what: str = "command") -> None:
+        if self._halted.is_set():
+            raise MotionHaltedError(
+                f"{type(self).__name__} is halted (e-stop): {what} refused until resume()"
+            )
+
+
+def check_deadline(deadline: float | None, what: str = "command") -> None:
+    """Raise TargetExpiredError if `deadline` (time.monotonic() s) is set and has passed."""
+    if deadline is not None and not time.monotonic() <= deadline:
+        late = time.monotonic() - deadline if math.isfinite(deadline) else math.inf
+        raise TargetExpiredError(f"{what} expired {late * 1e3:.1f} ms ago: dropped, not sent")
 
 
 class _Indexed(Protocol):

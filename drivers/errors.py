@@ -12,3 +12,11 @@ class DriverError(ConnectionError):
 
 class DriverConfigError(DriverError, ValueError):
     """A driver configuration is invalid (unknown type, missing or out-of-range key)."""
+
+
+class MotionHaltedError(DriverError):
+    """The device is halted (an e-stop): it refuses every motion command until `resume()`."""
+
+
+class TargetExpiredError(DriverError):
+    """A command's deadline passed before it reached the device: it was dropped, not sent."""

@@ -6,7 +6,8 @@ from drivers.arm.motoros_arm import MotorosArm, MotorosConfig, MotorosLinkStats
 from drivers.arm.motoros_emulator import MotorosEmulator
 from drivers.arm.motoros_protocol import FrameReader, ProtocolError
 from drivers.arm.sda5f_limits import SDA5F_JOINT_NAMES, SDA5F_LIMITS
-from drivers.arm.sim_arm import JointSegment, SimArm, SimArmConfig  # registers "sim"
+from drivers.arm.sim_arm import SimArm, SimArmConfig  # registers "sim"
+from drivers.arm.trajectory_player import JointSegment, TrajectoryPlayer
 
 __all__ = [
     "SDA5F_JOINT_NAMES",
@@ -24,4 +25,5 @@ __all__ = [
     "ProtocolError",
     "SimArm",
     "SimArmConfig",
+    "TrajectoryPlayer",
 ]

@@ -7,7 +7,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from drivers.device import Device
+from drivers.device import MotionDevice
 from drivers.errors import DriverError
 
 
@@ -118,20 +118,29 @@ class JointTarget:
     current trajectory (the driver's `trajectory_time` gives the time of the last point sent);
     it must be later than the previous point. None lets the driver pick the earliest time that
     keeps every joint within its velocity budget.
+
+    `deadline` (time.monotonic() s, optional): the target must not reach the device after it.
+    A driver checks it right before each transmission (BUSY retries included) and raises
+    TargetExpiredError instead of sending a late target.
     """
 
     positions: tuple[float, ...]
     time_from_start: float | None = None
+    deadline: float | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "positions", tuple(float(q) for q in self.positions))
         if self.time_from_start is not None:
             object.__setattr__(self, "time_from_start", float(self.time_from_start))
+        if self.deadline is not None:
+            object.__setattr__(self, "deadline", float(self.deadline))
 
 
-class ArmDriver(Device):
-    """One arm: connect, read its state, stream joint targets, stop.
+class ArmDriver(MotionDevice):
+    """One arm: connect, read its state, stream joint targets, stop, halt.
 
+    `stop()` is a hold: motion stops and the next target starts a new trajectory. `halt()` (the
+    e-stop, from MotionDevice) also stops motion but refuses every target until `resume()`.
     `disconnect()` leaves the arm safe: motion stopped and, where the device allows it, its
     motion mode ended and servos off. Use as a context manager to guarantee that.
     """
@@ -147,7 +156,13 @@ class ArmDriver(Device):
 
     @abc.abstractmethod
     def send_joint_target(self, target: JointTarget) -> None:
-        """Send one target; raise DriverError if it is refused (invalid, stale state, fault)."""
+        """Send one target; raise DriverError if it is refused (invalid, stale state, fault),
+        MotionHaltedError while halted, TargetExpiredError once its deadline has passed."""
+
+    @property
+    @abc.abstractmethod
+    def trajectory_time(self) -> float:
+        """Trajectory time in s of the last point accepted (0 before the first, after stop())."""
 
     @abc.abstractmethod
     def stop(self) -> None:

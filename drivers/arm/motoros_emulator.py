@@ -34,6 +34,7 @@ from drivers.arm.motoros_protocol import (
     encode,
 )
 from drivers.arm.sda5f_limits import SDA5F_LIMITS
+from drivers.arm.trajectory_player import JointSegment
 
 logger = logging.getLogger(__name__)
 
@@ -55,14 +56,7 @@ class EmulatorStatus:
     points_accepted: int
     busy_replies_sent: int
     garbled_bytes: int
-
-
-@dataclass(frozen=True)
-class _Segment:
-    start: tuple[float, ...]
-    end: tuple[float, ...]
-    t0: float
-    duration: float
+    points_received: int  # JOINT_TRAJ_PT_FULL requests, accepted or not
 
 
 @dataclass
@@ -72,8 +66,11 @@ class _Group:
     started: bool = False
     last_time: float = 0.0
     pending: tuple[tuple[float, ...], float, float] | None = None  # (end, duration, arrival)
-    segment: _Segment | None = None
+    segment: JointSegment | None = None
     idle_since: float = 0.0
+    executed: collections.deque[JointSegment] = field(
+        default_factory=lambda: collections.deque(maxlen=20_000)
+    )
 
     @property
     def moving(self) -> bool:
@@ -140,6 +137,7 @@ class MotorosEmulator:
         self._traj_mode = False
         self._alarm_code = 0
         self._points_accepted = 0
+        self._points_received = 0
         self._busy_sent = 0
         self._garbled = 0
         self._garble_next_reply = False
@@ -211,7 +209,14 @@ class MotorosEmulator:
                 points_accepted=self._points_accepted,
                 busy_replies_sent=self._busy_sent,
                 garbled_bytes=self._garbled,
+                points_received=self._points_received,
             )
+
+    def executed_segments(self, group: int = 0) -> list[JointSegment]:
+        """Segments of `group` the emulated arm started, oldest first (the last 20,000)."""
+        with self._lock:
+            self._advance_all(time.monotonic())
+            return list(self._groups[group].executed)
 
     def inject_alarm(self, code: int = 4100) -> None:
         """Raise a controller alarm: motion stops, servos and trajectory mode go off."""
@@ -411,7 +416,8 @@ class MotorosEmulator:
                 g.pending = None
                 start = tuple(g.positions)
                 duration = max(duration, self.limits.min_duration(start, end), 1e-6)
-                g.segment = _Segment(start, end, max(arrival, g.idle_since), duration)
+                g.segment = JointSegment(start, end, max(arrival, g.idle_since), duration)
+                g.executed.append(g.segment)
             seg = g.segment
             frac = (now - seg.t0) / seg.duration
             if frac >= 1.0:
@@ -433,6 +439,7 @@ class MotorosEmulator:
                 result, subcode = self._control(msg.command)
                 return MotoMotionReply(msg.group_no, msg.sequence, msg.command, result, subcode)
             if isinstance(msg, JointTrajPtFull):
+                self._points_received += 1
                 result, subcode = self._point(msg)
                 return MotoMotionReply(
                     msg.group_no, msg.sequence, MsgType.JOINT_TRAJ_PT_FULL, result, subcode

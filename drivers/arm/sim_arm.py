@@ -13,6 +13,8 @@ from typing import Any
 
 from drivers.arm.arm import ArmDriver, ArmState, JointLimits, JointTarget
 from drivers.arm.sda5f_limits import SDA5F_JOINT_NAMES, SDA5F_LIMITS
+from drivers.arm.trajectory_player import JointSegment, TrajectoryPlayer
+from drivers.device import check_deadline
 from drivers.errors import DriverConfigError, DriverError
 from drivers.rate_loop import run_at_rate
 from drivers.registry import register, reject_unknown_keys
@@ -22,35 +24,6 @@ from sim.physics_scene import pybullet  # imported there with its C banner silen
 logger = logging.getLogger(__name__)
 
 FLANGE_LINK = "flange"
-
-
-@dataclass(frozen=True)
-class JointSegment:
-    """A straight joint-space move from `start` to `end` (rad), begun at `t0` (monotonic s),
-    lasting `duration` s (> 0). Every joint moves at a constant speed and all arrive together.
-    """
-
-    start: tuple[float, ...]
-    end: tuple[float, ...]
-    t0: float
-    duration: float
-
-    def position_at(self, t: float) -> tuple[float, ...]:
-        """Joint positions (rad) at time `t` (s): `start` before t0, `end` after the move."""
-        s = min(max((t - self.t0) / self.duration, 0.0), 1.0)
-        if s >= 1.0:
-            return self.end
-        return tuple(a + s * (b - a) for a, b in zip(self.start, self.end, strict=True))
-
-    def velocity_at(self, t: float) -> tuple[float, ...]:
-        """Joint velocities (rad/s) at time `t` (s): constant during the move, 0 outside."""
-        if not self.t0 <= t < self.t0 + self.duration:
-            return (0.0,) * len(self.end)
-        return tuple((b - a) / self.duration for a, b in zip(self.start, self.end, strict=True))
-
-    def done_at(self, t: float) -> bool:
-        """True once the move has ended at time `t` (s)."""
-        return t >= self.t0 + self.duration
 
 
 def _limits_from_mapping(value: Mapping[str, Any]) -> JointLimits:
@@ -75,7 +48,8 @@ class SimArmConfig:
     velocity limit used for a target without `time_from_start`; `min_segment_time` (s): the
     shortest such move. `initial_positions` (rad, default all 0): where the arm starts.
     `urdf`: arm model path (default assets/arm/sda5f.urdf). `limits`: enforced on every target
-    (a JointLimits, or a mapping of lower/upper/velocity lists).
+    (a JointLimits, or a mapping of lower/upper/velocity lists). `max_queued`: timed points
+    accepted ahead of the one in progress.
     """
 
     rate_hz: float = 250.0
@@ -85,6 +59,7 @@ class SimArmConfig:
     urdf: str | None = None
     connect_timeout: float = 5.0
     limits: JointLimits = SDA5F_LIMITS
+    max_queued: int = 32
 
     def __post_init__(self) -> None:
         if not 100.0 <= self.rate_hz <= 1000.0:
@@ -93,6 +68,8 @@ class SimArmConfig:
             raise DriverConfigError(
                 f"velocity_scale {self.velocity_scale!r} invalid (accepted: 0..1]"
             )
+        if not isinstance(self.max_queued, int) or self.max_queued < 1:
+            raise DriverConfigError(f"max_queued {self.max_queued!r} invalid (accepted: int >= 1)")
         for name in ("min_segment_time", "connect_timeout"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
@@ -133,17 +110,24 @@ def build_sim_arm(config: Mapping[str, Any]) -> SimArm:
 class SimArm(ArmDriver):
     """The SDA5F arm model in a private PyBullet DIRECT client, stepped by its own thread.
 
-    Motion: each accepted target starts a straight joint-space segment from the arm's position
-    of the moment (a newer target replaces the one in progress; there is no queue), every joint
-    arriving together. Without `time_from_start` the segment takes the time the slowest joint
-    needs at `velocity_scale` of its limit. With it, the segment lasts `time_from_start` minus
-    the previous point's time, which must be positive and, as MotorosArm checks, slow enough for
-    the limits from the previous point; the arm is never driven faster than its limits. The
-    thread samples the segment at `rate_hz`, sets the model's joints (kinematically: no
-    dynamics, no collisions) and reads them back into the latest ArmState, stamped with the
-    sample's `time.monotonic()`. Nothing the caller does waits for the thread.
+    Motion, as a controller plays it (drivers/arm/trajectory_player.py):
 
-    Targets with NaN/inf or outside the limits raise DriverError and change nothing.
+    * a target without `time_from_start` is "go there now": it replaces whatever is in
+      progress or queued with one straight joint-space segment from the arm's position of the
+      moment, lasting the time the slowest joint needs at `velocity_scale` of its limit;
+    * a timed target is a trajectory point: it is queued behind the points before it and its
+      segment lasts `time_from_start` minus the previous point's time (which must be positive
+      and, as MotorosArm checks, slow enough for the limits from the previous point); it starts
+      when the previous segment ends, or when it arrives if the arm was already at rest.
+
+    The arm is never driven faster than its limits. The thread samples the motion at `rate_hz`,
+    sets the model's joints (kinematically: no dynamics, no collisions) and reads them back
+    into the latest ArmState, stamped with the sample's `time.monotonic()`. Nothing the caller
+    does waits for the thread. `executed_segments()` lists what was played.
+
+    Targets with NaN/inf or outside the limits raise DriverError and change nothing; so does a
+    target past its `deadline` (TargetExpiredError) or sent while halted (MotionHaltedError).
+    `stop()` holds where the arm is; `halt()` also refuses targets until `resume()`.
     `disconnect()` stops the motion where it is and ends the thread; the arm holds that
     position, keeps it across reconnects, and `read_state()` keeps returning the last state.
     """
@@ -152,11 +136,10 @@ class SimArm(ArmDriver):
         self.config = config or SimArmConfig()
         n = self.config.limits.joint_count
         self._cond = threading.Condition()
-        self._hold: tuple[float, ...] = self.config.initial_positions or (0.0,) * n
-        self._segment: JointSegment | None = None
+        self._player = TrajectoryPlayer(self.config.initial_positions or (0.0,) * n)
         self._traj_active = False
         self._traj_time = 0.0
-        self._last_point: tuple[float, ...] = self._hold
+        self._last_point: tuple[float, ...] = self._player.hold
         self._state: ArmState | None = None
         self._flange_pose: tuple[tuple[float, ...], tuple[float, ...]] | None = None
         self._thread: threading.Thread | None = None
@@ -209,7 +192,7 @@ class SimArm(ArmDriver):
         except DriverError:
             pass  # the thread already stopped; the hold still applies at the next connect
         self._shutdown()
-        logger.info("sim arm disconnected, holding %s", _fmt(self._hold))
+        logger.info("sim arm disconnected, holding %s", _fmt(self._player.hold))
 
     def read_state(self) -> ArmState:
         with self._cond:
@@ -228,34 +211,42 @@ class SimArm(ArmDriver):
         if tfs is not None and not math.isfinite(tfs):
             raise DriverError(f"time_from_start {tfs} is not finite")
         with self._cond:
+            self._refuse_if_halted("target")
+            check_deadline(target.deadline, "arm target")
             now = time.monotonic()
-            q_now = self._position_at(now)
+            q_now = self._player.position_at(now)
             last_t = self.trajectory_time
             if tfs is None:
                 duration = max(
                     cfg.min_segment_time, limits.min_duration(q_now, q) / cfg.velocity_scale
                 )
+                self._player.replace(q, now, duration)
                 tfs = last_t + duration
             else:
                 if not tfs > last_t:
                     raise DriverError(
                         f"time_from_start {tfs} s must be after the previous point's {last_t} s"
                     )
-                dt = tfs - last_t
+                if self._player.queued >= cfg.max_queued:
+                    raise DriverError(f"trajectory queue full ({cfg.max_queued} points)")
+                duration = tfs - last_t
                 reference = self._last_point if self._traj_active else q_now
-                velocities = tuple((b - a) / dt for a, b in zip(reference, q, strict=True))
-                limits.check_velocities(velocities, what=f"target reached in {dt:.3f} s")
-                duration = max(dt, limits.min_duration(q_now, q))
-            self._segment = JointSegment(q_now, q, now, duration)
+                velocities = tuple((b - a) / duration for a, b in zip(reference, q, strict=True))
+                limits.check_velocities(velocities, what=f"target reached in {duration:.3f} s")
+                if not self._traj_active:
+                    self._player.stop(now)  # a new trajectory starts where the arm is
+                self._player.enqueue(q, duration, now)
             self._traj_active, self._traj_time, self._last_point = True, tfs, q
         logger.debug("target %s in %.3f s accepted", _fmt(q), duration)
 
     def stop(self) -> None:
         with self._cond:
-            self._hold = self._position_at(time.monotonic())
-            self._segment = None
+            self._player.stop(time.monotonic())
             self._traj_active = False
             self._traj_time = 0.0
+
+    def _halt_motion(self) -> None:
+        self.stop()
 
     # -- simulation extras -----------------------------------------------------------------
 
@@ -270,6 +261,11 @@ class SimArm(ArmDriver):
                 self._cond.wait(min(remaining, 0.05))
             return self._state
 
+    def executed_segments(self) -> list[JointSegment]:
+        """The segments played so far (oldest first; the last few thousand)."""
+        with self._cond:
+            return self._player.executed()
+
     def base_T_flange(self) -> Matrix4:
         """Pose (4x4) of the flange frame in the arm base frame at the latest state."""
         with self._cond:
@@ -280,20 +276,10 @@ class SimArm(ArmDriver):
 
     # -- internals -------------------------------------------------------------------------
 
-    def _position_at(self, t: float) -> tuple[float, ...]:
-        """Commanded position at `t` (call with the lock held)."""
-        return self._segment.position_at(t) if self._segment is not None else self._hold
-
     def _sample(self, t: float) -> tuple[tuple[float, ...], tuple[float, ...], bool]:
-        """Positions, velocities and in-motion flag at `t`; ends a finished segment."""
+        """Positions, velocities and in-motion flag at `t`."""
         with self._cond:
-            segment = self._segment
-            if segment is None:
-                return self._hold, (0.0,) * len(self._hold), False
-            if segment.done_at(t):
-                self._hold, self._segment = segment.end, None
-                return segment.end, (0.0,) * len(segment.end), False
-            return segment.position_at(t), segment.velocity_at(t), True
+            return self._player.sample(t)
 
     def _run(self, path: Path) -> None:
         try:

@@ -7,7 +7,7 @@ import numbers
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, fields
 
-from drivers.device import Device
+from drivers.device import MotionDevice
 from drivers.errors import DriverError
 
 # Actuation vector u of eq. 3, in this order.
@@ -74,6 +74,8 @@ class PulseCommand:
 
     Validated on construction against `ranges` (default: flexion 0..3000, thumb yaw and roll
     0..1500). A driver checks it again against the ranges of its own register map.
+    `deadline` (time.monotonic() s, optional): the command must not reach the hand after it; a
+    driver that queues commands checks it again right before writing.
     """
 
     thumb_flex: int
@@ -84,6 +86,7 @@ class PulseCommand:
     thumb_yaw: int
     thumb_roll: int
     ranges: PulseRanges = field(default=DEFAULT_PULSE_RANGES, compare=False, repr=False)
+    deadline: float | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         for name in ACTUATOR_NAMES:
@@ -98,7 +101,10 @@ class PulseCommand:
 
     @classmethod
     def from_sequence(
-        cls, values: Iterable[int], ranges: PulseRanges = DEFAULT_PULSE_RANGES
+        cls,
+        values: Iterable[int],
+        ranges: PulseRanges = DEFAULT_PULSE_RANGES,
+        deadline: float | None = None,
     ) -> PulseCommand:
         """Build from 7 values in eq. 3 order (5 flexions thumb..pinky, thumb yaw, thumb roll)."""
         items = list(values)
@@ -107,7 +113,7 @@ class PulseCommand:
                 f"a pulse command has {len(ACTUATOR_NAMES)} values ({', '.join(ACTUATOR_NAMES)}), "
                 f"got {len(items)}"
             )
-        return cls(*items, ranges=ranges)
+        return cls(*items, ranges=ranges, deadline=deadline)
 
     @classmethod
     def home(cls, ranges: PulseRanges = DEFAULT_PULSE_RANGES) -> PulseCommand:
@@ -149,16 +155,18 @@ class HandState:
         return self.pulses[ACTUATOR_NAMES.index(name)]
 
 
-class HandDriver(Device):
-    """One hand: connect, command pulses, read the measured state.
+class HandDriver(MotionDevice):
+    """One hand: connect, command pulses, read the measured state, halt.
 
     `disconnect()` leaves the hand holding its last position: it never homes the fingers
-    nor switches the servos off (fingers would open under load).
+    nor switches the servos off (fingers would open under load). `halt()` (the e-stop) drops
+    any command not yet written and refuses commands until `resume()`; it writes nothing.
     """
 
     @abc.abstractmethod
     def send_pulses(self, cmd: PulseCommand) -> None:
-        """Command the 7 actuator targets (pulses)."""
+        """Command the 7 actuator targets (pulses); MotionHaltedError while halted,
+        TargetExpiredError once `cmd.deadline` has passed."""
 
     @abc.abstractmethod
     def read_state(self) -> HandState:

@@ -6,12 +6,14 @@ import logging
 import threading
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from typing import Any
 
-from drivers.errors import DriverConfigError, DriverError
+from drivers.device import check_deadline
+from drivers.errors import DriverError
 from drivers.hand.hand import HandDriver, HandState, PulseCommand, PulseRanges
 from drivers.hand.modbus_bus import BusTimeoutError, BusUnpluggedError, ModbusBus
+from drivers.hand.modbus_hand_config import ModbusHandConfig, ModbusHandStats
 from drivers.hand.register_map import (
     ActuatorRegisters,
     RegisterMap,
@@ -19,7 +21,7 @@ from drivers.hand.register_map import (
     encode_counts,
     load,
 )
-from drivers.registry import register, reject_unknown_keys
+from drivers.registry import register
 
 logger = logging.getLogger(__name__)
 
@@ -28,53 +30,15 @@ class HandFaultError(DriverError):
     """The hand driver is latched faulted (link lost or repeated timeouts) until `reset_fault()`."""
 
 
-@dataclass(frozen=True)
-class ModbusHandConfig:
-    """Settings of a Modbus hand; `timeout_s`, `retries` and `baudrate` override the map's port.
-
-    `max_rate_hz` bounds pulse writes (Hz); that many `max_consecutive_timeouts` latch a fault.
-    """
-
-    port: str
-    map: str | None = None
-    max_rate_hz: float = 50.0
-    timeout_s: float | None = None
-    retries: int | None = None
-    baudrate: int | None = None
-    max_consecutive_timeouts: int = 3
-    servo_on_connect: bool = True
-
-    @classmethod
-    def from_mapping(cls, config: Mapping[str, Any]) -> ModbusHandConfig:
-        """Validate a registry config mapping (without its `type` key)."""
-        reject_unknown_keys(cls, config, "modbus hand")
-        if "port" not in config:
-            raise DriverConfigError("modbus hand config needs 'port' (e.g. /dev/ttyUSB0)")
-        cfg = cls(**config)
-        if not 0 < cfg.max_rate_hz <= 1000:
-            raise DriverConfigError(f"max_rate_hz must be in (0, 1000] Hz, got {cfg.max_rate_hz}")
-        if cfg.max_consecutive_timeouts < 1:
-            raise DriverConfigError("max_consecutive_timeouts must be >= 1")
-        return cfg
-
-
-@dataclass(frozen=True)
-class ModbusHandStats:
-    """Counters since connect: writes sent, commands superseded before sending, reads, timeouts."""
-
-    writes: int
-    superseded: int
-    reads: int
-    timeouts: int
-    retries: int
-
-
 class ModbusHand(HandDriver):
     """The hand on a Modbus RTU line, one station per actuator as described by the register map.
 
     `send_pulses` never blocks on the bus: the newest command replaces any unsent one and a
-    writer thread sends it at most `max_rate_hz` times per second. Losing the port latches a
-    fault; every call then raises HandFaultError until `reset_fault()` reopens the link.
+    writer thread sends it at most `max_rate_hz` times per second, unless its deadline has
+    passed by then (dropped and counted in `stats.expired`). Losing the port latches a fault;
+    every call then raises HandFaultError until `reset_fault()` reopens the link. `halt()`
+    drops the unsent command, waits for a write in flight and refuses commands until
+    `resume()`.
     """
 
     def __init__(self, config: ModbusHandConfig, register_map: RegisterMap | None = None) -> None:
@@ -100,7 +64,7 @@ class ModbusHand(HandDriver):
         self._stop = False
         self._writer: threading.Thread | None = None
         self._next_write = 0.0
-        self._counts = {"writes": 0, "superseded": 0, "reads": 0, "timeouts": 0}
+        self._counts = {"writes": 0, "superseded": 0, "expired": 0, "reads": 0, "timeouts": 0}
         self._consecutive_timeouts = 0
 
     # -- lifecycle -------------------------------------------------------------------------
@@ -178,11 +142,22 @@ class ModbusHand(HandDriver):
         self._check_usable()
         self._ranges.check(cmd.as_tuple())
         with self._cond:
+            self._refuse_if_halted("pulse command")
+            check_deadline(cmd.deadline, "pulse command")
             if self._pending is not None:
                 self._counts["superseded"] += 1
             self._pending = cmd
             self._cond.notify_all()
         self._raise_deferred()
+
+    def _halt_motion(self) -> None:
+        """Drop the unsent command and wait (bounded) for a write in flight to finish."""
+        s = self._settings
+        deadline = time.monotonic() + s.timeout_s * (s.retries + 1) * 3 + 0.05
+        with self._cond:
+            self._pending = None
+            while self._in_flight and time.monotonic() < deadline:
+                self._cond.wait(max(0.0, deadline - time.monotonic()))
 
     def flush(self, timeout: float = 1.0) -> None:
         """Block until the newest command has been written and acknowledged (or raise)."""
@@ -285,6 +260,12 @@ class ModbusHand(HandDriver):
                     self._cond.wait(wait)
                     continue  # a newer command may have arrived meanwhile: latest wins
                 cmd, self._pending = self._pending, None
+                if self.halted:
+                    continue
+                if cmd.deadline is not None and not time.monotonic() <= cmd.deadline:
+                    self._counts["expired"] += 1
+                    logger.debug("hand command dropped at its deadline")
+                    continue
                 self._in_flight = True
             started = time.monotonic()
             try:

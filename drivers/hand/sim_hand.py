@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from drivers.device import check_deadline
 from drivers.errors import DriverConfigError, DriverError
 from drivers.hand.hand import (
     ACTUATOR_NAMES,
@@ -158,7 +159,9 @@ class SimHand(HandDriver):
     recovered from the joint angles, `moving` while an actuator is short of its target,
     stamped with the sample's `time.monotonic()`). `send_pulses` never waits for the thread.
 
-    Commands outside the sim hand's ranges raise PulseCommandError and change nothing.
+    Commands outside the sim hand's ranges raise PulseCommandError and change nothing; so do
+    commands past their deadline or sent while halted (`halt()` stops every actuator where it
+    is). `commands_accepted` counts the commands that changed the targets.
     `disconnect()` stops every actuator where it is (the hand holds that position, and keeps it
     across reconnects) and ends the thread. The real hand instead finishes its last written move.
     """
@@ -177,6 +180,7 @@ class SimHand(HandDriver):
         self._stop = threading.Event()
         self._ready = threading.Event()
         self._error: BaseException | None = None
+        self.commands_accepted = 0
 
     @property
     def pulse_ranges(self) -> PulseRanges:
@@ -238,11 +242,20 @@ class SimHand(HandDriver):
         if not self.is_connected:
             raise DriverError("sim hand is not connected: call connect() first")
         with self._cond:
+            self._refuse_if_halted("pulse command")
+            check_deadline(cmd.deadline, "pulse command")
             now = time.monotonic()
             self._start = self._position_at(now)
             self._target = tuple(float(p) for p in cmd.as_tuple())
             self._t0 = now
+            self.commands_accepted += 1
         logger.debug("hand target %s pulses", cmd.as_tuple())
+
+    def _halt_motion(self) -> None:
+        """Every actuator stops where it is."""
+        with self._cond:
+            held = self._position_at(time.monotonic())
+            self._start, self._target = held, held
 
     def read_state(self) -> HandState:
         if not self.is_connected:
