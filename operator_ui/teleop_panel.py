@@ -1,5 +1,9 @@
-"""The console's teleoperation panels: start/stop, enable (deadman), e-stop, re-arm, clutch and
-the loop's state with per-stage latency; the guided finger calibration."""
+"""The console's teleoperation panels: control ownership, start/stop, enable (deadman), e-stop,
+re-arm, clutch and the loop's state with per-stage latency; the guided finger calibration.
+
+One teleoperation panel per browser console (its GUI is the client's): it shows who holds
+control, and its actions run as that console, so the console refuses what it may not do.
+"""
 
 from __future__ import annotations
 
@@ -39,10 +43,12 @@ class TeleopActions:
     rearm: Callable[[], None]
     clear_fault: Callable[[], None]
     clutch: Callable[[bool], None]
+    take_control: Callable[[], None] = lambda: None
+    release_control: Callable[[], None] = lambda: None
 
     @classmethod
     def of(cls, service: Any) -> TeleopActions:
-        """The actions of a server.teleop.service.TeleopService."""
+        """The actions of a server.teleop.service.TeleopService (no control ownership)."""
         return cls(
             start=service.start,
             stop=service.stop,
@@ -54,11 +60,33 @@ class TeleopActions:
         )
 
 
+def format_control(control: Mapping[str, Any] | None) -> str:
+    """One line: who holds control, from this console's point of view."""
+    if control is None:
+        return ""
+    holder = control.get("holder")
+    if holder is None:
+        return "Control: **nobody**. Take control to start or enable motion."
+    if control.get("you_hold_control"):
+        return "Control: **you**. Other consoles can only press E-STOP and stop."
+    return f"Control: **{holder['name']}**. You can press E-STOP and stop."
+
+
 def format_status(status: Mapping[str, Any]) -> str:
     """Markdown of the service's status dict."""
+    control = format_control(status.get("control"))
+    head = [control, ""] if control else []
     if not status.get("running"):
         error = status.get("last_error")
-        return f"**Stopped.** {error}" if error else "**Stopped.** Start to follow the operator."
+        if status.get("estop_latched"):
+            text = "**Stopped. E-STOP latched**: re-arm before starting."
+        elif status.get("fault"):
+            text = f"**Stopped. Fault latched**: {status['fault']} (clear it before starting)."
+        elif error:
+            text = f"**Stopped.** {error}"
+        else:
+            text = "**Stopped.** Start to follow the operator."
+        return "\n".join([*head, text])
     if status.get("estop_latched"):
         state = "**E-STOP latched**: release the enable switch, then re-arm."
     elif status.get("fault"):
@@ -68,6 +96,7 @@ def format_status(status: Mapping[str, Any]) -> str:
     else:
         state = f"**Holding** ({status.get('hold_reason')})."
     lines = [
+        *head,
         state,
         "",
         f"channels: {', '.join(status.get('channels', []))} · clutch "
@@ -88,22 +117,29 @@ def format_status(status: Mapping[str, Any]) -> str:
 
 
 class TeleopPanel:
-    """A "Teleoperation" folder in the GUI of `server`."""
+    """A "Teleoperation" folder in the GUI of `owner` (a viser server: shared by every
+    console; or one client: that console's own panel)."""
 
     def __init__(
         self,
-        server: viser.ViserServer,
+        owner: viser.ViserServer | viser.ClientHandle,
         actions: TeleopActions,
         notify: Callable[[str], None],
+        with_control: bool = False,
     ) -> None:
-        gui = server.gui
+        """`with_control`: show the take/release control buttons."""
+        gui = owner.gui
         self._notify = notify
+        self.take_button = self.release_button = None
         with gui.add_folder("Teleoperation"):
+            self.estop_button = gui.add_button("E-STOP", color="red")
+            if with_control:
+                self.take_button = gui.add_button("Take control")
+                self.release_button = gui.add_button("Release control")
             self.start_button = gui.add_button("Start teleoperation")
             self.stop_button = gui.add_button("Stop teleoperation")
             self.enable_checkbox = gui.add_checkbox("Enable motion (deadman)", False)
             self.clutch_checkbox = gui.add_checkbox("Clutch: follow the wrist", False)
-            self.estop_button = gui.add_button("E-STOP", color="red")
             self.rearm_button = gui.add_button("Re-arm e-stop")
             self.clear_fault_button = gui.add_button("Clear fault")
             self.status_markdown = gui.add_markdown(format_status({}))
@@ -112,12 +148,23 @@ class TeleopPanel:
         self._bind(self.estop_button, self._estop(actions))
         self._bind(self.rearm_button, actions.rearm)
         self._bind(self.clear_fault_button, actions.clear_fault)
+        if self.take_button is not None and self.release_button is not None:
+            self._bind(self.take_button, actions.take_control)
+            self._bind(self.release_button, actions.release_control)
         self.enable_checkbox.on_update(
-            lambda _: self._run(lambda: actions.deadman(bool(self.enable_checkbox.value)))
+            lambda _: self._switch(self.enable_checkbox, actions.deadman)
         )
-        self.clutch_checkbox.on_update(
-            lambda _: self._run(lambda: actions.clutch(bool(self.clutch_checkbox.value)))
-        )
+        self.clutch_checkbox.on_update(lambda _: self._switch(self.clutch_checkbox, actions.clutch))
+
+    def _switch(self, checkbox: viser.GuiCheckboxHandle, action: Callable[[bool], None]) -> None:
+        """A switch the console refused goes back off (the console never shows it held)."""
+        value = bool(checkbox.value)
+        try:
+            action(value)
+        except Exception as e:  # refused (not in control, not running) or a device failure
+            self._notify(str(e))
+            if value:
+                checkbox.value = False
 
     def _estop(self, actions: TeleopActions) -> Callable[[], None]:
         def press() -> None:

@@ -10,8 +10,9 @@ from fastapi import FastAPI
 
 from server.auth import TokenAuth
 from server.body_limit import BodySizeLimit
+from server.client_identity import ClientIdentity
 from server.console import ConsoleRuntime
-from server.routes import calibration, components, jobs, lock, pages, teleop, trials
+from server.routes import calibration, components, control, jobs, lock, pages, teleop, trials
 from server.settings import Settings, get_settings
 from server.viewer_relay import viewer_router
 
@@ -37,11 +38,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             console.stop()
 
     app = FastAPI(title="atconsole", version="0.1.0", lifespan=lifespan)
-    routers = (components, jobs, lock, trials, teleop, calibration, pages)
+    routers = (components, jobs, lock, trials, teleop, control, calibration, pages)
     for module in routers:
         app.include_router(module.router)
     app.include_router(viewer_router(lambda: app.state.console.viser.get_port()))
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_upload_bytes + FORM_OVERHEAD_BYTES)
+    app.add_middleware(ClientIdentity)
     if settings.auth_token:
         app.add_middleware(TokenAuth, token=settings.auth_token)  # outermost: checked first
     return app

@@ -16,6 +16,7 @@ from drivers.hand.hand import HandDriver
 from mapping import finger_calibration as calib
 from mapping import lut_file
 from mapping.default_lut import DEFAULT_LUT_PATH
+from server.errors import ConsoleError
 from server.finger_calibration_session import FingerCalibrationSession
 from server.settings import Settings
 from sim.hand_spec import ACTUATOR_NAMES
@@ -41,10 +42,13 @@ class FingerCalibrationService:
         hand: HandDriver,
         teleop_running: Callable[[], bool],
         before_start: Callable[[], None] = lambda: None,
+        guard: Callable[[], None] = lambda: None,
     ) -> None:
         """`teleop_running()`: True while teleoperation drives the hand (calibration waits);
-        `before_start()` runs before the hand is first commanded (stops the idle demo)."""
+        `before_start()` runs before the hand is first commanded (stops the idle demo);
+        `guard()` raises a ConsoleError when the caller may not move the hand (control)."""
         self.settings, self.hand = settings, hand
+        self._guard = guard
         self._teleop_running, self._before_start = teleop_running, before_start
         self._lock = threading.Lock()
         self.session: FingerCalibrationSession | None = None
@@ -59,6 +63,7 @@ class FingerCalibrationService:
         thumb_step: int = 125,
         samples: int = 10,
     ) -> None:
+        self._check_guard()
         with self._lock:
             if self.session is not None:
                 raise CalibrationServiceError("a finger calibration is already running")
@@ -75,7 +80,14 @@ class FingerCalibrationService:
             self.session = FingerCalibrationSession(self.hand, glove, plan, base)
             self.session.present()
 
+    def _check_guard(self) -> None:
+        try:
+            self._guard()
+        except ConsoleError as e:
+            raise CalibrationServiceError(str(e)) from e
+
     def _session(self) -> FingerCalibrationSession:
+        self._check_guard()
         if self.session is None:
             raise CalibrationServiceError("no finger calibration running: start one first")
         return self.session

@@ -7,7 +7,8 @@ cycle, what may be sent to the arm and the hand. Rules, in order of precedence:
 2. A driver fault latches (`state.fault`) and an e-stop press latches (`state.estop_latched`);
    while latched -> Hold. Re-arm (`inputs.rearm`) clears the e-stop latch and `inputs.clear_fault`
    clears the fault latch, each only while the e-stop is released, no new fault is reported and
-   the deadman is released (so clearing never starts motion by itself).
+   the deadman is released (so clearing never starts motion by itself). The console keeps its
+   own latch (server/motion_latch.py) and mirrors it into the state every cycle.
 3. Deadman not held -> Hold: motion only while the enable switch is held.
 4. Watchdog: input older than `max_input_age` (or from the future, or non-finite) -> Hold. An
    old target is never replayed; after any Hold the rate limiters restart from rest.
@@ -18,115 +19,53 @@ cycle, what may be sent to the arm and the hand. Rules, in order of precedence:
    Position limits win over the acceleration limit. Hand pulses are clamped into the actuator
    ranges of sim/hand_spec.py shrunk by `pulse_margin`, rounded, and rate-limited by
    `max_pulse_rate` (pulses/s).
+7. Continuity: when the arm starts following (after any Hold, or after cycles without an arm
+   target: start, re-arm, clutch re-engage) it starts from rest at `arm_resume_from` (where
+   the arm rests: the last point it was sent) or the measured joints; a target farther than
+   `continuity_distance` from there is approached at `approach_velocity` until within it.
 
+The arm limiter steps only on cycles with `arm_step` (the loop: one per camera frame, the
+points it sends), over the time since its previous step; other cycles check the arm's inputs
+and hold like any cycle but leave its command where it is. The state carries the limiter's own
+clock (`motion_time`, the time it integrated since the arm started following, `motion_epoch`
+counting those starts, `motion_origin` where each began), so a streamer can time trajectory
+points exactly as the limiter spaced them: one point per step, executed as limited.
 Every clamp and hold is reported as a SafetyEvent with a reason, and counted in the state.
 """
 
 from __future__ import annotations
 
-import enum
 import logging
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from dataclasses import replace as _replace
 
-from drivers.arm.arm import JointLimits
-from drivers.arm.sda5f_limits import SDA5F_LIMITS
+from server.safety_limiters import limit_arm, limit_hand, max_distance
+from server.safety_limits import (
+    PULSE_LIMITS,
+    EventKind,
+    SafetyConfigError,
+    SafetyEvent,
+    SafetyLimits,
+)
 from sim.hand_spec import ACTUATORS
 
 logger = logging.getLogger(__name__)
 
-PULSE_LIMITS: tuple[tuple[int, int], ...] = tuple((a.pulse_min, a.pulse_max) for a in ACTUATORS)
-"""(min, max) pulses per actuator in eq. (3) order, from sim/hand_spec.py."""
-
-
-class SafetyConfigError(ValueError):
-    """SafetyLimits are malformed (non-finite, negative, wrong length)."""
-
-
-class EventKind(enum.Enum):
-    """Why the safety layer held or changed a command."""
-
-    CLOCK = "clock"
-    FAULT = "fault"
-    ESTOP = "estop"
-    DEADMAN = "deadman"
-    STALE_INPUT = "stale_input"
-    NON_FINITE = "non_finite"
-    BAD_INPUT = "bad_input"
-    NO_REFERENCE = "no_reference"
-    JOINT_LIMIT = "joint_limit"
-    STEP_LIMIT = "step_limit"
-    VELOCITY_LIMIT = "velocity_limit"
-    ACCELERATION_LIMIT = "acceleration_limit"
-    PULSE_LIMIT = "pulse_limit"
-    PULSE_RATE = "pulse_rate"
-    REARMED = "rearmed"
-    FAULT_CLEARED = "fault_cleared"
-
-
-@dataclass(frozen=True)
-class SafetyEvent:
-    """One clamp, hold or latch change: its kind, a readable reason, the joint if any."""
-
-    kind: EventKind
-    reason: str
-    joint: str | None = None
-
-
-@dataclass(frozen=True)
-class SafetyLimits:
-    """Limits enforced by `step`. Angles in rad, times in s, pulses integer."""
-
-    arm: JointLimits = SDA5F_LIMITS
-    joint_margin: float = 0.02  # rad inside each position limit
-    max_joint_step: float = 0.05  # rad per cycle
-    velocity_scale: float = 0.5  # fraction of the arm's rated speed
-    max_joint_acceleration: float = 4.0  # rad/s^2
-    pulse_limits: tuple[tuple[int, int], ...] = PULSE_LIMITS
-    pulse_margin: int = 0  # pulses inside each actuator range
-    max_pulse_rate: float = 6000.0  # pulses/s
-    max_input_age: float = 0.1  # s
-    max_dt: float = 0.05  # s, longest cycle the rate limits integrate over
-    nominal_dt: float = 1.0 / 60.0  # s, cycle assumed right after a hold
-
-    def __post_init__(self) -> None:
-        scalars = {
-            "joint_margin": self.joint_margin,
-            "max_joint_step": self.max_joint_step,
-            "velocity_scale": self.velocity_scale,
-            "max_joint_acceleration": self.max_joint_acceleration,
-            "max_pulse_rate": self.max_pulse_rate,
-            "max_input_age": self.max_input_age,
-            "max_dt": self.max_dt,
-            "nominal_dt": self.nominal_dt,
-        }
-        for name, value in scalars.items():
-            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-                raise SafetyConfigError(f"SafetyLimits.{name} must be finite and > 0, got {value}")
-        if not isinstance(self.pulse_margin, int) or self.pulse_margin < 0:
-            raise SafetyConfigError(f"pulse_margin must be an int >= 0, got {self.pulse_margin!r}")
-        if len(self.pulse_limits) != len(ACTUATORS):
-            raise SafetyConfigError(f"pulse_limits needs {len(ACTUATORS)} (min, max) pairs")
-        for (low, high), a in zip(self.pulse_limits, ACTUATORS, strict=True):
-            if high - low <= 2 * self.pulse_margin:
-                raise SafetyConfigError(f"{a.name}: pulse range {low}..{high} too narrow")
-        for name, lo, hi in zip(self.arm.names, self.arm.lower, self.arm.upper, strict=True):
-            if hi - lo <= 2 * self.joint_margin:
-                raise SafetyConfigError(f"joint {name}: range too narrow for the margin")
-
-    def joint_bounds(self) -> tuple[tuple[float, float], ...]:
-        """Enforced (lower, upper) rad per joint: the arm limits shrunk by joint_margin."""
-        m = self.joint_margin
-        return tuple(
-            (lo + m, hi - m) for lo, hi in zip(self.arm.lower, self.arm.upper, strict=True)
-        )
-
-    def pulse_bounds(self) -> tuple[tuple[int, int], ...]:
-        """Enforced (min, max) pulses per actuator: the ranges shrunk by pulse_margin."""
-        m = self.pulse_margin
-        return tuple((lo + m, hi - m) for lo, hi in self.pulse_limits)
+__all__ = [
+    "PULSE_LIMITS",
+    "Command",
+    "EventKind",
+    "Hold",
+    "SafetyConfigError",
+    "SafetyEvent",
+    "SafetyInputs",
+    "SafetyLimits",
+    "SafetyState",
+    "input_fresh",
+    "step",
+]
 
 
 @dataclass(frozen=True)
@@ -143,6 +82,9 @@ class SafetyInputs:
     clear_fault: bool = False
     arm_measured: Sequence[float] | None = None
     hand_measured: Sequence[float] | None = None
+    arm_resume_from: Sequence[float] | None = None  # rad, where the arm rests if it is not at
+    # its measured joints yet (the last point of a trajectory still playing)
+    arm_step: bool = True  # integrate the arm limiter this cycle (False: check, do not move)
 
 
 @dataclass(frozen=True)
@@ -173,6 +115,11 @@ class SafetyState:
     last_stamp: float = -math.inf
     counts: tuple[tuple[str, int], ...] = field(default=())
     last_kinds: tuple[str, ...] = ()  # event kinds of the previous cycle (for edge-logging)
+    approaching: bool = False  # continuity guard active: slow approach to a far target
+    motion_time: float = 0.0  # s the arm limiter integrated since the arm started following
+    motion_epoch: int = 0  # how many times the arm started following
+    motion_origin: tuple[float, ...] | None = None  # rad, where the current epoch started
+    last_arm_time: float | None = None  # when the arm limiter last stepped
 
     def count(self, kind: EventKind) -> int:
         """How many events of `kind` were emitted so far."""
@@ -218,76 +165,6 @@ def _counted(state: SafetyState, events: list[SafetyEvent]) -> SafetyState:
     return _replace(state, counts=tuple(sorted(counts.items())), last_kinds=kinds)
 
 
-def _limit_arm(
-    limits: SafetyLimits,
-    target: tuple[float, ...],
-    ref: tuple[float, ...],
-    v_prev: tuple[float, ...],
-    dt: float,
-    events: list[SafetyEvent],
-) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    out, velocity = [], []
-    for j, name in enumerate(limits.arm.names):
-        lo, hi = limits.joint_bounds()[j]
-        goal = min(max(target[j], lo), hi)
-        if goal != target[j]:
-            events.append(
-                SafetyEvent(EventKind.JOINT_LIMIT, f"{name} target {target[j]:.4f} rad clamped "
-                            f"to {goal:.4f} (accepted {lo:.4f}..{hi:.4f})", name)
-            )  # fmt: skip
-        v_max = limits.velocity_scale * limits.arm.velocity[j]
-        a_max = limits.max_joint_acceleration
-        error = goal - ref[j]
-        v = error / dt if dt > 0 else 0.0
-        step_cap = limits.max_joint_step / dt if dt > 0 else 0.0
-        brake_cap = math.sqrt(2.0 * a_max * abs(error))  # still able to stop at the goal
-        caps = ((v_max, EventKind.VELOCITY_LIMIT), (step_cap, EventKind.STEP_LIMIT))
-        for cap, kind in caps:
-            if abs(v) > cap:
-                v = math.copysign(cap, v)
-                events.append(SafetyEvent(kind, f"{name} {kind.value}: {cap:.3f} rad/s", name))
-        v = math.copysign(min(abs(v), max(brake_cap, a_max * dt)), v)
-        low_v, high_v = v_prev[j] - a_max * dt, v_prev[j] + a_max * dt
-        if not low_v <= v <= high_v:
-            v = min(max(v, low_v), high_v)
-            v = min(max(v, -min(v_max, step_cap)), min(v_max, step_cap))
-            events.append(
-                SafetyEvent(EventKind.ACCELERATION_LIMIT, f"{name} acceleration limited", name)
-            )
-        q = min(max(ref[j] + v * dt, lo), hi)  # position limits win
-        out.append(q)
-        velocity.append((q - ref[j]) / dt if dt > 0 else 0.0)
-    return tuple(out), tuple(velocity)
-
-
-def _limit_hand(
-    limits: SafetyLimits,
-    target: tuple[float, ...],
-    ref: tuple[int, ...],
-    dt: float,
-    events: list[SafetyEvent],
-) -> tuple[int, ...]:
-    out = []
-    max_step = int(math.floor(limits.max_pulse_rate * dt))
-    for i, a in enumerate(ACTUATORS):
-        lo, hi = limits.pulse_bounds()[i]
-        goal = int(round(min(max(target[i], lo), hi)))
-        if not lo <= target[i] <= hi:
-            events.append(
-                SafetyEvent(EventKind.PULSE_LIMIT, f"{a.name} target {target[i]:.0f} pulses "
-                            f"clamped to {goal} (accepted {lo}..{hi})", a.name)
-            )  # fmt: skip
-        start = min(max(ref[i], lo), hi)
-        delta = goal - start
-        if abs(delta) > max_step:
-            delta = max_step if delta > 0 else -max_step
-            events.append(
-                SafetyEvent(EventKind.PULSE_RATE, f"{a.name} limited to {max_step} pulses", a.name)
-            )
-        out.append(int(start + delta))
-    return tuple(out)
-
-
 def step(
     state: SafetyState, inputs: SafetyInputs, now: float, limits: SafetyLimits | None = None
 ) -> tuple[Command | Hold, SafetyState, tuple[SafetyEvent, ...]]:
@@ -297,7 +174,7 @@ def step(
 
     def hold(kind: EventKind, reason: str, st: SafetyState) -> tuple[Hold, SafetyState, tuple]:
         events.append(SafetyEvent(kind, reason))
-        st = _replace(st, last_time=None, last_arm_velocity=None)
+        st = _replace(st, last_time=None, last_arm_velocity=None, approaching=False)
         return Hold(kind), _counted(st, events), tuple(events)
 
     try:
@@ -336,6 +213,7 @@ def step(
         "hand_target": _finite_vector(inputs.hand_target, n_hand),
         "arm_measured": _finite_vector(inputs.arm_measured, n_arm),
         "hand_measured": _finite_vector(inputs.hand_measured, n_hand),
+        "arm_resume_from": _finite_vector(inputs.arm_resume_from, n_arm),
     }
     for name, value in checked.items():
         if isinstance(value, str):
@@ -343,8 +221,11 @@ def step(
             return hold(kind, f"{name} rejected: {value}", state)
     arm_target, hand_target = checked["arm_target"], checked["hand_target"]
     resuming = state.last_time is None
-    arm_ref = checked["arm_measured"] if resuming else None
-    arm_ref = arm_ref or state.last_arm or checked["arm_measured"]
+    arm_starting = resuming or state.last_arm_velocity is None
+    if arm_starting:
+        arm_ref = checked["arm_resume_from"] or checked["arm_measured"] or state.last_arm
+    else:
+        arm_ref = state.last_arm
     hand_ref = checked["hand_measured"] if resuming else None
     hand_ref = hand_ref or state.last_hand or checked["hand_measured"]
     if arm_target is not None and arm_ref is None:
@@ -357,20 +238,94 @@ def step(
             return hold(EventKind.JOINT_LIMIT, "measured arm outside the enforced limits", state)
 
     dt = limits.nominal_dt if resuming else min(now - state.last_time, limits.max_dt)
-    arm_cmd, velocity = None, state.last_arm_velocity
-    if arm_target is not None:
-        v_prev = state.last_arm_velocity or (0.0,) * n_arm
-        arm_cmd, velocity = _limit_arm(limits, arm_target, arm_ref, v_prev, dt, events)
+    arm_cmd, velocity, motion = None, state.last_arm_velocity, _ArmMotion.of(state)
+    last_arm_time = state.last_arm_time
+    if arm_target is not None and inputs.arm_step:
+        assert arm_ref is not None
+        if arm_starting:
+            motion = _start_motion(limits, state, arm_target, arm_ref, events)
+            arm_dt = limits.nominal_dt
+            v_prev = (0.0,) * n_arm
+        else:
+            arm_dt = min(max(now - (state.last_arm_time or now), 0.0), limits.max_dt)
+            v_prev = state.last_arm_velocity
+        if arm_dt > 0.0:
+            cap = limits.approach_velocity if motion.approaching else None
+            arm_cmd, velocity = limit_arm(limits, arm_target, arm_ref, v_prev, arm_dt, events,
+                                          cap)  # fmt: skip
+            motion = motion.advanced(limits, arm_target, arm_cmd, arm_dt)
+            last_arm_time = now
+    if arm_target is None:
+        velocity = None  # nothing to follow: the next target starts from rest
     hand_cmd = None
     if hand_target is not None:
         ref = tuple(int(round(p)) for p in hand_ref)  # type: ignore[union-attr]
-        hand_cmd = _limit_hand(limits, hand_target, ref, dt, events)
+        hand_cmd = limit_hand(limits, hand_target, ref, dt, events)
     state = _replace(
         state,
         last_arm=arm_cmd or state.last_arm,
-        last_arm_velocity=velocity if arm_cmd is not None else None,
+        last_arm_velocity=velocity,
         last_hand=hand_cmd or state.last_hand,
         last_time=now,
         last_stamp=stamp,
+        approaching=motion.approaching if velocity is not None else False,
+        motion_time=motion.time,
+        motion_epoch=motion.epoch,
+        motion_origin=motion.origin,
+        last_arm_time=last_arm_time,
     )
     return Command(arm_cmd, hand_cmd), _counted(state, events), tuple(events)
+
+
+@dataclass(frozen=True)
+class _ArmMotion:
+    """The arm limiter's clock and continuity guard for one cycle."""
+
+    approaching: bool
+    time: float
+    epoch: int
+    origin: tuple[float, ...] | None
+
+    @classmethod
+    def of(cls, state: SafetyState) -> _ArmMotion:
+        return cls(state.approaching, state.motion_time, state.motion_epoch, state.motion_origin)
+
+    def advanced(
+        self,
+        limits: SafetyLimits,
+        target: tuple[float, ...],
+        command: tuple[float, ...],
+        dt: float,
+    ) -> _ArmMotion:
+        approaching = self.approaching
+        if approaching and max_distance(_clamped(limits, target), command) <= (
+            limits.continuity_distance
+        ):
+            approaching = False
+        return _replace(self, approaching=approaching, time=self.time + dt)
+
+
+def _clamped(limits: SafetyLimits, q: tuple[float, ...]) -> tuple[float, ...]:
+    return tuple(min(max(v, lo), hi) for v, (lo, hi) in zip(q, limits.joint_bounds(), strict=True))
+
+
+def _start_motion(
+    limits: SafetyLimits,
+    state: SafetyState,
+    target: tuple[float, ...],
+    start: tuple[float, ...],
+    events: list[SafetyEvent],
+) -> _ArmMotion:
+    """A new epoch from rest at `start`; the continuity guard engages for a far target."""
+    distance = max_distance(_clamped(limits, target), start)
+    approaching = distance > limits.continuity_distance
+    if approaching:
+        events.append(
+            SafetyEvent(
+                EventKind.CONTINUITY,
+                f"arm target {distance:.3f} rad from where the arm starts (more than "
+                f"{limits.continuity_distance:.3f}): approaching at "
+                f"{limits.approach_velocity:.2f} rad/s",
+            )
+        )
+    return _ArmMotion(approaching, 0.0, state.motion_epoch + 1, start)

@@ -2,16 +2,24 @@
 
 An arm driver call can take a while (MotoROS answers BUSY while its point queue is full), and
 the glove -> hand path must not wait for it. The cycle `submit`s each approved setpoint; the
-writer sends the newest one and drops any it never got to (a newer setpoint supersedes them;
-each consecutive pair still respects the safety layer's velocity limit). `halt()` drops the
-pending setpoint and stops the arm, after an in-flight send finishes, so nothing approved
-before a Hold is sent after it.
+writer sends the newest one and drops any it never got to (a newer setpoint supersedes them).
 
-Trajectory timing is the driver's: each point gets the shortest segment its joint velocity
-limits allow (MotoROS and the sim arm: at least 20 ms). Points come once per wrist
-observation (~33 ms at 30 Hz) and the safety layer bounds each step to what its velocity limit
-allows in that time, so a segment ends before the next point arrives and the controller never
-queues points ahead of the operator.
+Timing: each point's `time_from_start` follows the safety limiter's own clock
+(`SafetyState.motion_time`, the time it integrated between the decisions), so the arm executes
+exactly the velocities the limiter allowed. When the arm starts following (a new
+`motion_epoch`), the writer first sends a point at the start position `lead` s later: the arm
+waits there while the next decisions arrive, so consecutive segments abut instead of the arm
+stopping between points. If the arm ran out of points anyway (a decision came later than the
+arm needed it), the point is dropped and `on_restart()` asks the loop to restart the limiter
+from rest, so the arm never resumes faster than the limiter knows.
+
+Staleness: a setpoint whose input is older than `max_input_age` when the writer gets to it is
+dropped and counted; otherwise it goes to the driver with that age as its deadline, which the
+driver checks before each transmission (BUSY retries included).
+
+`halt()` (every hold) drops the pending setpoint and stops the arm after a send in flight;
+`emergency_halt()` (e-stop, fault) halts the driver first, which abandons a BUSY wait at once,
+then drops the pending setpoint: nothing approved before either is sent after it.
 """
 
 from __future__ import annotations
@@ -23,19 +31,35 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from drivers.arm.arm import ArmDriver, JointTarget
-from drivers.errors import DriverError
+from drivers.errors import DriverError, MotionHaltedError, TargetExpiredError
 
 logger = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
 class ArmSetpoint:
-    """One approved arm command and where it came from (for the latency log)."""
+    """One approved arm command: joints (rad), the limiter clock it was decided at, the stamps
+    of the inputs it was built from (monotonic s) and the stage timings for the latency log."""
 
     q: tuple[float, ...]
     decided_at: float
-    input_stamp: float | None  # the camera frame's stamp when a new wrist target made it
+    input_stamp: float | None  # oldest input of the deciding cycle: the staleness reference
+    motion_time: float = 0.0  # s, SafetyState.motion_time of the decision
+    motion_epoch: int = 0  # SafetyState.motion_epoch of the decision
+    origin: tuple[float, ...] | None = None  # rad, where the epoch started
+    camera_stamp: float | None = None  # the camera frame's stamp (latency log)
     timings: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass
+class ArmWriterStats:
+    """What the writer did with the setpoints it got."""
+
+    sent: int = 0
+    superseded: int = 0  # replaced in the mailbox by a newer one
+    expired: int = 0  # input too old when its turn came, or its deadline passed in the driver
+    starved: int = 0  # the arm had run out of points: dropped, limiter restarted
+    refused: int = 0  # the driver refused it (a fault) or was halted
 
 
 class ArmWriter:
@@ -44,19 +68,36 @@ class ArmWriter:
     def __init__(
         self,
         arm: ArmDriver,
-        on_written: Callable[[ArmSetpoint, float, float], None],
+        on_written: Callable[[ArmSetpoint, float, float, float], None],
         on_error: Callable[[str], None],
         clock: Callable[[], float] = time.monotonic,
+        *,
+        max_input_age: float = 0.1,
+        lead: float = 0.05,
+        on_restart: Callable[[], None] = lambda: None,
+        starve_margin: float = 0.002,
     ) -> None:
-        """on_written(setpoint, write_seconds, written_at); on_error(message)."""
+        """on_written(setpoint, write_seconds, sent_at, written_at); on_error(message);
+        `lead` (s): how long the arm waits at the start of each epoch (see above)."""
         self.arm = arm
         self._on_written, self._on_error, self._clock = on_written, on_error, clock
+        self._on_restart = on_restart
+        self.max_input_age, self.lead, self.starve_margin = max_input_age, lead, starve_margin
         self._pending: ArmSetpoint | None = None
         self._wake = threading.Condition()
         self._io = threading.Lock()
         self._running = False
         self._thread: threading.Thread | None = None
-        self.dropped = 0
+        self.stats = ArmWriterStats()
+        # The trajectory as the writer streamed it (guarded by _io):
+        self._epoch: int | None = None
+        self._epoch_t0 = 0.0  # trajectory time at motion_time 0 of the epoch
+        self._idle_at = -1.0  # when the arm will have played the last point sent (monotonic s)
+        self._last_q: tuple[float, ...] | None = None
+        self._seen_epoch = 0  # newest epoch of a setpoint the writer got
+        self._min_epoch = 0  # setpoints of older epochs were approved before a stop: dropped
+
+    # -- life cycle ---------------------------------------------------------------------------
 
     def start(self) -> None:
         self._running = True
@@ -71,25 +112,59 @@ class ArmWriter:
             self._thread.join(timeout=2.0)
             self._thread = None
 
+    # -- the cycle's side -------------------------------------------------------------------
+
     def submit(self, setpoint: ArmSetpoint) -> None:
         with self._wake:
             if self._pending is not None:
-                self.dropped += 1
+                self.stats.superseded += 1
             self._pending = setpoint
             self._wake.notify()
 
     def halt(self) -> None:
-        """Drop the pending setpoint and stop the arm (after any send in flight)."""
+        """A hold: drop the pending setpoint and stop the arm (after any send in flight)."""
         error = None
         with self._io:
             with self._wake:
                 self._pending = None
+            self._forget_epoch()
             try:
                 self.arm.stop()
             except DriverError as e:
                 error = f"arm stop failed: {e}"
         if error is not None:
             self._on_error(error)
+
+    def emergency_halt(self) -> None:
+        """An e-stop or fault: halt the driver now (it refuses every target until resumed),
+        then drop the pending setpoint."""
+        with self._wake:
+            self._pending = None
+        try:
+            self.arm.halt()
+        except DriverError as e:
+            logger.error("arm halt failed: %s", e)
+        with self._io:
+            with self._wake:
+                self._pending = None
+            self._forget_epoch()
+
+    def _forget_epoch(self) -> None:
+        """After a stop the arm rests where it stopped: the epoch in progress is over, and a
+        setpoint of it (or older) would continue from where the arm no longer is."""
+        self._min_epoch = max(self._min_epoch, self._seen_epoch + 1)
+        self._epoch = None
+        with self._wake:
+            self._last_q = None
+
+    def resume_point(self) -> tuple[float, ...] | None:
+        """Where the arm comes to rest: the last point sent while its trajectory is active
+        (None after a stop: then it rests at its measured joints)."""
+        with self._wake:
+            q = self._last_q
+        return q if q is not None and self.arm.trajectory_time > 0.0 else None
+
+    # -- the writer thread ------------------------------------------------------------------
 
     def _run(self) -> None:
         while True:
@@ -98,19 +173,75 @@ class ArmWriter:
                     self._wake.wait()
                 if not self._running:
                     return
-            error = None
             with self._io:
                 with self._wake:
                     setpoint, self._pending = self._pending, None
                 if setpoint is None:
                     continue  # halted meanwhile
-                started = time.perf_counter()
-                try:
-                    self.arm.send_joint_target(JointTarget(setpoint.q))
-                except (DriverError, ValueError) as e:
-                    error = f"arm command refused: {e}"
-                seconds = time.perf_counter() - started
-            if error is not None:
-                self._on_error(error)
-            else:
-                self._on_written(setpoint, seconds, self._clock())
+                outcome = self._write(setpoint)
+            # Reported without the I/O lock: a fault engages the latch, whose listeners halt
+            # this writer (emergency_halt takes that lock).
+            if isinstance(outcome, str):
+                self._on_error(outcome)
+            elif outcome is not None:
+                self._on_written(*outcome)
+
+    def _write(self, setpoint: ArmSetpoint) -> tuple | str | None:
+        """Send `setpoint`; (on_written arguments), an error message, or None if dropped."""
+        now = self._clock()
+        self._seen_epoch = max(self._seen_epoch, setpoint.motion_epoch)
+        if setpoint.motion_epoch < self._min_epoch:
+            self._on_restart()  # the limiter must start again from where the arm stopped
+            return None
+        deadline = None
+        if setpoint.input_stamp is not None:
+            deadline = setpoint.input_stamp + self.max_input_age
+            if not now <= deadline:
+                self._expired(setpoint, now)
+                return None
+        starting = setpoint.motion_epoch != self._epoch or self.arm.trajectory_time <= 0.0
+        if not starting and now > self._idle_at + self.starve_margin:
+            self.stats.starved += 1
+            self._epoch = None
+            logger.warning(
+                "arm ran out of points %.1f ms before this one: dropped, limiter restarted",
+                (now - self._idle_at) * 1e3,
+            )
+            self._on_restart()
+            return None
+        started = time.perf_counter()
+        sent_at = now
+        try:
+            if starting:
+                self._start_epoch(setpoint, deadline)
+            tfs = self._epoch_t0 + setpoint.motion_time
+            self._send(JointTarget(setpoint.q, tfs, deadline))
+        except TargetExpiredError:
+            self._expired(setpoint, self._clock())
+            return None
+        except (DriverError, ValueError) as e:
+            self.stats.refused += 1
+            return None if isinstance(e, MotionHaltedError) else f"arm command refused: {e}"
+        self.stats.sent += 1
+        return setpoint, time.perf_counter() - started, sent_at, self._clock()
+
+    def _start_epoch(self, setpoint: ArmSetpoint, deadline: float | None) -> None:
+        """Wait `lead` s at the epoch's start position, after what the arm still plays."""
+        origin = setpoint.origin or setpoint.q
+        base = self.arm.trajectory_time
+        self._send(JointTarget(origin, base + self.lead, deadline))
+        self._epoch, self._epoch_t0 = setpoint.motion_epoch, base + self.lead
+
+    def _send(self, target: JointTarget) -> None:
+        before = self.arm.trajectory_time
+        self.arm.send_joint_target(target)
+        duration = self.arm.trajectory_time - before
+        now = self._clock()
+        self._idle_at = (self._idle_at if self._idle_at > now else now) + max(duration, 0.0)
+        with self._wake:
+            self._last_q = target.positions
+
+    def _expired(self, setpoint: ArmSetpoint, now: float) -> None:
+        self.stats.expired += 1
+        age = now - (setpoint.input_stamp or now)
+        logger.debug("arm setpoint dropped: input %.1f ms old at write", age * 1e3)

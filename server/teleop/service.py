@@ -1,5 +1,14 @@
 """Teleoperation as the console runs it: builds the loop from the settings, starts and stops it,
-and passes the operator's switches through (HTTP routes and the scene's panel share it)."""
+and passes the operator's switches through (HTTP routes and the scene's panel share it).
+
+The service owns what outlives a loop: the console's motion latch (server/motion_latch.py),
+the deadman and the control lease (server/control_lease.py). The e-stop works whether or not a
+loop runs: the latch halts the arm and hand drivers at once, and they refuse motion until the
+latch is released (re-arm, fault clear). Starting while latched is refused with the reason.
+Every action that can lead to motion (start, deadman, clutch, re-arm, fault clear) needs the
+caller (`current_client()`) to hold control when a control lease is given; the e-stop and stop
+need nothing.
+"""
 
 from __future__ import annotations
 
@@ -14,8 +23,13 @@ from drivers.arm.arm import ArmDriver
 from drivers.errors import DriverError
 from drivers.hand.hand import HandDriver
 from mapping import lut_file
+from server.client_identity import current_client
+from server.control_lease import ControlError, ControlLease
+from server.errors import ConsoleError
 from server.finger_calibration_service import lookup_path
+from server.motion_latch import LatchError, LatchState, MotionLatch
 from server.settings import Settings
+from server.teleop.controls import OperatorControls
 from server.teleop.latency import CAMERA_STAGES, GLOVE_STAGES
 from server.teleop.loop import TeleopLoop
 from server.teleop.wrist_channel import WristChannel
@@ -23,8 +37,9 @@ from server.teleop.wrist_channel import WristChannel
 logger = logging.getLogger(__name__)
 
 
-class TeleopError(RuntimeError):
-    """Teleoperation cannot start (a device or a file is missing or broken)."""
+class TeleopError(ConsoleError):
+    """Teleoperation cannot do what was asked (latched, not in control, a device or a file is
+    missing or broken)."""
 
 
 def camera_size(text: str) -> tuple[int, int]:
@@ -75,13 +90,17 @@ class TeleopService:
     def __init__(
         self,
         settings: Settings,
-        arm: ArmDriver,
-        hand: HandDriver,
+        arm: ArmDriver | None,
+        hand: HandDriver | None,
         before_start: Callable[[], None] = lambda: None,
         busy: Callable[[], str | None] = lambda: None,
+        latch: MotionLatch | None = None,
+        control: ControlLease | None = None,
     ) -> None:
         """`before_start()` runs once the inputs are up; `busy()` names another user of the
-        hand (e.g. a finger calibration) that blocks starting, or None."""
+        hand (e.g. a finger calibration) that blocks starting, or None. `latch`: the console's
+        (default: the one stored in the data directory); `control`: who may act (None: anyone).
+        """
         self.settings, self.arm, self.hand = settings, arm, hand
         self._before_start, self._busy = before_start, busy
         self._lock = threading.Lock()
@@ -90,10 +109,34 @@ class TeleopService:
         self._tracking: Any = None
         self.last_error: str | None = None
         self.lookup_path: Path | None = None
+        self.controls = OperatorControls()
+        self.control = control
+        self.latch = latch if latch is not None else MotionLatch.in_data_dir(settings.data_dir)
+        self.latch.subscribe(self._apply_latch)
 
     @property
     def running(self) -> bool:
         return self.loop is not None and self.loop.running
+
+    def _apply_latch(self, state: LatchState) -> None:
+        """Engaged: the drivers are halted and the deadman released; released: the drivers
+        accept motion again (nothing moves until the deadman is pressed)."""
+        for name, device in (("arm", self.arm), ("hand", self.hand)):
+            if device is None:
+                continue
+            try:
+                device.halt() if state.engaged else device.resume()
+            except DriverError as e:
+                logger.error("%s %s failed: %s", name, "halt" if state.engaged else "resume", e)
+        if state.engaged:
+            self.controls.release_deadman()
+
+    def _require_control(self, action: str) -> None:
+        if self.control is not None:
+            try:
+                self.control.check(current_client(), action)
+            except ControlError as e:
+                raise TeleopError(str(e)) from e
 
     def start(self) -> None:
         """Connect the glove (and the camera's tracking process) and start the loop; the robot
@@ -101,9 +144,11 @@ class TeleopService:
         with self._lock:
             if self.running:
                 return
-            reason = self._busy()
+            self._require_control("starting teleoperation")
+            reason = self.latch.state.reason() or self._busy()
             if reason:
                 raise TeleopError(f"teleoperation not started: {reason}")
+            self.controls.release_deadman()  # a new session never inherits a held enable
             try:
                 self._start()
             except (DriverError, OSError, ValueError) as e:
@@ -130,11 +175,15 @@ class TeleopService:
             lookup=lookup,
             wrist_source=self._tracking,
             wrist=wrist,
+            controls=self.controls,
+            latch=self.latch,
         )
         self.loop.start()
 
     def stop(self) -> None:
+        """Stop the loop (anyone may); the deadman is released."""
         with self._lock:
+            self.controls.release_deadman()
             if self.loop is not None:
                 self.loop.stop()
             self._release_inputs()
@@ -148,34 +197,59 @@ class TeleopService:
                     logger.exception("closing a teleoperation input failed")
         self._tracking = self._glove = None
 
-    # -- operator switches (the e-stop also works while stopped: it stops the arm) ----------
+    # -- operator switches ---------------------------------------------------------------------
 
-    def press_estop(self) -> None:
-        if self.loop is not None:
-            self.loop.controls.press_estop()
-        try:
-            self.arm.stop()
-        except DriverError as e:
-            logger.error("e-stop: arm stop failed: %s", e)
+    def press_estop(self, by: str | None = None) -> None:
+        """Latch the e-stop (anyone, any time, running or not): the drivers halt at once."""
+        self.latch.press_estop(by or current_client())
+        self.controls.release_deadman()
 
-    def _controls(self):
-        if self.loop is None:
+    def _require_running(self) -> TeleopLoop:
+        if self.loop is None or not self.loop.running:
             raise TeleopError("teleoperation is not running: start it first")
-        return self.loop.controls
+        return self.loop
 
     def set_deadman(self, held: bool, lease: float | None = None) -> None:
-        if held:
-            self._controls().press_deadman(lease)
-        elif self.loop is not None:
-            self.loop.controls.release_deadman()
+        if not held:
+            self.controls.release_deadman()  # anyone may release it
+            return
+        self._require_control("enabling motion")
+        self._require_running()
+        self.controls.press_deadman(lease)
+
+    def release_deadman(self) -> None:
+        self.controls.release_deadman()
 
     def rearm(self) -> None:
-        self._controls().request_rearm()
+        """Release the e-stop latch (refused while the deadman is held)."""
+        self._require_control("re-arming")
+        try:
+            self.latch.rearm(self.controls.deadman_held())
+        except LatchError as e:
+            raise TeleopError(str(e)) from e
 
     def clear_fault(self) -> None:
-        self._controls().request_clear_fault()
+        """Recover the faulted drivers (reopen a MotoROS link, reset a Modbus hand), then
+        release the fault latch; refused while the deadman is held or if a driver stays
+        faulted."""
+        self._require_control("clearing a fault")
+        if self.controls.deadman_held():
+            raise TeleopError("fault clear refused: release the enable switch (deadman) first")
+        if self.latch.state.fault is None:
+            return
+        try:
+            _recover(self.arm, "fault", "reconnect")
+            _recover(self.hand, "faulted", "reset_fault")
+        except DriverError as e:
+            raise TeleopError(f"fault not cleared: a driver is still faulted: {e}") from e
+        try:
+            self.latch.clear_fault(self.controls.deadman_held())
+        except LatchError as e:
+            raise TeleopError(str(e)) from e
 
     def set_clutch(self, engaged: bool) -> None:
+        if engaged:
+            self._require_control("engaging the clutch")
         if self.loop is None or self.loop.wrist is None:
             raise TeleopError("no camera channel: set ATCONSOLE_CAMERA_DRIVER to track the wrist")
         if engaged:
@@ -184,9 +258,18 @@ class TeleopService:
             self.loop.wrist.release_clutch()
 
     def status(self) -> dict[str, Any]:
-        """State, counts and per-stage latency (ms) for the API and the panel."""
+        """State, latch, control, counts and per-stage latency (ms) for the API and the panel."""
         loop = self.loop
-        out: dict[str, Any] = {"running": self.running, "last_error": self.last_error}
+        latch = self.latch.state
+        out: dict[str, Any] = {
+            "running": self.running,
+            "last_error": self.last_error,
+            "estop_latched": latch.estop,
+            "fault": latch.fault,
+            "latch": latch.as_dict(),
+        }
+        if self.control is not None:
+            out["control"] = self.control.as_dict(current_client())
         if loop is None:
             return out
         out["finger_lut"] = str(self.lookup_path)
@@ -201,3 +284,9 @@ class TeleopService:
         if loop.wrist is not None:
             out["wrist_outcomes"] = dict(loop.wrist.outcomes)
         return out
+
+
+def _recover(device: Any, faulted: str, method: str) -> None:
+    """Call `device.<method>()` if `device.<faulted>` says it is faulted."""
+    if device is not None and getattr(device, faulted, None):
+        getattr(device, method)()

@@ -1,9 +1,12 @@
 """Teleoperation over the API on the embedded default: the replayed glove recording drives the
-simulated hand once started and enabled; the operator's switches behave as documented."""
+simulated hand once started and enabled; the operator's switches behave as documented; the
+e-stop latch outlives loops and the server process; one client holds control."""
 
 from __future__ import annotations
 
+import threading
 import time
+from collections.abc import Iterator
 
 import pytest
 
@@ -13,8 +16,12 @@ from server.settings import Settings
 from server.teleop.service import TeleopError, TeleopService
 
 
-def status(app) -> dict:
-    return app.client.get("/api/teleop").json()
+OPERATOR = {"X-Atconsole-Client": "operator"}
+OTHER = {"X-Atconsole-Client": "visitor"}
+
+
+def status(app, headers: dict | None = None) -> dict:
+    return app.client.get("/api/teleop", headers=headers or OPERATOR).json()
 
 
 def wait_for(app, predicate, timeout: float = 5.0) -> dict:
@@ -26,19 +33,53 @@ def wait_for(app, predicate, timeout: float = 5.0) -> dict:
         time.sleep(0.05)
 
 
-def test_switches_need_a_running_session(running_app) -> None:
-    assert status(running_app) == {"running": False, "last_error": None}
-    response = running_app.client.post("/api/teleop/deadman", json={"held": True})
+class Operator:
+    """An API client holding control, renewing its 1 s lease every 0.25 s from a thread."""
+
+    def __init__(self, app) -> None:
+        self.app, self._stop = app, threading.Event()
+        taken = app.client.post("/api/control", json={"name": "operator"}, headers=OPERATOR)
+        assert taken.status_code == 200, taken.text
+        self._thread = threading.Thread(target=self._renew, daemon=True)
+        self._thread.start()
+
+    def _renew(self) -> None:
+        while not self._stop.wait(0.25):
+            self.app.client.post("/api/control/renew", json={}, headers=OPERATOR)
+
+    def post(self, path: str, **kw):
+        return self.app.client.post(path, headers=OPERATOR, **kw)
+
+    def release(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+        self.app.client.delete("/api/control", headers=OPERATOR)
+
+
+@pytest.fixture
+def operator(running_app) -> Iterator[Operator]:
+    op = Operator(running_app)
+    yield op
+    op.post("/api/teleop/stop")
+    op.release()
+
+
+def test_switches_need_a_running_session(running_app, operator) -> None:
+    current = status(running_app)
+    assert not current["running"] and current["last_error"] is None
+    assert not current["estop_latched"] and current["fault"] is None
+    response = operator.post("/api/teleop/deadman", json={"held": True})
     assert response.status_code == 409 and "not running" in response.json()["detail"]
 
 
-def test_session_follows_the_glove_while_enabled(running_app) -> None:
-    client = running_app.client
+def test_session_follows_the_glove_while_enabled(running_app, operator) -> None:
+    client = operator
     started = client.post("/api/teleop/start")
     assert started.status_code == 200, started.text
     assert started.json()["running"] and started.json()["channels"] == ["hand"]
     try:
-        time.sleep(0.3)
+        cycles = status(running_app)["cycles"]
+        wait_for(running_app, lambda s: s["cycles"] > cycles + 20)
         assert status(running_app)["hand_commands"] == 0  # not enabled yet
         assert client.post("/api/teleop/deadman", json={"held": True, "lease_s": 1.0}).is_success
         moving = wait_for(running_app, lambda s: s["hand_commands"] > 5)
@@ -51,8 +92,8 @@ def test_session_follows_the_glove_while_enabled(running_app) -> None:
         latched = wait_for(running_app, lambda s: s["estop_latched"])
         assert latched["estop_latched"] and not latched["moving"]
         assert client.post("/api/teleop/deadman", json={"held": True}).is_success
-        assert client.post("/api/teleop/rearm").is_success  # refused while the deadman is held
-        time.sleep(0.2)
+        refused = client.post("/api/teleop/rearm")  # refused while the deadman is held
+        assert refused.status_code == 409 and "release the enable switch" in refused.text
         assert status(running_app)["estop_latched"]
         assert client.post("/api/teleop/deadman", json={"held": False}).is_success
         assert client.post("/api/teleop/rearm").is_success
@@ -61,8 +102,81 @@ def test_session_follows_the_glove_while_enabled(running_app) -> None:
         assert client.post("/api/teleop/stop").json()["running"] is False
 
 
-def test_clutch_without_a_camera_is_refused(running_app) -> None:
+def test_estop_latch_outlives_the_loop_and_the_server(running_app, operator) -> None:
+    assert operator.post("/api/teleop/start").is_success
+    assert operator.post("/api/teleop/deadman", json={"held": True}).is_success
+    assert wait_for(running_app, lambda s: s["hand_commands"] > 5)["hand_commands"] > 5
+    assert running_app.client.post("/api/teleop/estop", headers=OTHER).is_success  # anyone
+    assert operator.post("/api/teleop/stop").is_success
+    refused = operator.post("/api/teleop/start")  # e-stop -> stop -> start: refused, latched
+    assert refused.status_code == 409 and "e-stop latched by visitor" in refused.text
+    operator.release()
+    running_app.restart()  # the server goes down latched and comes up latched
+    again = Operator(running_app)
+    try:
+        latch = running_app.client.get("/api/control/latch").json()
+        assert latch["estop"] and latch["estop_by"] == "visitor" and latch["engaged"]
+        assert running_app.console.arm.halted and running_app.console.hand.halted
+        assert again.post("/api/teleop/start").status_code == 409
+        assert again.post("/api/teleop/rearm").is_success
+        assert not running_app.console.hand.halted
+        assert again.post("/api/teleop/start").is_success
+        assert again.post("/api/teleop/deadman", json={"held": True}).is_success
+        moving = wait_for(running_app, lambda s: s["hand_commands"] > 5)
+        assert moving["hand_commands"] > 5 and not moving["estop_latched"]
+    finally:
+        again.post("/api/teleop/stop")
+        again.release()
+
+
+def test_estop_while_stopped_latches_and_halts_the_drivers(running_app, operator) -> None:
+    assert running_app.client.post("/api/teleop/estop", headers=OTHER).is_success
+    console = running_app.console
+    assert console.arm.halted and console.hand.halted and console.latch.engaged
+    refused = operator.post("/api/teleop/start")
+    assert refused.status_code == 409 and "re-arm" in refused.text
+    assert operator.post("/api/teleop/rearm").is_success
+    assert not console.arm.halted and not console.latch.engaged
+
+
+def test_only_the_holder_acts_and_everyone_can_estop(running_app, operator) -> None:
     client = running_app.client
+    taken = client.post("/api/control", json={}, headers=OTHER)
+    assert taken.status_code == 409 and "operator holds control" in taken.text
+    for path, body in (("/api/teleop/start", None), ("/api/teleop/rearm", None),
+                       ("/api/teleop/clear-fault", None),
+                       ("/api/teleop/clutch", {"engaged": True})):  # fmt: skip
+        refused = client.post(path, json=body, headers=OTHER)
+        assert refused.status_code == 409 and "operator holds control" in refused.text, path
+    seen = client.get("/api/control", headers=OTHER).json()
+    assert seen["holder"]["name"] == "operator" and not seen["you_hold_control"]
+    assert operator.post("/api/teleop/start").is_success
+    refused = client.post("/api/teleop/deadman", json={"held": True}, headers=OTHER)
+    assert refused.status_code == 409 and not status(running_app)["deadman"]
+    assert client.post("/api/calibration/fingers/start", json={}, headers=OTHER).status_code == 409
+    assert client.post("/api/teleop/estop", headers=OTHER).is_success
+    assert wait_for(running_app, lambda s: s["estop_latched"])["estop_latched"]
+    assert operator.post("/api/teleop/rearm").is_success
+
+
+def test_a_silent_api_holder_loses_control_and_its_enable(running_app) -> None:
+    client = running_app.client
+    assert client.post("/api/control", json={"lease_s": 0.5}, headers=OPERATOR).is_success
+    assert client.post("/api/teleop/start", headers=OPERATOR).is_success
+    try:
+        assert client.post("/api/teleop/deadman", json={"held": True}, headers=OPERATOR).is_success
+        taken_at = time.monotonic()
+        assert wait_for(running_app, lambda s: not s["deadman"], timeout=3.0)["deadman"] is False
+        assert time.monotonic() - taken_at < 2.0  # lapsed within 2 s of the last renewal
+        assert client.get("/api/control").json()["holder"] is None
+        assert client.post("/api/control", json={}, headers=OTHER).is_success  # free again
+        client.delete("/api/control", headers=OTHER)
+    finally:
+        client.post("/api/teleop/stop")
+
+
+def test_clutch_without_a_camera_is_refused(running_app, operator) -> None:
+    client = operator
     assert client.post("/api/teleop/start").is_success
     try:
         response = client.post("/api/teleop/clutch", json={"engaged": True})
@@ -84,14 +198,13 @@ def test_a_broken_glove_config_is_reported_and_nothing_starts(tmp_path) -> None:
     service = TeleopService(settings, arm=None, hand=hand)  # type: ignore[arg-type]
     with pytest.raises(TeleopError, match="unknown glove driver type 'no-such-glove'"):
         service.start()
-    assert service.status() == {"running": False, "last_error": service.last_error}
-    assert "no-such-glove" in service.last_error
+    assert not service.status()["running"] and "no-such-glove" in service.last_error
 
 
 def test_finger_calibration_from_the_console_saves_tables_used_by_teleoperation(
-    running_app,
+    running_app, operator
 ) -> None:
-    client = running_app.client
+    client = operator
     assert client.post("/api/calibration/fingers/record").status_code == 409  # none running
     body = {"actuators": ["index_flex"], "flex_step": 1500, "samples": 2}
     started = client.post("/api/calibration/fingers/start", json=body)
@@ -116,12 +229,12 @@ def test_finger_calibration_from_the_console_saves_tables_used_by_teleoperation(
         client.post("/api/teleop/stop")
 
 
-def test_malformed_calibration_requests_are_rejected(running_app) -> None:
-    client = running_app.client
+def test_malformed_calibration_requests_are_rejected(running_app, operator) -> None:
+    client = operator
     assert client.post("/api/calibration/fingers/start", json={"samples": 0}).status_code == 422
     bad = client.post("/api/calibration/fingers/start", json={"actuators": ["wrist_flex"]})
     assert bad.status_code == 409 and "unknown actuator 'wrist_flex'" in bad.text
-    assert not client.get("/api/calibration/fingers").json()["running"]
+    assert not running_app.client.get("/api/calibration/fingers").json()["running"]
 
 
 def test_demo_camera_drives_the_arm_through_the_service(tmp_path) -> None:

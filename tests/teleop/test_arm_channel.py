@@ -20,7 +20,7 @@ from mapping.workspace import WorkspaceMap
 from server.teleop.loop import TeleopLoop
 from server.teleop.wrist_channel import WristChannel
 from server.teleop.wrist_source import InProcessWristSource
-from tests.teleop.test_hand_channel import wait_until
+from tests.teleop.waiting import wait_cycles, wait_until
 
 cv2 = pytest.importorskip("cv2")
 
@@ -78,11 +78,15 @@ def test_arm_follows_the_wrist_in_the_mapped_direction(arm_loop, sim_arm):
     start = base_T_palm(sim_arm.read_state().positions)[:3, 3]
     loop.controls.press_deadman()
     wrist.engage_clutch()
-    time.sleep(2.5)  # 10 cm of wrist motion along camera +x
-    moved = base_T_palm(sim_arm.read_state().positions)[:3, 3] - start
+
+    def moved() -> np.ndarray:
+        return base_T_palm(sim_arm.read_state().positions)[:3, 3] - start
+
+    # 10 cm of wrist motion along camera +x (2 s of the scripted wrist, however long it takes)
+    assert wait_until(lambda: moved()[1] > 0.095, timeout=20.0), moved()
     # Default calibration: camera +x (the operator's left in the image) is robot base +y.
-    assert moved[1] == pytest.approx(0.1, abs=0.02), moved
-    assert abs(moved[0]) < 0.02 and abs(moved[2]) < 0.02, moved
+    assert moved()[1] == pytest.approx(0.1, abs=0.02), moved()
+    assert abs(moved()[0]) < 0.02 and abs(moved()[2]) < 0.02, moved()
     assert loop.status().fault is None and loop.latency.summary()["camera_to_arm"].count > 20
 
 
@@ -92,25 +96,26 @@ def test_lost_wrist_holds_the_arm_within_the_watchdog_age(arm_loop):
     wrist.engage_clutch()
     assert wait_until(lambda: loop.status().arm_commands > 10)
     tracker.visible = False
-    lost_at = time.monotonic()
-    assert wait_until(lambda: loop.status().hold_reason == "stale_input", timeout=1.0)
-    # The watchdog age, plus the last frame's age when lost (one camera period, 33 ms), a cycle
-    # and this test's polling; nothing is decided from an older input either way.
-    assert time.monotonic() - lost_at < 0.1 + 0.06
-    stamps = [(c.decided_at, c.camera_stamp) for c in loop.commands if c.camera_stamp is not None]
-    assert stamps and all(0.0 <= decided - stamp <= 0.1 for decided, stamp in stamps)
+    assert wait_until(lambda: loop.status().hold_reason == "stale_input", timeout=2.0)
+    hold = next(h for h in reversed(loop.holds) if h.reason == "stale_input")
+    # Held by the watchdog once the last frame is 100 ms old (plus a cycle on an idle machine;
+    # benchmarks/soak_teleop.py measures it): only a dead watchdog would take 0.5 s.
+    assert 0.1 <= hold.at - hold.input_stamp < 0.5
+    # Nothing was decided from, or sent with, an input older than 100 ms, whatever the load.
+    arm = [c for c in loop.commands if c.arm is not None]
+    assert arm and all(0.0 <= c.decided_at - c.camera_stamp <= 0.1 for c in arm)
+    assert all(c.sent_at - c.input_stamp <= 0.1 for c in arm)
     sent = loop.status().arm_commands
-    time.sleep(0.3)
+    wait_cycles(loop, 30)
     assert loop.status().arm_commands == sent
 
 
 def test_released_clutch_sends_no_arm_target(arm_loop):
     loop, tracker, wrist = arm_loop
     loop.controls.press_deadman()
-    time.sleep(0.5)  # never engaged
+    assert wait_until(lambda: wrist.outcomes["clutch_released"] > 5, timeout=10.0)  # never engaged
     status = loop.status()
     assert status.arm_commands == 0 and status.arm_reason == "clutch released"
-    assert wrist.outcomes["clutch_released"] > 5
 
 
 def test_arm_driver_failure_latches_a_fault(arm_loop, sim_arm, monkeypatch):
@@ -123,6 +128,7 @@ def test_arm_driver_failure_latches_a_fault(arm_loop, sim_arm, monkeypatch):
         raise DriverError("arm link lost")
 
     monkeypatch.setattr(sim_arm, "send_joint_target", refused)
-    assert wait_until(lambda: loop.status().fault is not None, timeout=1.0)
+    assert wait_until(lambda: loop.status().fault is not None, timeout=2.0)
     assert "arm link lost" in loop.status().fault
-    assert loop.status().hold_reason == "fault"
+    assert sim_arm.halted  # the fault halted the driver at once
+    assert wait_until(lambda: loop.status().hold_reason == "fault", timeout=2.0)

@@ -8,16 +8,9 @@ import pytest
 
 from drivers.errors import DriverError
 from drivers.glove.axis_studio_sender import BvhReplaySender
+from server.motion_latch import LatchError
 from server.teleop.loop import TeleopConfig, TeleopLoop
-
-
-def wait_until(predicate, timeout: float = 5.0, period: float = 0.005) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return True
-        time.sleep(period)
-    return predicate()
+from tests.teleop.waiting import wait_cycles, wait_until
 
 
 @pytest.fixture
@@ -46,19 +39,24 @@ def test_glove_stream_drives_the_hand_with_fresh_commands(hand_loop, glove_strea
 
 def test_silent_glove_holds_the_hand_within_the_watchdog_age(hand_loop, glove_stream, sim_hand):
     hand_loop.controls.press_deadman()
-    glove_stream.start(max_frames=400)
+    sent = 400
+    glove_stream.start(max_frames=sent)
     glove_stream.join()
-    time.sleep(0.01)  # the receiver drains the last datagrams
-    last_packet = glove_stream.receiver.latest_frame().stamp
-    assert wait_until(lambda: hand_loop.status().hold_reason == "stale_input", timeout=1.0)
-    held_at = time.monotonic()
-    assert held_at - last_packet <= 0.1 + 0.04  # max_input_age + cycles + this test's polling
-    late = [c for c in hand_loop.commands if c.decided_at > last_packet + 0.1]
-    assert late == []  # nothing written from an input older than 100 ms
-    sent = hand_loop.status().hand_commands
-    time.sleep(0.3)
+    receiver = glove_stream.receiver
+    wait_until(lambda: receiver.latest_frame().frame_index == sent - 1, timeout=1.0)
+    last_packet = receiver.latest_frame().stamp
+    assert wait_until(lambda: hand_loop.status().hold_reason == "stale_input", timeout=2.0)
+    hold = next(h for h in hand_loop.holds if h.reason == "stale_input")
+    # The safety property, whatever the load: nothing decided or sent from an input older than
+    # 100 ms. The hold itself comes within the watchdog age plus one cycle on an idle machine
+    # (benchmarks/soak_teleop.py measures it); here only a dead watchdog would exceed 0.5 s.
+    assert hold.input_stamp == pytest.approx(last_packet) and hold.at - last_packet < 0.5
+    for c in hand_loop.commands:
+        assert c.decided_at - c.glove_stamp <= 0.1 and c.sent_at - c.input_stamp <= 0.1
+    written = hand_loop.status().hand_commands
+    wait_cycles(hand_loop, 30)
     status = hand_loop.status()
-    assert status.hand_commands == sent and not status.moving
+    assert status.hand_commands == written and not status.moving
     assert status.safety_counts.get("stale_input", 0) > 0
 
 
@@ -66,11 +64,14 @@ def test_resumed_glove_after_a_stall_sends_only_new_postures(hand_loop, glove_st
     hand_loop.controls.press_deadman()
     fast = BvhReplaySender(glove_stream.sender.bvh, *glove_stream.sender.target, speed=8.0)
     fast.run(max_frames=700)  # up to the fist
-    assert wait_until(lambda: hand_loop.status().hold_reason == "stale_input", timeout=1.0)
+    assert wait_until(lambda: hand_loop.status().hold_reason == "stale_input", timeout=2.0)
     stalled_at = time.monotonic()
-    glove_stream.sender.run(glove_stream.stop, max_frames=120)  # the open hand again
+    glove_stream.sender.loop = True  # the open hand again, until the loop has written some
+    glove_stream.start()
+    assert wait_until(lambda: [c for c in hand_loop.commands if c.written_at > stalled_at],
+                      timeout=10.0), "no command after the glove resumed"  # fmt: skip
     new = [c for c in hand_loop.commands if c.written_at > stalled_at]
-    assert new and all(c.glove_stamp > stalled_at for c in new)
+    assert all(c.glove_stamp > stalled_at for c in new)  # none from a frame before the stall
 
 
 def test_deadman_released_sends_nothing(hand_loop, glove_stream):
@@ -81,25 +82,26 @@ def test_deadman_released_sends_nothing(hand_loop, glove_stream):
     assert status.safety_counts.get("deadman", 0) > 0
 
 
-def test_estop_latches_until_released_and_rearmed(hand_loop, glove_stream):
+def test_estop_latches_until_released_and_rearmed(hand_loop, glove_stream, sim_hand):
     glove_stream.sender.loop = True
     hand_loop.controls.press_deadman()
     glove_stream.start()
     assert wait_until(lambda: hand_loop.status().hand_commands > 5)
-    hand_loop.controls.press_estop()
-    assert wait_until(lambda: hand_loop.status().hold_reason == "estop", timeout=1.0)
+    hand_loop.latch.press_estop("test")
+    assert sim_hand.halted  # at once, from this thread: not at the next cycle
+    assert wait_until(lambda: hand_loop.status().hold_reason == "estop", timeout=2.0)
     sent = hand_loop.status().hand_commands
     hand_loop.controls.press_deadman()  # the deadman alone does not restart motion
-    time.sleep(0.2)
+    wait_cycles(hand_loop, 20)
     assert hand_loop.status().hand_commands == sent and hand_loop.status().estop_latched
-    hand_loop.controls.request_rearm()  # refused while the deadman is held
-    time.sleep(0.1)
-    assert hand_loop.status().estop_latched
+    with pytest.raises(LatchError, match="release the enable switch"):
+        hand_loop.latch.rearm(deadman_held=hand_loop.controls.deadman_held())
+    assert hand_loop.status().estop_latched and sim_hand.halted
     hand_loop.controls.release_deadman()
-    hand_loop.controls.request_rearm()
-    assert wait_until(lambda: not hand_loop.status().estop_latched, timeout=1.0)
+    hand_loop.latch.rearm(deadman_held=hand_loop.controls.deadman_held())
+    assert not hand_loop.status().estop_latched and not sim_hand.halted
     hand_loop.controls.press_deadman()
-    assert wait_until(lambda: hand_loop.status().moving, timeout=1.0)
+    assert wait_until(lambda: hand_loop.status().moving, timeout=2.0)
 
 
 def test_hand_driver_failure_latches_a_fault(hand_loop, glove_stream, sim_hand, monkeypatch):
@@ -114,13 +116,14 @@ def test_hand_driver_failure_latches_a_fault(hand_loop, glove_stream, sim_hand, 
     monkeypatch.setattr(sim_hand, "send_pulses", unplugged)
     assert wait_until(lambda: hand_loop.status().fault is not None, timeout=2.0)
     status = hand_loop.status()
-    assert "hand link lost" in status.fault and status.hold_reason == "fault"
+    assert "hand link lost" in status.fault
+    assert wait_until(lambda: hand_loop.status().hold_reason == "fault", timeout=2.0)
     monkeypatch.undo()
-    time.sleep(0.1)
+    wait_cycles(hand_loop, 10)
     assert hand_loop.status().fault is not None  # latched: a working driver does not clear it
     hand_loop.controls.release_deadman()
-    hand_loop.controls.request_clear_fault()
-    assert wait_until(lambda: hand_loop.status().fault is None, timeout=1.0)
+    hand_loop.latch.clear_fault(deadman_held=False)
+    assert hand_loop.status().fault is None
 
 
 def test_a_loop_needs_a_complete_channel(glove_stream, lookup):

@@ -1,0 +1,219 @@
+"""One operator in control: a lease on the console's motion controls.
+
+A client (a browser console, or an API client naming itself) requests control; while it holds
+it, only it may start teleoperation, enable motion, clutch, re-arm, clear faults or calibrate.
+Everyone may always press the e-stop, stop teleoperation and see who holds control. The lease
+lasts at most MAX_LEASE_S and must be renewed: a browser console's is renewed by the server
+while its connection is alive (a dropped or silent connection is closed within 2 s by the
+websocket pings), an API client renews its own. When the holder releases control or its lease
+lapses, `on_lost(client)` runs (the console releases the deadman then).
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from server.errors import ConsoleError
+
+logger = logging.getLogger(__name__)
+
+MAX_LEASE_S = 2.0
+DEFAULT_LEASE_S = 1.0
+
+
+class ControlError(ConsoleError):
+    """A control request was refused: someone else holds control, or nobody does."""
+
+
+@dataclass(frozen=True)
+class ControlHolder:
+    """Who holds control: `client` id, a display `name`, since when (wall-clock s) and until
+    when the lease runs (monotonic s)."""
+
+    client: str
+    name: str
+    since: float
+    expires: float
+    lease_s: float
+
+    def as_dict(self, now: float) -> dict[str, Any]:
+        return {
+            "client": self.client,
+            "name": self.name,
+            "since": self.since,
+            "lease_s": self.lease_s,
+            "expires_in_s": max(0.0, self.expires - now),
+        }
+
+
+class ControlLease:
+    """Thread-safe holder of control with a lapsing lease; a watcher thread ends lapsed
+    leases on time (`start()`/`stop()`; without it they lapse when next looked at)."""
+
+    def __init__(
+        self,
+        on_lost: Callable[[str], None] = lambda client: None,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        self._on_lost, self._clock = on_lost, clock
+        self._cond = threading.Condition()
+        self._holder: ControlHolder | None = None
+        self._thread: threading.Thread | None = None
+        self._stopping = False
+
+    # -- life cycle ------------------------------------------------------------------------
+
+    def start(self) -> None:
+        with self._cond:
+            if self._thread is not None:
+                return
+            self._stopping = False
+            self._thread = threading.Thread(target=self._watch, name="control-lease", daemon=True)
+            self._thread.start()
+
+    def stop(self) -> None:
+        with self._cond:
+            self._stopping = True
+            self._cond.notify_all()
+            thread, self._thread = self._thread, None
+        if thread is not None:
+            thread.join(timeout=2.0)
+
+    # -- requests --------------------------------------------------------------------------
+
+    def request(
+        self, client: str, name: str | None = None, lease_s: float = DEFAULT_LEASE_S
+    ) -> ControlHolder:
+        """Take control (or renew it, for the holder); ControlError if another client holds it."""
+        lease_s = _checked_lease(lease_s)
+        lost = None
+        with self._cond:
+            lost = self._lapse_locked()
+            holder = self._holder
+            if holder is not None and holder.client != client:
+                raise ControlError(
+                    f"{holder.name} holds control: ask them to release it (it lapses within "
+                    f"{MAX_LEASE_S:g} s of their console going away)"
+                )
+            now = self._clock()
+            since = holder.since if holder is not None else time.time()
+            self._holder = ControlHolder(client, name or client, since, now + lease_s, lease_s)
+            self._cond.notify_all()
+            new = self._holder
+        if lost is not None:
+            self._lost(lost)
+        if holder is None:
+            logger.info("control taken by %s", new.name)
+        return new
+
+    def renew(self, client: str, lease_s: float | None = None) -> ControlHolder:
+        """Extend the holder's lease; ControlError if `client` does not hold control."""
+        with self._cond:
+            holder = self._holder
+            if holder is None or holder.client != client or holder.expires < self._clock():
+                raise ControlError(f"{client} does not hold control: request it first")
+            lease = holder.lease_s if lease_s is None else _checked_lease(lease_s)
+            self._holder = ControlHolder(
+                holder.client, holder.name, holder.since, self._clock() + lease, lease
+            )
+            return self._holder
+
+    def renew_if_holder(self, clients: set[str]) -> None:
+        """Renew the lease if one of `clients` (the connected consoles) holds control."""
+        with self._cond:
+            holder = self._holder
+            if holder is not None and holder.client in clients:
+                if holder.expires >= self._clock():
+                    self._holder = ControlHolder(
+                        holder.client,
+                        holder.name,
+                        holder.since,
+                        self._clock() + holder.lease_s,
+                        holder.lease_s,
+                    )
+
+    def release(self, client: str) -> bool:
+        """Give up control; True if `client` held it (False, harmlessly, otherwise)."""
+        with self._cond:
+            holder = self._holder
+            if holder is None or holder.client != client:
+                return False
+            self._holder = None
+            self._cond.notify_all()
+        logger.info("control released by %s", holder.name)
+        self._lost(holder.client)
+        return True
+
+    def holder(self) -> ControlHolder | None:
+        """The current holder (a lapsed lease ends here if the watcher has not yet)."""
+        with self._cond:
+            lost = self._lapse_locked()
+            holder = self._holder
+        if lost is not None:
+            self._lost(lost)
+        return holder
+
+    def holds(self, client: str) -> bool:
+        holder = self.holder()
+        return holder is not None and holder.client == client
+
+    def check(self, client: str, action: str) -> None:
+        """ControlError unless `client` holds control (the message names the holder)."""
+        holder = self.holder()
+        if holder is None:
+            raise ControlError(f"{action} refused: take control first (nobody holds it)")
+        if holder.client != client:
+            raise ControlError(f"{action} refused: {holder.name} holds control")
+
+    def as_dict(self, client: str | None = None) -> dict[str, Any]:
+        holder = self.holder()
+        out: dict[str, Any] = {
+            "holder": holder.as_dict(self._clock()) if holder else None,
+            "max_lease_s": MAX_LEASE_S,
+        }
+        if client is not None:
+            out["you"] = client
+            out["you_hold_control"] = holder is not None and holder.client == client
+        return out
+
+    # -- internals ---------------------------------------------------------------------------
+
+    def _lapse_locked(self) -> str | None:
+        holder = self._holder
+        if holder is not None and holder.expires < self._clock():
+            self._holder = None
+            logger.warning("control lease of %s lapsed", holder.name)
+            return holder.client
+        return None
+
+    def _lost(self, client: str) -> None:
+        try:
+            self._on_lost(client)
+        except Exception:  # the lease must end even if the callback fails
+            logger.exception("control: on_lost(%s) failed", client)
+
+    def _watch(self) -> None:
+        while True:
+            with self._cond:
+                if self._stopping:
+                    return
+                holder = self._holder
+                timeout = None if holder is None else max(0.0, holder.expires - self._clock())
+                self._cond.wait(timeout if timeout is None else timeout + 0.005)
+                if self._stopping:
+                    return
+                lost = self._lapse_locked()
+            if lost is not None:
+                self._lost(lost)
+
+
+def _checked_lease(lease_s: float) -> float:
+    lease = float(lease_s)
+    if not 0.0 < lease <= MAX_LEASE_S:
+        raise ControlError(f"lease_s must be in (0, {MAX_LEASE_S:g}] s, got {lease_s!r}")
+    return lease

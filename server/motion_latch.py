@@ -1,0 +1,303 @@
+"""The console's motion latch: e-stop and driver faults, kept across loops and restarts.
+
+One `MotionLatch` per console. Pressing the e-stop or reporting a driver fault latches it;
+only an explicit re-arm (e-stop) and fault clear (fault) release it, each refused while the
+deadman is held, so releasing never starts motion by itself. Teleoperation loops read it on
+every cycle and report their faults to it; they never own it. Every change is written to a
+file in the data directory (atomically, fsynced) before it is announced, so a server that went
+down latched comes up latched. A file that cannot be read latches a fault (fail safe).
+
+The transitions are pure functions of `LatchState` (`press_estop`, `report_fault`, `rearm`,
+`clear_fault`); `MotionLatch` serialises them, persists and notifies.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+from server.errors import ConsoleError
+
+logger = logging.getLogger(__name__)
+
+LATCH_FILE = "motion_latch.json"
+MAX_FAULT_LOG = 200
+"""Fault messages kept in the state (the newest); `fault_count` counts them all."""
+
+
+class LatchError(ConsoleError):
+    """A latch request was refused (the message says why and what to do)."""
+
+
+@dataclass(frozen=True)
+class LatchState:
+    """The latch. Times are wall-clock (time.time(), s) so they survive a restart.
+
+    `fault` is the first fault reported since the last clear; `faults` the newest messages
+    reported (at most MAX_FAULT_LOG); the counts never decrease.
+    """
+
+    estop: bool = False
+    estop_by: str | None = None
+    fault: str | None = None
+    faults: tuple[str, ...] = field(default=())
+    estop_count: int = 0
+    fault_count: int = 0
+    changed_at: float = 0.0
+
+    @property
+    def engaged(self) -> bool:
+        """True while motion is forbidden (e-stop or fault latched)."""
+        return self.estop or self.fault is not None
+
+    def reason(self) -> str | None:
+        """Why motion is forbidden, for messages; None when released."""
+        parts = []
+        if self.estop:
+            by = f" by {self.estop_by}" if self.estop_by else ""
+            parts.append(f"e-stop latched{by} (release the enable switch, then re-arm)")
+        if self.fault is not None:
+            parts.append(f"driver fault latched: {self.fault} (clear the fault)")
+        return "; ".join(parts) or None
+
+    def as_dict(self) -> dict[str, Any]:
+        return {**asdict(self), "faults": list(self.faults), "engaged": self.engaged}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> LatchState:
+        """Inverse of `as_dict`; ValueError if a field is missing or of the wrong type."""
+        try:
+            state = cls(
+                estop=_typed(data["estop"], bool),
+                estop_by=_optional_str(data["estop_by"]),
+                fault=_optional_str(data["fault"]),
+                faults=tuple(_typed(f, str) for f in data["faults"]),
+                estop_count=_typed(data["estop_count"], int),
+                fault_count=_typed(data["fault_count"], int),
+                changed_at=float(data["changed_at"]),
+            )
+        except (KeyError, TypeError) as e:
+            raise ValueError(f"latch record malformed: {e!r}") from e
+        return state
+
+
+def _typed(value: Any, kind: type) -> Any:
+    if not isinstance(value, kind) or (kind is int and isinstance(value, bool)):
+        raise TypeError(f"{value!r} is not {kind.__name__}")
+    return value
+
+
+def _optional_str(value: Any) -> str | None:
+    return None if value is None else _typed(value, str)
+
+
+# -- pure transitions ----------------------------------------------------------------------
+
+
+def press_estop(state: LatchState, by: str | None, now: float) -> LatchState:
+    """Latch the e-stop (pressing it again only counts)."""
+    return replace(
+        state,
+        estop=True,
+        estop_by=by if not state.estop else state.estop_by,
+        estop_count=state.estop_count + 1,
+        changed_at=now,
+    )
+
+
+def report_fault(state: LatchState, message: str, now: float) -> LatchState:
+    """Latch a driver fault; the first one since the last clear stays the shown reason."""
+    message = str(message) or "unspecified driver fault"
+    return replace(
+        state,
+        fault=state.fault if state.fault is not None else message,
+        faults=(*state.faults, message)[-MAX_FAULT_LOG:],
+        fault_count=state.fault_count + 1,
+        changed_at=now,
+    )
+
+
+def rearm(state: LatchState, deadman_held: bool, now: float) -> tuple[LatchState, str | None]:
+    """Release the e-stop; (state, None) or (unchanged state, why refused)."""
+    if not state.estop:
+        return state, None
+    if deadman_held:
+        return state, "re-arm refused: release the enable switch (deadman) first"
+    return replace(state, estop=False, estop_by=None, changed_at=now), None
+
+
+def clear_fault(state: LatchState, deadman_held: bool, now: float) -> tuple[LatchState, str | None]:
+    """Release a driver fault; (state, None) or (unchanged state, why refused)."""
+    if state.fault is None:
+        return state, None
+    if deadman_held:
+        return state, "fault clear refused: release the enable switch (deadman) first"
+    return replace(state, fault=None, faults=(), changed_at=now), None
+
+
+# -- persistence -----------------------------------------------------------------------------
+
+
+class LatchFile:
+    """The latch on disk: JSON, replaced atomically (write, fsync, rename, fsync the folder)."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+
+    def load(self) -> LatchState:
+        """The stored state; released if there is no file; a latched fault if unreadable."""
+        try:
+            text = self.path.read_text()
+        except FileNotFoundError:
+            return LatchState()
+        except OSError as e:
+            return self._unreadable(e)
+        try:
+            return LatchState.from_dict(json.loads(text))
+        except ValueError as e:  # JSONDecodeError is a ValueError
+            return self._unreadable(e)
+
+    def _unreadable(self, error: Exception) -> LatchState:
+        logger.error("motion latch file %s unreadable (%s): starting latched", self.path, error)
+        return report_fault(
+            LatchState(), f"motion latch file {self.path} unreadable: {error}", time.time()
+        )
+
+    def save(self, state: LatchState) -> None:
+        """Write `state`; OSError if the data directory cannot be written."""
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = self.path.with_name(f".{self.path.name}.{os.getpid()}.{threading.get_ident()}")
+        with open(tmp, "w") as f:
+            json.dump(state.as_dict(), f, indent=1)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, self.path)
+        try:
+            folder = os.open(self.path.parent, os.O_RDONLY)
+        except OSError:
+            return
+        try:
+            os.fsync(folder)
+        finally:
+            os.close(folder)
+
+
+Listener = Callable[[LatchState], None]
+
+
+class MotionLatch:
+    """The console's latch: thread-safe transitions, persisted, announced to listeners.
+
+    Listeners are called with the current state after every change (and on `subscribe`),
+    serialised, so the last call always carries the newest state; they must be idempotent
+    (halt the drivers while engaged, resume them when released). A listener that raises is
+    logged; the others still run.
+    """
+
+    def __init__(self, file: LatchFile | None = None) -> None:
+        """`file` None keeps the latch in memory only (tests, a stand-alone loop)."""
+        self._file = file
+        self._lock = threading.Lock()
+        self._notify_lock = threading.RLock()
+        self._state = file.load() if file is not None else LatchState()
+        self._listeners: list[Listener] = []
+        self._changes = threading.Condition(self._lock)
+        self._version = 0
+        if self._state.engaged:
+            logger.warning("motion latch restored engaged: %s", self._state.reason())
+
+    @classmethod
+    def in_data_dir(cls, data_dir: str | Path) -> MotionLatch:
+        """The latch stored as LATCH_FILE in `data_dir`."""
+        return cls(LatchFile(Path(data_dir) / LATCH_FILE))
+
+    @property
+    def state(self) -> LatchState:
+        with self._lock:
+            return self._state
+
+    @property
+    def engaged(self) -> bool:
+        return self.state.engaged
+
+    @property
+    def version(self) -> int:
+        """Counts changes since this object was built."""
+        with self._lock:
+            return self._version
+
+    def subscribe(self, listener: Listener) -> None:
+        """Call `listener(state)` now and after every change."""
+        with self._notify_lock:
+            self._listeners.append(listener)
+            self._call(listener, self.state)
+
+    def unsubscribe(self, listener: Listener) -> None:
+        with self._notify_lock:
+            if listener in self._listeners:
+                self._listeners.remove(listener)
+
+    def press_estop(self, by: str | None = None) -> LatchState:
+        """Latch the e-stop now (always accepted)."""
+        state = self._change(lambda s, now: (press_estop(s, by, now), None))
+        logger.warning("e-stop pressed%s", f" by {by}" if by else "")
+        return state
+
+    def report_fault(self, message: str) -> LatchState:
+        """Latch a driver fault now (always accepted; every report is counted)."""
+        state = self._change(lambda s, now: (report_fault(s, message, now), None))
+        logger.error("driver fault latched: %s", message)
+        return state
+
+    def rearm(self, deadman_held: bool) -> LatchState:
+        """Release the e-stop; LatchError if refused."""
+        return self._change(lambda s, now: rearm(s, deadman_held, now))
+
+    def clear_fault(self, deadman_held: bool) -> LatchState:
+        """Release a driver fault; LatchError if refused."""
+        return self._change(lambda s, now: clear_fault(s, deadman_held, now))
+
+    def wait_for_change(self, version: int, timeout: float) -> bool:
+        """Block until `version` is out of date (True) or `timeout` s passed (False)."""
+        with self._changes:
+            return self._changes.wait_for(lambda: self._version != version, timeout)
+
+    def _change(
+        self, transition: Callable[[LatchState, float], tuple[LatchState, str | None]]
+    ) -> LatchState:
+        with self._lock:
+            new, refusal = transition(self._state, time.time())
+            if refusal is not None:
+                raise LatchError(refusal)
+            if new == self._state:
+                return new
+            if self._file is not None:
+                try:
+                    self._file.save(new)
+                except OSError as e:  # never lose the latch in memory because of the disk
+                    logger.error("motion latch not stored in %s: %s", self._file.path, e)
+            self._state = new
+            self._version += 1
+            self._changes.notify_all()
+        self._notify()
+        return new
+
+    def _notify(self) -> None:
+        with self._notify_lock:
+            state = self.state  # the newest, whoever changed it last
+            for listener in list(self._listeners):
+                self._call(listener, state)
+
+    @staticmethod
+    def _call(listener: Listener, state: LatchState) -> None:
+        try:
+            listener(state)
+        except Exception:  # one listener failing must not keep the others from halting
+            logger.exception("motion latch listener failed")

@@ -1,0 +1,61 @@
+"""What an arm executed, checked against the safety limits: segment velocities, the limiter's
+discrete acceleration between abutting segments, and the gaps where the arm stood still."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from drivers.arm.trajectory_player import JointSegment
+from server.safety import SafetyLimits
+
+GAP_S = 1e-3  # a later start than this after the previous segment's end is a stop
+
+
+@dataclass(frozen=True)
+class ExecutedMotion:
+    """Worst figures over the segments: velocity and acceleration as a share of their limits
+    (1.0 = at the limit), and the stops between segments."""
+
+    segments: int
+    moving_segments: int
+    velocity_ratio: float
+    acceleration_ratio: float
+    gaps: int
+
+
+def segment_velocity(segment: JointSegment) -> np.ndarray:
+    return np.subtract(segment.end, segment.start) / segment.duration
+
+
+def executed_motion(
+    segments: Sequence[JointSegment], limits: SafetyLimits, after: float = -np.inf
+) -> ExecutedMotion:
+    """Figures over the segments starting after `after` (monotonic s).
+
+    Acceleration is the limiter's own discretisation: (v_k - v_(k-1)) / d_k between a segment
+    and the one it abuts (the arm does not stop in between); a segment started after a gap
+    starts from rest, v_(k-1) = 0.
+    """
+    chosen = [s for s in segments if s.t0 >= after]
+    v_limit = limits.velocity_scale * np.asarray(limits.arm.velocity)
+    v_ratio = a_ratio = 0.0
+    gaps = moving = 0
+    previous: JointSegment | None = None
+    for segment in chosen:
+        v = segment_velocity(segment)
+        moving += bool(np.any(np.abs(v) > 1e-9))
+        v_ratio = max(v_ratio, float(np.max(np.abs(v) / v_limit)))
+        v_before = np.zeros_like(v)
+        if previous is not None:
+            if segment.t0 - previous.t_end > GAP_S:
+                gaps += 1
+            else:
+                v_before = segment_velocity(previous)
+        if previous is not None:
+            accel = np.abs(v - v_before) / segment.duration
+            a_ratio = max(a_ratio, float(np.max(accel)) / limits.max_joint_acceleration)
+        previous = segment
+    return ExecutedMotion(len(chosen), moving, v_ratio, a_ratio, gaps)
