@@ -15,7 +15,6 @@ from mapping import lut_file
 from server.settings import Settings
 from server.teleop.service import TeleopError, TeleopService
 
-
 OPERATOR = {"X-Atconsole-Client": "operator"}
 OTHER = {"X-Atconsole-Client": "visitor"}
 

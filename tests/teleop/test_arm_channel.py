@@ -4,7 +4,6 @@ test_end_to_end.py), so the wrist motion is known exactly."""
 
 from __future__ import annotations
 
-import time
 from collections import Counter
 from dataclasses import dataclass, field
 
