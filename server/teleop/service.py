@@ -233,10 +233,10 @@ class TeleopService:
         release the fault latch; refused while the deadman is held or if a driver stays
         faulted."""
         self._require_control("clearing a fault")
-        if self.controls.deadman_held():
-            raise TeleopError("fault clear refused: release the enable switch (deadman) first")
         if self.latch.state.fault is None:
             return
+        if self.controls.deadman_held():
+            raise TeleopError("fault clear refused: release the enable switch (deadman) first")
         try:
             _recover(self.arm, "fault", "reconnect")
             _recover(self.hand, "faulted", "reset_fault")
