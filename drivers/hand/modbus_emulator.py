@@ -56,6 +56,7 @@ class EmulatorStats:
     exceptions: int = 0
     discarded_bytes: int = 0
     ignored_silent: int = 0
+    target_writes: int = 0  # FC 6 / FC 16 requests answered (what moves the actuators)
 
 
 class DHandEmulator:
@@ -292,6 +293,7 @@ class DHandEmulator:
         if fc == 0x06:
             address, value = _unpack(">HH", data)
             self._write_registers(dev_id, address, [value])
+            self.stats.target_writes += 1
             return bytes([fc]) + data[:4]
         if fc == 0x10:
             address, count, nbytes = _unpack(">HHB", data)
@@ -299,6 +301,7 @@ class DHandEmulator:
                 raise _ModbusException(ILLEGAL_VALUE)
             values = list(struct.unpack(f">{count}H", data[5 : 5 + nbytes]))
             self._write_registers(dev_id, address, values)
+            self.stats.target_writes += 1
             return struct.pack(">BHH", fc, address, count)
         if fc == 0x01:
             address, count = _unpack(">HH", data)
