@@ -55,17 +55,23 @@ def _inputs(now: float, **kw: object) -> SafetyInputs:
     return SafetyInputs(**base)  # type: ignore[arg-type]
 
 
-def _assert_safe(cmd: Command | Hold, prev: SafetyState, dt: float) -> None:
+def _assert_safe(
+    cmd: Command | Hold, prev: SafetyState, dt: float, now: float | None = None, resume=None
+) -> None:
     if isinstance(cmd, Hold):
         return
     bounds = LIMITS.joint_bounds()
     if cmd.arm is not None:
-        ref = HOME_ARM if prev.last_time is None else prev.last_arm or HOME_ARM
+        starting = prev.last_time is None or prev.last_arm_velocity is None
+        ref = (resume or HOME_ARM) if starting else prev.last_arm or HOME_ARM
+        arm_dt = LIMITS.nominal_dt if starting else dt
+        if not starting and now is not None and prev.last_arm_time is not None:
+            arm_dt = min(now - prev.last_arm_time, LIMITS.max_dt)
         for j, (q, (lo, hi)) in enumerate(zip(cmd.arm, bounds, strict=True)):
             assert math.isfinite(q) and lo <= q <= hi
             assert abs(q - ref[j]) <= LIMITS.max_joint_step + 1e-12
             vmax = LIMITS.velocity_scale * SDA5F_LIMITS.velocity[j]
-            assert abs(q - ref[j]) <= vmax * dt + 1e-9
+            assert abs(q - ref[j]) <= vmax * arm_dt + 1e-9
     if cmd.hand is not None:
         ref_hand = HOME_HAND if prev.last_time is None else prev.last_hand or HOME_HAND
         for p, r, (lo, hi) in zip(cmd.hand, ref_hand, LIMITS.pulse_bounds(), strict=True):
@@ -83,6 +89,8 @@ cycle = st.tuples(
     st.sampled_from([True] * 5 + [False]),  # deadman
     st.sampled_from([False] * 9 + [True]),  # estop
     st.booleans(),  # rearm
+    st.sampled_from([True] * 3 + [False]),  # arm_step
+    st.sampled_from([None, None, (0.05,) * 7]),  # arm_resume_from
 )
 
 
@@ -90,7 +98,7 @@ cycle = st.tuples(
 @given(st.lists(cycle, min_size=1, max_size=25))
 def test_never_emits_out_of_limit_or_non_finite_commands(cycles: list) -> None:
     state, now, commands = SafetyState(), 100.0, 0
-    for arm, hand, age, dt, deadman, estop, rearm in cycles:
+    for arm, hand, age, dt, deadman, estop, rearm, arm_step, resume in cycles:
         now += dt
         inputs = _inputs(
             now,
@@ -100,10 +108,16 @@ def test_never_emits_out_of_limit_or_non_finite_commands(cycles: list) -> None:
             deadman=deadman,
             estop=estop,
             rearm=rearm,
+            arm_step=arm_step,
+            arm_resume_from=resume,
         )
         cmd, new_state, events = step(state, inputs, now)
         effective_dt = LIMITS.nominal_dt if state.last_time is None else min(dt, LIMITS.max_dt)
-        _assert_safe(cmd, state, effective_dt)
+        _assert_safe(cmd, state, effective_dt, now, resume)
+        if isinstance(cmd, Command) and cmd.arm is not None:
+            assert arm_step and new_state.motion_time > 0.0
+            if new_state.motion_epoch == state.motion_epoch:
+                assert new_state.motion_time > state.motion_time  # the limiter's clock runs on
         if isinstance(cmd, Hold):
             assert events and cmd.reason in {e.kind for e in events}
         if not input_fresh(now - age, now) and not isinstance(cmd, Hold):
@@ -252,6 +266,57 @@ def test_clock_going_back_holds() -> None:
     assert cmd == Hold(EventKind.CLOCK)
 
 
+far_targets = st.lists(st.floats(-1.5, 1.5), min_size=7, max_size=7)
+
+
+@settings(max_examples=150, deadline=None, derandomize=True)
+@given(
+    far_targets,
+    st.lists(st.floats(0.005, 0.05), min_size=5, max_size=60),
+    st.sampled_from([None, (0.05,) * 7]),
+)
+def test_a_far_first_target_is_approached_at_the_approach_velocity(
+    target: list[float], dts: list[float], resume_from
+) -> None:
+    start = resume_from or HOME_ARM
+    far = max(abs(a - b) for a, b in zip(target, start, strict=True))
+    state, now = SafetyState(), 10.0
+    positions = [start]
+    for dt in dts:
+        now += dt
+        inputs = _inputs(now, arm_target=target, arm_resume_from=resume_from)
+        cmd, state, events = step(state, inputs, now)
+        assert isinstance(cmd, Command) and cmd.arm is not None
+        positions.append(cmd.arm)
+        if far > LIMITS.continuity_distance and len(positions) == 2:
+            assert EventKind.CONTINUITY in {e.kind for e in events}
+    for i, (a, b) in enumerate(zip(positions, positions[1:], strict=False)):
+        spent = LIMITS.nominal_dt if i == 0 else min(dts[i], LIMITS.max_dt)
+        moved = max(abs(x - y) for x, y in zip(a, b, strict=True))
+        near = max(abs(min(max(t, lo), hi) - q) for t, q, (lo, hi) in
+                   zip(target, a, LIMITS.joint_bounds(), strict=True))  # fmt: skip
+        if far > LIMITS.continuity_distance and near > LIMITS.continuity_distance:
+            assert moved <= LIMITS.approach_velocity * spent + 1e-12  # still approaching
+    assert state.motion_epoch == 1 and state.motion_origin == start
+    expected = LIMITS.nominal_dt + sum(min(dt, LIMITS.max_dt) for dt in dts[1:])
+    assert state.motion_time == pytest.approx(expected)
+
+
+def test_the_arm_steps_only_on_arm_cycles_and_restarts_from_rest_after_a_gap() -> None:
+    target = (0.3,) + (0.0,) * 6
+    cmd, state, _ = step(SafetyState(), _inputs(1.0, arm_target=target), 1.0)
+    first = cmd.arm
+    cmd, state, _ = step(state, _inputs(1.01, arm_target=target, arm_step=False), 1.01)
+    assert cmd.arm is None and state.last_arm == first and state.last_arm_velocity is not None
+    cmd, state, _ = step(state, _inputs(1.04, arm_target=target), 1.04)
+    assert state.motion_time == pytest.approx(LIMITS.nominal_dt + 0.04)  # since its last step
+    _, state, _ = step(state, _inputs(1.05, arm_target=None), 1.05)  # clutch released
+    assert state.last_arm_velocity is None
+    resume_at = (0.2,) + (0.0,) * 6  # where the arm rests (its last point)
+    _, state, _ = step(state, _inputs(1.06, arm_target=target, arm_resume_from=resume_at), 1.06)
+    assert state.motion_epoch == 2 and state.motion_origin == resume_at
+
+
 def test_limits_config_is_validated() -> None:
     with pytest.raises(SafetyConfigError, match="max_input_age"):
         SafetyLimits(max_input_age=math.nan)
@@ -263,3 +328,5 @@ def test_limits_config_is_validated() -> None:
         SafetyLimits(pulse_margin=800)
     with pytest.raises(SafetyConfigError, match="pulse_limits"):
         SafetyLimits(pulse_limits=((0, 10),))
+    with pytest.raises(SafetyConfigError, match="approach_velocity"):
+        SafetyLimits(approach_velocity=0.0)
