@@ -25,6 +25,12 @@ def add_calibrate_workspace_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--reach", type=float, default=0.08, help="robot offset per pose (m)")
     parser.add_argument("--samples", type=int, default=15, help="observations averaged per pose")
     parser.add_argument(
+        "--max-spread",
+        type=float,
+        default=0.015,
+        help="largest distance (m) of a pose's samples from their mean before it is refused",
+    )
+    parser.add_argument(
         "--hold", type=float, default=None, help="record each pose S s after showing it (no Enter)"
     )
     parser.add_argument("--out", required=True, help="calibration file to write (JSON)")
@@ -64,7 +70,9 @@ def run_calibrate_workspace(args: argparse.Namespace) -> int:
         logger.error("%s", e)
         return 2
     try:
-        session = WorkspaceCalibrationSession(tracking, home, args.reach, args.samples)
+        session = WorkspaceCalibrationSession(
+            tracking, home, args.reach, args.samples, max_spread=args.max_spread
+        )
         while not session.done:
             _say(session.prompt())
             if args.hold is not None:

@@ -106,8 +106,13 @@ def test_cli_with_a_still_hand_on_video_cannot_fit(tmp_path: Path, capsys) -> No
     video = write_video(tmp_path / "still.avi", photo, [ImageMotion()] * 30, fps=30.0)
     camera = f'{{"type": "replay", "path": "{video}", "loop": true}}'
     out = tmp_path / "workspace.json"
+    # A still photo is not a still wrist estimate: while MediaPipe's tracking converges over the
+    # first frames the depth drifts by up to 4.1 cm (measured over 300 observations of this
+    # video: 3-sample spreads up to 1.2 cm, more when frames are dropped under load). The
+    # steadiness limit is set above that drift, so every pose records and it is the fit that
+    # refuses: seven poses at one place (drifting along a line) span no plane.
     code = main(["calibrate", "workspace", "--camera", camera, "--hold", "0", "--samples", "3",
-                 "--out", str(out)])  # fmt: skip
+                 "--max-spread", "0.06", "--out", str(out)])  # fmt: skip
     text = capsys.readouterr().out
     assert code == 1 and "pose 7/7" in text
     assert "poses do not determine a transform" in text and not out.exists()
