@@ -1,5 +1,7 @@
 """Idle demo for the embedded default: the simulated arm sways between two poses and the hand
-opens and closes, so a new user sees the live robot move. Only ever runs on simulated drivers."""
+opens and closes, so a new user sees the live robot move. Only ever runs on simulated drivers;
+it ends for good on an e-stop or a fault (the console stops it, and a halted driver refusing
+its motion stops it too) and when teleoperation starts, and stopping it stops the arm."""
 
 from __future__ import annotations
 
@@ -8,7 +10,7 @@ import threading
 from collections.abc import Sequence
 
 from drivers.arm.arm import ArmDriver, JointTarget
-from drivers.errors import DriverError
+from drivers.errors import DriverError, MotionHaltedError
 from drivers.hand.hand import HandDriver, PulseCommand
 
 logger = logging.getLogger(__name__)
@@ -32,10 +34,22 @@ class DemoMotion:
     def start(self) -> None:
         self._thread.start()
 
+    @property
+    def running(self) -> bool:
+        return self._thread.is_alive() and not self._stop.is_set()
+
     def stop(self) -> None:
+        """End the demo and hold the arm where it is (no-op once stopped)."""
+        if self._stop.is_set():
+            return
         self._stop.set()
-        if self._thread.is_alive():
+        if self._thread.is_alive() and self._thread is not threading.current_thread():
             self._thread.join(timeout=2.0)
+        try:
+            self._arm.stop()
+        except DriverError as e:
+            logger.warning("demo motion: arm stop failed: %s", e)
+        logger.info("idle demo motion stopped")
 
     def _run(self) -> None:
         phase = 1
@@ -43,6 +57,9 @@ class DemoMotion:
             try:
                 self._arm.send_joint_target(JointTarget(self._poses[phase]))
                 self._hand.send_pulses(HAND_CLOSED if phase else HAND_OPEN)
+            except MotionHaltedError:  # an e-stop or a fault: the demo is over
+                logger.info("idle demo motion ends: the drivers are halted")
+                return
             except DriverError as e:  # e.g. a limit: log and keep the console alive
                 logger.warning("demo motion paused: %s", e)
             phase = 1 - phase

@@ -1,4 +1,10 @@
-"""`atconsole serve`: the console on its embedded default (simulated devices, the microwave)."""
+"""`atconsole serve`: the console on its embedded default (simulated devices, the microwave).
+
+It refuses to start when a real device is configured, the address is not loopback and no
+ATCONSOLE_AUTH_TOKEN is set (server/exposure.py). Browser websockets are pinged every
+WS_PING_INTERVAL_S and closed after WS_PING_TIMEOUT_S without an answer, so a console that
+goes silent loses control within 2 s (server/control_lease.py).
+"""
 
 from __future__ import annotations
 
@@ -6,6 +12,9 @@ import argparse
 import logging
 
 logger = logging.getLogger(__name__)
+
+WS_PING_INTERVAL_S = 0.5
+WS_PING_TIMEOUT_S = 1.0
 
 
 def add_serve_arguments(parser: argparse.ArgumentParser) -> None:
@@ -24,6 +33,7 @@ def run_serve(args: argparse.Namespace) -> int:
     import uvicorn
 
     from server.app import create_app
+    from server.exposure import ServeRefusedError, check_exposure
     from server.settings import Settings
 
     overrides = {
@@ -32,6 +42,13 @@ def run_serve(args: argparse.Namespace) -> int:
         if v is not None
     }
     settings = Settings(**overrides)
+    try:
+        warning = check_exposure(settings)
+    except ServeRefusedError as e:
+        logger.error("%s", e)
+        return 2
+    if warning:
+        logger.warning("%s", warning)
     logger.info(
         "serving the console at http://%s:%d/ (data in %s)",
         settings.host,
@@ -44,5 +61,7 @@ def run_serve(args: argparse.Namespace) -> int:
         port=settings.port,
         log_level="info",
         ws="websockets",
+        ws_ping_interval=WS_PING_INTERVAL_S,
+        ws_ping_timeout=WS_PING_TIMEOUT_S,
     )
     return 0

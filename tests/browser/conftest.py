@@ -16,6 +16,7 @@ import uvicorn
 
 from server.app import create_app
 from server.console import ConsoleRuntime
+from server.serve_command import WS_PING_INTERVAL_S, WS_PING_TIMEOUT_S
 from server.settings import Settings
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
@@ -53,7 +54,15 @@ def running_console(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Runnin
     port = _free_port()
     settings = Settings(data_dir=data_dir, port=port, generation_trials=60, generation_workers=1)
     app = create_app(settings)
-    server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
+    config = uvicorn.Config(
+        app,
+        host="127.0.0.1",
+        port=port,
+        log_level="warning",
+        ws_ping_interval=WS_PING_INTERVAL_S,
+        ws_ping_timeout=WS_PING_TIMEOUT_S,
+    )  # as `atconsole serve`
+    server = uvicorn.Server(config)
     thread = threading.Thread(target=server.run, daemon=True)
     thread.start()
     url = f"http://127.0.0.1:{port}"
