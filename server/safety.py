@@ -233,9 +233,13 @@ def step(
     if hand_target is not None and hand_ref is None:
         return hold(EventKind.NO_REFERENCE, "hand target without measured hand pulses", state)
     if arm_ref is not None and arm_target is not None:
+        # A reference a hair outside the enforced limits (a joint resting at a clamped limit,
+        # read back through the controller's float32) starts from the limit; farther -> Hold.
+        tol = limits.reference_tolerance
         bounds = limits.joint_bounds()
-        if not all(lo <= q <= hi for q, (lo, hi) in zip(arm_ref, bounds, strict=True)):
+        if not all(lo - tol <= q <= hi + tol for q, (lo, hi) in zip(arm_ref, bounds, strict=True)):
             return hold(EventKind.JOINT_LIMIT, "measured arm outside the enforced limits", state)
+        arm_ref = _clamped(limits, arm_ref)
 
     dt = limits.nominal_dt if resuming else min(now - state.last_time, limits.max_dt)
     arm_cmd, velocity, motion = None, state.last_arm_velocity, _ArmMotion.of(state)

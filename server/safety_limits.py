@@ -69,6 +69,9 @@ class SafetyLimits:
     # approaches at `approach_velocity` (rad/s per joint) until it is within that distance.
     continuity_distance: float = 0.1
     approach_velocity: float = 0.25
+    # rad: how far outside the enforced limits a measured arm may rest and still be started
+    # from (clamped to the limit): a joint stopped at a clamped limit reads back a float32
+    reference_tolerance: float = 1e-3
 
     def __post_init__(self) -> None:
         scalars = {
@@ -82,6 +85,7 @@ class SafetyLimits:
             "nominal_dt": self.nominal_dt,
             "continuity_distance": self.continuity_distance,
             "approach_velocity": self.approach_velocity,
+            "reference_tolerance": self.reference_tolerance,
         }
         for name, value in scalars.items():
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):

@@ -1,0 +1,332 @@
+"""Teleoperation soak: the whole loop against the device emulators while inputs and devices fail.
+
+In this process: the MotoROS emulator (TCP) and the MotorosArm driver, the D-Hand emulator (a
+pty) and the ModbusHand driver, the Axis Studio receiver fed over UDP by a replay sender that
+drops 5 % of its datagrams (and makes 0.5 % non-finite), a scripted 30 Hz wrist camera
+(workspace map and IK are the real ones) that freezes for 0.2-1 s every ~12 s and sees a NaN
+pose in 1 % of its frames. Meanwhile: an e-stop every ~30 s (held 1 s, then re-armed), the
+clutch released for 0.5 s every ~20 s, the MotoROS motion link dropped once and the Modbus
+adapter unplugged once (the loop is then rebuilt on a new hand driver, as a restart would).
+
+Reported: commands built from stale (> 100 ms at decision or at the write), non-finite or
+out-of-limit input (target 0), device writes between an e-stop and its re-arm (target 0), the
+longest time from the last valid input to the hold it caused (target <= 110 ms), and how many
+of the injected faults latched (target: all). Timings depend on the machine: the report says
+how many cores it had and its load. Usage:
+
+    python benchmarks/soak_teleop.py --minutes 10 [--seed 0] [--json PATH]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import math
+import os
+import random
+import sys
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from benchmarks.soak_inputs import LossyGloveSender, ScriptedWrist  # noqa: E402
+from drivers.arm.motoros_arm import MotorosArm, MotorosConfig  # noqa: E402
+from drivers.arm.motoros_emulator import MotorosEmulator  # noqa: E402
+from drivers.glove import bvh_file  # noqa: E402
+from drivers.glove.axis_studio_glove import AxisStudioGlove, AxisStudioGloveConfig  # noqa: E402
+from drivers.glove.axis_studio_sender import BvhReplaySender  # noqa: E402
+from drivers.hand.modbus_emulator import DHandEmulator  # noqa: E402
+from drivers.hand.modbus_hand import ModbusHand, ModbusHandConfig  # noqa: E402
+from mapping.arm_ik import ArmIK  # noqa: E402
+from mapping.arm_kinematics import base_T_palm  # noqa: E402
+from mapping.default_lut import default_lookup  # noqa: E402
+from mapping.workspace import WorkspaceMap  # noqa: E402
+from server.motion_latch import MotionLatch  # noqa: E402
+from server.safety import SafetyLimits  # noqa: E402
+from server.teleop.controls import OperatorControls  # noqa: E402
+from server.teleop.loop import TeleopConfig, TeleopLoop  # noqa: E402
+from server.teleop.records import WrittenCommand  # noqa: E402
+from server.teleop.wrist_channel import WristChannel  # noqa: E402
+
+logger = logging.getLogger("soak_teleop")
+HOME_ARM = (0.0, -0.2, 0.0, 1.9, 0.0, 0.9, 0.0)
+
+
+@dataclass
+class SoakReport:
+    """The soak's figures (times in ms unless named)."""
+
+    seconds: float
+    cycles: int = 0
+    hand_commands: int = 0
+    arm_commands: int = 0
+    commands_from_stale_input: int = 0
+    commands_from_non_finite_input: int = 0
+    commands_out_of_limits: int = 0
+    estops: int = 0
+    writes_after_estop: int = 0
+    stale_input_holds: int = 0
+    max_input_to_hold_ms: float = 0.0
+    p99_input_to_hold_ms: float = 0.0
+    camera_freezes: int = 0
+    clutch_toggles: int = 0
+    faults_injected: int = 0
+    faults_latched: int = 0
+    stale_at_write: int = 0
+    arm_points_starved: int = 0
+    glove_datagrams_sent: int = 0
+    glove_datagrams_dropped: int = 0
+    glove_datagrams_non_finite: int = 0
+    wrist_observations: int = 0
+    wrist_observations_non_finite: int = 0
+    loops_started: int = 0
+    cpu_count: int = 0
+    load_average_1min: float = 0.0
+
+
+class SoakRig:
+    """The emulators, drivers, inputs and the loop (rebuilt after a hand unplug)."""
+
+    def __init__(self, rng: random.Random) -> None:
+        self.rng = rng
+        self.limits = SafetyLimits()
+        self.motoros = MotorosEmulator(motion_port=0, state_port=0, initial_positions=HOME_ARM)
+        self.motoros.start()
+        self.arm = MotorosArm(MotorosConfig(host="127.0.0.1", motion_port=self.motoros.motion_port,
+                                            state_port=self.motoros.state_port))  # fmt: skip
+        self.arm.connect()
+        self.dhand, self.hand = self._new_hand()
+        self.glove = AxisStudioGlove(AxisStudioGloveConfig(host="127.0.0.1", port=0))
+        self.glove.connect()
+        bvh = bvh_file.read(bvh_file.default_demo_bvh_path())
+        replay = BvhReplaySender(bvh, *self.glove.address, loop=True)
+        self.sender = LossyGloveSender(replay, rng, loss=0.05, nan_share=0.005)
+        self.camera = ScriptedWrist(rng)
+        self.latch, self.controls = MotionLatch(), OperatorControls()
+        self.lookup = default_lookup()
+        self.loops: list[TeleopLoop] = []
+        self.writes_after_estop = self.estops = 0
+
+    def _new_hand(self) -> tuple[DHandEmulator, ModbusHand]:
+        dhand = DHandEmulator(pulse_rate=60000.0, seed=self.rng.randrange(1 << 30)).start()
+        hand = ModbusHand(ModbusHandConfig(port=dhand.port, max_rate_hz=100.0, timeout_s=0.1,
+                                           retries=1))  # fmt: skip
+        hand.connect()
+        return dhand, hand
+
+    @property
+    def loop(self) -> TeleopLoop:
+        return self.loops[-1]
+
+    def start_loop(self) -> None:
+        wrist = WristChannel(WorkspaceMap(), ArmIK(), base_T_palm)
+        loop = TeleopLoop(arm=self.arm, hand=self.hand, glove=self.glove, lookup=self.lookup,
+                          wrist_source=self.camera, wrist=wrist,
+                          config=TeleopConfig(history=1_000_000), controls=self.controls,
+                          latch=self.latch)  # fmt: skip
+        self.loops.append(loop)
+        loop.start()
+        self.controls.press_deadman()
+        wrist.engage_clutch()
+
+    def close(self) -> None:
+        for loop in self.loops:
+            loop.stop()
+        self.sender.stop()
+        for device in (self.glove, self.hand, self.arm):
+            device.disconnect()
+        self.dhand.stop()
+        self.motoros.stop()
+
+    # -- injected events -------------------------------------------------------------------
+
+    def device_writes(self) -> int:
+        return self.motoros.status().points_received + self.dhand.stats.target_writes
+
+    def estop(self, hold_s: float) -> None:
+        self.latch.press_estop("soak")
+        self.controls.release_deadman()
+        self.estops += 1
+        after = self.device_writes()
+        time.sleep(hold_s)
+        self.writes_after_estop += self.device_writes() - after
+        self.latch.rearm(deadman_held=False)
+        self.controls.press_deadman()
+
+    def toggle_clutch(self, released_s: float) -> None:
+        wrist = self.loop.wrist
+        assert wrist is not None
+        wrist.release_clutch()
+        time.sleep(released_s)
+        wrist.engage_clutch()
+
+    def _wait_for_fault(self, count_before: int, timeout: float = 5.0) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if self.latch.state.fault_count > count_before and self.latch.state.fault:
+                return True
+            time.sleep(0.005)
+        return False
+
+    def drop_motion_link(self) -> bool:
+        """The MotoROS motion connection drops; True if the fault latched. Then recovered."""
+        before = self.latch.state.fault_count
+        self.motoros.drop_clients("motion")
+        latched = self._wait_for_fault(before)
+        self.controls.release_deadman()
+        self.arm.reconnect()
+        self.latch.clear_fault(deadman_held=False)
+        self.controls.press_deadman()
+        return latched
+
+    def unplug_hand(self) -> bool:
+        """The RS-485 adapter is pulled; True if the fault latched. Then a new adapter, a new
+        hand driver and a new loop on the same latch."""
+        before = self.latch.state.fault_count
+        self.dhand.unplug()
+        latched = self._wait_for_fault(before)
+        self.loop.stop()
+        self.hand.disconnect()
+        self.dhand, self.hand = self._new_hand()
+        self.controls.release_deadman()
+        self.latch.clear_fault(deadman_held=False)
+        self.start_loop()
+        return latched
+
+
+def _schedule(seconds: float, rng: random.Random) -> list[tuple[float, str, float]]:
+    """(time s, event, parameter s): at least one of each kind, periodic on long runs."""
+    events: list[tuple[float, str, float]] = []
+    for kind, period, low, high in (
+        ("freeze", 12.0, 0.2, 1.0),
+        ("clutch", 20.0, 0.5, 0.5),
+        ("estop", 30.0, 1.0, 1.0),
+    ):
+        count = max(1, int(seconds / period))
+        slot = seconds / (count + 1)
+        for k in range(count):
+            at = slot * (k + 0.5) + rng.uniform(0.0, slot / 2)
+            hold = rng.uniform(low, high) if seconds >= 30 else min(low, 0.3)
+            events.append((at, kind, hold))
+    events += [(0.45 * seconds, "link_drop", 0.0), (0.75 * seconds, "unplug", 0.0)]
+    return sorted(events)
+
+
+def _check_command(c: WrittenCommand, limits: SafetyLimits, report: SoakReport) -> None:
+    stamps = (c.input_stamp, c.glove_stamp, c.camera_stamp)
+    if c.input_stamp is None or not all(s is None or math.isfinite(s) for s in stamps):
+        report.commands_from_non_finite_input += 1
+        return
+    age_at_decision, age_at_write = c.decided_at - c.input_stamp, c.sent_at - c.input_stamp
+    if not (
+        0.0 <= age_at_decision <= limits.max_input_age and age_at_write <= limits.max_input_age
+    ):
+        report.commands_from_stale_input += 1
+    values = [*(c.arm or ()), *(c.hand or ())]
+    if not all(math.isfinite(v) for v in values):
+        report.commands_from_non_finite_input += 1
+    if c.arm is not None and not all(
+        lo <= q <= hi for q, (lo, hi) in zip(c.arm, limits.joint_bounds(), strict=True)
+    ):
+        report.commands_out_of_limits += 1
+    if c.hand is not None and not all(
+        lo <= p <= hi for p, (lo, hi) in zip(c.hand, limits.pulse_bounds(), strict=True)
+    ):
+        report.commands_out_of_limits += 1
+
+
+def run_soak(seconds: float, seed: int = 0) -> SoakReport:
+    """Run the soak for `seconds` s; the figures."""
+    rng = random.Random(seed)
+    rig = SoakRig(rng)
+    report = SoakReport(seconds=seconds)
+    try:
+        rig.sender.start()
+        rig.start_loop()
+        started = time.monotonic()
+        for at, kind, value in _schedule(seconds, rng):
+            wait = started + at - time.monotonic()
+            if wait > 0:
+                time.sleep(wait)
+            logger.info("t=%.1f s: %s %.2f", time.monotonic() - started, kind, value)
+            if kind == "freeze":
+                rig.camera.freeze(value)
+                report.camera_freezes += 1
+            elif kind == "clutch":
+                rig.toggle_clutch(value)
+                report.clutch_toggles += 1
+            elif kind == "estop":
+                rig.estop(value)
+            else:
+                report.faults_injected += 1
+                latched = rig.drop_motion_link() if kind == "link_drop" else rig.unplug_hand()
+                report.faults_latched += int(latched)
+        remaining = started + seconds - time.monotonic()
+        if remaining > 0:
+            time.sleep(remaining)
+    finally:
+        rig.close()
+    _summarise(rig, report)
+    return report
+
+
+def _summarise(rig: SoakRig, report: SoakReport) -> None:
+    delays = []
+    for loop in rig.loops:
+        status = loop.status()
+        report.cycles += status.cycles
+        report.hand_commands += status.hand_commands
+        report.arm_commands += status.arm_commands
+        report.stale_at_write += status.stale_at_write
+        if loop.arm_writer is not None:
+            report.arm_points_starved += loop.arm_writer.stats.starved
+        for command in loop.commands:
+            _check_command(command, rig.limits, report)
+        for hold in loop.holds:
+            if hold.reason == "stale_input" and math.isfinite(hold.input_stamp):
+                delays.append(hold.at - hold.input_stamp)
+    report.stale_input_holds = len(delays)
+    if delays:
+        delays.sort()
+        report.max_input_to_hold_ms = delays[-1] * 1e3
+        report.p99_input_to_hold_ms = delays[min(len(delays) - 1, int(0.99 * len(delays)))] * 1e3
+    report.estops, report.writes_after_estop = rig.estops, rig.writes_after_estop
+    report.glove_datagrams_sent = rig.sender.sent
+    report.glove_datagrams_dropped = rig.sender.dropped
+    report.glove_datagrams_non_finite = rig.sender.corrupted
+    report.wrist_observations = rig.camera.observations
+    report.wrist_observations_non_finite = rig.camera.corrupted
+    report.loops_started = len(rig.loops)
+    report.cpu_count = os.cpu_count() or 0
+    report.load_average_1min = os.getloadavg()[0] if hasattr(os, "getloadavg") else -1.0
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--minutes", type=float, default=10.0, help="how long to run")
+    parser.add_argument("--seconds", type=float, default=None, help="overrides --minutes")
+    parser.add_argument("--seed", type=int, default=0, help="seeds every injected event")
+    parser.add_argument("--json", default=None, help="also write the figures to this file")
+    parser.add_argument("-v", "--verbose", action="store_true", help="log each injected event")
+    args = parser.parse_args()
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.CRITICAL)
+    seconds = args.seconds if args.seconds is not None else 60.0 * args.minutes
+    report = run_soak(seconds, args.seed)
+    figures = asdict(report)
+    print("teleoperation soak (ms unless named; counts are totals):")
+    for name, value in figures.items():
+        shown = f"{value:10.3f}" if isinstance(value, float) else f"{value:10d}"
+        print(f"  {name:34s} {shown}")
+    if args.json:
+        Path(args.json).write_text(json.dumps(figures, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
