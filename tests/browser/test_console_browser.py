@@ -159,6 +159,8 @@ def test_teleoperation_panel_starts_enables_and_stops_the_loop(
     http = running_console.http
     page = _open_console(browser, running_console.url)
     try:
+        page.get_by_role("button", name="Take control").click()
+        page.get_by_text("Control: you.").wait_for(timeout=10_000)
         page.get_by_role("button", name="Start teleoperation").click()
         page.get_by_text("Holding (deadman).").wait_for(timeout=10_000)
         page.get_by_text("Enable motion (deadman)").click()
@@ -168,6 +170,8 @@ def test_teleoperation_panel_starts_enables_and_stops_the_loop(
         page.get_by_text("E-STOP latched").wait_for(timeout=10_000)
         status = http.get("/api/teleop").json()
         assert status["estop_latched"] and not status["deadman"]  # the e-stop released it
+        page.get_by_role("button", name="Re-arm e-stop").click()
+        page.get_by_text("Holding (deadman).").wait_for(timeout=10_000)
     finally:
         http.post("/api/teleop/stop")
         page.close()
