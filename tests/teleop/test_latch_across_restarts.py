@@ -94,7 +94,7 @@ class LatchAcrossRestarts(RuleBasedStateMachine):
     def driver_fault(self) -> None:
         loop = self.service.loop
         if self.running and loop is not None:
-            loop._driver_error("hand link lost (injected)")
+            loop.report_fault("hand link lost (injected)")
         else:
             self.service.latch.report_fault("hand link lost (injected)")
         self.fault, self.deadman = True, False
@@ -208,7 +208,7 @@ def test_faults_raised_by_many_threads_all_latch(glove_stream, sim_hand, lookup)
         def raise_faults(i: int) -> None:
             barrier.wait()
             for k in range(per_thread):
-                loop._driver_error(f"injected fault {i}.{k}")
+                loop.report_fault(f"injected fault {i}.{k}")
 
         workers = [threading.Thread(target=raise_faults, args=(i,)) for i in range(threads)]
         for w in workers:

@@ -1,0 +1,277 @@
+"""One control cycle of the teleoperation loop: inputs -> safety step -> commands, and what
+the cycles recorded (server/teleop/loop.py runs the threads that call it).
+
+A cycle reads the newest hand and arm inputs, the deadman, the console's latch (mirrored into
+the safety state) and the measured joints, runs `server.safety.step`, then submits the arm
+setpoint (camera cycles) and writes the hand pulses, each with the stamp of the oldest input
+it came from as its deadline. A latch engaged since the previous cycle (`trip`) makes the next
+cycle hold and restart the limiter from rest, even if the latch was released meanwhile.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import replace
+
+from drivers.arm.arm import ArmDriver
+from drivers.errors import DriverError, MotionHaltedError, TargetExpiredError
+from drivers.hand.hand import HandDriver, PulseCommand
+from server import safety
+from server.motion_latch import MotionLatch
+from server.teleop.arm_writer import ArmSetpoint, ArmWriter
+from server.teleop.controls import OperatorControls
+from server.teleop.latency import LatencyLog
+from server.teleop.records import HandInput, HoldRecord, WrittenCommand
+from server.teleop.wrist_channel import ArmInput
+
+logger = logging.getLogger(__name__)
+
+
+class ControlCycle:
+    """The cycle's state and counters; `run()` is called by the loop's threads."""
+
+    def __init__(
+        self,
+        *,
+        arm: ArmDriver | None,
+        hand: HandDriver | None,
+        arm_active: bool,
+        hand_active: bool,
+        limits: safety.SafetyLimits,
+        arm_lead: float,
+        history: int,
+        controls: OperatorControls,
+        latch: MotionLatch,
+        latency: LatencyLog,
+        clock: Callable[[], float],
+    ) -> None:
+        self.arm, self.hand = arm, hand
+        self.arm_active, self.hand_active = arm_active, hand_active
+        self.limits, self.controls, self.latch, self.latency = limits, controls, latch, latency
+        self._clock = clock
+        self.commands: deque[WrittenCommand] = deque(maxlen=history)
+        self.holds: deque[HoldRecord] = deque(maxlen=history)
+        self.hand_input: HandInput | None = None
+        self.arm_input: ArmInput | None = None
+        self.arm_q: tuple[float, ...] | None = None  # the latest measured joints (rad)
+        self.state = safety.SafetyState()
+        self._lock = threading.Lock()
+        self._restart_arm = threading.Event()
+        self._tripped: str | None = None  # the latch engaged since the last cycle: why
+        self._trip_lock = threading.Lock()
+        self.last_cycle = -math.inf
+        self.moving = False
+        self.hold_reason: str | None = "not started"
+        self._last_hand_sent: tuple[int, ...] | None = None
+        # Only a loop that drives the arm talks to it (reads, points, stops).
+        self.arm_writer = (
+            ArmWriter(
+                arm,
+                self._arm_written,
+                self.driver_error,
+                clock,
+                max_input_age=limits.max_input_age,
+                lead=arm_lead,
+                on_restart=self._restart_arm.set,
+            )
+            if arm_active and arm is not None
+            else None
+        )
+        self.cycles = self.arm_commands = self.hand_commands = 0
+        self.hand_stale = self.hand_refused = 0
+
+    def trip(self, reason: str) -> None:
+        """The latch engaged (any thread): the next cycle holds for `reason`."""
+        with self._trip_lock:
+            self._tripped = reason
+
+    @property
+    def stale_at_write(self) -> int:
+        """Commands dropped because their input was too old when they reached the driver."""
+        arm = self.arm_writer.stats.expired if self.arm_writer is not None else 0
+        return arm + self.hand_stale
+
+    def _input_stamp(self, hand_in: HandInput | None, arm_in: ArmInput | None) -> float:
+        """The oldest stamp over the active channels (-inf if one has no input yet)."""
+        stamps = []
+        if self.hand_active:
+            stamps.append(hand_in.stamp if hand_in else -math.inf)
+        if self.arm_active:
+            stamps.append(arm_in.stamp if arm_in else -math.inf)
+        return min(stamps)
+
+    def _read_measured(self, resuming: bool) -> tuple[tuple | None, tuple | None]:
+        arm_q = hand_p = None
+        try:
+            if self.arm_active and self.arm is not None:
+                arm_q = self.arm.read_state().positions
+                self.arm_q = arm_q
+            if self.hand_active and resuming and self.hand is not None:
+                hand_p = self.hand.read_state().pulses  # a bus transaction: only when needed
+        except DriverError as e:
+            self.driver_error(f"state read failed: {e}")
+        return arm_q, hand_p
+
+    def run(self, trigger: str, timings: dict[str, float], input_stamp: float | None) -> None:
+        """One cycle, triggered by "glove", "camera" or "watchdog"."""
+        with self._lock:
+            # Inputs first, then the clock: an input stored by another thread meanwhile is then
+            # never younger than `now` (which the safety layer would hold as from the future).
+            hand_in, arm_in = self.hand_input, self.arm_input
+            now = self._clock()
+            self.last_cycle = now
+            self.cycles += 1
+            deadman = self.controls.deadman_held(now)
+            latch = self.latch.state
+            state = replace(self.state, estop_latched=latch.estop, fault=latch.fault)
+            if self._restart_arm.is_set():  # the arm ran out of points: restart from rest
+                self._restart_arm.clear()
+                state = replace(state, last_arm_velocity=None)
+            with self._trip_lock:
+                tripped, self._tripped = self._tripped, None
+            if tripped is not None:
+                self.state = replace(state, last_time=None, last_arm_velocity=None,
+                                      approaching=False)  # fmt: skip
+                self._hold(tripped, now, self._input_stamp(hand_in, arm_in))
+                return
+            arm_measured, hand_measured = self._read_measured(state.last_time is None)
+            resume_from = None
+            if self.arm_writer is not None and state.last_arm_velocity is None:
+                resume_from = self.arm_writer.resume_point()
+            cycle_stamp = self._input_stamp(hand_in, arm_in)
+            inputs = safety.SafetyInputs(
+                arm_target=arm_in.q if (self.arm_active and arm_in) else None,
+                hand_target=hand_in.pulses if (self.hand_active and hand_in) else None,
+                input_stamp=cycle_stamp,
+                deadman=deadman,
+                arm_measured=arm_measured,
+                hand_measured=hand_measured,
+                arm_resume_from=resume_from,
+                arm_step=trigger == "camera",  # one limiter step per point the arm gets
+            )
+            started = time.perf_counter()
+            decision, self.state, _ = safety.step(state, inputs, now, self.limits)
+            safety_s = time.perf_counter() - started
+            if isinstance(decision, safety.Hold):
+                self._hold(decision.reason.value, now, cycle_stamp)
+                return
+            self.moving, self.hold_reason = True, None
+            camera_stamp = arm_in.stamp if arm_in else None
+            # The arm gets one point per wrist observation (camera cycles): a controller
+            # consumes trajectory points at its own pace, and streaming every glove cycle would
+            # queue them ahead of the operator. Glove cycles still pass the arm target through
+            # the safety layer, so its limiter (and its clock, which times the points) runs on.
+            if trigger == "camera" and decision.arm is not None and self.arm_writer is not None:
+                self.arm_writer.submit(
+                    ArmSetpoint(
+                        decision.arm,
+                        now,
+                        cycle_stamp,
+                        self.state.motion_time,
+                        self.state.motion_epoch,
+                        self.state.motion_origin,
+                        camera_stamp,
+                        {**timings, "safety": safety_s},
+                    )
+                )
+            if decision.hand is not None and decision.hand != self._last_hand_sent:
+                self._write_hand(decision.hand, trigger, timings, input_stamp, safety_s, now,
+                                 cycle_stamp, hand_in.stamp if hand_in else None,
+                                 camera_stamp)  # fmt: skip
+
+    def _write_hand(
+        self,
+        pulses: tuple[int, ...],
+        trigger: str,
+        timings: dict[str, float],
+        input_stamp: float | None,
+        safety_s: float,
+        decided_at: float,
+        cycle_stamp: float,
+        glove_stamp: float | None,
+        camera_stamp: float | None,
+    ) -> None:
+        assert self.hand is not None
+        deadline = cycle_stamp + self.limits.max_input_age
+        sent_at = self._clock()
+        if not sent_at <= deadline:
+            self.hand_stale += 1
+            return
+        started = time.perf_counter()
+        try:
+            self.hand.send_pulses(PulseCommand.from_sequence(pulses, deadline=deadline))
+        except TargetExpiredError:
+            self.hand_stale += 1
+            return
+        except MotionHaltedError:
+            self.hand_refused += 1  # the latch engaged meanwhile: the next cycle holds
+            return
+        except (DriverError, ValueError) as e:
+            self.driver_error(f"hand command refused: {e}")
+            self._hold("fault", decided_at, cycle_stamp)
+            return
+        write_s = time.perf_counter() - started
+        written_at = self._clock()
+        self._last_hand_sent = pulses
+        self.hand_commands += 1
+        self.commands.append(
+            WrittenCommand(
+                decided_at,
+                sent_at,
+                written_at,
+                None,
+                pulses,
+                glove_stamp,
+                camera_stamp,
+                cycle_stamp,
+            )  # fmt: skip
+        )
+        if trigger == "glove" and input_stamp is not None:
+            self.latency.record_all(timings)
+            self.latency.record("safety", safety_s)
+            self.latency.record("hand_write", write_s)
+            self.latency.record("glove_to_hand", written_at - input_stamp)
+
+    def _arm_written(
+        self, setpoint: ArmSetpoint, write_s: float, sent_at: float, written_at: float
+    ) -> None:
+        """The arm writer sent `setpoint` (on its thread)."""
+        self.arm_commands += 1
+        self.commands.append(
+            WrittenCommand(
+                setpoint.decided_at,
+                sent_at,
+                written_at,
+                setpoint.q,
+                None,
+                None,
+                setpoint.camera_stamp,
+                setpoint.input_stamp,
+            )  # fmt: skip
+        )
+        if setpoint.timings and setpoint.camera_stamp is not None:
+            self.latency.record_all(setpoint.timings)
+            self.latency.record("arm_write", write_s)
+            self.latency.record("camera_to_arm", written_at - setpoint.camera_stamp)
+
+    def driver_error(self, message: str) -> None:
+        """A driver refused a command or failed (any thread): latched in the console's latch at
+        once, which halts the drivers; every cycle then holds until the operator clears it."""
+        logger.error("teleoperation: %s", message)
+        self.latch.report_fault(message)
+
+    def _hold(self, reason: str, now: float, input_stamp: float) -> None:
+        if self.moving or reason != self.hold_reason:
+            self.holds.append(HoldRecord(now, reason, input_stamp))
+        if self.moving:
+            self.stop_arm()
+        self.moving, self.hold_reason = False, reason
+
+    def stop_arm(self) -> None:
+        if self.arm_writer is not None:
+            self.arm_writer.halt()
