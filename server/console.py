@@ -19,18 +19,14 @@ import viser
 
 from drivers import build_driver, parse_driver_spec
 from operator_ui import CellLayout, ConsoleScene, default_cell_path, guidance, load_cell
-from operator_ui.teleop_panel import (
-    CalibrationActions,
-    CalibrationPanel,
-    TeleopActions,
-    TeleopPanel,
-)
-from server.client_identity import acting_as, console_client, current_client
+from operator_ui.teleop_panel import CalibrationActions, CalibrationPanel
+from server.client_identity import current_client
+from server.console_teleop import ConsoleTeleop
 from server.control_lease import ControlLease
 from server.demo_motion import DemoMotion
 from server.finger_calibration_service import FingerCalibrationService
 from server.jobs import JobRunner
-from server.motion_latch import LatchState, MotionLatch
+from server.motion_latch import MotionLatch
 from server.settings import Settings
 from server.storage import ATRecord, ComponentRecord, ExtractionTrial, Store, TargetLock
 from server.teleop.service import TeleopService
@@ -88,7 +84,7 @@ class ConsoleRuntime:
         # The console's latch and control outlive every teleoperation loop (and the latch this
         # process: it is stored in the data directory).
         self.latch = MotionLatch.in_data_dir(settings.data_dir)
-        self.control = ControlLease(on_lost=self._control_lost)
+        self.control = ControlLease(on_lost=lambda client: self.consoles.control_lost(client))
         self.teleop = TeleopService(
             settings,
             self.arm,
@@ -100,7 +96,6 @@ class ConsoleRuntime:
             latch=self.latch,
             control=self.control,
         )
-        self.latch.subscribe(self._on_latch)
         self.finger_calibration = FingerCalibrationService(
             settings,
             self.hand,
@@ -108,13 +103,12 @@ class ConsoleRuntime:
             before_start=self._stop_demo,
             guard=lambda: self._require_control("calibrating the fingers"),
         )
-        notify = self.scene.notify
-        self.teleop_panels: dict[int, TeleopPanel] = {}
-        self.calibration_panel = CalibrationPanel(
-            self.viser, CalibrationActions.of(self.finger_calibration), notify
+        self.consoles = ConsoleTeleop(
+            self.viser, self.teleop, self.control, self.latch, on_engaged=self._stop_demo
         )
-        self.viser.on_client_connect(self._add_console)
-        self.viser.on_client_disconnect(self._remove_console)
+        self.calibration_panel = CalibrationPanel(
+            self.viser, CalibrationActions.of(self.finger_calibration), self.scene.notify
+        )
         self._robot_thread = threading.Thread(
             target=self._robot_loop, name="robot-view", daemon=True
         )
@@ -141,64 +135,8 @@ class ConsoleRuntime:
         if self.demo is not None:
             self.demo.stop()
 
-    # --- latch and control ----------------------------------------------------------------------
-    def _on_latch(self, state: LatchState) -> None:
-        """An e-stop or a fault also ends the idle demo (the drivers are halted already)."""
-        if state.engaged:
-            self._stop_demo()
-            for panel in list(self.teleop_panels.values()):
-                panel.enable_checkbox.value = False
-
     def _require_control(self, action: str) -> None:
         self.control.check(current_client(), action)
-
-    def _control_lost(self, client: str) -> None:
-        """The holder released control or its lease lapsed: its enable switch is released."""
-        self.teleop.release_deadman()
-        for client_id, panel in list(self.teleop_panels.items()):
-            if console_client(client_id) == client:
-                panel.enable_checkbox.value = False
-
-    def _add_console(self, client: viser.ClientHandle) -> None:
-        """A browser console connected: its own teleoperation panel, acting as that console."""
-        name = console_client(client.client_id)
-
-        def as_console(action):
-            def run(*args):
-                with acting_as(name):
-                    return action(*args)
-
-            return run
-
-        teleop = self.teleop
-        actions = TeleopActions(
-            start=as_console(teleop.start),
-            stop=as_console(teleop.stop),
-            deadman=as_console(teleop.set_deadman),
-            estop=as_console(teleop.press_estop),
-            rearm=as_console(teleop.rearm),
-            clear_fault=as_console(teleop.clear_fault),
-            clutch=as_console(teleop.set_clutch),
-            take_control=as_console(lambda: self.control.request(name)),
-            release_control=as_console(lambda: self.control.release(name)),
-        )
-
-        def notify(text: str) -> None:
-            client.add_notification("atconsole", text, auto_close_seconds=6.0)
-
-        panel = TeleopPanel(client, actions, notify, with_control=True)
-        self.teleop_panels[client.client_id] = panel
-        self._show_teleop_status()
-
-    def _remove_console(self, client: viser.ClientHandle) -> None:
-        """A console went away: it loses control (and its enable switch) at once."""
-        self.teleop_panels.pop(client.client_id, None)
-        self.control.release(console_client(client.client_id))
-
-    def _show_teleop_status(self) -> None:
-        status = self.teleop.status()
-        for client_id, panel in list(self.teleop_panels.items()):
-            panel.show({**status, "control": self.control.as_dict(console_client(client_id))})
 
     def stop(self) -> None:
         self.teleop.stop()
@@ -391,8 +329,7 @@ class ConsoleRuntime:
         period = 1.0 / ROBOT_UPDATE_HZ
         while not self._stop.is_set():
             started = time.monotonic()
-            connected = {console_client(i) for i in self.viser.get_clients()}
-            self.control.renew_if_holder(connected)  # a console's lease lives with its link
+            self.consoles.renew()  # a console's lease lives with its connection
             try:
                 self._update_robot_once()
             except Exception:  # the view must survive a driver hiccup; the next cycle retries
@@ -415,7 +352,7 @@ class ConsoleRuntime:
             if lock is not None and lock.at_key != key:
                 self._show_lock(lock)  # another process changed it
         if refresh_panels:  # their own state, not the scene's: outside the console lock
-            self._show_teleop_status()
+            self.consoles.refresh()
             self.calibration_panel.show(self.finger_calibration.status())
 
     def _locked_key(self) -> str | None:

@@ -41,7 +41,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from dataclasses import replace as _replace
 
-from server.safety_limiters import limit_arm, limit_hand, max_distance
+from server.safety_limiters import ArmMotion, clamped, limit_arm, limit_hand, start_motion
 from server.safety_limits import (
     PULSE_LIMITS,
     EventKind,
@@ -239,15 +239,15 @@ def step(
         bounds = limits.joint_bounds()
         if not all(lo - tol <= q <= hi + tol for q, (lo, hi) in zip(arm_ref, bounds, strict=True)):
             return hold(EventKind.JOINT_LIMIT, "measured arm outside the enforced limits", state)
-        arm_ref = _clamped(limits, arm_ref)
+        arm_ref = clamped(limits, arm_ref)
 
     dt = limits.nominal_dt if resuming else min(now - state.last_time, limits.max_dt)
-    arm_cmd, velocity, motion = None, state.last_arm_velocity, _ArmMotion.of(state)
+    arm_cmd, velocity, motion = None, state.last_arm_velocity, ArmMotion.of(state)
     last_arm_time = state.last_arm_time
     if arm_target is not None and inputs.arm_step:
         assert arm_ref is not None
         if arm_starting:
-            motion = _start_motion(limits, state, arm_target, arm_ref, events)
+            motion = start_motion(limits, state.motion_epoch, arm_target, arm_ref, events)
             arm_dt = limits.nominal_dt
             v_prev = (0.0,) * n_arm
         else:
@@ -279,57 +279,3 @@ def step(
         last_arm_time=last_arm_time,
     )
     return Command(arm_cmd, hand_cmd), _counted(state, events), tuple(events)
-
-
-@dataclass(frozen=True)
-class _ArmMotion:
-    """The arm limiter's clock and continuity guard for one cycle."""
-
-    approaching: bool
-    time: float
-    epoch: int
-    origin: tuple[float, ...] | None
-
-    @classmethod
-    def of(cls, state: SafetyState) -> _ArmMotion:
-        return cls(state.approaching, state.motion_time, state.motion_epoch, state.motion_origin)
-
-    def advanced(
-        self,
-        limits: SafetyLimits,
-        target: tuple[float, ...],
-        command: tuple[float, ...],
-        dt: float,
-    ) -> _ArmMotion:
-        approaching = self.approaching
-        if approaching and max_distance(_clamped(limits, target), command) <= (
-            limits.continuity_distance
-        ):
-            approaching = False
-        return _replace(self, approaching=approaching, time=self.time + dt)
-
-
-def _clamped(limits: SafetyLimits, q: tuple[float, ...]) -> tuple[float, ...]:
-    return tuple(min(max(v, lo), hi) for v, (lo, hi) in zip(q, limits.joint_bounds(), strict=True))
-
-
-def _start_motion(
-    limits: SafetyLimits,
-    state: SafetyState,
-    target: tuple[float, ...],
-    start: tuple[float, ...],
-    events: list[SafetyEvent],
-) -> _ArmMotion:
-    """A new epoch from rest at `start`; the continuity guard engages for a far target."""
-    distance = max_distance(_clamped(limits, target), start)
-    approaching = distance > limits.continuity_distance
-    if approaching:
-        events.append(
-            SafetyEvent(
-                EventKind.CONTINUITY,
-                f"arm target {distance:.3f} rad from where the arm starts (more than "
-                f"{limits.continuity_distance:.3f}): approaching at "
-                f"{limits.approach_velocity:.2f} rad/s",
-            )
-        )
-    return _ArmMotion(approaching, 0.0, state.motion_epoch + 1, start)

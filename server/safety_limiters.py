@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from dataclasses import replace as _replace
+from typing import Any
 
 from server.safety_limits import EventKind, SafetyEvent, SafetyLimits
 from sim.hand_spec import ACTUATORS
@@ -94,3 +97,59 @@ def limit_hand(
 def max_distance(a: tuple[float, ...], b: tuple[float, ...]) -> float:
     """Largest per-joint |a - b| (rad)."""
     return max((abs(x - y) for x, y in zip(a, b, strict=True)), default=0.0)
+
+
+@dataclass(frozen=True)
+class ArmMotion:
+    """The arm limiter's clock and continuity guard for one cycle."""
+
+    approaching: bool
+    time: float
+    epoch: int
+    origin: tuple[float, ...] | None
+
+    @classmethod
+    def of(cls, state: Any) -> ArmMotion:
+        """From a SafetyState."""
+        return cls(state.approaching, state.motion_time, state.motion_epoch, state.motion_origin)
+
+    def advanced(
+        self,
+        limits: SafetyLimits,
+        target: tuple[float, ...],
+        command: tuple[float, ...],
+        dt: float,
+    ) -> ArmMotion:
+        approaching = self.approaching
+        if approaching and max_distance(clamped(limits, target), command) <= (
+            limits.continuity_distance
+        ):
+            approaching = False
+        return _replace(self, approaching=approaching, time=self.time + dt)
+
+
+def clamped(limits: SafetyLimits, q: tuple[float, ...]) -> tuple[float, ...]:
+    """`q` (rad) clamped into the enforced joint bounds."""
+    return tuple(min(max(v, lo), hi) for v, (lo, hi) in zip(q, limits.joint_bounds(), strict=True))
+
+
+def start_motion(
+    limits: SafetyLimits,
+    epoch: int,
+    target: tuple[float, ...],
+    start: tuple[float, ...],
+    events: list[SafetyEvent],
+) -> ArmMotion:
+    """A new epoch from rest at `start`; the continuity guard engages for a far target."""
+    distance = max_distance(clamped(limits, target), start)
+    approaching = distance > limits.continuity_distance
+    if approaching:
+        events.append(
+            SafetyEvent(
+                EventKind.CONTINUITY,
+                f"arm target {distance:.3f} rad from where the arm starts (more than "
+                f"{limits.continuity_distance:.3f}): approaching at "
+                f"{limits.approach_velocity:.2f} rad/s",
+            )
+        )
+    return ArmMotion(approaching, 0.0, epoch + 1, start)

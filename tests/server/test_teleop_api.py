@@ -80,15 +80,16 @@ def test_session_follows_the_glove_while_enabled(running_app, operator) -> None:
         cycles = status(running_app)["cycles"]
         wait_for(running_app, lambda s: s["cycles"] > cycles + 20)
         assert status(running_app)["hand_commands"] == 0  # not enabled yet
-        assert client.post("/api/teleop/deadman", json={"held": True, "lease_s": 1.0}).is_success
-        moving = wait_for(running_app, lambda s: s["hand_commands"] > 5)
+        assert client.post("/api/teleop/deadman", json={"held": True, "lease_s": 2.0}).is_success
+        moving = wait_for(running_app, lambda s: s["hand_commands"] > 5 and s["moving"])
         assert moving["moving"] and moving["latency_ms"]["glove_to_hand"]["count"] > 0
-        held = wait_for(running_app, lambda s: s["hold_reason"] == "deadman", timeout=3.0)
+        held = wait_for(running_app, lambda s: s["hold_reason"] == "deadman", timeout=6.0)
         assert held["hold_reason"] == "deadman"  # the lease ran out without a renewal
 
         assert client.post("/api/teleop/deadman", json={"held": True}).is_success
         assert client.post("/api/teleop/estop").is_success
-        latched = wait_for(running_app, lambda s: s["estop_latched"])
+        assert status(running_app)["estop_latched"]  # at once; the loop holds at its next cycle
+        latched = wait_for(running_app, lambda s: s["hold_reason"] == "estop")
         assert latched["estop_latched"] and not latched["moving"]
         assert client.post("/api/teleop/deadman", json={"held": True}).is_success
         refused = client.post("/api/teleop/rearm")  # refused while the deadman is held
