@@ -16,7 +16,9 @@ cycle, what may be sent to the arm and the hand. Rules, in order of precedence:
 6. Arm joints (rad) are clamped into the SDA5F limits shrunk by `joint_margin`, then limited per
    cycle: |dq| <= max_joint_step, |dq/dt| <= velocity_scale * SDA5F velocity, and
    |d(dq/dt)/dt| <= max_joint_acceleration (with a braking cap so it stops at the target).
-   Position limits win over the acceleration limit. Hand pulses are clamped into the actuator
+   Position limits win over the acceleration limit. A reference (measured or resting arm)
+   more than `reference_tolerance` outside the enforced limits -> Hold; closer, it is
+   clamped to them (a joint resting at a clamped limit). Hand pulses are clamped into the actuator
    ranges of sim/hand_spec.py shrunk by `pulse_margin`, rounded, and rate-limited by
    `max_pulse_rate` (pulses/s).
 7. Continuity: when the arm starts following (after any Hold, or after cycles without an arm
