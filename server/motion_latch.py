@@ -195,10 +195,11 @@ Listener = Callable[[LatchState], None]
 class MotionLatch:
     """The console's latch: thread-safe transitions, persisted, announced to listeners.
 
-    Listeners are called with the current state after every change (and on `subscribe`),
-    serialised, so the last call always carries the newest state; they must be idempotent
-    (halt the drivers while engaged, resume them when released). A listener that raises is
-    logged; the others still run.
+    Listeners are called with the current state when the e-stop or the shown fault changes
+    (and on `subscribe`; a further fault reported while one is latched is stored and counted
+    but changes neither), serialised, so the last call always carries the newest state; they
+    must be idempotent (halt the drivers while engaged, resume them when released). A listener
+    that raises is logged; the others still run.
     """
 
     def __init__(self, file: LatchFile | None = None) -> None:
@@ -283,10 +284,12 @@ class MotionLatch:
                     self._file.save(new)
                 except OSError as e:  # never lose the latch in memory because of the disk
                     logger.error("motion latch not stored in %s: %s", self._file.path, e)
+            announce = (new.estop, new.fault) != (self._state.estop, self._state.fault)
             self._state = new
             self._version += 1
             self._changes.notify_all()
-        self._notify()
+        if announce:
+            self._notify()
         return new
 
     def _notify(self) -> None:

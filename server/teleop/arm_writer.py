@@ -202,7 +202,8 @@ class ArmWriter:
         starting = setpoint.motion_epoch != self._epoch or self.arm.trajectory_time <= 0.0
         if not starting and now > self._idle_at + self.starve_margin:
             self.stats.starved += 1
-            self._epoch = None
+            self._epoch = None  # the arm rests at the last point: resume_point() stays
+            self._min_epoch = max(self._min_epoch, self._seen_epoch + 1)
             logger.warning(
                 "arm ran out of points %.1f ms before this one: dropped, limiter restarted",
                 (now - self._idle_at) * 1e3,

@@ -46,7 +46,7 @@ def test_silent_glove_holds_the_hand_within_the_watchdog_age(hand_loop, glove_st
     wait_until(lambda: receiver.latest_frame().frame_index == sent - 1, timeout=1.0)
     last_packet = receiver.latest_frame().stamp
     assert wait_until(lambda: hand_loop.status().hold_reason == "stale_input", timeout=2.0)
-    hold = next(h for h in hand_loop.holds if h.reason == "stale_input")
+    hold = next(h for h in reversed(hand_loop.holds) if h.reason == "stale_input")
     # The safety property, whatever the load: nothing decided or sent from an input older than
     # 100 ms. The hold itself comes within the watchdog age plus one cycle on an idle machine
     # (benchmarks/soak_teleop.py measures it); here only a dead watchdog would exceed 0.5 s.
