@@ -75,10 +75,12 @@ class ArmWriter:
         max_input_age: float = 0.1,
         lead: float = 0.05,
         on_restart: Callable[[], None] = lambda: None,
-        starve_margin: float = 0.002,
+        starve_margin: float = 0.005,
     ) -> None:
         """on_written(setpoint, write_seconds, sent_at, written_at); on_error(message);
-        `lead` (s): how long the arm waits at the start of each epoch (see above)."""
+        `lead` (s): how long the arm waits at the start of each epoch (see above);
+        `starve_margin` (s): a continuing point must be transmitted at least this long before
+        the arm plays out the previous one."""
         self.arm = arm
         self._on_written, self._on_error, self._clock = on_written, on_error, clock
         self._on_restart = on_restart
@@ -200,31 +202,50 @@ class ArmWriter:
                 self._expired(setpoint, now)
                 return None
         starting = setpoint.motion_epoch != self._epoch or self.arm.trajectory_time <= 0.0
-        if not starting and now > self._idle_at + self.starve_margin:
-            self.stats.starved += 1
-            self._epoch = None  # the arm rests at the last point: resume_point() stays
-            self._min_epoch = max(self._min_epoch, self._seen_epoch + 1)
-            logger.warning(
-                "arm ran out of points %.1f ms before this one: dropped, limiter restarted",
-                (now - self._idle_at) * 1e3,
-            )
-            self._on_restart()
-            return None
+        # A point continuing the trajectory must reach the arm before it has played the last
+        # one (else it would start from rest at the limited velocity): that is its deadline too,
+        # checked by the driver right before it transmits.
+        idle_deadline = None if starting else self._idle_at - self.starve_margin
+        if idle_deadline is not None and now > idle_deadline:
+            return self._starved(now)
+        point_deadline = deadline
+        if idle_deadline is not None:
+            point_deadline = idle_deadline if deadline is None else min(deadline, idle_deadline)
         started = time.perf_counter()
         sent_at = now
         try:
             if starting:
                 self._start_epoch(setpoint, deadline)
             tfs = self._epoch_t0 + setpoint.motion_time
-            self._send(JointTarget(setpoint.q, tfs, deadline))
+            self._send(JointTarget(setpoint.q, tfs, point_deadline))
         except TargetExpiredError:
-            self._expired(setpoint, self._clock())
+            late = self._clock()
+            if (
+                idle_deadline is not None
+                and late > idle_deadline
+                and point_deadline == idle_deadline
+            ):
+                return self._starved(late)
+            self._expired(setpoint, late)
             return None
         except (DriverError, ValueError) as e:
             self.stats.refused += 1
             return None if isinstance(e, MotionHaltedError) else f"arm command refused: {e}"
         self.stats.sent += 1
         return setpoint, time.perf_counter() - started, sent_at, self._clock()
+
+    def _starved(self, now: float) -> None:
+        """The arm has (or would have) played every point sent: drop this one and have the
+        limiter restart from rest where the arm stops."""
+        self.stats.starved += 1
+        self._epoch = None  # the arm rests at the last point: resume_point() stays
+        self._min_epoch = max(self._min_epoch, self._seen_epoch + 1)
+        logger.warning(
+            "arm out of points %.1f ms before this one could reach it: dropped, limiter restarted",
+            (now - self._idle_at + self.starve_margin) * 1e3,
+        )
+        self._on_restart()
+        return None
 
     def _start_epoch(self, setpoint: ArmSetpoint, deadline: float | None) -> None:
         """Wait `lead` s at the epoch's start position, after what the arm still plays."""

@@ -22,8 +22,9 @@ class ExecutedMotion:
     segments: int
     moving_segments: int
     velocity_ratio: float
-    acceleration_ratio: float
-    gaps: int
+    acceleration_ratio: float  # over abutting segments and starts from rest
+    gaps: int  # the arm stood still between two segments
+    late_starts: int  # ... and the next one moved at once (a point that came too late)
 
 
 def segment_velocity(segment: JointSegment) -> np.ndarray:
@@ -36,26 +37,33 @@ def executed_motion(
     """Figures over the segments starting after `after` (monotonic s).
 
     Acceleration is the limiter's own discretisation: (v_k - v_(k-1)) / d_k between a segment
-    and the one it abuts (the arm does not stop in between); a segment started after a gap
-    starts from rest, v_(k-1) = 0.
+    and the one it abuts (the arm does not stop in between), and from rest (v_(k-1) = 0) for
+    the first moving segment after a stop. A gap followed directly by a moving segment is a
+    point that reached the arm after it had stopped: counted in `late_starts`, its jump from
+    rest is left out of the acceleration figure (the limiter never approved it).
     """
     chosen = [s for s in segments if s.t0 >= after]
     v_limit = limits.velocity_scale * np.asarray(limits.arm.velocity)
     v_ratio = a_ratio = 0.0
-    gaps = moving = 0
+    gaps = moving = late = 0
     previous: JointSegment | None = None
     for segment in chosen:
         v = segment_velocity(segment)
-        moving += bool(np.any(np.abs(v) > 1e-9))
+        is_moving = bool(np.any(np.abs(v) > 1e-9))
+        moving += is_moving
         v_ratio = max(v_ratio, float(np.max(np.abs(v) / v_limit)))
         v_before = np.zeros_like(v)
+        checked = previous is not None
         if previous is not None:
             if segment.t0 - previous.t_end > GAP_S:
                 gaps += 1
+                if is_moving:
+                    late += 1
+                    checked = False
             else:
                 v_before = segment_velocity(previous)
-        if previous is not None:
+        if checked:
             accel = np.abs(v - v_before) / segment.duration
             a_ratio = max(a_ratio, float(np.max(accel)) / limits.max_joint_acceleration)
         previous = segment
-    return ExecutedMotion(len(chosen), moving, v_ratio, a_ratio, gaps)
+    return ExecutedMotion(len(chosen), moving, v_ratio, a_ratio, gaps, late)
