@@ -11,12 +11,13 @@ from fastapi import FastAPI
 
 from server.auth import TokenAuth
 from server.body_limit import BodySizeLimit
+from server.client_identity import ClientIdentity
 from server.console import ConsoleRuntime
 from server.head_requests import HeadAsGet
 from server.log_redaction import install_redaction
 from server.origins import WILDCARD_HOSTS, OriginPolicy
 from server.parse_pool import ParsePool
-from server.routes import calibration, components, jobs, lock, pages, teleop, trials
+from server.routes import calibration, components, control, jobs, lock, pages, teleop, trials
 from server.same_origin import SameOriginGuard
 from server.settings import Settings, get_settings
 from server.viewer_relay import viewer_router
@@ -75,7 +76,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             console.stop()
 
     app = FastAPI(title="atconsole", version="0.1.0", lifespan=lifespan)
-    routers = (components, jobs, lock, trials, teleop, calibration, pages)
+    routers = (components, jobs, lock, trials, teleop, control, calibration, pages)
     for module in routers:
         app.include_router(module.router)
     app.include_router(viewer_router(lambda: app.state.console.viser.get_port()))
@@ -83,6 +84,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     # body cap; HEAD is turned into GET last.
     app.add_middleware(HeadAsGet)
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_upload_bytes + FORM_OVERHEAD_BYTES)
+    app.add_middleware(ClientIdentity)
     policy = OriginPolicy(settings.extra_origins, settings.host)
     app.add_middleware(SameOriginGuard, policy=policy)
     if settings.auth_token:

@@ -19,15 +19,14 @@ import viser
 
 from drivers import build_driver, parse_driver_spec
 from operator_ui import CellLayout, ConsoleScene, default_cell_path, load_cell, staged_guidance
-from operator_ui.teleop_panel import (
-    CalibrationActions,
-    CalibrationPanel,
-    TeleopActions,
-    TeleopPanel,
-)
+from operator_ui.teleop_panel import CalibrationActions, CalibrationPanel
+from server.client_identity import current_client
+from server.console_teleop import ConsoleTeleop
+from server.control_lease import ControlLease
 from server.demo_motion import DemoMotion
 from server.finger_calibration_service import FingerCalibrationService
 from server.jobs import JobRunner
+from server.motion_latch import MotionLatch
 from server.settings import Settings
 from server.storage import ATRecord, ComponentRecord, ExtractionTrial, Store, TargetLock
 from server.teleop.service import TeleopService
@@ -82,6 +81,10 @@ class ConsoleRuntime:
         self.demo: DemoMotion | None = None
         if settings.demo_motion and settings.arm_driver == "sim" and settings.hand_driver == "sim":
             self.demo = DemoMotion(self.arm, self.hand, self.cell.home_arm_positions)
+        # The console's latch and control outlive every teleoperation loop (and the latch this
+        # process: it is stored in the data directory).
+        self.latch = MotionLatch.in_data_dir(settings.data_dir)
+        self.control = ControlLease(on_lost=lambda client: self.consoles.control_lost(client))
         self.teleop = TeleopService(
             settings,
             self.arm,
@@ -90,16 +93,22 @@ class ConsoleRuntime:
             busy=lambda: (
                 "a finger calibration is running" if self.finger_calibration.session else None
             ),
+            latch=self.latch,
+            control=self.control,
         )
         self.finger_calibration = FingerCalibrationService(
-            settings, self.hand, lambda: self.teleop.running, before_start=self._stop_demo
+            settings,
+            self.hand,
+            lambda: self.teleop.running,
+            before_start=self._stop_demo,
+            guard=lambda: self._require_control("calibrating the fingers"),
         )
-        notify = self.scene.notify
-        self.teleop_panel = TeleopPanel(self.viser, TeleopActions.of(self.teleop), notify)
+        self.consoles = ConsoleTeleop(
+            self.viser, self.teleop, self.control, self.latch, on_engaged=self._stop_demo
+        )
         self.calibration_panel = CalibrationPanel(
-            self.viser, CalibrationActions.of(self.finger_calibration), notify
+            self.viser, CalibrationActions.of(self.finger_calibration), self.scene.notify
         )
-        self.viser.on_client_disconnect(self._release_deadman)
         self._robot_thread = threading.Thread(
             target=self._robot_loop, name="robot-view", daemon=True
         )
@@ -109,6 +118,7 @@ class ConsoleRuntime:
     def start(self) -> None:
         self.arm.connect()
         self.hand.connect()
+        self.control.start()
         self.jobs.start()
         lock = self.store.get_lock()
         first = self.appliance.components[0].name
@@ -118,20 +128,19 @@ class ConsoleRuntime:
         self._show_lock(lock)
         self.show_trial_rates()
         self._robot_thread.start()
-        if self.demo is not None:
+        if self.demo is not None and not self.latch.engaged:
             self.demo.start()
 
     def _stop_demo(self) -> None:
         if self.demo is not None:
             self.demo.stop()
 
-    def _release_deadman(self, _client: viser.ClientHandle) -> None:
-        """A console went away: its enable switch must not stay held."""
-        self.teleop.set_deadman(False)
-        self.teleop_panel.enable_checkbox.value = False
+    def _require_control(self, action: str) -> None:
+        self.control.check(current_client(), action)
 
     def stop(self) -> None:
         self.teleop.stop()
+        self.control.stop()
         self.finger_calibration.cancel()
         if self.demo is not None:
             self.demo.stop()
@@ -327,6 +336,7 @@ class ConsoleRuntime:
         period = 1.0 / ROBOT_UPDATE_HZ
         while not self._stop.is_set():
             started = time.monotonic()
+            self.consoles.renew()  # a console's lease lives with its connection
             try:
                 self._update_robot_once()
             except Exception:  # the view must survive a driver hiccup; the next cycle retries
@@ -356,7 +366,7 @@ class ConsoleRuntime:
             if lock is not None and lock.at_key != key:
                 self._show_lock(lock)  # another process changed it
         if refresh_panels:  # their own state, not the scene's: outside the console lock
-            self.teleop_panel.show(self.teleop.status())
+            self.consoles.refresh()
             self.calibration_panel.show(self.finger_calibration.status())
 
     def _locked_key(self) -> str | None:

@@ -7,4 +7,9 @@ class ServerError(Exception):
     """Base of the errors raised by the console server's own code."""
 
 
-__all__ = ["ServerError"]
+class ConsoleError(ServerError, RuntimeError):
+    """A console request cannot be done now; the message says why and what to do (routes turn
+    it into an HTTP answer, the panels into a notification)."""
+
+
+__all__ = ["ConsoleError", "ServerError"]

@@ -8,42 +8,49 @@ Threads:
   landmarks -> PnP -> filter, in this process or a child process), runs the wrist channel
   (workspace map, IK) and runs a control cycle with the new arm target at once;
 * watchdog: runs a cycle whenever none ran for `cycle_period` s, so a silent input is held
-  within `SafetyLimits.max_input_age` (+ one period) even when nothing arrives.
+  within `SafetyLimits.max_input_age` (+ one period) even when nothing arrives;
+* arm writer (server/teleop/arm_writer.py): sends approved arm setpoints off the cycle.
 
-A control cycle passes the latest hand and arm targets, the operator's switches and the
-measured state to `server.safety.step`; the input stamp of the cycle is the OLDEST stamp over
-the active channels, so one stale input (glove or camera older than `max_input_age`) holds the
-whole robot and an old target is never replayed. On the first Hold after motion the arm is
-stopped. Driver errors latch a fault (cleared only by the operator). Each written command is
-recorded with the stamps of the inputs it came from, and every stage's duration goes to the
-LatencyLog (stage names in server/teleop/latency.py).
+A control cycle passes the latest hand and arm targets, the operator's deadman, the console's
+latch (server/motion_latch.py: e-stop and driver faults, which the loop reads and reports to
+but never owns) and the measured state to `server.safety.step`; the input stamp of the cycle
+is the OLDEST stamp over the active channels, so one stale input holds the whole robot and an
+old target is never replayed. Every command carries that stamp and is dropped (and counted) if
+it is older than `max_input_age` when it reaches its driver. On the first Hold after motion the
+arm is stopped; when the latch engages, the drivers are halted at once (from the thread that
+engaged it). Each written command is recorded with the stamps of the inputs it came from, and
+every stage's duration goes to the LatencyLog (stage names in server/teleop/latency.py).
 """
 
 from __future__ import annotations
 
 import logging
-import math
 import sys
 import threading
 import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
 
 from drivers.arm.arm import ArmDriver
 from drivers.errors import DriverError
 from drivers.glove.glove import GloveDriver
-from drivers.hand.hand import HandDriver, PulseCommand
+from drivers.hand.hand import HandDriver
 from mapping.finger_lut import FingerLookup, LutInputError, MappingState, map_glove_to_pulses
 from server import safety
-from server.teleop.arm_writer import ArmSetpoint, ArmWriter
+from server.motion_latch import LatchState, MotionLatch
+from server.teleop.arm_writer import ArmWriter
+from server.teleop.control_cycle import ControlCycle
 from server.teleop.controls import OperatorControls
 from server.teleop.latency import LatencyLog
-from server.teleop.wrist_channel import ArmInput, WristChannel
+from server.teleop.records import HandInput, HoldRecord, TeleopStatus, WrittenCommand
+from server.teleop.wrist_channel import WristChannel
 from server.teleop.wrist_source import WristSource
 
 logger = logging.getLogger(__name__)
+
+__all__ = ["HandInput", "HoldRecord", "TeleopConfig", "TeleopLoop", "TeleopStatus",
+           "WrittenCommand"]  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -56,48 +63,8 @@ class TeleopConfig:
     # s, the interpreter's thread switch interval while the loop runs (process-wide; Python's
     # default 5 ms lets a busy thread, e.g. IK, delay a glove frame's cycle by up to 5 ms)
     switch_interval: float | None = 0.0005
-    history: int = 2000  # written commands kept for inspection
-
-
-@dataclass(frozen=True)
-class HandInput:
-    pulses: tuple[int, ...]
-    stamp: float  # glove frame received (monotonic s)
-    frame_index: int
-
-
-@dataclass(frozen=True)
-class WrittenCommand:
-    """One command sent to the drivers, with the stamps of the inputs it was built from:
-    `decided_at` is the safety check's clock, `written_at` when the driver calls returned."""
-
-    decided_at: float
-    written_at: float
-    arm: tuple[float, ...] | None
-    hand: tuple[int, ...] | None
-    glove_stamp: float | None
-    camera_stamp: float | None
-
-
-@dataclass(frozen=True)
-class TeleopStatus:
-    running: bool
-    channels: tuple[str, ...]
-    moving: bool
-    hold_reason: str | None
-    deadman: bool
-    estop_latched: bool
-    fault: str | None
-    clutch_engaged: bool
-    arm_reason: str
-    cycles: int
-    arm_commands: int
-    hand_commands: int
-    rejected_glove_frames: int
-    safety_counts: dict[str, int]
-
-    def as_dict(self) -> dict[str, Any]:
-        return dict(self.__dict__, channels=list(self.channels))
+    history: int = 2000  # written commands (and holds) kept for inspection
+    arm_lead: float = 0.05  # s the arm waits at the start of each motion (arm_writer.py)
 
 
 class TeleopLoop:
@@ -114,13 +81,17 @@ class TeleopLoop:
         wrist: WristChannel | None = None,
         config: TeleopConfig | None = None,
         controls: OperatorControls | None = None,
+        latch: MotionLatch | None = None,
         latency: LatencyLog | None = None,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
+        """`latch`: the console's (a private in-memory one if None); `controls`: the
+        console's deadman (a private one if None). Both outlive the loop."""
         self.config = config or TeleopConfig()
         self.arm, self.hand, self.glove, self.wrist_source = arm, hand, glove, wrist_source
         self.lookup, self.wrist = lookup, wrist
         self.controls = controls or OperatorControls(clock)
+        self.latch = latch or MotionLatch()
         self.latency = latency or LatencyLog()
         self._clock = clock
         self.hand_active = glove is not None and hand is not None
@@ -131,25 +102,21 @@ class TeleopLoop:
             raise ValueError(
                 "teleoperation needs a glove and a hand, or a wrist source (camera) and an arm"
             )
-        self.commands: deque[WrittenCommand] = deque(maxlen=self.config.history)
-        self._state = safety.SafetyState()
-        self._cycle_lock = threading.Lock()
-        self._hand_input: HandInput | None = None
-        self._arm_input: ArmInput | None = None
-        self._mapping_state = MappingState()
-        self._pending_fault: str | None = None
-        self._last_cycle = -math.inf
-        self._moving = False
-        self._hold_reason: str | None = "not started"
-        self._last_hand_sent: tuple[int, ...] | None = None
-        # Only a loop that drives the arm talks to it (reads, points, stops).
-        self._arm_writer = (
-            ArmWriter(arm, self._arm_written, self._driver_error, clock)
-            if self.arm_active
-            else None
+        self._control = ControlCycle(
+            arm=arm,
+            hand=hand,
+            arm_active=self.arm_active,
+            hand_active=self.hand_active,
+            limits=self.config.limits,
+            arm_lead=self.config.arm_lead,
+            history=self.config.history,
+            controls=self.controls,
+            latch=self.latch,
+            latency=self.latency,
+            clock=clock,
         )
-        self._arm_q: tuple[float, ...] | None = None
-        self._cycles = self._arm_commands = self._hand_commands = self._rejected_glove = 0
+        self._mapping_state = MappingState()
+        self._rejected_glove = 0
         self._running = threading.Event()
         self._threads: list[threading.Thread] = []
 
@@ -159,14 +126,29 @@ class TeleopLoop:
     def channels(self) -> tuple[str, ...]:
         return tuple(n for n, on in (("hand", self.hand_active), ("arm", self.arm_active)) if on)
 
+    @property
+    def arm_writer(self) -> ArmWriter | None:
+        return self._control.arm_writer
+
+    @property
+    def commands(self) -> deque[WrittenCommand]:
+        """The commands written, oldest first (the last `config.history`)."""
+        return self._control.commands
+
+    @property
+    def holds(self) -> deque[HoldRecord]:
+        """When and why the loop started holding, oldest first."""
+        return self._control.holds
+
     def start(self) -> None:
         if self._running.is_set():
             return
         self._running.set()
         if self.config.switch_interval is not None:
             sys.setswitchinterval(self.config.switch_interval)
-        if self._arm_writer is not None:
-            self._arm_writer.start()
+        if self.arm_writer is not None:
+            self.arm_writer.start()
+        self.latch.subscribe(self._on_latch)
         targets: list[tuple[str, Callable[[], None]]] = [("teleop-watchdog", self._watchdog)]
         if self.hand_active:
             targets.append(("teleop-glove", self._glove_loop))
@@ -185,15 +167,38 @@ class TeleopLoop:
         for thread in self._threads:
             thread.join(timeout=2.0)
         self._threads = []
-        self._stop_arm()
-        if self._arm_writer is not None:
-            self._arm_writer.close()
-        self._moving, self._hold_reason = False, "stopped"
+        self.latch.unsubscribe(self._on_latch)
+        self._control.stop_arm()
+        if self.arm_writer is not None:
+            self.arm_writer.close()
+        self._control.moving, self._control.hold_reason = False, "stopped"
         logger.info("teleoperation stopped")
 
     @property
     def running(self) -> bool:
         return self._running.is_set()
+
+    def report_fault(self, message: str) -> None:
+        """A driver or input failed (any thread): latched in the console's latch at once."""
+        self._control.driver_error(message)
+
+    def _on_latch(self, state: LatchState) -> None:
+        """The console's latch changed (any thread): halt the drivers at once while engaged,
+        let them accept motion again once released (the safety layer still holds until the
+        deadman is pressed again)."""
+        if state.engaged:
+            # Even if it is released again before the next cycle, that cycle holds: the limiter
+            # restarts from rest where the halted arm stopped.
+            self._control.trip("estop" if state.estop else "fault")
+            if self.arm_writer is not None:
+                self.arm_writer.emergency_halt()
+            if self.hand_active and self.hand is not None:
+                _quietly(self.hand.halt, "hand halt")
+            return
+        if self.arm_writer is not None and self.arm is not None:
+            _quietly(self.arm.resume, "arm resume")
+        if self.hand_active and self.hand is not None:
+            _quietly(self.hand.resume, "hand resume")
 
     # -- input threads -----------------------------------------------------------------------
 
@@ -217,8 +222,8 @@ class TeleopLoop:
                 logger.warning("glove frame %d rejected: %s", frame.frame_index, e)
                 continue
             lookup_s = time.perf_counter() - started
-            self._hand_input = HandInput(pulses, frame.stamp, frame.frame_index)
-            self._cycle(
+            self._control.hand_input = HandInput(pulses, frame.stamp, frame.frame_index)
+            self._control.run(
                 "glove", {"glove_pickup": picked - frame.stamp, "lookup": lookup_s}, frame.stamp
             )
 
@@ -228,170 +233,58 @@ class TeleopLoop:
             try:
                 observation = self.wrist_source.next_observation(0.1)
             except DriverError as e:
-                self._driver_error(f"wrist tracking failed: {e}")
+                self.report_fault(f"wrist tracking failed: {e}")
                 time.sleep(0.1)
                 continue
             if observation is None:
                 continue  # not tracked: no new target (the watchdog holds when it gets old)
             try:
-                arm_input = self.wrist.follow(observation, self._arm_q)
+                arm_input = self.wrist.follow(observation, self._control.arm_q)
             except ValueError as e:  # a non-finite pose or target: never becomes a command
                 logger.warning("wrist observation rejected: %s", e)
                 continue
-            self._arm_input = arm_input
-            self._cycle("camera", arm_input.timings, observation.stamp)
+            self._control.arm_input = arm_input
+            self._control.run("camera", arm_input.timings, observation.stamp)
 
     def _watchdog(self) -> None:
         period = self.config.cycle_period
         while self._running.is_set():
             time.sleep(period / 2.0)
-            if self._clock() - self._last_cycle >= period:
-                self._cycle("watchdog", {}, None)
-
-    # -- one control cycle -------------------------------------------------------------------
-
-    def _input_stamp(self, hand_in: HandInput | None, arm_in: ArmInput | None) -> float:
-        """The oldest stamp over the active channels (-inf if one has no input yet)."""
-        stamps = []
-        if self.hand_active:
-            stamps.append(hand_in.stamp if hand_in else -math.inf)
-        if self.arm_active:
-            stamps.append(arm_in.stamp if arm_in else -math.inf)
-        return min(stamps)
-
-    def _read_measured(self, resuming: bool) -> tuple[tuple | None, tuple | None]:
-        arm_q = hand_p = None
-        try:
-            if self.arm_active:
-                arm_q = self.arm.read_state().positions
-                self._arm_q = arm_q
-            if self.hand_active and resuming:  # a bus transaction: only when needed
-                hand_p = self.hand.read_state().pulses
-        except DriverError as e:
-            self._pending_fault = self._pending_fault or f"state read failed: {e}"
-        return arm_q, hand_p
-
-    def _cycle(self, trigger: str, timings: dict[str, float], input_stamp: float | None) -> None:
-        with self._cycle_lock:
-            # Inputs first, then the clock: an input stored by another thread meanwhile is then
-            # never younger than `now` (which the safety layer would hold as from the future).
-            hand_in, arm_in = self._hand_input, self._arm_input
-            now = self._clock()
-            self._last_cycle = now
-            self._cycles += 1
-            switches = self.controls.take(now)
-            arm_measured, hand_measured = self._read_measured(self._state.last_time is None)
-            inputs = safety.SafetyInputs(
-                arm_target=arm_in.q if (self.arm_active and arm_in) else None,
-                hand_target=hand_in.pulses if (self.hand_active and hand_in) else None,
-                input_stamp=self._input_stamp(hand_in, arm_in),
-                deadman=switches.deadman,
-                estop=switches.estop,
-                rearm=switches.rearm,
-                driver_fault=self._pending_fault,
-                clear_fault=switches.clear_fault,
-                arm_measured=arm_measured,
-                hand_measured=hand_measured,
-            )
-            self._pending_fault = None
-            started = time.perf_counter()
-            decision, self._state, _ = safety.step(self._state, inputs, now, self.config.limits)
-            safety_s = time.perf_counter() - started
-            if isinstance(decision, safety.Hold):
-                self._hold(decision.reason.value)
-                return
-            self._moving, self._hold_reason = True, None
-            camera_stamp = arm_in.stamp if arm_in else None
-            # The arm gets one point per wrist observation (camera cycles): a controller
-            # consumes trajectory points at its own pace (MotoROS: >= 20 ms segments), and
-            # streaming every glove cycle would queue them ahead of the operator. Glove cycles
-            # still pass the arm target through the safety layer, so its limiter runs on.
-            if trigger == "camera" and decision.arm is not None and self._arm_writer is not None:
-                self._arm_writer.submit(
-                    ArmSetpoint(decision.arm, now, camera_stamp, {**timings, "safety": safety_s})
-                )
-            if decision.hand is not None and decision.hand != self._last_hand_sent:
-                self._write_hand(decision.hand, trigger, timings, input_stamp, safety_s, now,
-                                 hand_in.stamp if hand_in else None, camera_stamp)  # fmt: skip
-
-    def _write_hand(
-        self,
-        pulses: tuple[int, ...],
-        trigger: str,
-        timings: dict[str, float],
-        input_stamp: float | None,
-        safety_s: float,
-        decided_at: float,
-        glove_stamp: float | None,
-        camera_stamp: float | None,
-    ) -> None:
-        assert self.hand is not None
-        started = time.perf_counter()
-        try:
-            self.hand.send_pulses(PulseCommand.from_sequence(pulses))
-        except (DriverError, ValueError) as e:
-            self._driver_error(f"hand command refused: {e}")
-            self._hold("fault")
-            return
-        write_s = time.perf_counter() - started
-        written_at = self._clock()
-        self._last_hand_sent = pulses
-        self._hand_commands += 1
-        self.commands.append(
-            WrittenCommand(decided_at, written_at, None, pulses, glove_stamp, camera_stamp)
-        )
-        if trigger == "glove" and input_stamp is not None:
-            self.latency.record_all(timings)
-            self.latency.record("safety", safety_s)
-            self.latency.record("hand_write", write_s)
-            self.latency.record("glove_to_hand", written_at - input_stamp)
-
-    def _arm_written(self, setpoint: ArmSetpoint, write_s: float, written_at: float) -> None:
-        """The arm writer sent `setpoint` (on its thread)."""
-        self._arm_commands += 1
-        self.commands.append(
-            WrittenCommand(
-                setpoint.decided_at, written_at, setpoint.q, None, None, setpoint.input_stamp
-            )
-        )
-        if setpoint.timings and setpoint.input_stamp is not None:
-            self.latency.record_all(setpoint.timings)
-            self.latency.record("arm_write", write_s)
-            self.latency.record("camera_to_arm", written_at - setpoint.input_stamp)
-
-    def _driver_error(self, message: str) -> None:
-        """A driver refused a command or failed: the next cycle (<= cycle_period) latches it as
-        a fault and holds. Called from the cycle and from the arm writer's thread."""
-        logger.error("teleoperation: %s", message)
-        self._pending_fault = self._pending_fault or message
-
-    def _hold(self, reason: str) -> None:
-        if self._moving:
-            self._stop_arm()
-        self._moving, self._hold_reason = False, reason
-
-    def _stop_arm(self) -> None:
-        if self._arm_writer is not None:
-            self._arm_writer.halt()
+            if self._clock() - self._control.last_cycle >= period:
+                self._control.run("watchdog", {}, None)
 
     # -- operator ----------------------------------------------------------------------------
 
+    @property
+    def stale_at_write(self) -> int:
+        """Commands dropped because their input was too old when they reached the driver."""
+        return self._control.stale_at_write
+
     def status(self) -> TeleopStatus:
-        state = self._state
-        arm_in = self._arm_input
+        control = self._control
+        latch = self.latch.state
+        arm_in = control.arm_input
         return TeleopStatus(
             running=self.running,
             channels=self.channels,
-            moving=self._moving,
-            hold_reason=self._hold_reason,
+            moving=control.moving,
+            hold_reason=control.hold_reason,
             deadman=self.controls.deadman_held(),
-            estop_latched=state.estop_latched,
-            fault=state.fault,
+            estop_latched=latch.estop,
+            fault=latch.fault,
             clutch_engaged=self.wrist.clutch_engaged if self.wrist else False,
             arm_reason=arm_in.reason if arm_in else "",
-            cycles=self._cycles,
-            arm_commands=self._arm_commands,
-            hand_commands=self._hand_commands,
+            cycles=control.cycles,
+            arm_commands=control.arm_commands,
+            hand_commands=control.hand_commands,
             rejected_glove_frames=self._rejected_glove,
-            safety_counts=dict(state.counts),
+            stale_at_write=control.stale_at_write,
+            safety_counts=dict(control.state.counts),
         )
+
+
+def _quietly(call: Callable[[], None], what: str) -> None:
+    try:
+        call()
+    except DriverError as e:
+        logger.error("%s failed: %s", what, e)
