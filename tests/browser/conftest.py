@@ -48,7 +48,7 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="package")
 def running_console(tmp_path_factory: pytest.TempPathFactory) -> Iterator[RunningConsole]:
     data_dir: Path = tmp_path_factory.mktemp("console-data")
     port = _free_port()
@@ -86,7 +86,7 @@ def running_console(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Runnin
     thread.join(timeout=15)
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="package")
 def browser() -> Iterator[object]:
     if not Path(CHROMIUM).exists():
         pytest.fail(f"Chromium not found at {CHROMIUM}: run scripts/install --dev")

@@ -238,6 +238,7 @@ def test_a_page_on_another_port_can_neither_open_the_viewer_nor_stop_teleoperati
     running_console: RunningConsole, browser, caplog
 ) -> None:
     http = running_console.http
+    assert http.post("/api/control", json={"name": "test"}).status_code == 200  # the API holds it
     assert http.post("/api/teleop/start").status_code == 200
     site = _ForeignSite(running_console.url)
     page = browser.new_page(viewport=VIEWPORT)
@@ -254,3 +255,4 @@ def test_a_page_on_another_port_can_neither_open_the_viewer_nor_stop_teleoperati
         page.close()
         site.close()
         http.post("/api/teleop/stop")
+        http.delete("/api/control")
