@@ -25,6 +25,7 @@ class ExecutedMotion:
     acceleration_ratio: float  # over abutting segments and starts from rest
     gaps: int  # the arm stood still between two segments
     late_starts: int  # ... and the next one moved at once (a point that came too late)
+    stops: int  # a moving segment followed at once by a still one (a hold or a restart)
 
 
 def segment_velocity(segment: JointSegment) -> np.ndarray:
@@ -40,12 +41,14 @@ def executed_motion(
     and the one it abuts (the arm does not stop in between), and from rest (v_(k-1) = 0) for
     the first moving segment after a stop. A gap followed directly by a moving segment is a
     point that reached the arm after it had stopped: counted in `late_starts`, its jump from
-    rest is left out of the acceleration figure (the limiter never approved it).
+    rest is left out of the acceleration figure (the limiter never approved it). A moving
+    segment followed by a still one is a stop at the last point (a hold, or the writer
+    restarting the limiter from rest): counted in `stops`, like a hold it is not limited.
     """
     chosen = [s for s in segments if s.t0 >= after]
     v_limit = limits.velocity_scale * np.asarray(limits.arm.velocity)
     v_ratio = a_ratio = 0.0
-    gaps = moving = late = 0
+    gaps = moving = late = stops = 0
     previous: JointSegment | None = None
     for segment in chosen:
         v = segment_velocity(segment)
@@ -62,8 +65,11 @@ def executed_motion(
                     checked = False
             else:
                 v_before = segment_velocity(previous)
+                if not is_moving and np.any(np.abs(v_before) > 1e-9):
+                    stops += 1
+                    checked = False
         if checked:
             accel = np.abs(v - v_before) / segment.duration
             a_ratio = max(a_ratio, float(np.max(accel)) / limits.max_joint_acceleration)
         previous = segment
-    return ExecutedMotion(len(chosen), moving, v_ratio, a_ratio, gaps, late)
+    return ExecutedMotion(len(chosen), moving, v_ratio, a_ratio, gaps, late, stops)

@@ -95,13 +95,14 @@ def check_steady(loop: TeleopLoop, segments, started: float) -> None:
     assert motion.velocity_ratio <= 1.0 + 1e-3, motion
     assert motion.acceleration_ratio <= 1.0 + 1e-3, motion
     # The arm does not stop between points, but on a loaded machine a decision can come later
-    # than the 50 ms lead: the writer then drops the point and the limiter restarts from rest
-    # (a gap, then a start from rest, within the limits above). A gap followed by motion at once
-    # would be a point that reached the arm after it stopped; the writer prevents that by
-    # giving each point the arm's idle time as a deadline, but the emulator in this process
-    # can itself be scheduled late under load: allowed once.
+    # than the 50 ms lead allows: the writer then drops the point, the arm stops at the last
+    # one and the limiter restarts from rest (a stop, like a hold, then a start from rest
+    # within the limits above). A gap followed by motion at once would be a point that reached
+    # the arm after it stopped; the writer prevents that by giving each point the arm's idle
+    # time as a deadline, but the emulator in this process can itself be scheduled late under
+    # load: allowed once.
+    assert motion.stops <= writer.starved <= 0.2 * motion.segments, (motion, writer)
     assert motion.late_starts <= 1, (motion, writer)
-    assert writer.starved <= 0.2 * motion.segments, (motion, writer)
     assert loop.status().fault is None
 
 
