@@ -1,8 +1,12 @@
-"""Arm commands off the control cycle: a latest-wins mailbox and one thread that talks to the arm.
+"""Arm commands off the control cycle: a short queue and one thread that talks to the arm.
 
 An arm driver call can take a while (MotoROS answers BUSY while its point queue is full), and
 the glove -> hand path must not wait for it. The cycle `submit`s each approved setpoint; the
-writer sends the newest one and drops any it never got to (a newer setpoint supersedes them).
+writer sends them in order, each as one trajectory point. A step that cannot reach the arm
+(its input went stale on the way, the queue overflowed, the arm ran out of points) ends the
+motion: later steps of it are dropped and the limiter restarts from rest, so no point ever
+covers two limiter steps and the arm never executes a velocity change the limiter did not
+allow.
 
 Timing: each point's `time_from_start` follows the safety limiter's own clock
 (`SafetyState.motion_time`, the time it integrated between the decisions), so the arm executes
@@ -27,6 +31,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -56,7 +61,7 @@ class ArmWriterStats:
     """What the writer did with the setpoints it got."""
 
     sent: int = 0
-    superseded: int = 0  # replaced in the mailbox by a newer one
+    superseded: int = 0  # pushed out of a full queue
     expired: int = 0  # input too old when its turn came, or its deadline passed in the driver
     starved: int = 0  # the arm had run out of points: dropped, limiter restarted
     refused: int = 0  # the driver refused it (a fault) or was halted
@@ -85,7 +90,8 @@ class ArmWriter:
         self._on_written, self._on_error, self._clock = on_written, on_error, clock
         self._on_restart = on_restart
         self.max_input_age, self.lead, self.starve_margin = max_input_age, lead, starve_margin
-        self._pending: ArmSetpoint | None = None
+        self._pending: deque[ArmSetpoint] = deque()
+        self.max_queued = 4
         self._wake = threading.Condition()
         self._io = threading.Lock()
         self._running = False
@@ -118,17 +124,28 @@ class ArmWriter:
 
     def submit(self, setpoint: ArmSetpoint) -> None:
         with self._wake:
-            if self._pending is not None:
+            self._pending.append(setpoint)
+            if len(self._pending) > self.max_queued:
+                lost = self._pending.popleft()
                 self.stats.superseded += 1
-            self._pending = setpoint
+                self._break_epoch(lost.motion_epoch)
             self._wake.notify()
+
+    def _break_epoch(self, epoch: int) -> None:
+        """A step of `epoch` will never reach the arm: its later steps are dropped too (each
+        would cover two steps) and the limiter restarts from rest."""
+        with self._wake:
+            if epoch < self._min_epoch:
+                return
+            self._min_epoch = epoch + 1
+        self._on_restart()
 
     def halt(self) -> None:
         """A hold: drop the pending setpoint and stop the arm (after any send in flight)."""
         error = None
         with self._io:
             with self._wake:
-                self._pending = None
+                self._pending.clear()
             self._forget_epoch()
             try:
                 self.arm.stop()
@@ -141,23 +158,23 @@ class ArmWriter:
         """An e-stop or fault: halt the driver now (it refuses every target until resumed),
         then drop the pending setpoint."""
         with self._wake:
-            self._pending = None
+            self._pending.clear()
         try:
             self.arm.halt()
         except DriverError as e:
             logger.error("arm halt failed: %s", e)
         with self._io:
             with self._wake:
-                self._pending = None
+                self._pending.clear()
             self._forget_epoch()
 
     def _forget_epoch(self) -> None:
         """After a stop the arm rests where it stopped: the epoch in progress is over, and a
         setpoint of it (or older) would continue from where the arm no longer is."""
-        self._min_epoch = max(self._min_epoch, self._seen_epoch + 1)
-        self._epoch = None
         with self._wake:
+            self._min_epoch = max(self._min_epoch, self._seen_epoch + 1)
             self._last_q = None
+        self._epoch = None
 
     def resume_point(self) -> tuple[float, ...] | None:
         """Where the arm comes to rest: the last point sent while its trajectory is active
@@ -171,13 +188,13 @@ class ArmWriter:
     def _run(self) -> None:
         while True:
             with self._wake:
-                while self._running and self._pending is None:
+                while self._running and not self._pending:
                     self._wake.wait()
                 if not self._running:
                     return
             with self._io:
                 with self._wake:
-                    setpoint, self._pending = self._pending, None
+                    setpoint = self._pending.popleft() if self._pending else None
                 if setpoint is None:
                     continue  # halted meanwhile
                 outcome = self._write(setpoint)
@@ -192,9 +209,10 @@ class ArmWriter:
         """Send `setpoint`; (on_written arguments), an error message, or None if dropped."""
         now = self._clock()
         self._seen_epoch = max(self._seen_epoch, setpoint.motion_epoch)
-        if setpoint.motion_epoch < self._min_epoch:
-            self._on_restart()  # the limiter must start again from where the arm stopped
-            return None
+        with self._wake:
+            ended = setpoint.motion_epoch < self._min_epoch
+        if ended:
+            return None  # its motion ended: the limiter restarts from where the arm stops
         deadline = None
         if setpoint.input_stamp is not None:
             deadline = setpoint.input_stamp + self.max_input_age
@@ -239,12 +257,11 @@ class ArmWriter:
         limiter restart from rest where the arm stops."""
         self.stats.starved += 1
         self._epoch = None  # the arm rests at the last point: resume_point() stays
-        self._min_epoch = max(self._min_epoch, self._seen_epoch + 1)
         logger.warning(
             "arm out of points %.1f ms before this one could reach it: dropped, limiter restarted",
             (now - self._idle_at + self.starve_margin) * 1e3,
         )
-        self._on_restart()
+        self._break_epoch(self._seen_epoch)
         return None
 
     def _start_epoch(self, setpoint: ArmSetpoint, deadline: float | None) -> None:
@@ -265,5 +282,6 @@ class ArmWriter:
 
     def _expired(self, setpoint: ArmSetpoint, now: float) -> None:
         self.stats.expired += 1
+        self._break_epoch(setpoint.motion_epoch)
         age = now - (setpoint.input_stamp or now)
         logger.debug("arm setpoint dropped: input %.1f ms old at write", age * 1e3)

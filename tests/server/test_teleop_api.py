@@ -250,11 +250,19 @@ def test_demo_camera_drives_the_arm_through_the_service(tmp_path) -> None:
             assert service.status()["channels"] == ["hand", "arm"]
             service.set_deadman(True)
             service.set_clutch(True)
-            deadline = time.monotonic() + 15.0
+            # Every frame goes through MediaPipe in the tracking process; a frame whose
+            # observation is older than 100 ms when decided is held, never followed, so on a
+            # loaded machine the arm moves only with the frames that keep up: wait for them.
+            deadline = time.monotonic() + 60.0
             while service.status()["arm_commands"] < 10 and time.monotonic() < deadline:
                 time.sleep(0.1)
             current = service.status()
-            assert current["arm_commands"] >= 10, current
+            assert current["arm_commands"] >= 10, (
+                current.get("wrist_outcomes"),
+                current.get("tracker_rejections"),
+                current.get("safety_counts"),
+                current.get("latency_ms", {}).get("camera_to_arm"),
+            )
             assert current["clutch_engaged"] and current["fault"] is None
         finally:
             service.stop()

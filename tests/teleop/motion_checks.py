@@ -26,6 +26,7 @@ class ExecutedMotion:
     gaps: int  # the arm stood still between two segments
     late_starts: int  # ... and the next one moved at once (a point that came too late)
     stops: int  # a moving segment followed at once by a still one (a hold or a restart)
+    worst: str = ""  # the transition with the largest acceleration, for messages
 
 
 def segment_velocity(segment: JointSegment) -> np.ndarray:
@@ -49,6 +50,7 @@ def executed_motion(
     v_limit = limits.velocity_scale * np.asarray(limits.arm.velocity)
     v_ratio = a_ratio = 0.0
     gaps = moving = late = stops = 0
+    worst = ""
     previous: JointSegment | None = None
     for segment in chosen:
         v = segment_velocity(segment)
@@ -70,6 +72,12 @@ def executed_motion(
                     checked = False
         if checked:
             accel = np.abs(v - v_before) / segment.duration
-            a_ratio = max(a_ratio, float(np.max(accel)) / limits.max_joint_acceleration)
+            ratio = float(np.max(accel)) / limits.max_joint_acceleration
+            if ratio > a_ratio:
+                a_ratio = ratio
+                gap = segment.t0 - previous.t_end if previous is not None else 0.0
+                worst = (f"segment {len(chosen) and chosen.index(segment)}: gap {gap * 1e3:.2f} "
+                         f"ms, d {previous.duration * 1e3:.2f} -> {segment.duration * 1e3:.2f} "
+                         f"ms, v {np.round(v_before, 4)} -> {np.round(v, 4)}")  # fmt: skip
         previous = segment
-    return ExecutedMotion(len(chosen), moving, v_ratio, a_ratio, gaps, late, stops)
+    return ExecutedMotion(len(chosen), moving, v_ratio, a_ratio, gaps, late, stops, worst)

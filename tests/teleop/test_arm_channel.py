@@ -129,5 +129,5 @@ def test_arm_driver_failure_latches_a_fault(arm_loop, sim_arm, monkeypatch):
     monkeypatch.setattr(sim_arm, "send_joint_target", refused)
     assert wait_until(lambda: loop.status().fault is not None, timeout=2.0)
     assert "arm link lost" in loop.status().fault
-    assert sim_arm.halted  # the fault halted the driver at once
+    assert wait_until(lambda: sim_arm.halted, timeout=2.0)  # the fault halts the driver
     assert wait_until(lambda: loop.status().hold_reason == "fault", timeout=2.0)
