@@ -90,6 +90,11 @@ class ControlCycle:
         with self._trip_lock:
             self._tripped = reason
 
+    def input_expiry(self) -> float:
+        """When the oldest input of the active channels turns older than the watchdog age
+        (monotonic s; -inf if a channel has no input yet)."""
+        return self._input_stamp(self.hand_input, self.arm_input) + self.limits.max_input_age
+
     @property
     def stale_at_write(self) -> int:
         """Commands dropped because their input was too old when they reached the driver."""

@@ -25,6 +25,7 @@ every stage's duration goes to the LatencyLog (stage names in server/teleop/late
 from __future__ import annotations
 
 import logging
+import math
 import sys
 import threading
 import time
@@ -247,11 +248,22 @@ class TeleopLoop:
             self._control.run("camera", arm_input.timings, observation.stamp)
 
     def _watchdog(self) -> None:
+        """A cycle whenever none ran for `cycle_period`, and one right when the oldest input
+        turns older than the watchdog age, so the hold does not wait for the next period."""
         period = self.config.cycle_period
+        checked = -math.inf  # the input expiry a cycle already ran for
         while self._running.is_set():
-            time.sleep(period / 2.0)
-            if self._clock() - self._control.last_cycle >= period:
+            now = self._clock()
+            expiry = self._control.input_expiry()
+            wake = now + period / 2.0
+            if checked < expiry and math.isfinite(expiry):
+                wake = min(wake, expiry + 0.0002)
+            time.sleep(max(0.0, wake - now))
+            now = self._clock()
+            due = checked < expiry <= now and math.isfinite(expiry)
+            if due or now - self._control.last_cycle >= period:
                 self._control.run("watchdog", {}, None)
+                checked = max(checked, expiry) if due else checked
 
     # -- operator ----------------------------------------------------------------------------
 
