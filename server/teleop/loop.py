@@ -7,8 +7,9 @@ Threads:
 * camera: wakes on every wrist observation (server/teleop/wrist_source.py: camera frame ->
   landmarks -> PnP -> filter, in this process or a child process), runs the wrist channel
   (workspace map, IK) and runs a control cycle with the new arm target at once;
-* watchdog: runs a cycle whenever none ran for `cycle_period` s, so a silent input is held
-  within `SafetyLimits.max_input_age` (+ one period) even when nothing arrives;
+* watchdog: runs a cycle whenever none ran for `cycle_period` s, and one the moment the
+  oldest input turns older than `SafetyLimits.max_input_age`, so a silent input is held at
+  once even when nothing arrives;
 * arm writer (server/teleop/arm_writer.py): sends approved arm setpoints off the cycle.
 
 A control cycle passes the latest hand and arm targets, the operator's deadman, the console's
