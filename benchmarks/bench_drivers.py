@@ -100,8 +100,9 @@ def _command_to_feedback(emu: MotorosEmulator, samples: int) -> dict[str, float]
     "locked": each command is sent right after a feedback frame arrived (a loop driven by
     feedback); "random_phase": after a seeded random delay of 0..1 state period.
     """
-    arm = MotorosArm(MotorosConfig(host="127.0.0.1", motion_port=emu.motion_port,
-                                   state_port=emu.state_port))
+    arm = MotorosArm(
+        MotorosConfig(host="127.0.0.1", motion_port=emu.motion_port, state_port=emu.state_port)
+    )
     rng = np.random.default_rng(20240601)
     step = 1e-3
     sends: list[float] = []
@@ -252,8 +253,11 @@ SECTIONS: dict[str, Callable[[int], dict[str, float]]] = {
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=1000, help="samples per figure")
-    parser.add_argument("--sections", default=",".join(SECTIONS),
-                        help=f"comma-separated subset of {sorted(SECTIONS)}")
+    parser.add_argument(
+        "--sections",
+        default=",".join(SECTIONS),
+        help=f"comma-separated subset of {sorted(SECTIONS)}",
+    )
     parser.add_argument("--json", type=Path, help="also write the figures to this JSON file")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.WARNING)

@@ -72,6 +72,8 @@ class SoakReport:
     stale_input_holds: int = 0
     max_input_to_hold_ms: float = 0.0
     p99_input_to_hold_ms: float = 0.0
+    p50_input_to_hold_ms: float = 0.0
+    worst_holds: str = ""  # the 3 longest: "t=<s since start>:<ms>"
     camera_freezes: int = 0
     clutch_toggles: int = 0
     faults_injected: int = 0
@@ -110,6 +112,8 @@ class SoakRig:
         self.lookup = default_lookup()
         self.loops: list[TeleopLoop] = []
         self.writes_after_estop = self.estops = 0
+        self.started = time.monotonic()
+        self.events: list[str] = []  # "t=<s>:<event>"
 
     def _new_hand(self) -> tuple[DHandEmulator, ModbusHand]:
         dhand = DHandEmulator(pulse_rate=60000.0, seed=self.rng.randrange(1 << 30)).start()
@@ -247,12 +251,13 @@ def run_soak(seconds: float, seed: int = 0) -> SoakReport:
     try:
         rig.sender.start()
         rig.start_loop()
-        started = time.monotonic()
+        started = rig.started = time.monotonic()
         for at, kind, value in _schedule(seconds, rng):
             wait = started + at - time.monotonic()
             if wait > 0:
                 time.sleep(wait)
             logger.info("t=%.1f s: %s %.2f", time.monotonic() - started, kind, value)
+            rig.events.append(f"t={time.monotonic() - started:.1f}:{kind}")
             if kind == "freeze":
                 rig.camera.freeze(value)
                 report.camera_freezes += 1
@@ -275,7 +280,7 @@ def run_soak(seconds: float, seed: int = 0) -> SoakReport:
 
 
 def _summarise(rig: SoakRig, report: SoakReport) -> None:
-    delays = []
+    delays: list[tuple[float, float]] = []  # (delay s, when monotonic s)
     for loop in rig.loops:
         status = loop.status()
         report.cycles += status.cycles
@@ -288,12 +293,16 @@ def _summarise(rig: SoakRig, report: SoakReport) -> None:
             _check_command(command, rig.limits, report)
         for hold in loop.holds:
             if hold.reason == "stale_input" and math.isfinite(hold.input_stamp):
-                delays.append(hold.at - hold.input_stamp)
+                delays.append((hold.at - hold.input_stamp, hold.at))
     report.stale_input_holds = len(delays)
     if delays:
         delays.sort()
-        report.max_input_to_hold_ms = delays[-1] * 1e3
-        report.p99_input_to_hold_ms = delays[min(len(delays) - 1, int(0.99 * len(delays)))] * 1e3
+        report.max_input_to_hold_ms = delays[-1][0] * 1e3
+        report.p99_input_to_hold_ms = delays[min(len(delays) - 1, int(0.99 * len(delays)))][0] * 1e3
+        report.p50_input_to_hold_ms = delays[len(delays) // 2][0] * 1e3
+        report.worst_holds = " ".join(
+            f"t={at - rig.started:.1f}:{d * 1e3:.1f}" for d, at in reversed(delays[-3:])
+        )
     report.estops, report.writes_after_estop = rig.estops, rig.writes_after_estop
     report.glove_datagrams_sent = rig.sender.sent
     report.glove_datagrams_dropped = rig.sender.dropped
@@ -321,7 +330,10 @@ def main() -> int:
     figures = asdict(report)
     print("teleoperation soak (ms unless named; counts are totals):")
     for name, value in figures.items():
-        shown = f"{value:10.3f}" if isinstance(value, float) else f"{value:10d}"
+        if isinstance(value, str):
+            shown = value
+        else:
+            shown = f"{value:10.3f}" if isinstance(value, float) else f"{value:10d}"
         print(f"  {name:34s} {shown}")
     if args.json:
         Path(args.json).write_text(json.dumps(figures, indent=1))
