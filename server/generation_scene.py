@@ -8,6 +8,7 @@ from server.errors import ServerError
 from server.storage import ComponentRecord, Store
 from sim.generation import SceneSpec, default_hand_urdf
 from sim.physics_scene import BoxObstacle, MeshBody
+from sim.scene_spec import extraction_unit_vector
 
 
 class GenerationJobError(ServerError, RuntimeError):
@@ -43,7 +44,7 @@ def scene_spec_for_component(store: Store, component_id: int) -> SceneSpec:
             com_object=component.com_object,
             hand_urdf=default_hand_urdf(),
             mass=component.mass,
-            extraction_direction=_unit(component.extraction_direction),
+            extraction_direction=extraction_unit_vector(component.extraction_direction),
         )
     appliance = store.get_appliance(component.appliance_id)
     others = [
@@ -60,14 +61,8 @@ def scene_spec_for_component(store: Store, component_id: int) -> SceneSpec:
         obstacles=tuple(_mesh_body(store, c, c.appliance_T_object) for c in others),
         hand_urdf=default_hand_urdf(),
         mass=component.mass,
-        extraction_direction=_unit(component.extraction_direction),
+        extraction_direction=extraction_unit_vector(component.extraction_direction),
     )
-
-
-def _unit(vector: np.ndarray) -> tuple[float, float, float]:
-    """The extraction direction as a unit vector (stored directions are validated non-zero)."""
-    v = np.asarray(vector, dtype=np.float64)
-    return tuple(float(x) for x in v / np.linalg.norm(v))  # type: ignore[return-value]
 
 
 __all__ = ["GenerationJobError", "scene_spec_for_component"]

@@ -13,6 +13,7 @@ import numpy as np
 import trimesh
 
 from sim.affordance_template import ATSet, GenerationStats
+from sim.at_selection import select_diverse
 from sim.errors import SimError
 from sim.generation_workers import (
     Executor,
@@ -154,8 +155,6 @@ def _validate(
 ) -> list[ValidatedGrasp]:
     """Validate a diverse choice of `candidates` caging trials (farthest-point, best d_h first)
     in the workers, in chunks; results in the candidates' order."""
-    from sim.at_selection import select_diverse
-
     caging = [o for o in outcomes if not isinstance(o, str) and o.caging]
     # Grasps whose thumb opposes at least two touching fingers first: a hand that touches the
     # part from one side only pushes it away when it squeezes.

@@ -88,6 +88,42 @@ def self_collision_pairs(link_index: dict[str, int]) -> list[tuple[int, int]]:
     return [(link_index[a], link_index[b]) for a, b in pairs]
 
 
+def add_static_mesh(client: int, body: MeshBody) -> int:
+    """A static concave triangle-mesh body in PyBullet client `client`, at zero collision margin.
+
+    Mesh shapes get a 1 mm collision margin by default, and every distance query on them then
+    reads 1 mm short; at zero margin the distances are the true ones.
+    """
+    p = pybullet
+    shape = p.createCollisionShape(
+        p.GEOM_MESH,
+        vertices=np.asarray(body.vertices, dtype=np.float64).tolist(),
+        indices=np.asarray(body.faces, dtype=np.int32).reshape(-1).tolist(),
+        flags=p.GEOM_FORCE_CONCAVE_TRIMESH,
+        physicsClientId=client,
+    )
+    if shape < 0:
+        raise RuntimeError("PyBullet refused the collision mesh")
+    position, xyzw = pybullet_from_se3(body.world_T_body)
+    body_id = p.createMultiBody(0.0, shape, -1, position, xyzw, physicsClientId=client)
+    p.changeDynamics(body_id, -1, collisionMargin=0.0, physicsClientId=client)
+    return body_id
+
+
+def add_static_boxes(client: int, boxes: Sequence[BoxObstacle]) -> int:
+    """One static body made of all `boxes` (the housing panels) in PyBullet client `client`."""
+    p = pybullet
+    poses = [pybullet_from_se3(b.world_T_box) for b in boxes]
+    shape = p.createCollisionShapeArray(
+        shapeTypes=[p.GEOM_BOX] * len(boxes),
+        halfExtents=[[s / 2.0 for s in b.size] for b in boxes],
+        collisionFramePositions=[pose[0] for pose in poses],
+        collisionFrameOrientations=[pose[1] for pose in poses],
+        physicsClientId=client,
+    )
+    return p.createMultiBody(0.0, shape, -1, [0, 0, 0], [0, 0, 0, 1], physicsClientId=client)
+
+
 class GraspScene:
     """One PyBullet DIRECT client holding the environment, the target object and the hand.
 
@@ -105,11 +141,11 @@ class GraspScene:
         with _quiet_c_output():
             self.client = pybullet.connect(pybullet.DIRECT)
         self._p = pybullet
-        self.object_id = self._add_mesh(target)
+        self.object_id = add_static_mesh(self.client, target)
         self.environment_ids: list[int] = []
         if boxes:
-            self.environment_ids.append(self._add_boxes(boxes))
-        self.environment_ids += [self._add_mesh(m) for m in obstacles]
+            self.environment_ids.append(add_static_boxes(self.client, boxes))
+        self.environment_ids += [add_static_mesh(self.client, m) for m in obstacles]
         with _quiet_c_output():
             self.hand_id = pybullet.loadURDF(
                 hand_urdf,
@@ -143,27 +179,9 @@ class GraspScene:
             {link for pair in self.self_collision_pairs for link in pair}
         )
 
-    def _add_mesh(self, body: MeshBody) -> int:
-        p = self._p
-        shape = p.createCollisionShape(
-            p.GEOM_MESH,
-            vertices=np.asarray(body.vertices, dtype=np.float64).tolist(),
-            indices=np.asarray(body.faces, dtype=np.int32).reshape(-1).tolist(),
-            flags=p.GEOM_FORCE_CONCAVE_TRIMESH,
-            physicsClientId=self.client,
-        )
-        if shape < 0:
-            raise RuntimeError("PyBullet refused the collision mesh")
-        position, xyzw = pybullet_from_se3(body.world_T_body)
-        body_id = p.createMultiBody(0.0, shape, -1, position, xyzw, physicsClientId=self.client)
-        # Mesh shapes get a 1 mm collision margin by default, and every distance query on them
-        # then reads 1 mm short; at zero margin the distances are the true ones.
-        p.changeDynamics(body_id, -1, collisionMargin=0.0, physicsClientId=self.client)
-        return body_id
-
     def _add_wrist(self) -> int:
-        """The arm's wrist behind the hand (flange adapter, T and B links: a cylinder along the
-        tool axis, palm -y), as a separate body placed with `set_wrist_pose`; parked far away."""
+        """The wrist behind the hand (PALM_T_WRIST: the flange adapter and tool flange, a cylinder
+        along the tool axis), as a separate body placed with `set_wrist_pose`; parked far away."""
         p = self._p
         shape = p.createCollisionShape(
             p.GEOM_CYLINDER,
@@ -172,20 +190,6 @@ class GraspScene:
             physicsClientId=self.client,
         )
         return p.createMultiBody(0.0, shape, -1, [1e3, -1e3, 1e3], physicsClientId=self.client)
-
-    def _add_boxes(self, boxes: Sequence[BoxObstacle]) -> int:
-        p = self._p
-        poses = [pybullet_from_se3(b.world_T_box) for b in boxes]
-        shape = p.createCollisionShapeArray(
-            shapeTypes=[p.GEOM_BOX] * len(boxes),
-            halfExtents=[[s / 2.0 for s in b.size] for b in boxes],
-            collisionFramePositions=[pose[0] for pose in poses],
-            collisionFrameOrientations=[pose[1] for pose in poses],
-            physicsClientId=self.client,
-        )
-        return p.createMultiBody(
-            0.0, shape, -1, [0, 0, 0], [0, 0, 0, 1], physicsClientId=self.client
-        )
 
     def close(self) -> None:
         with contextlib.suppress(Exception):
@@ -208,11 +212,7 @@ class GraspScene:
 
     def wrist_touches_environment(self) -> bool:
         """True if the wrist overlaps the housing or another part."""
-        return any(
-            c[8] < 0.0
-            for body in self.environment_ids
-            for c in self._p.getClosestPoints(self.wrist_id, body, 0.0, physicsClientId=self.client)
-        )
+        return self._overlaps_environment(self.wrist_id)
 
     def open_hand(self, thumb_yaw: float, thumb_roll: float) -> None:
         """Open every finger (flexion 0) with the thumb's yaw and roll (rad) set."""
@@ -284,10 +284,13 @@ class GraspScene:
 
     def touches_environment(self) -> bool:
         """True if any hand link overlaps the housing or another part (distance < 0)."""
+        return self._overlaps_environment(self.hand_id)
+
+    def _overlaps_environment(self, body_id: int) -> bool:
         return any(
             c[8] < 0.0
             for body in self.environment_ids
-            for c in self._p.getClosestPoints(self.hand_id, body, 0.0, physicsClientId=self.client)
+            for c in self._p.getClosestPoints(body_id, body, 0.0, physicsClientId=self.client)
         )
 
     def link_distance(self, link: int, body: int, max_distance: float) -> float:

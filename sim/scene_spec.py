@@ -101,13 +101,14 @@ def appliance_scene_specs(
                 obstacles=others,
                 hand_urdf=default_hand_urdf(),
                 mass=component.mass,
-                extraction_direction=_unit(component.extraction_direction),
+                extraction_direction=extraction_unit_vector(component.extraction_direction),
             )
         )
     return specs
 
 
-def _unit(vector: Sequence[float]) -> tuple[float, float, float]:
+def extraction_unit_vector(vector: Sequence[float]) -> tuple[float, float, float]:
+    """An extraction direction as a unit vector; SimError unless it is finite and non-zero."""
     v = np.asarray(vector, dtype=np.float64)
     norm = float(np.linalg.norm(v))
     if not np.all(np.isfinite(v)) or norm < 1e-9:
@@ -136,5 +137,5 @@ def mesh_scene_spec(
         com_object=com_object,
         hand_urdf=default_hand_urdf(),
         mass=float(mass),
-        extraction_direction=_unit(extraction_direction),
+        extraction_direction=extraction_unit_vector(extraction_direction),
     )

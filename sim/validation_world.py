@@ -19,6 +19,8 @@ from sim.physics_scene import (
     BoxObstacle,
     MeshBody,
     _quiet_c_output,
+    add_static_boxes,
+    add_static_mesh,
     pybullet,
     self_collision_pairs,
 )
@@ -86,8 +88,8 @@ class ValidationWorld:
         )
         self.environment_ids: list[int] = []
         if self._boxes:
-            self.environment_ids.append(self._add_boxes(self._boxes))
-        self.environment_ids += [self._add_static_mesh(m) for m in self._obstacles]
+            self.environment_ids.append(add_static_boxes(self.client, self._boxes))
+        self.environment_ids += [add_static_mesh(self.client, m) for m in self._obstacles]
         self.part_id = self._add_part(self.part)
         self._set_part_collides_with_environment(False)
         with _quiet_c_output():
@@ -134,34 +136,6 @@ class ValidationWorld:
                         self.hand_id, self.hand_id, a, b, int(frozenset((a, b)) in allowed),
                         physicsClientId=self.client,
                     )  # fmt: skip
-
-    def _add_boxes(self, boxes: Sequence[BoxObstacle]) -> int:
-        p = self._p
-        poses = [pybullet_from_se3(b.world_T_box) for b in boxes]
-        shape = p.createCollisionShapeArray(
-            shapeTypes=[p.GEOM_BOX] * len(boxes),
-            halfExtents=[[s / 2.0 for s in b.size] for b in boxes],
-            collisionFramePositions=[pose[0] for pose in poses],
-            collisionFrameOrientations=[pose[1] for pose in poses],
-            physicsClientId=self.client,
-        )
-        return p.createMultiBody(
-            0.0, shape, -1, [0, 0, 0], [0, 0, 0, 1], physicsClientId=self.client
-        )
-
-    def _add_static_mesh(self, body: MeshBody) -> int:
-        p = self._p
-        shape = p.createCollisionShape(
-            p.GEOM_MESH,
-            vertices=np.asarray(body.vertices, dtype=np.float64).tolist(),
-            indices=np.asarray(body.faces, dtype=np.int32).reshape(-1).tolist(),
-            flags=p.GEOM_FORCE_CONCAVE_TRIMESH,
-            physicsClientId=self.client,
-        )
-        position, xyzw = pybullet_from_se3(body.world_T_body)
-        body_id = p.createMultiBody(0.0, shape, -1, position, xyzw, physicsClientId=self.client)
-        p.changeDynamics(body_id, -1, collisionMargin=0.0, physicsClientId=self.client)
-        return body_id
 
     def _add_part(self, part: PartSpec) -> int:
         """The part as a compound of its convex pieces, its inertial frame at the given COM

@@ -69,7 +69,8 @@ def test_generated_set_is_consistent(set_one_worker) -> None:
         assert all(
             t.target_joint_positions[n] >= t.joint_positions[n] - 1e-12 for n in t.joint_positions
         )  # the commanded posture is the contact posture plus a preload
-        assert t.actuation[:5] >= t.contact_actuation[:5] or t.actuation != t.contact_actuation
+        assert all(c >= k for c, k in zip(t.actuation[:5], t.contact_actuation[:5], strict=True))
+        assert t.actuation[5:] == t.contact_actuation[5:]  # thumb yaw and roll stay put
         assert np.isclose(
             np.linalg.norm(t.object_T_palm[:3, 3] - t.approach.object_T_pregrasp[:3, 3]),
             t.approach.standoff_m,
