@@ -13,22 +13,19 @@ import numpy as np
 import trimesh
 
 from sim.affordance_template import ATSet, GenerationStats
-from sim.at_selection import select_diverse
+from sim.candidate_validation import choose_candidates, validate_candidates
 from sim.errors import SimError
 from sim.generation_workers import (
     Executor,
     Outcome,
-    ValidationJob,
     make_executor,
     scene_for,
     sectors_task,
     trials_task,
-    validation_task,
 )
-from sim.grasp_command import commanded_joints, joint_vector, pulses_for
-from sim.grasp_trial import REJECTION_REASONS, GraspTrialResult, TrialConfig
+from sim.grasp_trial import REJECTION_REASONS, TrialConfig
 from sim.grasp_validation import ValidationConfig
-from sim.hand_spec import ALL_JOINT_NAMES, HAND_MODEL_ID
+from sim.hand_spec import HAND_MODEL_ID
 from sim.sampling_region import (
     RegionConfig,
     SamplingRegion,
@@ -139,12 +136,6 @@ def generate(
     )
 
 
-def _opposes(trial: GraspTrialResult) -> bool:
-    """The thumb and at least two of the four fingers touch the part."""
-    loose = set(trial.fingers_without_contact)
-    return "thumb" not in loose and len(loose) <= 2
-
-
 def _validate(
     spec: SceneSpec,
     config: GenerationConfig,
@@ -153,45 +144,16 @@ def _validate(
     workers: int,
     progress: ProgressCallback | None = None,
 ) -> list[ValidatedGrasp]:
-    """Validate a diverse choice of `candidates` caging trials (farthest-point, best d_h first)
-    in the workers, in chunks; results in the candidates' order."""
-    caging = [o for o in outcomes if not isinstance(o, str) and o.caging]
-    # Grasps whose thumb opposes at least two touching fingers first: a hand that touches the
-    # part from one side only pushes it away when it squeezes.
-    opposed = [t for t in caging if _opposes(t)]
-    candidates = select_diverse(opposed, config.candidates)
-    candidates += select_diverse(
-        [t for t in caging if not _opposes(t)], config.candidates - len(candidates)
-    )
-    preload = config.validation.preload_rad
-    commanded = []
-    jobs: list[ValidationJob] = []
-    for trial in candidates:
-        contact = dict(zip(ALL_JOINT_NAMES, (float(v) for v in trial.joint_positions), strict=True))
-        target = commanded_joints(contact, preload)
-        commanded.append(target)
-        jobs.append(
-            (
-                spec.target.world_T_body @ trial.object_T_palm,
-                joint_vector(contact),
-                joint_vector(target),
-            )
-        )
-    chunk = max(1, -(-len(jobs) // (2 * workers)))
-    futures = [
-        executor.submit(validation_task, spec, config.validation, jobs[i : i + chunk])
-        for i in range(0, len(jobs), chunk)
-    ]
-    results = []
+    """Validate `candidates` diverse caging trials in the workers (candidate_validation.py)."""
+    candidates = choose_candidates(outcomes, config.candidates)
     trials = sum(not isinstance(o, str) for o in outcomes)
-    for future in futures:
-        results += future.result()
-        if progress is not None:  # lets a caller stop the run between chunks
-            progress(trials, config.trials, len(caging))
-    return [
-        ValidatedGrasp(trial, target, pulses_for(target), validation)
-        for trial, target, validation in zip(candidates, commanded, results, strict=True)
-    ]
+    caging = sum(not isinstance(o, str) and o.caging for o in outcomes)
+
+    def chunk_done() -> None:  # lets a caller stop the run between chunks
+        if progress is not None:
+            progress(trials, config.trials, caging)
+
+    return validate_candidates(spec, config.validation, candidates, executor, workers, chunk_done)
 
 
 def _run_trials(
@@ -291,6 +253,7 @@ def _assemble_set(
         "approach_standoff_m": standoff,
         "joint_effort_limit_nm": v.joint_effort_limit_nm,
         "preload_rad": v.preload_rad,
+        "retry_preloads_rad": list(v.retry_preloads_rad),
         "friction": v.friction,
         "gravity_s": v.gravity_s,
         "extraction_distance_m": v.extraction_distance_m,

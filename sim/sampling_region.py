@@ -134,10 +134,16 @@ def assemble_region(
     sectors: list[tuple[int, float]],
     config: RegionConfig,
 ) -> SamplingRegion:
-    """The region from the free (point, spin) pairs, each weighted equally."""
-    count = len(sectors)
+    """The region from the free (point, spin) pairs. Each free point weighs the same, shared
+    among its free spins: the palm positions stay area-uniform over the free surface however
+    many spins each point allows (a small end face where every spin is free would otherwise
+    outweigh a large side face that only a few spins fit)."""
     index = np.array([k for k, _ in sectors], dtype=np.int64)
-    cumulative = np.arange(1, count + 1, dtype=np.float64) / count if count else np.zeros(0)
+    if len(index):
+        weights = np.cumsum(1.0 / np.bincount(index)[index])
+        cumulative = weights / weights[-1]
+    else:
+        cumulative = np.zeros(0)
     return SamplingRegion(
         points[index].reshape(-1, 3),
         normals[index].reshape(-1, 3),

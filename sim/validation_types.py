@@ -33,6 +33,11 @@ class ValidationConfig:
       crush a board or a capacitor.
     - `preload_rad`: how far past the contact posture (rad per flexion joint, up to its limit)
       the fingers are commanded, so that the motors press at their effort limit.
+    - `retry_preloads_rad`: lighter preloads a grasp that did not extract is validated with
+      again (it keeps the commanded posture that did best). PyBullet's position motors press
+      in proportion to the overshoot until they reach the effort limit, so the preload sets the
+      squeeze: 0.25 rad holds the 0.32 kg capacitor but pushes an unbalanced pinch of a
+      board (four fingers against the thumb) 1-3 cm out of place; 0.1 rad holds the board.
     - `friction`: Coulomb friction coefficient of hand, part and housing.
     - `solver_iterations`: PyBullet's constraint solver iterations per step. Its position motors
       are velocity constraints: with the default 50 a blocked finger presses with a small
@@ -49,6 +54,7 @@ class ValidationConfig:
 
     joint_effort_limit_nm: float = 2.0
     preload_rad: float = 0.25
+    retry_preloads_rad: tuple[float, ...] = (0.1,)
     friction: float = 0.5
     time_step_s: float = 1.0 / 240.0
     squeeze_s: float = 0.25

@@ -257,3 +257,30 @@ def test_the_shipped_parts_sets_are_validated_and_say_how_they_fare() -> None:
     assert (v.extracted > 0) == (len(at_set.templates) > 0)
     assert all(t.validation.extracted for t in at_set.templates)
     assert v.verdict.startswith(("meets", "BELOW"))
+
+
+def test_a_grasp_that_fails_is_validated_again_with_the_retry_preload(spec_c) -> None:
+    """Commanded at its contact posture (no preload) the cube slips from some grasps; validated
+    again at a 0.25 rad preload, more extract, and an AT that did so carries that posture."""
+
+    def run(retry: tuple[float, ...]):
+        validation = ValidationConfig(preload_rad=0.0, retry_preloads_rad=retry)
+        config = GenerationConfig(
+            trials=48, keep=12, candidates=12, seed=3, workers=1, validation=validation
+        )
+        return generate(spec_c, config)
+
+    once, retried = run(()), run((0.25,))
+    assert once.stats.validation.candidates == retried.stats.validation.candidates == 12
+    assert retried.stats.validation.extracted > once.stats.validation.extracted
+    assert retried.parameters["retry_preloads_rad"] == [0.25]
+
+    def preloaded(template) -> bool:
+        return any(
+            template.target_joint_positions[name] > template.joint_positions[name] + 1e-9
+            for name in template.target_joint_positions
+        )
+
+    assert not any(preloaded(t) for t in once.templates)  # preload 0: commanded = contact
+    assert any(preloaded(t) for t in retried.templates)
+    assert all(t.validation.extracted for t in retried.templates)
