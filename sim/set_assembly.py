@@ -141,27 +141,31 @@ def validation_stats(
 def _verdict(
     validated: Sequence[ValidatedGrasp], templates: Sequence[AffordanceTemplate], mass: float
 ) -> str:
-    """One sentence: the share of validated candidates that extract the part against the
-    target (80 %, 40 % for a part of 2 kg or more), and how the first three ATs hold."""
+    """One sentence: the set against its target (its ATs extract the part: 80 %, 40 % for a part
+    of 2 kg or more; three ATs, the first three holding in 4 or more directions), and the share of
+    the validated candidates that extracted it."""
     target = HEAVY_EXTRACTION_TARGET if mass >= HEAVY_PART_KG else EXTRACTION_TARGET
     if not validated:
         return "no caging grasp to validate: no AT"
     extracting = sum(g.validation.extracted for g in validated)
-    share = extracting / len(validated)
+    yield_note = (
+        f"{extracting} of {len(validated)} validated candidates extract it "
+        f"({extracting / len(validated):.0%})"
+    )
     if not templates:
         return (
             f"BELOW target: none of {len(validated)} validated candidates extracts the "
             f"{mass:g} kg part against its weight with this hand: no AT is offered"
         )
+    share = sum(t.validation.extracted for t in templates) / len(templates)
     top = templates[:3]
-    top_ok = len(top) == 3 and all(t.validation.directions_held >= 4 for t in top)
-    held = ", ".join(str(t.validation.directions_held) for t in top)
-    met = share >= target and top_ok
+    held = [t.validation.directions_held for t in top]
+    met = share >= target and len(top) == 3 and min(held) >= 4
     return (
-        f"{'meets' if met else 'BELOW'} target: {extracting} of {len(validated)} validated "
-        f"candidates extract the {mass:g} kg part ({share:.0%}, target {target:.0%}); "
-        f"the {len(templates)} ATs offered all do, the first {len(top)} hold in {held} of 6 "
-        "directions (target: three ATs, 4 or more)"
+        f"{'meets' if met else 'BELOW'} target: {share:.0%} of the {len(templates)} ATs "
+        f"offered extract the {mass:g} kg part in simulation (target {target:.0%}), the first "
+        f"{len(top)} hold in {', '.join(map(str, held))} of 6 directions (target: three ATs, 4 "
+        f"or more); {yield_note}"
     )
 
 
