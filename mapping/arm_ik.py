@@ -33,9 +33,10 @@ from drivers.arm.arm import JointLimits
 from drivers.arm.sda5f_limits import SDA5F_LIMITS
 from mapping.arm_kinematics import ArmKinematics, KinematicsError
 from mapping.frames import Matrix4
-from sim.arm_urdf import ARM_LINKS, flange_T_palm
+from sim.arm_chain import ARM_LINKS
+from sim.arm_urdf import tool0_T_palm
 
-_PALM_TOOL = flange_T_palm()
+_PALM_TOOL = tool0_T_palm()
 _PALM_TOOL.flags.writeable = False
 _RAD_TO_M = 0.1  # weight of orientation error (m per rad) when comparing attempts
 _PROGRESS = 1e-3  # relative decrease of that cost that counts as progress
@@ -164,9 +165,9 @@ def _finite_pose(pose: ArrayLike, what: str) -> NDArray[np.float64]:
 
 
 class ArmIK:
-    """Pose IK for the arm's tool frame (default: the hand's palm, flange_T_palm()).
+    """Pose IK for the arm's tool frame (default: the hand's palm, tool0_T_palm()).
 
-    `limits`: enforced on every returned q (rad). `tool_T`: flange_T_tool (4x4). The solver
+    `limits`: enforced on every returned q (rad). `tool_T`: tool0_T_tool (4x4). The solver
     keeps no state between calls: warm starts come from `q_seed`.
     """
 
@@ -178,7 +179,7 @@ class ArmIK:
         kinematics: ArmKinematics | None = None,
     ) -> None:
         self.config = config or IKConfig()
-        self.kinematics = kinematics or ArmKinematics(ARM_LINKS, flange_T_tool=tool_T)
+        self.kinematics = kinematics or ArmKinematics(ARM_LINKS, tool0_T_tool=tool_T)
         if limits.joint_count != self.kinematics.joint_count:
             raise KinematicsError(
                 f"{limits.joint_count} joint limits for a {self.kinematics.joint_count}-joint arm"
@@ -189,12 +190,12 @@ class ArmIK:
         self._mid = 0.5 * (self._lower + self._upper)
         half = 0.5 * (self._upper - self._lower)
         self._inv_half = 1.0 / half
-        # Upper bound on the tool origin's distance from joint 2 (the first off-axis joint).
+        # Upper bound on the tool origin's distance from joint 1's origin (fixed in the base).
         lengths = self.kinematics.reach_lengths
-        self._shoulder_height = float(lengths[0])
-        tool_offset = float(np.linalg.norm(self.kinematics.flange_T_tool[:3, 3]))
-        self.reach = float(lengths[1:].sum()) + tool_offset
-        """Greatest distance (m) of the tool origin from joint 2 (on the base z axis)."""
+        zero = np.zeros(self.kinematics.joint_count)
+        self._shoulder = self.kinematics.link_poses(zero)[0, :3, 3].copy()
+        self.reach = float(lengths[1:].sum())
+        """Greatest distance (m) of the tool origin from joint 1's origin (the shoulder)."""
 
     def forward(self, q: ArrayLike) -> Matrix4:
         """base_T_tool (4x4) at joint angles `q` (7,) rad."""
@@ -217,7 +218,7 @@ class ArmIK:
             raise KinematicsError(f"q_seed must be finite (no NaN or inf), got {seed.tolist()}")
         seed = np.clip(seed, self._lower, self._upper)
         config = self.config
-        distance = float(np.linalg.norm(target[:3, 3] - [0.0, 0.0, self._shoulder_height]))
+        distance = float(np.linalg.norm(target[:3, 3] - self._shoulder))
         out_of_reach = distance > self.reach
         best = self._attempt(seed, target)
         iterations, restarts = best[3], 0

@@ -1,10 +1,10 @@
-"""Forward kinematics and the geometric Jacobian of the SDA5F arm chain of sim/arm_urdf.py.
+"""Forward kinematics and the geometric Jacobian of the SDA5F right arm (sim/arm_chain.py).
 
-The chain is read from `sim.arm_urdf.ARM_LINKS` with the joint-origin convention of its URDF
-writer: joint 1 sits at the base origin, joint i+1 at `(0, 0, length_i)` in link i's frame
-(no rotation), each joint turns about its `axis` in its own link frame, and the `flange` frame
-sits at `(0, 0, length_7)` in link 7's frame. All poses are in the arm base frame
-(`base_link`), 4x4 float64, metres (docs/conventions.md).
+Each joint i has a fixed frame `parent_T_joint_i` (its URDF origin) and turns about its unit
+`axis` in that frame: base_T_link_i = base_T_link_(i-1) parent_T_joint_i Rot(axis_i, q_i), and
+`tool0` is fixed in the last link. The arm base frame is the torso link `torso_link_b1` (the
+torso axis is held at the cell's angle; sim.arm_chain.robot_base_T_torso). All poses are 4x4
+float64, metres (docs/conventions.md).
 
 The Jacobian rows are `[v; w]`: linear velocity (m/s) of the tool frame's origin, then angular
 velocity (rad/s), both in the base frame, per joint rate (rad/s).
@@ -18,7 +18,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from mapping.frames import Matrix4
-from sim.arm_urdf import ARM_LINKS, ArmLinkSpec, flange_T_palm
+from sim.arm_chain import ARM_LINKS, ArmLinkSpec, link7_T_tool0
+from sim.arm_urdf import tool0_T_palm
 
 
 class KinematicsError(ValueError):
@@ -30,18 +31,27 @@ def _skew(v: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
+def _finite_4x4(value: ArrayLike | None, what: str) -> NDArray[np.float64]:
+    matrix = np.eye(4) if value is None else np.asarray(value, dtype=np.float64)
+    if matrix.shape != (4, 4) or not np.all(np.isfinite(matrix)):
+        raise KinematicsError(f"{what} must be a finite 4x4 matrix, got {matrix.shape}")
+    return matrix.copy()
+
+
 class ArmKinematics:
     """Forward kinematics and Jacobian of a serial revolute chain, with an optional tool frame.
 
-    `links`: the chain (default the SDA5F arm); `flange_T_tool` (4x4): the tool frame in the
-    flange frame (default identity: the tool frame is the flange). Stateless after
-    construction, so one instance may be shared between threads.
+    `links`: the chain (default the SDA5F right arm); `last_T_tool0` (4x4): tool0 in the last
+    link (default the SDA5F's); `tool0_T_tool` (4x4): the tool frame in tool0 (default
+    identity: the tool frame is tool0). Stateless after construction, so one instance may be
+    shared between threads.
     """
 
     def __init__(
         self,
         links: Sequence[ArmLinkSpec] = ARM_LINKS,
-        flange_T_tool: ArrayLike | None = None,
+        tool0_T_tool: ArrayLike | None = None,
+        last_T_tool0: ArrayLike | None = None,
     ) -> None:
         if not links:
             raise KinematicsError("a kinematic chain needs at least one link")
@@ -51,28 +61,29 @@ class ArmKinematics:
             raise KinematicsError("every joint axis must be a non-zero vector")
         self._axes = axes / norms[:, None]
         self._axes_col = self._axes[:, :, None]
-        lengths = np.array([link.length for link in links], dtype=np.float64)
-        # Joint i's origin in its parent frame: the base origin for joint 1, then the parent
-        # link's length along the parent's +z (sim/arm_urdf.py build_arm_urdf).
-        offsets = np.concatenate([[0.0], lengths[:-1]])
-        # origins = cumulative sum of offset_k * parent_z_k, as one matrix product.
-        self._accumulate = np.tril(np.broadcast_to(offsets, (len(links), len(links))))
-        self._flange_offset = float(lengths[-1])
+        origins = np.array([link.parent_T_joint() for link in links])
+        self._origin_r = origins[:, :3, :3].copy()
+        self._origin_p = origins[:, :3, 3].copy()
         k = np.array([_skew(a) for a in self._axes])
         self._k = k
         self._k2 = k @ k
         self._eye = np.broadcast_to(np.eye(3), k.shape).copy()
-        self._base_z = np.array([[0.0, 0.0, 1.0]])
         self._eye4 = np.eye(4)
-        tool = np.eye(4) if flange_T_tool is None else np.asarray(flange_T_tool, dtype=np.float64)
-        if tool.shape != (4, 4) or not np.all(np.isfinite(tool)):
-            raise KinematicsError(f"flange_T_tool must be a finite 4x4 matrix, got {tool.shape}")
-        self.flange_T_tool: Matrix4 = tool.copy()
-        self._tool_rotation = tool[:3, :3].copy()
-        self._tool_offset = tool[:3, 3].copy()
+        self._last_T_tool0 = _finite_4x4(
+            link7_T_tool0() if last_T_tool0 is None else last_T_tool0, "last_T_tool0"
+        )
+        self.tool0_T_tool: Matrix4 = _finite_4x4(tool0_T_tool, "tool0_T_tool")
+        self.last_T_tool: Matrix4 = self._last_T_tool0 @ self.tool0_T_tool
+        self._tool_rotation = self.last_T_tool[:3, :3].copy()
+        self._tool_offset = self.last_T_tool[:3, 3].copy()
+        self._tool0_rotation = self._last_T_tool0[:3, :3].copy()
+        self._tool0_offset = self._last_T_tool0[:3, 3].copy()
         self.joint_count = len(links)
-        self.reach_lengths = lengths.copy()
-        """Segment lengths (m) between successive joint origins and on to the flange."""
+        self.reach_lengths = np.concatenate(
+            [np.linalg.norm(self._origin_p, axis=1), [np.linalg.norm(self._tool_offset)]]
+        )
+        """Distances (m) between successive joint origins (the first from the base origin),
+        then from the last joint to the tool frame's origin: their sum bounds the reach."""
 
     def _joints(self, q: ArrayLike) -> NDArray[np.float64]:
         angles = np.asarray(q, dtype=np.float64)
@@ -84,35 +95,29 @@ class ArmKinematics:
             raise KinematicsError(f"joint angles must be finite, got {angles.tolist()}")
         return angles
 
-    def _chain(
-        self, q: NDArray[np.float64]
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        """Link orientations (n, 3, 3) and joint origins (n, 3) in the base frame, flange (3,)."""
+    def _chain(self, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Joint frame orientations (n, 3, 3) and origins (n, 3) in the base frame."""
         s = np.sin(q)[:, None, None]
         c = np.cos(q)[:, None, None]
-        r = self._eye + s * self._k + (1.0 - c) * self._k2  # Rodrigues, one matrix per joint
-        # Inclusive prefix products r[0] @ ... @ r[i] in log2(n) batched steps (Hillis-Steele).
-        step = 1
-        n = self.joint_count
-        while step < n:
-            r[step:] = r[:-step] @ r[step:]
-            step *= 2
-        # Joint i's origin is offset along its parent's z axis (the base's for joint 1).
-        parent_z = np.concatenate([self._base_z, r[:-1, :, 2]])
-        origins = self._accumulate @ parent_z
-        flange = origins[-1] + self._flange_offset * r[-1, :, 2]
-        return r, origins, flange
+        turn = self._eye + s * self._k + (1.0 - c) * self._k2  # Rodrigues, one per joint
+        r = self._origin_r @ turn
+        p = self._origin_p.copy()
+        for i in range(1, self.joint_count):  # base_T_link_i = base_T_link_(i-1) A_i
+            p[i] = p[i - 1] + r[i - 1] @ p[i]
+            r[i] = r[i - 1] @ r[i]
+        return r, p
 
     def forward(self, q: ArrayLike, tool: bool = False) -> Matrix4:
-        """base_T_flange (4x4) at joint angles `q` (n,) rad; base_T_tool if `tool`."""
-        r, _, flange = self._chain(self._joints(q))
+        """base_T_tool0 (4x4) at joint angles `q` (n,) rad; base_T_tool if `tool`."""
+        r, p = self._chain(self._joints(q))
+        rotation, offset = (
+            (self._tool_rotation, self._tool_offset)
+            if tool
+            else (self._tool0_rotation, self._tool0_offset)
+        )
         pose = self._eye4.copy()
-        if tool:
-            pose[:3, :3] = r[-1] @ self._tool_rotation
-            pose[:3, 3] = flange + r[-1] @ self._tool_offset
-        else:
-            pose[:3, :3] = r[-1]
-            pose[:3, 3] = flange
+        pose[:3, :3] = r[-1] @ rotation
+        pose[:3, 3] = p[-1] + r[-1] @ offset
         return pose
 
     def base_T_tool(self, q: ArrayLike) -> Matrix4:
@@ -120,14 +125,14 @@ class ArmKinematics:
         return self.forward(q, tool=True)
 
     def link_poses(self, q: ArrayLike) -> NDArray[np.float64]:
-        """base_T_link (n + 1, 4, 4): the n moving links (joint frames), then the flange."""
-        r, origins, flange = self._chain(self._joints(q))
+        """base_T_link (n + 1, 4, 4): the n moving links (joint frames), then tool0."""
+        r, p = self._chain(self._joints(q))
         n = self.joint_count
         poses = np.zeros((n + 1, 4, 4))
         poses[:n, :3, :3] = r
-        poses[:n, :3, 3] = origins
-        poses[n, :3, :3] = r[-1]
-        poses[n, :3, 3] = flange
+        poses[:n, :3, 3] = p
+        poses[n, :3, :3] = r[-1] @ self._tool0_rotation
+        poses[n, :3, 3] = p[-1] + r[-1] @ self._tool0_offset
         poses[:, 3, 3] = 1.0
         return poses
 
@@ -135,9 +140,9 @@ class ArmKinematics:
         self, q: ArrayLike
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """(position (3,) m, rotation (3, 3), Jacobian (6, n)) of the tool frame, one FK pass."""
-        r, origins, flange = self._chain(self._joints(q))
+        r, origins = self._chain(self._joints(q))
         rotation = r[-1] @ self._tool_rotation
-        position = flange + r[-1] @ self._tool_offset
+        position = origins[-1] + r[-1] @ self._tool_offset
         # A joint's rotation leaves its own axis fixed, so link i's frame gives joint i's axis.
         axes = (r @ self._axes_col)[:, :, 0]
         lever = position - origins
@@ -156,17 +161,17 @@ class ArmKinematics:
 
 
 SDA5F_KINEMATICS = ArmKinematics()
-"""The SDA5F arm with the flange as its tool frame."""
+"""The SDA5F right arm with tool0 as its tool frame."""
 
-SDA5F_PALM_KINEMATICS = ArmKinematics(flange_T_tool=flange_T_palm())
-"""The SDA5F arm with the hand's palm frame (sim.arm_urdf.flange_T_palm) as its tool frame."""
+SDA5F_PALM_KINEMATICS = ArmKinematics(tool0_T_tool=tool0_T_palm())
+"""The SDA5F arm with the hand's default palm frame (sim.arm_urdf.tool0_T_palm) as its tool."""
 
 
-def forward(q: ArrayLike, flange_T_tool: ArrayLike | None = None) -> Matrix4:
-    """base_T_flange (4x4) of the SDA5F arm at `q` (7,) rad, or base_T_tool given flange_T_tool."""
-    if flange_T_tool is None:
+def forward(q: ArrayLike, tool0_T_tool: ArrayLike | None = None) -> Matrix4:
+    """base_T_tool0 (4x4) of the SDA5F arm at `q` (7,) rad, or base_T_tool given tool0_T_tool."""
+    if tool0_T_tool is None:
         return SDA5F_KINEMATICS.forward(q)
-    return SDA5F_KINEMATICS.forward(q) @ np.asarray(flange_T_tool, dtype=np.float64)
+    return SDA5F_KINEMATICS.forward(q) @ np.asarray(tool0_T_tool, dtype=np.float64)
 
 
 def base_T_palm(q: ArrayLike) -> Matrix4:
@@ -174,15 +179,15 @@ def base_T_palm(q: ArrayLike) -> Matrix4:
     return SDA5F_PALM_KINEMATICS.forward(q, tool=True)
 
 
-def jacobian(q: ArrayLike, flange_T_tool: ArrayLike | None = None) -> NDArray[np.float64]:
-    """Geometric Jacobian (6, 7) of the SDA5F arm's tool frame (default the flange) at `q`."""
-    _, rotation, flange_jacobian = SDA5F_KINEMATICS.tool_pose_and_jacobian(q)
-    if flange_T_tool is None:
-        return flange_jacobian
-    offset = rotation @ np.asarray(flange_T_tool, dtype=np.float64)[:3, 3]
-    # v_tool = v_flange + w x offset = v_flange - [offset]x w
-    tool_jacobian = flange_jacobian.copy()
-    tool_jacobian[:3] -= _skew(offset) @ flange_jacobian[3:]
+def jacobian(q: ArrayLike, tool0_T_tool: ArrayLike | None = None) -> NDArray[np.float64]:
+    """Geometric Jacobian (6, 7) of the SDA5F arm's tool frame (default tool0) at `q`."""
+    _, rotation, tool0_jacobian = SDA5F_KINEMATICS.tool_pose_and_jacobian(q)
+    if tool0_T_tool is None:
+        return tool0_jacobian
+    offset = rotation @ np.asarray(tool0_T_tool, dtype=np.float64)[:3, 3]
+    # v_tool = v_tool0 + w x offset = v_tool0 - [offset]x w
+    tool_jacobian = tool0_jacobian.copy()
+    tool_jacobian[:3] -= _skew(offset) @ tool0_jacobian[3:]
     return tool_jacobian
 
 

@@ -1,4 +1,4 @@
-"""The live robot in the scene: the arm's links from its URDF and the hand at the flange."""
+"""The live robot in the scene: the arm's links from its URDF and the hand at tool0."""
 
 from __future__ import annotations
 
@@ -10,7 +10,8 @@ from numpy.typing import NDArray
 
 from operator_ui.hand_geometry import HandGeometry, joints_from_pulses
 from operator_ui.urdf_model import UrdfModel, wxyz_positions
-from sim.arm_urdf import FLANGE_LINK, flange_T_palm
+from sim.arm_chain import TOOL0_LINK
+from sim.arm_urdf import tool0_T_palm
 from sim.hand_spec import ACTUATORS
 
 
@@ -32,8 +33,8 @@ class RobotView:
         self._arm = arm
         self._hand = hand
         self._vis_T_base = np.asarray(vis_T_base, dtype=np.float64)
-        self._flange = arm.link_index[FLANGE_LINK]
-        self._flange_T_palm = flange_T_palm()
+        self._tool0 = arm.link_index[TOOL0_LINK]
+        self._tool0_T_palm = tool0_T_palm()
         self._arm_rows = [arm.link_index[v.link] for v in arm.visuals]
         self._last: tuple[tuple[float, ...], tuple[int, ...]] | None = None
         self.vis_T_palm = np.eye(4)
@@ -72,7 +73,7 @@ class RobotView:
         self._last = (q, pulses)
         base_T_links = self._arm.forward(np.array(q))
         vis_T_arm = self._vis_T_base @ base_T_links[self._arm_rows]
-        self.vis_T_palm = self._vis_T_base @ base_T_links[self._flange] @ self._flange_T_palm
+        self.vis_T_palm = self._vis_T_base @ base_T_links[self._tool0] @ self._tool0_T_palm
         joints = self._hand.joint_vector(joints_from_pulses(pulses))
         vis_T_hand = self.vis_T_palm @ self._hand.palm_T_links(joints)
         wxyzs, positions = wxyz_positions(np.concatenate([vis_T_arm, vis_T_hand]))

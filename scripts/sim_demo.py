@@ -55,9 +55,9 @@ def run(arm_target: tuple[float, ...], hand_pulses: tuple[int, ...], timeout: fl
         _wait_until(hand_there, timeout, "hand pulses")
         elapsed = time.monotonic() - t0
         arm_state, hand_state = arm.read_state(), hand.read_state()
-        position = arm.base_T_flange()[:3, 3]
+        position = arm.base_T_tool0()[:3, 3]
         logger.info("arm at %s rad", ", ".join(f"{q:.3f}" for q in arm_state.positions))
-        logger.info("flange at (%.3f, %.3f, %.3f) m in the arm base frame", *position)
+        logger.info("tool0 at (%.3f, %.3f, %.3f) m in the arm base frame", *position)
         logger.info("hand at %s pulses", hand_state.pulses)
         logger.info("both targets reached %.2f s after sending", elapsed)
 

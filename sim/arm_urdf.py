@@ -1,13 +1,10 @@
-"""Writes the URDF of one simulated SDA5F arm (S, L, E, U, R, B, T) from its enforced limits.
+"""Writes the URDF of the SDA5F's right arm (S, L, E, U, R, B, T) from sim/arm_chain.py.
 
-The kinematics are an in-line roll-pitch chain approximating one arm of the YASKAWA Motoman
-SDA5F; see assets/arm/README.md for the sources and what is simplified.
-
-Arm base frame (`base_link`, z up): origin at the centre of the S joint's mounting face,
-+z along the S axis (up), +x forward, +y to the left. In the zero pose the arm stands straight
-up along +z; the roll joints S, E, R, T turn about their link's +z (the arm axis) and the pitch
-joints L, U, B about +y, so a positive pitch tilts what follows towards +x. The `flange` frame
-sits on the tool end of link T: +z out of the tool face, x and y those of link T.
+The root link is `torso_link_b1` (the arm base frame; the torso axis is held at the cell's
+angle outside this model), then the seven revolute joints with the ros-industrial origins and
+axes, then the fixed `tool0`. Each link's geometry is one cylinder from its joint to the next
+joint (rough radii, for collision and display); the torso column is a cylinder on the torso
+axis from the floor to the shoulders. Limits and velocities come from drivers/arm/sda5f_limits.py.
 
 Regenerate the shipped file with `python -m sim.arm_urdf` (a test checks it is up to date).
 """
@@ -17,90 +14,52 @@ from __future__ import annotations
 import argparse
 import logging
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
-from drivers.arm.sda5f_limits import SDA5F_JOINT_NAMES, SDA5F_LIMITS
+from drivers.arm.sda5f_limits import SDA5F_LIMITS
 from mapping.frames import Matrix4, se3
+from sim.arm_chain import (
+    ARM_JOINT_NAMES,
+    ARM_LINKS,
+    ARM_ROOT_LINK,
+    TOOL0_LINK,
+    TOOL0_RPY,
+    TOOL0_XYZ,
+    TORSO_JOINT_XYZ,
+    TORSO_RADIUS,
+    ArmLinkSpec,
+)
+from sim.errors import ArmModelError
 from sim.hand_spec import PALM
 
 logger = logging.getLogger(__name__)
 
-ARM_MODEL_ID = "sda5f-arm-sim-v1"
-BASE_LINK = "base_link"
-FLANGE_LINK = "flange"
+ARM_MODEL_ID = "sda5f-right-arm-v2"
 JOINT_EFFORT = 50.0  # N m, nominal (the simulation is kinematic)
+TORSO_TOP = 0.25  # m above the torso link origin: the top of the torso column
+TOOL0_RADIUS = 0.03  # m
+TOOL0_THICKNESS = 0.008  # m, a disc on the arm side of tool0 (z in [-t, 0])
 
-_ROLL = (0.0, 0.0, 1.0)
-_PITCH = (0.0, 1.0, 0.0)
-
-
-@dataclass(frozen=True)
-class ArmLinkSpec:
-    """One moving link: a cylinder of `length` x `radius` (m) from its joint along +z, `mass` kg.
-
-    `axis` is the axis of the joint that drives the link, in the link frame (= parent frame
-    at zero angle).
-    """
-
-    joint_name: str
-    link_name: str
-    axis: tuple[float, float, float]
-    length: float
-    radius: float
-    mass: float
+TOOL0_HAND_GAP = 0.01  # m, an adapter plate between the tool face and the wrist of the hand
 
 
-# Segment lengths (m) between successive joint origins, rounded from the joint origins of
-# ros-industrial motoman_sda5f_support/urdf/arm_macro.xacro (their along-arm components; the
-# lateral offsets of a few cm are dropped). Radii and masses are rough guesses for collision
-# and visualisation only.
-_SEGMENTS: tuple[tuple[tuple[float, float, float], float, float, float], ...] = (
-    (_ROLL, 0.142, 0.060, 4.0),  # S -> L
-    (_PITCH, 0.165, 0.055, 3.5),  # L -> E
-    (_ROLL, 0.105, 0.050, 3.0),  # E -> U
-    (_PITCH, 0.134, 0.045, 2.5),  # U -> R
-    (_ROLL, 0.136, 0.040, 2.0),  # R -> B
-    (_PITCH, 0.148, 0.035, 1.5),  # B -> T
-    (_ROLL, 0.050, 0.030, 0.5),  # T -> flange
-)
+def tool0_T_palm() -> Matrix4:
+    """Default pose (4x4) of the hand's palm frame (docs/conventions.md) in tool0.
 
-ARM_LINKS: tuple[ArmLinkSpec, ...] = tuple(
-    ArmLinkSpec(f"joint_{i}_{name.lower()}", f"link_{i}_{name.lower()}", axis, length, radius, mass)
-    for i, (name, (axis, length, radius, mass)) in enumerate(
-        zip(SDA5F_JOINT_NAMES, _SEGMENTS, strict=True), start=1
-    )
-)
-ARM_JOINT_NAMES: tuple[str, ...] = tuple(link.joint_name for link in ARM_LINKS)
-BASE_RADIUS = 0.07  # m, the mounting pedestal below the S joint
-BASE_HEIGHT = 0.04  # m
-FLANGE_RADIUS = 0.03  # m
-FLANGE_THICKNESS = 0.008  # m, a disc on the tool side of the flange frame (z in [-t, 0])
-
-FLANGE_HAND_GAP = 0.01  # m, an adapter plate between the tool face and the wrist of the hand
-
-
-def flange_T_palm() -> Matrix4:
-    """Pose (4x4) of the hand's palm frame (docs/conventions.md) in the flange frame.
-
-    The fingers point out of the tool face (palm +y = flange +z), the palm faces flange +x
-    (palm +z = flange +x) and the thumb flange +y. The wrist edge of the palm (palm y =
-    -length/2) sits `FLANGE_HAND_GAP` m beyond the tool face, and the palm's thickness (behind
-    its palmar face) is centred on the flange axis.
+    The fingers point out of the tool face (palm +y = tool0 +z), the palm faces tool0 +x
+    (palm +z = tool0 +x) and the thumb tool0 +y. The wrist edge of the palm (palm y =
+    -length/2) sits `TOOL0_HAND_GAP` m beyond the tool face, and the palm's thickness (behind
+    its palmar face) is centred on the tool axis. A cell file may give its own mounting.
     """
     rotation = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
-    return se3(rotation, [PALM.thickness / 2.0, 0.0, FLANGE_HAND_GAP + PALM.length / 2.0])
+    return se3(rotation, [PALM.thickness / 2.0, 0.0, TOOL0_HAND_GAP + PALM.length / 2.0])
 
 
-def zero_pose_flange_height() -> float:
-    """Height (m) of the flange frame above the base frame with every joint at 0."""
-    return sum(link.length for link in ARM_LINKS)
-
-
-def _fmt(values: tuple[float, ...]) -> str:
-    return " ".join(f"{v:.6g}" for v in values)
+def _fmt(values) -> str:
+    return " ".join(f"{float(v):.9g}" for v in values)
 
 
 def _cylinder_inertia(mass: float, radius: float, length: float) -> dict[str, str]:
@@ -115,24 +74,32 @@ def _cylinder_inertia(mass: float, radius: float, length: float) -> dict[str, st
     }
 
 
+def _segment_origin(start: np.ndarray, end: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """(centre, rpy, length) of a cylinder (along its z) from `start` to `end` (m)."""
+    direction = end - start
+    length = float(np.linalg.norm(direction))
+    rotation, _ = Rotation.align_vectors([direction / length], [[0.0, 0.0, 1.0]])
+    return (start + end) / 2.0, rotation.as_euler("xyz"), length
+
+
 def _add_cylinder_link(
     robot: ET.Element,
     name: str,
     radius: float,
-    length: float,
-    z_center: float,
+    start: tuple[float, float, float],
+    end: tuple[float, float, float],
     mass: float,
     rgba: str,
 ) -> None:
+    center, rpy, length = _segment_origin(np.asarray(start, float), np.asarray(end, float))
     link = ET.SubElement(robot, "link", name=name)
-    center = _fmt((0.0, 0.0, z_center))
     inertial = ET.SubElement(link, "inertial")
-    ET.SubElement(inertial, "origin", xyz=center, rpy="0 0 0")
+    ET.SubElement(inertial, "origin", xyz=_fmt(center), rpy=_fmt(rpy))
     ET.SubElement(inertial, "mass", value=f"{mass:.6g}")
     ET.SubElement(inertial, "inertia", **_cylinder_inertia(mass, radius, length))
     for tag in ("visual", "collision"):
         element = ET.SubElement(link, tag)
-        ET.SubElement(element, "origin", xyz=center, rpy="0 0 0")
+        ET.SubElement(element, "origin", xyz=_fmt(center), rpy=_fmt(rpy))
         geometry = ET.SubElement(element, "geometry")
         ET.SubElement(geometry, "cylinder", radius=f"{radius:.6g}", length=f"{length:.6g}")
         if tag == "visual":
@@ -141,45 +108,43 @@ def _add_cylinder_link(
 
 
 def _add_joint(
-    robot: ET.Element,
-    name: str,
-    kind: str,
-    parent: str,
-    child: str,
-    z_offset: float,
+    robot: ET.Element, name: str, kind: str, parent: str, child: str, xyz, rpy
 ) -> ET.Element:
     joint = ET.SubElement(robot, "joint", name=name, type=kind)
     ET.SubElement(joint, "parent", link=parent)
     ET.SubElement(joint, "child", link=child)
-    ET.SubElement(joint, "origin", xyz=_fmt((0.0, 0.0, z_offset)), rpy="0 0 0")
+    ET.SubElement(joint, "origin", xyz=_fmt(xyz), rpy=_fmt(rpy))
     return joint
 
 
+def _next_origin(index: int) -> tuple[float, float, float]:
+    """Where link `index`'s cylinder ends: the next joint's origin (or tool0) in its frame."""
+    return ARM_LINKS[index + 1].xyz if index + 1 < len(ARM_LINKS) else TOOL0_XYZ
+
+
 def build_arm_urdf() -> str:
-    """URDF text of the arm: root `base_link`, 7 revolute joints (S..T), fixed `flange`."""
+    """URDF text: root `torso_link_b1`, 7 revolute joints (S..T), fixed `tool0`."""
     limits = SDA5F_LIMITS
     if limits.joint_count != len(ARM_LINKS):
-        raise ValueError(f"{limits.joint_count} joint limits for {len(ARM_LINKS)} arm links")
+        raise ArmModelError(f"{limits.joint_count} joint limits for {len(ARM_LINKS)} arm links")
     robot = ET.Element("robot", name=ARM_MODEL_ID)
     robot.append(
-        ET.Comment(" Generated by sim/arm_urdf.py from drivers/arm/sda5f_limits.py; do not edit. ")
+        ET.Comment(
+            " Generated by sim/arm_urdf.py from sim/arm_chain.py and "
+            "drivers/arm/sda5f_limits.py; do not edit. "
+        )
     )
+    floor = (0.0, 0.0, -TORSO_JOINT_XYZ[2])
     _add_cylinder_link(
-        robot, BASE_LINK, BASE_RADIUS, BASE_HEIGHT, -BASE_HEIGHT / 2.0, 5.0, "0.2 0.2 0.22 1"
+        robot, ARM_ROOT_LINK, TORSO_RADIUS, floor, (0.0, 0.0, TORSO_TOP), 40.0, "0.2 0.2 0.22 1"
     )
-    parent, offset = BASE_LINK, 0.0
+    parent = ARM_ROOT_LINK
     colours = ("0.1 0.3 0.7 1", "0.8 0.8 0.82 1")  # Yaskawa blue and silver, alternating
     for i, link in enumerate(ARM_LINKS):
-        _add_cylinder_link(
-            robot,
-            link.link_name,
-            link.radius,
-            link.length,
-            link.length / 2.0,
-            link.mass,
-            colours[i % 2],
+        _add_link(robot, i, link, colours[i % 2])
+        joint = _add_joint(
+            robot, link.joint_name, "revolute", parent, link.link_name, link.xyz, link.rpy
         )
-        joint = _add_joint(robot, link.joint_name, "revolute", parent, link.link_name, offset)
         ET.SubElement(joint, "axis", xyz=_fmt(link.axis))
         ET.SubElement(
             joint,
@@ -189,19 +154,25 @@ def build_arm_urdf() -> str:
             effort=f"{JOINT_EFFORT:g}",
             velocity=f"{limits.velocity[i]:.9g}",
         )
-        parent, offset = link.link_name, link.length
+        parent = link.link_name
     _add_cylinder_link(
         robot,
-        FLANGE_LINK,
-        FLANGE_RADIUS,
-        FLANGE_THICKNESS,
-        -FLANGE_THICKNESS / 2.0,
+        TOOL0_LINK,
+        TOOL0_RADIUS,
+        (0.0, 0.0, -TOOL0_THICKNESS),
+        (0.0, 0.0, 0.0),
         0.05,
         "0.3 0.3 0.3 1",
     )
-    _add_joint(robot, "joint_flange", "fixed", parent, FLANGE_LINK, offset)
+    _add_joint(robot, "joint_tool0", "fixed", parent, TOOL0_LINK, TOOL0_XYZ, TOOL0_RPY)
     ET.indent(robot)
     return '<?xml version="1.0"?>\n' + ET.tostring(robot, encoding="unicode") + "\n"
+
+
+def _add_link(robot: ET.Element, index: int, link: ArmLinkSpec, rgba: str) -> None:
+    _add_cylinder_link(
+        robot, link.link_name, link.radius, (0.0, 0.0, 0.0), _next_origin(index), link.mass, rgba
+    )
 
 
 def default_arm_urdf_path() -> Path:
@@ -224,27 +195,17 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     write_arm_urdf(args.out)
-    logger.info(
-        "wrote %s (%d joints, flange %.3f m above the base at zero)",
-        args.out,
-        len(ARM_LINKS),
-        zero_pose_flange_height(),
-    )
+    logger.info("wrote %s (%d joints)", args.out, len(ARM_LINKS))
     return 0
 
 
 __all__ = [
     "ARM_JOINT_NAMES",
-    "ARM_LINKS",
     "ARM_MODEL_ID",
-    "BASE_LINK",
-    "FLANGE_LINK",
-    "ArmLinkSpec",
     "build_arm_urdf",
     "default_arm_urdf_path",
-    "flange_T_palm",
+    "tool0_T_palm",
     "write_arm_urdf",
-    "zero_pose_flange_height",
 ]
 
 

@@ -17,3 +17,7 @@ class AssetError(SimError, ValueError):
 
 class ATFileError(SimError, ValueError):
     """An Affordance Template file is malformed or of an unsupported version."""
+
+
+class ArmModelError(SimError, ValueError):
+    """An arm model figure (torso angle, tool mounting, joint chain) is out of its range."""

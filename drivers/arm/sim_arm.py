@@ -23,7 +23,7 @@ from sim.physics_scene import pybullet  # imported there with its C banner silen
 
 logger = logging.getLogger(__name__)
 
-FLANGE_LINK = "flange"
+TOOL0_LINK = "tool0"  # sim/arm_chain.py TOOL0_LINK (drivers import no sim models)
 
 
 def _limits_from_mapping(value: Mapping[str, Any]) -> JointLimits:
@@ -141,7 +141,7 @@ class SimArm(ArmDriver):
         self._traj_time = 0.0
         self._last_point: tuple[float, ...] = self._player.hold
         self._state: ArmState | None = None
-        self._flange_pose: tuple[tuple[float, ...], tuple[float, ...]] | None = None
+        self._tool0_pose: tuple[tuple[float, ...], tuple[float, ...]] | None = None
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self._ready = threading.Event()
@@ -266,10 +266,10 @@ class SimArm(ArmDriver):
         with self._cond:
             return self._player.executed()
 
-    def base_T_flange(self) -> Matrix4:
-        """Pose (4x4) of the flange frame in the arm base frame at the latest state."""
+    def base_T_tool0(self) -> Matrix4:
+        """Pose (4x4) of the tool0 frame in the arm base frame at the latest state."""
         with self._cond:
-            pose = self._flange_pose
+            pose = self._tool0_pose
         if pose is None:
             raise DriverError("sim arm has no state yet: call connect()")
         return se3_from_pybullet(*pose)
@@ -290,8 +290,8 @@ class SimArm(ArmDriver):
             return
         try:
             body = pybullet.loadURDF(str(path), useFixedBase=True, physicsClientId=client)
-            joints, flange = self._model_indices(client, body)
-            self._loop(client, body, joints, flange)
+            joints, tool0 = self._model_indices(client, body)
+            self._loop(client, body, joints, tool0)
         except Exception as e:  # reported to connect(), or logged once running
             self._error = e
             if self._ready.is_set():
@@ -301,30 +301,30 @@ class SimArm(ArmDriver):
             pybullet.disconnect(physicsClientId=client)
 
     def _model_indices(self, client: int, body: int) -> tuple[list[int], int]:
-        joints, flange = [], None
+        joints, tool0 = [], None
         for j in range(pybullet.getNumJoints(body, physicsClientId=client)):
             info = pybullet.getJointInfo(body, j, physicsClientId=client)
             if info[2] == pybullet.JOINT_REVOLUTE:
                 joints.append(j)
-            if info[12].decode() == FLANGE_LINK:
-                flange = j
+            if info[12].decode() == TOOL0_LINK:
+                tool0 = j
         n = self.config.limits.joint_count
-        if len(joints) != n or flange is None:
+        if len(joints) != n or tool0 is None:
             raise DriverError(
                 f"arm model has {len(joints)} revolute joints and "
-                f"{'a' if flange is not None else 'no'} {FLANGE_LINK!r} link "
-                f"(expected {n} joints and a flange)"
+                f"{'a' if tool0 is not None else 'no'} {TOOL0_LINK!r} link "
+                f"(expected {n} joints and a tool0 link)"
             )
-        return joints, flange
+        return joints, tool0
 
-    def _loop(self, client: int, body: int, joints: list[int], flange: int) -> None:
+    def _loop(self, client: int, body: int, joints: list[int], tool0: int) -> None:
         def step(now: float) -> None:
             positions, velocities, moving = self._sample(now)
             for j, q, v in zip(joints, positions, velocities, strict=True):
                 pybullet.resetJointState(body, j, q, v, physicsClientId=client)
             readback = pybullet.getJointStates(body, joints, physicsClientId=client)
             link = pybullet.getLinkState(
-                body, flange, computeForwardKinematics=True, physicsClientId=client
+                body, tool0, computeForwardKinematics=True, physicsClientId=client
             )
             state = ArmState(
                 positions=tuple(s[0] for s in readback),
@@ -335,7 +335,7 @@ class SimArm(ArmDriver):
                 motion_possible=True,
             )
             with self._cond:
-                self._state, self._flange_pose = state, (link[4], link[5])
+                self._state, self._tool0_pose = state, (link[4], link[5])
                 self._cond.notify_all()
             self._ready.set()
 

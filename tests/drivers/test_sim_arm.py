@@ -20,8 +20,9 @@ from drivers.arm import ArmState, JointSegment, JointTarget, SimArm, SimArmConfi
 from drivers.arm.sda5f_limits import SDA5F_LIMITS
 from drivers.errors import DriverConfigError, DriverError
 from drivers.registry import build_driver, registered_types
+from mapping.arm_kinematics import forward
 from mapping.frames import is_rigid_transform
-from sim.arm_urdf import ARM_JOINT_NAMES, build_arm_urdf, flange_T_palm, zero_pose_flange_height
+from sim.arm_urdf import ARM_JOINT_NAMES, build_arm_urdf, tool0_T_palm
 
 REPO = Path(__file__).resolve().parents[2]
 TARGET = (0.3, 0.5, -0.2, 1.0, 0.1, -0.4, 0.8)
@@ -70,16 +71,16 @@ def test_urdf_joints_follow_the_enforced_limits() -> None:
         assert float(limit.get("lower")) == pytest.approx(SDA5F_LIMITS.lower[i], abs=1e-8)
         assert float(limit.get("upper")) == pytest.approx(SDA5F_LIMITS.upper[i], abs=1e-8)
         assert float(limit.get("velocity")) == pytest.approx(SDA5F_LIMITS.velocity[i], abs=1e-8)
-    assert [link.get("name") for link in root.iter("link")][-1] == "flange"
+    names = [link.get("name") for link in root.iter("link")]
+    assert names[0] == "torso_link_b1" and names[-1] == "tool0"
 
 
-def test_flange_pose_from_the_model(arm: SimArm) -> None:
-    base_T_flange = arm.base_T_flange()
-    assert base_T_flange[:3, 3] == pytest.approx([0.0, 0.0, zero_pose_flange_height()], abs=1e-6)
-    assert zero_pose_flange_height() == pytest.approx(0.88)
-    assert is_rigid_transform(flange_T_palm())
-    # The fingers (palm +y) point out of the tool face (flange +z).
-    assert flange_T_palm()[:3, 1] == pytest.approx([0.0, 0.0, 1.0])
+def test_tool0_pose_from_the_model(arm: SimArm) -> None:
+    base_T_tool0 = arm.base_T_tool0()
+    np.testing.assert_allclose(base_T_tool0, forward(np.zeros(7)), atol=1e-6)
+    assert is_rigid_transform(tool0_T_palm())
+    # The fingers (palm +y) point out of the tool face (tool0 +z).
+    assert tool0_T_palm()[:3, 1] == pytest.approx([0.0, 0.0, 1.0])
 
 
 # -- registry and lifecycle ----------------------------------------------------------------
