@@ -5,13 +5,11 @@ optical axis), **wrist** the tracked hand frame of mapping/wrist_pose.py, **base
 and **palm** the robot hand's palm frame (docs/conventions.md).
 
 Calibration. The operator holds N poses; each pair is the tracked wrist position c_i (camera)
-and the robot palm position b_i (base). Umeyama's least-squares similarity
+and the robot palm position b_i (base). Umeyama's least-squares similarity (mapping/point_fit.py)
 
     b_i ~ s R c_i + t,    R, t, s = argmin sum_i |b_i - (s R c_i + t)|^2
 
-comes from the SVD U D V^T of the cross-covariance (1/N) sum (b_i - b_mean)(c_i - c_mean)^T:
-R = U diag(1, 1, det(U V^T)) V^T, s = tr(D diag(1, 1, det(U V^T))) / var(c) (or s = 1 for a
-rigid fit), t = b_mean - s R c_mean. Residuals are |b_i - (s R c_i + t)| (m).
+gives R, t, s and the residuals |b_i - (s R c_i + t)| (m).
 
 Mapping, with R, t, s that calibration, Q = wrist_R_palm (a fixed rotation offset) and k the
 motion scale. A tracked pose camera_T_wrist = (C, c) maps to the human palm pose in the base
@@ -47,6 +45,7 @@ from mapping.frames import (
     transform_points,
     wxyz_position_from_se3,
 )
+from mapping.point_fit import fit_points
 
 SCHEMA = "atconsole.workspace_calibration"
 VERSION = 1
@@ -55,28 +54,6 @@ MIN_SPREAD = 0.01  # m, RMS spread of the points across their best-fit line
 
 class WorkspaceError(ValueError):
     """A calibration, its file, or a pose given to the workspace map is unusable."""
-
-
-def _points(values: ArrayLike, what: str) -> NDArray[np.float64]:
-    try:
-        points = np.asarray(values, dtype=np.float64)
-    except (TypeError, ValueError) as e:
-        raise WorkspaceError(f"{what} must be an (N, 3) array of numbers (m)") from e
-    if points.ndim != 2 or points.shape[1] != 3:
-        raise WorkspaceError(f"{what} must have shape (N, 3), got {points.shape}")
-    bad = ~np.all(np.isfinite(points), axis=1)
-    if bad.any():
-        raise WorkspaceError(f"{what}: pair {int(np.argmax(bad))} is not finite (NaN or inf)")
-    return points
-
-
-def _spread_check(centred: NDArray[np.float64], what: str, min_spread: float) -> None:
-    spread = np.linalg.svd(centred / math.sqrt(len(centred)), compute_uv=False)
-    if spread[1] < min_spread:
-        raise WorkspaceError(
-            f"{what} are collinear or coincident (spread {spread[1] * 1e3:.1f} mm across their "
-            f"line; at least {min_spread * 1e3:.1f} mm needed): hold poses that span a plane"
-        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -138,33 +115,28 @@ def calibrate(
 
     Raises WorkspaceError for mismatched, non-finite, too few or collinear pairs.
     """
-    c = _points(camera_points, "camera_points")
-    b = _points(base_points, "base_points")
-    if len(c) != len(b):
-        raise WorkspaceError(f"{len(c)} camera points but {len(b)} base points (pairs needed)")
-    if len(c) < 3:
-        raise WorkspaceError(f"calibration needs at least 3 pairs, got {len(c)}")
-    c_mean, b_mean = c.mean(axis=0), b.mean(axis=0)
-    cc, bc = c - c_mean, b - b_mean
-    _spread_check(cc, "camera_points", min_spread)
-    _spread_check(bc, "base_points", min_spread)
-    u, d, vt = np.linalg.svd(bc.T @ cc / len(c))
-    sign = np.ones(3)
-    sign[2] = np.sign(np.linalg.det(u @ vt)) or 1.0
-    rotation = (u * sign) @ vt
-    scale = float(d @ sign / np.mean(np.sum(cc * cc, axis=1))) if with_scale else 1.0
-    translation = b_mean - scale * rotation @ c_mean
-    residuals = np.linalg.norm(b - (scale * c @ rotation.T + translation), axis=1)
-    return WorkspaceCalibration(rotation, translation, scale, residuals, description)
+    fit = fit_points(
+        camera_points,
+        base_points,
+        with_scale=with_scale,
+        min_spread=min_spread,
+        names=("camera_points", "base_points"),
+        hint="hold poses that span a plane",
+        error=WorkspaceError,
+    )
+    return WorkspaceCalibration(
+        fit.rotation, fit.translation, fit.scale, fit.residuals, description
+    )
 
 
 # Embedded sim cell: a camera on the operator's desk looks at the operator, who faces it. Hand
 # motion towards the camera (-z) moves the palm forward (+x), to the operator's left (+x in
 # the image) to the robot's left (+y), up (-y) up (+z); a hand 0.6 m in front of the lens
-# maps to the palm at the cell's home pose (assets/cell/default_cell.yaml), (0.335, 0, 0.146) m.
+# maps to the palm at the cell's home pose (assets/cell/default_cell.yaml), (0.255, -0.140,
+# 0.2705) m in the arm base (torso) frame.
 DEFAULT_CALIBRATION = WorkspaceCalibration(
     rotation=np.array([[0.0, 0.0, -1.0], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]),
-    translation=np.array([0.935, 0.0, 0.146]),
+    translation=np.array([0.855, -0.140, 0.2705]),
     description="default for the embedded sim cell: camera facing the operator",
 )
 

@@ -1,21 +1,26 @@
-# The robot cell: where the arm stands relative to the appliance, and the console's vis world.
-# Frames: docs/conventions.md. Appliance frame = the sim world of a generation run; the arm base
-# frame is base_link of assets/arm/sda5f.urdf (z up, +x forward). Paths are relative to this file.
+# The robot cell (docs/conventions.md): the cell world is on the floor, z up, and is the
+# console's vis world. ATCONSOLE_CELL names another file of this form. Paths are relative to
+# this file; poses are {position (m), wxyz (unit quaternion)} in the cell world.
 schema: atconsole.cell
-version: 1
+version: 2
 name: default
 appliance: ../appliances/microwave/microwave.yaml
 arm_urdf: ../arm/sda5f.urdf
 hand_urdf: ../hand/dhand5st.urdf
-# Arm base on the table 0.55 m in front of the appliance origin (0.36 m from the casing front),
-# centred on the bay (x = 0.14 m), facing it: base +x = appliance +y (rotation of +90 deg about z).
-appliance_T_base:
-  position: [0.14, -0.55, 0.0]
-  wxyz: [0.70710678118654752, 0.0, 0.0, 0.70710678118654752]
-# The vis world is the arm base frame.
-vis_T_base:
+# The SDA5F's base_link at the world origin, facing +x.
+world_T_robot_base:
   position: [0.0, 0.0, 0.0]
   wxyz: [1.0, 0.0, 0.0, 0.0]
-# Arm joints (rad, S L E U R B T) shown before the first state arrives: hand just in front of
-# the casing at bay height.
-home_arm_positions: [0.0, -0.2, 0.0, 1.9, 0.0, 0.9, 0.0]
+# The torso axis held here (rad); the right arm hangs from the torso's -y side.
+torso_angle: 0.0
+# The microwave on a table 0.60 m high, its front (appliance -y) facing the robot (appliance
+# +y = world +x, a -90 deg turn about z), the electronics bay (appliance x = 0.14 m) in front
+# of the right shoulder. `atconsole calibrate cell` replaces this with a registered pose.
+world_T_appliance:
+  position: [0.55, 0.0, 0.60]
+  wxyz: [0.70710678118654752, 0.0, 0.0, -0.70710678118654752]
+# The hand's palm frame in tool0 (omit for sim.arm_urdf.tool0_T_palm: fingers out of the tool
+# face, palm facing tool0 +x, behind a 10 mm adapter plate).
+# Arm joints (rad, S L E U R B T) shown before the first state arrives: the palm 0.1 m above
+# the casing, in front of the bay, fingers forward and down.
+home_arm_positions: [-0.482, 0.613, 0.002, -1.068, 2.512, 1.481, -1.507]

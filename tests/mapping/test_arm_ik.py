@@ -18,7 +18,8 @@ from mapping.frames import rotation_angle_between, se3
 
 LOWER = np.array(SDA5F_LIMITS.lower)
 UPPER = np.array(SDA5F_LIMITS.upper)
-HOME = np.array([0.0, -0.2, 0.0, 1.9, 0.0, 0.9, 0.0])  # assets/cell/default_cell.yaml
+# The home pose of assets/cell/default_cell.yaml.
+HOME = np.array([-0.482, 0.613, 0.002, -1.068, 2.512, 1.481, -1.507])
 IK = ArmIK()
 
 

@@ -24,7 +24,7 @@ from mapping.workspace import (
     save_calibration,
 )
 
-HOME = np.array([0.0, -0.2, 0.0, 1.9, 0.0, 0.9, 0.0])
+HOME = np.array([-0.482, 0.613, 0.002, -1.068, 2.512, 1.481, -1.507])
 
 
 def _pairs(rng: np.random.Generator, n: int, noise: float, scale: float = 1.0):

@@ -70,20 +70,31 @@ def _click(handle: viser.BatchedMeshHandle, index: int) -> None:
 
 
 def test_cell_layout_and_t_map(cell) -> None:
-    np.testing.assert_allclose(cell.vis_T_base, np.eye(4))
+    # The torso link stands on the robot base at the torso joint's published offset.
+    np.testing.assert_allclose(cell.vis_T_base[:3, 3], [0.045, 0.0, 0.7296], atol=1e-12)
     np.testing.assert_allclose(cell.t_map @ cell.sim_T_base, cell.vis_T_base, atol=1e-12)
+    np.testing.assert_allclose(cell.t_map, cell.world_T_appliance, atol=1e-12)
     bay_centre = cell.t_map @ np.array([0.14, 0.0, 0.15, 1.0])
-    assert bay_centre[0] == pytest.approx(0.55) and abs(bay_centre[1]) < 1e-9  # straight ahead
+    # In front of the robot, on the right arm's side (-y), on the table.
+    assert bay_centre[:3] == pytest.approx([0.55, -0.14, 0.75], abs=1e-9)
 
 
 @pytest.mark.parametrize(
     ("edit", "message"),
     [
         (lambda t: t.replace("atconsole.cell", "other"), "not a cell file"),
-        (lambda t: t.replace("version: 1", "version: 9"), "unsupported version"),
+        (lambda t: t.replace("version: 2", "version: 9"), "unsupported version"),
+        (lambda t: t.replace("version: 2", "version: 1"), "world_T_robot_base"),
+        (lambda t: t.replace("torso_angle: 0.0", "torso_angle: 4.0"), "torso_angle"),
+        (lambda t: t.replace("torso_angle: 0.0", "torso_angle: .nan"), "torso_angle"),
+        (lambda t: t.replace("world_T_appliance:", "world_T_other:"), "world_T_appliance"),
         (lambda t: t.replace("[1.0, 0.0, 0.0, 0.0]", "[2.0, 0.0, 0.0, 0.0]"), "unit norm"),
         (lambda t: t.replace("../arm/sda5f.urdf", "../arm/none.urdf"), "does not exist"),
-        (lambda t: t.replace("1.9, 0.0, 0.9", "9.9, 0.0, 0.9"), "joint limits"),
+        (lambda t: t.replace("[-0.482, 0.613", "[-9.9, 0.613"), "joint limits"),
+        (
+            lambda t: t + "tool0_T_palm: {position: [0, 0, 0.1], wxyz: [0, 0, 0]}\n",
+            "tool0_T_palm",
+        ),
     ],
 )
 def test_bad_cell_files_are_rejected(tmp_path: Path, edit, message: str) -> None:
@@ -228,7 +239,7 @@ def test_component_selection_and_replacement(console, at_set) -> None:
     assert scene.details_markdown.content == "**C-1** d_h 0.01 m"
 
 
-def test_robot_updates_fast_and_places_the_hand_at_the_flange(console, cell) -> None:
+def test_robot_updates_fast_and_places_the_hand_at_tool0(console, cell) -> None:
     scene = console.scene
     rng = np.random.default_rng(1)
     home = np.array(cell.home_arm_positions)
