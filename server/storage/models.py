@@ -143,6 +143,9 @@ class ATRow(Base):
     approach: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)
     validation: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)
     robustness: Mapped[float | None] = mapped_column(Float, nullable=True)
+    # Schema 3: whether the arm reaches it in a cell (mapping.reachability.Reachability JSON
+    # plus the "cell_key" it was computed for); null until computed.
+    reachability: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)
 
 
 class TargetLockRow(Base):
@@ -156,6 +159,22 @@ class TargetLockRow(Base):
     )
     locked_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)
     locked_by: Mapped[str | None] = mapped_column(String(200), nullable=True)
+
+
+class CellRegistrationRow(Base):
+    """A registration of the appliance in a cell: the fitted world_T_appliance (4x4 nested
+    list), the point pairs it came from (N x 3 lists, m) and their residuals (m)."""
+
+    __tablename__ = "cell_registrations"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    cell_name: Mapped[str] = mapped_column(String(200), index=True)
+    world_T_appliance: Mapped[list[Any]] = mapped_column(JSON)
+    appliance_points: Mapped[list[Any]] = mapped_column(JSON)
+    world_points: Mapped[list[Any]] = mapped_column(JSON)
+    residuals: Mapped[list[Any]] = mapped_column(JSON)
+    note: Mapped[str] = mapped_column(Text, default="")
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utc_now)
 
 
 class ExtractionTrialRow(Base):

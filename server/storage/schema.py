@@ -20,7 +20,7 @@ from sqlalchemy import (
 )
 
 from server.storage.errors import StorageError
-from server.storage.models import Base, utc_now
+from server.storage.models import Base, CellRegistrationRow, utc_now
 
 logger = logging.getLogger(__name__)
 
@@ -71,6 +71,13 @@ def _v2_validated_ats(connection: Connection) -> None:
     )
 
 
+def _v3_cell(connection: Connection) -> None:
+    # Registrations of the appliance in a cell, and each AT's reachability in one.
+    CellRegistrationRow.__table__.create(connection, checkfirst=True)
+    if "reachability" not in {c["name"] for c in inspect(connection).get_columns("ats")}:
+        connection.execute(text("ALTER TABLE ats ADD COLUMN reachability JSON"))
+
+
 MIGRATIONS: tuple[Migration, ...] = (
     (
         1,
@@ -82,6 +89,7 @@ MIGRATIONS: tuple[Migration, ...] = (
         "validated ATs: commanded posture, approach, validation, robustness; set format version",
         _v2_validated_ats,
     ),
+    (3, "cell registrations; per-AT reachability in the cell", _v3_cell),
 )
 
 
