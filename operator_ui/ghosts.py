@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import logging
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Collection, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,6 +23,9 @@ browser rebuild it, about 1 s with software WebGL, while a colour change takes t
 DIM_GREY_MIX = 0.75
 """Fraction of grey mixed into the colour of the other ghosts while an AT is locked."""
 _GREY = np.array([128.0, 128.0, 128.0])
+UNREACHABLE_MIX = 0.85
+"""Fraction of dark grey in the colour of a ghost the arm cannot reach in the current cell."""
+_UNREACHABLE_GREY = np.array([55.0, 55.0, 55.0])
 
 
 @dataclass(frozen=True)
@@ -70,6 +73,7 @@ class GhostLayer:
         self._filter = GhostFilter()
         self._locked: str | None = None
         self._shown: list[int] = []  # indices into _templates, in instance order
+        self._unreachable: frozenset[str] = frozenset()
         self.handles: dict[str, viser.BatchedMeshHandle] = {}
 
     @property
@@ -108,6 +112,15 @@ class GhostLayer:
         else:
             self._vis_T_links = np.empty((0, len(self._hand.link_names), 4, 4))
         self.render()
+
+    def set_unreachable(self, at_ids: Collection[str]) -> None:
+        """Hook for the cell's reachability: these ATs are drawn dark grey (and redrawn now)."""
+        self._unreachable = frozenset(at_ids)
+        self.render()
+
+    @property
+    def unreachable(self) -> frozenset[str]:
+        return self._unreachable
 
     def set_filter(self, ghost_filter: GhostFilter) -> None:
         self._filter = ghost_filter
@@ -165,6 +178,10 @@ class GhostLayer:
             is_locked = np.array([t.id == self._locked for t in templates])
             dimmed = (1.0 - DIM_GREY_MIX) * colors + DIM_GREY_MIX * _GREY
             colors = np.where(is_locked[:, None], colors, dimmed)
+        if self._unreachable:
+            out = np.array([t.id in self._unreachable for t in templates])
+            grey = (1.0 - UNREACHABLE_MIX) * colors + UNREACHABLE_MIX * _UNREACHABLE_GREY
+            colors = np.where(out[:, None], grey, colors)
         return np.rint(colors).astype(np.uint8), opacities
 
     def render(self) -> None:

@@ -25,6 +25,7 @@ from sim.physics_scene import (
     add_static_mesh,
     pybullet,
 )
+from sim.scene_spec import SceneSpec
 
 BASE_INDEX = -1  # PyBullet's index of the root link
 
@@ -77,6 +78,16 @@ class ArmCollisionWorld:
         except Exception:
             self.close()
             raise
+
+    @classmethod
+    def for_scene(
+        cls, spec: SceneSpec, arm_urdf: str, appliance_T_base: ArrayLike, clearance_m: float = 0.0
+    ) -> ArmCollisionWorld:
+        """The arm in a generation scene (appliance frame): its housing panels, the part being
+        grasped and the other parts."""
+        parts = [(f"{spec.component} (the grasped part)", spec.target)]
+        parts += [(f"{i + 1} of the other parts", body) for i, body in enumerate(spec.obstacles)]
+        return cls(arm_urdf, appliance_T_base, spec.boxes, parts, clearance_m)
 
     def _index_links(self, skip_links: Sequence[str]) -> None:
         p, client = pybullet, self.client
