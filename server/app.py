@@ -9,6 +9,7 @@ from contextlib import asynccontextmanager, contextmanager
 
 from fastapi import FastAPI
 
+from server import validation_errors
 from server.auth import TokenAuth
 from server.body_limit import BodySizeLimit
 from server.client_identity import ClientIdentity
@@ -17,7 +18,17 @@ from server.head_requests import HeadAsGet
 from server.log_redaction import install_redaction
 from server.origins import WILDCARD_HOSTS, OriginPolicy
 from server.parse_pool import ParsePool
-from server.routes import calibration, components, control, jobs, lock, pages, teleop, trials
+from server.routes import (
+    calibration,
+    cell,
+    components,
+    control,
+    jobs,
+    lock,
+    pages,
+    teleop,
+    trials,
+)
 from server.same_origin import SameOriginGuard
 from server.settings import Settings, get_settings
 from server.viewer_relay import viewer_router
@@ -76,7 +87,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             console.stop()
 
     app = FastAPI(title="atconsole", version="0.1.0", lifespan=lifespan)
-    routers = (components, jobs, lock, trials, teleop, control, calibration, pages)
+    validation_errors.install(app)
+    routers = (components, jobs, lock, trials, teleop, control, calibration, cell, pages)
     for module in routers:
         app.include_router(module.router)
     app.include_router(viewer_router(lambda: app.state.console.viser.get_port()))

@@ -18,9 +18,10 @@ import trimesh
 import viser
 
 from drivers import build_driver, parse_driver_spec
-from operator_ui import CellLayout, ConsoleScene, default_cell_path, load_cell, staged_guidance
+from operator_ui import CellLayout, ConsoleScene, staged_guidance
 from operator_ui.teleop_panel import CalibrationActions, CalibrationPanel
 from server.client_identity import current_client
+from server.console_cell import ConsoleCell
 from server.console_teleop import ConsoleTeleop
 from server.control_lease import ControlLease
 from server.demo_motion import DemoMotion
@@ -61,7 +62,9 @@ class ConsoleRuntime:
         record = self.store.list_appliances()[0]
         self.appliance: Appliance = appliance_data.load(record.source_path)
         self.appliance_id = record.id
-        self.cell: CellLayout = load_cell(default_cell_path())
+        self.cell_state = ConsoleCell(settings.cell, self.store, self._on_reachability_event)
+        self.cell: CellLayout = self.cell_state.cell
+        self._unreachable: dict[str, str] = {}  # AT key of the shown set -> why
         self.viser = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
         self._lock = threading.RLock()
         self._selected: str | None = None
@@ -120,6 +123,7 @@ class ConsoleRuntime:
         self.hand.connect()
         self.control.start()
         self.jobs.start()
+        self.cell_state.start()
         lock = self.store.get_lock()
         first = self.appliance.components[0].name
         if lock.component_id is not None:  # show the restored lock's component, not the first
@@ -148,6 +152,7 @@ class ConsoleRuntime:
         if self._robot_thread.is_alive():
             self._robot_thread.join(timeout=2.0)
         self.jobs.stop()
+        self.cell_state.stop()
         for driver in (self.arm, self.hand):
             try:
                 driver.disconnect()
@@ -195,6 +200,7 @@ class ConsoleRuntime:
             record = self.component_by_name(name)
             at_set_record = self.store.latest_at_set_record(record.id)
             self._selected = name
+            self._unreachable = {}
             if at_set_record is None:
                 self._at_ids = {}
                 self.scene.show_ats(name, None)
@@ -203,7 +209,10 @@ class ConsoleRuntime:
                 self._at_ids = {
                     t.id: db_id for t, db_id in zip(templates, at_set_record.at_ids, strict=True)
                 }
-                self.scene.show_ats(name, at_set_record.at_set)
+                # Unreachable ATs last, so that they are never offered first.
+                at_set, self._unreachable = self.cell_state.ordered(record.id, at_set_record)
+                self.scene.show_ats(name, at_set)
+            self.scene.ghosts.set_unreachable(self._unreachable)
             self._show_lock(self.store.get_lock())
 
     def _show_preview(self, component_id: int, at_set: ATSet) -> None:
@@ -237,8 +246,22 @@ class ConsoleRuntime:
         if event.get("type") != "ats":
             return
         record = self.store.get_component(int(event["component_id"]))
+        self.cell_state.runner.request(record.id)
         self.scene.notify(f"{event.get('count', 0)} new ATs for component {record.name}")
         if self._selected in (None, record.name):
+            self.select_component(record.name)
+
+    def _on_reachability_event(self, event: Mapping[str, Any]) -> None:
+        """From the reachability thread: progress in the log, results into the shown set."""
+        if event.get("type") != "reachability_done":
+            logger.debug("reachability %s/%s", event.get("done"), event.get("total"))
+            return
+        record = self.store.get_component(int(event["component_id"]))
+        self.scene.notify(
+            f"component {record.name}: {event['reachable']} of {event['total']} ATs reachable "
+            f"in cell {self.cell.name}"
+        )
+        if self._selected == record.name:
             self.select_component(record.name)
 
     # --- target lock --------------------------------------------------------------------------
@@ -248,10 +271,21 @@ class ConsoleRuntime:
         if at_id is None:
             logger.warning("click on unknown AT %s ignored", at_key)
             return
-        self.set_lock(at_id, by="console")
+        reason = self._unreachable.get(at_key)
+        if reason is not None and not self.cell_state.click_confirms(at_id):
+            self.scene.set_details(
+                f"**{at_key} is not reachable** in cell {self.cell.name}: {reason}\n\n"
+                "Click it again within 10 s to lock it anyway."
+            )
+            return
+        self.set_lock(at_id, by="console", confirm_unreachable=True)
 
-    def set_lock(self, at_id: int | None, by: str) -> LockView:
+    def set_lock(self, at_id: int | None, by: str, confirm_unreachable: bool = False) -> LockView:
+        """Lock `at_id` (None releases); an AT known unreachable in the cell needs
+        `confirm_unreachable` (else UnreachableLockError)."""
         with self._lock:
+            if at_id is not None:
+                self.cell_state.check_lock(at_id, confirm_unreachable)
             lock = self.store.set_lock(at_id, by)
             if lock.at_id is not None:
                 at = self.store.get_at(lock.at_id)
@@ -292,8 +326,47 @@ class ConsoleRuntime:
                 f"{1000 * v.extraction_translation_m:.0f} mm in the hand)"
                 f"\n- fingers touching nothing: {loose}"
                 f"\n- commanded pulses (with preload): [{pulses}]"
+                f"\n- {self._reach_line(lock.at_id)}"
             )
         self.scene.set_locked(key)
+
+    def _reach_line(self, at_id: int) -> str:
+        result = self.cell_state.reachability(at_id)
+        if result is None:
+            return f"reachability in cell {self.cell.name}: not computed yet"
+        if result.reachable:
+            return f"reachable in cell {self.cell.name}"
+        return f"**NOT reachable** in cell {self.cell.name}: {result.reason}"
+
+    # --- the cell -----------------------------------------------------------------------------
+    def register_appliance(self, appliance_points: Any, world_points: Any, note: str = "") -> None:
+        """Fit, store and use the appliance pose from point pairs (RegistrationError if unusable);
+        every component's reachability is recomputed. The scene keeps drawing the appliance
+        where it was until the console restarts."""
+        fit = self.cell_state.register(appliance_points, world_points, note)
+        self.cell = self.cell_state.cell
+        self.scene.notify(f"appliance registered: {fit.summary()}; restart to redraw the cell")
+
+    def cell_json(self) -> dict[str, Any]:
+        cell, registration = self.cell_state.cell, self.cell_state.registration
+        return {
+            "name": cell.name,
+            "source": str(cell.source) if cell.source else None,
+            "torso_angle": cell.torso_angle,
+            "world_T_robot_base": cell.world_T_robot_base.tolist(),
+            "world_T_appliance": cell.world_T_appliance.tolist(),
+            "tool0_T_palm": cell.tool0_T_palm.tolist(),
+            "reachability_key": self.cell_state.runner.key,
+            "registration": None
+            if registration is None
+            else {
+                "id": registration.id,
+                "created_at": registration.created_at.isoformat(),
+                "points": len(registration.residuals),
+                "residuals_m": registration.residuals.tolist(),
+                "note": registration.note,
+            },
+        }
 
     # --- extraction trials ------------------------------------------------------------------
     def record_trial(

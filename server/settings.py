@@ -42,6 +42,9 @@ class Settings(BaseSettings):
     )
     camera_size: str = Field("640x480", description="frame size the estimate is made for")
     workspace_calibration: str = Field("", description="camera -> arm base file (empty = default)")
+    cell: str = Field(
+        "", description="cell file: robot base, appliance, torso angle (empty = the shipped one)"
+    )
     tracked_hand: str = Field("any", description="Left, Right or any (mapping/hand_landmarks.py)")
     hand_model: str = Field("lite", description="landmark model: lite (about 2x faster) or full")
     motion_scale: float = Field(1.0, gt=0, description="robot m per operator m, about the clutch")

@@ -7,6 +7,7 @@ from typing import Any
 from fastapi import APIRouter, HTTPException
 from pydantic import BaseModel, Field
 
+from server.console_cell import UnreachableLockError
 from server.deps import ConsoleDep
 from server.routes.params import IdField
 from server.routes.serialize import lock_json
@@ -18,6 +19,9 @@ router = APIRouter(prefix="/api/lock", tags=["lock"])
 class LockRequest(BaseModel):
     at_id: IdField
     by: str = Field("api", max_length=64, description="who locks it")
+    confirm_unreachable: bool = Field(
+        False, description="lock it even though the arm cannot reach it in the cell"
+    )
 
 
 @router.get("")
@@ -28,9 +32,11 @@ def get_lock(console: ConsoleDep) -> dict[str, Any]:
 @router.put("")
 def put_lock(request: LockRequest, console: ConsoleDep) -> dict[str, Any]:
     try:
-        return lock_json(console.set_lock(request.at_id, request.by))
+        return lock_json(console.set_lock(request.at_id, request.by, request.confirm_unreachable))
     except NotFoundError as e:
         raise HTTPException(404, str(e)) from e
+    except UnreachableLockError as e:
+        raise HTTPException(409, str(e)) from e
 
 
 @router.delete("")

@@ -1,0 +1,151 @@
+"""The cell over HTTP: layout, registration (stored, survives a restart, bad points refused),
+reachability per AT, unreachable ATs offered last and locked only on confirmation."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from assets import asset_path
+from mapping.frames import se3
+from mapping.reachability import Reachability
+from operator_ui import CellLayoutError
+from server.console_cell import ConsoleCell
+from server.storage import Store
+from server.storage.cell_store import CellStore
+from tests.server.conftest import RunningApp
+from tests.server.test_storage import component_id, sample_at_set
+
+if TYPE_CHECKING:
+    from collections.abc import Iterator
+
+CORNERS = [
+    [-0.26, -0.19, 0.0], [0.26, -0.19, 0.0], [0.26, 0.19, 0.0], [-0.26, 0.19, 0.30],
+    [0.26, -0.19, 0.30],
+]  # fmt: skip
+REGISTERED = se3(Rotation.from_euler("z", -85, degrees=True).as_matrix(), [0.5, -0.1, 0.62])
+
+
+@pytest.fixture(scope="module")
+def app(tmp_path_factory: pytest.TempPathFactory) -> Iterator[RunningApp]:
+    """A console on a data dir that already holds AT sets for the shipped parts (no jobs)."""
+    data_dir = tmp_path_factory.mktemp("cell-data")
+    store = Store(f"sqlite:///{data_dir / 'atconsole.db'}", data_dir)
+    store.add_appliance_from_file(asset_path("appliances", "microwave", "microwave.yaml"))
+    for name in ("A", "B", "C"):
+        store.save_at_set(component_id(store, name), None, sample_at_set(name, 4, seed=1))
+    store.close()
+    running = RunningApp(data_dir)
+    try:
+        assert running.console.cell_state.runner.wait_idle(120)
+        yield running
+    finally:
+        running.close()
+
+
+def _pairs(pose: np.ndarray) -> list[dict]:
+    world = np.asarray(CORNERS) @ pose[:3, :3].T + pose[:3, 3]
+    return [{"appliance": a, "world": w.tolist()} for a, w in zip(CORNERS, world, strict=True)]
+
+
+def test_the_cell_is_described(app: RunningApp) -> None:
+    body = app.client.get("/api/cell").json()
+    assert body["name"] == "default" and body["registration"] is None
+    assert np.asarray(body["world_T_appliance"]).shape == (4, 4)
+
+
+def test_every_at_gets_a_reachability_and_unreachable_ones_come_last(app: RunningApp) -> None:
+    console = app.console
+    record = console.store.latest_at_set_record(component_id(console.store, "B"))
+    results = [app.client.get(f"/api/cell/reachability/{i}").json() for i in record.at_ids]
+    assert all(r["computed"] for r in results)
+    # Make the set's best-ranked AT unreachable (whatever the check found for it).
+    best = record.at_ids[0]
+    CellStore(console.store).set_reachability(
+        best, console.cell_state.runner.key, Reachability(False, "constructed: out of reach")
+    )
+    console.select_component("B")
+    ghosts = console.scene.ghosts
+    assert record.at_set.templates[0].id in ghosts.unreachable
+    assert ghosts.shown_ids[-1] == record.at_set.templates[0].id or len(ghosts.unreachable) > 1
+    reachable_first = [k for k in ghosts.shown_ids if k not in ghosts.unreachable]
+    assert list(ghosts.shown_ids[: len(reachable_first)]) == reachable_first
+    # The lock asks for a confirmation (409 with the reason), then takes it.
+    refused = app.client.put("/api/lock", json={"at_id": best})
+    assert refused.status_code == 409 and "out of reach" in refused.json()["detail"]
+    assert app.client.get("/api/lock").json()["at_id"] != best
+    locked = app.client.put("/api/lock", json={"at_id": best, "confirm_unreachable": True})
+    assert locked.status_code == 200 and locked.json()["at_id"] == best
+    app.client.delete("/api/lock")
+
+
+def test_a_ghost_click_on_an_unreachable_at_needs_a_second_click(app: RunningApp) -> None:
+    console = app.console
+    console.select_component("B")
+    key = next(iter(console.scene.ghosts.unreachable))
+    console.lock_by_key(key)
+    assert console.store.get_lock().at_id is None
+    assert "not reachable" in console.scene.details_markdown.content
+    console.lock_by_key(key)
+    assert console.store.get_lock().at_key == key
+    app.client.delete("/api/lock")
+
+
+def test_registration_is_stored_used_and_survives_a_restart(app: RunningApp) -> None:
+    response = app.client.post("/api/cell/registration", json={"points": _pairs(REGISTERED)})
+    assert response.status_code == 201, response.text
+    body = response.json()
+    np.testing.assert_allclose(body["world_T_appliance"], REGISTERED, atol=1e-9)
+    assert body["registration"]["points"] == 5 and max(body["registration"]["residuals_m"]) < 1e-9
+    assert app.console.cell_state.runner.wait_idle(120)  # reachability recomputed for it
+    app.restart()
+    again = app.client.get("/api/cell").json()
+    np.testing.assert_allclose(again["world_T_appliance"], REGISTERED, atol=1e-9)
+    np.testing.assert_allclose(app.console.scene.t_map, REGISTERED, atol=1e-9)  # drawn there
+    assert app.console.cell_state.runner.wait_idle(120)
+
+
+@pytest.mark.parametrize(
+    ("body", "status"),
+    [
+        ({"points": _pairs(REGISTERED)[:2]}, 422),  # too few
+        (
+            {
+                "points": [
+                    {"appliance": [0.1 * i, 0, 0], "world": [0.1 * i, 0, 0]} for i in range(4)
+                ]
+            },
+            422,
+        ),
+        ({"points": [{"appliance": [0, 0, 1e9], "world": [0, 0, 0]}] * 3}, 422),
+        ({"points": "three"}, 422),
+    ],
+)
+def test_bad_registrations_are_refused(app: RunningApp, body: dict, status: int) -> None:
+    before = app.client.get("/api/cell").json()
+    response = app.client.post("/api/cell/registration", json=body)
+    assert response.status_code == status
+    assert app.client.get("/api/cell").json() == before  # nothing changed
+
+
+def test_non_finite_points_and_unknown_ats_are_refused(app: RunningApp) -> None:
+    pairs = _pairs(REGISTERED)
+    text = json.dumps({"points": pairs}).replace(str(pairs[0]["world"][0]), "NaN", 1)
+    response = app.client.post(
+        "/api/cell/registration", content=text, headers={"content-type": "application/json"}
+    )
+    assert response.status_code == 422
+    assert app.client.get("/api/cell/reachability/987654").status_code == 404
+    assert app.client.get(f"/api/cell/reachability/{2**63}").status_code == 422
+
+
+def test_a_bad_cell_setting_is_a_clear_error(tmp_path: Path) -> None:
+    store = Store(f"sqlite:///{tmp_path / 'db.sqlite'}", tmp_path)
+    with pytest.raises(CellLayoutError, match="cannot read cell file"):
+        ConsoleCell(str(tmp_path / "missing.yaml"), store, None)
+    store.close()
