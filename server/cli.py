@@ -37,6 +37,12 @@ COMMANDS: tuple[tuple[tuple[str, ...], str, str, str], ...] = (
         "calibrate_workspace_command",
         "calibrate_workspace",
     ),
+    (
+        ("calibrate", "cell"),
+        "the appliance's pose in the cell from touched or typed points",
+        "calibrate_cell_command",
+        "calibrate_cell",
+    ),
 )
 
 
