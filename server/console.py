@@ -98,6 +98,7 @@ class ConsoleRuntime:
             ),
             latch=self.latch,
             control=self.control,
+            arm_guard=lambda: self.cell_state.guard(settings.floor_z),
         )
         self.finger_calibration = FingerCalibrationService(
             settings,

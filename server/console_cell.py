@@ -19,7 +19,10 @@ from server.errors import ConsoleError
 from server.reachability_runner import EventCallback, ReachabilityRunner
 from server.storage import ATSetRecord, Store
 from server.storage.cell_store import CellRegistrationRecord, CellStore
+from sim import appliance as appliance_data
 from sim.affordance_template import ATSet
+from sim.arm_guard import ArmWorkspaceGuard
+from sim.physics_scene import BoxObstacle
 
 logger = logging.getLogger(__name__)
 
@@ -56,6 +59,7 @@ class ConsoleCell:
         self.runner = ReachabilityRunner(store, self.cell, on_event)
         self._confirm: tuple[int, float] | None = None
         self._lock = threading.Lock()
+        self._guard: ArmWorkspaceGuard | None = None
 
     def start(self) -> None:
         """Start the runner and queue every stored component (those already computed for this
@@ -66,6 +70,27 @@ class ConsoleCell:
 
     def stop(self) -> None:
         self.runner.stop()
+        with self._lock:
+            guard, self._guard = self._guard, None
+        if guard is not None:
+            guard.close()
+
+    def guard(self, floor_z: float) -> ArmWorkspaceGuard:
+        """The teleoperation collision guard for the current cell (built on first use, rebuilt
+        after a registration): arm links and palm against the housing and the floor."""
+        with self._lock:
+            if self._guard is None:
+                cell = self.cell
+                panels = appliance_data.load(cell.appliance_path).panels
+                self._guard = ArmWorkspaceGuard(
+                    str(cell.arm_urdf_path),
+                    cell.world_T_torso,
+                    cell.world_T_appliance,
+                    [BoxObstacle(p.size, p.appliance_T_panel) for p in panels],
+                    cell.tool0_T_palm,
+                    floor_z=floor_z,
+                )
+            return self._guard
 
     # --- registration -------------------------------------------------------------------------
     def register(
@@ -86,6 +111,11 @@ class ConsoleCell:
             self.registration = record
             self.cell = effective_cell(self.file_cell, record)
             self.runner.set_cell(self.cell)
+            old_guard, self._guard = self._guard, None
+        if old_guard is not None:
+            # A session still using it holds from now on (a failing guard holds): teleoperation
+            # restarts in the registered cell.
+            old_guard.close()
         logger.info("appliance registered in cell %s: %s", self.file_cell.name, fit.summary())
         for component in self._db.list_components():
             self.runner.request(component.id)

@@ -259,6 +259,13 @@ def step(
             cap = limits.approach_velocity if motion.approaching else None
             arm_cmd, velocity = limit_arm(limits, arm_target, arm_ref, v_prev, arm_dt, events,
                                           cap)  # fmt: skip
+            if limits.arm_guard is not None:
+                try:
+                    collision = limits.arm_guard(arm_cmd)
+                except Exception as e:  # a broken guard holds, it never waves a target through
+                    collision = f"the collision guard failed: {e}"
+                if collision is not None:
+                    return hold(EventKind.WORKSPACE, f"arm command refused: {collision}", state)
             motion = motion.advanced(limits, arm_target, arm_cmd, arm_dt)
             last_arm_time = now
     if arm_target is None:

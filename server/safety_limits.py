@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import enum
 import math
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
 
 from drivers.arm.arm import JointLimits
 from drivers.arm.sda5f_limits import SDA5F_LIMITS
@@ -38,6 +39,7 @@ class EventKind(enum.Enum):
     REARMED = "rearmed"
     FAULT_CLEARED = "fault_cleared"
     CONTINUITY = "continuity"
+    WORKSPACE = "workspace"  # an arm link or the palm would enter the housing or the floor
 
 
 @dataclass(frozen=True)
@@ -72,6 +74,11 @@ class SafetyLimits:
     # rad: how far outside the enforced limits a measured arm may rest and still be started
     # from (clamped to the limit): a joint stopped at a clamped limit reads back a float32
     reference_tolerance: float = 1e-3
+    # The cell's collision model (sim/arm_guard.py): joint angles (rad) -> None when clear, else
+    # what would touch what; a limited arm command it names is held (EventKind.WORKSPACE).
+    arm_guard: Callable[[tuple[float, ...]], str | None] | None = field(
+        default=None, compare=False, repr=False
+    )
 
     def __post_init__(self) -> None:
         scalars = {

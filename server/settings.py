@@ -45,6 +45,9 @@ class Settings(BaseSettings):
     cell: str = Field(
         "", description="cell file: robot base, appliance, torso angle (empty = the shipped one)"
     )
+    floor_z: float = Field(
+        0.0, ge=-10.0, le=10.0, description="cell-world height (m) no arm link may go below"
+    )
     tracked_hand: str = Field("any", description="Left, Right or any (mapping/hand_landmarks.py)")
     hand_model: str = Field("lite", description="landmark model: lite (about 2x faster) or full")
     motion_scale: float = Field(1.0, gt=0, description="robot m per operator m, about the clutch")

@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from mapping.frames import invert, pybullet_from_se3, se3_from_pybullet
-from sim.arm_chain import ARM_JOINT_NAMES, ARM_ROOT_LINK
+from sim.arm_chain import ARM_JOINT_NAMES, ARM_ROOT_LINK, TOOL0_LINK
 from sim.errors import ArmModelError
 from sim.physics_scene import (
     BoxObstacle,
@@ -40,14 +40,29 @@ class ArmContact:
     distance: float
 
     def describe(self) -> str:
+        what = f"arm link {self.link}" if self.link.startswith(("link_", "torso")) else self.link
+        if self.body == "the floor":
+            return f"{what} {-self.distance * 1e3:.1f} mm below the floor"
         depth = f"{-self.distance * 1e3:.1f} mm into" if self.distance < 0 else "touching"
-        return f"arm link {self.link} {depth} {self.body}"
+        return f"{what} {depth} {self.body}"
+
+
+@dataclass(frozen=True)
+class ToolBox:
+    """A box carried by tool0 (e.g. the palm): `name`, full `size` (3,) m, `tool0_T_box` 4x4."""
+
+    name: str
+    size: tuple[float, float, float]
+    tool0_T_box: NDArray[np.float64]
 
 
 class ArmCollisionWorld:
     """One PyBullet DIRECT client: the arm at `appliance_T_base` (4x4), the housing `boxes` and
-    the named `parts` (static meshes). `clearance_m`: a link nearer than this to a body counts
-    as a contact. `skip_links`: arm links left out of the check (e.g. the torso column)."""
+    the named `parts` (static meshes), in one world frame (the appliance frame unless the
+    caller places everything in another). `clearance_m`: a link nearer than this to a body
+    counts as a contact. `skip_links`: arm links left out of the check (e.g. the torso column).
+    `tool_boxes` ride on tool0 and are checked like links; `floor_z` (m, world z): a checked
+    link reaching below it is a contact with "the floor"."""
 
     def __init__(
         self,
@@ -57,10 +72,16 @@ class ArmCollisionWorld:
         parts: Sequence[tuple[str, MeshBody]] = (),
         clearance_m: float = 0.0,
         skip_links: Sequence[str] = (),
+        tool_boxes: Sequence[ToolBox] = (),
+        floor_z: float | None = None,
     ) -> None:
         if not (np.isfinite(clearance_m) and clearance_m >= 0.0):
             raise ArmModelError(f"clearance_m {clearance_m!r} invalid (accepted: >= 0 m)")
+        if floor_z is not None and not np.isfinite(floor_z):
+            raise ArmModelError(f"floor_z {floor_z!r} invalid (accepted: a finite height, m)")
         self.clearance_m = float(clearance_m)
+        self.floor_z = floor_z
+        self._tool_boxes = list(tool_boxes)
         with _quiet_c_output():
             self.client = pybullet.connect(pybullet.DIRECT)
         try:
@@ -74,6 +95,7 @@ class ArmCollisionWorld:
                     arm_urdf, useFixedBase=True, physicsClientId=self.client
                 )
             self._index_links(skip_links)
+            self._tool_ids = [self._add_tool_box(box) for box in self._tool_boxes]
             self.set_base_pose(appliance_T_base)
         except Exception:
             self.close()
@@ -106,6 +128,13 @@ class ArmCollisionWorld:
         dynamics = p.getDynamicsInfo(self.arm_id, BASE_INDEX, physicsClientId=client)
         self._base_T_inertial = se3_from_pybullet(dynamics[3], dynamics[4])
 
+    def _add_tool_box(self, box: ToolBox) -> int:
+        p = pybullet
+        shape = p.createCollisionShape(
+            p.GEOM_BOX, halfExtents=[v / 2.0 for v in box.size], physicsClientId=self.client
+        )
+        return p.createMultiBody(0.0, shape, -1, [0.0, 0.0, -1e3], physicsClientId=self.client)
+
     def set_base_pose(self, appliance_T_base: ArrayLike) -> None:
         """Place the arm base (the torso link) at `appliance_T_base` (4x4)."""
         pose = np.asarray(appliance_T_base, dtype=np.float64)
@@ -124,24 +153,45 @@ class ArmCollisionWorld:
             raise ArmModelError(f"expected {len(self._joints)} finite joint angles (rad)")
         for j, angle in zip(self._joints, q, strict=True):
             pybullet.resetJointState(self.arm_id, j, float(angle), physicsClientId=self.client)
+        if self._tool_ids:
+            world_T_tool0 = self.link_pose(TOOL0_LINK)
+            for box, body in zip(self._tool_boxes, self._tool_ids, strict=True):
+                position, xyzw = pybullet_from_se3(world_T_tool0 @ box.tool0_T_box)
+                pybullet.resetBasePositionAndOrientation(
+                    body, position, xyzw, physicsClientId=self.client
+                )
 
     def contacts(self, arm_q: ArrayLike) -> list[ArmContact]:
         """Arm links within the clearance of a body at `arm_q` (7,) rad, nearest first."""
         self.set_joints(arm_q)
-        found: dict[tuple[int, int], float] = {}
-        for body in self._bodies:
-            for point in pybullet.getClosestPoints(
-                self.arm_id, body, self.clearance_m, physicsClientId=self.client
+        p, client = pybullet, self.client
+        found: dict[tuple[str, str], float] = {}
+
+        def note(link: str, body: str, distance: float) -> None:
+            found[(link, body)] = min(distance, found.get((link, body), np.inf))
+
+        for body, body_name in self._bodies.items():
+            for point in p.getClosestPoints(
+                self.arm_id, body, self.clearance_m, physicsClientId=client
             ):
-                link, distance = point[3], point[8]
-                if link in self._checked and distance < self.clearance_m:
-                    key = (link, body)
-                    found[key] = min(distance, found.get(key, np.inf))
+                if point[3] in self._checked and point[8] < self.clearance_m:
+                    note(self.link_names[point[3]], body_name, point[8])
+            for box, tool in zip(self._tool_boxes, self._tool_ids, strict=True):
+                for point in p.getClosestPoints(
+                    tool, body, self.clearance_m, physicsClientId=client
+                ):
+                    if point[8] < self.clearance_m:
+                        note(box.name, body_name, point[8])
+        if self.floor_z is not None:
+            lows = [(self.link_names[i], p.getAABB(self.arm_id, i, physicsClientId=client)[0][2])
+                    for i in self._checked]  # fmt: skip
+            lows += [(b.name, p.getAABB(t, physicsClientId=client)[0][2])
+                     for b, t in zip(self._tool_boxes, self._tool_ids, strict=True)]  # fmt: skip
+            for name, low in lows:
+                if low < self.floor_z:
+                    note(name, "the floor", low - self.floor_z)
         return sorted(
-            (
-                ArmContact(self.link_names[link], self._bodies[body], float(distance))
-                for (link, body), distance in found.items()
-            ),
+            (ArmContact(link, body, float(d)) for (link, body), d in found.items()),
             key=lambda c: c.distance,
         )
 
@@ -174,4 +224,4 @@ class ArmCollisionWorld:
         self.close()
 
 
-__all__ = ["ArmCollisionWorld", "ArmContact"]
+__all__ = ["ArmCollisionWorld", "ArmContact", "ToolBox"]

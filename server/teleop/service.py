@@ -28,13 +28,16 @@ from server.control_lease import ControlError, ControlLease
 from server.errors import ConsoleError
 from server.finger_calibration_service import lookup_path
 from server.motion_latch import LatchError, LatchState, MotionLatch
+from server.safety_limits import SafetyLimits
 from server.settings import Settings
 from server.teleop.controls import OperatorControls
 from server.teleop.latency import CAMERA_STAGES, GLOVE_STAGES
-from server.teleop.loop import TeleopLoop
+from server.teleop.loop import TeleopConfig, TeleopLoop
 from server.teleop.wrist_channel import WristChannel
 
 logger = logging.getLogger(__name__)
+
+ArmGuard = Callable[[tuple[float, ...]], str | None]
 
 
 class TeleopError(ConsoleError):
@@ -96,11 +99,14 @@ class TeleopService:
         busy: Callable[[], str | None] = lambda: None,
         latch: MotionLatch | None = None,
         control: ControlLease | None = None,
+        arm_guard: Callable[[], ArmGuard | None] = lambda: None,
     ) -> None:
         """`before_start()` runs once the inputs are up; `busy()` names another user of the
         hand (e.g. a finger calibration) that blocks starting, or None. `latch`: the console's
         (default: the one stored in the data directory); `control`: who may act (None: anyone).
+        `arm_guard()` gives each session the cell's collision guard (SafetyLimits.arm_guard).
         """
+        self._arm_guard = arm_guard
         self.settings, self.arm, self.hand = settings, arm, hand
         self._before_start, self._busy = before_start, busy
         self._lock = threading.Lock()
@@ -168,7 +174,9 @@ class TeleopService:
             self._tracking, wrist = _wrist_parts(settings)
             self._tracking.start()
         self._before_start()
+        config = TeleopConfig(limits=SafetyLimits(arm_guard=self._arm_guard()))
         self.loop = TeleopLoop(
+            config=config,
             arm=self.arm,
             hand=self.hand,
             glove=self._glove,
