@@ -136,6 +136,9 @@ def _click_timing(console, url: str, clicks: int) -> dict[str, float]:
         for _ in range(clicks):
             console.set_lock(None, "bench")
             page.get_by_text("No target locked.").wait_for(timeout=10_000)
+            if key in console.scene.ghosts.unreachable:  # the first click asks to confirm
+                page.mouse.click(x, y)
+                page.get_by_text(f"{key} is not reachable").wait_for(timeout=10_000)
             started = time.perf_counter()
             page.mouse.click(x, y)
             page.get_by_text(f"Locked target: {key}").wait_for(timeout=10_000)

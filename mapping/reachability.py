@@ -32,8 +32,8 @@ ContactCheck = Callable[[NDArray[np.float64]], str | None]
 class ReachabilityConfig:
     """`joint_margin` rad kept from every joint limit; `path_step_m` m between approach
     samples; `max_joint_step` rad any joint may move between samples; `restarts` IK restarts
-    for the pre-grasp; `attempts` pre-grasp solutions tried (different restart seeds) before
-    an AT counts as unreachable."""
+    for the pre-grasp; `attempts` pre-grasp solutions tried (different restart seeds) when the
+    approach from one fails (a contact or a jump) before an AT counts as unreachable."""
 
     joint_margin: float = math.radians(5.0)
     path_step_m: float = 0.01
@@ -141,10 +141,10 @@ class ReachabilityChecker:
         for solver in self._solvers:
             start = solver.solve(pregrasp, q_seed)
             if not start.reachable:
+                # Its random restarts have searched the joint space already: more seeds would
+                # repeat that search (the slow case: every restart runs to its iteration cap).
                 reasons.append(f"pre-grasp pose: {start.reason}")
-                if "out of reach" in start.reason:
-                    break  # no seed brings a target beyond the reach closer
-                continue
+                break
             outcome = self._follow_line(np.array(start.q), pregrasp, grasp, contact)
             if isinstance(outcome, Reachability):
                 return outcome

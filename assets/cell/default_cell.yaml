@@ -13,14 +13,15 @@ world_T_robot_base:
   wxyz: [1.0, 0.0, 0.0, 0.0]
 # The torso axis held here (rad); the right arm hangs from the torso's -y side.
 torso_angle: 0.0
-# The microwave on a table 0.60 m high, its front (appliance -y) facing the robot (appliance
-# +y = world +x, a -90 deg turn about z), the electronics bay (appliance x = 0.14 m) in front
-# of the right shoulder. `atconsole calibrate cell` replaces this with a registered pose.
+# The microwave on a table 0.50 m high, its front (appliance -y) facing the robot (appliance
+# +y = world +x, a -90 deg turn about z), the electronics bay (appliance x = 0.14 m) at world
+# y = -0.34 m, on the right arm's side. `atconsole calibrate cell` stores a registered pose
+# in the database, which the console uses instead.
 world_T_appliance:
-  position: [0.55, 0.0, 0.60]
+  position: [0.45, -0.20, 0.50]
   wxyz: [0.70710678118654752, 0.0, 0.0, -0.70710678118654752]
 # The hand's palm frame in tool0 (omit for sim.arm_urdf.tool0_T_palm: fingers out of the tool
 # face, palm facing tool0 +x, behind a 10 mm adapter plate).
 # Arm joints (rad, S L E U R B T) shown before the first state arrives: the palm 0.1 m above
-# the casing, in front of the bay, fingers forward and down.
-home_arm_positions: [-0.482, 0.613, 0.002, -1.068, 2.512, 1.481, -1.507]
+# the casing top, 6 cm in front of it at the bay, fingers forward and down.
+home_arm_positions: [0.676, -1.348, -1.242, -1.089, -0.381, -1.813, 0.051]

@@ -91,6 +91,11 @@ def test_click_on_a_ghost_locks_it_in_page_and_api(
         client.camera.look_at = tuple(center)
         page.wait_for_timeout(2500)
         x, y = project(client, center)
+        if key in console.scene.ghosts.unreachable:
+            # The arm cannot reach it in the cell: the first click says why and locks nothing.
+            page.mouse.click(x, y)
+            page.get_by_text(f"{key} is not reachable").wait_for(timeout=10_000)
+            assert running_console.http.get("/api/lock").json()["at_id"] is None
         page.mouse.click(x, y)
         page.get_by_text(f"Locked target: {key}").wait_for(timeout=10_000)
         lock = running_console.http.get("/api/lock").json()

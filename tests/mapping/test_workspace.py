@@ -24,7 +24,7 @@ from mapping.workspace import (
     save_calibration,
 )
 
-HOME = np.array([-0.482, 0.613, 0.002, -1.068, 2.512, 1.481, -1.507])
+HOME = np.array([0.676, -1.348, -1.242, -1.089, -0.381, -1.813, 0.051])
 
 
 def _pairs(rng: np.random.Generator, n: int, noise: float, scale: float = 1.0):

@@ -76,7 +76,7 @@ def test_cell_layout_and_t_map(cell) -> None:
     np.testing.assert_allclose(cell.t_map, cell.world_T_appliance, atol=1e-12)
     bay_centre = cell.t_map @ np.array([0.14, 0.0, 0.15, 1.0])
     # In front of the robot, on the right arm's side (-y), on the table.
-    assert bay_centre[:3] == pytest.approx([0.55, -0.14, 0.75], abs=1e-9)
+    assert bay_centre[:3] == pytest.approx([0.45, -0.34, 0.65], abs=1e-9)
 
 
 @pytest.mark.parametrize(
@@ -90,7 +90,7 @@ def test_cell_layout_and_t_map(cell) -> None:
         (lambda t: t.replace("world_T_appliance:", "world_T_other:"), "world_T_appliance"),
         (lambda t: t.replace("[1.0, 0.0, 0.0, 0.0]", "[2.0, 0.0, 0.0, 0.0]"), "unit norm"),
         (lambda t: t.replace("../arm/sda5f.urdf", "../arm/none.urdf"), "does not exist"),
-        (lambda t: t.replace("[-0.482, 0.613", "[-9.9, 0.613"), "joint limits"),
+        (lambda t: t.replace("[0.676, -1.348", "[9.9, -1.348"), "joint limits"),
         (
             lambda t: t + "tool0_T_palm: {position: [0, 0, 0.1], wxyz: [0, 0, 0]}\n",
             "tool0_T_palm",

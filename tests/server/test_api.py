@@ -318,7 +318,9 @@ def test_lock_an_at_then_another_then_unlock(
     assert client.put("/api/lock", json={"by": "x"}).status_code == 422
 
     for component, at in ((c1, at1), (c2, at2)):
-        locked = client.put("/api/lock", json={"at_id": at["id"], "by": "tester"})
+        locked = client.put(
+            "/api/lock", json={"at_id": at["id"], "by": "tester", "confirm_unreachable": True}
+        )
         assert locked.status_code == 200
         body = locked.json()
         assert body["at_id"] == at["id"] and body["at_key"] == at["key"]
@@ -342,7 +344,7 @@ def test_trials_need_a_lock_or_an_at_id(client: TestClient, uploaded: Uploaded) 
     refused = client.post("/api/trials", json={"success": True})
     assert refused.status_code == 409 and "no AT is locked" in detail_text(refused)
 
-    client.put("/api/lock", json={"at_id": at1["id"]})
+    client.put("/api/lock", json={"at_id": at1["id"], "confirm_unreachable": True})
     against_lock = client.post("/api/trials", json={"success": True, "note": "clean pull"})
     assert against_lock.status_code == 201
     assert against_lock.json()["at_id"] == at1["id"] and against_lock.json()["success"] is True
@@ -458,7 +460,9 @@ def test_restart_keeps_components_ats_and_lock(app: RunningApp, uploaded: Upload
     client = app.client
     component, at, _, _ = two_ats_of_different_components(client)
     assert component["source"] == "upload"  # not the component shown first on startup
-    lock = client.put("/api/lock", json={"at_id": at["id"], "by": "before restart"}).json()
+    lock = client.put(
+        "/api/lock", json={"at_id": at["id"], "by": "before restart", "confirm_unreachable": True}
+    ).json()
     components = client.get("/api/components").json()
     ats = {c["id"]: client.get(f"/api/components/{c['id']}/ats").json() for c in components}
     jobs = client.get("/api/jobs").json()
@@ -483,7 +487,8 @@ def test_trials_panel_records_against_the_lock_and_shows_table_one(
     client.delete("/api/lock")
     console.record_trial_from_console(True, "no lock")  # refused: nothing recorded
     before = client.get("/api/trials/rates").json()
-    assert client.put("/api/lock", json={"at_id": ats[0]["id"]}).status_code == 200
+    confirmed = {"at_id": ats[0]["id"], "confirm_unreachable": True}
+    assert client.put("/api/lock", json=confirmed).status_code == 200
     console.record_trial_from_console(True, "slid out cleanly")
     console.record_trial_from_console(False, "slipped")
     after = client.get("/api/trials/rates").json()
