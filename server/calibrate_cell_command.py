@@ -5,7 +5,6 @@ fit and its residuals are printed and stored in the console's database."""
 from __future__ import annotations
 
 import argparse
-import itertools
 import logging
 import sys
 from pathlib import Path
@@ -77,20 +76,6 @@ def _as_array(values: list[Any], path: Path) -> NDArray[np.float64]:
         raise RegistrationError(f"{path}: points must be 3 numbers (m) each") from e
 
 
-def casing_corners(panels: list[Any]) -> NDArray[np.float64]:
-    """The 8 corners (appliance frame, m) of the box bounding the housing panels."""
-    signs = np.array(list(itertools.product((-1.0, 1.0), repeat=3)))
-    points = np.concatenate(
-        [
-            (signs * (np.asarray(p.size) / 2.0)) @ p.appliance_T_panel[:3, :3].T
-            + p.appliance_T_panel[:3, 3]
-            for p in panels
-        ]
-    )
-    low, high = points.min(axis=0), points.max(axis=0)
-    return low + signs.clip(0.0) * (high - low)
-
-
 def _say(text: str) -> None:
     sys.stdout.write(text + "\n")
     sys.stdout.flush()
@@ -98,6 +83,7 @@ def _say(text: str) -> None:
 
 def _jog(args: argparse.Namespace, cell: Any) -> tuple[list[Any], list[Any]]:
     from mapping.arm_kinematics import ArmKinematics
+    from server.cell_registration_session import casing_corners
     from sim import appliance as appliance_data
 
     appliance = appliance_data.load(cell.appliance_path)

@@ -22,6 +22,7 @@ from operator_ui import CellLayout, ConsoleScene, staged_guidance
 from operator_ui.teleop_panel import CalibrationActions, CalibrationPanel
 from server.client_identity import current_client
 from server.console_cell import ConsoleCell
+from server.console_cell_view import CellConsoleView
 from server.console_teleop import ConsoleTeleop
 from server.control_lease import ControlLease
 from server.demo_motion import DemoMotion
@@ -63,7 +64,6 @@ class ConsoleRuntime:
         self.appliance: Appliance = appliance_data.load(record.source_path)
         self.appliance_id = record.id
         self.cell_state = ConsoleCell(settings.cell, self.store, self._on_reachability_event)
-        self.cell: CellLayout = self.cell_state.cell
         self._unreachable: dict[str, str] = {}  # AT key of the shown set -> why
         self.viser = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
         self._lock = threading.RLock()
@@ -113,10 +113,22 @@ class ConsoleRuntime:
         self.calibration_panel = CalibrationPanel(
             self.viser, CalibrationActions.of(self.finger_calibration), self.scene.notify
         )
+        self.cell_view = CellConsoleView(
+            self.viser,
+            self.cell_state,
+            self.appliance.panels,
+            lambda: self.arm.read_state().positions,
+            self.scene.notify,
+        )
         self._robot_thread = threading.Thread(
             target=self._robot_loop, name="robot-view", daemon=True
         )
         self.robot_updates = 0
+
+    @property
+    def cell(self) -> CellLayout:
+        """The cell in use (the file's, with the newest registration)."""
+        return self.cell_state.cell
 
     # --- life cycle ---------------------------------------------------------------------------
     def start(self) -> None:
@@ -253,11 +265,13 @@ class ConsoleRuntime:
             self.select_component(record.name)
 
     def _on_reachability_event(self, event: Mapping[str, Any]) -> None:
-        """From the reachability thread: progress in the log, results into the shown set."""
-        if event.get("type") != "reachability_done":
-            logger.debug("reachability %s/%s", event.get("done"), event.get("total"))
-            return
+        """From the reachability thread: progress in the cell panel, results into the shown set."""
         record = self.store.get_component(int(event["component_id"]))
+        view = getattr(self, "cell_view", None)  # the first events may come before it is built
+        if view is not None:
+            view.show_event(record.name, event)
+        if event.get("type") != "reachability_done":
+            return
         self.scene.notify(
             f"component {record.name}: {event['reachable']} of {event['total']} ATs reachable "
             f"in cell {self.cell.name}"
@@ -327,47 +341,19 @@ class ConsoleRuntime:
                 f"{1000 * v.extraction_translation_m:.0f} mm in the hand)"
                 f"\n- fingers touching nothing: {loose}"
                 f"\n- commanded pulses (with preload): [{pulses}]"
-                f"\n- {self._reach_line(lock.at_id)}"
+                f"\n- {self.cell_view.reach_line(lock.at_id)}"
             )
         self.scene.set_locked(key)
-
-    def _reach_line(self, at_id: int) -> str:
-        result = self.cell_state.reachability(at_id)
-        if result is None:
-            return f"reachability in cell {self.cell.name}: not computed yet"
-        if result.reachable:
-            return f"reachable in cell {self.cell.name}"
-        return f"**NOT reachable** in cell {self.cell.name}: {result.reason}"
 
     # --- the cell -----------------------------------------------------------------------------
     def register_appliance(self, appliance_points: Any, world_points: Any, note: str = "") -> None:
         """Fit, store and use the appliance pose from point pairs (RegistrationError if unusable);
         every component's reachability is recomputed. The scene keeps drawing the appliance
         where it was until the console restarts."""
-        fit = self.cell_state.register(appliance_points, world_points, note)
-        self.cell = self.cell_state.cell
-        self.scene.notify(f"appliance registered: {fit.summary()}; restart to redraw the cell")
+        self.cell_view.register(appliance_points, world_points, note)
 
     def cell_json(self) -> dict[str, Any]:
-        cell, registration = self.cell_state.cell, self.cell_state.registration
-        return {
-            "name": cell.name,
-            "source": str(cell.source) if cell.source else None,
-            "torso_angle": cell.torso_angle,
-            "world_T_robot_base": cell.world_T_robot_base.tolist(),
-            "world_T_appliance": cell.world_T_appliance.tolist(),
-            "tool0_T_palm": cell.tool0_T_palm.tolist(),
-            "reachability_key": self.cell_state.runner.key,
-            "registration": None
-            if registration is None
-            else {
-                "id": registration.id,
-                "created_at": registration.created_at.isoformat(),
-                "points": len(registration.residuals),
-                "residuals_m": registration.residuals.tolist(),
-                "note": registration.note,
-            },
-        }
+        return self.cell_view.as_json()
 
     # --- extraction trials ------------------------------------------------------------------
     def record_trial(

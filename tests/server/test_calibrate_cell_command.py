@@ -19,6 +19,7 @@ from mapping.frames import invert, se3
 from mapping.registration import POINTER_TIP_IN_PALM, RegistrationError
 from operator_ui.cell import default_cell_path, load
 from server import calibrate_cell_command as command
+from server.cell_registration_session import casing_corners
 from server.storage import Store
 from server.storage.cell_store import CellStore
 from sim import appliance as appliance_data
@@ -26,7 +27,7 @@ from sim import appliance as appliance_data
 REPO = Path(__file__).resolve().parents[2]
 POSE = se3(Rotation.from_euler("z", -90, degrees=True).as_matrix(), [0.45, -0.2, 0.6])
 CELL = load(default_cell_path())
-CORNERS = command.casing_corners(list(appliance_data.load(CELL.appliance_path).panels))
+CORNERS = casing_corners(list(appliance_data.load(CELL.appliance_path).panels))
 
 
 def _run(data_dir: Path, *args: str) -> subprocess.CompletedProcess:

@@ -149,3 +149,57 @@ def test_a_bad_cell_setting_is_a_clear_error(tmp_path: Path) -> None:
     with pytest.raises(CellLayoutError, match="cannot read cell file"):
         ConsoleCell(str(tmp_path / "missing.yaml"), store, None)
     store.close()
+
+
+def test_pointer_registration_from_jogged_postures(tmp_path: Path) -> None:
+    """The console's pointer registration: postures whose pointer tip is on the casing corners
+    of a known pose (IK on the pointer tip) give that pose back."""
+    from mapping.arm_ik import ArmIK, IKConfig
+    from mapping.frames import invert
+    from mapping.registration import POINTER_TIP_IN_PALM, RegistrationError
+    from server.cell_registration_session import PointerRegistration
+
+    store = Store(f"sqlite:///{tmp_path / 'db.sqlite'}", tmp_path)
+    cell_state = ConsoleCell("", store, None)
+    cell = cell_state.cell
+    ik = ArmIK(
+        tool_T=cell.tool0_T_palm @ se3(translation=POINTER_TIP_IN_PALM),
+        config=IKConfig(restarts=30),
+    )
+    posture = [np.zeros(7)]
+    session = PointerRegistration(cell_state, lambda: posture[0])
+    down = np.array([[1.0, 0, 0], [0, 0, 1.0], [0, -1.0, 0]])  # pointer (palm +y) down
+    recorded = 0
+    for corner in CORNERS:
+        world = REGISTERED @ np.append(corner, 1.0)
+        result = ik.solve(invert(cell.world_T_torso) @ se3(down, world[:3]), np.zeros(7))
+        if not result.reachable:
+            continue
+        posture[0] = np.array(result.q)
+        tip = session.record(corner)
+        assert np.linalg.norm(tip - world[:3]) < 2e-3
+        recorded += 1
+    assert recorded >= 3
+    summary = session.fit()
+    assert f"{recorded} points" in summary and session.appliance_points == []
+    assert np.linalg.norm(cell_state.cell.world_T_appliance[:3, 3] - REGISTERED[:3, 3]) < 3e-3
+    assert CellStore(store).latest_registration("default") is not None
+    with pytest.raises(RegistrationError, match="at least 3 pairs"):
+        session.record(CORNERS[0])
+        session.fit()
+    posture[0] = np.full(7, np.nan)
+    with pytest.raises(RegistrationError, match="no usable joint angles"):
+        session.record(CORNERS[1])
+    store.close()
+
+
+def test_the_cell_panel_shows_points_and_progress(app: RunningApp) -> None:
+    view = app.console.cell_view
+    view.clear_pointer()
+    view.record_pointer(np.array(CORNERS[0]))
+    assert view.panel.points.content.startswith("1 points")
+    assert "reachable" in view.panel.progress.content
+    with pytest.raises(ValueError, match="at least 3 pairs"):
+        view.fit_pointer()
+    view.clear_pointer()
+    assert view.panel.points.content == "No points recorded."
