@@ -9,8 +9,10 @@ import pytest
 from mapping.arm_kinematics import ArmKinematics, KinematicsError, base_T_palm
 from mapping.frames import invert, se3
 from mapping.reachability import Reachability, ReachabilityChecker, ReachabilityConfig
+from sim.arm_chain import robot_base_T_torso
 from sim.arm_collision import ArmCollisionWorld
 from sim.arm_urdf import default_arm_urdf_path, tool0_T_palm
+from sim.errors import ArmModelError
 from sim.physics_scene import BoxObstacle
 
 # A posture well inside the limits: the palm in front of the torso, below the shoulder.
@@ -119,3 +121,20 @@ def test_stored_form_round_trip_and_refusals() -> None:
         Reachability.from_json({**result.to_json(), "arm_q": [0.0] * 6})
     with pytest.raises(KinematicsError):
         ReachabilityConfig(path_step_m=0.0)
+
+
+def test_the_collision_world_places_the_arm_like_the_fk_at_a_turned_torso() -> None:
+    # The torso turned by 0.7 rad on a robot base standing elsewhere: PyBullet's tool0 on the
+    # generated URDF is where robot_base_T_torso and the FK put it.
+    world_T_robot = se3(translation=[0.3, -0.2, 0.0])
+    world_T_torso = world_T_robot @ robot_base_T_torso(0.7)
+    q = Q_GRASP
+    with ArmCollisionWorld(str(default_arm_urdf_path()), world_T_torso) as world:
+        world.set_joints(q)
+        np.testing.assert_allclose(
+            world.link_pose("tool0"), world_T_torso @ ArmKinematics().forward(q), atol=1e-6
+        )
+        np.testing.assert_allclose(world.link_pose("torso_link_b1"), world_T_torso, atol=1e-6)
+    np.testing.assert_allclose(robot_base_T_torso(0.0)[:3, 3], [0.045, 0.0, 0.7296])
+    with pytest.raises(ArmModelError, match="torso angle"):
+        robot_base_T_torso(3.5)

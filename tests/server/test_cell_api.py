@@ -203,3 +203,16 @@ def test_the_cell_panel_shows_points_and_progress(app: RunningApp) -> None:
         view.fit_pointer()
     view.clear_pointer()
     assert view.panel.points.content == "No points recorded."
+
+
+def test_the_cell_setting_names_another_cell_file(tmp_path: Path) -> None:
+    source = asset_path("cell", "default_cell.yaml")
+    text = source.read_text().replace("torso_angle: 0.0", "torso_angle: 0.3")
+    text = text.replace("name: default", "name: bench-2").replace("../", f"{source.parent.parent}/")
+    (tmp_path / "cell.yaml").write_text(text)
+    store = Store(f"sqlite:///{tmp_path / 'db.sqlite'}", tmp_path)
+    cell = ConsoleCell(str(tmp_path / "cell.yaml"), store, None).cell
+    assert cell.name == "bench-2" and cell.torso_angle == 0.3
+    # The torso link turned by 0.3 rad about the base's z.
+    assert cell.world_T_torso[:2, 0] == pytest.approx([np.cos(0.3), np.sin(0.3)])
+    store.close()
