@@ -94,7 +94,7 @@ def measure_ik(samples: int = 1000, rate_hz: float = 30.0, seed: int = 0) -> dic
     return {
         "samples": samples,
         "rate_hz": rate_hz,
-        "fk_flange": _time_calls(SDA5F_KINEMATICS.forward, random_q),
+        "fk_tool0": _time_calls(SDA5F_KINEMATICS.forward, random_q),
         "fk_palm": _time_calls(SDA5F_PALM_KINEMATICS.base_T_tool, random_q),
         "jacobian_palm": _time_calls(SDA5F_PALM_KINEMATICS.jacobian, random_q),
         "fk_and_jacobian_palm": _time_calls(SDA5F_PALM_KINEMATICS.tool_pose_and_jacobian, random_q),

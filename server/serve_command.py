@@ -50,6 +50,14 @@ def run_serve(args: argparse.Namespace) -> int:
         return 2
     if warning:
         logger.warning("%s", warning)
+    from operator_ui import CellLayoutError
+    from operator_ui.cell import cell_path, load
+
+    try:
+        load(cell_path(settings.cell))  # a bad ATCONSOLE_CELL stops here, named, not in startup
+    except CellLayoutError as e:
+        logger.error("ATCONSOLE_CELL: %s", e)
+        return 2
     logger.info("serving the console at %s (data in %s)", console_url(settings), settings.data_dir)
     config = uvicorn.Config(
         create_app(settings),

@@ -4,7 +4,7 @@ echoed as text, where FastAPI's default handler would fail to encode it (and ans
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, cast
 
 from fastapi import FastAPI, Request
 from fastapi.encoders import jsonable_encoder
@@ -24,8 +24,7 @@ def json_safe(value: Any) -> Any:
 
 
 async def _validation_error(_: Request, exc: Exception) -> JSONResponse:
-    assert isinstance(exc, RequestValidationError)
-    errors = json_safe(jsonable_encoder(exc.errors()))
+    errors = json_safe(jsonable_encoder(cast(RequestValidationError, exc).errors()))
     return JSONResponse(status_code=422, content={"detail": errors})
 
 

@@ -216,3 +216,22 @@ def test_the_cell_setting_names_another_cell_file(tmp_path: Path) -> None:
     # The torso link turned by 0.3 rad about the base's z.
     assert cell.world_T_torso[:2, 0] == pytest.approx([np.cos(0.3), np.sin(0.3)])
     store.close()
+
+
+def test_serve_refuses_a_bad_cell_file_before_starting(tmp_path: Path) -> None:
+    import os
+    import subprocess
+    import sys
+
+    (tmp_path / "cell.yaml").write_text("schema: atconsole.cell\nversion: 2\n")
+    env = os.environ | {
+        "ATCONSOLE_CELL": str(tmp_path / "cell.yaml"),
+        "ATCONSOLE_DATA_DIR": str(tmp_path),
+    }
+    result = subprocess.run(
+        [sys.executable, "-m", "server.cli", "serve", "--port", "18765"],
+        capture_output=True, text=True, timeout=60, env=env,
+        cwd=Path(__file__).resolve().parents[2],
+    )  # fmt: skip
+    assert result.returncode == 2
+    assert "ATCONSOLE_CELL" in result.stderr and "'appliance'" in result.stderr
