@@ -26,7 +26,7 @@ from drivers.arm.sda5f_limits import SDA5F_LIMITS  # noqa: E402
 from mapping.arm_ik import ArmIK  # noqa: E402
 from mapping.arm_kinematics import SDA5F_KINEMATICS, SDA5F_PALM_KINEMATICS  # noqa: E402
 
-HOME = (0.676, -1.348, -1.242, -1.089, -0.381, -1.813, 0.051)  # rad, the default cell's
+HOME = (1.45, -1.359, -1.231, -1.099, -0.406, -1.348, 0.041)  # rad, the default cell's
 
 
 def smooth_joint_path(samples: int, rate_hz: float, seed: int, span: float = 0.8) -> np.ndarray:

@@ -49,13 +49,14 @@ from mapping.arm_kinematics import base_T_palm  # noqa: E402
 from mapping.camera_intrinsics import estimate_intrinsics  # noqa: E402
 from mapping.default_lut import default_lookup  # noqa: E402
 from mapping.workspace import WorkspaceMap  # noqa: E402
+from operator_ui import default_cell_path, load_cell  # noqa: E402
 from server.teleop.latency import CAMERA_STAGES, GLOVE_STAGES, LatencyLog  # noqa: E402
 from server.teleop.loop import TeleopLoop  # noqa: E402
 from server.teleop.wrist_channel import WristChannel  # noqa: E402
 from server.teleop.wrist_source import TrackingProcess  # noqa: E402
 
 PHOTO = asset_path("camera", "hand_photo.jpg")
-HOME_ARM = (0.0, -0.2, 0.0, 1.9, 0.0, 0.9, 0.0)
+HOME_ARM = load_cell(default_cell_path()).home_arm_positions
 EMULATE = [sys.executable, "-m", "server.cli", "emulate"]
 
 

@@ -45,6 +45,7 @@ from mapping.arm_ik import ArmIK  # noqa: E402
 from mapping.arm_kinematics import base_T_palm  # noqa: E402
 from mapping.default_lut import default_lookup  # noqa: E402
 from mapping.workspace import WorkspaceMap  # noqa: E402
+from operator_ui import default_cell_path, load_cell  # noqa: E402
 from server.motion_latch import MotionLatch  # noqa: E402
 from server.safety import SafetyLimits  # noqa: E402
 from server.teleop.controls import OperatorControls  # noqa: E402
@@ -53,7 +54,7 @@ from server.teleop.records import WrittenCommand  # noqa: E402
 from server.teleop.wrist_channel import WristChannel  # noqa: E402
 
 logger = logging.getLogger("soak_teleop")
-HOME_ARM = (0.0, -0.2, 0.0, 1.9, 0.0, 0.9, 0.0)
+HOME_ARM = load_cell(default_cell_path()).home_arm_positions
 
 
 @dataclass

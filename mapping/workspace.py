@@ -132,11 +132,11 @@ def calibrate(
 # Embedded sim cell: a camera on the operator's desk looks at the operator, who faces it. Hand
 # motion towards the camera (-z) moves the palm forward (+x), to the operator's left (+x in
 # the image) to the robot's left (+y), up (-y) up (+z); a hand 0.6 m in front of the lens
-# maps to the palm at the cell's home pose (assets/cell/default_cell.yaml), (0.154, -0.339,
-# 0.1705) m in the arm base (torso) frame.
+# maps to the palm at the cell's home pose (assets/cell/default_cell.yaml), (0.255, -0.340,
+# 0.221) m in the arm base (torso) frame.
 DEFAULT_CALIBRATION = WorkspaceCalibration(
     rotation=np.array([[0.0, 0.0, -1.0], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]),
-    translation=np.array([0.754, -0.339, 0.1705]),
+    translation=np.array([0.855, -0.340, 0.221]),
     description="default for the embedded sim cell: camera facing the operator",
 )
 

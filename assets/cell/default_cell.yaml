@@ -22,6 +22,7 @@ world_T_appliance:
   wxyz: [0.70710678118654752, 0.0, 0.0, -0.70710678118654752]
 # The hand's palm frame in tool0 (omit for sim.arm_urdf.tool0_T_palm: fingers out of the tool
 # face, palm facing tool0 +x, behind a 10 mm adapter plate).
-# Arm joints (rad, S L E U R B T) shown before the first state arrives: the palm 0.1 m above
-# the casing top, 6 cm in front of it at the bay, fingers forward and down.
-home_arm_positions: [0.676, -1.348, -1.242, -1.089, -0.381, -1.813, 0.051]
+# Arm joints (rad, S L E U R B T) shown before the first state arrives: the palm 0.15 m above
+# the casing top over the bay's front, fingers forward and down (45 deg), every joint at least
+# 13 % of its range from a limit.
+home_arm_positions: [1.45, -1.359, -1.231, -1.099, -0.406, -1.348, 0.041]

@@ -19,7 +19,7 @@ from mapping.frames import rotation_angle_between, se3
 LOWER = np.array(SDA5F_LIMITS.lower)
 UPPER = np.array(SDA5F_LIMITS.upper)
 # The home pose of assets/cell/default_cell.yaml.
-HOME = np.array([0.676, -1.348, -1.242, -1.089, -0.381, -1.813, 0.051])
+HOME = np.array([1.45, -1.359, -1.231, -1.099, -0.406, -1.348, 0.041])
 IK = ArmIK()
 
 

@@ -24,7 +24,7 @@ from mapping.workspace import (
     save_calibration,
 )
 
-HOME = np.array([0.676, -1.348, -1.242, -1.089, -0.381, -1.813, 0.051])
+HOME = np.array([1.45, -1.359, -1.231, -1.099, -0.406, -1.348, 0.041])
 
 
 def _pairs(rng: np.random.Generator, n: int, noise: float, scale: float = 1.0):

@@ -90,7 +90,7 @@ def test_cell_layout_and_t_map(cell) -> None:
         (lambda t: t.replace("world_T_appliance:", "world_T_other:"), "world_T_appliance"),
         (lambda t: t.replace("[1.0, 0.0, 0.0, 0.0]", "[2.0, 0.0, 0.0, 0.0]"), "unit norm"),
         (lambda t: t.replace("../arm/sda5f.urdf", "../arm/none.urdf"), "does not exist"),
-        (lambda t: t.replace("[0.676, -1.348", "[9.9, -1.348"), "joint limits"),
+        (lambda t: t.replace("[1.45, -1.359", "[9.9, -1.359"), "joint limits"),
         (
             lambda t: t + "tool0_T_palm: {position: [0, 0, 0.1], wxyz: [0, 0, 0]}\n",
             "tool0_T_palm",

@@ -8,9 +8,10 @@ import pytest
 
 import server.demo_motion as demo_motion
 from drivers import build_driver
+from operator_ui import default_cell_path, load_cell
 from server.demo_motion import DemoMotion
 
-HOME = (0.0, -0.2, 0.0, 1.9, 0.0, 0.9, 0.0)
+HOME = load_cell(default_cell_path()).home_arm_positions
 
 
 def test_demo_sways_the_sim_arm_and_closes_the_hand(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -12,6 +12,7 @@ import pytest
 
 from drivers.hand.sim_hand import SimHand
 from mapping import lut_file
+from operator_ui import default_cell_path, load_cell
 from server.settings import Settings
 from server.teleop.service import TeleopError, TeleopService
 
@@ -241,7 +242,7 @@ def test_demo_camera_drives_the_arm_through_the_service(tmp_path) -> None:
     pytest.importorskip("mediapipe", reason="wrist tracking needs mediapipe (scripts/install)")
     from drivers.arm.sim_arm import SimArm, SimArmConfig
 
-    home = (0.0, -0.2, 0.0, 1.9, 0.0, 0.9, 0.0)
+    home = load_cell(default_cell_path()).home_arm_positions
     settings = Settings(data_dir=tmp_path, camera_driver="demo")
     with SimArm(SimArmConfig(initial_positions=home)) as arm, SimHand() as hand:
         service = TeleopService(settings, arm, hand)

@@ -15,8 +15,9 @@ from drivers.glove.axis_studio_glove import AxisStudioGlove, AxisStudioGloveConf
 from drivers.glove.axis_studio_sender import BvhReplaySender
 from drivers.hand.sim_hand import SimHand, SimHandConfig
 from mapping.default_lut import default_lookup
+from operator_ui import default_cell_path, load_cell
 
-HOME_ARM = (0.0, -0.2, 0.0, 1.9, 0.0, 0.9, 0.0)
+HOME_ARM = load_cell(default_cell_path()).home_arm_positions
 
 
 @dataclass

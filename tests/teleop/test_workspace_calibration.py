@@ -24,7 +24,7 @@ from server.workspace_calibration_session import (
 TRUE_ROTATION = Rotation.from_euler("xyz", [80, -5, 95], degrees=True).as_matrix()
 TRUE_TRANSLATION = np.array([0.9, 0.05, 0.2])
 TRUE_SCALE = 0.5  # the operator's range is twice the robot's
-HOME_PALM = np.array([0.154, -0.339, 0.1705])
+HOME_PALM = np.array([0.255, -0.340, 0.221])
 
 
 @dataclass
