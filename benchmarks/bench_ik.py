@@ -26,7 +26,7 @@ from drivers.arm.sda5f_limits import SDA5F_LIMITS  # noqa: E402
 from mapping.arm_ik import ArmIK  # noqa: E402
 from mapping.arm_kinematics import SDA5F_KINEMATICS, SDA5F_PALM_KINEMATICS  # noqa: E402
 
-HOME = (0.0, -0.2, 0.0, 1.9, 0.0, 0.9, 0.0)  # rad, assets/cell/default_cell.yaml
+HOME = (1.45, -1.359, -1.231, -1.099, -0.406, -1.348, 0.041)  # rad, the default cell's
 
 
 def smooth_joint_path(samples: int, rate_hz: float, seed: int, span: float = 0.8) -> np.ndarray:
@@ -94,7 +94,7 @@ def measure_ik(samples: int = 1000, rate_hz: float = 30.0, seed: int = 0) -> dic
     return {
         "samples": samples,
         "rate_hz": rate_hz,
-        "fk_flange": _time_calls(SDA5F_KINEMATICS.forward, random_q),
+        "fk_tool0": _time_calls(SDA5F_KINEMATICS.forward, random_q),
         "fk_palm": _time_calls(SDA5F_PALM_KINEMATICS.base_T_tool, random_q),
         "jacobian_palm": _time_calls(SDA5F_PALM_KINEMATICS.jacobian, random_q),
         "fk_and_jacobian_palm": _time_calls(SDA5F_PALM_KINEMATICS.tool_pose_and_jacobian, random_q),

@@ -24,7 +24,7 @@ from mapping.workspace import (
     save_calibration,
 )
 
-HOME = np.array([0.0, -0.2, 0.0, 1.9, 0.0, 0.9, 0.0])
+HOME = np.array([1.45, -1.359, -1.231, -1.099, -0.406, -1.348, 0.041])
 
 
 def _pairs(rng: np.random.Generator, n: int, noise: float, scale: float = 1.0):

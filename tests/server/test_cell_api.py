@@ -1,0 +1,237 @@
+"""The cell over HTTP: layout, registration (stored, survives a restart, bad points refused),
+reachability per AT, unreachable ATs offered last and locked only on confirmation."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from assets import asset_path
+from mapping.frames import se3
+from mapping.reachability import Reachability
+from operator_ui import CellLayoutError
+from server.console_cell import ConsoleCell
+from server.storage import Store
+from server.storage.cell_store import CellStore
+from tests.server.conftest import RunningApp
+from tests.server.test_storage import component_id, sample_at_set
+
+if TYPE_CHECKING:
+    from collections.abc import Iterator
+
+CORNERS = [
+    [-0.26, -0.19, 0.0], [0.26, -0.19, 0.0], [0.26, 0.19, 0.0], [-0.26, 0.19, 0.30],
+    [0.26, -0.19, 0.30],
+]  # fmt: skip
+REGISTERED = se3(Rotation.from_euler("z", -85, degrees=True).as_matrix(), [0.5, -0.1, 0.62])
+
+
+@pytest.fixture(scope="module")
+def app(tmp_path_factory: pytest.TempPathFactory) -> Iterator[RunningApp]:
+    """A console on a data dir that already holds AT sets for the shipped parts (no jobs)."""
+    data_dir = tmp_path_factory.mktemp("cell-data")
+    store = Store(f"sqlite:///{data_dir / 'atconsole.db'}", data_dir)
+    store.add_appliance_from_file(asset_path("appliances", "microwave", "microwave.yaml"))
+    for name in ("A", "B", "C"):
+        store.save_at_set(component_id(store, name), None, sample_at_set(name, 4, seed=1))
+    store.close()
+    running = RunningApp(data_dir)
+    try:
+        assert running.console.cell_state.runner.wait_idle(120)
+        yield running
+    finally:
+        running.close()
+
+
+def _pairs(pose: np.ndarray) -> list[dict]:
+    world = np.asarray(CORNERS) @ pose[:3, :3].T + pose[:3, 3]
+    return [{"appliance": a, "world": w.tolist()} for a, w in zip(CORNERS, world, strict=True)]
+
+
+def test_the_cell_is_described(app: RunningApp) -> None:
+    body = app.client.get("/api/cell").json()
+    assert body["name"] == "default" and body["registration"] is None
+    assert np.asarray(body["world_T_appliance"]).shape == (4, 4)
+
+
+def test_every_at_gets_a_reachability_and_unreachable_ones_come_last(app: RunningApp) -> None:
+    console = app.console
+    record = console.store.latest_at_set_record(component_id(console.store, "B"))
+    results = [app.client.get(f"/api/cell/reachability/{i}").json() for i in record.at_ids]
+    assert all(r["computed"] for r in results)
+    # Make the set's best-ranked AT unreachable (whatever the check found for it).
+    best = record.at_ids[0]
+    CellStore(console.store).set_reachability(
+        best, console.cell_state.runner.key, Reachability(False, "constructed: out of reach")
+    )
+    console.select_component("B")
+    ghosts = console.scene.ghosts
+    assert record.at_set.templates[0].id in ghosts.unreachable
+    assert ghosts.shown_ids[-1] == record.at_set.templates[0].id or len(ghosts.unreachable) > 1
+    reachable_first = [k for k in ghosts.shown_ids if k not in ghosts.unreachable]
+    assert list(ghosts.shown_ids[: len(reachable_first)]) == reachable_first
+    # The lock asks for a confirmation (409 with the reason), then takes it.
+    refused = app.client.put("/api/lock", json={"at_id": best})
+    assert refused.status_code == 409 and "out of reach" in refused.json()["detail"]
+    assert app.client.get("/api/lock").json()["at_id"] != best
+    locked = app.client.put("/api/lock", json={"at_id": best, "confirm_unreachable": True})
+    assert locked.status_code == 200 and locked.json()["at_id"] == best
+    app.client.delete("/api/lock")
+
+
+def test_a_ghost_click_on_an_unreachable_at_needs_a_second_click(app: RunningApp) -> None:
+    console = app.console
+    console.select_component("B")
+    key = next(iter(console.scene.ghosts.unreachable))
+    console.lock_by_key(key)
+    assert console.store.get_lock().at_id is None
+    assert "not reachable" in console.scene.details_markdown.content
+    console.lock_by_key(key)
+    assert console.store.get_lock().at_key == key
+    app.client.delete("/api/lock")
+
+
+def test_registration_is_stored_used_and_survives_a_restart(app: RunningApp) -> None:
+    response = app.client.post("/api/cell/registration", json={"points": _pairs(REGISTERED)})
+    assert response.status_code == 201, response.text
+    body = response.json()
+    np.testing.assert_allclose(body["world_T_appliance"], REGISTERED, atol=1e-9)
+    assert body["registration"]["points"] == 5 and max(body["registration"]["residuals_m"]) < 1e-9
+    assert app.console.cell_state.runner.wait_idle(120)  # reachability recomputed for it
+    app.restart()
+    again = app.client.get("/api/cell").json()
+    np.testing.assert_allclose(again["world_T_appliance"], REGISTERED, atol=1e-9)
+    np.testing.assert_allclose(app.console.scene.t_map, REGISTERED, atol=1e-9)  # drawn there
+    assert app.console.cell_state.runner.wait_idle(120)
+
+
+@pytest.mark.parametrize(
+    ("body", "status"),
+    [
+        ({"points": _pairs(REGISTERED)[:2]}, 422),  # too few
+        (
+            {
+                "points": [
+                    {"appliance": [0.1 * i, 0, 0], "world": [0.1 * i, 0, 0]} for i in range(4)
+                ]
+            },
+            422,
+        ),
+        ({"points": [{"appliance": [0, 0, 1e9], "world": [0, 0, 0]}] * 3}, 422),
+        ({"points": "three"}, 422),
+    ],
+)
+def test_bad_registrations_are_refused(app: RunningApp, body: dict, status: int) -> None:
+    before = app.client.get("/api/cell").json()
+    response = app.client.post("/api/cell/registration", json=body)
+    assert response.status_code == status
+    assert app.client.get("/api/cell").json() == before  # nothing changed
+
+
+def test_non_finite_points_and_unknown_ats_are_refused(app: RunningApp) -> None:
+    pairs = _pairs(REGISTERED)
+    text = json.dumps({"points": pairs}).replace(str(pairs[0]["world"][0]), "NaN", 1)
+    response = app.client.post(
+        "/api/cell/registration", content=text, headers={"content-type": "application/json"}
+    )
+    assert response.status_code == 422
+    assert app.client.get("/api/cell/reachability/987654").status_code == 404
+    assert app.client.get(f"/api/cell/reachability/{2**63}").status_code == 422
+
+
+def test_a_bad_cell_setting_is_a_clear_error(tmp_path: Path) -> None:
+    store = Store(f"sqlite:///{tmp_path / 'db.sqlite'}", tmp_path)
+    with pytest.raises(CellLayoutError, match="cannot read cell file"):
+        ConsoleCell(str(tmp_path / "missing.yaml"), store, None)
+    store.close()
+
+
+def test_pointer_registration_from_jogged_postures(tmp_path: Path) -> None:
+    """The console's pointer registration: postures whose pointer tip is on the casing corners
+    of a known pose (IK on the pointer tip) give that pose back."""
+    from mapping.arm_ik import ArmIK, IKConfig
+    from mapping.frames import invert
+    from mapping.registration import POINTER_TIP_IN_PALM, RegistrationError
+    from server.cell_registration_session import PointerRegistration
+
+    store = Store(f"sqlite:///{tmp_path / 'db.sqlite'}", tmp_path)
+    cell_state = ConsoleCell("", store, None)
+    cell = cell_state.cell
+    ik = ArmIK(
+        tool_T=cell.tool0_T_palm @ se3(translation=POINTER_TIP_IN_PALM),
+        config=IKConfig(restarts=30),
+    )
+    posture = [np.zeros(7)]
+    session = PointerRegistration(cell_state, lambda: posture[0])
+    down = np.array([[1.0, 0, 0], [0, 0, 1.0], [0, -1.0, 0]])  # pointer (palm +y) down
+    recorded = 0
+    for corner in CORNERS:
+        world = REGISTERED @ np.append(corner, 1.0)
+        result = ik.solve(invert(cell.world_T_torso) @ se3(down, world[:3]), np.zeros(7))
+        if not result.reachable:
+            continue
+        posture[0] = np.array(result.q)
+        tip = session.record(corner)
+        assert np.linalg.norm(tip - world[:3]) < 2e-3
+        recorded += 1
+    assert recorded >= 3
+    summary = session.fit()
+    assert f"{recorded} points" in summary and session.appliance_points == []
+    assert np.linalg.norm(cell_state.cell.world_T_appliance[:3, 3] - REGISTERED[:3, 3]) < 3e-3
+    assert CellStore(store).latest_registration("default") is not None
+    with pytest.raises(RegistrationError, match="at least 3 pairs"):
+        session.record(CORNERS[0])
+        session.fit()
+    posture[0] = np.full(7, np.nan)
+    with pytest.raises(RegistrationError, match="no usable joint angles"):
+        session.record(CORNERS[1])
+    store.close()
+
+
+def test_the_cell_panel_shows_points_and_progress(app: RunningApp) -> None:
+    view = app.console.cell_view
+    view.clear_pointer()
+    view.record_pointer(np.array(CORNERS[0]))
+    assert view.panel.points.content.startswith("1 points")
+    assert "reachable" in view.panel.progress.content
+    with pytest.raises(ValueError, match="at least 3 pairs"):
+        view.fit_pointer()
+    view.clear_pointer()
+    assert view.panel.points.content == "No points recorded."
+
+
+def test_the_cell_setting_names_another_cell_file(tmp_path: Path) -> None:
+    source = asset_path("cell", "default_cell.yaml")
+    text = source.read_text().replace("torso_angle: 0.0", "torso_angle: 0.3")
+    text = text.replace("name: default", "name: bench-2").replace("../", f"{source.parent.parent}/")
+    (tmp_path / "cell.yaml").write_text(text)
+    store = Store(f"sqlite:///{tmp_path / 'db.sqlite'}", tmp_path)
+    cell = ConsoleCell(str(tmp_path / "cell.yaml"), store, None).cell
+    assert cell.name == "bench-2" and cell.torso_angle == 0.3
+    # The torso link turned by 0.3 rad about the base's z.
+    assert cell.world_T_torso[:2, 0] == pytest.approx([np.cos(0.3), np.sin(0.3)])
+    store.close()
+
+
+def test_serve_refuses_a_bad_cell_file_before_starting(tmp_path: Path) -> None:
+    import os
+    import subprocess
+    import sys
+
+    (tmp_path / "cell.yaml").write_text("schema: atconsole.cell\nversion: 2\n")
+    env = os.environ | {
+        "ATCONSOLE_CELL": str(tmp_path / "cell.yaml"),
+        "ATCONSOLE_DATA_DIR": str(tmp_path),
+    }
+    result = subprocess.run(
+        [sys.executable, "-m", "server.cli", "serve", "--port", "18765"],
+        capture_output=True, text=True, timeout=60, env=env,
+        cwd=Path(__file__).resolve().parents[2],
+    )  # fmt: skip
+    assert result.returncode == 2
+    assert "ATCONSOLE_CELL" in result.stderr and "'appliance'" in result.stderr
