@@ -1,5 +1,6 @@
-"""The console's teleoperation panels: control ownership, start/stop, enable (deadman), e-stop,
-re-arm, clutch and the loop's state with per-stage latency; the guided finger calibration.
+"""The console's teleoperation panels: control ownership, start/stop, re-arm, clutch and the
+loop's state with per-stage latency; the guided finger calibration. E-STOP and the hold-to-run
+enable are the pinned safety bar's (pages/safety_bar.js), always in view.
 
 One teleoperation panel per browser console (its GUI is the client's): it shows who holds
 control, and its actions run as that console, so the console refuses what it may not do.
@@ -24,6 +25,13 @@ STAGE_ROWS = (
 )
 
 
+ENABLE_HINT = (
+    "**E-STOP** and **Hold to enable motion** are pinned at the top left of the view: motion "
+    "is enabled only while you hold the button (released on pointer-up, leaving the tab or "
+    "closing it)."
+)
+
+
 def run_reporting(action: Callable[[], None], notify: Callable[[str], None]) -> None:
     """Run a panel action; an error is shown to the operator and the console keeps running."""
     try:
@@ -38,8 +46,6 @@ class TeleopActions:
 
     start: Callable[[], None]
     stop: Callable[[], None]
-    deadman: Callable[[bool], None]
-    estop: Callable[[], None]
     rearm: Callable[[], None]
     clear_fault: Callable[[], None]
     clutch: Callable[[bool], None]
@@ -52,8 +58,6 @@ class TeleopActions:
         return cls(
             start=service.start,
             stop=service.stop,
-            deadman=service.set_deadman,
-            estop=service.press_estop,
             rearm=service.rearm,
             clear_fault=service.clear_fault,
             clutch=service.set_clutch,
@@ -132,28 +136,23 @@ class TeleopPanel:
         self._notify = notify
         self.take_button = self.release_button = None
         with gui.add_folder("Teleoperation"):
-            self.estop_button = gui.add_button("E-STOP", color="red")
+            gui.add_markdown(ENABLE_HINT)
             if with_control:
                 self.take_button = gui.add_button("Take control")
                 self.release_button = gui.add_button("Release control")
             self.start_button = gui.add_button("Start teleoperation")
             self.stop_button = gui.add_button("Stop teleoperation")
-            self.enable_checkbox = gui.add_checkbox("Enable motion (deadman)", False)
             self.clutch_checkbox = gui.add_checkbox("Clutch: follow the wrist", False)
             self.rearm_button = gui.add_button("Re-arm e-stop")
             self.clear_fault_button = gui.add_button("Clear fault")
             self.status_markdown = gui.add_markdown(format_status({}))
         self._bind(self.start_button, actions.start)
         self._bind(self.stop_button, actions.stop)
-        self._bind(self.estop_button, self._estop(actions))
         self._bind(self.rearm_button, actions.rearm)
         self._bind(self.clear_fault_button, actions.clear_fault)
         if self.take_button is not None and self.release_button is not None:
             self._bind(self.take_button, actions.take_control)
             self._bind(self.release_button, actions.release_control)
-        self.enable_checkbox.on_update(
-            lambda _: self._switch(self.enable_checkbox, actions.deadman)
-        )
         self.clutch_checkbox.on_update(lambda _: self._switch(self.clutch_checkbox, actions.clutch))
 
     def _switch(self, checkbox: viser.GuiCheckboxHandle, action: Callable[[bool], None]) -> None:
@@ -165,13 +164,6 @@ class TeleopPanel:
             self._notify(str(e))
             if value:
                 checkbox.value = False
-
-    def _estop(self, actions: TeleopActions) -> Callable[[], None]:
-        def press() -> None:
-            actions.estop()
-            self.enable_checkbox.value = False  # the e-stop releases the enable switch
-
-        return press
 
     def _bind(self, button: viser.GuiButtonHandle, action: Callable[[], None]) -> None:
         button.on_click(lambda _: self._run(action))

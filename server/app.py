@@ -79,7 +79,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     routers = (components, jobs, lock, trials, teleop, control, calibration, pages)
     for module in routers:
         app.include_router(module.router)
-    app.include_router(viewer_router(lambda: app.state.console.viser.get_port()))
+    app.include_router(
+        viewer_router(lambda: app.state.console.viser.get_port(), head_extra=pages.SAFETY_BAR_TAG)
+    )
     # Added innermost first: a request passes the token check, then the origin check, then the
     # body cap; HEAD is turned into GET last.
     app.add_middleware(HeadAsGet)

@@ -4,8 +4,9 @@ that console, and control ownership kept in step with the browsers' connections.
 Every console gets its own panel (operator_ui/teleop_panel.py) whose actions run as
 "console-<viser client id>" (server/client_identity.py), so the control lease decides what it
 may do. A console that disconnects loses control at once; the holder's lease is renewed while
-its connection lives; when the holder loses control (release, lapse) the deadman is released
-and every panel's enable switch goes off; an e-stop or a fault also ends the idle demo.
+its connection lives; when the holder loses control (release, lapse) the deadman is released;
+an e-stop or a fault also ends the idle demo. The page's pinned safety bar (E-STOP, hold-to-run
+enable) acts over the HTTP API under the console's name, which its panel carries.
 """
 
 from __future__ import annotations
@@ -47,8 +48,6 @@ class ConsoleTeleop:
     def control_lost(self, client: str) -> None:
         """The holder released control or its lease lapsed: its enable switch is released."""
         self.teleop.release_deadman()
-        for panel in list(self.panels.values()):
-            panel.enable_checkbox.value = False
         logger.info("%s lost control: deadman released", client)
 
     def renew(self) -> None:
@@ -64,8 +63,6 @@ class ConsoleTeleop:
     def _latch_changed(self, state: LatchState) -> None:
         if state.engaged:
             self._on_engaged()
-            for panel in list(self.panels.values()):
-                panel.enable_checkbox.value = False
 
     def _add(self, client: viser.ClientHandle) -> None:
         name = console_client(client.client_id)
@@ -81,8 +78,6 @@ class ConsoleTeleop:
         actions = TeleopActions(
             start=as_console(teleop.start),
             stop=as_console(teleop.stop),
-            deadman=as_console(teleop.set_deadman),
-            estop=as_console(teleop.press_estop),
             rearm=as_console(teleop.rearm),
             clear_fault=as_console(teleop.clear_fault),
             clutch=as_console(teleop.set_clutch),
@@ -93,6 +88,8 @@ class ConsoleTeleop:
         def notify(text: str) -> None:
             client.add_notification("atconsole", text, auto_close_seconds=6.0)
 
+        # The pinned safety bar (operator_ui/pages/safety_bar.js) acts as this console by name.
+        client.gui.add_html(f'<span data-atconsole-client="{name}"></span>')
         self.panels[client.client_id] = TeleopPanel(client, actions, notify, with_control=True)
         self.refresh()
 

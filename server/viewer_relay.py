@@ -24,11 +24,15 @@ VIEWER_PATH = "/viewer"
 _CLIENT_INDEX = Path(viser.__file__).resolve().parent / "client" / "build" / "index.html"
 
 
-def viewer_router(upstream_port: Callable[[], int]) -> APIRouter:
-    """Routes: GET /viewer/ (the viser client) and the websocket /viewer relayed to viser
-    (`upstream_port()` gives the internal viser server's port)."""
+def viewer_router(upstream_port: Callable[[], int], head_extra: str = "") -> APIRouter:
+    """Routes: GET /viewer/ (the viser client, with `head_extra` HTML at the end of its head)
+    and the websocket /viewer relayed to viser (`upstream_port()` gives the internal viser
+    server's port)."""
     router = APIRouter(tags=["viewer"])
     index_html = _CLIENT_INDEX.read_bytes()
+    end = index_html.rfind(b"</head>")
+    if head_extra and end >= 0:
+        index_html = index_html[:end] + head_extra.encode() + index_html[end:]
 
     @router.get(VIEWER_PATH, include_in_schema=False)
     async def viewer_redirect() -> RedirectResponse:

@@ -165,13 +165,16 @@ def test_teleoperation_panel_starts_enables_and_stops_the_loop(
         page.get_by_text("Control: you.").wait_for(timeout=10_000)
         page.get_by_role("button", name="Start teleoperation").click()
         page.get_by_text("Holding (deadman).").wait_for(timeout=10_000)
-        page.get_by_text("Enable motion (deadman)").click()
+        page.locator("#atconsole-enable").hover()
+        page.mouse.down()  # hold-to-run: held while pressed
         page.get_by_text("Following the operator.").wait_for(timeout=10_000)
         assert http.get("/api/teleop").json()["hand_commands"] > 0
+        page.mouse.up()
+        page.get_by_text("Holding (deadman).").wait_for(timeout=10_000)
         page.get_by_role("button", name="E-STOP", exact=True).click()
         page.get_by_text("E-STOP latched").wait_for(timeout=10_000)
         status = http.get("/api/teleop").json()
-        assert status["estop_latched"] and not status["deadman"]  # the e-stop released it
+        assert status["estop_latched"] and not status["deadman"]
         page.get_by_role("button", name="Re-arm e-stop").click()
         page.get_by_text("Holding (deadman).").wait_for(timeout=10_000)
     finally:

@@ -27,19 +27,30 @@ def test_the_second_console_cannot_enable_and_both_can_estop(
         first.get_by_role("button", name="Start teleoperation").click()
         first.get_by_text("Holding (deadman).").wait_for(timeout=10_000)
 
-        second.get_by_text("Enable motion (deadman)").click()  # refused: not in control
-        second.get_by_text("holds control").first.wait_for(timeout=10_000)
+        second.locator("#atconsole-enable").hover()
+        second.mouse.down()  # refused: not in control
+        second.locator("#atconsole-safety-msg").filter(has_text="holds control").wait_for(
+            timeout=10_000
+        )
         assert not _api_status(running_console)["deadman"]
+        second.mouse.up()
         second.get_by_role("button", name="Take control").click()
         assert http.get("/api/control").json()["holder"]["name"] == holder
 
-        first.get_by_text("Enable motion (deadman)").click()
+        first.locator("#atconsole-enable").hover()
+        first.mouse.down()
         first.get_by_text("Following the operator.").wait_for(timeout=10_000)
         second.get_by_role("button", name="E-STOP", exact=True).click()  # anyone may
         first.get_by_text("E-STOP latched").wait_for(timeout=10_000)
         status = _api_status(running_console)
-        assert status["estop_latched"] and not status["deadman"]
-        assert status["latch"]["estop_by"].startswith("console-")
+        assert status["estop_latched"] and status["latch"]["estop_by"].startswith("console-")
+        # The holder still presses enable: the loop holds on the latch, and re-arming waits
+        # for the enable to be let go.
+        first.mouse.up()
+        deadline = time.monotonic() + 2.0
+        while _api_status(running_console)["deadman"]:
+            assert time.monotonic() < deadline, "enable not released on pointer-up"
+            time.sleep(0.05)
         first.get_by_role("button", name="Re-arm e-stop").click()
         first.get_by_text("Holding (deadman).").wait_for(timeout=10_000)
         first.get_by_role("button", name="E-STOP", exact=True).click()  # the holder too
