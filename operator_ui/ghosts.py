@@ -1,4 +1,5 @@
-"""Translucent ghost hands of ATs: one batched mesh per hand link, one instance per AT."""
+"""Ghost hands of ATs: one batched mesh per hand link, one instance per AT, with a label
+(rank and scores) per drawn ghost. While an AT is locked only it is drawn, unless asked."""
 
 from __future__ import annotations
 
@@ -17,9 +18,9 @@ from sim.at_selection import d_h_color
 
 logger = logging.getLogger(__name__)
 
-GHOST_OPACITY = 0.35
-"""Opacity of every ghost. Fixed: changing a batch's opacities (or adding meshes) makes the
-browser rebuild it, about 1 s with software WebGL, while a colour change takes tens of ms."""
+GHOST_OPACITY = 1.0
+"""Opacity of every ghost: solid, so a few ghosts read as hands. Fixed: changing a batch's
+opacities makes the browser rebuild it, while a colour change takes tens of ms."""
 DIM_GREY_MIX = 0.75
 """Fraction of grey mixed into the colour of the other ghosts while an AT is locked."""
 _GREY = np.array([128.0, 128.0, 128.0])
@@ -29,15 +30,25 @@ _GREY = np.array([128.0, 128.0, 128.0])
 class GhostFilter:
     """Which ATs are drawn: quality levels shown, at most `top_n` (in the set's rank order:
     grasps that hold first), or none; and what their colour shows: `color_by` "d_h" (the
-    paper's normalised d_h, red best) or "robustness" (the simulated validation, red = 1)."""
+    paper's normalised d_h, red best) or "robustness" (the simulated validation, red = 1).
+    While an AT is locked only it is drawn, unless `others_when_locked` (then greyed)."""
 
     qualities: frozenset[str] = frozenset(QUALITY_LEVELS)
     top_n: int | None = None
     visible: bool = True
     color_by: str = "d_h"
+    others_when_locked: bool = False
 
 
 COLOR_MODES = ("d_h", "robustness")
+
+
+def ghost_label(rank: int, template: AffordanceTemplate) -> str:
+    """The text beside a ghost: its rank (1 = best) and scores."""
+    return (
+        f"#{rank} {template.quality} · robustness {template.robustness:.2f} · "
+        f"d_h {1000 * template.d_h:.0f} mm"
+    )
 
 
 def ghost_color(template: AffordanceTemplate, color_by: str) -> tuple[float, float, float]:
@@ -62,7 +73,7 @@ class GhostLayer:
     ) -> None:
         self._server = server
         self._hand = hand
-        self._on_click = on_click
+        self.on_click = on_click
         self._root = root
         self._component: str | None = None
         self._templates: tuple[AffordanceTemplate, ...] = ()
@@ -71,6 +82,7 @@ class GhostLayer:
         self._locked: str | None = None
         self._shown: list[int] = []  # indices into _templates, in instance order
         self.handles: dict[str, viser.BatchedMeshHandle] = {}
+        self.labels: list[viser.LabelHandle] = []
 
     @property
     def component(self) -> str | None:
@@ -114,28 +126,42 @@ class GhostLayer:
         self.render()
 
     def set_locked(self, at_id: str | None) -> None:
-        """Highlight `at_id` (its colour) and grey the others; None restores every colour.
-
-        Only the batches' per-instance colours change: cheap for the browser to apply.
-        """
+        """Draw `at_id` alone (or, with `others_when_locked`, with the others greyed); None
+        shows the filtered ghosts again. With the others drawn only colours change, which is
+        cheap for the browser to apply."""
         if at_id is not None and self.template(at_id) is None:
             raise KeyError(f"no AT {at_id!r} among the ghosts of {self._component!r}")
         previous, self._locked = self._locked, at_id
         if previous == at_id:
             return
-        if at_id is not None and self._templates.index(self.template(at_id)) not in self._shown:
-            self.render()  # the locked AT is drawn even when the filters hide it
+        if self._select() != self._shown:
+            self.render()
             return
         colors, _ = self._appearance()
         with self._server.atomic():
             for handle in self.handles.values():
                 handle.batched_colors = colors
 
+    def ranked_ids(self) -> tuple[str, ...]:
+        """AT ids of the quality levels shown, in rank order (what next/previous steps)."""
+        return tuple(t.id for t in self._templates if t.quality in self._filter.qualities)
+
+    def step(self, offset: int) -> str | None:
+        """The AT `offset` places from the locked one in `ranked_ids` (wrapping), or the first
+        (offset > 0) or last (offset < 0) when none is locked; None without ATs."""
+        ranked = self.ranked_ids()
+        if not ranked:
+            return None
+        if self._locked not in ranked:
+            return ranked[0] if offset > 0 else ranked[-1]
+        return ranked[(ranked.index(self._locked) + offset) % len(ranked)]
+
     def clear(self) -> None:
         with self._server.atomic():
-            for handle in self.handles.values():
+            for handle in (*self.handles.values(), *self.labels):
                 handle.remove()
         self.handles = {}
+        self.labels = []
         self._shown = []
 
     def _select(self) -> list[int]:
@@ -148,6 +174,8 @@ class GhostLayer:
                 chosen = chosen[: max(f.top_n, 0)]
         if self._locked is not None:
             locked = self._templates.index(self.template(self._locked))  # type: ignore[arg-type]
+            if not f.others_when_locked:
+                return [locked]
             if locked not in chosen:
                 chosen = sorted(chosen + [locked])
         return chosen
@@ -192,6 +220,16 @@ class GhostLayer:
                 )
                 handle.on_click(self._click)
                 self.handles[visual.link] = handle
+            for row, i in enumerate(self._shown):
+                self.labels.append(
+                    self._server.scene.add_label(
+                        f"{self._root}/{self._component}/labels/{self._templates[i].id}",
+                        ghost_label(i + 1, self._templates[i]),
+                        position=tuple(poses[row, 0, :3, 3]),
+                        font_screen_scale=0.8,
+                        anchor="bottom-left",
+                    )
+                )
         logger.debug("%d ghosts of %s drawn", len(self._shown), self._component)
 
     def at_of_instance(self, instance_index: int | None) -> str | None:
@@ -205,4 +243,4 @@ class GhostLayer:
             return  # a click on ghosts that have since been replaced
         at_id = self.at_of_instance(event.instance_index)
         if at_id is not None:
-            self._on_click(at_id)
+            self.on_click(at_id)

@@ -108,6 +108,13 @@ def guidance(
     )
 
 
+def pregrasp_pose(target_vis_T_palm: ArrayLike, standoff_m: float) -> NDArray[np.float64]:
+    """The pre-grasp palm pose (4x4): the target's, `standoff_m` m back along its palm normal."""
+    pregrasp = np.array(target_vis_T_palm, dtype=np.float64)
+    pregrasp[:3, 3] -= standoff_m * pregrasp[:3, 2]
+    return pregrasp
+
+
 def staged_guidance(
     vis_T_palm_live: ArrayLike,
     live_pulses: Sequence[int],
@@ -122,8 +129,7 @@ def staged_guidance(
     which include the preload) until complete. The stage follows from the live state alone."""
     live = _pose(vis_T_palm_live, "vis_T_palm_live")
     target = _pose(target_vis_T_palm, "target_vis_T_palm")
-    pregrasp = target.copy()
-    pregrasp[:3, 3] -= standoff_m * target[:3, 2]
+    pregrasp = pregrasp_pose(target, standoff_m)
     at_grasp = guidance(live, live_pulses, target, commanded_actuation)
     if at_grasp.position_ok and at_grasp.orientation_ok:
         stage = STAGE_COMPLETE if at_grasp.fingers_ok else STAGE_CLOSE

@@ -1,12 +1,15 @@
-"""The hand's per-link box meshes and its batched forward kinematics (palm_T_link), for display."""
+"""The hand's per-link display shapes (the URDF's visual boxes, rounded) and its batched forward
+kinematics (palm_T_link). Collision geometry stays the URDF's boxes (sim/)."""
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from dataclasses import replace
 from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
+import trimesh
 from numpy.typing import ArrayLike, NDArray
 
 from operator_ui.urdf_model import LinkVisual, UrdfModel
@@ -21,9 +24,25 @@ from sim.hand_spec import (
     pulse_to_joint,
 )
 
+ROUNDING_EXPONENT = 0.3
+"""Superellipsoid exponent of the rounded display shapes: 1 is an ellipsoid, 0 the box itself."""
+_UNIT_SPHERE = trimesh.creation.icosphere(subdivisions=2)
+
+
+def rounded(visual: LinkVisual) -> LinkVisual:
+    """The visual's shape as a rounded box filling the same axis-aligned bounds (link frame, m):
+    a superellipsoid, so phalanges and palm read as a hand while keeping their extents."""
+    low, high = visual.vertices.min(axis=0), visual.vertices.max(axis=0)
+    unit = np.asarray(_UNIT_SPHERE.vertices)
+    shaped = np.sign(unit) * np.abs(unit) ** ROUNDING_EXPONENT
+    vertices = (low + high) / 2 + shaped * (high - low) / 2
+    faces = np.asarray(_UNIT_SPHERE.faces, dtype=np.uint32)
+    return replace(visual, vertices=vertices.astype(np.float32), faces=faces)
+
 
 class HandGeometry:
-    """The hand URDF as display shapes: one box mesh per link with geometry, in the link frame.
+    """The hand URDF as display shapes: one rounded mesh per link with a visual box (`rounded`),
+    in the link frame.
 
     `link_names` are the links with a shape (palm first, then the phalanges), the order of the
     second axis of `palm_T_links`; `joint_names` are `sim.hand_spec.ALL_JOINT_NAMES`.
@@ -42,7 +61,7 @@ class HandGeometry:
             )
         self.joint_names: tuple[str, ...] = ALL_JOINT_NAMES
         self._columns = [self.model.joint_names.index(n) for n in ALL_JOINT_NAMES]
-        self.visuals: tuple[LinkVisual, ...] = self.model.visuals
+        self.visuals: tuple[LinkVisual, ...] = tuple(rounded(v) for v in self.model.visuals)
         self.link_names: tuple[str, ...] = tuple(v.link for v in self.visuals)
         self._rows = [self.model.link_index[n] for n in self.link_names]
 

@@ -14,8 +14,15 @@ from sim.arm_urdf import FLANGE_LINK, flange_T_palm
 from sim.hand_spec import ACTUATORS
 
 
+def neutral(rgb: tuple[int, int, int]) -> tuple[int, int, int]:
+    """The grey of the same lightness as `rgb` (0-255): the robot never shows a ghost's hue."""
+    grey = int(round(0.299 * rgb[0] + 0.587 * rgb[1] + 0.114 * rgb[2]))
+    return (grey, grey, grey)
+
+
 class RobotView:
-    """One mesh node per link under `root` (/robot/arm/<link>, /robot/hand/<link>), moved by FK.
+    """One mesh node per link under `root` (/robot/arm/<link>, /robot/hand/<link>), moved by FK,
+    in neutral greys.
 
     `vis_T_base` (4x4) places the arm base in the vis world.
     """
@@ -49,7 +56,7 @@ class RobotView:
             name,
             visual.vertices,
             visual.faces,
-            color=visual.rgb,
+            color=neutral(visual.rgb),
             flat_shading=True,
             cast_shadow=False,
             receive_shadow=False,

@@ -15,9 +15,13 @@ import trimesh
 import viser
 from numpy.typing import NDArray
 
-from mapping.frames import se3, transform_sim_to_vis, wxyz_position_from_se3
+from mapping.frames import se3, transform_sim_to_vis
+from operator_ui.appliance_view import ApplianceView
+from operator_ui.approach_view import ApproachView
+from operator_ui.camera_presets import OPERATOR_OFFSET, CameraView, bay_views, focus_view
 from operator_ui.cell import CellLayout
 from operator_ui.errors import OperatorUiError
+from operator_ui.ghost_legend import COLOR_MODE_LABELS, LEGEND, format_validation, legend_image
 from operator_ui.ghosts import GhostFilter, GhostLayer
 from operator_ui.guidance import GuidanceReadout, format_guidance
 from operator_ui.hand_geometry import HandGeometry
@@ -25,50 +29,19 @@ from operator_ui.robot_view import RobotView
 from operator_ui.urdf_model import UrdfModel
 from sim.affordance_template import QUALITY_LEVELS, ATSet
 from sim.appliance import Appliance, Component
-from sim.at_selection import d_h_color
 
 logger = logging.getLogger(__name__)
 
-HOUSING_RGB = (150, 152, 158)
-HOUSING_EDGE_RGB = (85, 88, 96)
-OUTLINE_PANEL_AREA_M2 = 0.02  # panels with a larger face are drawn as outlines
-CAMERA_OFFSET = np.array([-0.2, -0.6, 0.5])  # m, from the appliance centre towards the robot
-COMPONENT_RGB = (214, 170, 90)
-LEGEND = (
-    "**Ghost colour = normalised d_h** (distance of the hand's centre to the object's COM):  \n"
-    "red = small d_h = best … blue = large d_h = worst; or, colouring by **robustness** (the "
-    "simulated hold and extraction), red = 1 … blue = 0. Top N follows the ranking: grasps that "
-    "extracted the part in simulation first. Click one to lock it."
-)
-COLOR_MODE_LABELS = {"d_h (paper)": "d_h", "robustness (simulated)": "robustness"}
+DEFAULT_TOP_N = 3  # the best few ghosts by default; the rest on demand
 
 
-def format_validation(at_set: ATSet | None) -> str:
-    """The set's simulated validation in one block: how many ATs extract, and its verdict."""
-    if at_set is None:
-        return "No AT set for this component yet."
-    count = len(at_set.templates)
-    extracting = sum(t.validation.extracted for t in at_set.templates)
-    return (
-        f"**Validation:** {extracting} of {count} ATs extract the part in simulation.  \n"
-        f"{at_set.stats.validation.verdict}"
-    )
-
-
-def box_edges(size: Sequence[float], vis_T_box: NDArray[np.float64]) -> NDArray[np.float64]:
-    """The 12 edges (12, 2, 3) in the vis frame of a box of full `size` (m) posed by vis_T_box."""
-    half = np.asarray(size, dtype=np.float64) / 2.0
-    signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=float)
-    corners = signs * half @ vis_T_box[:3, :3].T + vis_T_box[:3, 3]
-    pairs = [(a, b) for a in range(8) for b in range(a + 1, 8)
-             if np.count_nonzero(signs[a] != signs[b]) == 1]  # fmt: skip
-    return np.array([[corners[a], corners[b]] for a, b in pairs])
-
-
-def legend_image(width: int = 256, height: int = 14) -> NDArray[np.uint8]:
-    """RGB image (height, width, 3) uint8 of the d_h colour scale, best (0) on the left."""
-    row = np.array([d_h_color(t) for t in np.linspace(0.0, 1.0, width)]) * 255.0
-    return np.rint(np.broadcast_to(row, (height, width, 3))).astype(np.uint8)
+def _move_camera(event: viser.GuiEvent, view: CameraView) -> None:
+    """Move the camera of the console whose button was pressed (only that one)."""
+    if event.client is not None:
+        with event.client.atomic():
+            event.client.camera.position = view.position
+            event.client.camera.look_at = view.look_at
+            event.client.camera.up_direction = (0.0, 0.0, 1.0)
 
 
 class ConsoleScene:
@@ -98,14 +71,15 @@ class ConsoleScene:
         self._on_trial = on_trial
         self._lock = threading.RLock()
         self._quiet = False
-        self._components: dict[str, Component] = {}
         self._at_set: ATSet | None = None
         hand = HandGeometry(cell.hand_urdf_path)
         server.scene.set_up_direction("+z")
         # No shadow maps: under software WebGL they were a large share of every frame.
         server.scene.configure_default_lights(cast_shadow=False)
-        self._point_camera_at_the_bay()
-        self._add_housing()
+        self.views = bay_views(self._bay_centre())
+        self._set_initial_camera(self.views["Operator view"])
+        toward_camera = np.linalg.inv(self.t_map[:3, :3]) @ OPERATOR_OFFSET  # appliance frame
+        self.appliance_view = ApplianceView(server, appliance, self.t_map, toward_camera)
         if component_meshes is None:
             from sim.component_mesh import load_component_mesh
 
@@ -115,6 +89,7 @@ class ConsoleScene:
         for component in appliance.components:
             self.add_component(component, component_meshes[component.name])
         self.ghosts = GhostLayer(server, hand, on_ghost_click, root="/ats")
+        self.approach = ApproachView(server)
         self.robot = RobotView(
             server, UrdfModel.from_file(cell.arm_urdf_path), hand, cell.vis_T_base
         )
@@ -122,64 +97,25 @@ class ConsoleScene:
         self.update_robot(cell.home_arm_positions, (0,) * 7)
 
     # --- scene ------------------------------------------------------------------------------
-    def _vis_pose(self, appliance_T_body: NDArray[np.float64]):
-        return wxyz_position_from_se3(transform_sim_to_vis(self.t_map, appliance_T_body))
-
-    def _point_camera_at_the_bay(self) -> None:
-        """Start every client's camera above the operator's side, looking into the appliance."""
+    def _bay_centre(self) -> NDArray[np.float64]:
         panels = [p.appliance_T_panel[:3, 3] for p in self.appliance.panels]
         center_appliance = np.mean(panels, axis=0) if panels else np.zeros(3)
-        look_at = transform_sim_to_vis(self.t_map, se3(None, center_appliance))[:3, 3]
-        self.server.initial_camera.look_at = tuple(look_at)
-        self.server.initial_camera.position = tuple(look_at + CAMERA_OFFSET)
+        return transform_sim_to_vis(self.t_map, se3(None, center_appliance))[:3, 3]
+
+    def _set_initial_camera(self, view: CameraView) -> None:
+        """Start every client's camera in the operator view, looking into the appliance."""
+        self.server.initial_camera.look_at = view.look_at
+        self.server.initial_camera.position = view.position
         self.server.initial_camera.up = (0.0, 0.0, 1.0)
 
-    def _add_housing(self) -> None:
-        """Large sheet-metal panels as outlines (a cutaway: the operator sees into the housing,
-        and big translucent faces cost the browser about 1 s per update under software WebGL);
-        brackets, clips and posts as solid boxes."""
-        edges = []
-        with self.server.atomic():
-            for panel in self.appliance.panels:
-                vis_T_panel = transform_sim_to_vis(self.t_map, panel.appliance_T_panel)
-                face_area = float(np.prod(sorted(panel.size)[1:]))
-                if face_area > OUTLINE_PANEL_AREA_M2:
-                    edges.append(box_edges(panel.size, vis_T_panel))
-                    continue
-                wxyz, position = wxyz_position_from_se3(vis_T_panel)
-                self.server.scene.add_box(
-                    f"/appliance/housing/{panel.name}",
-                    color=HOUSING_RGB,
-                    dimensions=panel.size,
-                    cast_shadow=False,
-                    receive_shadow=False,
-                    wxyz=wxyz,
-                    position=position,
-                )
-            if edges:
-                self.server.scene.add_line_segments(
-                    "/appliance/housing/outline",
-                    np.concatenate(edges).astype(np.float32),
-                    colors=HOUSING_EDGE_RGB,
-                    thickness=1.5,
-                    thickness_units="screen",
-                )
+    @property
+    def _components(self) -> dict[str, Component]:
+        return self.appliance_view.components
 
     def add_component(self, component: Component, mesh: trimesh.Trimesh) -> None:
         """Draw (or replace) a component's mesh (object frame, m) and offer it in the dropdown."""
         with self._lock:
-            wxyz, position = self._vis_pose(component.appliance_T_object)
-            self.server.scene.add_mesh_simple(
-                f"/appliance/components/{component.name}",
-                np.asarray(mesh.vertices, dtype=np.float32),
-                np.asarray(mesh.faces, dtype=np.uint32),
-                color=COMPONENT_RGB,
-                cast_shadow=False,
-                receive_shadow=False,
-                wxyz=wxyz,
-                position=position,
-            )
-            self._components[component.name] = component
+            self.appliance_view.add_component(component, mesh)
             if hasattr(self, "component_dropdown"):
                 self.component_dropdown.options = tuple(self._components)
 
@@ -189,7 +125,7 @@ class ConsoleScene:
             raise OperatorUiError(
                 f"no component {component_name!r} in the scene (known: {list(self._components)})"
             )
-        return transform_sim_to_vis(self.t_map, self._components[component_name].appliance_T_object)
+        return self.appliance_view.vis_T(self._components[component_name].appliance_T_object)
 
     def vis_T_palm_of(self, at_id: str) -> NDArray[np.float64]:
         """Target palm pose (4x4, vis world) of an AT among the shown component's ghosts."""
@@ -204,13 +140,22 @@ class ConsoleScene:
         names = tuple(self._components) or ("(none)",)
         with gui.add_folder("Component"):
             self.component_dropdown = gui.add_dropdown("Component", names, initial_value=names[0])
+            self.component_markdown = gui.add_markdown(self._describe(names[0]))
+        with gui.add_folder("View"):
+            view_buttons = {label: gui.add_button(label) for label in self.views}
+            self.focus_button = gui.add_button("Focus on the selected part")
         with gui.add_folder("Ghosts"):
             gui.add_markdown(LEGEND)
             self.validation_markdown = gui.add_markdown(format_validation(None))
             gui.add_image(legend_image(), label="best (red) → worst (blue)", format="png")
             self.quality_checkboxes = {q: gui.add_checkbox(q, True) for q in QUALITY_LEVELS}
-            self.top_n_slider = gui.add_slider("Top N", min=1, max=20, step=1, initial_value=20)
+            self.top_n_slider = gui.add_slider(
+                "Top N", min=1, max=20, step=1, initial_value=DEFAULT_TOP_N
+            )
+            self.previous_button = gui.add_button("Previous AT")
+            self.next_button = gui.add_button("Next AT")
             self.show_ghosts_checkbox = gui.add_checkbox("Show ghosts", True)
+            self.others_checkbox = gui.add_checkbox("Show the others while locked", False)
             labels = tuple(COLOR_MODE_LABELS)
             self.color_mode_dropdown = gui.add_dropdown(
                 "Colour by", labels, initial_value=labels[0]
@@ -231,6 +176,11 @@ class ConsoleScene:
 
         self.success_button.on_click(lambda _: record(True))
         self.failure_button.on_click(lambda _: record(False))
+        for label, button in view_buttons.items():
+            button.on_click(lambda event, view=self.views[label]: _move_camera(event, view))
+        self.focus_button.on_click(lambda event: _move_camera(event, self.focus_view()))
+        self.next_button.on_click(lambda _: self._step(+1))
+        self.previous_button.on_click(lambda _: self._step(-1))
 
         @self.component_dropdown.on_update
         def _(_: viser.GuiEvent) -> None:
@@ -240,7 +190,27 @@ class ConsoleScene:
         for handle in (*self.quality_checkboxes.values(), self.top_n_slider):
             handle.on_update(self._filters_changed)
         self.show_ghosts_checkbox.on_update(self._filters_changed)
+        self.others_checkbox.on_update(self._filters_changed)
         self.color_mode_dropdown.on_update(self._filters_changed)
+
+    def _describe(self, name: str) -> str:
+        component = self._components.get(name)
+        if component is None:
+            return "No component."
+        return f"**{name}**: {component.description or 'no description'}"
+
+    def focus_view(self) -> CameraView:
+        """The camera preset close on the selected component."""
+        name = self.component_dropdown.value
+        if name not in self._components:
+            return self.views["Operator view"]
+        return focus_view(self.appliance_view.focus_point(name))
+
+    def _step(self, offset: int) -> None:
+        """Lock the AT `offset` places from the locked one in rank order (as a click would)."""
+        at_id = self.ghosts.step(offset)
+        if at_id is not None:
+            self.ghosts.on_click(at_id)
 
     def _filters_changed(self, _: viser.GuiEvent | None = None) -> None:
         if self._quiet:
@@ -256,6 +226,7 @@ class ConsoleScene:
                     top_n=None if top_n >= count else top_n,
                     visible=bool(self.show_ghosts_checkbox.value),
                     color_by=COLOR_MODE_LABELS[self.color_mode_dropdown.value],
+                    others_when_locked=bool(self.others_checkbox.value),
                 )
             )
 
@@ -269,6 +240,8 @@ class ConsoleScene:
                 self.component_dropdown.value = name
             finally:
                 self._quiet = False
+            self.component_markdown.content = self._describe(name)
+            self.appliance_view.select(name)
 
     # --- ATs, lock, panels ------------------------------------------------------------------
     def show_ats(self, component_name: str, at_set: ATSet | None) -> None:
@@ -297,11 +270,16 @@ class ConsoleScene:
             self._filters_changed()
 
     def set_locked(self, at_id: str | None) -> None:
-        """Show `at_id` as the locked target (opaque, its colour; others dimmed), or none."""
+        """Show `at_id` as the locked target (drawn alone unless the others are asked for,
+        with its approach path and pre-grasp pose), or none."""
         with self._lock:
             self.ghosts.set_locked(at_id)
             if at_id is None:
+                self.approach.clear()
                 self.set_guidance(None)
+            else:
+                standoff = self.ghosts.template(at_id).approach.standoff_m  # type: ignore[union-attr]
+                self.approach.show(self.vis_T_palm_of(at_id), standoff)
 
     def set_details(self, markdown: str) -> None:
         self.details_markdown.content = markdown

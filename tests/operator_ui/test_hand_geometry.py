@@ -60,7 +60,14 @@ def test_links_and_shapes(geometry: HandGeometry) -> None:
     np.testing.assert_allclose(
         palm.vertices.min(0), [-PALM.width / 2, -PALM.length / 2, -PALM.thickness], atol=1e-7
     )
-    assert all(v.faces.shape == (12, 3) for v in geometry.visuals)
+    for rounded, box in zip(geometry.visuals, geometry.model.visuals, strict=True):
+        # Rounded display shapes fill the URDF box's bounds exactly, with more than its 12
+        # triangles, and stay inside it (no corner pokes out).
+        assert rounded.faces.shape[0] > 12 and box.faces.shape == (12, 3)
+        np.testing.assert_allclose(rounded.vertices.min(0), box.vertices.min(0), atol=1e-6)
+        np.testing.assert_allclose(rounded.vertices.max(0), box.vertices.max(0), atol=1e-6)
+        corner = box.vertices.max(0)
+        assert np.linalg.norm(rounded.vertices - corner, axis=1).min() > 1e-4
 
 
 def test_fk_matches_pybullet_for_random_configurations(geometry: HandGeometry, bullet) -> None:

@@ -13,9 +13,15 @@ import viser
 
 from mapping.frames import invert, wxyz_position_from_se3
 from operator_ui import cell as cell_module
+from operator_ui.appliance_view import (
+    COMPONENT_RGB,
+    OUTLINE_PANEL_AREA_M2,
+    SELECTED_COMPONENT_RGB,
+)
 from operator_ui.errors import CellLayoutError, OperatorUiError
-from operator_ui.ghosts import DIM_GREY_MIX, GHOST_OPACITY
-from operator_ui.scene import OUTLINE_PANEL_AREA_M2, ConsoleScene
+from operator_ui.ghosts import DIM_GREY_MIX, GHOST_OPACITY, ghost_label
+from operator_ui.guidance import pregrasp_pose
+from operator_ui.scene import DEFAULT_TOP_N, ConsoleScene
 from sim import appliance as appliance_module
 from sim.at_selection import d_h_color
 from sim.generation import GenerationConfig, appliance_scene_specs, generate
@@ -101,19 +107,25 @@ def test_bad_cell_files_are_rejected(tmp_path: Path, edit, message: str) -> None
 def test_housing_and_components_are_in_the_scene(console, appliance) -> None:
     nodes = _nodes(console.server)
     outlined = 0
+    open_side = console.scene.appliance_view.open_panels
+    # The cut-away: the outer casing panels facing the operator's camera, never the inner
+    # cavity wall or the far side.
+    assert {"casing_front", "casing_right"} <= open_side
+    assert not open_side & {"cavity_wall", "casing_back", "casing_left", "casing_bottom"}
     for panel in appliance.panels:
         if np.prod(sorted(panel.size)[1:]) > OUTLINE_PANEL_AREA_M2:
-            outlined += 1  # a large sheet-metal panel: drawn as outline
-            assert f"/appliance/housing/{panel.name}" not in nodes
-        else:
-            assert f"/appliance/housing/{panel.name}" in nodes  # brackets, clips: solid
+            outlined += 1  # a large sheet-metal panel: its edges are drawn
+        drawn = f"/appliance/housing/{panel.name}" in nodes
+        assert drawn == (panel.name not in open_side)  # solid unless cut away
     assert outlined >= 6  # casing panels, cover, cavity wall
     outline = nodes["/appliance/housing/outline"]
-    assert len(outline.points) == 12 * outlined  # 12 edges per outlined box
+    assert len(outline.points) == 12 * outlined  # 12 edges per large panel, cut away or not
     for component in appliance.components:
         node = nodes[f"/appliance/components/{component.name}"]
         wxyz, position = wxyz_position_from_se3(console.scene.vis_T_object(component.name))
         np.testing.assert_allclose(node.position, position, atol=1e-6)
+        label = nodes[f"/appliance/labels/{component.name}"]
+        assert label.text == f"{component.name}: {component.description}"
     assert any(name.startswith("/robot/arm/") for name in nodes)
     assert f"/robot/hand/{ALL_LINK_NAMES[-1]}" in nodes
 
@@ -123,6 +135,8 @@ def test_ghosts_are_batched_with_poses_and_colours(console, at_set) -> None:
     scene.show_ats("B", at_set)
     n = len(at_set.templates)
     assert set(scene.ghosts.handles) == set(ALL_LINK_NAMES)
+    assert _instances(scene) == min(DEFAULT_TOP_N, n)  # the best few by default
+    scene.top_n_slider.value = n  # the rest on demand
     assert _instances(scene) == n
     ids = scene.ghosts.shown_ids
     by_id = {t.id: t for t in at_set.templates}
@@ -136,11 +150,15 @@ def test_ghosts_are_batched_with_poses_and_colours(console, at_set) -> None:
         )
     np.testing.assert_allclose(palm.batched_opacities, GHOST_OPACITY)
     assert list(ids) == [t.id for t in at_set.templates]  # the set's rank order: holders first
+    labels = [h.text for h in scene.ghosts.labels]
+    assert labels == [ghost_label(i + 1, by_id[at_id]) for i, at_id in enumerate(ids)]
+    assert labels[0].startswith("#1 ") and "robustness" in labels[0]
 
 
 def test_colour_by_robustness(console, at_set) -> None:
     scene = console.scene
     scene.show_ats("B", at_set)
+    scene.top_n_slider.value = len(at_set.templates)
     scene.color_mode_dropdown.value = "robustness (simulated)"
     scene._filters_changed()
     palm = scene.ghosts.handles["palm"]
@@ -162,6 +180,7 @@ def test_filters_change_the_instance_count(console, at_set) -> None:
     scene = console.scene
     scene.show_ats("B", at_set)
     n = len(at_set.templates)
+    scene.top_n_slider.value = n
     low = sum(t.quality == "Low" for t in at_set.templates)
     scene.quality_checkboxes["Low"].value = False
     assert _instances(scene) == n - low
@@ -175,18 +194,38 @@ def test_filters_change_the_instance_count(console, at_set) -> None:
     assert _instances(scene) == n
 
 
-def test_lock_highlights_and_click_reports_the_at(console, at_set) -> None:
+def test_lock_draws_only_the_target_with_its_approach(console, at_set) -> None:
     scene = console.scene
     scene.show_ats("B", at_set)
+    scene.top_n_slider.value = len(at_set.templates)
     ids = scene.ghosts.shown_ids
     console.clicks.clear()
     _click(scene.ghosts.handles["index_distal"], 1)
     _click(scene.ghosts.handles["palm"], 99)  # out of range: ignored
     assert console.clicks == [ids[1]]
     scene.set_locked(ids[1])
-    handle = scene.ghosts.handles["middle_proximal"]
-    np.testing.assert_allclose(handle.batched_opacities, GHOST_OPACITY)  # only colours change
+    # Only the locked ghost is drawn, in its own colour, with its approach.
+    assert scene.ghosts.shown_ids == (ids[1],) and _instances(scene) == 1
+    assert [h.text for h in scene.ghosts.labels] == [ghost_label(2, scene.ghosts.template(ids[1]))]
     locked_colour = np.rint(np.array(scene.ghosts.template(ids[1]).color) * 255)
+    np.testing.assert_array_equal(scene.ghosts.handles["palm"].batched_colors[0], locked_colour)
+    target = scene.vis_T_palm_of(ids[1])
+    np.testing.assert_allclose(
+        scene.ghosts.handles["palm"].batched_positions[0], target[:3, 3], atol=1e-6
+    )
+    nodes = _nodes(console.server)
+    standoff = scene.ghosts.template(ids[1]).approach.standoff_m
+    pregrasp = pregrasp_pose(target, standoff)
+    np.testing.assert_allclose(nodes["/target/approach/pregrasp"].position, pregrasp[:3, 3])
+    np.testing.assert_allclose(
+        nodes["/target/approach/path"].points[0], [pregrasp[:3, 3], target[:3, 3]], atol=1e-6
+    )
+    assert np.linalg.norm(pregrasp[:3, 3] - target[:3, 3]) == pytest.approx(standoff)
+    # The others on demand: greyed, the target in its colour; only colours change.
+    scene.others_checkbox.value = True
+    assert scene.ghosts.shown_ids == ids
+    handle = scene.ghosts.handles["middle_proximal"]
+    np.testing.assert_allclose(handle.batched_opacities, GHOST_OPACITY)
     np.testing.assert_array_equal(handle.batched_colors[1], locked_colour)
     for i, at_id in enumerate(ids):
         if i != 1:  # every other ghost is greyed
@@ -195,16 +234,55 @@ def test_lock_highlights_and_click_reports_the_at(console, at_set) -> None:
             np.testing.assert_array_equal(handle.batched_colors[i], greyed)
     scene.top_n_slider.value = 1  # the locked AT stays drawn when filtered out
     assert scene.ghosts.shown_ids == (ids[0], ids[1])
+    scene.others_checkbox.value = False
+    scene.set_locked(None)  # unlocked: the filtered ghosts again, no approach
+    assert scene.ghosts.shown_ids == (ids[0],)
+    assert "/target/approach/path" not in _nodes(console.server)
     scene.top_n_slider.value = len(ids)
-    target = scene.vis_T_palm_of(ids[1])
-    np.testing.assert_allclose(
-        scene.ghosts.handles["palm"].batched_positions[1], target[:3, 3], atol=1e-6
-    )
-    scene.set_locked(None)
     own = np.rint(np.array([scene.ghosts.template(i).color for i in ids]) * 255)
     np.testing.assert_array_equal(scene.ghosts.handles["palm"].batched_colors, own)
     with pytest.raises(KeyError):
         scene.set_locked("no-such-at")
+
+
+def test_next_and_previous_step_in_rank_order(console, at_set) -> None:
+    scene = console.scene
+    scene.show_ats("B", at_set)
+    ranked = [t.id for t in at_set.templates]
+    console.clicks.clear()
+    scene._step(+1)  # nothing locked: the best
+    scene.set_locked(console.clicks[-1])
+    scene._step(+1)
+    scene.set_locked(console.clicks[-1])
+    scene._step(-1)
+    scene._step(-1)  # a step is a click: the lock stays the second until the server sets it
+    assert console.clicks == [ranked[0], ranked[1], ranked[0], ranked[0]]
+    scene.set_locked(ranked[0])
+    scene._step(-1)  # wraps to the last
+    assert console.clicks[-1] == ranked[-1]
+    scene.quality_checkboxes["High"].value = False  # steps skip the hidden levels
+    assert all(t.quality != "High" for t in at_set.templates if t.id in scene.ghosts.ranked_ids())
+    scene.quality_checkboxes["High"].value = True
+    scene.set_locked(None)
+
+
+def test_selected_component_is_highlighted_and_described(console, appliance) -> None:
+    scene = console.scene
+    nodes = _nodes(console.server)
+    scene.select_component("C")
+    assert nodes["/appliance/components/C"].color == SELECTED_COMPONENT_RGB
+    assert nodes["/appliance/components/A"].color == COMPONENT_RGB
+    described = next(c for c in appliance.components if c.name == "C").description
+    assert described in scene.component_markdown.content
+    view = scene.focus_view()
+    assert np.linalg.norm(np.subtract(view.position, view.look_at)) < 0.5  # close on C
+    bounds_centre = nodes["/appliance/components/C"].vertices.astype(float)
+    centre_vis = scene.vis_T_object("C") @ np.append(
+        (bounds_centre.min(0) + bounds_centre.max(0)) / 2, 1.0
+    )
+    np.testing.assert_allclose(view.look_at, centre_vis[:3], atol=1e-5)
+    scene.select_component("A")
+    assert nodes["/appliance/components/C"].color == COMPONENT_RGB
 
 
 def test_component_selection_and_replacement(console, at_set) -> None:
@@ -238,5 +316,11 @@ def test_robot_updates_fast_and_places_the_hand_at_the_flange(console, cell) -> 
     assert time.perf_counter() - started < 1.0
     palm = _nodes(console.server)["/robot/hand/palm"]
     np.testing.assert_allclose(palm.position, vis_T_palm[:3, 3], atol=1e-6)
+    robot = [
+        h
+        for n, h in _nodes(console.server).items()
+        if n.startswith(("/robot/arm/", "/robot/hand/"))
+    ]
+    assert robot and all(len(set(h.color)) == 1 for h in robot)  # greys: no ghost hue
     with pytest.raises(ValueError, match="7 hand pulses"):
         scene.update_robot(home, [0] * 6)

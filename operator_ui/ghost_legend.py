@@ -1,0 +1,37 @@
+"""The Ghosts panel's legend: what a ghost's colour means, the colour scale and the set's
+validation verdict."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sim.affordance_template import ATSet
+from sim.at_selection import d_h_color
+
+LEGEND = (
+    "**Ghost colour = normalised d_h** (distance of the hand's centre to the object's COM):  \n"
+    "red = small d_h = best … blue = large d_h = worst; or, colouring by **robustness** (the "
+    "simulated hold and extraction), red = 1 … blue = 0. Top N follows the ranking: grasps that "
+    "extracted the part in simulation first. Click one (or step with Next / Previous) to lock "
+    "it; then only it is drawn, with its approach path and pre-grasp pose."
+)
+COLOR_MODE_LABELS = {"d_h (paper)": "d_h", "robustness (simulated)": "robustness"}
+
+
+def format_validation(at_set: ATSet | None) -> str:
+    """The set's simulated validation in one block: how many ATs extract, and its verdict."""
+    if at_set is None:
+        return "No AT set for this component yet."
+    count = len(at_set.templates)
+    extracting = sum(t.validation.extracted for t in at_set.templates)
+    return (
+        f"**Validation:** {extracting} of {count} ATs extract the part in simulation.  \n"
+        f"{at_set.stats.validation.verdict}"
+    )
+
+
+def legend_image(width: int = 256, height: int = 14) -> NDArray[np.uint8]:
+    """RGB image (height, width, 3) uint8 of the d_h colour scale, best (0) on the left."""
+    row = np.array([d_h_color(t) for t in np.linspace(0.0, 1.0, width)]) * 255.0
+    return np.rint(np.broadcast_to(row, (height, width, 3))).astype(np.uint8)
