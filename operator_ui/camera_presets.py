@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-OPERATOR_OFFSET = np.array([-0.2, -0.6, 0.5])  # m, from the bay centre towards the robot, up
+OPERATOR_OFFSET = np.array([-0.15, -0.45, 0.38])  # m, from the bay centre towards the robot, up
 TOP_OFFSET = np.array([-0.001, 0.0, 0.9])  # m; a hair off vertical keeps "up" defined
 SIDE_OFFSET = np.array([0.0, -0.85, 0.12])  # m
 FOCUS_OFFSET = np.array([-0.12, -0.22, 0.22])  # m, from the part's centre

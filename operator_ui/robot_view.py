@@ -20,11 +20,17 @@ def neutral(rgb: tuple[int, int, int]) -> tuple[int, int, int]:
     return (grey, grey, grey)
 
 
-class RobotView:
-    """One mesh node per link under `root` (/robot/arm/<link>, /robot/hand/<link>), moved by FK,
-    in neutral greys.
+POSE_EPSILON = 1e-6
+"""A link pose whose quaternion and position (m) move less than this is not resent."""
 
-    `vis_T_base` (4x4) places the arm base in the vis world.
+
+class RobotView:
+    """The live robot under `root`, in neutral greys: /robot/arm/<link> posed in the vis world,
+    and /robot/hand (a frame at the palm) holding /robot/hand/<link> posed in the palm frame.
+
+    Each update sends only the poses that changed: when only the arm moves, the arm's links and
+    the hand's frame; the fingers only when the hand's pulses change. `vis_T_base` (4x4) places
+    the arm base in the vis world.
     """
 
     def __init__(
@@ -44,12 +50,15 @@ class RobotView:
         self._arm_rows = [arm.link_index[v.link] for v in arm.visuals]
         self._last: tuple[tuple[float, ...], tuple[int, ...]] | None = None
         self.vis_T_palm = np.eye(4)
-        self.handles: list[viser.MeshHandle] = []
         with server.atomic():
-            for visual in arm.visuals:
-                self.handles.append(self._add(f"{root}/arm/{visual.link}", visual))
-            for visual in hand.visuals:
-                self.handles.append(self._add(f"{root}/hand/{visual.link}", visual))
+            self.arm_handles = [self._add(f"{root}/arm/{v.link}", v) for v in arm.visuals]
+            self.hand_frame = server.scene.add_frame(f"{root}/hand", show_axes=False)
+            self.hand_handles = [self._add(f"{root}/hand/{v.link}", v) for v in hand.visuals]
+        self._sent: dict[int, NDArray[np.float64]] = {}  # id(handle) -> last (wxyz, position)
+
+    @property
+    def handles(self) -> list[viser.MeshHandle]:
+        return [*self.arm_handles, *self.hand_handles]
 
     def _add(self, name: str, visual) -> viser.MeshHandle:
         return self._server.scene.add_mesh_simple(
@@ -61,6 +70,21 @@ class RobotView:
             cast_shadow=False,
             receive_shadow=False,
         )
+
+    def _send(self, handles: list, poses: NDArray[np.float64]) -> int:
+        """Set the handles' poses (N, 4, 4) that changed; returns how many were sent."""
+        wxyzs, positions = wxyz_positions(poses)
+        sent = 0
+        for handle, wxyz, position in zip(handles, wxyzs, positions, strict=True):
+            pose = np.concatenate([wxyz, position])
+            last = self._sent.get(id(handle))
+            if last is not None and np.max(np.abs(last - pose)) < POSE_EPSILON:
+                continue
+            handle.wxyz = wxyz
+            handle.position = position
+            self._sent[id(handle)] = pose
+            sent += 1
+        return sent
 
     def update(self, arm_positions: Sequence[float], hand_pulses: Sequence[int]) -> NDArray:
         """Move the robot to joint angles (7,) rad and hand pulses (7,); returns vis_T_palm 4x4.
@@ -76,15 +100,15 @@ class RobotView:
             )
         if (q, pulses) == self._last:
             return self.vis_T_palm
+        fingers_moved = self._last is None or pulses != self._last[1]
         self._last = (q, pulses)
         base_T_links = self._arm.forward(np.array(q))
         vis_T_arm = self._vis_T_base @ base_T_links[self._arm_rows]
         self.vis_T_palm = self._vis_T_base @ base_T_links[self._flange] @ self._flange_T_palm
-        joints = self._hand.joint_vector(joints_from_pulses(pulses))
-        vis_T_hand = self.vis_T_palm @ self._hand.palm_T_links(joints)
-        wxyzs, positions = wxyz_positions(np.concatenate([vis_T_arm, vis_T_hand]))
         with self._server.atomic():
-            for handle, wxyz, position in zip(self.handles, wxyzs, positions, strict=True):
-                handle.wxyz = wxyz
-                handle.position = position
+            self._send(self.arm_handles, vis_T_arm)
+            self._send([self.hand_frame], self.vis_T_palm[None])
+            if fingers_moved:
+                joints = self._hand.joint_vector(joints_from_pulses(pulses))
+                self._send(self.hand_handles, self._hand.palm_T_links(joints))
         return self.vis_T_palm.copy()

@@ -11,6 +11,7 @@ import numpy as np
 import trimesh
 from PIL import Image
 
+from operator_ui.scene import DEFAULT_TOP_N
 from tests.browser.conftest import VIEWPORT, RunningConsole
 
 SCENE_SETTLE_MS = 6000  # software WebGL: first frames take a few seconds
@@ -37,7 +38,9 @@ def test_console_shows_colour_graded_ghosts(
     running_console: RunningConsole, browser, tmp_path: Path
 ) -> None:
     console = running_console.console
+    console.set_lock(None, "test")
     console.select_component("B")
+    console.scene.top_n_slider.value = console.scene.top_n_slider.max  # all, best to worst
     page = _open_console(browser, running_console.url)
     try:
         assert len(console.viser.get_clients()) >= 1  # connected through the app's own origin
@@ -55,6 +58,7 @@ def test_console_shows_colour_graded_ghosts(
         assert red > 200 and blue > 200, (red, blue)
         page.get_by_text("Ghost colour = normalised d_h").wait_for(timeout=5000)  # the legend
     finally:
+        console.scene.top_n_slider.value = DEFAULT_TOP_N
         page.close()
 
 
@@ -96,11 +100,40 @@ def test_click_on_a_ghost_locks_it_in_page_and_api(
         lock = running_console.http.get("/api/lock").json()
         assert lock["at_key"] == key and lock["locked_by"] == "console"
         assert console.scene.ghosts.locked == key
+        # Only the locked ghost is drawn, with its approach path and pre-grasp pose.
+        assert console.scene.ghosts.shown_ids == (key,)
+        assert {h.batched_positions.shape[0] for h in console.scene.ghosts.handles.values()} == {1}
+        nodes = console.viser.scene._handle_from_node_name
+        assert "/target/approach/path" in nodes and "/target/approach/pregrasp" in nodes
         # Unlock over the API: the page follows.
         running_console.http.delete("/api/lock")
         page.get_by_text("No target locked.").wait_for(timeout=10_000)
+        assert "/target/approach/path" not in console.viser.scene._handle_from_node_name
     finally:
-        console.scene.top_n_slider.value = console.scene.top_n_slider.max
+        console.scene.top_n_slider.value = DEFAULT_TOP_N
+        page.close()
+
+
+def test_default_view_shows_the_best_three_and_describes_the_part(
+    running_console: RunningConsole, browser
+) -> None:
+    console = running_console.console
+    console.set_lock(None, "test")
+    console.select_component("B")
+    page = _open_console(browser, running_console.url)
+    try:
+        count = len(console.scene._at_set.templates)
+        assert len(console.scene.ghosts.shown_ids) == min(DEFAULT_TOP_N, count)
+        description = console.scene.appliance_view.components["B"].description
+        page.get_by_text(description).first.wait_for(timeout=10_000)  # the Component panel
+        client = next(iter(console.viser.get_clients().values()))
+        page.get_by_role("button", name="Top", exact=True).click()
+        top = console.scene.views["Top"]
+        deadline = time.monotonic() + 10
+        while np.linalg.norm(np.subtract(client.camera.position, top.position)) > 0.02:
+            assert time.monotonic() < deadline, "the Top preset did not move this console's camera"
+            time.sleep(0.1)
+    finally:
         page.close()
 
 

@@ -314,13 +314,32 @@ def test_robot_updates_fast_and_places_the_hand_at_the_flange(console, cell) -> 
     for _ in range(20):
         vis_T_palm = scene.update_robot(home + rng.uniform(-0.2, 0.2, 7), rng.integers(0, 1500, 7))
     assert time.perf_counter() - started < 1.0
+    hand = _nodes(console.server)["/robot/hand"]  # the fingers hang from the palm's frame
+    np.testing.assert_allclose(hand.position, vis_T_palm[:3, 3], atol=1e-6)
     palm = _nodes(console.server)["/robot/hand/palm"]
-    np.testing.assert_allclose(palm.position, vis_T_palm[:3, 3], atol=1e-6)
+    np.testing.assert_allclose(palm.position, [0, 0, 0], atol=1e-6)
     robot = [
         h
         for n, h in _nodes(console.server).items()
         if n.startswith(("/robot/arm/", "/robot/hand/"))
     ]
     assert robot and all(len(set(h.color)) == 1 for h in robot)  # greys: no ghost hue
+    # Only what changed is sent: an arm move with the same pulses leaves the fingers alone.
+    robot = scene.robot
+    sent = []
+    original = robot._send
+    robot._send = lambda handles, poses: sent.append(original(handles, poses)) or sent[-1]
+    try:
+        pulses = (100, 200, 300, 400, 500, 600, 700)
+        scene.update_robot(home, pulses)
+        sent.clear()
+        scene.update_robot(home + 0.05, pulses)
+        assert len(sent) == 2 and sent[1] == 1  # the arm's links and the hand's frame
+        assert 0 < sent[0] <= len(robot.arm_handles)
+        scene.update_robot(home + 0.05, (900,) + pulses[1:])
+        assert sent[2:4] == [0, 0]  # the arm did not move
+        assert len(sent) == 5 and 0 < sent[4] < len(robot.hand_handles)  # one finger moved
+    finally:
+        robot._send = original
     with pytest.raises(ValueError, match="7 hand pulses"):
         scene.update_robot(home, [0] * 6)
