@@ -172,7 +172,7 @@ _STAGE_HEADS = {
 
 def _mark(ok: bool) -> str:
     """A pass/fail mark that renders without an emoji font."""
-    return "[OK]" if ok else "[--]"
+    return "[OK]" if ok else "[NO]"
 
 
 def format_guidance(readout: GuidanceReadout | None) -> str:
@@ -182,15 +182,17 @@ def format_guidance(readout: GuidanceReadout | None) -> str:
     dx, dy, dz = (1000.0 * readout.position_error).tolist()
     staged = readout.stage != STAGE_CLOSE or readout.aligned
     head = _STAGE_HEADS.get(readout.stage, "### Guidance") if staged else "### Guidance"
+    # One list item per check: the panel's markdown does not keep bare line breaks.
     lines = [
         head,
-        f"{_mark(readout.position_ok)} **Position** {1000 * readout.position_error_norm:.1f} mm "
-        f"(move x {dx:+.0f}, y {dy:+.0f}, z {dz:+.0f} mm; tol "
-        f"{1000 * POSITION_TOLERANCE_M:.0f} mm)  ",
-        f"{_mark(readout.orientation_ok)} **Orientation** "
+        "",
+        f"- {_mark(readout.position_ok)} **Position** {1000 * readout.position_error_norm:.1f} "
+        f"mm (move x {dx:+.0f} mm, y {dy:+.0f} mm, z {dz:+.0f} mm; tol "
+        f"{1000 * POSITION_TOLERANCE_M:.0f} mm)",
+        f"- {_mark(readout.orientation_ok)} **Orientation** "
         f"{math.degrees(readout.orientation_error):.1f}° (tol "
-        f"{math.degrees(ORIENTATION_TOLERANCE_RAD):.0f}°)  ",
-        f"{_mark(readout.fingers_ok)} **Fingers** (target − live, pulses; tol "
+        f"{math.degrees(ORIENTATION_TOLERANCE_RAD):.0f}°)",
+        f"- {_mark(readout.fingers_ok)} **Fingers** (target − live, pulses; tol "
         f"±{FLEXION_TOLERANCE_PULSES})",
         "",
         "| actuator | error |",

@@ -8,11 +8,14 @@ control, and its actions run as that console, so the console refuses what it may
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import viser
+
+from operator_ui.teleop_badge import StatusBadge, raw_state
 
 STAGE_ROWS = (
     ("glove_to_hand", "glove -> hand"),
@@ -76,8 +79,9 @@ def format_control(control: Mapping[str, Any] | None) -> str:
     return f"Control: **{holder['name']}**. You can press E-STOP and stop."
 
 
-def format_status(status: Mapping[str, Any]) -> str:
-    """Markdown of the service's status dict."""
+def format_status(status: Mapping[str, Any], state: str | None = None) -> str:
+    """Markdown of the service's status dict, one line per item; `state` overrides the state
+    line of a running loop (a `StatusBadge`'s)."""
     control = format_control(status.get("control"))
     head = [control, ""] if control else []
     if not status.get("running"):
@@ -91,32 +95,22 @@ def format_status(status: Mapping[str, Any]) -> str:
         else:
             text = "**Stopped.** Start to follow the operator."
         return "\n".join([*head, text])
-    if status.get("estop_latched"):
-        state = "**E-STOP latched**: release the enable switch, then re-arm."
-    elif status.get("fault"):
-        state = f"**Fault latched**: {status['fault']} (clear it to continue)."
-    elif status.get("moving"):
-        state = "**Following the operator.**"
-    else:
-        state = f"**Holding** ({status.get('hold_reason')})."
-    lines = [
-        *head,
-        state,
-        "",
-        f"channels: {', '.join(status.get('channels', []))} · clutch "
-        f"{'engaged' if status.get('clutch_engaged') else 'released'} · commands: arm "
-        f"{status.get('arm_commands', 0)}, hand {status.get('hand_commands', 0)}",
+    items = [
+        f"channels: {', '.join(status.get('channels', []))}",
+        f"clutch: {'engaged' if status.get('clutch_engaged') else 'released'}",
+        f"commands: arm {status.get('arm_commands', 0)}, hand {status.get('hand_commands', 0)}",
     ]
     if status.get("arm_reason"):
-        lines.append(f"arm: {status['arm_reason']}")
+        items.append(f"arm: {status['arm_reason']}")
+    counts = status.get("safety_counts", {})
+    if counts:
+        items.append("safety: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
+    lines = [*head, state or raw_state(status)[0], "", *(f"- {item}" for item in items)]
     latency = status.get("latency_ms", {})
     rows = [(label, latency[key]) for key, label in STAGE_ROWS if key in latency]
     if rows:
         lines += ["", "| stage | p50 ms | p99 ms |", "|---|---|---|"]
         lines += [f"| {label} | {s['p50_ms']:.2f} | {s['p99_ms']:.2f} |" for label, s in rows]
-    counts = status.get("safety_counts", {})
-    if counts:
-        lines += ["", "safety: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items()))]
     return "\n".join(lines)
 
 
@@ -134,6 +128,7 @@ class TeleopPanel:
         """`with_control`: show the take/release control buttons."""
         gui = owner.gui
         self._notify = notify
+        self._badge = StatusBadge()
         self.take_button = self.release_button = None
         with gui.add_folder("Teleoperation"):
             gui.add_markdown(ENABLE_HINT)
@@ -172,7 +167,9 @@ class TeleopPanel:
         run_reporting(action, self._notify)
 
     def show(self, status: Mapping[str, Any]) -> None:
-        self.status_markdown.content = format_status(status)
+        """Show the status; the running state through this console's badge (hysteresis)."""
+        state = self._badge.show(status, time.monotonic()) if status.get("running") else None
+        self.status_markdown.content = format_status(status, state)
 
 
 @dataclass(frozen=True)

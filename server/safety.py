@@ -43,6 +43,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from dataclasses import replace as _replace
 
+from server.log_aggregation import AggregatedWarnings
 from server.safety_limiters import ArmMotion, clamped, limit_arm, limit_hand, start_motion
 from server.safety_limits import (
     PULSE_LIMITS,
@@ -54,6 +55,7 @@ from server.safety_limits import (
 from sim.hand_spec import ACTUATORS
 
 logger = logging.getLogger(__name__)
+_warnings = AggregatedWarnings(logger)
 
 __all__ = [
     "PULSE_LIMITS",
@@ -157,12 +159,16 @@ def _finite_vector(values: Sequence[float] | None, n: int) -> tuple[float, ...] 
 
 
 def _counted(state: SafetyState, events: list[SafetyEvent]) -> SafetyState:
-    """Count `events`; log a warning when a kind starts firing, debug while it keeps firing."""
+    """Count `events`; a warning when a kind starts firing (at most one line per kind per
+    second, with the count of the others), debug while it keeps firing."""
     counts = dict(state.counts)
     for e in events:
         counts[e.kind.value] = counts.get(e.kind.value, 0) + 1
-        log = logger.debug if e.kind.value in state.last_kinds else logger.warning
-        log("safety: %s (%s)", e.reason, e.kind.value)
+        message = f"safety: {e.reason} ({e.kind.value})"
+        if e.kind.value in state.last_kinds:
+            logger.debug("%s", message)
+        else:
+            _warnings.warn(e.kind.value, message)
     kinds = tuple(sorted({e.kind.value for e in events}))
     return _replace(state, counts=tuple(sorted(counts.items())), last_kinds=kinds)
 

@@ -135,5 +135,8 @@ def test_two_stage_guidance_follows_the_approach() -> None:
 
 def test_guidance_marks_render_without_emoji() -> None:
     text = format_guidance(_staged(TARGET, PRESHAPE))
-    assert "[OK]" in text and "[--]" in text
+    assert "[OK]" in text and "[NO]" in text
+    items = [line for line in text.splitlines() if line.startswith("- [")]
+    assert [i.split("**")[1] for i in items] == ["Position", "Orientation", "Fingers"]
+    assert all(ord(c) < 0x2600 for c in text)  # no emoji: readable without an emoji font
     assert all(ord(ch) < 0x2600 for ch in text)  # no emoji code points

@@ -28,7 +28,13 @@ def test_stopped_shows_the_last_error() -> None:
 
 def test_running_shows_state_channels_latency_and_counts() -> None:
     text = format_status(RUNNING)
-    assert "Following the operator" in text and "hand, arm" in text and "clutch engaged" in text
+    assert "Following the operator" in text
+    items = [line for line in text.splitlines() if line.startswith("- ")]
+    assert items[:3] == [
+        "- channels: hand, arm",
+        "- clutch: engaged",
+        "- commands: arm 12, hand 40",
+    ]
     assert "| glove -> hand | 0.80 | 1.90 |" in text and "pulse_rate 3" in text
 
 
