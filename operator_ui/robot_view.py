@@ -20,6 +20,7 @@ def neutral(rgb: tuple[int, int, int]) -> tuple[int, int, int]:
     return (grey, grey, grey)
 
 
+CAPTION_ABOVE_BASE_M = np.array([0.0, 0.0, 1.1])
 POSE_EPSILON = 1e-6
 """A link pose whose quaternion and position (m) move less than this is not resent."""
 
@@ -55,6 +56,19 @@ class RobotView:
             self.hand_frame = server.scene.add_frame(f"{root}/hand", show_axes=False)
             self.hand_handles = [self._add(f"{root}/hand/{v.link}", v) for v in hand.visuals]
         self._sent: dict[int, NDArray[np.float64]] = {}  # id(handle) -> last (wxyz, position)
+        self._root = root
+        self.caption: viser.LabelHandle | None = None
+
+    def set_caption(self, text: str | None) -> None:
+        """A label above the robot's base saying why it moves (e.g. the idle demo), or none."""
+        if self.caption is not None:
+            self.caption.remove()
+            self.caption = None
+        if text is not None:
+            above = self._vis_T_base[:3, :3] @ CAPTION_ABOVE_BASE_M + self._vis_T_base[:3, 3]
+            self.caption = self._server.scene.add_label(
+                f"{self._root}/caption", text, position=tuple(above), anchor="bottom-center"
+            )
 
     @property
     def handles(self) -> list[viser.MeshHandle]:

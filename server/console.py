@@ -9,19 +9,22 @@ from __future__ import annotations
 
 import logging
 import threading
-import time
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
 import trimesh
 import viser
+from numpy.typing import NDArray
 
 from drivers import build_driver, parse_driver_spec
 from operator_ui import CellLayout, ConsoleScene, default_cell_path, load_cell, staged_guidance
 from operator_ui.teleop_panel import CalibrationActions, CalibrationPanel
 from server.client_identity import current_client
+from server.console_robot import LiveRobotLoop
 from server.console_teleop import ConsoleTeleop
+from server.console_text import lock_details, trial_rates_table
 from server.control_lease import ControlLease
 from server.demo_motion import DemoMotion
 from server.finger_calibration_service import FingerCalibrationService
@@ -31,14 +34,17 @@ from server.settings import Settings
 from server.storage import ATRecord, ComponentRecord, ExtractionTrial, Store, TargetLock
 from server.teleop.service import TeleopService
 from sim import appliance as appliance_data
-from sim.affordance_template import AffordanceTemplate, ATSet
+from sim.affordance_template import ATSet
 from sim.appliance import Appliance, Component
 from sim.component_mesh import load_component_mesh
 
 logger = logging.getLogger(__name__)
 
-ROBOT_UPDATE_HZ = 20.0
-TELEOP_STATUS_EVERY = 5  # robot updates per refresh of the teleoperation panel (4 Hz)
+DEMO_CAPTION = (
+    "Idle demo: the simulated robot moves by itself until teleoperation starts "
+    "(ATCONSOLE_DEMO_MOTION=false turns it off)"
+)
+LOCK_CHECK_EVERY = 10  # robot updates per look at the stored lock (2 Hz)
 
 
 @dataclass(frozen=True)
@@ -77,7 +83,6 @@ class ConsoleRuntime:
             self._add_to_scene(component)
         self.arm = build_driver("arm", parse_driver_spec(settings.arm_driver, "arm"))
         self.hand = build_driver("hand", parse_driver_spec(settings.hand_driver, "hand"))
-        self._stop = threading.Event()
         self.demo: DemoMotion | None = None
         if settings.demo_motion and settings.arm_driver == "sim" and settings.hand_driver == "sim":
             self.demo = DemoMotion(self.arm, self.hand, self.cell.home_arm_positions)
@@ -109,10 +114,15 @@ class ConsoleRuntime:
         self.calibration_panel = CalibrationPanel(
             self.viser, CalibrationActions.of(self.finger_calibration), self.scene.notify
         )
-        self._robot_thread = threading.Thread(
-            target=self._robot_loop, name="robot-view", daemon=True
+        self.robot_loop = LiveRobotLoop(
+            self.arm,
+            self.hand,
+            self.scene.update_robot,
+            self._lock,
+            before=self.consoles.renew,  # a console's lease lives with its connection
+            after=self._guide,
+            refresh_panels=self._refresh_panels,
         )
-        self.robot_updates = 0
 
     # --- life cycle ---------------------------------------------------------------------------
     def start(self) -> None:
@@ -127,13 +137,15 @@ class ConsoleRuntime:
         self.select_component(first)
         self._show_lock(lock)
         self.show_trial_rates()
-        self._robot_thread.start()
+        self.robot_loop.start()
         if self.demo is not None and not self.latch.engaged:
             self.demo.start()
+            self.scene.robot.set_caption(DEMO_CAPTION)
 
     def _stop_demo(self) -> None:
         if self.demo is not None:
             self.demo.stop()
+            self.scene.robot.set_caption(None)
 
     def _require_control(self, action: str) -> None:
         self.control.check(current_client(), action)
@@ -144,9 +156,7 @@ class ConsoleRuntime:
         self.finger_calibration.cancel()
         if self.demo is not None:
             self.demo.stop()
-        self._stop.set()
-        if self._robot_thread.is_alive():
-            self._robot_thread.join(timeout=2.0)
+        self.robot_loop.stop()
         self.jobs.stop()
         for driver in (self.arm, self.hand):
             try:
@@ -278,21 +288,7 @@ class ConsoleRuntime:
                 "**No target locked.** Click a ghost hand to lock it as the target."
             )
         else:
-            at = self.store.get_at(lock.at_id).template
-            pulses = ", ".join(str(p) for p in at.actuation)
-            v = at.validation
-            held = ", ".join(d for d, ok in v.holds.items() if ok) or "none"
-            loose = ", ".join(at.fingers_without_contact) or "none"
-            self.scene.set_details(
-                f"**Locked target: {at.id}**\n\n"
-                f"- quality: **{at.quality}**\n- d_h: {at.d_h * 1000:.1f} mm "
-                f"(normalised {at.d_h_normalized:.2f})\n- caging: {'yes' if at.caging else 'no'}"
-                f"\n- robustness: **{at.robustness:.2f}** (simulated: holds against gravity "
-                f"along {held}; extraction {'OK' if v.extracted else 'FAILED'}, part moved "
-                f"{1000 * v.extraction_translation_m:.0f} mm in the hand)"
-                f"\n- fingers touching nothing: {loose}"
-                f"\n- commanded pulses (with preload): [{pulses}]"
-            )
+            self.scene.set_details(lock_details(self.store.get_at(lock.at_id).template))
         self.scene.set_locked(key)
 
     # --- extraction trials ------------------------------------------------------------------
@@ -319,58 +315,33 @@ class ConsoleRuntime:
 
     def show_trial_rates(self) -> None:
         """Table I of the paper in the console: success rate per quality level and per AT."""
-        rates = self.store.success_rates()
-        lines = ["| level | trials | successes | rate |", "|---|---|---|---|"]
-        for level, r in rates.per_quality.items():
-            rate = "-" if r.rate is None else f"{100 * r.rate:.0f} %"
-            lines.append(f"| {level} | {r.count} | {r.successes} | {rate} |")
-        if rates.per_at:
-            lines += ["", "| AT | level | trials | rate |", "|---|---|---|---|"]
-            for a in rates.per_at:
-                rate = "-" if a.result.rate is None else f"{100 * a.result.rate:.0f} %"
-                lines.append(f"| {a.at_key} | {a.quality} | {a.result.count} | {rate} |")
-        self.scene.set_trial_rates("\n".join(lines))
+        self.scene.set_trial_rates(trial_rates_table(self.store.success_rates()))
 
     # --- live robot ---------------------------------------------------------------------------
-    def _robot_loop(self) -> None:
-        period = 1.0 / ROBOT_UPDATE_HZ
-        while not self._stop.is_set():
-            started = time.monotonic()
-            self.consoles.renew()  # a console's lease lives with its connection
-            try:
-                self._update_robot_once()
-            except Exception:  # the view must survive a driver hiccup; the next cycle retries
-                logger.exception("robot view update failed")
-            self._stop.wait(max(0.0, period - (time.monotonic() - started)))
+    @property
+    def robot_updates(self) -> int:
+        return self.robot_loop.updates
 
-    def _update_robot_once(self) -> None:
-        arm_state, hand_state = self.arm.read_state(), self.hand.read_state()
-        pulses = tuple(int(p) for p in hand_state.pulses)
-        with self._lock:
-            vis_T_palm = self.scene.update_robot(arm_state.positions, pulses)
-            self.robot_updates += 1
-            refresh_panels = self.robot_updates % TELEOP_STATUS_EVERY == 0
-            lock = self.store.get_lock() if self.robot_updates % 10 == 0 else None
-            key = self._locked_key()
-            if key is not None:
-                at = self._locked_template()
-                readout = staged_guidance(
-                    vis_T_palm,
-                    pulses,
-                    self.scene.vis_T_palm_of(key),
-                    at.approach.standoff_m,
-                    at.approach.preshape_actuation,
-                    at.actuation,
-                )
-                self.scene.set_guidance(readout)
-            if lock is not None and lock.at_key != key:
+    def _guide(self, vis_T_palm: NDArray[np.float64], pulses: tuple[int, ...]) -> None:
+        """Each robot update (console lock held): the guidance onto the locked AT, and every
+        few updates a lock set by another process."""
+        key = self.scene.ghosts.locked
+        if key is not None:
+            at = self.store.get_at(self._at_ids[key]).template
+            readout = staged_guidance(
+                vis_T_palm,
+                pulses,
+                self.scene.vis_T_palm_of(key),
+                at.approach.standoff_m,
+                at.approach.preshape_actuation,
+                at.actuation,
+            )
+            self.scene.set_guidance(readout)
+        if self.robot_loop.updates % LOCK_CHECK_EVERY == 0:
+            lock = self.store.get_lock()
+            if lock.at_key != key:
                 self._show_lock(lock)  # another process changed it
-        if refresh_panels:  # their own state, not the scene's: outside the console lock
-            self.consoles.refresh()
-            self.calibration_panel.show(self.finger_calibration.status())
 
-    def _locked_key(self) -> str | None:
-        return self.scene.ghosts.locked
-
-    def _locked_template(self) -> AffordanceTemplate:
-        return self.store.get_at(self._at_ids[self._locked_key()]).template
+    def _refresh_panels(self) -> None:
+        self.consoles.refresh()
+        self.calibration_panel.show(self.finger_calibration.status())
