@@ -15,6 +15,7 @@ from typing import Any
 
 import viser
 
+from operator_ui.latency_sparkline import LatencySparkline
 from operator_ui.teleop_badge import StatusBadge, raw_state
 
 STAGE_ROWS = (
@@ -130,7 +131,7 @@ class TeleopPanel:
         self._notify = notify
         self._badge = StatusBadge()
         self.take_button = self.release_button = None
-        with gui.add_folder("Teleoperation"):
+        with gui.add_folder("Teleoperation") as folder:
             gui.add_markdown(ENABLE_HINT)
             if with_control:
                 self.take_button = gui.add_button("Take control")
@@ -141,6 +142,7 @@ class TeleopPanel:
             self.rearm_button = gui.add_button("Re-arm e-stop")
             self.clear_fault_button = gui.add_button("Clear fault")
             self.status_markdown = gui.add_markdown(format_status({}))
+        self.sparkline = LatencySparkline(gui, folder)
         self._bind(self.start_button, actions.start)
         self._bind(self.stop_button, actions.stop)
         self._bind(self.rearm_button, actions.rearm)
@@ -168,8 +170,10 @@ class TeleopPanel:
 
     def show(self, status: Mapping[str, Any]) -> None:
         """Show the status; the running state through this console's badge (hysteresis)."""
-        state = self._badge.show(status, time.monotonic()) if status.get("running") else None
+        now = time.monotonic()
+        state = self._badge.show(status, now) if status.get("running") else None
         self.status_markdown.content = format_status(status, state)
+        self.sparkline.add(status, now)
 
 
 @dataclass(frozen=True)
