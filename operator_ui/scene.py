@@ -26,6 +26,7 @@ from operator_ui.ghosts import GhostFilter, GhostLayer
 from operator_ui.guidance import GuidanceReadout, format_guidance
 from operator_ui.hand_geometry import HandGeometry
 from operator_ui.robot_view import RobotView
+from operator_ui.trial_chart import rates_chart
 from operator_ui.urdf_model import UrdfModel
 from sim.affordance_template import QUALITY_LEVELS, ATSet
 from sim.appliance import Appliance, Component
@@ -167,6 +168,9 @@ class ConsoleScene:
             self.trial_note = gui.add_text("Note", initial_value="")
             self.success_button = gui.add_button("Record success")
             self.failure_button = gui.add_button("Record failure")
+            self.rates_chart = gui.add_image(
+                rates_chart([(q, 0, 0) for q in QUALITY_LEVELS]), label="success rate", format="png"
+            )
             self.rates_markdown = gui.add_markdown("No trials recorded yet.")
 
         def record(success: bool) -> None:
@@ -284,9 +288,11 @@ class ConsoleScene:
     def set_details(self, markdown: str) -> None:
         self.details_markdown.content = markdown
 
-    def set_trial_rates(self, markdown: str) -> None:
-        """The success-rate table (per quality level and per AT) of the trials panel."""
+    def set_trial_rates(self, markdown: str, levels: Sequence[tuple[str, int, int]]) -> None:
+        """The trials panel: the success-rate table (per quality level and per AT) and the bar
+        chart of the `levels` (level, trials, successes)."""
         self.rates_markdown.content = markdown
+        self.rates_chart.image = rates_chart(levels)
 
     def set_guidance(self, readout: GuidanceReadout | None) -> None:
         self.guidance_markdown.content = format_guidance(readout)

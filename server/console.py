@@ -315,7 +315,9 @@ class ConsoleRuntime:
 
     def show_trial_rates(self) -> None:
         """Table I of the paper in the console: success rate per quality level and per AT."""
-        self.scene.set_trial_rates(trial_rates_table(self.store.success_rates()))
+        rates = self.store.success_rates()
+        levels = [(q, r.count, r.successes) for q, r in rates.per_quality.items()]
+        self.scene.set_trial_rates(trial_rates_table(rates), levels)
 
     # --- live robot ---------------------------------------------------------------------------
     @property
