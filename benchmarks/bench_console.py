@@ -25,6 +25,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from operator_ui.scene import DEFAULT_TOP_N  # noqa: E402
 from tests.browser.conftest import CHROMIUM, CHROMIUM_ARGS, VIEWPORT, _free_port  # noqa: E402
 from tests.browser.test_console_browser import _palm_center, project  # noqa: E402
 
@@ -91,10 +92,19 @@ def _upload_timing(console, url: str) -> dict[str, float]:
     }
 
 
-def _ghost_update_timing(console, repeats: int = 15) -> dict[str, float]:
+def _most_ats(console) -> str:
+    """The shipped component with the most ATs (the one the clicks and redraws use)."""
+    sizes = {}
+    for name in ("A", "B", "C"):
+        record = console.store.latest_at_set_record(console.component_by_name(name).id)
+        sizes[name] = len(record.at_set.templates) if record is not None else 0
+    return max(sizes, key=sizes.__getitem__)
+
+
+def _ghost_update_timing(console, name: str, repeats: int = 15) -> dict[str, float]:
     from mapping.frames import se3
 
-    record = console.store.latest_at_set_record(console.component_by_name("C").id)
+    record = console.store.latest_at_set_record(console.component_by_name(name).id)
     base = record.at_set
     rng = np.random.default_rng(0)
     templates = []
@@ -102,23 +112,27 @@ def _ghost_update_timing(console, repeats: int = 15) -> dict[str, float]:
         t = base.templates[i % len(base.templates)]
         jitter = se3(None, rng.normal(0, 0.002, 3))
         templates.append(
-            dataclasses.replace(t, id=f"C-bench{i:03d}", object_T_palm=t.object_T_palm @ jitter)
+            dataclasses.replace(
+                t, id=f"{name}-bench{i:03d}", object_T_palm=t.object_T_palm @ jitter
+            )
         )
     at_set = dataclasses.replace(base, templates=tuple(templates))
+    console.scene.top_n_slider.value = console.scene.top_n_slider.max  # every ghost drawn
     times = []
     for _ in range(repeats):
         started = time.perf_counter()
-        console.scene.show_ats("C", at_set)
+        console.scene.show_ats(name, at_set)
         times.append(time.perf_counter() - started)
-    console.select_component("C")
+    console.select_component(name)
     return {"scene_update_200_ghosts_ms": 1000 * statistics.median(times)}
 
 
-def _click_timing(console, url: str, clicks: int) -> dict[str, float]:
+def _click_timing(console, url: str, name: str, clicks: int, top_n: int) -> dict[str, float]:
+    """Clicks on the best ghost of `name` with `top_n` drawn (a lock then draws it alone)."""
     from playwright.sync_api import sync_playwright
 
-    console.select_component("C")
-    console.scene.top_n_slider.value = 1
+    console.select_component(name)
+    console.scene.top_n_slider.value = top_n
     latencies = []
     with sync_playwright() as playwright:
         browser = playwright.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
@@ -141,7 +155,7 @@ def _click_timing(console, url: str, clicks: int) -> dict[str, float]:
             page.get_by_text(f"Locked target: {key}").wait_for(timeout=10_000)
             latencies.append(time.perf_counter() - started)
         browser.close()
-    console.scene.top_n_slider.value = console.scene.top_n_slider.max
+    console.scene.top_n_slider.value = DEFAULT_TOP_N
     ms = sorted(1000 * v for v in latencies)
     return {
         "click_to_lock_p50_ms": statistics.median(ms),
@@ -165,20 +179,24 @@ def main() -> int:
             console.jobs.wait_idle(timeout=600)
             figures = {"initial_generation_s": time.perf_counter() - started}
             figures |= _upload_timing(console, url)
-            figures |= _ghost_update_timing(console)
-            moving = _click_timing(console, url, args.clicks)
-            figures |= {f"{k}_robot_moving": v for k, v in moving.items() if k != "clicks"}
+            name = _most_ats(console)
+            figures |= _ghost_update_timing(console, name)
+            for top_n in (1, DEFAULT_TOP_N):
+                moving = _click_timing(console, url, name, args.clicks, top_n)
+                figures |= {
+                    f"{k}_top{top_n}_robot_moving": v for k, v in moving.items() if k != "clicks"
+                }
             if console.demo is not None:
                 console.demo.stop()  # the arm settles: the same clicks with a still robot
                 time.sleep(3.0)
-            still = _click_timing(console, url, args.clicks)
-            figures |= {f"{k}_robot_still": v for k, v in still.items() if k != "clicks"}
+            still = _click_timing(console, url, name, args.clicks, 1)
+            figures |= {f"{k}_top1_robot_still": v for k, v in still.items() if k != "clicks"}
             figures["clicks"] = still["clicks"]
         finally:
             server.should_exit = True
     print("console figures (medians where repeated):")
     for name, value in figures.items():
-        print(f"  {name:34s} {value:10.2f}")
+        print(f"  {name:44s} {value:10.2f}")
     if args.json:
         Path(args.json).write_text(json.dumps(figures, indent=1))
     return 0

@@ -4,6 +4,7 @@ highlighted."""
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Sequence
 
 import numpy as np
@@ -21,6 +22,8 @@ CUTAWAY_MIN_COSINE = 0.2
 """An outer panel is left open when its outward normal points this much towards the camera."""
 COMPONENT_RGB = (150, 140, 125)  # neutral: never one of the ghosts' hues
 SELECTED_COMPONENT_RGB = (240, 232, 214)
+PREVIEW_RGB = {True: (236, 239, 241), False: (120, 30, 30)}  # fits / overlaps
+FRAME_AXES_M = 0.12
 
 
 def box_edges(size: Sequence[float], vis_T_box: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -74,6 +77,8 @@ class ApplianceView:
         self._labels: dict[str, viser.LabelHandle] = {}
         self._centres: dict[str, NDArray[np.float64]] = {}  # mesh bounds centre, object frame
         self._selected: str | None = None
+        self._preview: list[viser.SceneNodeHandle] = []
+        self._preview_lock = threading.Lock()  # previews come from HTTP worker threads
         self.open_panels = cutaway_panels(appliance, toward_camera_appliance)
         self._add_housing(appliance)
 
@@ -146,6 +151,53 @@ class ApplianceView:
                     self._meshes[other].color = (
                         SELECTED_COMPONENT_RGB if selected else COMPONENT_RGB
                     )
+
+    def show_preview(
+        self, text: str, mesh: trimesh.Trimesh, appliance_T_object: NDArray, fits: bool
+    ) -> None:
+        """An upload's part at its entered pose (/upload/preview, dark red when it overlaps),
+        labelled `text`, with the appliance frame's axes at its origin (/upload/frame)."""
+        vis_T_object = self.vis_T(appliance_T_object)
+        wxyz, position = wxyz_position_from_se3(vis_T_object)
+        frame_wxyz, frame_position = wxyz_position_from_se3(self.vis_T(np.eye(4)))
+        top = vis_T_object @ np.array([0.0, 0.0, float(mesh.bounds[1][2]), 1.0])
+        scene = self._server.scene
+        with self._preview_lock, self._server.atomic():
+            self._clear_preview()
+            mesh_handle = scene.add_mesh_simple(
+                "/upload/preview",
+                np.asarray(mesh.vertices, dtype=np.float32),
+                np.asarray(mesh.faces, dtype=np.uint32),
+                color=PREVIEW_RGB[fits],
+                cast_shadow=False,
+                receive_shadow=False,
+                wxyz=wxyz,
+                position=position,
+            )
+            label = scene.add_label("/upload/preview_label", text, position=tuple(top[:3]))
+            frame = scene.add_frame(
+                "/upload/frame",
+                wxyz=frame_wxyz,
+                position=frame_position,
+                axes_length=FRAME_AXES_M,
+                axes_radius=FRAME_AXES_M / 40,
+            )
+            frame_label = scene.add_label(
+                "/upload/frame_label",
+                "appliance frame (x red, y green, z blue)",
+                position=frame_position,
+            )
+            self._preview = [mesh_handle, label, frame, frame_label]
+
+    def clear_preview(self) -> None:
+        """Remove an upload's preview (when its part is submitted, or replaced by another)."""
+        with self._preview_lock:
+            self._clear_preview()
+
+    def _clear_preview(self) -> None:
+        for handle in self._preview:
+            handle.remove()
+        self._preview = []
 
     def focus_point(self, name: str) -> NDArray[np.float64]:
         """The centre (3,) of component `name`'s mesh bounds in the vis frame (m)."""

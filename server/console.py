@@ -196,6 +196,7 @@ class ConsoleRuntime:
     def component_added(self, record: ComponentRecord) -> None:
         """An uploaded component: show it in the scene (its ATs follow when its job ends)."""
         with self._lock:
+            self.scene.appliance_view.clear_preview()
             self._add_to_scene(record)
         self.scene.notify(f"component {record.name} uploaded; generating its ATs")
 

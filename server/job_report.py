@@ -90,7 +90,7 @@ def clearance_clause(clearance: Clearance | None) -> str:
     )
 
 
-def _world_points(body: MeshBody, count: int) -> NDArray[np.float64]:
+def surface_points(body: MeshBody, count: int) -> NDArray[np.float64]:
     """Vertices and area-uniform surface samples of a body, world frame (N, 3) m."""
     mesh = trimesh.Trimesh(body.vertices, body.faces, process=False)
     rng = np.random.default_rng(SAMPLE_SEED)
@@ -99,7 +99,7 @@ def _world_points(body: MeshBody, count: int) -> NDArray[np.float64]:
     return local @ body.world_T_body[:3, :3].T + body.world_T_body[:3, 3]
 
 
-def _box_distance(points: NDArray[np.float64], box: BoxObstacle) -> float:
+def box_distance(points: NDArray[np.float64], box: BoxObstacle) -> float:
     """Smallest signed distance (m) from `points` (N, 3) to a box (negative inside)."""
     local = (points - box.world_T_box[:3, 3]) @ box.world_T_box[:3, :3]
     q = np.abs(local) - np.asarray(box.size) / 2
@@ -113,13 +113,21 @@ def part_clearance(spec: SceneSpec) -> Clearance | None:
     surface samples (a few mm of sampling error); None when the part stands free."""
     if not spec.boxes and not spec.obstacles:
         return None
-    points = _world_points(spec.target, SURFACE_SAMPLES)
-    gaps = [Clearance(_box_distance(points, box), "the walls") for box in spec.boxes]
+    points = surface_points(spec.target, SURFACE_SAMPLES)
+    gaps = [Clearance(box_distance(points, box), "the walls") for box in spec.boxes]
     for body in spec.obstacles:
-        distance, _ = cKDTree(_world_points(body, SURFACE_SAMPLES)).query(points, k=1)
+        distance, _ = cKDTree(surface_points(body, SURFACE_SAMPLES)).query(points, k=1)
         gaps.append(Clearance(float(distance.min()), "another part"))
     nearest = min(gaps, key=lambda c: c.gap_m)
     return Clearance(max(0.0, nearest.gap_m), nearest.nearest)
 
 
-__all__ = ["Clearance", "clearance_clause", "explain_no_ats", "job_summary", "part_clearance"]
+__all__ = [
+    "Clearance",
+    "box_distance",
+    "clearance_clause",
+    "explain_no_ats",
+    "job_summary",
+    "part_clearance",
+    "surface_points",
+]

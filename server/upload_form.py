@@ -6,8 +6,12 @@ import math
 import re
 from typing import Annotated
 
+import numpy as np
+from numpy.typing import NDArray
 from pydantic import BaseModel, Field, field_validator, model_validator
+from scipy.spatial.transform import Rotation
 
+from mapping.frames import se3
 from sim.component_mesh import UNIT_SCALE
 
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9 _.-]{0,63}$")
@@ -71,3 +75,8 @@ class ComponentUpload(BaseModel):
         if math.sqrt(sum(v * v for v in self.extraction_direction)) < 1e-6:
             raise ValueError("extraction_direction must be a non-zero vector")
         return self
+
+    def appliance_T_object(self) -> NDArray[np.float64]:
+        """The entered placement (4x4): rotation from roll, pitch, yaw (deg, xyz), position m."""
+        rotation = Rotation.from_euler("xyz", self.rpy_deg, degrees=True).as_matrix()
+        return se3(rotation, self.position)

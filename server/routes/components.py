@@ -9,9 +9,7 @@ import numpy as np
 from fastapi import APIRouter, File, Form, HTTPException, UploadFile
 from fastapi.concurrency import run_in_threadpool
 from pydantic import ValidationError
-from scipy.spatial.transform import Rotation
 
-from mapping.frames import se3
 from server.console import ConsoleRuntime
 from server.deps import ConsoleDep, ParsePoolDep
 from server.mesh_probe import MeshParserStalled, MeshProbeError, MeshSummary
@@ -20,6 +18,7 @@ from server.routes.params import IdPath
 from server.routes.serialize import at_json, component_json, job_json
 from server.storage import ComponentRecord, NotFoundError, StorageError
 from server.upload_form import ComponentUpload
+from server.upload_preview import preview_upload
 from server.upload_staging import StagedMesh, UploadRefused, stage_upload
 
 router = APIRouter(prefix="/api/components", tags=["components"])
@@ -113,6 +112,44 @@ async def upload_component(
     return {"component": component_json(record), "job_id": job.id, "job": job_json(job)}
 
 
+@router.post("/preview", responses=UPLOAD_RESPONSES)
+async def preview_component(
+    console: ConsoleDep,
+    pool: ParsePoolDep,
+    mesh: Annotated[UploadFile, File()],
+    fields: Annotated[str, Form()],
+) -> dict[str, Any]:
+    """Check an upload without storing it: the mesh and fields are validated as for an upload,
+    the part is drawn at its entered pose in every console (with the appliance frame's axes)
+    and the answer says what of the housing or the other parts it would cut into."""
+    form = _parse_fields(fields)
+    try:
+        async with pool.admission():
+            staged = await stage_upload(
+                mesh, console.settings.data_dir / "uploads", console.settings.max_upload_bytes
+            )
+            try:
+                await pool.probe(staged.path, form.units)
+                check = await run_in_threadpool(preview_upload, console, form, staged.path)
+            finally:
+                staged.path.unlink(missing_ok=True)
+    except ParseQueueFull as e:
+        raise _busy(str(e), e.retry_after_s) from e
+    except MeshParserStalled as e:
+        raise _busy(f"mesh not parsed: {e}", pool.retry_after_s()) from e
+    except MeshProbeError as e:
+        raise HTTPException(422, f"mesh refused: {e}") from e
+    except UploadRefused as e:
+        raise HTTPException(e.status, str(e)) from e
+    return {
+        "fits": check.fits,
+        "overlaps": list(check.overlaps),
+        "nearest": check.nearest,
+        "gap_mm": None if check.gap_m is None else round(1000 * check.gap_m, 1),
+        "message": check.message(),
+    }
+
+
 def _register(
     console: ConsoleRuntime, form: ComponentUpload, staged: StagedMesh, summary: MeshSummary
 ) -> ComponentRecord:
@@ -124,7 +161,7 @@ def _register(
         raise HTTPException(
             422, "com lies outside the mesh's bounding box (give it in the mesh frame, m)"
         )
-    pose = se3(Rotation.from_euler("xyz", form.rpy_deg, degrees=True).as_matrix(), form.position)
+    pose = form.appliance_T_object()
     try:
         return console.store.add_uploaded_component(
             form.name,

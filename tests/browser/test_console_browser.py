@@ -172,6 +172,45 @@ def test_upload_shows_progress_and_new_ats_reach_an_open_console(
         watcher.close()
 
 
+def test_upload_preview_shows_the_part_and_says_what_it_cuts_into(
+    running_console: RunningConsole, browser, tmp_path: Path
+) -> None:
+    mesh = tmp_path / "probe.stl"
+    trimesh.creation.box((0.04, 0.04, 0.04)).export(mesh)
+    console = running_console.console
+    form = browser.new_page(viewport=VIEWPORT)
+    try:
+        form.goto(f"{running_console.url}/upload")
+        form.click("#preview-button")  # no file yet
+        form.locator("#preview.bad").filter(has_text="Choose a mesh file").wait_for(timeout=5000)
+        form.set_input_files("#mesh", str(mesh))
+        form.fill("#name", "probe block")
+        form.select_option("#units", "m")
+        for axis, value in zip("xyz", ("0.14", "-0.19", "0.2"), strict=True):
+            form.fill(f"input[name=pos_{axis}]", value)  # through the front wall
+        form.click("#preview-button")
+        refused = form.locator("#preview.bad").filter(has_text="overlaps")
+        refused.wait_for(timeout=20_000)
+        assert "casing_front" in refused.inner_text()
+        nodes = console.viser.scene._handle_from_node_name
+        assert "/upload/preview" in nodes and "/upload/frame" in nodes  # shown, with the axes
+        np.testing.assert_allclose(
+            nodes["/upload/preview"].position,
+            console.scene.appliance_view.vis_T(np.eye(4))[:3, :3] @ [0.14, -0.19, 0.2]
+            + console.scene.appliance_view.vis_T(np.eye(4))[:3, 3],
+            atol=1e-6,
+        )
+        for axis, value in zip("xyz", ("0.17", "-0.05", "0.24"), strict=True):
+            form.fill(f"input[name=pos_{axis}]", value)  # in the open bay
+        form.click("#preview-button")
+        form.locator("#preview.good").filter(has_text="fits:").wait_for(timeout=20_000)
+        names = {c["name"] for c in running_console.http.get("/api/components").json()}
+        assert "probe block" not in names  # a preview stores nothing
+    finally:
+        console.scene.appliance_view.clear_preview()
+        form.close()
+
+
 def test_upload_form_shows_the_reason_of_a_rejection(
     running_console: RunningConsole, browser, tmp_path: Path
 ) -> None:

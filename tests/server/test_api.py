@@ -267,6 +267,38 @@ def test_upload_rejections_say_what_is_wrong_and_store_nothing(
     assert stored_state(app) == before
 
 
+def test_preview_checks_the_placement_and_stores_nothing(
+    app: RunningApp, client: TestClient
+) -> None:
+    before = stored_state(app)
+    files = {"mesh": ("part.stl", box_stl(), "application/octet-stream")}
+    wall = client.post(
+        "/api/components/preview",
+        files=files,
+        data={"fields": fields_json(position=[0.14, -0.19, 0.2])},
+    )
+    assert wall.status_code == 200, wall.text
+    body = wall.json()
+    assert not body["fits"] and "panel casing_front" in body["overlaps"]
+    assert body["message"].startswith("overlaps") and body["gap_mm"] == 0.0
+    free = client.post("/api/components/preview", files=files, data={"fields": fields_json()})
+    assert free.json()["fits"] and free.json()["message"].startswith("fits:")
+    assert "/upload/preview" in app.console.viser.scene._handle_from_node_name
+    assert stored_state(app) == before
+    bad_fields = client.post(
+        "/api/components/preview", files=files, data={"fields": fields_json(mass=-1)}
+    )
+    assert bad_fields.status_code == 422 and "mass" in detail_text(bad_fields)
+    not_a_mesh = client.post(
+        "/api/components/preview",
+        files={"mesh": ("part.stl", b"\x89PNG\r\n\x1a\n" + b"\0" * 200, "image/png")},
+        data={"fields": fields_json()},
+    )
+    assert not_a_mesh.status_code in (415, 422) and "mesh" in detail_text(not_a_mesh).lower()
+    assert stored_state(app) == before
+    app.console.scene.appliance_view.clear_preview()
+
+
 @pytest.mark.parametrize(
     "size_mb",
     [pytest.param(1.1, id="file-over-limit"), pytest.param(3.0, id="body-over-limit")],
@@ -441,6 +473,10 @@ def test_pages_and_health(app: RunningApp, client: TestClient) -> None:
     page = client.get("/viewer/")
     assert page.status_code == 200 and page.headers["content-type"].startswith("text/html")
     assert "<!doctype html>" in page.text.lower() and "<script" in page.text
+    assert '<script src="/console/safety-bar.js" defer></script></head>' in page.text
+    bar = client.get("/console/safety-bar.js")
+    assert bar.status_code == 200 and bar.headers["content-type"].startswith("text/javascript")
+    assert "atconsole-estop" in bar.text and "/api/teleop/deadman" in bar.text
 
     upload = client.get("/upload")
     assert upload.status_code == 200 and upload.headers["content-type"].startswith("text/html")
