@@ -152,7 +152,8 @@ def _click_timing(console, url: str, name: str, clicks: int, top_n: int) -> dict
             page.get_by_text("No target locked.").wait_for(timeout=10_000)
             started = time.perf_counter()
             page.mouse.click(x, y)
-            page.get_by_text(f"Locked target: {key}").wait_for(timeout=10_000)
+            # With more than one drawn another ghost may be in front: any lock counts.
+            page.get_by_text("Locked target:").wait_for(timeout=10_000)
             latencies.append(time.perf_counter() - started)
         browser.close()
     console.scene.top_n_slider.value = DEFAULT_TOP_N
