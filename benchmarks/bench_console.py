@@ -149,7 +149,7 @@ def _click_timing(console, url: str, name: str, clicks: int, top_n: int) -> dict
         x, y = project(client, center)
         for _ in range(clicks):
             console.set_lock(None, "bench")
-            page.get_by_text("No target locked.").wait_for(timeout=10_000)
+            page.get_by_text("No target locked.").wait_for(timeout=30_000)
             started = time.perf_counter()
             page.mouse.click(x, y)
             # With more than one drawn another ghost may be in front: any lock counts.
@@ -158,12 +158,14 @@ def _click_timing(console, url: str, name: str, clicks: int, top_n: int) -> dict
         browser.close()
     console.scene.top_n_slider.value = DEFAULT_TOP_N
     ms = sorted(1000 * v for v in latencies)
-    return {
+    figures = {
         "click_to_lock_p50_ms": statistics.median(ms),
         "click_to_lock_p90_ms": float(np.percentile(ms, 90)),
         "click_to_lock_max_ms": ms[-1],
         "clicks": len(ms),
     }
+    print(f"clicks on {name}, top {top_n}: {figures}", flush=True)
+    return figures
 
 
 def main() -> int:

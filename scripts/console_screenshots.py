@@ -1,5 +1,6 @@
-"""Regenerate the console's screenshots in docs/screenshots/: the default view and a locked
-target, in headless Chromium at 1280x800 (software WebGL), on a fresh data directory.
+"""Regenerate the console's screenshots in docs/screenshots/: the default view, a locked target
+and an upload preview that cuts into the housing, in headless Chromium at 1280x800 (software
+WebGL), on a fresh data directory.
 
     python scripts/console_screenshots.py [--out docs/screenshots]
 
@@ -47,6 +48,24 @@ def _start_console(data_dir: Path):
     return server, app.state.console, f"http://127.0.0.1:{port}"
 
 
+def _preview_a_block(url: str) -> None:
+    """Preview a 6 cm block placed through the front wall (nothing is stored)."""
+    import json
+
+    import httpx
+    import trimesh
+
+    fields = {"name": "block", "units": "m", "mass": 0.2, "position": [0.1, -0.19, 0.2]}
+    mesh = trimesh.creation.box((0.06, 0.06, 0.06)).export(file_type="stl")
+    response = httpx.post(
+        f"{url}/api/components/preview",
+        data={"fields": json.dumps(fields)},
+        files={"mesh": ("block.stl", mesh)},
+        timeout=60,
+    )
+    response.raise_for_status()
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -74,10 +93,15 @@ def main() -> int:
                 page.get_by_text("Locked target:").first.wait_for(timeout=10_000)
                 page.wait_for_timeout(SETTLE_MS / 2)
                 page.screenshot(path=str(args.out / "console_locked.png"))
+                console.set_lock(None, "screenshots")
+                _preview_a_block(url)
+                page.get_by_role("button", name="Operator view").click()
+                page.wait_for_timeout(SETTLE_MS / 2)
+                page.screenshot(path=str(args.out / "console_upload_preview.png"))
                 browser.close()
         finally:
             server.should_exit = True
-    print(f"screenshots in {args.out}")  # noqa: T201 (a script's one line of output)
+    print(f"screenshots in {args.out}")
     return 0
 
 
