@@ -3,7 +3,7 @@
 (() => {
   "use strict";
   const RENEW_MS = 150; // the server holds the deadman for LEASE_S per renewal
-  const LEASE_S = 0.5;
+  const LEASE_S = 1.0; // long enough for a renewal's round trip on a loaded machine
 
   const style = document.createElement("style");
   style.textContent = `

@@ -200,8 +200,8 @@ def test_upload_preview_shows_the_part_and_says_what_it_cuts_into(
             + console.scene.appliance_view.vis_T(np.eye(4))[:3, 3],
             atol=1e-6,
         )
-        for axis, value in zip("xyz", ("0.17", "-0.05", "0.24"), strict=True):
-            form.fill(f"input[name=pos_{axis}]", value)  # in the open bay
+        for axis, value in zip("xyz", ("0.17", "0.08", "0.25"), strict=True):
+            form.fill(f"input[name=pos_{axis}]", value)  # in the open bay, clear of any upload
         form.click("#preview-button")
         form.locator("#preview.good").filter(has_text="fits:").wait_for(timeout=20_000)
         names = {c["name"] for c in running_console.http.get("/api/components").json()}

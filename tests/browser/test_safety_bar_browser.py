@@ -84,7 +84,7 @@ def test_enable_is_held_only_while_pressed_and_released_on_pointer_up_and_blur(
         _press_and_hold(page)
         _wait_deadman(running_console, True, within_s=2.0)
         page.locator("#atconsole-enable[data-state=held]").wait_for(timeout=5000)
-        page.wait_for_timeout(1500)  # three leases long: the held button keeps renewing it
+        page.wait_for_timeout(2500)  # over two leases long: the held button keeps renewing it
         assert _deadman(running_console)
         page.get_by_text("Following the operator.").wait_for(timeout=10_000)
         page.mouse.up()
@@ -96,7 +96,7 @@ def test_enable_is_held_only_while_pressed_and_released_on_pointer_up_and_blur(
         page.evaluate("window.dispatchEvent(new FocusEvent('blur'))")  # the window loses focus
         _wait_deadman(running_console, False, within_s=1.0)
         page.locator("#atconsole-safety-msg").filter(has_text="lost focus").wait_for(timeout=5000)
-        page.wait_for_timeout(700)  # past a lease: the still-pressed button does not renew it
+        page.wait_for_timeout(1300)  # past a lease: the still-pressed button does not renew it
         assert not _deadman(running_console)
         page.mouse.up()
     finally:
