@@ -108,6 +108,13 @@ def guidance(
     )
 
 
+def pregrasp_pose(target_vis_T_palm: ArrayLike, standoff_m: float) -> NDArray[np.float64]:
+    """The pre-grasp palm pose (4x4): the target's, `standoff_m` m back along its palm normal."""
+    pregrasp = np.array(target_vis_T_palm, dtype=np.float64)
+    pregrasp[:3, 3] -= standoff_m * pregrasp[:3, 2]
+    return pregrasp
+
+
 def staged_guidance(
     vis_T_palm_live: ArrayLike,
     live_pulses: Sequence[int],
@@ -122,8 +129,7 @@ def staged_guidance(
     which include the preload) until complete. The stage follows from the live state alone."""
     live = _pose(vis_T_palm_live, "vis_T_palm_live")
     target = _pose(target_vis_T_palm, "target_vis_T_palm")
-    pregrasp = target.copy()
-    pregrasp[:3, 3] -= standoff_m * target[:3, 2]
+    pregrasp = pregrasp_pose(target, standoff_m)
     at_grasp = guidance(live, live_pulses, target, commanded_actuation)
     if at_grasp.position_ok and at_grasp.orientation_ok:
         stage = STAGE_COMPLETE if at_grasp.fingers_ok else STAGE_CLOSE
@@ -166,7 +172,7 @@ _STAGE_HEADS = {
 
 def _mark(ok: bool) -> str:
     """A pass/fail mark that renders without an emoji font."""
-    return "[OK]" if ok else "[--]"
+    return "[OK]" if ok else "[NO]"
 
 
 def format_guidance(readout: GuidanceReadout | None) -> str:
@@ -176,15 +182,17 @@ def format_guidance(readout: GuidanceReadout | None) -> str:
     dx, dy, dz = (1000.0 * readout.position_error).tolist()
     staged = readout.stage != STAGE_CLOSE or readout.aligned
     head = _STAGE_HEADS.get(readout.stage, "### Guidance") if staged else "### Guidance"
+    # One list item per check: the panel's markdown does not keep bare line breaks.
     lines = [
         head,
-        f"{_mark(readout.position_ok)} **Position** {1000 * readout.position_error_norm:.1f} mm "
-        f"(move x {dx:+.0f}, y {dy:+.0f}, z {dz:+.0f} mm; tol "
-        f"{1000 * POSITION_TOLERANCE_M:.0f} mm)  ",
-        f"{_mark(readout.orientation_ok)} **Orientation** "
+        "",
+        f"- {_mark(readout.position_ok)} **Position** {1000 * readout.position_error_norm:.1f} "
+        f"mm (move x {dx:+.0f} mm, y {dy:+.0f} mm, z {dz:+.0f} mm; tol "
+        f"{1000 * POSITION_TOLERANCE_M:.0f} mm)",
+        f"- {_mark(readout.orientation_ok)} **Orientation** "
         f"{math.degrees(readout.orientation_error):.1f}° (tol "
-        f"{math.degrees(ORIENTATION_TOLERANCE_RAD):.0f}°)  ",
-        f"{_mark(readout.fingers_ok)} **Fingers** (target − live, pulses; tol "
+        f"{math.degrees(ORIENTATION_TOLERANCE_RAD):.0f}°)",
+        f"- {_mark(readout.fingers_ok)} **Fingers** (target − live, pulses; tol "
         f"±{FLEXION_TOLERANCE_PULSES})",
         "",
         "| actuator | error |",

@@ -1,5 +1,6 @@
-"""The console's teleoperation panels: control ownership, start/stop, enable (deadman), e-stop,
-re-arm, clutch and the loop's state with per-stage latency; the guided finger calibration.
+"""The console's teleoperation panels: control ownership, start/stop, re-arm, clutch and the
+loop's state with per-stage latency; the guided finger calibration. E-STOP and the hold-to-run
+enable are the pinned safety bar's (pages/safety_bar.js), always in view.
 
 One teleoperation panel per browser console (its GUI is the client's): it shows who holds
 control, and its actions run as that console, so the console refuses what it may not do.
@@ -7,11 +8,15 @@ control, and its actions run as that console, so the console refuses what it may
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import viser
+
+from operator_ui.latency_sparkline import LatencySparkline
+from operator_ui.teleop_badge import StatusBadge, raw_state
 
 STAGE_ROWS = (
     ("glove_to_hand", "glove -> hand"),
@@ -21,6 +26,13 @@ STAGE_ROWS = (
     ("pnp", "PnP"),
     ("ik", "IK"),
     ("safety", "safety"),
+)
+
+
+ENABLE_HINT = (
+    "**E-STOP** and **Hold to enable motion** are pinned at the top left of the view: motion "
+    "is enabled only while you hold the button (released on pointer-up, leaving the tab or "
+    "closing it)."
 )
 
 
@@ -38,8 +50,6 @@ class TeleopActions:
 
     start: Callable[[], None]
     stop: Callable[[], None]
-    deadman: Callable[[bool], None]
-    estop: Callable[[], None]
     rearm: Callable[[], None]
     clear_fault: Callable[[], None]
     clutch: Callable[[bool], None]
@@ -52,8 +62,6 @@ class TeleopActions:
         return cls(
             start=service.start,
             stop=service.stop,
-            deadman=service.set_deadman,
-            estop=service.press_estop,
             rearm=service.rearm,
             clear_fault=service.clear_fault,
             clutch=service.set_clutch,
@@ -72,8 +80,9 @@ def format_control(control: Mapping[str, Any] | None) -> str:
     return f"Control: **{holder['name']}**. You can press E-STOP and stop."
 
 
-def format_status(status: Mapping[str, Any]) -> str:
-    """Markdown of the service's status dict."""
+def format_status(status: Mapping[str, Any], state: str | None = None) -> str:
+    """Markdown of the service's status dict, one line per item; `state` overrides the state
+    line of a running loop (a `StatusBadge`'s)."""
     control = format_control(status.get("control"))
     head = [control, ""] if control else []
     if not status.get("running"):
@@ -87,32 +96,22 @@ def format_status(status: Mapping[str, Any]) -> str:
         else:
             text = "**Stopped.** Start to follow the operator."
         return "\n".join([*head, text])
-    if status.get("estop_latched"):
-        state = "**E-STOP latched**: release the enable switch, then re-arm."
-    elif status.get("fault"):
-        state = f"**Fault latched**: {status['fault']} (clear it to continue)."
-    elif status.get("moving"):
-        state = "**Following the operator.**"
-    else:
-        state = f"**Holding** ({status.get('hold_reason')})."
-    lines = [
-        *head,
-        state,
-        "",
-        f"channels: {', '.join(status.get('channels', []))} · clutch "
-        f"{'engaged' if status.get('clutch_engaged') else 'released'} · commands: arm "
-        f"{status.get('arm_commands', 0)}, hand {status.get('hand_commands', 0)}",
+    items = [
+        f"channels: {', '.join(status.get('channels', []))}",
+        f"clutch: {'engaged' if status.get('clutch_engaged') else 'released'}",
+        f"commands: arm {status.get('arm_commands', 0)}, hand {status.get('hand_commands', 0)}",
     ]
     if status.get("arm_reason"):
-        lines.append(f"arm: {status['arm_reason']}")
+        items.append(f"arm: {status['arm_reason']}")
+    counts = status.get("safety_counts", {})
+    if counts:
+        items.append("safety: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
+    lines = [*head, state or raw_state(status)[0], "", *(f"- {item}" for item in items)]
     latency = status.get("latency_ms", {})
     rows = [(label, latency[key]) for key, label in STAGE_ROWS if key in latency]
     if rows:
         lines += ["", "| stage | p50 ms | p99 ms |", "|---|---|---|"]
         lines += [f"| {label} | {s['p50_ms']:.2f} | {s['p99_ms']:.2f} |" for label, s in rows]
-    counts = status.get("safety_counts", {})
-    if counts:
-        lines += ["", "safety: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items()))]
     return "\n".join(lines)
 
 
@@ -130,30 +129,27 @@ class TeleopPanel:
         """`with_control`: show the take/release control buttons."""
         gui = owner.gui
         self._notify = notify
+        self._badge = StatusBadge()
         self.take_button = self.release_button = None
-        with gui.add_folder("Teleoperation"):
-            self.estop_button = gui.add_button("E-STOP", color="red")
+        with gui.add_folder("Teleoperation") as folder:
+            gui.add_markdown(ENABLE_HINT)
             if with_control:
                 self.take_button = gui.add_button("Take control")
                 self.release_button = gui.add_button("Release control")
             self.start_button = gui.add_button("Start teleoperation")
             self.stop_button = gui.add_button("Stop teleoperation")
-            self.enable_checkbox = gui.add_checkbox("Enable motion (deadman)", False)
             self.clutch_checkbox = gui.add_checkbox("Clutch: follow the wrist", False)
             self.rearm_button = gui.add_button("Re-arm e-stop")
             self.clear_fault_button = gui.add_button("Clear fault")
             self.status_markdown = gui.add_markdown(format_status({}))
+        self.sparkline = LatencySparkline(gui, folder)
         self._bind(self.start_button, actions.start)
         self._bind(self.stop_button, actions.stop)
-        self._bind(self.estop_button, self._estop(actions))
         self._bind(self.rearm_button, actions.rearm)
         self._bind(self.clear_fault_button, actions.clear_fault)
         if self.take_button is not None and self.release_button is not None:
             self._bind(self.take_button, actions.take_control)
             self._bind(self.release_button, actions.release_control)
-        self.enable_checkbox.on_update(
-            lambda _: self._switch(self.enable_checkbox, actions.deadman)
-        )
         self.clutch_checkbox.on_update(lambda _: self._switch(self.clutch_checkbox, actions.clutch))
 
     def _switch(self, checkbox: viser.GuiCheckboxHandle, action: Callable[[bool], None]) -> None:
@@ -166,13 +162,6 @@ class TeleopPanel:
             if value:
                 checkbox.value = False
 
-    def _estop(self, actions: TeleopActions) -> Callable[[], None]:
-        def press() -> None:
-            actions.estop()
-            self.enable_checkbox.value = False  # the e-stop releases the enable switch
-
-        return press
-
     def _bind(self, button: viser.GuiButtonHandle, action: Callable[[], None]) -> None:
         button.on_click(lambda _: self._run(action))
 
@@ -180,7 +169,11 @@ class TeleopPanel:
         run_reporting(action, self._notify)
 
     def show(self, status: Mapping[str, Any]) -> None:
-        self.status_markdown.content = format_status(status)
+        """Show the status; the running state through this console's badge (hysteresis)."""
+        now = time.monotonic()
+        state = self._badge.show(status, now) if status.get("running") else None
+        self.status_markdown.content = format_status(status, state)
+        self.sparkline.add(status, now)
 
 
 @dataclass(frozen=True)

@@ -11,6 +11,7 @@ import numpy as np
 import trimesh
 from PIL import Image
 
+from operator_ui.scene import DEFAULT_TOP_N
 from tests.browser.conftest import VIEWPORT, RunningConsole
 
 SCENE_SETTLE_MS = 6000  # software WebGL: first frames take a few seconds
@@ -37,7 +38,9 @@ def test_console_shows_colour_graded_ghosts(
     running_console: RunningConsole, browser, tmp_path: Path
 ) -> None:
     console = running_console.console
+    console.set_lock(None, "test")
     console.select_component("B")
+    console.scene.top_n_slider.value = console.scene.top_n_slider.max  # all, best to worst
     page = _open_console(browser, running_console.url)
     try:
         assert len(console.viser.get_clients()) >= 1  # connected through the app's own origin
@@ -55,6 +58,7 @@ def test_console_shows_colour_graded_ghosts(
         assert red > 200 and blue > 200, (red, blue)
         page.get_by_text("Ghost colour = normalised d_h").wait_for(timeout=5000)  # the legend
     finally:
+        console.scene.top_n_slider.value = DEFAULT_TOP_N
         page.close()
 
 
@@ -101,11 +105,40 @@ def test_click_on_a_ghost_locks_it_in_page_and_api(
         lock = running_console.http.get("/api/lock").json()
         assert lock["at_key"] == key and lock["locked_by"] == "console"
         assert console.scene.ghosts.locked == key
+        # Only the locked ghost is drawn, with its approach path and pre-grasp pose.
+        assert console.scene.ghosts.shown_ids == (key,)
+        assert {h.batched_positions.shape[0] for h in console.scene.ghosts.handles.values()} == {1}
+        nodes = console.viser.scene._handle_from_node_name
+        assert "/target/approach/path" in nodes and "/target/approach/pregrasp" in nodes
         # Unlock over the API: the page follows.
         running_console.http.delete("/api/lock")
         page.get_by_text("No target locked.").wait_for(timeout=10_000)
+        assert "/target/approach/path" not in console.viser.scene._handle_from_node_name
     finally:
-        console.scene.top_n_slider.value = console.scene.top_n_slider.max
+        console.scene.top_n_slider.value = DEFAULT_TOP_N
+        page.close()
+
+
+def test_default_view_shows_the_best_three_and_describes_the_part(
+    running_console: RunningConsole, browser
+) -> None:
+    console = running_console.console
+    console.set_lock(None, "test")
+    console.select_component("B")
+    page = _open_console(browser, running_console.url)
+    try:
+        count = len(console.scene._at_set.templates)
+        assert len(console.scene.ghosts.shown_ids) == min(DEFAULT_TOP_N, count)
+        description = console.scene.appliance_view.components["B"].description
+        page.get_by_text(description).first.wait_for(timeout=10_000)  # the Component panel
+        client = next(iter(console.viser.get_clients().values()))
+        page.get_by_role("button", name="Top", exact=True).click()
+        top = console.scene.views["Top"]
+        deadline = time.monotonic() + 10
+        while np.linalg.norm(np.subtract(client.camera.position, top.position)) > 0.02:
+            assert time.monotonic() < deadline, "the Top preset did not move this console's camera"
+            time.sleep(0.1)
+    finally:
         page.close()
 
 
@@ -144,6 +177,45 @@ def test_upload_shows_progress_and_new_ats_reach_an_open_console(
         watcher.close()
 
 
+def test_upload_preview_shows_the_part_and_says_what_it_cuts_into(
+    running_console: RunningConsole, browser, tmp_path: Path
+) -> None:
+    mesh = tmp_path / "probe.stl"
+    trimesh.creation.box((0.04, 0.04, 0.04)).export(mesh)
+    console = running_console.console
+    form = browser.new_page(viewport=VIEWPORT)
+    try:
+        form.goto(f"{running_console.url}/upload")
+        form.click("#preview-button")  # no file yet
+        form.locator("#preview.bad").filter(has_text="Choose a mesh file").wait_for(timeout=5000)
+        form.set_input_files("#mesh", str(mesh))
+        form.fill("#name", "probe block")
+        form.select_option("#units", "m")
+        for axis, value in zip("xyz", ("0.14", "-0.19", "0.2"), strict=True):
+            form.fill(f"input[name=pos_{axis}]", value)  # through the front wall
+        form.click("#preview-button")
+        refused = form.locator("#preview.bad").filter(has_text="overlaps")
+        refused.wait_for(timeout=20_000)
+        assert "casing_front" in refused.inner_text()
+        nodes = console.viser.scene._handle_from_node_name
+        assert "/upload/preview" in nodes and "/upload/frame" in nodes  # shown, with the axes
+        np.testing.assert_allclose(
+            nodes["/upload/preview"].position,
+            console.scene.appliance_view.vis_T(np.eye(4))[:3, :3] @ [0.14, -0.19, 0.2]
+            + console.scene.appliance_view.vis_T(np.eye(4))[:3, 3],
+            atol=1e-6,
+        )
+        for axis, value in zip("xyz", ("0.17", "0.08", "0.25"), strict=True):
+            form.fill(f"input[name=pos_{axis}]", value)  # in the open bay, clear of any upload
+        form.click("#preview-button")
+        form.locator("#preview.good").filter(has_text="fits:").wait_for(timeout=20_000)
+        names = {c["name"] for c in running_console.http.get("/api/components").json()}
+        assert "probe block" not in names  # a preview stores nothing
+    finally:
+        console.scene.appliance_view.clear_preview()
+        form.close()
+
+
 def test_upload_form_shows_the_reason_of_a_rejection(
     running_console: RunningConsole, browser, tmp_path: Path
 ) -> None:
@@ -170,13 +242,16 @@ def test_teleoperation_panel_starts_enables_and_stops_the_loop(
         page.get_by_text("Control: you.").wait_for(timeout=10_000)
         page.get_by_role("button", name="Start teleoperation").click()
         page.get_by_text("Holding (deadman).").wait_for(timeout=10_000)
-        page.get_by_text("Enable motion (deadman)").click()
+        page.locator("#atconsole-enable").hover()
+        page.mouse.down()  # hold-to-run: held while pressed
         page.get_by_text("Following the operator.").wait_for(timeout=10_000)
         assert http.get("/api/teleop").json()["hand_commands"] > 0
+        page.mouse.up()
+        page.get_by_text("Holding (deadman).").wait_for(timeout=10_000)
         page.get_by_role("button", name="E-STOP", exact=True).click()
         page.get_by_text("E-STOP latched").wait_for(timeout=10_000)
         status = http.get("/api/teleop").json()
-        assert status["estop_latched"] and not status["deadman"]  # the e-stop released it
+        assert status["estop_latched"] and not status["deadman"]
         page.get_by_role("button", name="Re-arm e-stop").click()
         page.get_by_text("Holding (deadman).").wait_for(timeout=10_000)
     finally:
