@@ -483,4 +483,8 @@ def test_emulator_main_logs_port_and_stops_on_ctrl_c():
             assert wait_for(lambda: hand.read_state().pulses[2] == 300)
     finally:
         proc.send_signal(signal.SIGINT)
-        assert proc.wait(timeout=3) == 0
+        # Read the rest of its log while it stops (a full, unread pipe would block its logging);
+        # the bound is for a loaded machine, the check is that Ctrl-C ends it cleanly.
+        rest = proc.communicate(timeout=20)[1]
+    assert proc.returncode == 0, rest
+    assert "emulator stopped" in rest
