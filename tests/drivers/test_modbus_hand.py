@@ -462,6 +462,13 @@ def test_registry_builds_modbus_hand(emulator):
         build_driver("hand", {"type": "modbus", "port": "x", "max_rate_hz": 0})
 
 
+def _as_from_a_shell() -> None:
+    """Ctrl-C at its default in the child, as a shell starts it: a disposition of SIG_IGN (or a
+    blocked SIGINT) left in the test process by a library would otherwise be inherited."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+
+
 def test_emulator_main_logs_port_and_stops_on_ctrl_c():
     proc = subprocess.Popen(
         [sys.executable, "-m", "drivers.hand.modbus_emulator", "--pulse-rate", "60000"],
@@ -469,6 +476,7 @@ def test_emulator_main_logs_port_and_stops_on_ctrl_c():
         stderr=subprocess.PIPE,
         text=True,
         env={**os.environ, "PYTHONPATH": str(REPO)},
+        preexec_fn=_as_from_a_shell,
     )
     try:
         port = ""
