@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import json
-from typing import Annotated, Any
+from collections.abc import Callable
+from typing import Annotated, Any, TypeVar
 
 import numpy as np
 from fastapi import APIRouter, File, Form, HTTPException, UploadFile
@@ -20,6 +21,8 @@ from server.storage import ComponentRecord, NotFoundError, StorageError
 from server.upload_form import ComponentUpload
 from server.upload_preview import preview_upload
 from server.upload_staging import StagedMesh, UploadRefused, stage_upload
+
+T = TypeVar("T")
 
 router = APIRouter(prefix="/api/components", tags=["components"])
 
@@ -89,24 +92,9 @@ async def upload_component(
     limits; further uploads wait in a queue (ATCONSOLE_UPLOAD_PARSE_QUEUE) and beyond it get 503
     with Retry-After."""
     form = _parse_fields(fields)
-    try:
-        async with pool.admission():
-            staged = await stage_upload(
-                mesh, console.settings.data_dir / "uploads", console.settings.max_upload_bytes
-            )
-            try:
-                summary = await pool.probe(staged.path, form.units)
-                record = await run_in_threadpool(_register, console, form, staged, summary)
-            finally:
-                staged.path.unlink(missing_ok=True)
-    except ParseQueueFull as e:
-        raise _busy(str(e), e.retry_after_s) from e
-    except MeshParserStalled as e:
-        raise _busy(f"mesh not parsed: {e}", pool.retry_after_s()) from e
-    except MeshProbeError as e:
-        raise HTTPException(422, f"mesh refused: {e}") from e
-    except UploadRefused as e:
-        raise HTTPException(e.status, str(e)) from e
+    record = await _with_probed_upload(
+        console, pool, mesh, form, lambda staged, summary: _register(console, form, staged, summary)
+    )
     job = console.jobs.submit(record.id)
     await run_in_threadpool(console.component_added, record)
     return {"component": component_json(record), "job_id": job.id, "job": job_json(job)}
@@ -123,24 +111,9 @@ async def preview_component(
     the part is drawn at its entered pose in every console (with the appliance frame's axes)
     and the answer says what of the housing or the other parts it would cut into."""
     form = _parse_fields(fields)
-    try:
-        async with pool.admission():
-            staged = await stage_upload(
-                mesh, console.settings.data_dir / "uploads", console.settings.max_upload_bytes
-            )
-            try:
-                await pool.probe(staged.path, form.units)
-                check = await run_in_threadpool(preview_upload, console, form, staged.path)
-            finally:
-                staged.path.unlink(missing_ok=True)
-    except ParseQueueFull as e:
-        raise _busy(str(e), e.retry_after_s) from e
-    except MeshParserStalled as e:
-        raise _busy(f"mesh not parsed: {e}", pool.retry_after_s()) from e
-    except MeshProbeError as e:
-        raise HTTPException(422, f"mesh refused: {e}") from e
-    except UploadRefused as e:
-        raise HTTPException(e.status, str(e)) from e
+    check = await _with_probed_upload(
+        console, pool, mesh, form, lambda staged, _: preview_upload(console, form, staged.path)
+    )
     return {
         "fits": check.fits,
         "overlaps": list(check.overlaps),
@@ -176,3 +149,32 @@ def _register(
         )
     except StorageError as e:
         raise HTTPException(422, f"component not stored: {e}") from e
+
+
+async def _with_probed_upload(
+    console: ConsoleRuntime,
+    pool: Any,
+    mesh: UploadFile,
+    form: ComponentUpload,
+    then: Callable[[StagedMesh, MeshSummary], T],
+) -> T:
+    """Stage the upload, probe it in the parse pool and run `then(staged, summary)` in a worker
+    thread; the staged file is removed afterwards and refusals map to their HTTP answers."""
+    try:
+        async with pool.admission():
+            staged = await stage_upload(
+                mesh, console.settings.data_dir / "uploads", console.settings.max_upload_bytes
+            )
+            try:
+                summary = await pool.probe(staged.path, form.units)
+                return await run_in_threadpool(then, staged, summary)
+            finally:
+                staged.path.unlink(missing_ok=True)
+    except ParseQueueFull as e:
+        raise _busy(str(e), e.retry_after_s) from e
+    except MeshParserStalled as e:
+        raise _busy(f"mesh not parsed: {e}", pool.retry_after_s()) from e
+    except MeshProbeError as e:
+        raise HTTPException(422, f"mesh refused: {e}") from e
+    except UploadRefused as e:
+        raise HTTPException(e.status, str(e)) from e
