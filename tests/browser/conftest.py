@@ -18,6 +18,7 @@ from server.app import create_app
 from server.console import ConsoleRuntime
 from server.serve_command import WS_PING_INTERVAL_S, WS_PING_TIMEOUT_S
 from server.settings import Settings
+from tests.server.conftest import JOB_TIMEOUT_S
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 CHROMIUM_ARGS = [
@@ -79,7 +80,7 @@ def running_console(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Runnin
         assert time.monotonic() < deadline, "console server did not start"
         time.sleep(0.05)
     console: ConsoleRuntime = app.state.console
-    assert console.jobs.wait_idle(timeout=180), "initial generation did not finish"
+    assert console.jobs.wait_idle(timeout=JOB_TIMEOUT_S), "initial generation did not finish"
     with httpx.Client(base_url=url, timeout=10) as http:
         yield RunningConsole(url, console, http)
     server.should_exit = True

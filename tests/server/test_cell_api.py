@@ -18,7 +18,7 @@ from operator_ui import CellLayoutError
 from server.console_cell import ConsoleCell
 from server.storage import Store
 from server.storage.cell_store import CellStore
-from tests.server.conftest import RunningApp
+from tests.server.conftest import JOB_TIMEOUT_S, RunningApp
 from tests.server.test_storage import component_id, sample_at_set
 
 if TYPE_CHECKING:
@@ -42,7 +42,7 @@ def app(tmp_path_factory: pytest.TempPathFactory) -> Iterator[RunningApp]:
     store.close()
     running = RunningApp(data_dir)
     try:
-        assert running.console.cell_state.runner.wait_idle(120)
+        assert running.console.cell_state.runner.wait_idle(JOB_TIMEOUT_S)
         yield running
     finally:
         running.close()
@@ -102,12 +102,12 @@ def test_registration_is_stored_used_and_survives_a_restart(app: RunningApp) -> 
     body = response.json()
     np.testing.assert_allclose(body["world_T_appliance"], REGISTERED, atol=1e-9)
     assert body["registration"]["points"] == 5 and max(body["registration"]["residuals_m"]) < 1e-9
-    assert app.console.cell_state.runner.wait_idle(120)  # reachability recomputed for it
+    assert app.console.cell_state.runner.wait_idle(JOB_TIMEOUT_S)  # reachability recomputed for it
     app.restart()
     again = app.client.get("/api/cell").json()
     np.testing.assert_allclose(again["world_T_appliance"], REGISTERED, atol=1e-9)
     np.testing.assert_allclose(app.console.scene.t_map, REGISTERED, atol=1e-9)  # drawn there
-    assert app.console.cell_state.runner.wait_idle(120)
+    assert app.console.cell_state.runner.wait_idle(JOB_TIMEOUT_S)
 
 
 @pytest.mark.parametrize(

@@ -16,6 +16,7 @@ from server.settings import Settings
 from server.storage import NotFoundError, Store
 from sim import appliance
 from sim.generation import appliance_scene_specs
+from tests.server.conftest import JOB_TIMEOUT_S
 
 MICROWAVE = asset_path("appliances", "microwave", "microwave.yaml")
 
@@ -107,7 +108,7 @@ def test_generation_job_runs_to_done(settings: Settings, store: Store) -> None:
     runner = JobRunner(store, settings, events)
     job = runner.submit(cid)
     runner.start()
-    assert runner.wait_idle(60)
+    assert runner.wait_idle(JOB_TIMEOUT_S)
     runner.stop()
     done = store.get_job(job.id)
     assert done.status == "done", done.message
@@ -137,7 +138,7 @@ def test_job_with_a_missing_mesh_fails_and_the_runner_goes_on(
     runner.start()
     first = runner.submit(component_id(store, "A"))  # B and C are its obstacles
     second = runner.submit(component_id(store, "C"))
-    assert runner.wait_idle(30)
+    assert runner.wait_idle(JOB_TIMEOUT_S)
     runner.stop()
     for job in (first, second):
         failed = store.get_job(job.id)
@@ -198,7 +199,7 @@ def test_preview_is_shown_first_and_not_stored(tmp_path: Path) -> None:
         cube = _holdable_cube(store)
         job = runner.submit(cube)
         runner.start()
-        assert runner.wait_idle(timeout=60)
+        assert runner.wait_idle(timeout=JOB_TIMEOUT_S)
         runner.stop()
         kinds = [e["type"] for e in events.of(job.id) if e["type"] in ("preview", "ats")]
         assert kinds == ["preview", "ats"]  # the preview comes before the full set
