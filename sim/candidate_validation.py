@@ -33,10 +33,6 @@ def choose_candidates(outcomes: Sequence[Outcome], count: int) -> list[GraspTria
     )
 
 
-def _better(new: GraspValidation, old: GraspValidation) -> bool:
-    return (new.extracted, new.directions_held) > (old.extracted, old.directions_held)
-
-
 def validate_candidates(
     spec: SceneSpec,
     config: ValidationConfig,
@@ -46,23 +42,29 @@ def validate_candidates(
     chunk_done: ChunkDone | None = None,
 ) -> list[ValidatedGrasp]:
     """Validate every candidate commanded with `config.preload_rad`; a candidate that does not
-    extract the part is validated again with each of `config.retry_preloads_rad` in turn (a
-    lighter squeeze pushes an unbalanced grasp less far out of place) and keeps the commanded
-    posture that did best (extraction, then directions held). Results in the candidates' order;
-    each validation is a deterministic simulation of its own, so the outcome does not depend on
-    the number of workers."""
-    results = _validation_round(
-        spec, config, candidates, config.preload_rad, executor, workers, chunk_done
+    extract the part is tried again with each of `config.retry_preloads_rad` in turn (a lighter
+    squeeze pushes an unbalanced grasp less far out of place), and that commanded posture
+    replaces the first only if it extracts the part. A retry runs its extraction first and the
+    gravity tests only after it succeeded, so a retry that fails costs no gravity tests.
+    Results in the candidates' order; each validation is a deterministic simulation of its own,
+    so the outcome does not depend on the number of workers."""
+    first = _validation_round(
+        spec, config, candidates, config.preload_rad, executor, workers, chunk_done, False
     )
+    results: list[tuple[dict[str, float], GraspValidation]] = []
+    for target, validation in first:
+        assert validation is not None  # the full protocol always gives a result
+        results.append((target, validation))
     for preload in config.retry_preloads_rad:
         retry = [i for i, (_, validation) in enumerate(results) if not validation.extracted]
         if not retry:
             break
         again = _validation_round(
-            spec, config, [candidates[i] for i in retry], preload, executor, workers, chunk_done
-        )
+            spec, config, [candidates[i] for i in retry], preload, executor, workers,
+            chunk_done, True,
+        )  # fmt: skip
         for i, (target, validation) in zip(retry, again, strict=True):
-            if _better(validation, results[i][1]):
+            if validation is not None:
                 results[i] = (target, validation)
     return [
         ValidatedGrasp(trial, target, pulses_for(target), validation)
@@ -78,7 +80,10 @@ def _validation_round(
     executor: Executor,
     workers: int,
     chunk_done: ChunkDone | None,
-) -> list[tuple[dict[str, float], GraspValidation]]:
+    only_if_extracted: bool,
+) -> list[tuple[dict[str, float], GraspValidation | None]]:
+    """Validate `candidates` commanded with `preload` in the workers; with `only_if_extracted`
+    a candidate that does not extract the part gives None."""
     targets: list[dict[str, float]] = []
     jobs: list[ValidationJob] = []
     for trial in candidates:
@@ -92,12 +97,14 @@ def _validation_round(
                 joint_vector(target),
             )
         )
-    chunk = max(1, -(-len(jobs) // (2 * workers)))
+    # Small chunks: a grasp that holds costs several times one that drops the part, and
+    # large chunks would leave a worker idle while another finishes a costly one.
+    chunk = max(1, -(-len(jobs) // (6 * workers)))
     futures = [
-        executor.submit(validation_task, spec, config, jobs[i : i + chunk])
+        executor.submit(validation_task, spec, config, jobs[i : i + chunk], only_if_extracted)
         for i in range(0, len(jobs), chunk)
     ]
-    validations: list[GraspValidation] = []
+    validations: list[GraspValidation | None] = []
     for future in futures:
         validations += future.result()
         if chunk_done is not None:

@@ -79,10 +79,15 @@ def trials_task(
 
 
 def validation_task(
-    spec: SceneSpec, config: ValidationConfig, jobs: Sequence[ValidationJob]
-) -> list[GraspValidation]:
+    spec: SceneSpec,
+    config: ValidationConfig,
+    jobs: Sequence[ValidationJob],
+    only_if_extracted: bool = False,
+) -> list[GraspValidation | None]:
+    """Validate `jobs`; with `only_if_extracted` a grasp that does not extract gives None."""
     scene = validation_scene_for(spec, config)
-    return [scene.validate(pose, contact, target) for pose, contact, target in jobs]
+    run = scene.validate_if_extracted if only_if_extracted else scene.validate
+    return [run(pose, contact, target) for pose, contact, target in jobs]
 
 
 class InlineExecutor:

@@ -4,6 +4,7 @@ carry it out of the appliance? The protocol is docs/grasp_validation.md."""
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -18,6 +19,39 @@ from sim.validation_types import (
     ValidationConfig,
 )
 from sim.validation_world import ValidationWorld, inertia_about_com
+
+
+class _Settled(NamedTuple):
+    """The part after the squeeze: its pose in the palm frame (4x4) and how far the squeeze
+    moved it from the AT's pose (m, rad)."""
+
+    palm_T_part: NDArray[np.float64]
+    translation_m: float
+    rotation_rad: float
+
+
+# Per gravity direction: held, largest translation (m), largest rotation (rad)
+_GravityResults = tuple[dict[str, bool], dict[str, float], dict[str, float]]
+# The extraction: extracted, part travel (m), largest displacement (m, rad)
+_ExtractionResult = tuple[bool, float, float, float]
+
+
+def _result(
+    settled: _Settled, gravity: _GravityResults, extraction: _ExtractionResult
+) -> GraspValidation:
+    holds, translations, rotations = gravity
+    extracted, travel, translation, rotation = extraction
+    return GraspValidation(
+        holds=holds,
+        translation_m=translations,
+        rotation_rad=rotations,
+        extracted=extracted,
+        extraction_translation_m=translation,
+        extraction_rotation_rad=rotation,
+        extraction_travel_m=travel,
+        settle_translation_m=settled.translation_m,
+        settle_rotation_rad=settled.rotation_rad,
+    )
 
 
 class ValidationScene(ValidationWorld):
@@ -39,7 +73,38 @@ class ValidationScene(ValidationWorld):
         there, it never moves `max_translation_m` / `max_rotation_rad` relative to the palm
         (a test stops as soon as it has), and the squeeze itself moved it less than that from
         the AT's pose."""
-        p, c = self._p, self.config
+        settled = self._squeeze(world_T_palm, contact_q, target_q)
+        if isinstance(settled, GraspValidation):
+            return settled
+        gravity = self._gravity_tests(world_T_palm, target_q, settled)
+        return _result(settled, gravity, self._extract(world_T_palm, contact_q, target_q))
+
+    def validate_if_extracted(
+        self,
+        world_T_palm: NDArray[np.float64],
+        contact_q: NDArray[np.float64],
+        target_q: NDArray[np.float64],
+    ) -> GraspValidation | None:
+        """What `validate` returns when the grasp extracts the part, else None: the extraction
+        runs first and the gravity tests only after it succeeded. Each phase starts from a
+        freshly built world, so the result equals `validate`'s."""
+        extraction = self._extract(world_T_palm, contact_q, target_q)
+        if not extraction[0]:
+            return None
+        settled = self._squeeze(world_T_palm, contact_q, target_q)
+        if isinstance(settled, GraspValidation):
+            return None  # the squeeze alone pushed the part out of the AT
+        return _result(settled, self._gravity_tests(world_T_palm, target_q, settled), extraction)
+
+    def _squeeze(
+        self,
+        world_T_palm: NDArray[np.float64],
+        contact_q: NDArray[np.float64],
+        target_q: NDArray[np.float64],
+    ) -> _Settled | GraspValidation:
+        """Build the world and squeeze: how the part settled in the hand, or the failed
+        validation if the squeeze alone pushed the part out of the AT."""
+        c = self.config
         self._build()
         palm_T_part_at = invert(world_T_palm) @ self.part.target.world_T_body
         # The part does not touch the housing (its fixtures are the extraction's resistance);
@@ -48,20 +113,29 @@ class ValidationScene(ValidationWorld):
         for _ in range(self._steps(c.squeeze_s)):
             self._step()
         settle_translation, settle_rotation = self._displacement(palm_T_part_at)
-        seated = settle_translation < c.max_translation_m and settle_rotation < c.max_rotation_rad
-        if not seated:  # the squeeze alone pushed the part out of the AT: nothing to test
-            return GraspValidation(
-                holds=dict.fromkeys(GRAVITY_DIRECTIONS, False),
-                translation_m=dict.fromkeys(GRAVITY_DIRECTIONS, settle_translation),
-                rotation_rad=dict.fromkeys(GRAVITY_DIRECTIONS, settle_rotation),
-                extracted=False,
-                extraction_translation_m=settle_translation,
-                extraction_rotation_rad=settle_rotation,
-                extraction_travel_m=0.0,
-                settle_translation_m=settle_translation,
-                settle_rotation_rad=settle_rotation,
-            )
-        palm_T_part_settled = invert(self._palm_pose()) @ self._part_pose()
+        if settle_translation < c.max_translation_m and settle_rotation < c.max_rotation_rad:
+            palm_T_part = invert(self._palm_pose()) @ self._part_pose()
+            return _Settled(palm_T_part, settle_translation, settle_rotation)
+        return GraspValidation(
+            holds=dict.fromkeys(GRAVITY_DIRECTIONS, False),
+            translation_m=dict.fromkeys(GRAVITY_DIRECTIONS, settle_translation),
+            rotation_rad=dict.fromkeys(GRAVITY_DIRECTIONS, settle_rotation),
+            extracted=False,
+            extraction_translation_m=settle_translation,
+            extraction_rotation_rad=settle_rotation,
+            extraction_travel_m=0.0,
+            settle_translation_m=settle_translation,
+            settle_rotation_rad=settle_rotation,
+        )
+
+    def _gravity_tests(
+        self,
+        world_T_palm: NDArray[np.float64],
+        target_q: NDArray[np.float64],
+        settled: _Settled,
+    ) -> _GravityResults:
+        """The six gravity tests, each from the state the squeeze (just run) left."""
+        p, c = self._p, self.config
         squeezed = p.saveState(physicsClientId=self.client)
         holds, translations, rotations = {}, {}, {}
         for name, direction in GRAVITY_DIRECTIONS.items():
@@ -70,22 +144,11 @@ class ValidationScene(ValidationWorld):
             self._hold_palm(world_T_palm)
             p.setGravity(*(GRAVITY * np.asarray(direction)), physicsClientId=self.client)
             kept, translations[name], rotations[name] = self._run_while_held(
-                self._steps(c.gravity_s), palm_T_part_settled, lambda _: self._step()
+                self._steps(c.gravity_s), settled.palm_T_part, lambda _: self._step()
             )
             holds[name] = kept
         p.removeState(squeezed, physicsClientId=self.client)
-        extracted, travel, translation, rotation = self._extract(world_T_palm, contact_q, target_q)
-        return GraspValidation(
-            holds=holds,
-            translation_m=translations,
-            rotation_rad=rotations,
-            extracted=extracted,
-            extraction_translation_m=translation,
-            extraction_rotation_rad=rotation,
-            extraction_travel_m=travel,
-            settle_translation_m=settle_translation,
-            settle_rotation_rad=settle_rotation,
-        )
+        return holds, translations, rotations
 
     def _run_while_held(
         self,
@@ -112,7 +175,7 @@ class ValidationScene(ValidationWorld):
         world_T_palm: NDArray[np.float64],
         contact_q: NDArray[np.float64],
         target_q: NDArray[np.float64],
-    ) -> tuple[bool, float, float, float]:
+    ) -> _ExtractionResult:
         """The hand pulls the part out along the extraction direction against a constant
         resistance; returns (extracted, part travel m, largest displacement m, rad)."""
         p, c = self._p, self.config

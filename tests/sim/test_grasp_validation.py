@@ -72,3 +72,22 @@ def test_an_open_hand_five_centimetres_away_holds_nothing() -> None:
     assert validation.directions_held == 0, validation.holds
     assert set(validation.holds) == set(GRAVITY_DIRECTIONS)
     assert validation.robustness == 0.0
+
+
+def test_extraction_first_gives_the_full_result_only_for_a_grasp_that_extracts() -> None:
+    """`validate_if_extracted` (the retry's order: extraction, then the gravity tests) equals
+    `validate` on a grasp that extracts the part, and gives None where `validate` finds no
+    extraction: the same grasp of a 1 kg cube (it holds it in some directions but cannot pull it
+    out) and an open hand 5 cm away."""
+    world_T_palm, contact = _wrapping_grasp()
+    grasp = (world_T_palm, joint_vector(contact), joint_vector(commanded_joints(contact, 0.25)))
+    light, heavy = _validation_scene(0.1), _validation_scene(1.0)
+    full = light.validate(*grasp)
+    assert full.extracted and light.validate_if_extracted(*grasp) == full
+    too_heavy = heavy.validate(*grasp)
+    assert not too_heavy.extracted and too_heavy.directions_held > 0
+    assert too_heavy.settle_translation_m < 0.02  # seated: it fails in the extraction itself
+    assert heavy.validate_if_extracted(*grasp) is None
+    away = se3(PALM_DOWN, [0.0, 0.0, SIZE / 2 + 0.05])
+    open_hand = np.zeros(len(ALL_JOINT_NAMES))
+    assert light.validate_if_extracted(away, open_hand, open_hand) is None
