@@ -11,7 +11,8 @@ adapter unplugged once (the loop is then rebuilt on a new hand driver, as a rest
 Reported: commands built from stale (> 100 ms at decision or at the write), non-finite or
 out-of-limit input (target 0), device writes between an e-stop and its re-arm (target 0), the
 longest time from the last valid input to the hold it caused (target <= 110 ms), and how many
-of the injected faults latched (target: all). Timings depend on the machine: the report says
+of the injected faults latched (target: all); also the garbage collector's full runs and its
+longest pause (it stops every thread). Timings depend on the machine: the report says
 how many cores it had and its load. Usage:
 
     python benchmarks/soak_teleop.py --minutes 10 [--seed 0] [--json PATH]
@@ -20,6 +21,7 @@ how many cores it had and its load. Usage:
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import logging
 import math
@@ -87,6 +89,8 @@ class SoakReport:
     wrist_observations: int = 0
     wrist_observations_non_finite: int = 0
     loops_started: int = 0
+    full_collections: int = 0  # the garbage collector's generation-2 runs during the soak
+    longest_collection_ms: float = 0.0  # it holds the interpreter lock: every thread waits
     cpu_count: int = 0
     load_average_1min: float = 0.0
 
@@ -249,6 +253,8 @@ def run_soak(seconds: float, seed: int = 0) -> SoakReport:
     rng = random.Random(seed)
     rig = SoakRig(rng)
     report = SoakReport(seconds=seconds)
+    collections = _CollectionTimer()
+    gc.callbacks.append(collections)
     try:
         rig.sender.start()
         rig.start_loop()
@@ -275,9 +281,26 @@ def run_soak(seconds: float, seed: int = 0) -> SoakReport:
         if remaining > 0:
             time.sleep(remaining)
     finally:
+        gc.callbacks.remove(collections)
         rig.close()
+    report.full_collections = collections.full
+    report.longest_collection_ms = collections.longest_s * 1e3
     _summarise(rig, report)
     return report
+
+
+class _CollectionTimer:
+    """A `gc.callbacks` entry: counts full collections and times the longest collection."""
+
+    def __init__(self) -> None:
+        self.full, self.longest_s, self._started = 0, 0.0, 0.0
+
+    def __call__(self, phase: str, info: dict[str, int]) -> None:
+        if phase == "start":
+            self._started = time.perf_counter()
+            return
+        self.longest_s = max(self.longest_s, time.perf_counter() - self._started)
+        self.full += int(info["generation"] == 2)
 
 
 def _summarise(rig: SoakRig, report: SoakReport) -> None:

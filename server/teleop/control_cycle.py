@@ -144,11 +144,22 @@ class ControlCycle:
                                       approaching=False)  # fmt: skip
                 self._hold(tripped, now, self._input_stamp(hand_in, arm_in))
                 return
-            arm_measured, hand_measured = self._read_measured(state.last_time is None)
+            cycle_stamp = self._input_stamp(hand_in, arm_in)
+            resuming = state.last_time is None
+            # Reading the hand is a bus transaction (tens of ms, under this cycle's lock): only
+            # for a cycle that may resume motion, and never for the watchdog's, whose job is to
+            # hold on time (it does not resume motion: the next input cycle does).
+            may_resume = (
+                resuming
+                and trigger != "watchdog"
+                and deadman
+                and not (latch.estop or latch.fault)
+                and now - cycle_stamp <= self.limits.max_input_age
+            )
+            arm_measured, hand_measured = self._read_measured(may_resume)
             resume_from = None
             if self.arm_writer is not None and state.last_arm_velocity is None:
                 resume_from = self.arm_writer.resume_point()
-            cycle_stamp = self._input_stamp(hand_in, arm_in)
             inputs = safety.SafetyInputs(
                 arm_target=arm_in.q if (self.arm_active and arm_in) else None,
                 hand_target=hand_in.pulses if (self.hand_active and hand_in) else None,
@@ -160,11 +171,15 @@ class ControlCycle:
                 arm_step=trigger == "camera",  # one limiter step per point the arm gets
             )
             started = time.perf_counter()
-            decision, self.state, _ = safety.step(state, inputs, now, self.limits)
+            decision, new_state, _ = safety.step(state, inputs, now, self.limits)
             safety_s = time.perf_counter() - started
             if isinstance(decision, safety.Hold):
+                self.state = new_state
                 self._hold(decision.reason.value, now, cycle_stamp)
                 return
+            if resuming and not may_resume:
+                return  # a watchdog cycle: motion resumes on the next input, from measurements
+            self.state = new_state
             self.moving, self.hold_reason = True, None
             camera_stamp = arm_in.stamp if arm_in else None
             # The arm gets one point per wrist observation (camera cycles): a controller

@@ -44,6 +44,7 @@ from server.motion_latch import LatchState, MotionLatch
 from server.teleop.arm_writer import ArmWriter
 from server.teleop.control_cycle import ControlCycle
 from server.teleop.controls import OperatorControls
+from server.teleop.heap import freeze_heap
 from server.teleop.latency import LatencyLog
 from server.teleop.records import HandInput, HoldRecord, TeleopStatus, WrittenCommand
 from server.teleop.wrist_channel import WristChannel
@@ -148,6 +149,7 @@ class TeleopLoop:
         self._running.set()
         if self.config.switch_interval is not None:
             sys.setswitchinterval(self.config.switch_interval)
+        freeze_heap()
         if self.arm_writer is not None:
             self.arm_writer.start()
         self.latch.subscribe(self._on_latch)

@@ -130,3 +130,49 @@ def test_a_loop_needs_a_complete_channel(glove_stream, lookup):
     with pytest.raises(ValueError, match="needs a glove and a hand"):
         TeleopLoop(arm=None, hand=None, glove=glove_stream.receiver, lookup=lookup,
                    config=TeleopConfig())  # fmt: skip
+
+
+def test_what_exists_before_the_loop_starts_is_out_of_the_collectors_reach(
+    glove_stream, sim_hand, lookup
+):
+    """A full collection holds the interpreter lock while it scans (150-220 ms in a started
+    console): the loop freezes the heap as it starts, so collections during teleoperation
+    scan only what was allocated since, and a held-over object is not among them."""
+    import gc
+
+    before = [object()]  # a container: tracked by the collector until it is frozen
+    assert any(o is before for o in gc.get_objects())
+    loop = TeleopLoop(arm=None, hand=sim_hand, glove=glove_stream.receiver, lookup=lookup)
+    loop.start()
+    try:
+        assert not any(o is before for o in gc.get_objects())
+        assert gc.get_freeze_count() > len(gc.get_objects())
+    finally:
+        loop.stop()
+
+
+def test_only_a_cycle_that_resumes_motion_reads_the_hand(glove_stream, sim_hand, lookup):
+    """Reading the hand is a bus transaction under the cycle's lock: cycles that hold (the
+    deadman released) and the watchdog's never read it; the glove cycle that resumes does."""
+    import threading
+
+    reads: list[str] = []
+    read_state = sim_hand.read_state
+
+    def counted_read():
+        reads.append(threading.current_thread().name)
+        return read_state()
+
+    sim_hand.read_state = counted_read
+    loop = TeleopLoop(arm=None, hand=sim_hand, glove=glove_stream.receiver, lookup=lookup)
+    loop.start()
+    try:
+        glove_stream.start()  # streams until the fixture stops it
+        assert wait_until(lambda: loop.status().hand_commands == 0 and loop.status().cycles > 0)
+        wait_cycles(loop, 60)  # glove and watchdog cycles, all holding: deadman released
+        assert reads == [] and loop.status().hold_reason == "deadman"
+        loop.controls.press_deadman()
+        assert wait_until(lambda: loop.status().moving, timeout=5.0)
+        assert reads and set(reads) == {"teleop-glove"}
+    finally:
+        loop.stop()
