@@ -75,8 +75,16 @@ class ConsoleScene:
         self._at_set: ATSet | None = None
         hand = HandGeometry(cell.hand_urdf_path)
         server.scene.set_up_direction("+z")
-        # No shadow maps: under software WebGL they were a large share of every frame.
+        # No shadow maps and no image-based lighting: under software WebGL each was a large share
+        # of every frame (with the environment map 1-10 frames/s in headless Chromium at
+        # 1600x1000, without it 11-40, measured in the same run). A hemisphere light gives the
+        # faces turned away from the default lights their shading instead.
         server.scene.configure_default_lights(cast_shadow=False)
+        server.scene.configure_environment_map(hdri=None)
+        server.scene.add_light_hemisphere(
+            "/lights/hemisphere", sky_color=(255, 255, 255), ground_color=(120, 120, 120),
+            intensity=2.0,
+        )  # fmt: skip
         self.views = bay_views(self._bay_centre())
         self._set_initial_camera(self.views["Operator view"])
         toward_camera = np.linalg.inv(self.t_map[:3, :3]) @ OPERATOR_OFFSET  # appliance frame
