@@ -132,7 +132,13 @@ class ModbusBus:
             address,
             count=count,
         )
-        return list(response.registers)
+        registers = list(response.registers)
+        if len(registers) != count:  # e.g. a stale reply to an earlier request matched this one
+            raise BusProtocolError(
+                f"hand slave {slave} answered 'read {count} registers at {address:#06x}' with "
+                f"{len(registers)} registers"
+            )
+        return registers
 
     def write_registers(self, slave: int, address: int, values: Sequence[int]) -> None:
         """Write holding registers (FC 16) of `slave` starting at `address`."""

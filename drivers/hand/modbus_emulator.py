@@ -88,6 +88,7 @@ class DHandEmulator:
             for a in self.map.actuators
         ]
         self._garbage_replies = 0
+        self._short_reads = 0
         self._lock = threading.Lock()
         self._master: int | None = None
         self._slave: int | None = None
@@ -157,6 +158,12 @@ class DHandEmulator:
         """Prefix each of the next `count` replies with random bytes (a noisy line)."""
         with self._lock:
             self._garbage_replies = count
+
+    def answer_next_reads_short(self, count: int) -> None:
+        """Answer each of the next `count` register reads with half the registers asked for (a
+        well-formed frame that does not answer the request, as a stale reply would)."""
+        with self._lock:
+            self._short_reads = count
 
     def raise_alarm(self, name: str) -> None:
         """Set the alarm of actuator `name`: it stops until the driver resets the alarm."""
@@ -288,6 +295,9 @@ class DHandEmulator:
     def _dispatch(self, dev_id: int, fc: int, data: bytes) -> bytes:
         if fc in (0x03, 0x04):
             address, count = _unpack(">HH", data)
+            with self._lock:
+                short, self._short_reads = self._short_reads > 0, max(0, self._short_reads - 1)
+            count = count // 2 if short else count
             regs = [self._read_register(dev_id, address + i) for i in range(count)]
             return struct.pack(f">BB{count}H", fc, 2 * count, *regs)
         if fc == 0x06:

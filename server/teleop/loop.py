@@ -227,7 +227,7 @@ class TeleopLoop:
                 continue
             lookup_s = time.perf_counter() - started
             self._control.hand_input = HandInput(pulses, frame.stamp, frame.frame_index)
-            self._control.run(
+            self._cycle(
                 "glove", {"glove_pickup": picked - frame.stamp, "lookup": lookup_s}, frame.stamp
             )
 
@@ -248,7 +248,16 @@ class TeleopLoop:
                 logger.warning("wrist observation rejected: %s", e)
                 continue
             self._control.arm_input = arm_input
-            self._control.run("camera", arm_input.timings, observation.stamp)
+            self._cycle("camera", arm_input.timings, observation.stamp)
+
+    def _cycle(self, trigger: str, timings: dict[str, float], input_stamp: float | None) -> None:
+        """One control cycle; an unexpected error in it (a driver bug, say) latches a fault
+        instead of ending the thread, so the watchdog and the inputs keep cycling and holding."""
+        try:
+            self._control.run(trigger, timings, input_stamp)
+        except Exception as e:  # noqa: BLE001 - the loop outlives any one cycle
+            logger.exception("teleoperation: %s cycle failed", trigger)
+            self.report_fault(f"{trigger} cycle failed: {type(e).__name__}: {e}")
 
     def _watchdog(self) -> None:
         """A cycle whenever none ran for `cycle_period`, and one right when the oldest input
@@ -265,7 +274,7 @@ class TeleopLoop:
             now = self._clock()
             due = checked < expiry <= now and math.isfinite(expiry)
             if due or now - self._control.last_cycle >= period:
-                self._control.run("watchdog", {}, None)
+                self._cycle("watchdog", {}, None)
                 checked = max(checked, expiry) if due else checked
 
     # -- operator ----------------------------------------------------------------------------

@@ -411,6 +411,18 @@ def test_persistent_line_noise_times_out_cleanly(emulator):
             hand.read_state()
 
 
+def test_a_reply_with_too_few_registers_is_a_driver_error(emulator):
+    """A well-formed reply that does not answer the read (half the registers) is refused as a
+    protocol error (a DriverError the control loop handles), and the next read works."""
+    with make_hand(emulator) as hand:
+        emulator.answer_next_reads_short(1)
+        short = r"answered .read (\d+) registers at 0x[0-9a-f]+. with \d+ registers"
+        with pytest.raises(BusProtocolError, match=short):
+            hand.read_state()
+        assert hand.read_state().pulses == (0,) * 7
+        assert not hand.faulted
+
+
 def test_modbus_exception_is_reported(tmp_path, emulator):
     raw = _raw_map()
     raw["actuators"]["thumb_flex"]["pulse_range"] = [0, 5000]  # wider than the device accepts

@@ -176,3 +176,22 @@ def test_only_a_cycle_that_resumes_motion_reads_the_hand(glove_stream, sim_hand,
         assert reads and set(reads) == {"teleop-glove"}
     finally:
         loop.stop()
+
+
+def test_an_unexpected_driver_error_latches_a_fault_and_the_loop_keeps_cycling(
+    hand_loop, glove_stream, sim_hand
+):
+    """A driver bug (an exception that is no DriverError) must not end a loop thread: the
+    cycle's error latches a fault, the hand is held, and the watchdog keeps cycling."""
+
+    def broken():  # as a driver decoding a reply that does not answer its read
+        raise ValueError("need 2 registers, got 0")
+
+    sim_hand.read_state = broken  # read by the glove cycle that resumes motion
+    hand_loop.controls.press_deadman()
+    glove_stream.start()
+    assert wait_until(lambda: hand_loop.status().fault is not None, timeout=5.0)
+    assert "cycle failed: ValueError: need 2 registers, got 0" in hand_loop.status().fault
+    glove_stream.stop.set()
+    wait_cycles(hand_loop, 20)  # only the watchdog cycles now: it is alive
+    assert hand_loop.status().hold_reason == "fault" and not hand_loop.status().moving
