@@ -81,6 +81,7 @@ class SoakReport:
     clutch_toggles: int = 0
     faults_injected: int = 0
     faults_latched: int = 0
+    unplanned_faults: int = 0  # latched but not injected (e.g. Modbus timeouts under load)
     stale_at_write: int = 0
     arm_points_starved: int = 0
     glove_datagrams_sent: int = 0
@@ -116,7 +117,7 @@ class SoakRig:
         self.latch, self.controls = MotionLatch(), OperatorControls()
         self.lookup = default_lookup()
         self.loops: list[TeleopLoop] = []
-        self.writes_after_estop = self.estops = 0
+        self.writes_after_estop = self.estops = self.unplanned_faults = 0
         self.started = time.monotonic()
         self.events: list[str] = []  # "t=<s>:<event>"
 
@@ -181,8 +182,23 @@ class SoakRig:
             time.sleep(0.005)
         return False
 
+    def _clear_unplanned_fault(self) -> None:
+        """A fault the soak did not inject (a Modbus timeout on a loaded machine, say) is
+        counted and cleared, and motion resumed, before the next fault is injected: while one
+        is latched nothing is sent, so a dropped link would go unnoticed."""
+        if self.latch.state.fault is None:
+            return
+        self.unplanned_faults += 1
+        self.controls.release_deadman()
+        self.latch.clear_fault(deadman_held=False)
+        self.controls.press_deadman()
+        deadline = time.monotonic() + 5.0
+        while not self.loop.status().moving and time.monotonic() < deadline:
+            time.sleep(0.005)
+
     def drop_motion_link(self) -> bool:
         """The MotoROS motion connection drops; True if the fault latched. Then recovered."""
+        self._clear_unplanned_fault()
         before = self.latch.state.fault_count
         self.motoros.drop_clients("motion")
         latched = self._wait_for_fault(before)
@@ -195,6 +211,7 @@ class SoakRig:
     def unplug_hand(self) -> bool:
         """The RS-485 adapter is pulled; True if the fault latched. Then a new adapter, a new
         hand driver and a new loop on the same latch."""
+        self._clear_unplanned_fault()
         before = self.latch.state.fault_count
         self.dhand.unplug()
         latched = self._wait_for_fault(before)
@@ -328,6 +345,7 @@ def _summarise(rig: SoakRig, report: SoakReport) -> None:
             f"t={at - rig.started:.1f}:{d * 1e3:.1f}" for d, at in reversed(delays[-3:])
         )
     report.estops, report.writes_after_estop = rig.estops, rig.writes_after_estop
+    report.unplanned_faults = rig.unplanned_faults
     report.glove_datagrams_sent = rig.sender.sent
     report.glove_datagrams_dropped = rig.sender.dropped
     report.glove_datagrams_non_finite = rig.sender.corrupted
