@@ -19,16 +19,18 @@ LEGEND = (
 COLOR_MODE_LABELS = {"d_h (paper)": "d_h", "robustness (simulated)": "robustness"}
 
 
-def format_validation(at_set: ATSet | None) -> str:
-    """The set's simulated validation in one block: how many ATs extract, and its verdict."""
+def format_validation(at_set: ATSet | None, note: str = "") -> str:
+    """The set's simulated validation in one block: how many ATs extract, its verdict, and
+    `note` (markdown, e.g. that the set is stale) on a line of its own."""
     if at_set is None:
         return "No AT set for this component yet."
     count = len(at_set.templates)
     extracting = sum(t.validation.extracted for t in at_set.templates)
-    return (
+    text = (
         f"**Validation:** {extracting} of {count} ATs extract the part in simulation.  \n"
         f"{at_set.stats.validation.verdict}"
     )
+    return f"{text}\n\n{note}" if note else text
 
 
 def legend_image(width: int = 256, height: int = 14) -> NDArray[np.uint8]:

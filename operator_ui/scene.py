@@ -256,8 +256,9 @@ class ConsoleScene:
             self.appliance_view.select(name)
 
     # --- ATs, lock, panels ------------------------------------------------------------------
-    def show_ats(self, component_name: str, at_set: ATSet | None) -> None:
-        """Draw the ATs of `component_name` as ghosts (replacing any others); None clears them."""
+    def show_ats(self, component_name: str, at_set: ATSet | None, note: str = "") -> None:
+        """Draw the ATs of `component_name` as ghosts (replacing any others); None clears them.
+        `note` (markdown) goes under the set's validation verdict."""
         with self._lock:
             if at_set is not None and at_set.component != component_name:
                 raise OperatorUiError(
@@ -266,7 +267,7 @@ class ConsoleScene:
             vis_T_object = self.vis_T_object(component_name)
             self.select_component(component_name)
             self._at_set = at_set
-            self.validation_markdown.content = format_validation(at_set)
+            self.validation_markdown.content = format_validation(at_set, note)
             count = len(at_set.templates) if at_set else 0
             self._quiet = True
             try:

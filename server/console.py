@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 from drivers import build_driver, parse_driver_spec
 from operator_ui import CellLayout, ConsoleScene, staged_guidance
 from operator_ui.teleop_panel import CalibrationActions, CalibrationPanel
+from server.at_staleness import parts_added_since, stale_note
 from server.client_identity import current_client
 from server.console_cell import ConsoleCell
 from server.console_cell_view import CellConsoleView
@@ -212,10 +213,13 @@ class ConsoleRuntime:
         self.scene.add_component(component, mesh)
 
     def component_added(self, record: ComponentRecord) -> None:
-        """An uploaded component: show it in the scene (its ATs follow when its job ends)."""
+        """An uploaded component: show it in the scene (its ATs follow when its job ends); the
+        ATs shown of another part are marked stale."""
         with self._lock:
             self.scene.appliance_view.clear_preview()
             self._add_to_scene(record)
+            if self._selected not in (None, record.name):
+                self.select_component(self._selected)
         self.scene.notify(f"component {record.name} uploaded; generating its ATs")
 
     def select_component(self, name: str) -> None:
@@ -235,7 +239,8 @@ class ConsoleRuntime:
                 }
                 # Unreachable ATs last, so that they are never offered first.
                 at_set, self._unreachable = self.cell_state.ordered(record.id, at_set_record)
-                self.scene.show_ats(name, at_set)
+                added = parts_added_since(at_set_record, record, self.store.list_components())
+                self.scene.show_ats(name, at_set, stale_note(added))
             self.scene.ghosts.set_unreachable(self._unreachable)
             self._show_lock(self.store.get_lock())
 

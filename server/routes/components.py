@@ -11,6 +11,7 @@ from fastapi import APIRouter, File, Form, HTTPException, UploadFile
 from fastapi.concurrency import run_in_threadpool
 from pydantic import ValidationError
 
+from server.at_staleness import parts_added_since
 from server.console import ConsoleRuntime
 from server.deps import ConsoleDep, ParsePoolDep
 from server.mesh_probe import MeshParserStalled, MeshProbeError, MeshSummary
@@ -27,17 +28,30 @@ T = TypeVar("T")
 router = APIRouter(prefix="/api/components", tags=["components"])
 
 
+def _with_staleness(
+    console: ConsoleRuntime, component: ComponentRecord, components: list[ComponentRecord]
+) -> dict[str, Any]:
+    """The component with `ats_stale_since`: the parts its latest AT set was generated
+    without (at_staleness.py)."""
+    body = component_json(component)
+    record = console.store.latest_at_set_record(component.id)
+    stale = parts_added_since(record, component, components) if record is not None else ()
+    return body | {"ats_stale_since": list(stale)}
+
+
 @router.get("")
 def list_components(console: ConsoleDep) -> list[dict[str, Any]]:
-    return [component_json(c) for c in console.store.list_components()]
+    components = console.store.list_components()
+    return [_with_staleness(console, c, components) for c in components]
 
 
 @router.get("/{component_id}")
 def get_component(component_id: IdPath, console: ConsoleDep) -> dict[str, Any]:
     try:
-        return component_json(console.store.get_component(component_id))
+        component = console.store.get_component(component_id)
     except NotFoundError as e:
         raise HTTPException(404, str(e)) from e
+    return _with_staleness(console, component, console.store.list_components())
 
 
 @router.get("/{component_id}/ats")
@@ -97,7 +111,8 @@ async def upload_component(
     )
     job = console.jobs.submit(record.id)
     await run_in_threadpool(console.component_added, record)
-    return {"component": component_json(record), "job_id": job.id, "job": job_json(job)}
+    component = _with_staleness(console, record, console.store.list_components())
+    return {"component": component, "job_id": job.id, "job": job_json(job)}
 
 
 @router.post("/preview", responses=UPLOAD_RESPONSES)

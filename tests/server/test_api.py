@@ -167,7 +167,10 @@ def test_accepted_upload_runs_its_job_and_lists_its_ats(
         job = body["job"]
         assert job["id"] == body["job_id"] and job["component_id"] == component["id"]
         assert job["status"] == "queued"
-        assert client.get(f"/api/components/{component['id']}").json() == component
+        fetched = client.get(f"/api/components/{component['id']}").json()
+        assert component["ats_stale_since"] == []  # it has no AT set yet
+        # Its set may have been generated before the second upload was stored (then stale).
+        assert fetched | {"ats_stale_since": []} == component
         job = client.get(f"/api/jobs/{body['job_id']}").json()
         assert job["status"] == "done", job["message"]
         assert job["trials_done"] == job["trials_total"] == app.settings.generation_trials
@@ -188,6 +191,20 @@ def test_accepted_upload_runs_its_job_and_lists_its_ats(
     )
     assert after.staged_uploads == ()
     assert len(set(after.mesh_files) - set(uploaded.before.mesh_files)) == 2
+
+
+def test_ats_generated_before_an_upload_are_marked_stale(
+    app: RunningApp, client: TestClient, uploaded: Uploaded
+) -> None:
+    """The shipped parts' sets were generated without the uploaded boxes as obstacles: the API
+    and the console's Ghosts panel say so; the last upload's own set saw every part."""
+    names = ["relay box", "relay box mm"]
+    by_name = {c["name"]: c for c in client.get("/api/components").json()}
+    assert by_name["A"]["ats_stale_since"] == names
+    assert by_name["relay box mm"]["ats_stale_since"] == []
+    app.console.select_component("A")
+    note = app.console.scene.validation_markdown.content
+    assert "**Stale:** generated before relay box, relay box mm were added" in note
 
 
 def _obj(text: str) -> bytes:
