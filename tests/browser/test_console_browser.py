@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -50,11 +51,16 @@ def test_console_shows_colour_graded_ghosts(
         target = console.scene.vis_T_object("B")[:3, 3]
         client.camera.look_at = tuple(target)
         client.camera.position = tuple(target + np.array([-0.25, -0.25, 0.3]))
-        page.wait_for_timeout(2500)
         shot = tmp_path / "console.png"
-        page.screenshot(path=str(shot))
-        red, blue = _hue_pixels(shot)
-        # The best ghost is red and the worst blue: both colours are on screen.
+        # The best ghost is red and the worst blue: both colours are on screen (once the page
+        # has drawn the camera just set: under software WebGL that can take seconds).
+        deadline = time.monotonic() + 30.0
+        while True:
+            page.screenshot(path=str(shot))
+            red, blue = _hue_pixels(shot)
+            if (red > 200 and blue > 200) or time.monotonic() > deadline:
+                break
+            page.wait_for_timeout(500)
         assert red > 200 and blue > 200, (red, blue)
         page.get_by_text("Ghost colour = normalised d_h").wait_for(timeout=5000)  # the legend
     finally:
@@ -79,6 +85,20 @@ def project(client, point: np.ndarray) -> tuple[float, float]:
     return VIEWPORT["width"] / 2 + focal * p[0] / p[2], VIEWPORT["height"] / 2 + focal * p[1] / p[2]
 
 
+def click_until(page, x: float, y: float, reached: Callable[[], bool], tries: int = 10) -> None:
+    """Click at (x, y) until the server has seen the click (`reached`, polled up to 5 s per
+    click). Under software WebGL the page may not yet draw the camera the test just set, and
+    a click then misses the ghost; a click the server saw is never repeated."""
+    for _ in range(tries):
+        page.mouse.click(x, y)
+        deadline = time.monotonic() + 5.0
+        while time.monotonic() < deadline:
+            if reached():
+                return
+            time.sleep(0.02)
+    raise AssertionError(f"{tries} clicks at ({x:.0f}, {y:.0f}) did not reach the server")
+
+
 def test_click_on_a_ghost_locks_it_in_page_and_api(
     running_console: RunningConsole, browser
 ) -> None:
@@ -93,15 +113,15 @@ def test_click_on_a_ghost_locks_it_in_page_and_api(
         center = _palm_center(console, key)
         client.camera.position = tuple(center + np.array([-0.2, -0.2, 0.35]))
         client.camera.look_at = tuple(center)
-        page.wait_for_timeout(2500)
         x, y = project(client, center)
+        details = console.scene.details_markdown
         if key in console.scene.ghosts.unreachable:
             # The arm cannot reach it in the cell: the first click says why and locks nothing.
-            page.mouse.click(x, y)
-            page.get_by_text(f"{key} is not reachable").wait_for(timeout=10_000)
+            click_until(page, x, y, lambda: f"{key} is not reachable" in details.content)
+            page.get_by_text(f"{key} is not reachable").wait_for(timeout=30_000)
             assert running_console.http.get("/api/lock").json()["at_id"] is None
-        page.mouse.click(x, y)
-        page.get_by_text(f"Locked target: {key}").wait_for(timeout=10_000)
+        click_until(page, x, y, lambda: console.scene.ghosts.locked == key)
+        page.get_by_text(f"Locked target: {key}").wait_for(timeout=30_000)
         lock = running_console.http.get("/api/lock").json()
         assert lock["at_key"] == key and lock["locked_by"] == "console"
         assert console.scene.ghosts.locked == key
