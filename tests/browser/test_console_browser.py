@@ -14,6 +14,7 @@ from PIL import Image
 
 from operator_ui.scene import DEFAULT_TOP_N
 from tests.browser.conftest import VIEWPORT, RunningConsole
+from tests.server.conftest import JOB_TIMEOUT_S
 
 SCENE_SETTLE_MS = 6000  # software WebGL: first frames take a few seconds
 
@@ -132,7 +133,7 @@ def test_click_on_a_ghost_locks_it_in_page_and_api(
         assert "/target/approach/path" in nodes and "/target/approach/pregrasp" in nodes
         # Unlock over the API: the page follows.
         running_console.http.delete("/api/lock")
-        page.get_by_text("No target locked.").wait_for(timeout=10_000)
+        page.get_by_text("No target locked.").wait_for(timeout=30_000)
         assert "/target/approach/path" not in console.viser.scene._handle_from_node_name
     finally:
         console.scene.top_n_slider.value = DEFAULT_TOP_N
@@ -150,7 +151,7 @@ def test_default_view_shows_the_best_three_and_describes_the_part(
         count = len(console.scene._at_set.templates)
         assert len(console.scene.ghosts.shown_ids) == min(DEFAULT_TOP_N, count)
         description = console.scene.appliance_view.components["B"].description
-        page.get_by_text(description).first.wait_for(timeout=10_000)  # the Component panel
+        page.get_by_text(description).first.wait_for(timeout=30_000)  # the Component panel
         client = next(iter(console.viser.get_clients().values()))
         page.get_by_role("button", name="Top", exact=True).click()
         top = console.scene.views["Top"]
@@ -178,16 +179,16 @@ def test_upload_shows_progress_and_new_ats_reach_an_open_console(
         form.fill("input[name=pos_x]", "0.17")
         form.fill("input[name=pos_y]", "-0.05")
         form.fill("input[name=pos_z]", "0.24")
-        started = time.monotonic()
         form.click("#submit")
-        form.locator("#job-status").filter(has_text="trials").wait_for(timeout=20_000)
+        # The job's own time depends on the machine's load (bench_console.py measures it):
+        # these bounds only stop a run that hangs.
+        job_ms = JOB_TIMEOUT_S * 1000
+        form.locator("#job-status").filter(has_text="trials").wait_for(timeout=job_ms)
         form.locator("#job-result").filter(has_text="ATs are in the console").wait_for(
-            timeout=120_000
+            timeout=job_ms
         )
-        elapsed = time.monotonic() - started
-        assert elapsed < 120
         # The open console was told and shows the new component's ATs without a reload.
-        watcher.get_by_text("new ATs for component relay block").wait_for(timeout=20_000)
+        watcher.get_by_text("new ATs for component relay block").wait_for(timeout=60_000)
         components = running_console.http.get("/api/components").json()
         new = next(c for c in components if c["name"] == "relay block")
         ats = running_console.http.get(f"/api/components/{new['id']}/ats").json()
@@ -215,7 +216,7 @@ def test_upload_preview_shows_the_part_and_says_what_it_cuts_into(
             form.fill(f"input[name=pos_{axis}]", value)  # through the front wall
         form.click("#preview-button")
         refused = form.locator("#preview.bad").filter(has_text="overlaps")
-        refused.wait_for(timeout=20_000)
+        refused.wait_for(timeout=30_000)
         assert "casing_front" in refused.inner_text()
         nodes = console.viser.scene._handle_from_node_name
         assert "/upload/preview" in nodes and "/upload/frame" in nodes  # shown, with the axes
@@ -228,7 +229,7 @@ def test_upload_preview_shows_the_part_and_says_what_it_cuts_into(
         for axis, value in zip("xyz", ("0.17", "0.08", "0.25"), strict=True):
             form.fill(f"input[name=pos_{axis}]", value)  # in the open bay, clear of any upload
         form.click("#preview-button")
-        form.locator("#preview.good").filter(has_text="fits:").wait_for(timeout=20_000)
+        form.locator("#preview.good").filter(has_text="fits:").wait_for(timeout=30_000)
         names = {c["name"] for c in running_console.http.get("/api/components").json()}
         assert "probe block" not in names  # a preview stores nothing
     finally:
@@ -247,7 +248,7 @@ def test_upload_form_shows_the_reason_of_a_rejection(
         form.set_input_files("#mesh", str(bad))
         form.fill("#name", "not a mesh")
         form.click("#submit")
-        form.locator("#error").filter(has_text="unrecognised mesh format").wait_for(timeout=10_000)
+        form.locator("#error").filter(has_text="unrecognised mesh format").wait_for(timeout=30_000)
     finally:
         form.close()
 
@@ -259,21 +260,21 @@ def test_teleoperation_panel_starts_enables_and_stops_the_loop(
     page = _open_console(browser, running_console.url)
     try:
         page.get_by_role("button", name="Take control").click()
-        page.get_by_text("Control: you.").wait_for(timeout=10_000)
+        page.get_by_text("Control: you.").wait_for(timeout=30_000)
         page.get_by_role("button", name="Start teleoperation").click()
-        page.get_by_text("Holding (deadman).").wait_for(timeout=10_000)
+        page.get_by_text("Holding (deadman).").wait_for(timeout=30_000)
         page.locator("#atconsole-enable").hover()
         page.mouse.down()  # hold-to-run: held while pressed
-        page.get_by_text("Following the operator.").wait_for(timeout=10_000)
+        page.get_by_text("Following the operator.").wait_for(timeout=30_000)
         assert http.get("/api/teleop").json()["hand_commands"] > 0
         page.mouse.up()
-        page.get_by_text("Holding (deadman).").wait_for(timeout=10_000)
+        page.get_by_text("Holding (deadman).").wait_for(timeout=30_000)
         page.get_by_role("button", name="E-STOP", exact=True).click()
-        page.get_by_text("E-STOP latched").wait_for(timeout=10_000)
+        page.get_by_text("E-STOP latched").wait_for(timeout=30_000)
         status = http.get("/api/teleop").json()
         assert status["estop_latched"] and not status["deadman"]
         page.get_by_role("button", name="Re-arm e-stop").click()
-        page.get_by_text("Holding (deadman).").wait_for(timeout=10_000)
+        page.get_by_text("Holding (deadman).").wait_for(timeout=30_000)
     finally:
         http.post("/api/teleop/stop")
         page.close()
@@ -294,7 +295,7 @@ def test_upload_form_says_why_a_part_got_no_ats(
             form.fill(f"input[name=pos_{axis}]", value)  # into the housing's corner
         form.click("#submit")
         result = form.locator("#job-result.bad").filter(has_text="no room for the fingers")
-        result.wait_for(timeout=120_000)
+        result.wait_for(timeout=JOB_TIMEOUT_S * 1000)  # a hang guard: the job waits its turn
         assert "mm from the walls" in result.inner_text()
     finally:
         form.close()

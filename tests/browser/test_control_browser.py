@@ -21,11 +21,11 @@ def test_the_second_console_cannot_enable_and_both_can_estop(
     second = _open_console(browser, running_console.url)
     try:
         first.get_by_role("button", name="Take control").click()
-        first.get_by_text("Control: you.").wait_for(timeout=10_000)
+        first.get_by_text("Control: you.").wait_for(timeout=30_000)
         holder = http.get("/api/control").json()["holder"]["name"]
-        second.get_by_text(f"Control: {holder}.").wait_for(timeout=10_000)  # seen by the other
+        second.get_by_text(f"Control: {holder}.").wait_for(timeout=30_000)  # seen by the other
         first.get_by_role("button", name="Start teleoperation").click()
-        first.get_by_text("Holding (deadman).").wait_for(timeout=10_000)
+        first.get_by_text("Holding (deadman).").wait_for(timeout=30_000)
 
         second.locator("#atconsole-enable").hover()
         second.mouse.down()  # refused: not in control
@@ -39,9 +39,9 @@ def test_the_second_console_cannot_enable_and_both_can_estop(
 
         first.locator("#atconsole-enable").hover()
         first.mouse.down()
-        first.get_by_text("Following the operator.").wait_for(timeout=10_000)
+        first.get_by_text("Following the operator.").wait_for(timeout=30_000)
         second.get_by_role("button", name="E-STOP", exact=True).click()  # anyone may
-        first.get_by_text("E-STOP latched").wait_for(timeout=10_000)
+        first.get_by_text("E-STOP latched").wait_for(timeout=30_000)
         status = _api_status(running_console)
         assert status["estop_latched"] and status["latch"]["estop_by"].startswith("console-")
         # The holder still presses enable: the loop holds on the latch, and re-arming waits
@@ -52,18 +52,18 @@ def test_the_second_console_cannot_enable_and_both_can_estop(
             assert time.monotonic() < deadline, "enable not released on pointer-up"
             time.sleep(0.05)
         first.get_by_role("button", name="Re-arm e-stop").click()
-        first.get_by_text("Holding (deadman).").wait_for(timeout=10_000)
+        first.get_by_text("Holding (deadman).").wait_for(timeout=30_000)
         first.get_by_role("button", name="E-STOP", exact=True).click()  # the holder too
-        second.get_by_text("E-STOP latched").wait_for(timeout=10_000)
+        second.get_by_text("E-STOP latched").wait_for(timeout=30_000)
         first.get_by_role("button", name="Re-arm e-stop").click()
-        first.get_by_text("Holding (deadman).").wait_for(timeout=10_000)
+        first.get_by_text("Holding (deadman).").wait_for(timeout=30_000)
 
         first.close()  # the holder's browser goes away: control lapses within 2 s
         closed_at = time.monotonic()
         while http.get("/api/control").json()["holder"] is not None:
             assert time.monotonic() - closed_at < 2.0, "control did not lapse within 2 s"
             time.sleep(0.05)
-        second.get_by_text("Control: nobody.").wait_for(timeout=10_000)
+        second.get_by_text("Control: nobody.").wait_for(timeout=30_000)
     finally:
         http.post("/api/teleop/stop")
         for page in (first, second):

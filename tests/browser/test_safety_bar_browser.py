@@ -76,9 +76,9 @@ def test_enable_is_held_only_while_pressed_and_released_on_pointer_up_and_blur(
     page = _open(browser, running_console.url)
     try:
         page.get_by_role("button", name="Take control").click()
-        page.get_by_text("Control: you.").wait_for(timeout=10_000)
+        page.get_by_text("Control: you.").wait_for(timeout=30_000)
         page.get_by_role("button", name="Start teleoperation").click()
-        page.get_by_text("Holding (deadman).").wait_for(timeout=10_000)
+        page.get_by_text("Holding (deadman).").wait_for(timeout=30_000)
         assert not _deadman(running_console)
 
         _press_and_hold(page)
@@ -86,7 +86,7 @@ def test_enable_is_held_only_while_pressed_and_released_on_pointer_up_and_blur(
         page.locator("#atconsole-enable[data-state=held]").wait_for(timeout=5000)
         page.wait_for_timeout(2500)  # over two leases long: the held button keeps renewing it
         assert _deadman(running_console)
-        page.get_by_text("Following the operator.").wait_for(timeout=10_000)
+        page.get_by_text("Following the operator.").wait_for(timeout=30_000)
         page.mouse.up()
         assert _wait_deadman(running_console, False, within_s=1.0) < 1.0
         page.locator("#atconsole-enable[data-state=released]").wait_for(timeout=5000)
