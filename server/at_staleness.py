@@ -5,15 +5,16 @@ obstacles, so its ATs are not checked against them."""
 from __future__ import annotations
 
 from collections.abc import Sequence
+from datetime import datetime
 
-from server.storage import ATSetRecord, ComponentRecord
+from server.storage import ComponentRecord
 
 
 def parts_added_since(
-    set_record: ATSetRecord, component: ComponentRecord, components: Sequence[ComponentRecord]
+    generated_at: datetime, component: ComponentRecord, components: Sequence[ComponentRecord]
 ) -> tuple[str, ...]:
     """Names (sorted) of the other components in `component`'s appliance that were stored after
-    `set_record` (the AT set of `component`); () for a free-standing component."""
+    `generated_at` (when `component`'s AT set was stored); () for a free-standing component."""
     if component.appliance_id is None:
         return ()
     return tuple(
@@ -23,7 +24,7 @@ def parts_added_since(
                 for c in components
                 if c.appliance_id == component.appliance_id
                 and c.name != component.name
-                and c.created_at > set_record.created_at
+                and c.created_at > generated_at
             }
         )
     )

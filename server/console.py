@@ -239,7 +239,9 @@ class ConsoleRuntime:
                 }
                 # Unreachable ATs last, so that they are never offered first.
                 at_set, self._unreachable = self.cell_state.ordered(record.id, at_set_record)
-                added = parts_added_since(at_set_record, record, self.store.list_components())
+                added = parts_added_since(
+                    at_set_record.created_at, record, self.store.list_components()
+                )
                 self.scene.show_ats(name, at_set, stale_note(added))
             self.scene.ghosts.set_unreachable(self._unreachable)
             self._show_lock(self.store.get_lock())

@@ -33,10 +33,9 @@ def _with_staleness(
 ) -> dict[str, Any]:
     """The component with `ats_stale_since`: the parts its latest AT set was generated
     without (at_staleness.py)."""
-    body = component_json(component)
-    record = console.store.latest_at_set_record(component.id)
-    stale = parts_added_since(record, component, components) if record is not None else ()
-    return body | {"ats_stale_since": list(stale)}
+    generated_at = console.store.latest_at_set_time(component.id)
+    stale = () if generated_at is None else parts_added_since(generated_at, component, components)
+    return component_json(component) | {"ats_stale_since": list(stale)}
 
 
 @router.get("")

@@ -8,6 +8,7 @@ import shutil
 import uuid
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
+from datetime import datetime
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -300,6 +301,19 @@ class Store:
                 .limit(1)
             )
             return session.scalar(query) is not None
+
+    def latest_at_set_time(self, component_id: int) -> datetime | None:
+        """When the newest set of the current format of a component was stored (None if none),
+        without loading the set."""
+        with self._transaction() as session:
+            stored = session.scalar(
+                select(ATSetRow.created_at)
+                .where(ATSetRow.component_id == component_id)
+                .where(ATSetRow.format_version == AT_FILE_VERSION)
+                .order_by(ATSetRow.id.desc())
+                .limit(1)
+            )
+            return None if stored is None else convert.aware(stored) or utc_now()
 
     def latest_at_set(self, component_id: int) -> ATSet | None:
         """The newest stored set of a component as the sim ATSet, or None."""
