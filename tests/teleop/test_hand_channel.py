@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import gc
+import threading
 import time
 
 import pytest
@@ -138,8 +140,6 @@ def test_what_exists_before_the_loop_starts_is_out_of_the_collectors_reach(
     """A full collection holds the interpreter lock while it scans (150-220 ms in a started
     console): the loop freezes the heap as it starts, so collections during teleoperation
     scan only what was allocated since, and a held-over object is not among them."""
-    import gc
-
     before = [object()]  # a container: tracked by the collector until it is frozen
     assert any(o is before for o in gc.get_objects())
     loop = TeleopLoop(arm=None, hand=sim_hand, glove=glove_stream.receiver, lookup=lookup)
@@ -154,8 +154,6 @@ def test_what_exists_before_the_loop_starts_is_out_of_the_collectors_reach(
 def test_only_a_cycle_that_resumes_motion_reads_the_hand(glove_stream, sim_hand, lookup):
     """Reading the hand is a bus transaction under the cycle's lock: cycles that hold (the
     deadman released) and the watchdog's never read it; the glove cycle that resumes does."""
-    import threading
-
     reads: list[str] = []
     read_state = sim_hand.read_state
 
