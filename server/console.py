@@ -29,6 +29,8 @@ from server.console_teleop import ConsoleTeleop
 from server.console_text import lock_details, trial_rates_table
 from server.control_lease import ControlLease
 from server.demo_motion import DemoMotion
+from server.demos.recorder import RecorderConfig
+from server.demos.service import DemoService, EpisodeTarget
 from server.finger_calibration_service import FingerCalibrationService
 from server.jobs import JobRunner
 from server.motion_latch import MotionLatch
@@ -93,6 +95,13 @@ class ConsoleRuntime:
         # process: it is stored in the data directory).
         self.latch = MotionLatch.in_data_dir(settings.data_dir)
         self.control = ControlLease(on_lost=lambda client: self.consoles.control_lost(client))
+        self.demos = DemoService(
+            self.store,
+            target=self._episode_target,
+            config=RecorderConfig(queue_size=settings.demo_queue),
+            enabled=settings.record_demos,
+        )
+        self.demos.recover()
         self.teleop = TeleopService(
             settings,
             self.arm,
@@ -104,6 +113,7 @@ class ConsoleRuntime:
             latch=self.latch,
             control=self.control,
             arm_guard=lambda: self.cell_state.guard(settings.floor_z),
+            hooks=self.demos,
         )
         self.finger_calibration = FingerCalibrationService(
             settings,
@@ -312,7 +322,10 @@ class ConsoleRuntime:
         with self._lock:
             if at_id is not None:
                 self.cell_state.check_lock(at_id, confirm_unreachable)
+            before = self.store.get_lock().at_id
             lock = self.store.set_lock(at_id, by)
+            if lock.at_id != before:
+                self.demos.retarget()
             if lock.at_id is not None:
                 at = self.store.get_at(lock.at_id)
                 component = self.store.get_component(at.component_id)
@@ -365,6 +378,7 @@ class ConsoleRuntime:
                 "no AT is locked: lock a target (or give at_id) before recording a trial"
             )
         trial = self.store.add_extraction_trial(at_id, success, note)
+        self.demos.outcome(trial)
         self.show_trial_rates()
         return trial
 
@@ -381,6 +395,18 @@ class ConsoleRuntime:
         rates = self.store.success_rates()
         levels = [(q, r.count, r.successes) for q, r in rates.per_quality.items()]
         self.scene.set_trial_rates(trial_rates_table(rates), levels)
+
+    # --- demonstrations ------------------------------------------------------------------------
+    def _episode_target(self) -> EpisodeTarget | None:
+        """The locked AT and its scores, for the episode being started."""
+        lock = self.store.get_lock()
+        if lock.at_id is None:
+            return None
+        at = self.store.get_at(lock.at_id).template
+        component = self.store.get_component(lock.component_id).name if lock.component_id else None
+        scores = {"d_h": at.d_h, "d_h_normalized": at.d_h_normalized, "caging": at.caging,
+                  "robustness": at.robustness, "quality": at.quality}  # fmt: skip
+        return EpisodeTarget(lock.at_id, at.id, component, scores)
 
     # --- live robot ---------------------------------------------------------------------------
     @property

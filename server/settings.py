@@ -76,6 +76,13 @@ class Settings(BaseSettings):
         None, ge=1, le=64, description="mesh parses at once (None = the number of cores)"
     )
     upload_parse_queue: int = Field(32, ge=0, description="uploads waiting beyond those (then 503)")
+    record_demos: bool = Field(True, description="record every teleoperation episode")
+    demo_frame_width: int = Field(
+        160, ge=0, le=1920, description="recorded camera frames' width in px (0 = no frames)"
+    )
+    demo_frame_every: int = Field(3, ge=1, description="record every n-th camera frame")
+    demo_queue: int = Field(4096, ge=16, description="samples waiting for the episode writer")
+    demo_fps: int = Field(30, ge=1, le=240, description="rate of an exported LeRobotDataset")
 
     @field_validator("database_url")
     @classmethod

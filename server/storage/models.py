@@ -187,3 +187,33 @@ class ExtractionTrialRow(Base):
     success: Mapped[bool] = mapped_column(Boolean)
     note: Mapped[str] = mapped_column(Text, default="")
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utc_now)
+
+
+class EpisodeRow(Base):
+    """One recorded demonstration (schema 4): its files under the data dir (`directory`,
+    relative), who drove it, the AT it aimed at, and how it ended. `complete` is false until it
+    is closed normally; an episode left open by a crash is closed as incomplete at the next
+    start, up to its last complete sample."""
+
+    __tablename__ = "episodes"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    directory: Mapped[str] = mapped_column(String(500), unique=True)
+    operator: Mapped[str] = mapped_column(String(200), default="")
+    at_id: Mapped[int | None] = mapped_column(
+        ForeignKey("ats.id", ondelete="SET NULL"), nullable=True, index=True
+    )
+    at_key: Mapped[str | None] = mapped_column(String(64), nullable=True)
+    component: Mapped[str | None] = mapped_column(String(200), nullable=True)
+    trial_id: Mapped[int | None] = mapped_column(
+        ForeignKey("extraction_trials.id", ondelete="SET NULL"), nullable=True
+    )
+    outcome: Mapped[str | None] = mapped_column(String(16), nullable=True)
+    note: Mapped[str] = mapped_column(Text, default="")
+    samples: Mapped[int] = mapped_column(Integer, default=0)
+    frames: Mapped[int] = mapped_column(Integer, default=0)
+    duration_s: Mapped[float] = mapped_column(Float, default=0.0)
+    counts: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
+    complete: Mapped[bool] = mapped_column(Boolean, default=False)
+    started_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utc_now)
+    ended_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)

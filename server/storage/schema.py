@@ -20,7 +20,7 @@ from sqlalchemy import (
 )
 
 from server.storage.errors import StorageError
-from server.storage.models import Base, CellRegistrationRow, utc_now
+from server.storage.models import Base, CellRegistrationRow, EpisodeRow, utc_now
 
 logger = logging.getLogger(__name__)
 
@@ -78,6 +78,11 @@ def _v3_cell(connection: Connection) -> None:
         connection.execute(text("ALTER TABLE ats ADD COLUMN reachability JSON"))
 
 
+def _v4_episodes(connection: Connection) -> None:
+    # Recorded demonstrations (their samples live in files under the data dir).
+    EpisodeRow.__table__.create(connection, checkfirst=True)
+
+
 MIGRATIONS: tuple[Migration, ...] = (
     (
         1,
@@ -90,6 +95,7 @@ MIGRATIONS: tuple[Migration, ...] = (
         _v2_validated_ats,
     ),
     (3, "cell registrations; per-AT reachability in the cell", _v3_cell),
+    (4, "recorded demonstration episodes", _v4_episodes),
 )
 
 

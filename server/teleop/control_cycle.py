@@ -4,8 +4,10 @@ the cycles recorded (server/teleop/loop.py runs the threads that call it).
 A cycle reads the newest hand and arm inputs, the deadman, the console's latch (mirrored into
 the safety state) and the measured joints, runs `server.safety.step`, then submits the arm
 setpoint (camera cycles) and writes the hand pulses, each with the stamp of the oldest input
-it came from as its deadline. A latch engaged since the previous cycle (`trip`) makes the next
-cycle hold and restart the limiter from rest, even if the latch was released meanwhile.
+it came from as its deadline. With a `sink` (a recorder), every cycle ends by handing it a
+CycleSample (references only: the sink must not block). A latch engaged since the previous
+cycle (`trip`) makes the next cycle hold and restart the limiter from rest, even if the latch
+was released meanwhile.
 """
 
 from __future__ import annotations
@@ -26,10 +28,22 @@ from server.motion_latch import MotionLatch
 from server.teleop.arm_writer import ArmSetpoint, ArmWriter
 from server.teleop.controls import OperatorControls
 from server.teleop.latency import LatencyLog
-from server.teleop.records import HandInput, HoldRecord, WrittenCommand
+from server.teleop.records import CycleSample, HandInput, HoldRecord, WrittenCommand
 from server.teleop.wrist_channel import ArmInput
 
 logger = logging.getLogger(__name__)
+
+CycleSink = Callable[[CycleSample], None]
+
+
+class _CycleNotes:
+    """What the running cycle did, for its CycleSample (only kept while a sink is set)."""
+
+    __slots__ = ("arm_command", "hand_command", "arm_measured", "hand_measured", "safety_s")
+
+    def __init__(self) -> None:
+        self.arm_command = self.hand_command = self.arm_measured = self.hand_measured = None
+        self.safety_s: float | None = None
 
 
 class ControlCycle:
@@ -59,6 +73,9 @@ class ControlCycle:
         self.hand_input: HandInput | None = None
         self.arm_input: ArmInput | None = None
         self.arm_q: tuple[float, ...] | None = None  # the latest measured joints (rad)
+        self.wrist_observation: object | None = None  # the newest one (recorded, not used)
+        self.sink: CycleSink | None = None  # set while recording (server/demos/)
+        self._notes: _CycleNotes | None = None
         self.state = safety.SafetyState()
         self._lock = threading.Lock()
         self._restart_arm = threading.Event()
@@ -125,69 +142,108 @@ class ControlCycle:
     def run(self, trigger: str, timings: dict[str, float], input_stamp: float | None) -> None:
         """One cycle, triggered by "glove", "camera" or "watchdog"."""
         with self._lock:
-            # Inputs first, then the clock: an input stored by another thread meanwhile is then
-            # never younger than `now` (which the safety layer would hold as from the future).
+            sink = self.sink
+            if sink is None:
+                self._run(trigger, timings, input_stamp)
+                return
+            self._notes = notes = _CycleNotes()
             hand_in, arm_in = self.hand_input, self.arm_input
-            now = self._clock()
-            self.last_cycle = now
-            self.cycles += 1
-            deadman = self.controls.deadman_held(now)
-            latch = self.latch.state
-            state = replace(self.state, estop_latched=latch.estop, fault=latch.fault)
-            if self._restart_arm.is_set():  # the arm ran out of points: restart from rest
-                self._restart_arm.clear()
-                state = replace(state, last_arm_velocity=None)
-            with self._trip_lock:
-                tripped, self._tripped = self._tripped, None
-            if tripped is not None:
-                self.state = replace(state, last_time=None, last_arm_velocity=None,
-                                      approaching=False)  # fmt: skip
-                self._hold(tripped, now, self._input_stamp(hand_in, arm_in))
-                return
-            arm_measured, hand_measured = self._read_measured(state.last_time is None)
-            resume_from = None
-            if self.arm_writer is not None and state.last_arm_velocity is None:
-                resume_from = self.arm_writer.resume_point()
-            cycle_stamp = self._input_stamp(hand_in, arm_in)
-            inputs = safety.SafetyInputs(
-                arm_target=arm_in.q if (self.arm_active and arm_in) else None,
-                hand_target=hand_in.pulses if (self.hand_active and hand_in) else None,
-                input_stamp=cycle_stamp,
-                deadman=deadman,
-                arm_measured=arm_measured,
-                hand_measured=hand_measured,
-                arm_resume_from=resume_from,
-                arm_step=trigger == "camera",  # one limiter step per point the arm gets
-            )
-            started = time.perf_counter()
-            decision, self.state, _ = safety.step(state, inputs, now, self.limits)
-            safety_s = time.perf_counter() - started
-            if isinstance(decision, safety.Hold):
-                self._hold(decision.reason.value, now, cycle_stamp)
-                return
-            self.moving, self.hold_reason = True, None
-            camera_stamp = arm_in.stamp if arm_in else None
-            # The arm gets one point per wrist observation (camera cycles): a controller
-            # consumes trajectory points at its own pace, and streaming every glove cycle would
-            # queue them ahead of the operator. Glove cycles still pass the arm target through
-            # the safety layer, so its limiter (and its clock, which times the points) runs on.
-            if trigger == "camera" and decision.arm is not None and self.arm_writer is not None:
-                self.arm_writer.submit(
-                    ArmSetpoint(
-                        decision.arm,
-                        now,
-                        cycle_stamp,
-                        self.state.motion_time,
-                        self.state.motion_epoch,
-                        self.state.motion_origin,
-                        camera_stamp,
-                        {**timings, "safety": safety_s},
+            try:
+                self._run(trigger, timings, input_stamp)
+            finally:
+                self._notes = None
+                stages = (
+                    timings if notes.safety_s is None else {**timings, "safety": notes.safety_s}
+                )
+                sink(
+                    CycleSample(
+                        self.last_cycle,
+                        trigger,
+                        hand_in.frame if hand_in else None,
+                        self.wrist_observation,
+                        notes.arm_command,
+                        notes.hand_command,
+                        notes.arm_measured,
+                        notes.hand_measured,
+                        None if self.moving else self.hold_reason,
+                        stages,
+                        hand_in.stamp if hand_in else None,
+                        arm_in.stamp if arm_in else None,
                     )
                 )
-            if decision.hand is not None and decision.hand != self._last_hand_sent:
-                self._write_hand(decision.hand, trigger, timings, input_stamp, safety_s, now,
-                                 cycle_stamp, hand_in.stamp if hand_in else None,
-                                 camera_stamp)  # fmt: skip
+
+    def _run(self, trigger: str, timings: dict[str, float], input_stamp: float | None) -> None:
+        """The cycle itself (under `run`'s lock)."""
+        # Inputs first, then the clock: an input stored by another thread meanwhile is then
+        # never younger than `now` (which the safety layer would hold as from the future).
+        hand_in, arm_in = self.hand_input, self.arm_input
+        now = self._clock()
+        self.last_cycle = now
+        self.cycles += 1
+        deadman = self.controls.deadman_held(now)
+        latch = self.latch.state
+        state = replace(self.state, estop_latched=latch.estop, fault=latch.fault)
+        if self._restart_arm.is_set():  # the arm ran out of points: restart from rest
+            self._restart_arm.clear()
+            state = replace(state, last_arm_velocity=None)
+        with self._trip_lock:
+            tripped, self._tripped = self._tripped, None
+        if tripped is not None:
+            self.state = replace(state, last_time=None, last_arm_velocity=None,
+                                  approaching=False)  # fmt: skip
+            self._hold(tripped, now, self._input_stamp(hand_in, arm_in))
+            return
+        arm_measured, hand_measured = self._read_measured(state.last_time is None)
+        notes = self._notes
+        if notes is not None:
+            notes.arm_measured, notes.hand_measured = arm_measured, hand_measured
+        resume_from = None
+        if self.arm_writer is not None and state.last_arm_velocity is None:
+            resume_from = self.arm_writer.resume_point()
+        cycle_stamp = self._input_stamp(hand_in, arm_in)
+        inputs = safety.SafetyInputs(
+            arm_target=arm_in.q if (self.arm_active and arm_in) else None,
+            hand_target=hand_in.pulses if (self.hand_active and hand_in) else None,
+            input_stamp=cycle_stamp,
+            deadman=deadman,
+            arm_measured=arm_measured,
+            hand_measured=hand_measured,
+            arm_resume_from=resume_from,
+            arm_step=trigger == "camera",  # one limiter step per point the arm gets
+        )
+        started = time.perf_counter()
+        decision, self.state, _ = safety.step(state, inputs, now, self.limits)
+        safety_s = time.perf_counter() - started
+        if notes is not None:
+            notes.safety_s = safety_s
+        if isinstance(decision, safety.Hold):
+            self._hold(decision.reason.value, now, cycle_stamp)
+            return
+        self.moving, self.hold_reason = True, None
+        camera_stamp = arm_in.stamp if arm_in else None
+        # The arm gets one point per wrist observation (camera cycles): a controller
+        # consumes trajectory points at its own pace, and streaming every glove cycle would
+        # queue them ahead of the operator. Glove cycles still pass the arm target through
+        # the safety layer, so its limiter (and its clock, which times the points) runs on.
+        if trigger == "camera" and decision.arm is not None and self.arm_writer is not None:
+            if notes is not None:
+                notes.arm_command = decision.arm
+            self.arm_writer.submit(
+                ArmSetpoint(
+                    decision.arm,
+                    now,
+                    cycle_stamp,
+                    self.state.motion_time,
+                    self.state.motion_epoch,
+                    self.state.motion_origin,
+                    camera_stamp,
+                    {**timings, "safety": safety_s},
+                )
+            )
+        if decision.hand is not None and decision.hand != self._last_hand_sent:
+            self._write_hand(decision.hand, trigger, timings, input_stamp, safety_s, now,
+                             cycle_stamp, hand_in.stamp if hand_in else None,
+                             camera_stamp)  # fmt: skip
 
     def _write_hand(
         self,
@@ -224,6 +280,8 @@ class ControlCycle:
         written_at = self._clock()
         self._last_hand_sent = pulses
         self.hand_commands += 1
+        if self._notes is not None:
+            self._notes.hand_command = pulses
         self.commands.append(
             WrittenCommand(
                 decided_at,

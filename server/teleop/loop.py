@@ -42,7 +42,7 @@ from mapping.finger_lut import FingerLookup, LutInputError, MappingState, map_gl
 from server import safety
 from server.motion_latch import LatchState, MotionLatch
 from server.teleop.arm_writer import ArmWriter
-from server.teleop.control_cycle import ControlCycle
+from server.teleop.control_cycle import ControlCycle, CycleSink
 from server.teleop.controls import OperatorControls
 from server.teleop.latency import LatencyLog
 from server.teleop.records import HandInput, HoldRecord, TeleopStatus, WrittenCommand
@@ -180,6 +180,11 @@ class TeleopLoop:
     def running(self) -> bool:
         return self._running.is_set()
 
+    def set_sink(self, sink: CycleSink | None) -> None:
+        """Hand every control cycle's CycleSample to `sink` (None: stop); the sink runs on the
+        cycle's thread and must only enqueue (server/demos/recorder.py)."""
+        self._control.sink = sink
+
     def report_fault(self, message: str) -> None:
         """A driver or input failed (any thread): latched in the console's latch at once."""
         self._control.driver_error(message)
@@ -224,7 +229,7 @@ class TeleopLoop:
                 logger.warning("glove frame %d rejected: %s", frame.frame_index, e)
                 continue
             lookup_s = time.perf_counter() - started
-            self._control.hand_input = HandInput(pulses, frame.stamp, frame.frame_index)
+            self._control.hand_input = HandInput(pulses, frame.stamp, frame.frame_index, frame)
             self._control.run(
                 "glove", {"glove_pickup": picked - frame.stamp, "lookup": lookup_s}, frame.stamp
             )
@@ -240,6 +245,7 @@ class TeleopLoop:
                 continue
             if observation is None:
                 continue  # not tracked: no new target (the watchdog holds when it gets old)
+            self._control.wrist_observation = observation
             try:
                 arm_input = self.wrist.follow(observation, self._control.arm_q)
             except ValueError as e:  # a non-finite pose or target: never becomes a command

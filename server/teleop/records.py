@@ -13,6 +13,7 @@ class HandInput:
     pulses: tuple[int, ...]
     stamp: float  # glove frame received (monotonic s)
     frame_index: int
+    frame: Any = None  # the GloveFrame it came from (for recording)
 
 
 @dataclass(frozen=True)
@@ -39,6 +40,34 @@ class HoldRecord:
     at: float
     reason: str
     input_stamp: float
+
+
+@dataclass(frozen=True)
+class CycleSample:
+    """What one control cycle saw and did, for recording (server/demos/). Built on the cycle's
+    thread from references only; turned into a record off it.
+
+    `at`: the cycle's clock (monotonic s); `trigger`: "glove", "camera" or "watchdog";
+    `glove`: the newest GloveFrame (or None); `wrist`: the newest wrist observation (or None);
+    `arm_command` (7,) rad: the setpoint approved this cycle (camera cycles) or None;
+    `hand_command` (7,) pulses: written this cycle or None; `arm_measured` (7,) rad and
+    `hand_measured` (7,) pulses when the cycle read them; `hold`: the hold reason or None when
+    moving; `timings`: stage durations (s, names in server/teleop/latency.py); `glove_stamp`,
+    `camera_stamp`: the inputs' stamps (monotonic s).
+    """
+
+    at: float
+    trigger: str
+    glove: Any
+    wrist: Any
+    arm_command: tuple[float, ...] | None
+    hand_command: tuple[int, ...] | None
+    arm_measured: tuple[float, ...] | None
+    hand_measured: tuple[int, ...] | None
+    hold: str | None
+    timings: dict[str, float]
+    glove_stamp: float | None
+    camera_stamp: float | None
 
 
 @dataclass(frozen=True)

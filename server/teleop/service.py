@@ -16,7 +16,7 @@ import logging
 import threading
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 from drivers import build_driver, parse_driver_spec
 from drivers.arm.arm import ArmDriver
@@ -25,7 +25,7 @@ from drivers.hand.hand import HandDriver
 from mapping import lut_file
 from server.client_identity import current_client
 from server.control_lease import ControlError, ControlLease
-from server.errors import ConsoleError
+from server.errors import ConsoleError, ServerError
 from server.finger_calibration_service import lookup_path
 from server.motion_latch import LatchError, LatchState, MotionLatch
 from server.safety_limits import SafetyLimits
@@ -38,6 +38,14 @@ from server.teleop.wrist_channel import WristChannel
 logger = logging.getLogger(__name__)
 
 ArmGuard = Callable[[tuple[float, ...]], str | None]
+
+
+class SessionHooks(Protocol):
+    """Told when a session starts (with the loop and the client who started it) and stops
+    (server/demos/service.py records the episodes)."""
+
+    def started(self, loop: TeleopLoop, operator: str) -> None: ...
+    def stopped(self) -> None: ...
 
 
 class TeleopError(ConsoleError):
@@ -83,7 +91,12 @@ def _wrist_parts(settings: Settings) -> tuple[Any, WristChannel]:
     landmarks = HandLandmarkerConfig(hand=settings.tracked_hand, model=settings.hand_model)
     tracker_config = WristTrackerConfig(landmarks=landmarks)
     camera = parse_driver_spec(settings.camera_driver, "camera")
-    tracking = TrackingProcess(camera, intrinsics, tracker_config)
+    frames = None
+    if settings.record_demos and settings.demo_frame_width > 0:
+        from server.demos.frames import FrameSampling
+
+        frames = FrameSampling(settings.demo_frame_every, settings.demo_frame_width)
+    tracking = TrackingProcess(camera, intrinsics, tracker_config, frames=frames)
     return tracking, WristChannel(workspace, ArmIK(), base_T_palm)
 
 
@@ -100,12 +113,15 @@ class TeleopService:
         latch: MotionLatch | None = None,
         control: ControlLease | None = None,
         arm_guard: Callable[[], ArmGuard | None] = lambda: None,
+        hooks: SessionHooks | None = None,
     ) -> None:
         """`before_start()` runs once the inputs are up; `busy()` names another user of the
         hand (e.g. a finger calibration) that blocks starting, or None. `latch`: the console's
         (default: the one stored in the data directory); `control`: who may act (None: anyone).
-        `arm_guard()` gives each session the cell's collision guard (SafetyLimits.arm_guard).
+        `arm_guard()` gives each session the cell's collision guard (SafetyLimits.arm_guard);
+        `hooks` hear of each session's start and stop (the recorder of demonstrations).
         """
+        self.hooks = hooks
         self._arm_guard = arm_guard
         self.settings, self.arm, self.hand = settings, arm, hand
         self._before_start, self._busy = before_start, busy
@@ -186,14 +202,26 @@ class TeleopService:
             controls=self.controls,
             latch=self.latch,
         )
+        if self.hooks is not None:  # before the first cycle: the episode has every one
+            self._tell(lambda: self.hooks.started(self.loop, current_client()))
         self.loop.start()
+
+    def _tell(self, call: Callable[[], None]) -> None:
+        """A hook failing (a full disk, ...) must not stop or block teleoperation."""
+        try:
+            call()
+        except (ServerError, OSError, ValueError):
+            logger.exception("teleoperation session hook failed")
 
     def stop(self) -> None:
         """Stop the loop (anyone may); the deadman is released."""
         with self._lock:
             self.controls.release_deadman()
             if self.loop is not None:
+                was_running = self.loop.running
                 self.loop.stop()
+                if was_running and self.hooks is not None:
+                    self._tell(self.hooks.stopped)
             self._release_inputs()
 
     def _release_inputs(self) -> None:

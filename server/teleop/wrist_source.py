@@ -18,7 +18,7 @@ import multiprocessing as mp
 import os
 import time
 from collections import Counter
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any, Protocol
 
 from drivers import build_driver
@@ -45,9 +45,22 @@ class WristSource(Protocol):
 class InProcessWristSource:
     """Tracks frames of an (externally connected) camera driver on the calling thread."""
 
-    def __init__(self, camera: CameraDriver, tracker: Tracker) -> None:
+    def __init__(self, camera: CameraDriver, tracker: Tracker, frames: Any = None) -> None:
+        """`frames` (server.demos.frames.FrameSampling): while `on_frame(stamp, camera_index,
+        jpeg)` is set (recording), every n-th camera frame goes to it, downsampled."""
         self.camera, self.tracker = camera, tracker
+        self.on_frame: Callable[[float, int, bytes], None] | None = None
+        self._tap = None
+        if frames is not None:
+            from server.demos.frames import FrameTap
+
+            self._tap = FrameTap(frames, lambda *frame: self._send_frame(*frame))
         self._last_index: int | None = None
+
+    def _send_frame(self, stamp: float, camera_index: int, jpeg: bytes) -> None:
+        on_frame = self.on_frame
+        if on_frame is not None:
+            on_frame(stamp, camera_index, jpeg)
 
     @property
     def rejections(self) -> Counter[str]:
@@ -67,6 +80,8 @@ class InProcessWristSource:
             return None
         self._last_index = frame.frame_index
         picked = time.monotonic()
+        if self._tap is not None and self.on_frame is not None:
+            self._tap(frame)
         observation = self.tracker.process(frame)
         if observation is not None:
             observation.timings["camera_pickup"] = picked - frame.stamp
@@ -93,7 +108,7 @@ def _warm_up(tracker: Any, size: tuple[int, int], frames: int = 3) -> None:
 
 
 def _tracking_worker(conn, camera_config: Mapping[str, Any], intrinsics, tracker_config,
-                     cpu: int | None) -> None:  # fmt: skip
+                     cpu: int | None, frames: Any = None) -> None:  # fmt: skip
     from mapping.wrist_tracker import WristTracker
 
     if cpu is not None:
@@ -107,7 +122,8 @@ def _tracking_worker(conn, camera_config: Mapping[str, Any], intrinsics, tracker
         conn.send(("error", f"{type(e).__name__}: {e}"))
         return
     conn.send(("ready", None))
-    source = InProcessWristSource(camera, tracker)
+    source = InProcessWristSource(camera, tracker, frames)
+    source.on_frame = lambda *frame: conn.send(("frame", frame))
     sent: Counter[str] = Counter()
     try:
         while not conn.poll(0):
@@ -134,8 +150,13 @@ class TrackingProcess:
         tracker_config: Any = None,
         cpu: int | None = -1,
         start_timeout: float = 60.0,
+        frames: Any = None,
     ) -> None:
-        """`cpu`: core to pin the child to; -1 = `tracking_cpu()`, None = no pinning."""
+        """`cpu`: core to pin the child to; -1 = `tracking_cpu()`, None = no pinning.
+        `frames` (server.demos.frames.FrameSampling): also send downsampled camera frames,
+        handed to `on_frame(stamp, camera_index, jpeg)` when set (recording)."""
+        self.frames = frames
+        self.on_frame: Callable[[float, int, bytes], None] | None = None
         self.camera_config = dict(camera_config)
         self.intrinsics, self.tracker_config = intrinsics, tracker_config
         self.cpu = tracking_cpu() if cpu == -1 else cpu
@@ -150,7 +171,8 @@ class TrackingProcess:
             return
         context = mp.get_context("spawn")
         parent, child = context.Pipe()
-        args = (child, self.camera_config, self.intrinsics, self.tracker_config, self.cpu)
+        args = (child, self.camera_config, self.intrinsics, self.tracker_config, self.cpu,
+                self.frames)  # fmt: skip
         process = context.Process(target=_tracking_worker, args=args, daemon=True,
                                   name="wrist-tracking")  # fmt: skip
         process.start()
@@ -204,5 +226,9 @@ class TrackingProcess:
                 if newest is not None:
                     self.superseded += 1
                 newest = payload
+            elif kind == "frame":
+                on_frame = self.on_frame
+                if on_frame is not None:
+                    on_frame(*payload)
             elif kind == "rejections":
                 self.rejections = Counter(payload)

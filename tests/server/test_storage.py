@@ -42,7 +42,7 @@ from sim.hand_spec import ACTUATORS, ALL_JOINT_NAMES, HAND_MODEL_ID
 MICROWAVE = asset_path("appliances", "microwave", "microwave.yaml")
 TABLES = {
     "schema_version", "appliances", "components", "at_sets", "ats", "generation_jobs",
-    "target_lock", "extraction_trials", "cell_registrations",
+    "target_lock", "extraction_trials", "cell_registrations", "episodes",
 }  # fmt: skip
 
 
@@ -124,14 +124,14 @@ def component_id(store: Store, name: str) -> int:
 # --- schema --------------------------------------------------------------------------------
 def test_migrations_are_versioned_and_idempotent(tmp_path: Path) -> None:
     s = open_store(tmp_path)
-    assert s.schema_version == len(MIGRATIONS) == 3
+    assert s.schema_version == len(MIGRATIONS) == 4
     assert TABLES <= set(inspect(s.engine).get_table_names())
-    assert migrate(s.engine) == 3  # nothing left to apply
+    assert migrate(s.engine) == 4  # nothing left to apply
     with s.engine.connect() as c:
-        assert c.execute(text("SELECT version FROM schema_version")).scalars().all() == [1, 2, 3]
+        assert c.execute(text("SELECT version FROM schema_version")).scalars().all() == [1, 2, 3, 4]
     s.close()
     again = open_store(tmp_path)  # reopening does not re-run migration 1
-    assert again.schema_version == 3
+    assert again.schema_version == 4
     again.close()
 
 
