@@ -43,7 +43,17 @@ COMMANDS: tuple[tuple[tuple[str, ...], str, str, str], ...] = (
         "calibrate_cell_command",
         "calibrate_cell",
     ),
+    (
+        ("demos", "export"),
+        "recorded demonstrations as a LeRobotDataset v3.0 folder",
+        "demos_command",
+        "demos_export",
+    ),
 )
+GROUPS = {
+    "calibrate": "calibrate the operator-to-robot mapping",
+    "demos": "recorded demonstrations (teleoperation episodes)",
+}
 
 
 def _run_emulator(args: argparse.Namespace) -> int:
@@ -64,7 +74,7 @@ def build_parser() -> argparse.ArgumentParser:
         parent = sub
         if len(words) == 2:
             if words[0] not in groups:
-                group = sub.add_parser(words[0], help="calibrate the operator-to-robot mapping")
+                group = sub.add_parser(words[0], help=GROUPS[words[0]])
                 groups[words[0]] = group.add_subparsers(dest="target", required=True)
             parent = groups[words[0]]
         command = parent.add_parser(words[-1], help=help_text)

@@ -19,6 +19,8 @@ from server.demos.errors import EpisodeFileError
 
 ARM_JOINTS = 7
 HAND_ACTUATORS = 7
+TICK_TOLERANCE_S = 1e-6
+"""A sample taken this little after a tick counts as taken at it (float rounding of stamps)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -102,7 +104,7 @@ def _hold_last(
     out = np.full((len(ticks), values.shape[1] if values.ndim == 2 else 0), np.nan)
     if len(times) == 0:
         return out
-    index = np.searchsorted(times, ticks, side="right") - 1
+    index = np.searchsorted(times, ticks + TICK_TOLERANCE_S, side="right") - 1
     ok = index >= 0
     out[ok] = values[index[ok]]
     return out
@@ -157,8 +159,9 @@ def resample(data: EpisodeData, fps: int) -> Timeline:
     arm_state = _fill(arm_meas, arm_meas_view, arm_cmd)
     hand_state = _fill(hand_meas_view, hand_meas, hand_cmd)
     action = np.hstack([_fill(arm_cmd, arm_state), _fill(hand_cmd, hand_state)])
-    frame = np.searchsorted(data.frame_t, ticks, side="right") - 1
-    index = np.clip(np.searchsorted(data.t, ticks, side="right") - 1, 0, None)
+    after = ticks + TICK_TOLERANCE_S
+    frame = np.searchsorted(data.frame_t, after, side="right") - 1
+    index = np.clip(np.searchsorted(data.t, after, side="right") - 1, 0, None)
     hold = tuple(data.hold[i] for i in index) if data.samples else ()
     return Timeline(
         fps=fps,
