@@ -23,6 +23,7 @@ from server.routes import (
     cell,
     components,
     control,
+    demos,
     jobs,
     lock,
     pages,
@@ -88,7 +89,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     app = FastAPI(title="atconsole", version="0.1.0", lifespan=lifespan)
     validation_errors.install(app)
-    routers = (components, jobs, lock, trials, teleop, control, calibration, cell, pages)
+    routers = (components, jobs, lock, trials, teleop, control, calibration, cell, demos, pages)
     for module in routers:
         app.include_router(module.router)
     app.include_router(
