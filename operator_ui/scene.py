@@ -73,7 +73,7 @@ class ConsoleScene:
         self._lock = threading.RLock()
         self._quiet = False
         self._at_set: ATSet | None = None
-        hand = HandGeometry(cell.hand_urdf_path)
+        self.hand = hand = HandGeometry(cell.hand_urdf_path)
         server.scene.set_up_direction("+z")
         # No shadow maps: under software WebGL they were a large share of every frame.
         server.scene.configure_default_lights(cast_shadow=False)

@@ -19,11 +19,12 @@ import viser
 from numpy.typing import NDArray
 
 from drivers import build_driver, parse_driver_spec
-from operator_ui import CellLayout, ConsoleScene, staged_guidance
+from operator_ui import CellLayout, ConsoleScene, GhostLayer, staged_guidance
 from operator_ui.teleop_panel import CalibrationActions, CalibrationPanel
 from server.client_identity import current_client
 from server.console_cell import ConsoleCell
 from server.console_cell_view import CellConsoleView
+from server.console_replay import ConsoleReplay
 from server.console_robot import LiveRobotLoop
 from server.console_teleop import ConsoleTeleop
 from server.console_text import lock_details, trial_rates_table
@@ -35,7 +36,14 @@ from server.finger_calibration_service import FingerCalibrationService
 from server.jobs import JobRunner
 from server.motion_latch import MotionLatch
 from server.settings import Settings
-from server.storage import ATRecord, ComponentRecord, ExtractionTrial, Store, TargetLock
+from server.storage import (
+    ATRecord,
+    ComponentRecord,
+    ExtractionTrial,
+    NotFoundError,
+    Store,
+    TargetLock,
+)
 from server.teleop.service import TeleopService
 from sim import appliance as appliance_data
 from sim.affordance_template import ATSet
@@ -106,7 +114,7 @@ class ConsoleRuntime:
             settings,
             self.arm,
             self.hand,
-            before_start=self._stop_demo,
+            before_start=self._before_teleop,
             busy=lambda: (
                 "a finger calibration is running" if self.finger_calibration.session else None
             ),
@@ -135,10 +143,20 @@ class ConsoleRuntime:
             lambda: self.arm.read_state().positions,
             self.scene.notify,
         )
+        self.replay = ConsoleReplay(
+            self.viser,
+            self.demos,
+            self._replay_robot,
+            GhostLayer(self.viser, self.scene.hand, lambda _: None, root="/replay/ghost"),
+            self._place_at,
+            lambda: self.teleop.running,
+            self.scene.notify,
+        )
+        self.demos.on_change = self.replay.refresh
         self.robot_loop = LiveRobotLoop(
             self.arm,
             self.hand,
-            self.scene.update_robot,
+            self._show_live_robot,
             self._lock,
             before=self.consoles.renew,  # a console's lease lives with its connection
             after=self._guide,
@@ -164,10 +182,15 @@ class ConsoleRuntime:
         self.select_component(first)
         self._show_lock(lock)
         self.show_trial_rates()
+        self.replay.refresh()
         self.robot_loop.start()
         if self.demo is not None and not self.latch.engaged:
             self.demo.start()
             self.scene.robot.set_caption(DEMO_CAPTION)
+
+    def _before_teleop(self) -> None:
+        self.replay.stop()  # the scene shows the live robot again
+        self._stop_demo()
 
     def _stop_demo(self) -> None:
         if self.demo is not None:
@@ -184,6 +207,7 @@ class ConsoleRuntime:
         if self.demo is not None:
             self.demo.stop()
         self.robot_loop.stop()
+        self.replay.close()
         self.jobs.stop()
         self.cell_state.stop()
         for driver in (self.arm, self.hand):
@@ -408,7 +432,29 @@ class ConsoleRuntime:
                   "robustness": at.robustness, "quality": at.quality}  # fmt: skip
         return EpisodeTarget(lock.at_id, at.id, component, scores)
 
+    def _place_at(self, at_id: int) -> tuple[str, Any, NDArray[np.float64]] | None:
+        """An AT of a replayed episode as the scene places it: (component, template,
+        vis_T_object), or None if it is gone or its component is not in the scene."""
+        try:
+            at = self.store.get_at(at_id)
+            name = self.store.get_component(at.component_id).name
+            return name, at.template, self.scene.vis_T_object(name)
+        except (NotFoundError, KeyError):
+            return None
+
+    def _replay_robot(self, arm: Any, pulses: Any) -> None:
+        with self._lock:
+            self.scene.update_robot(arm, pulses)
+
     # --- live robot ---------------------------------------------------------------------------
+    def _show_live_robot(self, arm: Any, pulses: Any) -> NDArray[np.float64]:
+        """The drivers' state: recorded (while an episode records) and drawn, unless a replay
+        holds the scene's robot."""
+        self.demos.offer_measured(arm, pulses)
+        if self.replay.active:
+            return self.scene.robot.vis_T_palm.copy()
+        return self.scene.update_robot(arm, pulses)
+
     @property
     def robot_updates(self) -> int:
         return self.robot_loop.updates

@@ -59,6 +59,7 @@ class DemoService:
         self._operator = ""
         self._recorder: EpisodeRecorder | None = None
         self._episode: EpisodeRecord | None = None
+        self.on_change: Callable[[], None] = lambda: None  # an episode opened or closed
 
     # -- the teleoperation service's hooks ---------------------------------------------------
 
@@ -143,6 +144,13 @@ class DemoService:
         if self._loop is not None:
             self._loop.set_sink(recorder.offer_cycle)
         logger.info("recording episode %d (%s)", record.id, directory)
+        self._changed()
+
+    def _changed(self) -> None:
+        try:
+            self.on_change()
+        except Exception:  # a panel refresh must not break recording
+            logger.exception("episode change listener failed")
 
     def _close(self, outcome: str | None, note: str, trial_id: int | None = None) -> Any:
         recorder, record = self._recorder, self._episode
@@ -159,6 +167,7 @@ class DemoService:
         )  # fmt: skip
         logger.info("episode %d closed: %d samples, %d frames, %.1f s, outcome %s", record.id,
                     summary.samples, summary.frames, summary.duration_s, outcome)  # fmt: skip
+        self._changed()
         return closed
 
     def recover(self) -> list[int]:
