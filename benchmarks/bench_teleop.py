@@ -14,9 +14,12 @@ loop and its drivers run in this one.
   process) -> workspace map -> IK -> safety -> the MotoROS driver (its writer thread) -> the
   MotoROS emulator over TCP. "written" = send_joint_target returned (MotoROS replied).
 * the same glove stream through dex-retargeting (if installed) vs the lookup tables.
+* `--recording`: only glove -> simulated hand, with the demonstration recorder off and on in
+  alternating rounds of one run (server/demos/recorder.py: every cycle's sample is queued and
+  written to an episode file by the writer thread), to measure what recording costs the loop.
 
 Targets (2 cores): glove -> hand p99 < 2 ms, camera -> arm p99 < 25 ms.
-Usage: python benchmarks/bench_teleop.py [--cycles 1000] [--json PATH]
+Usage: python benchmarks/bench_teleop.py [--cycles 1000] [--recording [--rounds 3]] [--json PATH]
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import os
 import re
 import socket
 import subprocess
@@ -36,6 +40,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+
+import numpy as np  # noqa: E402
 
 from assets import asset_path  # noqa: E402
 from drivers.arm.motoros_arm import MotorosArm, MotorosConfig  # noqa: E402
@@ -50,6 +56,7 @@ from mapping.camera_intrinsics import estimate_intrinsics  # noqa: E402
 from mapping.default_lut import default_lookup  # noqa: E402
 from mapping.workspace import WorkspaceMap  # noqa: E402
 from operator_ui import default_cell_path, load_cell  # noqa: E402
+from server.demos.recorder import EpisodeRecorder  # noqa: E402
 from server.teleop.latency import CAMERA_STAGES, GLOVE_STAGES, LatencyLog  # noqa: E402
 from server.teleop.loop import TeleopLoop  # noqa: E402
 from server.teleop.wrist_channel import WristChannel  # noqa: E402
@@ -132,16 +139,49 @@ def _run_until(loop: TeleopLoop, stage: str, cycles: int, timeout: float) -> Non
         time.sleep(0.05)
 
 
-def _glove_only(hand: HandDriver, tag: str, cycles: int) -> dict[str, float]:
+def _glove_only(
+    hand: HandDriver, tag: str, cycles: int, episode_dir: Path | None = None
+) -> dict[str, float]:
+    """Glove -> `hand`; with `episode_dir`, every cycle is recorded there."""
     receiver = AxisStudioGlove(AxisStudioGloveConfig(host="127.0.0.1", port=0))
+    recorder = None
     with receiver, hand, _glove_sender(receiver.address[1], speed=2.0):
         loop = TeleopLoop(arm=None, hand=hand, glove=receiver, lookup=default_lookup())
+        if episode_dir is not None:
+            recorder = EpisodeRecorder(episode_dir, {"benchmark": tag})
+            recorder.start()
+            loop.set_sink(recorder.offer_cycle)
         loop.controls.press_deadman()
         loop.start()
         _run_until(loop, "glove_to_hand", cycles, timeout=120.0)
         loop.stop()
     figures = _figures(tag, loop.latency, GLOVE_STAGES)
     figures[f"{tag}_frames_received"] = float(receiver.stats.frames)
+    if recorder is not None:
+        summary = recorder.close()
+        for name, value in summary.counts["cycles"].items():
+            figures[f"{tag}_recorded_{name}"] = float(value)
+    return figures
+
+
+def bench_recording(cycles: int, rounds: int, work: Path) -> dict[str, float]:
+    """glove -> sim hand with recording off and on, alternating, `rounds` times each."""
+    off: list[float] = []
+    on: list[float] = []
+    figures: dict[str, float] = {}
+    for r in range(rounds):
+        for tag, episode_dir, samples in (("off", None, off), ("on", work / f"ep{r}", on)):
+            hand = SimHand()
+            result = _glove_only(hand, f"rec_{tag}_{r}", cycles, episode_dir)
+            figures |= {k: v for k, v in result.items() if "recorded" in k}
+            samples.append(result[f"rec_{tag}_{r}_glove_to_hand_p99_ms"])
+            figures[f"rec_{tag}_{r}_glove_to_hand_p50_ms"] = result[
+                f"rec_{tag}_{r}_glove_to_hand_p50_ms"
+            ]
+            figures[f"rec_{tag}_{r}_glove_to_hand_p99_ms"] = samples[-1]
+    figures["recording_off_glove_to_hand_p99_ms_median"] = float(np.median(off))
+    figures["recording_on_glove_to_hand_p99_ms_median"] = float(np.median(on))
+    figures["recording_on_over_off_p99_ratio"] = float(np.median(on) / np.median(off))
     return figures
 
 
@@ -211,14 +251,23 @@ def main() -> int:
     )
     parser.add_argument("--cycles", type=int, default=1000, help="commands measured per path")
     parser.add_argument("--json", default=None, help="also write the figures to this file")
+    parser.add_argument(
+        "--recording", action="store_true", help="only: glove -> hand, recording off vs on"
+    )
+    parser.add_argument("--rounds", type=int, default=3, help="--recording: rounds of off + on")
     args = parser.parse_args()
     logging.basicConfig(level=logging.ERROR)
     figures: dict[str, float | str] = {}
-    figures |= bench_glove_to_hand(args.cycles)
-    with tempfile.TemporaryDirectory() as tmp:
-        for model in ("lite", "full"):  # the console's default landmark model first
-            figures |= bench_full_loop(args.cycles, Path(tmp), model)
-    figures |= bench_dex_retargeting()
+    if args.recording:
+        with tempfile.TemporaryDirectory() as tmp:
+            figures |= bench_recording(args.cycles, args.rounds, Path(tmp))
+        figures["load_average_1min"] = os.getloadavg()[0]
+    else:
+        figures |= bench_glove_to_hand(args.cycles)
+        with tempfile.TemporaryDirectory() as tmp:
+            for model in ("lite", "full"):  # the console's default landmark model first
+                figures |= bench_full_loop(args.cycles, Path(tmp), model)
+        figures |= bench_dex_retargeting()
     print("teleoperation latency (ms unless named; counts are totals):")
     for name, value in figures.items():
         shown = f"{value:10.3f}" if isinstance(value, float) else f"{value}"

@@ -26,7 +26,7 @@ def parse_episode_ids(text: str | None) -> list[int] | None:
         raise DemoError("no episode ids given: name them like 3,5,8 (or leave the option out)")
     ids = []
     for part in parts:
-        if not part.isdigit() or not 0 < int(part) <= MAX_ID:
+        if not (part.isascii() and part.isdigit()) or not 0 < int(part) <= MAX_ID:
             raise DemoError(f"episode id {part!r} is not a positive integer: give ids like 3,5,8")
         ids.append(int(part))
     if len(ids) > MAX_IDS:

@@ -55,7 +55,7 @@ def list_episodes(console: ConsoleDep, limit: LimitQuery = 100) -> dict[str, Any
 def export_lerobot_zip(
     console: ConsoleDep,
     episodes: Annotated[
-        str | None, Query(max_length=100_000, description="ids, comma-separated (default: all)")
+        str | None, Query(max_length=2000, description="ids, comma-separated (default: all)")
     ] = None,
 ) -> FileResponse:
     """The episodes as a zipped LeRobotDataset v3.0 folder."""

@@ -45,6 +45,12 @@ OVERFLOWS = [
     ("GET", "/api/trials/rates", {"params": {"component_id": BIG}}),
     ("GET", "/api/trials.csv", {"params": {"component_id": "1e30"}}),
     ("PUT", "/api/lock", {"json": {"at_id": 1, "by": "x" * 65}}),
+    ("GET", f"/api/demos/{BIG}", {}),
+    ("GET", "/api/demos/0", {}),
+    ("GET", "/api/demos", {"params": {"limit": 0}}),
+    ("PATCH", f"/api/demos/{BIG}", {"json": {"note": ""}}),
+    ("GET", "/api/demos/export.zip", {"params": {"episodes": str(BIG)}}),
+    ("GET", "/api/demos/export.zip", {"params": {"episodes": "\u00b2"}}),
 ]
 
 
@@ -61,7 +67,8 @@ def test_out_of_range_ids_are_422_not_500(
 
 def test_the_largest_id_is_simply_not_found(running_app: RunningApp) -> None:
     largest = BIG - 1
-    for path in (f"/api/jobs/{largest}", f"/api/components/{largest}"):
+    for path in (f"/api/jobs/{largest}", f"/api/components/{largest}", f"/api/demos/{largest}",
+                 f"/api/demos/export.zip?episodes={largest}"):  # fmt: skip
         assert running_app.client.get(path).status_code == 404
     assert running_app.client.put("/api/lock", json={"at_id": largest}).status_code == 404
     response = running_app.client.post("/api/trials", json={"success": True, "at_id": largest})

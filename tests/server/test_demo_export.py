@@ -146,7 +146,7 @@ def test_lerobot_loads_the_export_when_installed(store, tmp_path) -> None:
 
 def test_bad_episode_ids_are_clear_errors(store, tmp_path) -> None:
     episodes = EpisodeStore(store)
-    for text in ("", " , ", "x", "1,-2", "0", str(2**63)):
+    for text in ("", " , ", "x", "1,-2", "0", str(2**63), "\u00b2", "+3"):
         with pytest.raises(DemoError, match="episode id"):
             parse_episode_ids(text)
     assert parse_episode_ids("3, 5,3") == [3, 5]
