@@ -77,10 +77,14 @@ def test_an_episode_records_what_the_loop_commanded(
     arm_recorded = [r["arm_command"] for r in lines if r["arm_command"] is not None]
     hand_recorded = [r["hand_command"] for r in lines if r["hand_command"] is not None]
     assert hand_recorded == hand_written and len(hand_written) >= 30
-    # An approved setpoint reaches the arm unless it expired on the way (counted).
+    # Every setpoint the arm got was recorded, in order; those recorded but not sent were
+    # dropped by the arm writer (counted) or still queued when the loop stopped (one at most).
     assert len(arm_written) >= 15
-    assert len(arm_recorded) - len(arm_written) == loop.arm_writer.stats.expired
-    assert set(map(tuple, arm_written)) <= set(map(tuple, arm_recorded))
+    remaining = iter(arm_recorded)
+    assert all(any(q == r for r in remaining) for q in arm_written)
+    stats = loop.arm_writer.stats
+    not_sent = stats.superseded + stats.expired + stats.starved + stats.refused
+    assert 0 <= len(arm_recorded) - len(arm_written) - not_sent <= 1
     # Measured joints, glove angles, the wrist pose and the latency stamps are there too.
     assert all(len(r["arm_measured"]) == 7 for r in lines)
     assert sum(r["glove"] is not None for r in lines) >= 30
