@@ -14,14 +14,14 @@ from mapping.arm_ik import ArmIK
 from mapping.arm_kinematics import base_T_palm
 from mapping.workspace import WorkspaceMap
 from server.demos import episode_data, episode_file
-from server.demos.frames import FrameSampling
+from server.demos.frames import FrameSampling, decode_frame
 from server.demos.recorder import EpisodeRecorder, RecorderConfig
 from server.demos.service import DemoService
 from server.storage import Store
 from server.teleop.loop import TeleopLoop
 from server.teleop.records import CycleSample
 from server.teleop.wrist_channel import WristChannel
-from server.teleop.wrist_source import InProcessWristSource
+from server.teleop.wrist_source import InProcessWristSource, TrackingProcess
 from tests.teleop.test_arm_channel import ScriptedTracker, blank_video  # noqa: F401
 from tests.teleop.waiting import wait_until
 
@@ -146,3 +146,26 @@ def test_a_crash_truncated_episode_loads_to_its_last_complete_sample(store) -> N
     assert demos.recover() == []  # closed once
     assert json.loads(lines[4])["hand_command"] == [4] * 7
     assert np.all(np.isfinite(data.arm_measured))
+
+
+def test_the_tracking_process_sends_downsampled_frames(blank_video) -> None:  # noqa: F811
+    pytest.importorskip("mediapipe", reason="wrist tracking needs mediapipe (scripts/install)")
+    from mapping.camera_intrinsics import estimate_intrinsics
+    from mapping.hand_landmarks import HandLandmarkerConfig
+    from mapping.wrist_tracker import WristTrackerConfig
+
+    camera = {"type": "replay", "path": str(blank_video), "loop": True}
+    config = WristTrackerConfig(landmarks=HandLandmarkerConfig(model="lite"))
+    tracking = TrackingProcess(camera, estimate_intrinsics(64, 48, 60.0), config,
+                               frames=FrameSampling(every=2, width=32))  # fmt: skip
+    frames: list[tuple[float, int, bytes]] = []
+    tracking.on_frame = lambda *frame: frames.append(frame)
+    with tracking:
+        # The blank video has no hand: no observation, but its frames still come.
+        assert wait_until(lambda: tracking.next_observation(0.05) or len(frames) >= 6, 30.0)
+    assert len(frames) >= 6
+    indices = [index for _, index, _ in frames]
+    assert all(b - a == 2 for a, b in zip(indices, indices[1:], strict=False))  # every 2nd
+    assert decode_frame(frames[0][2]).shape == (24, 32, 3)
+    stamps = [stamp for stamp, _, _ in frames]
+    assert stamps == sorted(stamps)
