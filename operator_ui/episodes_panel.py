@@ -119,12 +119,12 @@ class EpisodesPanel:
     # -- shown by the console ------------------------------------------------------------------
 
     def show_episodes(self, rows: Sequence[EpisodeRow]) -> None:
+        """List `rows` (newest first) and choose the newest finished one."""
         self.list_markdown.content = format_episodes(rows)
         self._ids = {r.label: r.id for r in rows if not r.recording}
         options = tuple(self._ids) or (NO_EPISODE,)
-        current = self.episode_dropdown.value
         self.episode_dropdown.options = options
-        self.episode_dropdown.value = current if current in options else options[0]
+        self.episode_dropdown.value = options[0]  # the newest
 
     def show_replay(self, episode_id: int | None, duration_s: float) -> None:
         """Replaying `episode_id` (None: stopped), `duration_s` long."""
