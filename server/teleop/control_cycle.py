@@ -39,11 +39,11 @@ CycleSink = Callable[[CycleSample], None]
 class _CycleNotes:
     """What the running cycle did, for its CycleSample (only kept while a sink is set)."""
 
-    __slots__ = ("arm_command", "hand_command", "arm_measured", "hand_measured", "safety_s")
+    __slots__ = ("arm_command", "hand_command", "arm_measured", "hand_measured", "stages")
 
     def __init__(self) -> None:
         self.arm_command = self.hand_command = self.arm_measured = self.hand_measured = None
-        self.safety_s: float | None = None
+        self.stages: dict[str, float] = {}  # measured in the cycle (safety, hand write, ...)
 
 
 class ControlCycle:
@@ -152,9 +152,7 @@ class ControlCycle:
                 self._run(trigger, timings, input_stamp)
             finally:
                 self._notes = None
-                stages = (
-                    timings if notes.safety_s is None else {**timings, "safety": notes.safety_s}
-                )
+                stages = {**timings, **notes.stages} if notes.stages else timings
                 sink(
                     CycleSample(
                         self.last_cycle,
@@ -215,7 +213,7 @@ class ControlCycle:
         decision, self.state, _ = safety.step(state, inputs, now, self.limits)
         safety_s = time.perf_counter() - started
         if notes is not None:
-            notes.safety_s = safety_s
+            notes.stages["safety"] = safety_s
         if isinstance(decision, safety.Hold):
             self._hold(decision.reason.value, now, cycle_stamp)
             return
@@ -280,8 +278,12 @@ class ControlCycle:
         written_at = self._clock()
         self._last_hand_sent = pulses
         self.hand_commands += 1
-        if self._notes is not None:
-            self._notes.hand_command = pulses
+        notes = self._notes
+        if notes is not None:
+            notes.hand_command = pulses
+            notes.stages["hand_write"] = write_s
+            if input_stamp is not None:
+                notes.stages[f"{trigger}_to_hand"] = written_at - input_stamp
         self.commands.append(
             WrittenCommand(
                 decided_at,

@@ -89,7 +89,9 @@ def test_an_episode_records_what_the_loop_commanded(
     assert all(len(r["arm_measured"]) == 7 for r in lines)
     assert sum(r["glove"] is not None for r in lines) >= 30
     assert any(r["wrist"] is not None and len(r["wrist"]) == 16 for r in lines)
-    assert any("glove_to_hand" not in r["latency"] and "lookup" in r["latency"] for r in lines)
+    wrote = [r["latency"] for r in lines if r["trigger"] == "glove" and r["hand_command"]]
+    assert wrote and all(0 < s["hand_write"] <= s["glove_to_hand"] for s in wrote)
+    assert all({"glove_pickup", "lookup", "safety"} <= set(s) for s in wrote)
     times = [r["t"] for r in lines]
     assert times == sorted(times)
     assert record.duration_s == pytest.approx(times[-1] - times[0])
