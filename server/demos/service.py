@@ -152,7 +152,9 @@ class DemoService:
         except Exception:  # a panel refresh must not break recording
             logger.exception("episode change listener failed")
 
-    def _close(self, outcome: str | None, note: str, trial_id: int | None = None) -> Any:
+    def _close(
+        self, outcome: str | None, note: str, trial_id: int | None = None
+    ) -> EpisodeRecord | None:
         recorder, record = self._recorder, self._episode
         if recorder is None or record is None:
             return None
