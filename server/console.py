@@ -19,22 +19,32 @@ import viser
 from numpy.typing import NDArray
 
 from drivers import build_driver, parse_driver_spec
-from operator_ui import CellLayout, ConsoleScene, staged_guidance
+from operator_ui import CellLayout, ConsoleScene, GhostLayer, staged_guidance
 from operator_ui.teleop_panel import CalibrationActions, CalibrationPanel
 from server.at_staleness import parts_added_since, stale_note
 from server.client_identity import current_client
 from server.console_cell import ConsoleCell
 from server.console_cell_view import CellConsoleView
+from server.console_replay import ConsoleReplay
 from server.console_robot import LiveRobotLoop
 from server.console_teleop import ConsoleTeleop
 from server.console_text import lock_details, trial_rates_table
 from server.control_lease import ControlLease
 from server.demo_motion import DemoMotion
+from server.demos.recorder import RecorderConfig
+from server.demos.service import DemoService, EpisodeTarget
 from server.finger_calibration_service import FingerCalibrationService
 from server.jobs import JobRunner
 from server.motion_latch import MotionLatch
 from server.settings import Settings
-from server.storage import ATRecord, ComponentRecord, ExtractionTrial, Store, TargetLock
+from server.storage import (
+    ATRecord,
+    ComponentRecord,
+    ExtractionTrial,
+    NotFoundError,
+    Store,
+    TargetLock,
+)
 from server.teleop.service import TeleopService
 from sim import appliance as appliance_data
 from sim.affordance_template import ATSet
@@ -94,17 +104,25 @@ class ConsoleRuntime:
         # process: it is stored in the data directory).
         self.latch = MotionLatch.in_data_dir(settings.data_dir)
         self.control = ControlLease(on_lost=lambda client: self.consoles.control_lost(client))
+        self.demos = DemoService(
+            self.store,
+            target=self._episode_target,
+            config=RecorderConfig(queue_size=settings.demo_queue),
+            enabled=settings.record_demos,
+        )
+        self.demos.recover()
         self.teleop = TeleopService(
             settings,
             self.arm,
             self.hand,
-            before_start=self._stop_demo,
+            before_start=self._before_teleop,
             busy=lambda: (
                 "a finger calibration is running" if self.finger_calibration.session else None
             ),
             latch=self.latch,
             control=self.control,
             arm_guard=lambda: self.cell_state.guard(settings.floor_z),
+            hooks=self.demos,
         )
         self.finger_calibration = FingerCalibrationService(
             settings,
@@ -126,10 +144,20 @@ class ConsoleRuntime:
             lambda: self.arm.read_state().positions,
             self.scene.notify,
         )
+        self.replay = ConsoleReplay(
+            self.viser,
+            self.demos,
+            self._replay_robot,
+            GhostLayer(self.viser, self.scene.hand, lambda _: None, root="/replay/ghost"),
+            self._place_at,
+            lambda: self.teleop.running,
+            self.scene.notify,
+        )
+        self.demos.on_change = self.replay.refresh
         self.robot_loop = LiveRobotLoop(
             self.arm,
             self.hand,
-            self.scene.update_robot,
+            self._show_live_robot,
             self._lock,
             before=self.consoles.renew,  # a console's lease lives with its connection
             after=self._guide,
@@ -155,10 +183,15 @@ class ConsoleRuntime:
         self.select_component(first)
         self._show_lock(lock)
         self.show_trial_rates()
+        self.replay.refresh()
         self.robot_loop.start()
         if self.demo is not None and not self.latch.engaged:
             self.demo.start()
             self.scene.robot.set_caption(DEMO_CAPTION)
+
+    def _before_teleop(self) -> None:
+        self.replay.stop()  # the scene shows the live robot again
+        self._stop_demo()
 
     def _stop_demo(self) -> None:
         if self.demo is not None:
@@ -175,6 +208,7 @@ class ConsoleRuntime:
         if self.demo is not None:
             self.demo.stop()
         self.robot_loop.stop()
+        self.replay.close()
         self.jobs.stop()
         self.cell_state.stop()
         for driver in (self.arm, self.hand):
@@ -319,7 +353,10 @@ class ConsoleRuntime:
         with self._lock:
             if at_id is not None:
                 self.cell_state.check_lock(at_id, confirm_unreachable)
+            before = self.store.get_lock().at_id
             lock = self.store.set_lock(at_id, by)
+            if lock.at_id != before:
+                self.demos.retarget()
             if lock.at_id is not None:
                 at = self.store.get_at(lock.at_id)
                 component = self.store.get_component(at.component_id)
@@ -372,6 +409,7 @@ class ConsoleRuntime:
                 "no AT is locked: lock a target (or give at_id) before recording a trial"
             )
         trial = self.store.add_extraction_trial(at_id, success, note)
+        self.demos.outcome(trial)
         self.show_trial_rates()
         return trial
 
@@ -389,7 +427,41 @@ class ConsoleRuntime:
         levels = [(q, r.count, r.successes) for q, r in rates.per_quality.items()]
         self.scene.set_trial_rates(trial_rates_table(rates), levels)
 
+    # --- demonstrations ------------------------------------------------------------------------
+    def _episode_target(self) -> EpisodeTarget | None:
+        """The locked AT and its scores, for the episode being started."""
+        lock = self.store.get_lock()
+        if lock.at_id is None:
+            return None
+        at = self.store.get_at(lock.at_id).template
+        component = self.store.get_component(lock.component_id).name if lock.component_id else None
+        scores = {"d_h": at.d_h, "d_h_normalized": at.d_h_normalized, "caging": at.caging,
+                  "robustness": at.robustness, "quality": at.quality}  # fmt: skip
+        return EpisodeTarget(lock.at_id, at.id, component, scores)
+
+    def _place_at(self, at_id: int) -> tuple[str, Any, NDArray[np.float64]] | None:
+        """An AT of a replayed episode as the scene places it: (component, template,
+        vis_T_object), or None if it is gone or its component is not in the scene."""
+        try:
+            at = self.store.get_at(at_id)
+            name = self.store.get_component(at.component_id).name
+            return name, at.template, self.scene.vis_T_object(name)
+        except (NotFoundError, KeyError):
+            return None
+
+    def _replay_robot(self, arm: Any, pulses: Any) -> None:
+        with self._lock:
+            self.scene.update_robot(arm, pulses)
+
     # --- live robot ---------------------------------------------------------------------------
+    def _show_live_robot(self, arm: Any, pulses: Any) -> NDArray[np.float64]:
+        """The drivers' state: recorded (while an episode records) and drawn, unless a replay
+        holds the scene's robot."""
+        self.demos.offer_measured(arm, pulses)
+        if self.replay.active:
+            return self.scene.robot.vis_T_palm.copy()
+        return self.scene.update_robot(arm, pulses)
+
     @property
     def robot_updates(self) -> int:
         return self.robot_loop.updates
