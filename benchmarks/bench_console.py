@@ -96,7 +96,7 @@ def _most_ats(console) -> str:
     """The shipped component with the most ATs (the one the clicks and redraws use)."""
     sizes = {}
     for name in ("A", "B", "C"):
-        record = console.store.latest_at_set_record(console.component_by_name(name).id)
+        record = console.store.latest_at_set_record(console.targets.component_by_name(name).id)
         sizes[name] = len(record.at_set.templates) if record is not None else 0
     return max(sizes, key=sizes.__getitem__)
 
@@ -104,7 +104,7 @@ def _most_ats(console) -> str:
 def _ghost_update_timing(console, name: str, repeats: int = 15) -> dict[str, float]:
     from mapping.frames import se3
 
-    record = console.store.latest_at_set_record(console.component_by_name(name).id)
+    record = console.store.latest_at_set_record(console.targets.component_by_name(name).id)
     base = record.at_set
     rng = np.random.default_rng(0)
     templates = []
@@ -123,7 +123,7 @@ def _ghost_update_timing(console, name: str, repeats: int = 15) -> dict[str, flo
         started = time.perf_counter()
         console.scene.show_ats(name, at_set)
         times.append(time.perf_counter() - started)
-    console.select_component(name)
+    console.targets.select_component(name)
     return {"scene_update_200_ghosts_ms": 1000 * statistics.median(times)}
 
 
@@ -131,7 +131,7 @@ def _click_timing(console, url: str, name: str, clicks: int, top_n: int) -> dict
     """Clicks on the best ghost of `name` with `top_n` drawn (a lock then draws it alone)."""
     from playwright.sync_api import sync_playwright
 
-    console.select_component(name)
+    console.targets.select_component(name)
     console.scene.top_n_slider.value = top_n
     latencies = []
     with sync_playwright() as playwright:
@@ -148,7 +148,7 @@ def _click_timing(console, url: str, name: str, clicks: int, top_n: int) -> dict
         page.wait_for_timeout(2500)
         x, y = project(client, center)
         for _ in range(clicks):
-            console.set_lock(None, "bench")
+            console.targets.set_lock(None, "bench")
             page.get_by_text("No target locked.").wait_for(timeout=30_000)
             if key in console.scene.ghosts.unreachable:  # the first click asks to confirm
                 page.mouse.click(x, y)

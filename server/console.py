@@ -10,25 +10,23 @@ from __future__ import annotations
 import logging
 import threading
 from collections.abc import Mapping
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import trimesh
 import viser
 from numpy.typing import NDArray
 
 from drivers import build_driver, parse_driver_spec
 from operator_ui import CellLayout, ConsoleScene, GhostLayer, staged_guidance
 from operator_ui.teleop_panel import CalibrationActions, CalibrationPanel
-from server.at_staleness import parts_added_since, stale_note
 from server.client_identity import current_client
 from server.console_cell import ConsoleCell
 from server.console_cell_view import CellConsoleView
 from server.console_replay import ConsoleReplay
 from server.console_robot import LiveRobotLoop
+from server.console_targets import ConsoleTargets
 from server.console_teleop import ConsoleTeleop
-from server.console_text import lock_details, trial_rates_table
+from server.console_text import trial_rates_table
 from server.control_lease import ControlLease
 from server.demo_motion import DemoMotion
 from server.demos.recorder import RecorderConfig
@@ -38,18 +36,13 @@ from server.jobs import JobRunner
 from server.motion_latch import MotionLatch
 from server.settings import Settings
 from server.storage import (
-    ATRecord,
-    ComponentRecord,
     ExtractionTrial,
     NotFoundError,
     Store,
-    TargetLock,
 )
 from server.teleop.service import TeleopService
 from sim import appliance as appliance_data
-from sim.affordance_template import ATSet
-from sim.appliance import Appliance, Component
-from sim.component_mesh import load_component_mesh
+from sim.appliance import Appliance
 
 logger = logging.getLogger(__name__)
 
@@ -58,14 +51,6 @@ DEMO_CAPTION = (
     "(ATCONSOLE_DEMO_MOTION=false turns it off)"
 )
 LOCK_CHECK_EVERY = 10  # robot updates per look at the stored lock (2 Hz)
-
-
-@dataclass(frozen=True)
-class LockView:
-    """The lock as the API shows it."""
-
-    lock: TargetLock
-    at: ATRecord | None
 
 
 class ConsoleRuntime:
@@ -81,20 +66,15 @@ class ConsoleRuntime:
         self.appliance: Appliance = appliance_data.load(record.source_path)
         self.appliance_id = record.id
         self.cell_state = ConsoleCell(settings.cell, self.store, self._on_reachability_event)
-        self._unreachable: dict[str, str] = {}  # AT key of the shown set -> why
         self.viser = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
         self._lock = threading.RLock()
-        self._selected: str | None = None
-        self._at_ids: dict[str, int] = {}  # AT key in the shown set -> database id
         self.scene = ConsoleScene(
             self.viser,
             self.appliance,
             self.cell,
-            on_ghost_click=self.lock_by_key,
-            on_component_select=self.select_component,
+            on_ghost_click=lambda key: self.targets.lock_by_key(key),
+            on_component_select=lambda name: self.targets.select_component(name),
         )
-        for component in self._uploaded_components():
-            self._add_to_scene(component)
         self.arm = build_driver("arm", parse_driver_spec(settings.arm_driver, "arm"))
         self.hand = build_driver("hand", parse_driver_spec(settings.hand_driver, "hand"))
         self.demo: DemoMotion | None = None
@@ -144,6 +124,12 @@ class ConsoleRuntime:
             lambda: self.arm.read_state().positions,
             self.scene.notify,
         )
+        self.targets = ConsoleTargets(
+            self.store, self.scene, self.cell_state, self.cell_view, self._lock,
+            on_retarget=self.demos.retarget,
+        )  # fmt: skip
+        for component in self.targets.uploaded_components():
+            self.targets.add_to_scene(component)
         self.replay = ConsoleReplay(
             self.viser,
             self.demos,
@@ -180,8 +166,8 @@ class ConsoleRuntime:
         first = self.appliance.components[0].name
         if lock.component_id is not None:  # show the restored lock's component, not the first
             first = self.store.get_component(lock.component_id).name
-        self.select_component(first)
-        self._show_lock(lock)
+        self.targets.select_component(first)
+        self.targets.show_lock(lock)
         self.show_trial_rates()
         self.replay.refresh()
         self.robot_loop.start()
@@ -219,102 +205,9 @@ class ConsoleRuntime:
         self.viser.stop()
         self.store.close()
 
-    # --- components and ATs -------------------------------------------------------------------
-    def _uploaded_components(self) -> list[ComponentRecord]:
-        """Uploaded components, oldest first: drawn in that order, the newest version of a name
-        (a shipped component's too) is the one shown, as `component_by_name` picks it."""
-        uploads = [c for c in self.store.list_components() if c.source == "upload"]
-        return sorted(uploads, key=lambda c: c.id)
-
-    def component_by_name(self, name: str) -> ComponentRecord:
-        matches = [c for c in self.store.list_components() if c.name == name]
-        if not matches:
-            raise KeyError(f"no component named {name!r}")
-        return max(matches, key=lambda c: c.id)  # the newest of that name
-
-    def _add_to_scene(self, record: ComponentRecord) -> None:
-        mesh: trimesh.Trimesh = load_component_mesh(self.store.mesh_path(record), record.mesh_units)
-        component = Component(
-            name=record.name,
-            description=record.description,
-            mesh_path=self.store.mesh_path(record),
-            mass=record.mass,
-            com_object=record.com_object,
-            appliance_T_object=record.appliance_T_object,
-            extraction_direction=record.extraction_direction,
-            material="",
-        )
-        self.scene.add_component(component, mesh)
-
-    def component_added(self, record: ComponentRecord) -> None:
-        """An uploaded component: show it in the scene (its ATs follow when its job ends); the
-        ATs shown of another part are marked stale."""
-        with self._lock:
-            self.scene.appliance_view.clear_preview()
-            self._add_to_scene(record)
-            if self._selected not in (None, record.name):
-                self.select_component(self._selected)
-        self.scene.notify(f"component {record.name} uploaded; generating its ATs")
-
-    def select_component(self, name: str) -> None:
-        """Show the latest ATs of component `name` (viser dropdown or API)."""
-        with self._lock:
-            record = self.component_by_name(name)
-            at_set_record = self.store.latest_at_set_record(record.id)
-            self._selected = name
-            self._unreachable = {}
-            if at_set_record is None:
-                self._at_ids = {}
-                self.scene.show_ats(name, None)
-            else:
-                templates = at_set_record.at_set.templates
-                self._at_ids = {
-                    t.id: db_id for t, db_id in zip(templates, at_set_record.at_ids, strict=True)
-                }
-                # Unreachable ATs last, so that they are never offered first.
-                at_set, self._unreachable = self.cell_state.ordered(record.id, at_set_record)
-                added = parts_added_since(
-                    at_set_record.created_at, record, self.store.list_components()
-                )
-                self.scene.show_ats(name, at_set, stale_note(added))
-            self.scene.ghosts.set_unreachable(self._unreachable)
-            self._show_lock(self.store.get_lock())
-
-    def _show_preview(self, component_id: int, at_set: ATSet) -> None:
-        record = self.store.get_component(component_id)
-        with self._lock:
-            if self._selected not in (None, record.name) and self.store.has_at_set(
-                self.component_by_name(self._selected).id
-            ):
-                return  # the operator is looking at another part's final ATs
-            self._selected = record.name
-            self._at_ids = {}  # preview ATs are not in the database: clicks do not lock them
-            self.scene.show_ats(record.name, at_set)
-            self.scene.set_details(
-                f"**Preview of {record.name}**: {len(at_set.templates)} ATs from a first "
-                f"{at_set.stats.trials_run} trials; the full set follows when the job ends."
-            )
-        self.scene.notify(
-            f"first {len(at_set.templates)} ATs for component {record.name} (preview)"
-        )
-
-    @property
-    def selected_component(self) -> str | None:
-        return self._selected
-
+    # --- components, ATs and the lock (server/console_targets.py) -----------------------------
     def _on_job_event(self, event: Mapping[str, Any]) -> None:
-        """From the job thread: new ATs replace the shown ones when they are for the shown part;
-        a preview (not stored, so not lockable) is shown until its job's full set arrives."""
-        if event.get("type") == "preview":
-            self._show_preview(int(event["component_id"]), event["at_set"])
-            return
-        if event.get("type") != "ats":
-            return
-        record = self.store.get_component(int(event["component_id"]))
-        self.cell_state.runner.request(record.id)
-        self.scene.notify(f"{event.get('count', 0)} new ATs for component {record.name}")
-        if self._selected in (None, record.name):
-            self.select_component(record.name)
+        self.targets.on_job_event(event)
 
     def _on_reachability_event(self, event: Mapping[str, Any]) -> None:
         """From the reachability thread: progress in the cell panel, results into the shown set."""
@@ -322,71 +215,9 @@ class ConsoleRuntime:
         view = getattr(self, "cell_view", None)  # the first events may come before it is built
         if view is not None:
             view.show_event(record.name, event)
-        if event.get("type") != "reachability_done":
-            return
-        self.scene.notify(
-            f"component {record.name}: {event['reachable']} of {event['total']} ATs reachable "
-            f"in cell {self.cell.name}"
-        )
-        if self._selected == record.name:
-            self.select_component(record.name)
-
-    # --- target lock --------------------------------------------------------------------------
-    def lock_by_key(self, at_key: str) -> None:
-        """A ghost was clicked: lock that AT of the shown set for every console."""
-        at_id = self._at_ids.get(at_key)
-        if at_id is None:
-            logger.warning("click on unknown AT %s ignored", at_key)
-            return
-        reason = self._unreachable.get(at_key)
-        if reason is not None and not self.cell_state.click_confirms(at_id):
-            self.scene.set_details(
-                f"**{at_key} is not reachable** in cell {self.cell.name}: {reason}\n\n"
-                "Click it again within 10 s to lock it anyway."
-            )
-            return
-        self.set_lock(at_id, by="console", confirm_unreachable=True)
-
-    def set_lock(self, at_id: int | None, by: str, confirm_unreachable: bool = False) -> LockView:
-        """Lock `at_id` (None releases); an AT known unreachable in the cell needs
-        `confirm_unreachable` (else UnreachableLockError)."""
-        with self._lock:
-            if at_id is not None:
-                self.cell_state.check_lock(at_id, confirm_unreachable)
-            before = self.store.get_lock().at_id
-            lock = self.store.set_lock(at_id, by)
-            if lock.at_id != before:
-                self.demos.retarget()
-            if lock.at_id is not None:
-                at = self.store.get_at(lock.at_id)
-                component = self.store.get_component(at.component_id)
-                if component.name != self._selected:
-                    self.select_component(component.name)
-            self._show_lock(lock)
-            return self.lock_view(lock)
-
-    def lock_view(self, lock: TargetLock | None = None) -> LockView:
-        lock = lock or self.store.get_lock()
-        return LockView(lock, self.store.get_at(lock.at_id) if lock.at_id is not None else None)
-
-    def _show_lock(self, lock: TargetLock) -> None:
-        key = (
-            lock.at_key
-            if lock.at_id is not None and self._at_ids.get(lock.at_key) == lock.at_id
-            else None
-        )
-        # The panel text first: it is the operator's immediate feedback; the ghosts' colours
-        # (a heavier update for the browser) follow in the next message.
-        if key is None:
-            self.scene.set_details(
-                "**No target locked.** Click a ghost hand to lock it as the target."
-            )
-        else:
-            self.scene.set_details(
-                lock_details(self.store.get_at(lock.at_id).template)
-                + f"\n- {self.cell_view.reach_line(lock.at_id)}"
-            )
-        self.scene.set_locked(key)
+        targets = getattr(self, "targets", None)
+        if targets is not None and event.get("type") == "reachability_done":
+            targets.on_reachability_done(record.name, event["reachable"], event["total"])
 
     # --- the cell -----------------------------------------------------------------------------
     def register_appliance(self, appliance_points: Any, world_points: Any, note: str = "") -> None:
@@ -470,8 +301,9 @@ class ConsoleRuntime:
         """Each robot update (console lock held): the guidance onto the locked AT, and every
         few updates a lock set by another process."""
         key = self.scene.ghosts.locked
-        if key is not None:
-            at = self.store.get_at(self._at_ids[key]).template
+        at_id = self.targets.at_id(key) if key is not None else None
+        if key is not None and at_id is not None:
+            at = self.store.get_at(at_id).template
             readout = staged_guidance(
                 vis_T_palm,
                 pulses,
@@ -484,7 +316,7 @@ class ConsoleRuntime:
         if self.robot_loop.updates % LOCK_CHECK_EVERY == 0:
             lock = self.store.get_lock()
             if lock.at_key != key:
-                self._show_lock(lock)  # another process changed it
+                self.targets.show_lock(lock)  # another process changed it
 
     def _refresh_panels(self) -> None:
         self.consoles.refresh()

@@ -19,7 +19,7 @@ from server.generation_scene import GenerationJobError, scene_spec_for_component
 from server.job_report import clearance_clause, job_summary, part_clearance
 from server.settings import Settings
 from server.storage import JobRecord, Store
-from server.storage.store import ACTIVE_STATUSES
+from server.storage.job_queries import ACTIVE_STATUSES
 from server.worker_registry import WorkerRegistry
 from sim.affordance_template import ATSet
 from sim.generation import GenerationConfig, SceneSpec

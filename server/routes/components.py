@@ -109,7 +109,7 @@ async def upload_component(
         console, pool, mesh, form, lambda staged, summary: _register(console, form, staged, summary)
     )
     job = console.jobs.submit(record.id)
-    await run_in_threadpool(console.component_added, record)
+    await run_in_threadpool(console.targets.component_added, record)
     component = _with_staleness(console, record, console.store.list_components())
     return {"component": component, "job_id": job.id, "job": job_json(job)}
 

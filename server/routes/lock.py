@@ -26,13 +26,15 @@ class LockRequest(BaseModel):
 
 @router.get("")
 def get_lock(console: ConsoleDep) -> dict[str, Any]:
-    return lock_json(console.lock_view())
+    return lock_json(console.targets.lock_view())
 
 
 @router.put("")
 def put_lock(request: LockRequest, console: ConsoleDep) -> dict[str, Any]:
     try:
-        return lock_json(console.set_lock(request.at_id, request.by, request.confirm_unreachable))
+        return lock_json(
+            console.targets.set_lock(request.at_id, request.by, request.confirm_unreachable)
+        )
     except NotFoundError as e:
         raise HTTPException(404, str(e)) from e
     except UnreachableLockError as e:
@@ -41,4 +43,4 @@ def put_lock(request: LockRequest, console: ConsoleDep) -> dict[str, Any]:
 
 @router.delete("")
 def delete_lock(console: ConsoleDep) -> dict[str, Any]:
-    return lock_json(console.set_lock(None, "api"))
+    return lock_json(console.targets.set_lock(None, "api"))

@@ -38,5 +38,5 @@ def health(console: ConsoleDep) -> dict[str, object]:
     return {
         "status": "ok",
         "robot_updates": console.robot_updates,
-        "selected": console.selected_component,
+        "selected": console.targets.selected_component,
     }

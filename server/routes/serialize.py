@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from server.console import LockView
+from server.console_targets import LockView
 from server.storage import ATRecord, ComponentRecord, JobRecord
 from sim.at_file import validation_to_dict
 

@@ -13,9 +13,10 @@ from sqlalchemy import select
 from mapping.arm_kinematics import KinematicsError
 from mapping.frames import is_rigid_transform
 from mapping.reachability import Reachability
+from server.storage.base import checked_matrix
 from server.storage.errors import StorageError
 from server.storage.models import ATRow, CellRegistrationRow
-from server.storage.store import Store, _matrix
+from server.storage.store import Store
 
 CELL_KEY = "cell_key"
 
@@ -71,9 +72,9 @@ class CellStore:
         row = CellRegistrationRow(
             cell_name=cell_name,
             world_T_appliance=pose.tolist(),
-            appliance_points=_matrix(appliance_points, (count, 3), "appliance_points"),
-            world_points=_matrix(world_points, (count, 3), "world_points"),
-            residuals=_matrix(residuals, (count,), "residuals"),
+            appliance_points=checked_matrix(appliance_points, (count, 3), "appliance_points"),
+            world_points=checked_matrix(world_points, (count, 3), "world_points"),
+            residuals=checked_matrix(residuals, (count,), "residuals"),
             note=note,
         )
         with self._store._transaction() as session:

@@ -40,8 +40,8 @@ def test_console_shows_colour_graded_ghosts(
     running_console: RunningConsole, browser, tmp_path: Path
 ) -> None:
     console = running_console.console
-    console.set_lock(None, "test")
-    console.select_component("B")
+    console.targets.set_lock(None, "test")
+    console.targets.select_component("B")
     console.scene.top_n_slider.value = console.scene.top_n_slider.max  # all, best to worst
     page = _open_console(browser, running_console.url)
     try:
@@ -104,8 +104,8 @@ def test_click_on_a_ghost_locks_it_in_page_and_api(
     running_console: RunningConsole, browser
 ) -> None:
     console = running_console.console
-    console.set_lock(None, "test")
-    console.select_component("B")
+    console.targets.set_lock(None, "test")
+    console.targets.select_component("B")
     console.scene.top_n_slider.value = 1  # a single ghost: the click target is unambiguous
     page = _open_console(browser, running_console.url)
     try:
@@ -144,8 +144,8 @@ def test_default_view_shows_the_best_three_and_describes_the_part(
     running_console: RunningConsole, browser
 ) -> None:
     console = running_console.console
-    console.set_lock(None, "test")
-    console.select_component("B")
+    console.targets.set_lock(None, "test")
+    console.targets.select_component("B")
     page = _open_console(browser, running_console.url)
     try:
         count = len(console.scene._at_set.templates)

@@ -17,7 +17,7 @@ import pytest
 import trimesh
 from fastapi.testclient import TestClient
 
-from server.storage.store import MESH_DIR
+from server.storage.base import MESH_DIR
 from server.storage.trials import CSV_COLUMNS
 
 if TYPE_CHECKING:
@@ -202,7 +202,7 @@ def test_ats_generated_before_an_upload_are_marked_stale(
     by_name = {c["name"]: c for c in client.get("/api/components").json()}
     assert by_name["A"]["ats_stale_since"] == names
     assert by_name["relay box mm"]["ats_stale_since"] == []
-    app.console.select_component("A")
+    app.console.targets.select_component("A")
     note = app.console.scene.validation_markdown.content
     assert "**Stale:** generated before relay box, relay box mm were added" in note
 
@@ -377,7 +377,7 @@ def test_lock_an_at_then_another_then_unlock(
         assert body["locked_at"] is not None and body["at"] == at
         assert client.get("/api/lock").json() == body
         assert app.console.scene.ghosts.locked == at["key"]
-        assert app.console.selected_component == component["name"]
+        assert app.console.targets.selected_component == component["name"]
         assert client.get("/api/health").json()["selected"] == component["name"]
 
     unlocked = client.delete("/api/lock").json()
@@ -504,7 +504,7 @@ def test_pages_and_health(app: RunningApp, client: TestClient) -> None:
 
     health = client.get("/api/health").json()
     assert health["status"] == "ok" and health["robot_updates"] > 0
-    assert health["selected"] == app.console.selected_component
+    assert health["selected"] == app.console.targets.selected_component
 
 
 # --- restart -----------------------------------------------------------------------------------
@@ -528,7 +528,7 @@ def test_restart_keeps_components_ats_and_lock(app: RunningApp, uploaded: Upload
     assert client.get("/api/jobs").json() == jobs  # nothing regenerated
     assert app.console.jobs.wait_idle(timeout=0)
     assert app.console.scene.ghosts.locked == at["key"]
-    assert app.console.selected_component == component["name"]
+    assert app.console.targets.selected_component == component["name"]
     client.delete("/api/lock")
 
 
@@ -562,4 +562,4 @@ def test_an_upload_replacing_a_shipped_component_is_shown_after_restart(app: Run
     assert not np.allclose(replaced_pose, shipped_pose)  # the upload is where it was placed
     app.restart()
     assert np.allclose(app.console.scene.vis_T_object("B"), replaced_pose)
-    assert app.console.component_by_name("B").source == "upload"
+    assert app.console.targets.component_by_name("B").source == "upload"

@@ -69,7 +69,7 @@ def test_every_at_gets_a_reachability_and_unreachable_ones_come_last(app: Runnin
     CellStore(console.store).set_reachability(
         best, console.cell_state.runner.key, Reachability(False, "constructed: out of reach")
     )
-    console.select_component("B")
+    console.targets.select_component("B")
     ghosts = console.scene.ghosts
     assert record.at_set.templates[0].id in ghosts.unreachable
     assert ghosts.shown_ids[-1] == record.at_set.templates[0].id or len(ghosts.unreachable) > 1
@@ -86,12 +86,12 @@ def test_every_at_gets_a_reachability_and_unreachable_ones_come_last(app: Runnin
 
 def test_a_ghost_click_on_an_unreachable_at_needs_a_second_click(app: RunningApp) -> None:
     console = app.console
-    console.select_component("B")
+    console.targets.select_component("B")
     key = next(iter(console.scene.ghosts.unreachable))
-    console.lock_by_key(key)
+    console.targets.lock_by_key(key)
     assert console.store.get_lock().at_id is None
     assert "not reachable" in console.scene.details_markdown.content
-    console.lock_by_key(key)
+    console.targets.lock_by_key(key)
     assert console.store.get_lock().at_key == key
     app.client.delete("/api/lock")
 
