@@ -20,10 +20,11 @@ def test_migration_3_adds_the_cell_state_to_a_version_2_database(tmp_path: Path)
     s.add_appliance_from_file(MICROWAVE)
     record = s.save_at_set(component_id(s, "C"), None, sample_at_set())
     with s.engine.begin() as c:  # make it look like a version 2 database
+        c.execute(text("DROP TABLE episodes"))  # migration 4's
         c.execute(text("DROP TABLE cell_registrations"))
         c.execute(text("ALTER TABLE ats DROP COLUMN reachability"))
-        c.execute(text("DELETE FROM schema_version WHERE version = 3"))
-    assert migrate(s.engine, MIGRATIONS) == 3
+        c.execute(text("DELETE FROM schema_version WHERE version > 2"))
+    assert migrate(s.engine, MIGRATIONS) == len(MIGRATIONS)
     assert "cell_registrations" in inspect(s.engine).get_table_names()
     assert "reachability" in {c["name"] for c in inspect(s.engine).get_columns("ats")}
     assert s.get_at(record.at_ids[0]).template.id == record.at_set.templates[0].id  # kept
