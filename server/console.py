@@ -83,7 +83,10 @@ class ConsoleRuntime:
         # The console's latch and control outlive every teleoperation loop (and the latch this
         # process: it is stored in the data directory).
         self.latch = MotionLatch.in_data_dir(settings.data_dir)
-        self.control = ControlLease(on_lost=lambda client: self.consoles.control_lost(client))
+        self.control = ControlLease(
+            on_lost=lambda client: self.consoles.control_lost(client),
+            connected=lambda: self.consoles.connected(),
+        )
         self.demos = DemoService(
             self.store,
             target=self._episode_target,
@@ -145,7 +148,6 @@ class ConsoleRuntime:
             self.hand,
             self._show_live_robot,
             self._lock,
-            before=self.consoles.renew,  # a console's lease lives with its connection
             after=self._guide,
             refresh_panels=self._refresh_panels,
         )
@@ -207,7 +209,9 @@ class ConsoleRuntime:
 
     # --- components, ATs and the lock (server/console_targets.py) -----------------------------
     def _on_job_event(self, event: Mapping[str, Any]) -> None:
-        self.targets.on_job_event(event)
+        targets = getattr(self, "targets", None)  # jobs queued while starting come before it
+        if targets is not None:
+            targets.on_job_event(event)
 
     def _on_reachability_event(self, event: Mapping[str, Any]) -> None:
         """From the reachability thread: progress in the cell panel, results into the shown set."""

@@ -19,7 +19,7 @@ PANELS_EVERY = 5  # robot updates per refresh of the teleoperation panels (4 Hz)
 
 
 class LiveRobotLoop:
-    """Per cycle: `before()`, then under `lock`: `update(arm angles, pulses) -> vis_T_palm`
+    """Per cycle, under `lock`: `update(arm angles, pulses) -> vis_T_palm`
     and `after(vis_T_palm, pulses)`; every PANELS_EVERY cycles `refresh_panels()` outside it.
     A failing cycle is logged and the next one retries."""
 
@@ -29,13 +29,12 @@ class LiveRobotLoop:
         hand: Any,
         update: Callable[[Sequence[float], Sequence[int]], NDArray[np.float64]],
         lock: threading.RLock,
-        before: Callable[[], None],
         after: Callable[[NDArray[np.float64], tuple[int, ...]], None],
         refresh_panels: Callable[[], None],
     ) -> None:
         self._arm, self._hand = arm, hand
         self._update, self._lock = update, lock
-        self._before, self._after, self._refresh_panels = before, after, refresh_panels
+        self._after, self._refresh_panels = after, refresh_panels
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="robot-view", daemon=True)
         self.updates = 0
@@ -52,7 +51,6 @@ class LiveRobotLoop:
         period = 1.0 / ROBOT_UPDATE_HZ
         while not self._stop.is_set():
             started = time.monotonic()
-            self._before()
             try:
                 self.update_once()
             except Exception:  # the view must survive a driver hiccup; the next cycle retries

@@ -50,9 +50,9 @@ class ConsoleTeleop:
         self.teleop.release_deadman()
         logger.info("%s lost control: deadman released", client)
 
-    def renew(self) -> None:
-        """Keep the holder's lease while its console is connected (call a few times a second)."""
-        self.control.renew_if_holder({console_client(i) for i in self.server.get_clients()})
+    def connected(self) -> set[str]:
+        """The client names of the connected consoles (their leases run on while connected)."""
+        return {console_client(i) for i in self.server.get_clients()}
 
     def refresh(self) -> None:
         """Show the teleoperation status, with who holds control, in every console."""

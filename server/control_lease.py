@@ -3,10 +3,12 @@
 A client (a browser console, or an API client naming itself) requests control; while it holds
 it, only it may start teleoperation, enable motion, clutch, re-arm, clear faults or calibrate.
 Everyone may always press the e-stop, stop teleoperation and see who holds control. The lease
-lasts at most MAX_LEASE_S and must be renewed: a browser console's is renewed by the server
-while its connection is alive (a dropped or silent connection is closed within 2 s by the
-websocket pings), an API client renews its own. When the holder releases control or its lease
-lapses, `on_lost(client)` runs (the console releases the deadman then).
+lasts at most MAX_LEASE_S and must be renewed: a browser console's runs on for as long as its
+connection is alive (`connected()` names the connected consoles; a dropped or silent connection
+is closed within 2 s by the websocket pings), an API client renews its own. A console's lease
+is checked when it runs out, by the watcher thread, so a busy server thread cannot end it.
+When the holder releases control or its lease lapses, `on_lost(client)` runs (the console
+releases the deadman then).
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import logging
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 from server.errors import ConsoleError
@@ -59,8 +61,9 @@ class ControlLease:
         self,
         on_lost: Callable[[str], None] = lambda client: None,
         clock: Callable[[], float] = time.monotonic,
+        connected: Callable[[], set[str]] = set,
     ) -> None:
-        self._on_lost, self._clock = on_lost, clock
+        self._on_lost, self._clock, self._connected = on_lost, clock, connected
         self._cond = threading.Condition()
         self._holder: ControlHolder | None = None
         self._thread: threading.Thread | None = None
@@ -123,20 +126,6 @@ class ControlLease:
             )
             return self._holder
 
-    def renew_if_holder(self, clients: set[str]) -> None:
-        """Renew the lease if one of `clients` (the connected consoles) holds control."""
-        with self._cond:
-            holder = self._holder
-            if holder is not None and holder.client in clients:
-                if holder.expires >= self._clock():
-                    self._holder = ControlHolder(
-                        holder.client,
-                        holder.name,
-                        holder.since,
-                        self._clock() + holder.lease_s,
-                        holder.lease_s,
-                    )
-
     def release(self, client: str) -> bool:
         """Give up control; True if `client` held it (False, harmlessly, otherwise)."""
         with self._cond:
@@ -186,6 +175,9 @@ class ControlLease:
     def _lapse_locked(self) -> str | None:
         holder = self._holder
         if holder is not None and holder.expires < self._clock():
+            if holder.client in self._connected():  # a connected console keeps control
+                self._holder = replace(holder, expires=self._clock() + holder.lease_s)
+                return None
             self._holder = None
             logger.warning("control lease of %s lapsed", holder.name)
             return holder.client
