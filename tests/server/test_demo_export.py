@@ -137,11 +137,18 @@ def test_export_layout_types_and_values_follow_the_v3_schema(store, tmp_path) ->
 
 def test_lerobot_loads_the_export_when_installed(store, tmp_path) -> None:
     lerobot_dataset = pytest.importorskip("lerobot.datasets.lerobot_dataset")
-    episode = _record(store, "a", 0.5, with_frames=True)
+    first = _record(store, "a", 0.5, with_frames=True)
+    second = _record(store, "b", 0.3, with_frames=True)
     out = tmp_path / "dataset"
-    export(EpisodeStore(store), store.data_dir, out, [episode], fps=FPS)
-    dataset = lerobot_dataset.LeRobotDataset("local/atconsole", root=out)
-    assert len(dataset) == int(0.5 * FPS) + 1 and dataset.fps == FPS
+    export(EpisodeStore(store), store.data_dir, out, [first, second], fps=FPS)
+    # PyAV decodes the video (lerobot's default, torchcodec, needs system FFmpeg libraries).
+    dataset = lerobot_dataset.LeRobotDataset("local/atconsole", root=out, video_backend="pyav")
+    rows = [int(0.5 * FPS) + 1, int(0.3 * FPS) + 1]
+    assert len(dataset) == sum(rows) and dataset.num_episodes == 2 and dataset.fps == FPS
+    last = dataset[len(dataset) - 1]  # the second episode's frame, from the shared video
+    assert int(last["episode_index"]) == 1 and int(last["frame_index"]) == rows[1] - 1
+    assert tuple(last["observation.state"].shape) == (14,) and tuple(last["action"].shape) == (14,)
+    assert last["observation.images.camera"].shape[0] == 3
 
 
 def test_bad_episode_ids_are_clear_errors(store, tmp_path) -> None:
