@@ -21,10 +21,12 @@ which no T angle clears them at some approach sample is unreachable wherever the
 `--torso`, since the torso link's heading is base yaw + torso angle and only the 45 mm offset
 of the torso axis turns with the base alone) over a coarse grid, then a finer grid around the
 best few. A placement is skipped when the robot's footprint (a circle of `--base-radius` about
-the torso axis) overlaps the table under the appliance (its footprint grown by
-`--table-margin`). Score: the smallest reachable share over the components that have ATs, then
-the number reachable. ATs failing the wrist bound count as unreachable at every placement and
-are not checked again. The check is the console's (one collision world per component, moved).
+the torso axis, default the torso column's 0.12 m: the base plate below may stand under the
+table) overlaps the table under the appliance (the appliance's footprint grown by
+`--table-margin`, default 5 cm). Score: the smallest reachable share over the components that
+have ATs, then the number reachable. ATs failing the wrist bound count as unreachable at every
+placement and are not checked again. The check is the console's (one collision world per
+component, moved).
 """
 
 from __future__ import annotations
@@ -55,7 +57,7 @@ from server.reachability_runner import check_templates  # noqa: E402
 from sim import appliance as appliance_data  # noqa: E402
 from sim import at_file  # noqa: E402
 from sim.affordance_template import AffordanceTemplate, ATSet  # noqa: E402
-from sim.arm_chain import ARM_LINKS, TORSO_JOINT_XYZ  # noqa: E402
+from sim.arm_chain import ARM_LINKS, TORSO_JOINT_XYZ, TORSO_RADIUS  # noqa: E402
 from sim.arm_collision import ArmCollisionWorld  # noqa: E402
 from sim.scene_spec import SceneSpec, appliance_scene_specs  # noqa: E402
 
@@ -338,8 +340,12 @@ def main() -> int:
         help="base yaw, degrees",
     )  # fmt: skip
     parser.add_argument("--refine-best", type=int, default=3)
-    parser.add_argument("--base-radius", type=float, default=0.20, help="robot footprint (m)")
-    parser.add_argument("--table-margin", type=float, default=0.05, help="table beyond (m)")
+    parser.add_argument(
+        "--base-radius", type=float, default=TORSO_RADIUS, help="robot footprint radius (m)"
+    )
+    parser.add_argument(
+        "--table-margin", type=float, default=0.05, help="table beyond the appliance (m)"
+    )
     parser.add_argument("--write-cell", type=Path, help="write the best placement's cell file")
     args = parser.parse_args()
 

@@ -1,0 +1,60 @@
+"""The cell placement tool's checks that hold wherever the robot stands: the wrist bound (links
+B and T placed from a palm pose) and the robot's footprint against the table."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from benchmarks import cell_placement
+from mapping.frames import se3
+from operator_ui.cell import default_cell_path, load
+from sim import appliance as appliance_data
+from sim.scene_spec import appliance_scene_specs
+
+CELL = load(default_cell_path())
+APPLIANCE = appliance_data.load(CELL.appliance_path)
+
+
+def _palm(point, fingers, normal) -> np.ndarray:
+    """An appliance-frame palm pose: fingers along palm +y, the palm normal along palm +z."""
+    y = np.asarray(fingers, dtype=float)
+    z = np.asarray(normal, dtype=float)
+    return se3(np.stack([np.cross(y, z), y, z], axis=1), point)
+
+
+@pytest.fixture(scope="module")
+def bound():
+    (spec,) = appliance_scene_specs(APPLIANCE, ["B"])
+    b = cell_placement.WristBound(spec, CELL)
+    yield b
+    b.close()
+
+
+def test_a_wrist_leaving_through_the_opening_is_clear(bound) -> None:
+    # Above the bay (open between the cavity wall, x = 0.02 m, and the side, x = 0.26 m), the
+    # fingers down: the tool axis and the wrist behind the palm point straight up.
+    clearance, what = bound.clearance(_palm([0.14, 0.0, 0.25], [0, 0, -1], [0, 1, 0]))
+    assert clearance == 0.0 and what == ""
+
+
+def test_a_wrist_through_the_cavity_wall_is_blocked_at_every_t_angle(bound) -> None:
+    # In the bay behind part A, the fingers towards the side wall: links T and B run back
+    # through the cavity wall 12 cm behind the palm centre, whatever the angle of joint T.
+    clearance, what = bound.clearance(_palm([0.14, 0.1, 0.2], [1, 0, 0], [0, 0, -1]))
+    assert clearance < -0.01 and "into the housing" in what
+    assert what.startswith(("arm link link_6_b", "arm link link_7_t"))
+
+
+def test_the_robot_footprint_is_kept_off_the_table() -> None:
+    # The torso column (r 0.12 m) against a table 5 cm wider than the appliance all round.
+    assert cell_placement.table_overlap(CELL, APPLIANCE, 0.12, 0.05) < 0.0  # the shipped cell
+    under = cell_placement.placed(CELL, 0.45, -0.2, 0.0, 0.0)  # the robot under the appliance
+    assert cell_placement.table_overlap(under, APPLIANCE, 0.12, 0.05) > 0.12
+    # Facing the front (appliance -y = world -x, at world x = 0.26 m), the torso axis 45 mm
+    # ahead of the base: 1 cm too close, then 1 cm clear.
+    edge = 0.45 - 0.19 - 0.05 - 0.12 - 0.045
+    touching = cell_placement.placed(CELL, edge + 0.01, -0.2, 0.0, 0.0)
+    assert cell_placement.table_overlap(touching, APPLIANCE, 0.12, 0.05) == pytest.approx(0.01)
+    clear = cell_placement.placed(CELL, edge - 0.01, -0.2, 0.0, 0.0)
+    assert cell_placement.table_overlap(clear, APPLIANCE, 0.12, 0.05) == pytest.approx(-0.01)
