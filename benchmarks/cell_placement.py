@@ -2,6 +2,7 @@
 
     python -m server.cli generate --component all --seed 0 --out /tmp/ats.json   # once
     python benchmarks/cell_placement.py --ats /tmp/ats.json [--cell CELL.yaml] [--json PATH]
+        [--repeats 3] [--set-size 20]
     python benchmarks/cell_placement.py --ats /tmp/ats.json --search [--write-cell OUT.yaml]
 
 Without `--search`: every set of the AT files is checked in the cell as the console checks it
@@ -279,12 +280,20 @@ def search(
         "skipped_footprint": skipped_footprint,
         "torso_angle": args.torso,
         "seconds": round(time.perf_counter() - started, 1),
+        "placements_at_least_half": sum(1 for v in tried.values() if v[0][0] >= 0.5),
         "best": top,
     }
 
 
-def measure(cell: CellLayout, specs: dict[str, SceneSpec], sets: Sequence[ATSet], repeats: int):
-    """The console's check of every set in `cell`: reachable share, reasons, time per set."""
+def measure(
+    cell: CellLayout,
+    specs: dict[str, SceneSpec],
+    sets: Sequence[ATSet],
+    repeats: int,
+    set_size: int = 0,
+):
+    """The console's check of every set in `cell`: reachable share, reasons, time per set (and,
+    with `set_size`, of a set of that many ATs made by repeating the set's own)."""
     checker = ReachabilityChecker(cell.tool0_T_palm)
     figures: dict[str, Any] = {}
     for at_set in sets:
@@ -296,12 +305,23 @@ def measure(cell: CellLayout, specs: dict[str, SceneSpec], sets: Sequence[ATSet]
             times.append(time.perf_counter() - started)
         count = len(results)
         reachable = sum(r.reachable for r in results)
+        padded = None
+        if set_size and count:
+            templates = [at_set.templates[i % count] for i in range(set_size)]
+            padded_times = []
+            for _ in range(repeats):
+                started = time.perf_counter()
+                check_templates(spec, cell, templates, checker)
+                padded_times.append(time.perf_counter() - started)
+            padded = float(np.median(padded_times))
         figures[at_set.component] = {
             "ats": count,
             "reachable": reachable,
             "reachable_share": reachable / count if count else None,
             "seconds_per_set_median": float(np.median(times)) if count else 0.0,
             "seconds_per_at_median": float(np.median(times)) / count if count else 0.0,
+            "set_size": set_size if padded is not None else None,
+            "seconds_for_set_size_median": padded,
             "per_at": [
                 {"id": t.id, "reachable": r.reachable, "reason": r.reason}
                 for t, r in zip(at_set.templates, results, strict=True)
@@ -325,6 +345,10 @@ def main() -> int:
     parser.add_argument("--ats", type=Path, nargs="+", required=True, help="AT files")
     parser.add_argument("--cell", type=Path, default=default_cell_path(), help="cell file")
     parser.add_argument("--repeats", type=int, default=1, help="timed checks per set")
+    parser.add_argument(
+        "--set-size", type=int, default=0,
+        help="also time a set of this many ATs (the component's, repeated), e.g. 20",
+    )  # fmt: skip
     parser.add_argument("--json", type=Path, help="also write the figures to this JSON file")
     parser.add_argument("--no-wrist-bound", action="store_true", help="skip the wrist bound")
     parser.add_argument("--search", action="store_true", help="search the robot's placement")
@@ -358,7 +382,7 @@ def main() -> int:
         "cell": str(args.cell),
         "ats": [str(p) for p in args.ats],
         "load_average_1_5_15": [round(v, 2) for v in load_avg],
-        "components": measure(cell, specs, sets, max(1, args.repeats)),
+        "components": measure(cell, specs, sets, max(1, args.repeats), max(0, args.set_size)),
     }
     blocked: dict[str, set[str]] = {}
     if not args.no_wrist_bound:
@@ -377,7 +401,13 @@ def main() -> int:
         sys.stdout.write(
             f"{name}: {f['reachable']} of {f['ats']} ATs reachable ({share}); "
             f"{f['seconds_per_set_median']:.2f} s per set, "
-            f"{f['seconds_per_at_median'] * 1e3:.0f} ms per AT\n"
+            f"{f['seconds_per_at_median'] * 1e3:.0f} ms per AT"
+            + (
+                f"; {f['seconds_for_set_size_median']:.2f} s for {f['set_size']} ATs"
+                if f["set_size"]
+                else ""
+            )
+            + f" (median of {max(1, args.repeats)})\n"
         )
         for entry in f["per_at"]:
             line = f"  {entry['id']}: {'reachable' if entry['reachable'] else entry['reason']}"
@@ -401,7 +431,8 @@ def main() -> int:
         figures["search"] = result
         sys.stdout.write(
             f"search: {result['placements_checked']} placements in {result['seconds']} s "
-            f"({result['skipped_footprint']} skipped: footprint on the table)\n"
+            f"({result['skipped_footprint']} skipped: footprint on the table); "
+            f"{result['placements_at_least_half']} reach at least half of every component's ATs\n"
         )
         for entry in result["best"][:5]:
             sys.stdout.write(
