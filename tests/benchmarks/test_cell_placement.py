@@ -1,5 +1,6 @@
 """The cell placement tool's checks that hold wherever the robot stands: the wrist bound (links
-B and T placed from a palm pose) and the robot's footprint against the table."""
+B and T placed from a palm pose; clear where the arm's full check reaches) and the robot's
+footprint against the table."""
 
 from __future__ import annotations
 
@@ -7,9 +8,11 @@ import numpy as np
 import pytest
 
 from benchmarks import cell_placement
-from mapping.frames import se3
+from mapping.frames import invert, se3
+from mapping.reachability import ReachabilityChecker
 from operator_ui.cell import default_cell_path, load
 from sim import appliance as appliance_data
+from sim.arm_collision import ArmCollisionWorld
 from sim.scene_spec import appliance_scene_specs
 
 CELL = load(default_cell_path())
@@ -58,3 +61,27 @@ def test_the_robot_footprint_is_kept_off_the_table() -> None:
     assert cell_placement.table_overlap(touching, APPLIANCE, 0.12, 0.05) == pytest.approx(0.01)
     clear = cell_placement.placed(CELL, edge - 0.01, -0.2, 0.0, 0.0)
     assert cell_placement.table_overlap(clear, APPLIANCE, 0.12, 0.05) == pytest.approx(-0.01)
+
+
+def test_the_bound_agrees_with_the_full_check_on_a_pose_the_arm_reaches(bound) -> None:
+    # 10 cm above the bay's opening, the fingers down: reached in the shipped cell, and the
+    # bound (links B and T alone, any T angle) is clear along the same approach.
+    grasp = _palm([0.14, -0.1, 0.40], [0, 0, -1], [0, 1, 0])
+    pregrasp = grasp.copy()
+    pregrasp[:3, 3] -= 0.05 * grasp[:3, 2]
+    base_T_appliance = invert(CELL.appliance_T_base)
+    with ArmCollisionWorld.for_scene(
+        bound.spec, str(CELL.arm_urdf_path), CELL.appliance_T_base
+    ) as world:
+
+        def contact(q: np.ndarray) -> str | None:
+            found = world.first_contact(q)
+            return None if found is None else found.describe()
+
+        result = ReachabilityChecker(CELL.tool0_T_palm).check(
+            base_T_appliance @ pregrasp, base_T_appliance @ grasp, CELL.home_arm_positions,
+            contact,
+        )  # fmt: skip
+    assert result.reachable, result.reason
+    for pose in (pregrasp, grasp):
+        assert bound.clearance(pose) == (0.0, "")
