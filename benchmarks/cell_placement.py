@@ -65,6 +65,8 @@ from sim.scene_spec import SceneSpec, appliance_scene_specs  # noqa: E402
 WRIST_LINKS = ("link_6_b", "link_7_t", "tool0")
 """The links fixed by the tool0 pose up to the angle of joint T (and the flange on tool0)."""
 T_ANGLES = 37
+"""Angles of joint T sampled over its range less the 5 deg margins (2.5 mm apart on the 15 mm
+circle joint B's origin runs on about the tool axis)."""
 
 
 def _approach_poses(template: AffordanceTemplate, step_m: float) -> list[np.ndarray]:
@@ -111,11 +113,10 @@ class WristBound:
             base = appliance_T_tool0 @ invert(self.fk.forward(q))
             self.world.set_base_pose(base)
             contact = self.world.first_contact(q)
-            distance = 0.0 if contact is None else contact.distance
             if contact is None:
                 return 0.0, ""
-            if distance > best:
-                best, what = distance, contact.describe()
+            if contact.distance > best:
+                best, what = contact.distance, contact.describe()
         return best, what
 
     def check(self, template: AffordanceTemplate) -> dict[str, Any]:
