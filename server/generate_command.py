@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import logging
 import sys
 
@@ -47,6 +48,12 @@ def add_generate_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="caging trials validated dynamically per component (default 48)",
     )
+    parser.add_argument(
+        "--cell",
+        default=None,
+        help="check the wrist of this cell file's hand mounting behind the hand (the flange and "
+        "the arm's links T and B) instead of the flange of the default mounting",
+    )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument(
         "--workers", type=int, default=None, help="worker processes (default: all cores)"
@@ -81,6 +88,16 @@ def run_generate(args: argparse.Namespace) -> int:
             appliance = appliance_data.load(path)
             names = None if args.component == "all" else [appliance.component(args.component).name]
             specs = appliance_scene_specs(appliance, names)
+        if args.cell:
+            from operator_ui.cell import load as load_cell
+            from operator_ui.errors import CellLayoutError
+            from sim.physics_scene import arm_wrist
+
+            try:
+                wrist = arm_wrist(load_cell(args.cell).tool0_T_palm)
+            except CellLayoutError as e:
+                raise SimError(str(e)) from e
+            specs = [dataclasses.replace(spec, wrist=wrist) for spec in specs]
         sets = []
         for spec in specs:
             with tqdm(

@@ -13,7 +13,7 @@ from numpy.typing import NDArray
 
 from sim.grasp_trial import GraspTrialResult, TrialConfig, run_trial
 from sim.grasp_validation import GraspValidation, PartSpec, ValidationConfig, ValidationScene
-from sim.physics_scene import GraspScene
+from sim.physics_scene import DEFAULT_WRIST, GraspScene
 from sim.sampling_region import RegionConfig, SamplingRegion, free_sectors, sample_palm_pose
 
 if TYPE_CHECKING:
@@ -31,7 +31,9 @@ def scene_for(spec: SceneSpec) -> GraspScene:
     """This process's trial scene of `spec` (built once per process)."""
     key = spec.key
     if key not in _SCENES:
-        _SCENES[key] = GraspScene(spec.hand_urdf, spec.target, spec.boxes, spec.obstacles)
+        _SCENES[key] = GraspScene(
+            spec.hand_urdf, spec.target, spec.boxes, spec.obstacles, spec.wrist or DEFAULT_WRIST
+        )
     return _SCENES[key]
 
 

@@ -55,6 +55,46 @@ PALM_T_WRIST = se3(
 
 
 @dataclass(frozen=True)
+class WristCylinder:
+    """One cylinder of the wrist behind the hand: `radius`, `length` (m) and its centre's pose
+    `palm_T_cylinder` (4x4, cylinder axis = its z) in the palm frame."""
+
+    radius: float
+    length: float
+    palm_T_cylinder: NDArray[np.float64]
+
+
+DEFAULT_WRIST: tuple[WristCylinder, ...] = (
+    WristCylinder(WRIST_RADIUS, WRIST_LENGTH, PALM_T_WRIST),
+)
+"""The wrist generation checks by default: the flange behind the default mounting."""
+
+
+def arm_wrist(tool0_T_palm: NDArray[np.float64]) -> tuple[WristCylinder, ...]:
+    """The wrist behind a hand mounted at `tool0_T_palm` (4x4): the flange (as in DEFAULT_WRIST,
+    across the adapter plate) and the arm's links T (tool face to joint T) and B (joint T to
+    joint B) at their collision radii, along the tool axis. These are fixed by the palm pose
+    whatever the arm's posture, but for link B's far end, which joint T turns on a 15 mm circle
+    about the axis (drawn here on the axis)."""
+    # Imported here: sim.arm_urdf imports the arm drivers' limits, whose package imports this.
+    from sim.arm_chain import ARM_LINKS, TOOL0_XYZ
+    from sim.arm_urdf import TOOL0_HAND_GAP
+
+    palm_T_tool0 = invert(np.asarray(tool0_T_palm, dtype=np.float64))
+    link_t = float(np.linalg.norm(TOOL0_XYZ))
+    link_b = float(ARM_LINKS[6].xyz[0])  # joint T to joint B along the tool axis
+    spans = (  # (radius, tool0 z of the near end, of the far end) m
+        (WRIST_RADIUS, TOOL0_HAND_GAP, TOOL0_HAND_GAP - WRIST_LENGTH),
+        (ARM_LINKS[6].radius, 0.0, -link_t),
+        (ARM_LINKS[5].radius, -link_t, -link_t - link_b),
+    )
+    return tuple(
+        WristCylinder(radius, near - far, palm_T_tool0 @ se3(None, [0.0, 0.0, (near + far) / 2.0]))
+        for radius, near, far in spans
+    )
+
+
+@dataclass(frozen=True)
 class BoxObstacle:
     """A static box: full `size` (3,) m and `world_T_box` 4x4 pose of its centre."""
 
@@ -137,6 +177,7 @@ class GraspScene:
         target: MeshBody,
         boxes: Sequence[BoxObstacle] = (),
         obstacles: Sequence[MeshBody] = (),
+        wrist: Sequence[WristCylinder] = DEFAULT_WRIST,
     ) -> None:
         with _quiet_c_output():
             self.client = pybullet.connect(pybullet.DIRECT)
@@ -173,20 +214,24 @@ class GraspScene:
         dynamics = pybullet.getDynamicsInfo(self.hand_id, PALM_LINK, physicsClientId=self.client)
         self._palm_T_inertial = se3_from_pybullet(dynamics[3], dynamics[4])
         self._inertial_T_palm = invert(self._palm_T_inertial)
-        self.wrist_id = self._add_wrist()
+        self.wrist_id = self._add_wrist(wrist)
         self.self_collision_pairs = self_collision_pairs(self.link_index)
         self.self_collision_links = sorted(
             {link for pair in self.self_collision_pairs for link in pair}
         )
 
-    def _add_wrist(self) -> int:
-        """The wrist behind the hand (PALM_T_WRIST: the flange adapter and tool flange, a cylinder
-        along the tool axis), as a separate body placed with `set_wrist_pose`; parked far away."""
+    def _add_wrist(self, wrist: Sequence[WristCylinder]) -> int:
+        """The wrist behind the hand (`wrist`'s cylinders, by default the flange adapter and
+        tool flange along the tool axis), as a separate body in the palm frame placed with
+        `set_wrist_pose`; parked far away."""
         p = self._p
-        shape = p.createCollisionShape(
-            p.GEOM_CYLINDER,
-            radius=WRIST_RADIUS,
-            height=WRIST_LENGTH,
+        poses = [pybullet_from_se3(c.palm_T_cylinder) for c in wrist]
+        shape = p.createCollisionShapeArray(
+            shapeTypes=[p.GEOM_CYLINDER] * len(wrist),
+            radii=[c.radius for c in wrist],
+            lengths=[c.length for c in wrist],
+            collisionFramePositions=[pose[0] for pose in poses],
+            collisionFrameOrientations=[pose[1] for pose in poses],
             physicsClientId=self.client,
         )
         return p.createMultiBody(0.0, shape, -1, [1e3, -1e3, 1e3], physicsClientId=self.client)
@@ -204,7 +249,7 @@ class GraspScene:
 
     def set_wrist_pose(self, world_T_palm: NDArray[np.float64] | None) -> None:
         """Put the wrist where it is with the palm at `world_T_palm` (None: park it)."""
-        pose = se3(None, [1e3, -1e3, 1e3]) if world_T_palm is None else world_T_palm @ PALM_T_WRIST
+        pose = se3(None, [1e3, -1e3, 1e3]) if world_T_palm is None else world_T_palm
         position, xyzw = pybullet_from_se3(pose)
         self._p.resetBasePositionAndOrientation(
             self.wrist_id, position, xyzw, physicsClientId=self.client

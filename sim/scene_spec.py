@@ -13,7 +13,7 @@ from numpy.typing import NDArray
 from sim.appliance import Appliance
 from sim.component_mesh import load_component_mesh, mesh_center_of_mass
 from sim.errors import SimError
-from sim.physics_scene import BoxObstacle, MeshBody
+from sim.physics_scene import BoxObstacle, MeshBody, WristCylinder
 
 
 @dataclass(frozen=True)
@@ -29,6 +29,7 @@ class SceneSpec:
     hand_urdf: str = ""
     mass: float = 0.3  # kg
     extraction_direction: tuple[float, float, float] = (0.0, 0.0, 1.0)  # unit, world frame
+    wrist: tuple[WristCylinder, ...] = ()  # the wrist behind the hand; () = DEFAULT_WRIST
 
     @property
     def key(self) -> str:
@@ -50,6 +51,11 @@ class SceneSpec:
             digest.update(
                 np.ascontiguousarray(body.vertices).tobytes()
                 + np.ascontiguousarray(body.world_T_body).tobytes()
+            )
+        for cylinder in self.wrist:  # none for the default wrist: its keys stay as they were
+            digest.update(
+                np.asarray([cylinder.radius, cylinder.length]).tobytes()
+                + np.ascontiguousarray(cylinder.palm_T_cylinder).tobytes()
             )
         return digest.hexdigest()
 
