@@ -91,7 +91,7 @@ def run_generate(args: argparse.Namespace) -> int:
         if args.cell:
             from operator_ui.cell import load as load_cell
             from operator_ui.errors import CellLayoutError
-            from sim.physics_scene import arm_wrist
+            from sim.wrist import arm_wrist
 
             try:
                 wrist = arm_wrist(load_cell(args.cell).tool0_T_palm)

@@ -13,8 +13,9 @@ from numpy.typing import NDArray
 
 from sim.grasp_trial import GraspTrialResult, TrialConfig, run_trial
 from sim.grasp_validation import GraspValidation, PartSpec, ValidationConfig, ValidationScene
-from sim.physics_scene import DEFAULT_WRIST, GraspScene
+from sim.physics_scene import GraspScene
 from sim.sampling_region import RegionConfig, SamplingRegion, free_sectors, sample_palm_pose
+from sim.wrist import DEFAULT_WRIST
 
 if TYPE_CHECKING:
     from sim.scene_spec import SceneSpec

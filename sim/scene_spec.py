@@ -13,7 +13,8 @@ from numpy.typing import NDArray
 from sim.appliance import Appliance
 from sim.component_mesh import load_component_mesh, mesh_center_of_mass
 from sim.errors import SimError
-from sim.physics_scene import BoxObstacle, MeshBody, WristCylinder
+from sim.physics_scene import BoxObstacle, MeshBody
+from sim.wrist import WristCylinder
 
 
 @dataclass(frozen=True)
