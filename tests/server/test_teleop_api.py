@@ -38,6 +38,7 @@ class Operator:
 
     def __init__(self, app) -> None:
         self.app, self._stop = app, threading.Event()
+        self.renewed_at = time.monotonic()
         taken = app.client.post("/api/control", json={"name": "operator"}, headers=OPERATOR)
         assert taken.status_code == 200, taken.text
         self._thread = threading.Thread(target=self._renew, daemon=True)
@@ -45,7 +46,15 @@ class Operator:
 
     def _renew(self) -> None:
         while not self._stop.wait(0.25):
-            self.app.client.post("/api/control/renew", json={}, headers=OPERATOR)
+            sent = time.monotonic()
+            if self.app.client.post("/api/control/renew", json={}, headers=OPERATOR).is_success:
+                self.renewed_at = sent  # the lease runs from no earlier than this
+
+    def go_silent(self) -> float:
+        """Stop renewing (the client goes silent); returns when its last renewal was sent."""
+        self._stop.set()
+        self._thread.join(timeout=5.0)
+        return self.renewed_at
 
     def post(self, path: str, **kw):
         return self.app.client.post(path, headers=OPERATOR, **kw)
@@ -162,14 +171,18 @@ def test_only_the_holder_acts_and_everyone_can_estop(running_app, operator) -> N
 
 def test_a_silent_api_holder_loses_control_and_its_enable(running_app) -> None:
     client = running_app.client
-    assert client.post("/api/control", json={"lease_s": 0.5}, headers=OPERATOR).is_success
-    assert client.post("/api/teleop/start", headers=OPERATOR).is_success
+    operator = Operator(running_app)  # renews its 1 s lease while it starts and enables
+    assert operator.post("/api/teleop/start").is_success
     try:
-        assert client.post("/api/teleop/deadman", json={"held": True}, headers=OPERATOR).is_success
-        taken_at = time.monotonic()
-        assert wait_for(running_app, lambda s: not s["deadman"], timeout=3.0)["deadman"] is False
-        assert time.monotonic() - taken_at < 2.0  # lapsed within 2 s of the last renewal
-        assert client.get("/api/control").json()["holder"] is None
+        assert operator.post("/api/teleop/deadman", json={"held": True}).is_success
+        assert status(running_app)["deadman"]
+        last_renewal = operator.go_silent()
+        deadline = time.monotonic() + 5.0
+        while client.get("/api/control").json()["holder"] is not None:
+            assert time.monotonic() < deadline, "control did not lapse"
+            time.sleep(0.05)
+        assert time.monotonic() - last_renewal < 2.0  # lapsed within 2 s of the last renewal
+        assert wait_for(running_app, lambda s: not s["deadman"], timeout=5.0)["deadman"] is False
         assert client.post("/api/control", json={}, headers=OTHER).is_success  # free again
         client.delete("/api/control", headers=OTHER)
     finally:
