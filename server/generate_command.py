@@ -1,12 +1,20 @@
-"""`atconsole generate`: AT sets for the shipped microwave's components or for a mesh file."""
+"""`atconsole generate`: AT sets for the shipped microwave's components, for a mesh file or for
+a catalogue of appliances, on a process pool or on Ray."""
 
 from __future__ import annotations
 
 import argparse
 import logging
 import sys
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 from tqdm import tqdm
+
+from sim.executors import EXECUTOR_KINDS, ExecutorConfig
+
+if TYPE_CHECKING:
+    from sim.generation import GenerationConfig
 
 logger = logging.getLogger(__name__)
 
@@ -51,69 +59,116 @@ def add_generate_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--workers", type=int, default=None, help="worker processes (default: all cores)"
     )
-    parser.add_argument("--out", default="ats.json", help="output AT file (JSON)")
+    parser.add_argument(
+        "--catalogue",
+        default=None,
+        help="a folder of appliance YAMLs: one AT file per appliance in --out (a folder, "
+        "default DIR/ats), resuming from the parts already done",
+    )
+    parser.add_argument(
+        "--executor",
+        choices=EXECUTOR_KINDS,
+        default="process",
+        help="where trials and validations run: process (a pool on this machine, the default) "
+        "or ray (Ray tasks; needs atconsole[ray])",
+    )
+    parser.add_argument(
+        "--ray-address",
+        default=None,
+        help="Ray cluster of --executor ray, e.g. auto or ray://head:10001 "
+        "(default: a local Ray with --workers CPUs)",
+    )
+    parser.add_argument(
+        "--out",
+        default=None,
+        help="output AT file (JSON, default ats.json); with --catalogue a folder",
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
 def run_generate(args: argparse.Namespace) -> int:
-    from assets import asset_path
-    from sim import appliance as appliance_data
-    from sim.at_file import dump
     from sim.errors import SimError
-    from sim.generation import GenerationConfig, appliance_scene_specs, generate, mesh_scene_spec
+    from sim.executors import executor_session
+    from sim.generation import GenerationConfig
 
     chosen = {"trials": args.trials, "keep": args.keep, "candidates": args.candidates}
     overrides = {k: v for k, v in chosen.items() if v is not None}
-    config = GenerationConfig(seed=args.seed, workers=args.workers, **overrides)
+    executor = ExecutorConfig(args.executor, args.ray_address)
+    config = GenerationConfig(seed=args.seed, workers=args.workers, executor=executor, **overrides)
     try:
-        if args.mesh:
-            specs = [
-                mesh_scene_spec(
-                    args.mesh,
-                    args.units,
-                    args.com,
-                    mass=args.mass,
-                    extraction_direction=args.extraction,
-                )
-            ]
-        else:
-            path = args.appliance or asset_path("appliances", "microwave", "microwave.yaml")
-            appliance = appliance_data.load(path)
-            names = None if args.component == "all" else [appliance.component(args.component).name]
-            specs = appliance_scene_specs(appliance, names)
-        sets = []
-        for spec in specs:
-            with tqdm(
-                total=config.trials,
-                desc=f"component {spec.component}",
-                unit="trial",
-                disable=args.no_progress,
-                file=sys.stderr,
-            ) as bar:
-
-                def progress(done: int, total: int, caging: int, bar: tqdm = bar) -> None:
-                    bar.n = done
-                    bar.set_postfix(caging=caging, refresh=False)
-                    bar.refresh()
-
-                at_set = generate(spec, config, progress)
-            sets.append(at_set)
-            stats = at_set.stats
-            logger.info(
-                "%s: %d ATs from %d caging of %d trials "
-                "(%d samples, %s rejected by pre-check) in %.1f s; %s",
-                spec.component,
-                len(at_set.templates),
-                stats.caging_trials,
-                stats.trials_run,
-                stats.samples_drawn,
-                sum(stats.rejected_precheck.values()),
-                stats.wall_time_s,
-                stats.validation.verdict,
-            )
-        dump(sets, args.out)
+        with executor_session(executor, args.workers):
+            if args.catalogue:
+                return _run_catalogue(args, config)
+            _run_sets(args, config)
     except (SimError, FileNotFoundError) as e:
         logger.error("%s", e)
         return 2
-    logger.info("wrote %s", args.out)
     return 0
+
+
+def _run_catalogue(args: argparse.Namespace, config: GenerationConfig) -> int:
+    from server.generation_catalogue import run_catalogue, summary_table
+
+    folder = Path(args.catalogue)
+    out = Path(args.out) if args.out else folder / "ats"
+    outcomes = run_catalogue(folder, out, config, not args.no_progress)
+    sys.stdout.write(summary_table(outcomes))
+    logger.info("AT files in %s", out)
+    return 1 if any(o.status == "failed" for o in outcomes) else 0
+
+
+def _run_sets(args: argparse.Namespace, config: GenerationConfig) -> None:
+    """The sets of --mesh, or of --component of --appliance, into one AT file."""
+    from assets import asset_path
+    from sim import appliance as appliance_data
+    from sim.at_file import dump
+    from sim.generation import appliance_scene_specs, generate, mesh_scene_spec
+
+    if args.mesh:
+        specs = [
+            mesh_scene_spec(
+                args.mesh,
+                args.units,
+                args.com,
+                mass=args.mass,
+                extraction_direction=args.extraction,
+            )
+        ]
+    else:
+        path = args.appliance or asset_path("appliances", "microwave", "microwave.yaml")
+        appliance = appliance_data.load(path)
+        names = None if args.component == "all" else [appliance.component(args.component).name]
+        specs = appliance_scene_specs(appliance, names)
+    sets = []
+    for spec in specs:
+        with tqdm(
+            total=config.trials,
+            desc=f"component {spec.component}",
+            unit="trial",
+            disable=args.no_progress,
+            file=sys.stderr,
+        ) as bar:
+
+            def progress(done: int, total: int, caging: int, bar: tqdm = bar) -> None:
+                bar.n = done
+                bar.set_postfix(caging=caging, refresh=False)
+                bar.refresh()
+
+            at_set = generate(spec, config, progress)
+        sets.append(at_set)
+        stats = at_set.stats
+        logger.info(
+            "%s: %d ATs from %d caging of %d trials "
+            "(%d samples, %s rejected by pre-check) in %.1f s; %s",
+            spec.component,
+            len(at_set.templates),
+            stats.caging_trials,
+            stats.trials_run,
+            stats.samples_drawn,
+            sum(stats.rejected_precheck.values()),
+            stats.wall_time_s,
+            stats.validation.verdict,
+        )
+    out = args.out or "ats.json"
+    dump(sets, out)
+    logger.info("wrote %s", out)

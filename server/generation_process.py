@@ -24,7 +24,7 @@ from server.process_guard import group_members, kill_group, lead_group_tied_to
 from server.worker_registry import WorkerRegistry
 from sim.affordance_template import ATSet
 from sim.errors import SimError
-from sim.generation import GenerationConfig, SceneSpec
+from sim.generation import GenerationConfig, SceneSpec, generate
 
 logger = logging.getLogger(__name__)
 
@@ -157,34 +157,41 @@ def _child_main(sender: Connection, parent_pid: int, request: GenerationRequest)
         os.nice(GENERATION_NICE)
     except OSError:
         pass
-    from sim.generation import generate
+    from sim.executors import executor_session
 
     def send(*message: Any) -> None:
         sender.send(message)
 
+    config = request.config
     try:
-        config = request.config
-        if 0 < request.preview_trials < config.trials:
-            preview = generate(
-                request.spec,
-                replace(
-                    config,
-                    trials=request.preview_trials,
-                    candidates=min(config.candidates, PREVIEW_CANDIDATES),
-                ),
-            )
-            if preview.templates:
-                send("preview", preview)
-        started = time.perf_counter()
-        at_set = generate(request.spec, config, lambda *p: send("progress", *p))
-        logger.debug("generation ran %.1f s", time.perf_counter() - started)
-        send("done", at_set)
+        with executor_session(config.executor, config.workers):
+            _generate_both(request, send)
     except SimError as e:  # the generation's own refusal: its message says what was wrong
         send("error", str(e))
     except Exception as e:  # reported to the job; the child has nothing else to do with it
         send("error", f"{type(e).__name__}: {e}")
     finally:
         sender.close()
+
+
+def _generate_both(request: GenerationRequest, send: Callable[..., None]) -> None:
+    """The preview pass (if any), then the full run; their sets and progress go to `send`."""
+    config = request.config
+    if 0 < request.preview_trials < config.trials:
+        preview = generate(
+            request.spec,
+            replace(
+                config,
+                trials=request.preview_trials,
+                candidates=min(config.candidates, PREVIEW_CANDIDATES),
+            ),
+        )
+        if preview.templates:
+            send("preview", preview)
+    started = time.perf_counter()
+    at_set = generate(request.spec, config, lambda *p: send("progress", *p))
+    logger.debug("generation ran %.1f s", time.perf_counter() - started)
+    send("done", at_set)
 
 
 __all__ = [

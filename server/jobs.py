@@ -173,6 +173,7 @@ class JobRunner:
                     candidates=self.settings.generation_candidates,
                     seed=request.seed,
                     workers=self.settings.generation_workers,
+                    executor=self.settings.generation_executor_config,
                 ),
                 self.settings.generation_preview_trials,
             )

@@ -10,6 +10,7 @@ from pydantic import Field, ValidationInfo, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from server.origins import normalize_origin, split_origins
+from sim.executors import ExecutorConfig, ExecutorKind
 
 
 class Settings(BaseSettings):
@@ -60,6 +61,16 @@ class Settings(BaseSettings):
         200, ge=0, description="trials of a quick first pass shown at once (0 = none)"
     )
     generation_workers: int | None = Field(None, ge=1, description="None = all cores")
+    generation_executor: ExecutorKind = Field(
+        "process",
+        description="where trials and validations run: process (a pool on this machine) or ray "
+        "(Ray tasks; needs the extra atconsole[ray])",
+    )
+    ray_address: str = Field(
+        "",
+        description="Ray cluster of the ray executor, e.g. auto or ray://head:10001 (empty = a "
+        "local Ray with generation_workers CPUs)",
+    )
     demo_motion: bool = Field(
         True, description="sway the simulated arm and hand while idle (never on real drivers)"
     )
@@ -109,6 +120,10 @@ class Settings(BaseSettings):
     def extra_origins(self) -> frozenset[str]:
         """`allowed_origins`, normalised (scheme://host[:port], default ports dropped)."""
         return frozenset(normalize_origin(o) for o in split_origins(self.allowed_origins))
+
+    @property
+    def generation_executor_config(self) -> ExecutorConfig:
+        return ExecutorConfig(self.generation_executor, self.ray_address or None)
 
     @property
     def parse_workers(self) -> int:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from pathlib import Path
 from typing import Any
 
@@ -122,13 +123,16 @@ def set_to_dict(at_set: ATSet) -> dict[str, Any]:
 
 
 def dump(sets: list[ATSet], path: str | Path) -> None:
-    """Write AT sets to a JSON file (docs/at_file_format.md)."""
+    """Write AT sets to a JSON file (docs/at_file_format.md), atomically."""
     document = {
         "schema": AT_FILE_SCHEMA,
         "version": AT_FILE_VERSION,
         "sets": [set_to_dict(s) for s in sets],
     }
-    Path(path).write_text(json.dumps(document, indent=1) + "\n")
+    path = Path(path)
+    partial = path.with_name(path.name + ".partial")  # replaced in one step: never half a file
+    partial.write_text(json.dumps(document, indent=1) + "\n")
+    os.replace(partial, path)
 
 
 # --- reading -------------------------------------------------------------------------------

@@ -5,7 +5,8 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 
 from sim.at_selection import select_diverse
-from sim.generation_workers import Executor, Outcome, ValidationJob, validation_task
+from sim.executors import Executor
+from sim.generation_workers import Outcome, ValidationJob, validation_task
 from sim.grasp_command import commanded_joints, joint_vector, pulses_for
 from sim.grasp_trial import GraspTrialResult
 from sim.grasp_validation import GraspValidation, ValidationConfig

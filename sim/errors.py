@@ -21,3 +21,7 @@ class ATFileError(SimError, ValueError):
 
 class ArmModelError(SimError, ValueError):
     """An arm model figure (torso angle, tool mounting, joint chain) is out of its range."""
+
+
+class ExecutorError(SimError, RuntimeError):
+    """The chosen executor cannot run (Ray not installed, its cluster unreachable)."""

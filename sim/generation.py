@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import logging
-import os
 import time
 from collections.abc import Callable
 from concurrent.futures import Future
@@ -15,14 +14,8 @@ import trimesh
 from sim.affordance_template import ATSet, GenerationStats
 from sim.candidate_validation import choose_candidates, validate_candidates
 from sim.errors import SimError
-from sim.generation_workers import (
-    Executor,
-    Outcome,
-    make_executor,
-    scene_for,
-    sectors_task,
-    trials_task,
-)
+from sim.executors import Executor, ExecutorConfig, make_executor
+from sim.generation_workers import Outcome, scene_for, sectors_task, trials_task
 from sim.grasp_trial import REJECTION_REASONS, TrialConfig
 from sim.grasp_validation import ValidationConfig
 from sim.hand_spec import HAND_MODEL_ID
@@ -54,13 +47,15 @@ ProgressCallback = Callable[[int, int, int], None]  # (trials done, trials wante
 class GenerationConfig:
     """Run parameters. `trials` = samples that pass the pre-check and are closed and evaluated;
     `keep` = most ATs in the representative set; `candidates` = diverse caging trials validated
-    dynamically (the set is chosen among those that hold); `workers` None = all cores."""
+    dynamically (the set is chosen among those that hold); `workers` None = all cores (of the
+    Ray cluster with the ray executor); `executor` where the tasks run (sim/executors.py)."""
 
     trials: int = 1500
     keep: int = 20
     candidates: int = 48
     seed: int = 0
     workers: int | None = None
+    executor: ExecutorConfig = field(default_factory=ExecutorConfig)
     chunk: int = 16
     max_samples_per_trial: int = 25
     trial: TrialConfig = field(default_factory=TrialConfig)
@@ -103,8 +98,8 @@ def generate(
     validation is a deterministic simulation of its own.
     """
     started = time.perf_counter()
-    workers = config.workers or os.cpu_count() or 1
-    executor = make_executor(workers)
+    executor = make_executor(config.executor, config.workers)
+    workers = executor.workers
     try:
         region = _build_region(spec, config, executor, workers)
         region_time = time.perf_counter() - started

@@ -1,11 +1,9 @@
-"""The worker side of AT generation: per-process scene caches, the tasks, and the executors
-(a process pool, or inline for one worker)."""
+"""The worker side of AT generation: per-process scene caches and the tasks (run by the
+executors of sim/executors.py)."""
 
 from __future__ import annotations
 
-import multiprocessing
-from collections.abc import Callable, Sequence
-from concurrent.futures import Future, ProcessPoolExecutor
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -88,26 +86,3 @@ def validation_task(
     scene = validation_scene_for(spec, config)
     run = scene.validate_if_extracted if only_if_extracted else scene.validate
     return [run(pose, contact, target) for pose, contact, target in jobs]
-
-
-class InlineExecutor:
-    """Runs tasks in the calling process (one worker): same code path, no pickling."""
-
-    def submit(self, fn: Callable, *args: object) -> Future:
-        future: Future = Future()
-        future.set_result(fn(*args))
-        return future
-
-    def shutdown(self, cancel_futures: bool = False) -> None:
-        return None
-
-
-Executor = ProcessPoolExecutor | InlineExecutor
-
-
-def make_executor(workers: int) -> Executor:
-    if workers <= 1:
-        return InlineExecutor()
-    context = multiprocessing.get_context("forkserver")
-    context.set_forkserver_preload(["sim.generation"])
-    return ProcessPoolExecutor(max_workers=workers, mp_context=context)
