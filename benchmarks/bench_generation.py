@@ -1,11 +1,15 @@
 """AT generation speed: trials/s, pre-check rejections/s, time to first caging AT, dynamic
 validation time and validations/s, time to the complete (validated) set, peak memory, and the
-extraction figures, for components A, B, C with 1 worker and with all workers.
+extraction figures, for components A, B, C with 1 worker and with all workers, on the process
+pool and, with `--executor ray`, on Ray tasks next to it in the same run.
 
-    python benchmarks/bench_generation.py [--trials 1500] [--repeats 1] [--json PATH]
+    python benchmarks/bench_generation.py [--trials 1500] [--candidates 48] [--repeats 1]
+        [--workers 1,2] [--executor process|ray] [--ray-address ADDR] [--json PATH]
 
-Each (component, workers) run happens in a fresh subprocess so peak memory is its own. Prints
-medians over repeats and the all-workers / 1-worker ratio; no verdicts.
+Each (component, executor, workers) run happens in a fresh subprocess so peak memory is its own;
+a ray run starts a local Ray with `workers` CPUs (its start-up is not timed) or, with
+--ray-address, uses that cluster with `workers` tasks in flight. Prints medians over repeats,
+the all-workers / 1-worker ratio and ray / process ratio of trials/s; no verdicts.
 """
 
 from __future__ import annotations
@@ -19,16 +23,26 @@ import subprocess
 import sys
 
 
-def _one(component: str, workers: int, trials: int, seed: int) -> dict[str, float]:
+def _one(component: str, workers: int, seed: int, args: argparse.Namespace) -> dict[str, float]:
     """Run one generation in this process and return its figures."""
     from assets import asset_path
     from sim import appliance
+    from sim.executors import ExecutorConfig, executor_session
     from sim.generation import GenerationConfig, appliance_scene_specs, generate
 
     spec = appliance_scene_specs(
         appliance.load(asset_path("appliances", "microwave", "microwave.yaml")), [component]
     )[0]
-    at_set = generate(spec, GenerationConfig(trials=trials, seed=seed, workers=workers))
+    executor = ExecutorConfig(args.one_executor, args.ray_address)
+    config = GenerationConfig(
+        trials=args.trials,
+        candidates=args.candidates,
+        seed=seed,
+        workers=workers,
+        executor=executor,
+    )
+    with executor_session(executor, workers):
+        at_set = generate(spec, config)
     stats = at_set.stats
     trial_phase = stats.wall_time_s - stats.region_time_s
     rejected = sum(stats.rejected_precheck.values())
@@ -58,87 +72,112 @@ def _one(component: str, workers: int, trials: int, seed: int) -> dict[str, floa
     }
 
 
+def _run(component: str, executor: str, workers: int, args: argparse.Namespace) -> dict:
+    """Medians over `args.repeats` fresh-subprocess runs of one (component, executor, workers)."""
+    runs = []
+    for repeat in range(args.repeats):
+        command = [sys.executable, __file__, "--trials", str(args.trials)]
+        command += ["--candidates", str(args.candidates), "--one-executor", executor]
+        if args.ray_address:
+            command += ["--ray-address", args.ray_address]
+        command += ["--one", component, str(workers), str(repeat)]
+        out = subprocess.run(command, check=True, capture_output=True, text=True)
+        runs.append(json.loads(out.stdout.strip().splitlines()[-1]))
+    return {k: statistics.median(r[k] for r in runs) for k in runs[0]}
+
+
+def _print_row(component: str, name: str, r: dict[str, float]) -> None:
+    executor, workers = name.rsplit("_", 1)
+    print(
+        f"{component:>4} {executor:>8} {workers:>7} {r['trials_per_s']:9.1f} "
+        f"{r['precheck_rejections_per_s']:8.1f} "
+        f"{r['time_to_first_caging_s']:10.2f} {r['validation_time_s']:7.2f} "
+        f"{r['validations_per_s']:6.2f} "
+        f"{r['candidates_extracting']:3.0f}/{r['candidates_validated']:<4.0f} "
+        f"{r['time_to_complete_set_s']:7.2f} "
+        f"{r['region_time_s']:8.2f} "
+        f"{r['caging_trials']:7.0f} {r['ats_kept']:5.0f} {r['peak_memory_mb']:8.0f}"
+    )
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--trials", type=int, default=1500)
+    parser.add_argument("--candidates", type=int, default=48, help="validated per component")
     parser.add_argument("--repeats", type=int, default=1)
     parser.add_argument("--components", default="A,B,C")
+    parser.add_argument("--workers", default=None, help="worker counts (default: 1,all cores)")
+    parser.add_argument(
+        "--executor",
+        choices=("process", "ray"),
+        default="process",
+        help="ray: the process pool's runs and, next to them, the same on Ray",
+    )
+    parser.add_argument("--ray-address", default=None, help="a Ray cluster (default: local Ray)")
     parser.add_argument("--json", default=None, help="also write the figures to this JSON file")
+    parser.add_argument("--one-executor", default="process", help=argparse.SUPPRESS)
     parser.add_argument(
         "--one", nargs=3, metavar=("COMPONENT", "WORKERS", "SEED"), help=argparse.SUPPRESS
     )
     args = parser.parse_args()
     if args.one:
         component, workers, seed = args.one
-        json.dump(_one(component, int(workers), args.trials, int(seed)), sys.stdout)
+        json.dump(_one(component, int(workers), int(seed), args), sys.stdout)
         return 0
-    all_workers = os.cpu_count() or 1
+    cores = os.cpu_count() or 1
+    counts = sorted({int(w) for w in args.workers.split(",")} if args.workers else {1, cores})
+    executors = ["process", "ray"] if args.executor == "ray" else ["process"]
     results: dict[str, dict[str, dict[str, float]]] = {}
-    for component in args.components.split(","):
-        results[component] = {}
-        for workers in sorted({1, all_workers}):
-            runs = []
-            for repeat in range(args.repeats):
-                out = subprocess.run(
-                    [
-                        sys.executable,
-                        __file__,
-                        "--trials",
-                        str(args.trials),
-                        "--one",
-                        component,
-                        str(workers),
-                        str(repeat),
-                    ],
-                    check=True,
-                    capture_output=True,
-                    text=True,
-                )
-                runs.append(json.loads(out.stdout))
-            results[component][f"workers_{workers}"] = {
-                k: statistics.median(r[k] for r in runs) for k in runs[0]
-            }
     print(
-        f"AT generation, {args.trials} trials per component, "
-        f"medians over {args.repeats} run(s), {all_workers} cores"
+        f"AT generation, {args.trials} trials and {args.candidates} validations per component, "
+        f"medians over {args.repeats} run(s), {cores} cores, load average "
+        f"{os.getloadavg()[0]:.2f} at the start"
     )
-    header = (
-        f"{'comp':>4} {'workers':>7} {'trials/s':>9} {'rej/s':>8} {'first AT s':>10} "
-        f"{'valid s':>7} {'val/s':>6} {'extract':>8} "
+    print(
+        f"{'comp':>4} {'executor':>8} {'workers':>7} {'trials/s':>9} {'rej/s':>8} "
+        f"{'first AT s':>10} {'valid s':>7} {'val/s':>6} {'extract':>8} "
         f"{'set s':>7} {'region s':>8} {'caging':>7} {'kept':>5} {'peak MB':>8}"
     )
-    print(header)
-    for component, by_workers in results.items():
-        for name, r in by_workers.items():
-            print(
-                f"{component:>4} {name.split('_')[1]:>7} {r['trials_per_s']:9.1f} "
-                f"{r['precheck_rejections_per_s']:8.1f} "
-                f"{r['time_to_first_caging_s']:10.2f} {r['validation_time_s']:7.2f} "
-                f"{r['validations_per_s']:6.2f} "
-                f"{r['candidates_extracting']:3.0f}/{r['candidates_validated']:<4.0f} "
-                f"{r['time_to_complete_set_s']:7.2f} "
-                f"{r['region_time_s']:8.2f} "
-                f"{r['caging_trials']:7.0f} {r['ats_kept']:5.0f} {r['peak_memory_mb']:8.0f}"
-            )
-        if all_workers > 1:
-            ratio = (
-                by_workers[f"workers_{all_workers}"]["trials_per_s"]
-                / by_workers["workers_1"]["trials_per_s"]
-            )
-            results[component]["speedup_trials_per_s"] = {"ratio": ratio}
-            print(
-                f"{component:>4} speed-up of trials/s, "
-                f"{all_workers} workers / 1 worker: {ratio:.2f}x"
-            )
+    for component in args.components.split(","):
+        results[component] = {}
+        for executor in executors:
+            for workers in counts:
+                name = f"{executor}_{workers}"
+                results[component][name] = _run(component, executor, workers, args)
+                _print_row(component, name, results[component][name])
+        by_run = results[component]
+        ratios: dict[str, float] = {}
+        for executor in executors:
+            if len(counts) > 1:
+                ratios[f"{executor}_{counts[-1]}_over_1"] = (
+                    by_run[f"{executor}_{counts[-1]}"]["trials_per_s"]
+                    / by_run[f"{executor}_1"]["trials_per_s"]
+                )
+        if "ray" in executors:
+            for workers in counts:
+                ratios[f"ray_over_process_{workers}"] = (
+                    by_run[f"ray_{workers}"]["trials_per_s"]
+                    / by_run[f"process_{workers}"]["trials_per_s"]
+                )
+        results[component]["trials_per_s_ratios"] = ratios
+        print(
+            f"{component:>4} trials/s ratios: "
+            + ", ".join(f"{k} {v:.2f}x" for k, v in ratios.items())
+        )
+    if "ray" in executors:
+        print("peak MB of a ray run counts the driver only (Ray's workers are not its children)")
     if args.json:
         with open(args.json, "w") as f:
             json.dump(
                 {
                     "trials": args.trials,
+                    "candidates": args.candidates,
                     "repeats": args.repeats,
-                    "cores": all_workers,
+                    "cores": cores,
+                    "load_average_at_start": os.getloadavg(),
+                    "ray_address": args.ray_address,
                     "results": results,
                 },
                 f,
