@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 
 from tqdm import tqdm
 
-from sim.executors import EXECUTOR_KINDS, ExecutorConfig
+from sim.executors import EXECUTOR_KINDS, ExecutorConfig, executor_session
 
 if TYPE_CHECKING:
     from sim.generation import GenerationConfig
@@ -88,8 +88,11 @@ def add_generate_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run_generate(args: argparse.Namespace) -> int:
     from sim.errors import SimError
-    from sim.executors import executor_session
     from sim.generation import GenerationConfig
+
+    if args.ray_address and args.executor != "ray":
+        logger.error("--ray-address is for --executor ray")
+        return 2
 
     chosen = {"trials": args.trials, "keep": args.keep, "candidates": args.candidates}
     overrides = {k: v for k, v in chosen.items() if v is not None}
