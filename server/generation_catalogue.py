@@ -102,7 +102,8 @@ def _appliance(
             sets.append(at_set)
         bar.update(1)
     if len(sets) == len(specs):
-        at_file.dump(sets, final)
+        if any(finished.get(s.component) is not s for s in sets):  # not all from the file
+            at_file.dump(sets, final)
         shutil.rmtree(parts_dir, ignore_errors=True)
     return outcomes
 

@@ -74,8 +74,10 @@ def test_catalogue_reports_failures_and_resumes(catalogue: Path, capsys, monkeyp
     assert not (out / "small.parts").exists()
 
     calls.clear()
+    written = (out / "small.json").stat().st_mtime_ns
     code, status, _ = _run(catalogue, capsys)
     assert calls == [] and status[("small", "D")] == "resumed"
+    assert (out / "small.json").stat().st_mtime_ns == written  # a complete file is left alone
     assert code == 1  # broken.yaml is still reported
 
 
