@@ -88,7 +88,8 @@ def main() -> int:
                 page.wait_for_timeout(SETTLE_MS)
                 page.screenshot(path=str(args.out / "console_default.png"))
                 best = console.store.latest_at_set_record(console.targets.component_by_name("B").id)
-                console.targets.set_lock(best.at_ids[0], "screenshots")
+                # Confirmed even if the default cell's arm cannot reach it (the panel says so).
+                console.targets.set_lock(best.at_ids[0], "screenshots", confirm_unreachable=True)
                 page.get_by_role("button", name="Focus on the selected part").click()
                 page.get_by_text("Locked target:").first.wait_for(timeout=10_000)
                 page.wait_for_timeout(SETTLE_MS / 2)
