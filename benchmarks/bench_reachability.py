@@ -17,17 +17,19 @@ import statistics
 import sys
 import time
 from collections import Counter
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from mapping.reachability import ReachabilityChecker  # noqa: E402
-from operator_ui.cell import default_cell_path, load  # noqa: E402
+from mapping.reachability import Reachability, ReachabilityChecker  # noqa: E402
+from operator_ui.cell import CellLayout, default_cell_path, load  # noqa: E402
 from server.reachability_runner import check_templates  # noqa: E402
 from sim import appliance as appliance_data  # noqa: E402
 from sim import at_file  # noqa: E402
-from sim.scene_spec import appliance_scene_specs  # noqa: E402
+from sim.affordance_template import AffordanceTemplate  # noqa: E402
+from sim.scene_spec import SceneSpec, appliance_scene_specs  # noqa: E402
 
 
 def _reason_kind(reason: str) -> str:
@@ -37,6 +39,23 @@ def _reason_kind(reason: str) -> str:
             where = "pre-grasp" if reason.startswith(("pre-grasp", "at the pre-grasp")) else ""
             return f"{kind} {where}".strip()
     return reason
+
+
+def timed_check(
+    spec: SceneSpec,
+    cell: CellLayout,
+    templates: Sequence[AffordanceTemplate],
+    checker: ReachabilityChecker,
+    repeats: int,
+) -> tuple[list[Reachability], float]:
+    """The console's check of `templates` in `cell`, `repeats` times: the last run's results
+    and the median seconds per run."""
+    times, results = [], []
+    for _ in range(repeats):
+        started = time.perf_counter()
+        results = check_templates(spec, cell, templates, checker)
+        times.append(time.perf_counter() - started)
+    return results, statistics.median(times)
 
 
 def measure(ats_path: Path, cell_path: Path, repeats: int) -> dict[str, Any]:
@@ -49,19 +68,15 @@ def measure(ats_path: Path, cell_path: Path, repeats: int) -> dict[str, Any]:
         spec = specs.get(at_set.component)
         if spec is None:
             continue
-        times, results = [], []
-        for _ in range(repeats):
-            started = time.perf_counter()
-            results = check_templates(spec, cell, at_set.templates, checker)
-            times.append(time.perf_counter() - started)
+        results, seconds = timed_check(spec, cell, at_set.templates, checker, repeats)
         count = len(results)
         reachable = sum(r.reachable for r in results)
         figures["components"][at_set.component] = {
             "ats": count,
             "reachable": reachable,
             "reachable_share": reachable / count if count else 0.0,
-            "seconds_per_set_median": statistics.median(times),
-            "seconds_per_at_median": statistics.median(times) / count if count else 0.0,
+            "seconds_per_set_median": seconds,
+            "seconds_per_at_median": seconds / count if count else 0.0,
             "unreachable_reasons": dict(
                 Counter(_reason_kind(r.reason) for r in results if not r.reachable)
             ),

@@ -49,12 +49,12 @@ import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from benchmarks.bench_reachability import timed_check  # noqa: E402
 from drivers.arm.sda5f_limits import SDA5F_LIMITS  # noqa: E402
 from mapping.arm_kinematics import ArmKinematics  # noqa: E402
 from mapping.frames import invert, se3  # noqa: E402
 from mapping.reachability import Reachability, ReachabilityChecker, shrink_limits  # noqa: E402
 from operator_ui.cell import CellLayout, default_cell_path, load, pose_entry  # noqa: E402
-from server.reachability_runner import check_templates  # noqa: E402
 from sim import appliance as appliance_data  # noqa: E402
 from sim import at_file  # noqa: E402
 from sim.affordance_template import AffordanceTemplate, ATSet  # noqa: E402
@@ -299,28 +299,19 @@ def measure(
     figures: dict[str, Any] = {}
     for at_set in sets:
         spec = specs[at_set.component]
-        times, results = [], []
-        for _ in range(repeats):
-            started = time.perf_counter()
-            results = check_templates(spec, cell, at_set.templates, checker)
-            times.append(time.perf_counter() - started)
+        results, seconds = timed_check(spec, cell, at_set.templates, checker, repeats)
         count = len(results)
         reachable = sum(r.reachable for r in results)
         padded = None
         if set_size and count:
             templates = [at_set.templates[i % count] for i in range(set_size)]
-            padded_times = []
-            for _ in range(repeats):
-                started = time.perf_counter()
-                check_templates(spec, cell, templates, checker)
-                padded_times.append(time.perf_counter() - started)
-            padded = float(np.median(padded_times))
+            padded = timed_check(spec, cell, templates, checker, repeats)[1]
         figures[at_set.component] = {
             "ats": count,
             "reachable": reachable,
             "reachable_share": reachable / count if count else None,
-            "seconds_per_set_median": float(np.median(times)) if count else 0.0,
-            "seconds_per_at_median": float(np.median(times)) / count if count else 0.0,
+            "seconds_per_set_median": seconds if count else 0.0,
+            "seconds_per_at_median": seconds / count if count else 0.0,
             "set_size": set_size if padded is not None else None,
             "seconds_for_set_size_median": padded,
             "per_at": [
