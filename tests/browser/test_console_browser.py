@@ -5,8 +5,10 @@ from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Any, NamedTuple
 
 import numpy as np
 import trimesh
@@ -17,6 +19,15 @@ from tests.browser.conftest import VIEWPORT, RunningConsole
 from tests.server.conftest import JOB_TIMEOUT_S
 
 SCENE_SETTLE_MS = 6000  # software WebGL: first frames take a few seconds
+
+
+class OneGhost(NamedTuple):
+    """A page showing one ghost: its AT key and the pixel of its palm."""
+
+    page: Any
+    key: str
+    x: float
+    y: float
 
 
 def _open_console(browser, url: str):
@@ -100,13 +111,14 @@ def click_until(page, x: float, y: float, reached: Callable[[], bool], tries: in
     raise AssertionError(f"{tries} clicks at ({x:.0f}, {y:.0f}) did not reach the server")
 
 
-def test_click_on_a_ghost_locks_it_in_page_and_api(
-    running_console: RunningConsole, browser
-) -> None:
+@contextmanager
+def one_ghost_in_view(running_console: RunningConsole, browser) -> Iterator[OneGhost]:
+    """A page on B, unlocked, with only its best ghost drawn (the pointer target is then
+    unambiguous) and the page's camera 0.5 m from that ghost's palm; restores Top N after."""
     console = running_console.console
     console.targets.set_lock(None, "test")
     console.targets.select_component("B")
-    console.scene.top_n_slider.value = 1  # a single ghost: the click target is unambiguous
+    console.scene.top_n_slider.value = 1
     page = _open_console(browser, running_console.url)
     try:
         key = console.scene.ghosts.shown_ids[0]
@@ -114,7 +126,17 @@ def test_click_on_a_ghost_locks_it_in_page_and_api(
         center = _palm_center(console, key)
         client.camera.position = tuple(center + np.array([-0.2, -0.2, 0.35]))
         client.camera.look_at = tuple(center)
-        x, y = project(client, center)
+        yield OneGhost(page, key, *project(client, center))
+    finally:
+        console.scene.top_n_slider.value = DEFAULT_TOP_N
+        page.close()
+
+
+def test_click_on_a_ghost_locks_it_in_page_and_api(
+    running_console: RunningConsole, browser
+) -> None:
+    console = running_console.console
+    with one_ghost_in_view(running_console, browser) as (page, key, x, y):
         details = console.scene.details_markdown
         if key in console.scene.ghosts.unreachable:
             # The arm cannot reach it in the cell: the first click says why and locks nothing.
@@ -135,9 +157,6 @@ def test_click_on_a_ghost_locks_it_in_page_and_api(
         running_console.http.delete("/api/lock")
         page.get_by_text("No target locked.").wait_for(timeout=30_000)
         assert "/target/approach/path" not in console.viser.scene._handle_from_node_name
-    finally:
-        console.scene.top_n_slider.value = DEFAULT_TOP_N
-        page.close()
 
 
 def test_default_view_shows_the_best_three_and_describes_the_part(

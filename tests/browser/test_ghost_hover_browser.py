@@ -9,9 +9,8 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-from operator_ui.scene import DEFAULT_TOP_N
 from tests.browser.conftest import VIEWPORT, RunningConsole
-from tests.browser.test_console_browser import _open_console, _palm_center, project
+from tests.browser.test_console_browser import one_ghost_in_view
 
 HALF_CROP = 90  # px around the ghost's projected palm
 
@@ -38,18 +37,7 @@ def _count_until(page, shot: Path, x: float, y: float, done, timeout_s: float = 
 def test_hovering_a_ghost_outlines_it(
     running_console: RunningConsole, browser, tmp_path: Path
 ) -> None:
-    console = running_console.console
-    console.targets.set_lock(None, "test")
-    console.targets.select_component("B")
-    console.scene.top_n_slider.value = 1
-    page = _open_console(browser, running_console.url)
-    try:
-        key = console.scene.ghosts.shown_ids[0]
-        client = next(iter(console.viser.get_clients().values()))
-        center = _palm_center(console, key)
-        client.camera.position = tuple(center + np.array([-0.2, -0.2, 0.35]))
-        client.camera.look_at = tuple(center)
-        x, y = project(client, center)
+    with one_ghost_in_view(running_console, browser) as (page, key, x, y):
         assert 0 < x < VIEWPORT["width"] and 0 < y < VIEWPORT["height"]
         shot = tmp_path / "hover.png"
         page.mouse.move(5, VIEWPORT["height"] - 5)  # away from every ghost
@@ -68,6 +56,3 @@ def test_hovering_a_ghost_outlines_it(
         page.mouse.move(5, VIEWPORT["height"] - 5)
         left = _count_until(page, shot, x, y, lambda n: n < 50, timeout_s=15.0)
         assert left < 50, f"{left} yellow pixels remain after the pointer left"
-    finally:
-        console.scene.top_n_slider.value = DEFAULT_TOP_N
-        page.close()
