@@ -34,14 +34,19 @@ def set_one_worker(spec_c):
     return generate(spec_c, GenerationConfig(trials=48, keep=8, candidates=12, seed=3, workers=1))
 
 
-def test_same_seed_same_set_whatever_the_worker_count(spec_c, set_one_worker) -> None:
-    two = generate(spec_c, GenerationConfig(trials=48, keep=8, candidates=12, seed=3, workers=2))
-    assert [t.id for t in two.templates] == [t.id for t in set_one_worker.templates]
-    for a, b in zip(two.templates, set_one_worker.templates, strict=False):
+def assert_same_set(first, second) -> None:
+    """The same ATs (ids, poses, actuation, d_h) from the same samples and pre-check."""
+    assert [t.id for t in first.templates] == [t.id for t in second.templates]
+    for a, b in zip(first.templates, second.templates, strict=True):
         np.testing.assert_array_equal(a.object_T_palm, b.object_T_palm)
         assert a.actuation == b.actuation and a.d_h == b.d_h
-    assert two.stats.samples_drawn == set_one_worker.stats.samples_drawn
-    assert two.stats.rejected_precheck == set_one_worker.stats.rejected_precheck
+    assert first.stats.samples_drawn == second.stats.samples_drawn
+    assert first.stats.rejected_precheck == second.stats.rejected_precheck
+
+
+def test_same_seed_same_set_whatever_the_worker_count(spec_c, set_one_worker) -> None:
+    two = generate(spec_c, GenerationConfig(trials=48, keep=8, candidates=12, seed=3, workers=2))
+    assert_same_set(two, set_one_worker)
 
 
 def test_generated_set_is_consistent(set_one_worker) -> None:

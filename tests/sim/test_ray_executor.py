@@ -9,7 +9,6 @@ import socket
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 import trimesh
 
@@ -19,6 +18,7 @@ from sim.errors import ExecutorError  # noqa: E402
 from sim.executors import ExecutorConfig, make_executor  # noqa: E402
 from sim.generation import GenerationConfig, generate, mesh_scene_spec  # noqa: E402
 from sim.ray_executor import MAX_RETRIES, RayExecutor, ray_session, start_ray  # noqa: E402
+from tests.sim.test_generation import assert_same_set  # noqa: E402
 
 SMALL = {"trials": 16, "keep": 4, "candidates": 4, "seed": 3, "workers": 2}
 
@@ -46,12 +46,7 @@ def test_ray_gives_the_process_pools_set(local_ray, tmp_path: Path) -> None:
     pool = generate(spec, GenerationConfig(**SMALL))
     ray = generate(spec, GenerationConfig(**SMALL, executor=ExecutorConfig("ray")))
     assert pool.templates, "the comparison needs a set that is not empty"
-    assert [t.id for t in ray.templates] == [t.id for t in pool.templates]
-    for a, b in zip(ray.templates, pool.templates, strict=True):
-        np.testing.assert_array_equal(a.object_T_palm, b.object_T_palm)
-        assert a.actuation == b.actuation and a.d_h == b.d_h
-    assert ray.stats.samples_drawn == pool.stats.samples_drawn
-    assert ray.stats.rejected_precheck == pool.stats.rejected_precheck
+    assert_same_set(ray, pool)
     assert ray.stats.workers == pool.stats.workers == 2
 
 
