@@ -105,6 +105,13 @@ class ScriptedWrist:
         self._frozen_until = now + seconds
         self.freezes.append((now, now + seconds))
 
+    def thaw(self) -> None:
+        """End the current freeze now."""
+        now = time.monotonic()
+        if self.freezes and self._frozen_until > now:
+            self.freezes[-1] = (self.freezes[-1][0], now)
+        self._frozen_until = min(self._frozen_until, now)
+
     def next_observation(self, timeout: float) -> WristObservation | None:
         deadline = time.monotonic() + timeout
         while True:

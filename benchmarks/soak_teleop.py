@@ -3,7 +3,8 @@
 In this process: the MotoROS emulator (TCP) and the MotorosArm driver, the D-Hand emulator (a
 pty) and the ModbusHand driver, the Axis Studio receiver fed over UDP by a replay sender that
 drops 5 % of its datagrams (and makes 0.5 % non-finite), a scripted 30 Hz wrist camera
-(workspace map and IK are the real ones) that freezes for 0.2-1 s every ~12 s and sees a NaN
+(workspace map and IK are the real ones) that freezes for 0.2-1 s every ~12 s (once the loop is
+moving, and until the watchdog's hold is seen: `freezes_not_held`, target 0) and sees a NaN
 pose in 1 % of its frames. Meanwhile: an e-stop every ~30 s (held 1 s, then re-armed), the
 clutch released for 0.5 s every ~20 s, the MotoROS motion link dropped once and the Modbus
 adapter unplugged once (the loop is then rebuilt on a new hand driver, as a restart would).
@@ -35,25 +36,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from benchmarks.soak_inputs import LossyGloveSender, ScriptedWrist  # noqa: E402
-from drivers.arm.motoros_arm import MotorosArm, MotorosConfig  # noqa: E402
-from drivers.arm.motoros_emulator import MotorosEmulator  # noqa: E402
-from drivers.glove import bvh_file  # noqa: E402
-from drivers.glove.axis_studio_glove import AxisStudioGlove, AxisStudioGloveConfig  # noqa: E402
-from drivers.glove.axis_studio_sender import BvhReplaySender  # noqa: E402
-from drivers.hand.modbus_emulator import DHandEmulator  # noqa: E402
-from drivers.hand.modbus_hand import ModbusHand, ModbusHandConfig  # noqa: E402
-from mapping.arm_ik import ArmIK  # noqa: E402
-from mapping.arm_kinematics import base_T_palm  # noqa: E402
-from mapping.default_lut import default_lookup  # noqa: E402
-from mapping.workspace import WorkspaceMap  # noqa: E402
+from benchmarks.soak_rig import SoakRig  # noqa: E402
 from operator_ui import default_cell_path, load_cell  # noqa: E402
-from server.motion_latch import MotionLatch  # noqa: E402
 from server.safety import SafetyLimits  # noqa: E402
-from server.teleop.controls import OperatorControls  # noqa: E402
-from server.teleop.loop import TeleopConfig, TeleopLoop  # noqa: E402
 from server.teleop.records import WrittenCommand  # noqa: E402
-from server.teleop.wrist_channel import WristChannel  # noqa: E402
 
 logger = logging.getLogger("soak_teleop")
 HOME_ARM = load_cell(default_cell_path()).home_arm_positions
@@ -78,6 +64,7 @@ class SoakReport:
     p50_input_to_hold_ms: float = 0.0
     worst_holds: str = ""  # the 3 longest: "t=<s since start>:<ms>"
     camera_freezes: int = 0
+    freezes_not_held: int = 0  # a camera freeze with no stale-input hold within 5 s (target 0)
     clutch_toggles: int = 0
     faults_injected: int = 0
     faults_latched: int = 0
@@ -94,134 +81,6 @@ class SoakReport:
     longest_collection_ms: float = 0.0  # it holds the interpreter lock: every thread waits
     cpu_count: int = 0
     load_average_1min: float = 0.0
-
-
-class SoakRig:
-    """The emulators, drivers, inputs and the loop (rebuilt after a hand unplug)."""
-
-    def __init__(self, rng: random.Random) -> None:
-        self.rng = rng
-        self.limits = SafetyLimits()
-        self.motoros = MotorosEmulator(motion_port=0, state_port=0, initial_positions=HOME_ARM)
-        self.motoros.start()
-        self.arm = MotorosArm(MotorosConfig(host="127.0.0.1", motion_port=self.motoros.motion_port,
-                                            state_port=self.motoros.state_port))  # fmt: skip
-        self.arm.connect()
-        self.dhand, self.hand = self._new_hand()
-        self.glove = AxisStudioGlove(AxisStudioGloveConfig(host="127.0.0.1", port=0))
-        self.glove.connect()
-        bvh = bvh_file.read(bvh_file.default_demo_bvh_path())
-        replay = BvhReplaySender(bvh, *self.glove.address, loop=True)
-        self.sender = LossyGloveSender(replay, rng, loss=0.05, nan_share=0.005)
-        self.camera = ScriptedWrist(rng)
-        self.latch, self.controls = MotionLatch(), OperatorControls()
-        self.lookup = default_lookup()
-        self.loops: list[TeleopLoop] = []
-        self.writes_after_estop = self.estops = self.unplanned_faults = 0
-        self.started = time.monotonic()
-        self.events: list[str] = []  # "t=<s>:<event>"
-
-    def _new_hand(self) -> tuple[DHandEmulator, ModbusHand]:
-        dhand = DHandEmulator(pulse_rate=60000.0, seed=self.rng.randrange(1 << 30)).start()
-        hand = ModbusHand(ModbusHandConfig(port=dhand.port, max_rate_hz=100.0, timeout_s=0.1,
-                                           retries=1))  # fmt: skip
-        hand.connect()
-        return dhand, hand
-
-    @property
-    def loop(self) -> TeleopLoop:
-        return self.loops[-1]
-
-    def start_loop(self) -> None:
-        wrist = WristChannel(WorkspaceMap(), ArmIK(), base_T_palm)
-        loop = TeleopLoop(arm=self.arm, hand=self.hand, glove=self.glove, lookup=self.lookup,
-                          wrist_source=self.camera, wrist=wrist,
-                          config=TeleopConfig(history=1_000_000), controls=self.controls,
-                          latch=self.latch)  # fmt: skip
-        self.loops.append(loop)
-        loop.start()
-        self.controls.press_deadman()
-        wrist.engage_clutch()
-
-    def close(self) -> None:
-        for loop in self.loops:
-            loop.stop()
-        self.sender.stop()
-        for device in (self.glove, self.hand, self.arm):
-            device.disconnect()
-        self.dhand.stop()
-        self.motoros.stop()
-
-    # -- injected events -------------------------------------------------------------------
-
-    def device_writes(self) -> int:
-        return self.motoros.status().points_received + self.dhand.stats.target_writes
-
-    def estop(self, hold_s: float) -> None:
-        self.latch.press_estop("soak")
-        self.controls.release_deadman()
-        self.estops += 1
-        after = self.device_writes()
-        time.sleep(hold_s)
-        self.writes_after_estop += self.device_writes() - after
-        self.latch.rearm(deadman_held=False)
-        self.controls.press_deadman()
-
-    def toggle_clutch(self, released_s: float) -> None:
-        wrist = self.loop.wrist
-        assert wrist is not None
-        wrist.release_clutch()
-        time.sleep(released_s)
-        wrist.engage_clutch()
-
-    def _wait_for_fault(self, count_before: int, timeout: float = 5.0) -> bool:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if self.latch.state.fault_count > count_before and self.latch.state.fault:
-                return True
-            time.sleep(0.005)
-        return False
-
-    def _clear_unplanned_fault(self) -> None:
-        """A fault the soak did not inject (a Modbus timeout on a loaded machine, say) is
-        counted and cleared, and motion resumed, before the next fault is injected: while one
-        is latched nothing is sent, so a dropped link would go unnoticed."""
-        if self.latch.state.fault is None:
-            return
-        self.unplanned_faults += 1
-        self.controls.release_deadman()
-        self.latch.clear_fault(deadman_held=False)
-        self.controls.press_deadman()
-        deadline = time.monotonic() + 5.0
-        while not self.loop.status().moving and time.monotonic() < deadline:
-            time.sleep(0.005)
-
-    def drop_motion_link(self) -> bool:
-        """The MotoROS motion connection drops; True if the fault latched. Then recovered."""
-        self._clear_unplanned_fault()
-        before = self.latch.state.fault_count
-        self.motoros.drop_clients("motion")
-        latched = self._wait_for_fault(before)
-        self.controls.release_deadman()
-        self.arm.reconnect()
-        self.latch.clear_fault(deadman_held=False)
-        self.controls.press_deadman()
-        return latched
-
-    def unplug_hand(self) -> bool:
-        """The RS-485 adapter is pulled; True if the fault latched. Then a new adapter, a new
-        hand driver and a new loop on the same latch."""
-        self._clear_unplanned_fault()
-        before = self.latch.state.fault_count
-        self.dhand.unplug()
-        latched = self._wait_for_fault(before)
-        self.loop.stop()
-        self.hand.disconnect()
-        self.dhand, self.hand = self._new_hand()
-        self.controls.release_deadman()
-        self.latch.clear_fault(deadman_held=False)
-        self.start_loop()
-        return latched
 
 
 def _schedule(seconds: float, rng: random.Random) -> list[tuple[float, str, float]]:
@@ -283,7 +142,7 @@ def run_soak(seconds: float, seed: int = 0) -> SoakReport:
             logger.info("t=%.1f s: %s %.2f", time.monotonic() - started, kind, value)
             rig.events.append(f"t={time.monotonic() - started:.1f}:{kind}")
             if kind == "freeze":
-                rig.camera.freeze(value)
+                report.freezes_not_held += int(not rig.freeze_camera(value))
                 report.camera_freezes += 1
             elif kind == "clutch":
                 rig.toggle_clutch(value)

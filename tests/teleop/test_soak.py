@@ -19,4 +19,5 @@ def test_a_short_soak_holds_every_safety_figure() -> None:
     # The freeze is held within the watchdog age plus a cycle on an idle machine (the full
     # soak reports the figure); only a stalled watchdog would take half a second.
     assert report.stale_input_holds >= 1 and report.max_input_to_hold_ms < 500.0, report
+    assert report.freezes_not_held == 0, report
     assert report.loops_started == 2  # the hand unplug rebuilt the loop on the same latch
