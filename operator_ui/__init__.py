@@ -2,6 +2,7 @@
 
 from operator_ui.cell import CellLayout, default_cell_path
 from operator_ui.cell import load as load_cell
+from operator_ui.component_panel import ComponentPanel
 from operator_ui.errors import CellLayoutError, OperatorUiError, UrdfModelError
 from operator_ui.ghosts import GhostFilter, GhostLayer
 from operator_ui.guidance import (
@@ -24,6 +25,7 @@ __all__ = [
     "POSITION_TOLERANCE_M",
     "CellLayout",
     "CellLayoutError",
+    "ComponentPanel",
     "ConsoleScene",
     "GhostFilter",
     "GhostLayer",

@@ -1,6 +1,6 @@
 """The appliance in the scene: solid housing panels cut away on the viewer's side, every edge
-outlined, and the components, each labelled with its name and description, the selected one
-highlighted."""
+outlined, and the components, each labelled with its name and description. Each console
+highlights the component it has selected with its own copy of that mesh (`highlight`)."""
 
 from __future__ import annotations
 
@@ -76,7 +76,6 @@ class ApplianceView:
         self._meshes: dict[str, viser.MeshHandle] = {}
         self._labels: dict[str, viser.LabelHandle] = {}
         self._centres: dict[str, NDArray[np.float64]] = {}  # mesh bounds centre, object frame
-        self._selected: str | None = None
         self._preview: list[viser.SceneNodeHandle] = []
         self._preview_lock = threading.Lock()  # previews come from HTTP worker threads
         self.open_panels = cutaway_panels(appliance, toward_camera_appliance)
@@ -118,13 +117,12 @@ class ApplianceView:
         wxyz, position = wxyz_position_from_se3(self.vis_T(component.appliance_T_object))
         top = np.asarray(mesh.bounds[1], dtype=np.float64)
         label_at = self.vis_T(component.appliance_T_object) @ np.array([0.0, 0.0, top[2], 1.0])
-        selected = component.name == self._selected
         with self._server.atomic():
             self._meshes[component.name] = self._server.scene.add_mesh_simple(
                 f"/appliance/components/{component.name}",
                 np.asarray(mesh.vertices, dtype=np.float32),
                 np.asarray(mesh.faces, dtype=np.uint32),
-                color=SELECTED_COMPONENT_RGB if selected else COMPONENT_RGB,
+                color=COMPONENT_RGB,
                 cast_shadow=False,
                 receive_shadow=False,
                 wxyz=wxyz,
@@ -141,16 +139,22 @@ class ApplianceView:
         self.components[component.name] = component
         self._centres[component.name] = np.asarray(mesh.bounds, dtype=np.float64).mean(axis=0)
 
-    def select(self, name: str) -> None:
-        """Highlight component `name` (the others back to the neutral colour)."""
-        previous, self._selected = self._selected, name
-        with self._server.atomic():
-            for other in (previous, name):
-                if other in self._meshes:
-                    selected = other == name
-                    self._meshes[other].color = (
-                        SELECTED_COMPONENT_RGB if selected else COMPONENT_RGB
-                    )
+    def highlight(self, scene: viser.SceneApi, name: str) -> viser.MeshHandle | None:
+        """Component `name` in the selected colour in `scene` (one console's own scene: the
+        copy shadows the shared mesh there only; remove it to unhighlight). None if unknown."""
+        shared = self._meshes.get(name)
+        if shared is None:
+            return None
+        return scene.add_mesh_simple(
+            shared.name,
+            shared.vertices,
+            shared.faces,
+            color=SELECTED_COMPONENT_RGB,
+            cast_shadow=False,
+            receive_shadow=False,
+            wxyz=shared.wxyz,
+            position=shared.position,
+        )
 
     def show_preview(
         self, text: str, mesh: trimesh.Trimesh, appliance_T_object: NDArray, fits: bool

@@ -28,6 +28,9 @@ UNREACHABLE_MIX = 0.85
 """Fraction of dark grey in the colour of a ghost the arm cannot reach in the current cell."""
 _UNREACHABLE_GREY = np.array([55.0, 55.0, 55.0])
 
+GhostsHost = viser.ViserServer | viser.ClientHandle
+"""Where ghosts are drawn: one console (a viser client's own scene) or every console."""
+
 
 @dataclass(frozen=True)
 class GhostFilter:
@@ -62,14 +65,15 @@ def ghost_color(template: AffordanceTemplate, color_by: str) -> tuple[float, flo
 
 
 class GhostLayer:
-    """The ghosts of one component at a time, under `root` (e.g. /ats/<component>/<link>).
+    """The ghosts of one component at a time, under `root` (e.g. /ats/<component>/<link>), in
+    the scene of `server` (a viser client: that console only; the server: every console).
 
     `on_click(at_id)` is called when a ghost is clicked; the caller decides what it means.
     """
 
     def __init__(
         self,
-        server: viser.ViserServer,
+        server: GhostsHost,
         hand: HandGeometry,
         on_click: Callable[[str], None],
         root: str = "/ats",
@@ -176,6 +180,14 @@ class GhostLayer:
         self.handles = {}
         self.labels = []
         self._shown = []
+
+    def forget(self) -> None:
+        """Drop the ghosts' handles without removing them (their console has disconnected)."""
+        self.handles = {}
+        self.labels = []
+        self._shown = []
+        self._templates = ()
+        self._vis_T_links = np.empty((0, len(self._hand.link_names), 4, 4))
 
     def _select(self) -> list[int]:
         f = self._filter

@@ -1,7 +1,11 @@
-"""The operator console's viser scene: appliance, AT ghosts, live robot, target lock and panels.
+"""The operator console's viser scene: appliance, live robot, target lock and shared panels,
+and one `ComponentPanel` (component choice, camera presets, Ghosts panel, ghosts) per console.
 
-UI code does no I/O: user actions (ghost click, component choice) go to callbacks given by the
-server, which decides and calls back into the scene (`set_locked`, `show_ats`, ...).
+Shared by every console (one robot, one lock): the appliance and its parts, the live robot, the
+locked target's approach and the Target and trials panels. Each connected viser client gets its
+own `ComponentPanel` on connect, freed on disconnect. UI code does no I/O: user actions (ghost
+click, component choice) go to callbacks given by the server, which decides and calls back into
+the scene (`set_locked`, a panel's `show_ats`, ...).
 """
 
 from __future__ import annotations
@@ -18,40 +22,38 @@ from numpy.typing import NDArray
 from mapping.frames import se3, transform_sim_to_vis
 from operator_ui.appliance_view import ApplianceView
 from operator_ui.approach_view import ApproachView
-from operator_ui.camera_presets import OPERATOR_OFFSET, CameraView, bay_views, focus_view
+from operator_ui.camera_presets import OPERATOR_OFFSET, CameraView, bay_views
 from operator_ui.cell import CellLayout
+from operator_ui.component_panel import DEFAULT_TOP_N, ComponentPanel, PanelFolders
 from operator_ui.errors import OperatorUiError
-from operator_ui.ghost_legend import COLOR_MODE_LABELS, LEGEND, format_validation, legend_image
-from operator_ui.ghosts import GhostFilter, GhostLayer
+from operator_ui.ghosts import GhostsHost
 from operator_ui.guidance import GuidanceReadout, format_guidance
 from operator_ui.hand_geometry import HandGeometry
 from operator_ui.robot_view import RobotView
 from operator_ui.trial_chart import rates_chart
 from operator_ui.urdf_model import UrdfModel
-from sim.affordance_template import QUALITY_LEVELS, ATSet
+from sim.affordance_template import QUALITY_LEVELS
 from sim.appliance import Appliance, Component
 
 logger = logging.getLogger(__name__)
 
-DEFAULT_TOP_N = 3  # the best few ghosts by default; the rest on demand
+__all__ = ["DEFAULT_TOP_N", "ConsoleScene"]
 
+SERVER_PANEL = -1
+"""The key of a panel drawn on the server itself (every console sees it), not on one client."""
 
-def _move_camera(event: viser.GuiEvent, view: CameraView) -> None:
-    """Move the camera of the console whose button was pressed (only that one)."""
-    if event.client is not None:
-        with event.client.atomic():
-            event.client.camera.position = view.position
-            event.client.camera.look_at = view.look_at
-            event.client.camera.up_direction = (0.0, 0.0, 1.0)
+PanelCallback = Callable[[ComponentPanel], None]
 
 
 class ConsoleScene:
-    """The 3D scene and side panel of one console, on a running `viser.ViserServer`.
+    """The 3D scene and side panel of the consoles of a running `viser.ViserServer`.
 
-    `on_ghost_click(at_id)` fires when the operator clicks a ghost; `on_component_select(name)`
-    when they pick a component in the dropdown; `on_trial(success, note)` when they record an
-    extraction attempt. `component_meshes` (name -> mesh in the object
-    frame, m) defaults to loading each component's `mesh_path` once, here.
+    Per console (`ComponentPanel`): `on_ghost_click(panel, at_key)` fires when its operator
+    clicks one of its ghosts; `on_component_select(panel, name)` when they pick a component in
+    its dropdown; `on_console_open(panel)` when a console connects (the server then draws its
+    component into it). Shared: `on_trial(success, note)` when an extraction attempt is
+    recorded. `component_meshes` (name -> mesh in the object frame, m) defaults to loading
+    each component's `mesh_path` once, here.
     """
 
     def __init__(
@@ -59,20 +61,25 @@ class ConsoleScene:
         server: viser.ViserServer,
         appliance: Appliance,
         cell: CellLayout,
-        on_ghost_click: Callable[[str], None],
-        on_component_select: Callable[[str], None] | None = None,
+        on_ghost_click: Callable[[ComponentPanel, str], None],
+        on_component_select: Callable[[ComponentPanel, str], None] | None = None,
         component_meshes: Mapping[str, trimesh.Trimesh] | None = None,
         on_trial: Callable[[bool, str], None] | None = None,
+        on_console_open: PanelCallback | None = None,
     ) -> None:
         self.server = server
         self.appliance = appliance
         self.cell = cell
         self.t_map = cell.t_map
+        self._on_ghost_click = on_ghost_click
         self._on_component_select = on_component_select
+        self._on_console_open = on_console_open
         self._on_trial = on_trial
         self._lock = threading.RLock()
-        self._quiet = False
-        self._at_set: ATSet | None = None
+        self._panels: dict[int, ComponentPanel] = {}
+        self._panels_lock = threading.Lock()  # never held while calling out
+        self.locked: str | None = None
+        """The key of the locked AT drawn for every console (None: no lock drawn)."""
         self.hand = hand = HandGeometry(cell.hand_urdf_path)
         server.scene.set_up_direction("+z")
         # No shadow maps and no image-based lighting: under software WebGL each was a large share
@@ -97,13 +104,14 @@ class ConsoleScene:
             }
         for component in appliance.components:
             self.add_component(component, component_meshes[component.name])
-        self.ghosts = GhostLayer(server, hand, on_ghost_click, root="/ats")
         self.approach = ApproachView(server)
         self.robot = RobotView(
             server, UrdfModel.from_file(cell.arm_urdf_path), hand, cell.vis_T_base
         )
         self._build_gui()
         self.update_robot(cell.home_arm_positions, (0,) * 7)
+        server.on_client_connect(self.open_panel)
+        server.on_client_disconnect(self._client_disconnected)
 
     # --- scene ------------------------------------------------------------------------------
     def _bay_centre(self) -> NDArray[np.float64]:
@@ -122,11 +130,13 @@ class ConsoleScene:
         return self.appliance_view.components
 
     def add_component(self, component: Component, mesh: trimesh.Trimesh) -> None:
-        """Draw (or replace) a component's mesh (object frame, m) and offer it in the dropdown."""
+        """Draw (or replace) a component's mesh (object frame, m) and offer it in every
+        console's dropdown."""
         with self._lock:
             self.appliance_view.add_component(component, mesh)
-            if hasattr(self, "component_dropdown"):
-                self.component_dropdown.options = tuple(self._components)
+            names = tuple(self._components)
+            for panel in self.panels():
+                panel.set_options(names)
 
     def vis_T_object(self, component_name: str) -> NDArray[np.float64]:
         """Pose (4x4) of a component's object frame in the vis world."""
@@ -136,39 +146,69 @@ class ConsoleScene:
             )
         return self.appliance_view.vis_T(self._components[component_name].appliance_T_object)
 
-    def vis_T_palm_of(self, at_id: str) -> NDArray[np.float64]:
-        """Target palm pose (4x4, vis world) of an AT among the shown component's ghosts."""
-        template = self.ghosts.template(at_id)
-        if template is None or self.ghosts.component is None:
-            raise OperatorUiError(f"no AT {at_id!r} among the ghosts of {self.ghosts.component!r}")
-        return self.vis_T_object(self.ghosts.component) @ template.object_T_palm
+    # --- consoles ---------------------------------------------------------------------------
+    def open_panel(self, host: GhostsHost) -> ComponentPanel:
+        """A console's own panel and ghosts on `host` (a client as it connects; the server for a
+        console-less panel), handed to `on_console_open` to be drawn into."""
+        panel = ComponentPanel(
+            host, self._folders, self.appliance_view, self.views, self.hand,
+            on_ghost_click=lambda p, key: self._on_ghost_click(p, key),
+            on_component_select=self._on_component_select,
+        )  # fmt: skip
+        key = SERVER_PANEL if panel.client_id is None else panel.client_id
+        with self._panels_lock:
+            replaced = self._panels.get(key)
+            self._panels[key] = panel
+        if replaced is not None:
+            replaced.close(remove_elements=True)
+        if panel.client_id is not None and panel.client_id not in self.server.get_clients():
+            self._free(key)  # it disconnected while its panel was being built
+            panel.drawn.set()
+            return panel
+        logger.debug("console %s opened (%d open)", key, len(self._panels))
+        try:
+            if self._on_console_open is not None:
+                self._on_console_open(panel)
+        finally:
+            panel.drawn.set()
+        return panel
 
-    # --- GUI --------------------------------------------------------------------------------
+    def close_panel(self, panel: ComponentPanel) -> None:
+        """Remove a console-less panel (`open_panel(server)`) and its elements."""
+        self._free(SERVER_PANEL if panel.client_id is None else panel.client_id, remove=True)
+
+    def _client_disconnected(self, client: viser.ClientHandle) -> None:
+        self._free(client.client_id)
+
+    def _free(self, key: int, remove: bool = False) -> None:
+        with self._panels_lock:
+            panel = self._panels.pop(key, None)
+        if panel is not None:
+            panel.close(remove_elements=remove)
+            logger.debug("console %s closed (%d open)", key, len(self._panels))
+
+    def panels(self) -> list[ComponentPanel]:
+        """The open consoles' panels (a snapshot), without those of clients that have just
+        disconnected (viser drops the client before its disconnect callback frees the panel)."""
+        connected = self.server.get_clients()
+        with self._panels_lock:
+            panels = list(self._panels.values())
+        return [p for p in panels if p.client_id is None or p.client_id in connected]
+
+    def panel(self, client_id: int) -> ComponentPanel | None:
+        """The panel of the connected client `client_id` (None: not connected, or freed)."""
+        with self._panels_lock:
+            return self._panels.get(client_id)
+
+    # --- shared GUI ---------------------------------------------------------------------------
     def _build_gui(self) -> None:
         gui = self.server.gui
-        names = tuple(self._components) or ("(none)",)
-        with gui.add_folder("Component"):
-            self.component_dropdown = gui.add_dropdown("Component", names, initial_value=names[0])
-            self.component_markdown = gui.add_markdown(self._describe(names[0]))
-        with gui.add_folder("View"):
-            view_buttons = {label: gui.add_button(label) for label in self.views}
-            self.focus_button = gui.add_button("Focus on the selected part")
-        with gui.add_folder("Ghosts"):
-            gui.add_markdown(LEGEND)
-            self.validation_markdown = gui.add_markdown(format_validation(None))
-            gui.add_image(legend_image(), label="best (red) → worst (blue)", format="png")
-            self.quality_checkboxes = {q: gui.add_checkbox(q, True) for q in QUALITY_LEVELS}
-            self.top_n_slider = gui.add_slider(
-                "Top N", min=1, max=20, step=1, initial_value=DEFAULT_TOP_N
-            )
-            self.previous_button = gui.add_button("Previous AT")
-            self.next_button = gui.add_button("Next AT")
-            self.show_ghosts_checkbox = gui.add_checkbox("Show ghosts", True)
-            self.others_checkbox = gui.add_checkbox("Show the others while locked", False)
-            labels = tuple(COLOR_MODE_LABELS)
-            self.color_mode_dropdown = gui.add_dropdown(
-                "Colour by", labels, initial_value=labels[0]
-            )
+        # Every console's own elements (ComponentPanel) go into these shared folders.
+        self._folders = PanelFolders(
+            component=gui.add_folder("Component"),
+            view=gui.add_folder("View"),
+            ghosts=gui.add_folder("Ghosts"),
+        )
         with gui.add_folder("Target"):
             self.details_markdown = gui.add_markdown("No AT locked.")
             self.guidance_markdown = gui.add_markdown(format_guidance(None))
@@ -188,111 +228,25 @@ class ConsoleScene:
 
         self.success_button.on_click(lambda _: record(True))
         self.failure_button.on_click(lambda _: record(False))
-        for label, button in view_buttons.items():
-            button.on_click(lambda event, view=self.views[label]: _move_camera(event, view))
-        self.focus_button.on_click(lambda event: _move_camera(event, self.focus_view()))
-        self.next_button.on_click(lambda _: self._step(+1))
-        self.previous_button.on_click(lambda _: self._step(-1))
 
-        @self.component_dropdown.on_update
-        def _(_: viser.GuiEvent) -> None:
-            if not self._quiet and self._on_component_select is not None:
-                self._on_component_select(self.component_dropdown.value)
-
-        for handle in (*self.quality_checkboxes.values(), self.top_n_slider):
-            handle.on_update(self._filters_changed)
-        self.show_ghosts_checkbox.on_update(self._filters_changed)
-        self.others_checkbox.on_update(self._filters_changed)
-        self.color_mode_dropdown.on_update(self._filters_changed)
-
-    def _describe(self, name: str) -> str:
-        component = self._components.get(name)
-        if component is None:
-            return "No component."
-        return f"**{name}**: {component.description or 'no description'}"
-
-    def focus_view(self) -> CameraView:
-        """The camera preset close on the selected component."""
-        name = self.component_dropdown.value
-        if name not in self._components:
-            return self.views["Operator view"]
-        return focus_view(self.appliance_view.focus_point(name))
-
-    def _step(self, offset: int) -> None:
-        """Lock the AT `offset` places from the locked one in rank order (as a click would)."""
-        at_id = self.ghosts.step(offset)
-        if at_id is not None:
-            self.ghosts.on_click(at_id)
-
-    def _filters_changed(self, _: viser.GuiEvent | None = None) -> None:
-        if self._quiet:
-            return
+    # --- the lock and the shared panels ---------------------------------------------------------
+    def set_locked(
+        self,
+        at_key: str | None,
+        vis_T_palm: NDArray[np.float64] | None = None,
+        standoff_m: float = 0.0,
+    ) -> None:
+        """Show `at_key` as the locked target for every console: its approach path and
+        pre-grasp pose onto `vis_T_palm` (4x4, vis) from `standoff_m` back; None clears it.
+        Each console draws the locked ghost itself (`ComponentPanel.set_locked`)."""
         with self._lock:
-            count = len(self._at_set.templates) if self._at_set else 0
-            top_n = int(self.top_n_slider.value)
-            self.ghosts.set_filter(
-                GhostFilter(
-                    qualities=frozenset(
-                        q for q, box in self.quality_checkboxes.items() if box.value
-                    ),
-                    top_n=None if top_n >= count else top_n,
-                    visible=bool(self.show_ghosts_checkbox.value),
-                    color_by=COLOR_MODE_LABELS[self.color_mode_dropdown.value],
-                    others_when_locked=bool(self.others_checkbox.value),
-                )
-            )
-
-    def select_component(self, name: str) -> None:
-        """Show `name` in the dropdown (does not call `on_component_select`)."""
-        with self._lock:
-            if name not in self._components:
-                raise OperatorUiError(f"no component {name!r} (known: {list(self._components)})")
-            self._quiet = True
-            try:
-                self.component_dropdown.value = name
-            finally:
-                self._quiet = False
-            self.component_markdown.content = self._describe(name)
-            self.appliance_view.select(name)
-
-    # --- ATs, lock, panels ------------------------------------------------------------------
-    def show_ats(self, component_name: str, at_set: ATSet | None, note: str = "") -> None:
-        """Draw the ATs of `component_name` as ghosts (replacing any others); None clears them.
-        `note` (markdown) goes under the set's validation verdict."""
-        with self._lock:
-            if at_set is not None and at_set.component != component_name:
-                raise OperatorUiError(
-                    f"AT set is for component {at_set.component!r}, not {component_name!r}"
-                )
-            vis_T_object = self.vis_T_object(component_name)
-            self.select_component(component_name)
-            self._at_set = at_set
-            self.validation_markdown.content = format_validation(at_set, note)
-            count = len(at_set.templates) if at_set else 0
-            self._quiet = True
-            try:
-                slider_at_max = self.top_n_slider.value >= self.top_n_slider.max
-                self.top_n_slider.max = max(count, 1)
-                if slider_at_max or self.top_n_slider.value > count:
-                    self.top_n_slider.value = max(count, 1)
-            finally:
-                self._quiet = False
-            self.ghosts.set_templates(
-                component_name, vis_T_object, at_set.templates if at_set else ()
-            )
-            self._filters_changed()
-
-    def set_locked(self, at_id: str | None) -> None:
-        """Show `at_id` as the locked target (drawn alone unless the others are asked for,
-        with its approach path and pre-grasp pose), or none."""
-        with self._lock:
-            self.ghosts.set_locked(at_id)
-            if at_id is None:
+            self.locked = at_key
+            if at_key is None or vis_T_palm is None:
+                self.locked = None
                 self.approach.clear()
                 self.set_guidance(None)
             else:
-                standoff = self.ghosts.template(at_id).approach.standoff_m  # type: ignore[union-attr]
-                self.approach.show(self.vis_T_palm_of(at_id), standoff)
+                self.approach.show(vis_T_palm, standoff_m)
 
     def set_details(self, markdown: str) -> None:
         self.details_markdown.content = markdown

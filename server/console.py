@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 
 from drivers import build_driver, parse_driver_spec
 from operator_ui import CellLayout, ConsoleScene, GhostLayer, staged_guidance
+from operator_ui.component_panel import ComponentPanel
 from operator_ui.teleop_panel import CalibrationActions, CalibrationPanel
 from server.client_identity import current_client
 from server.console_cell import ConsoleCell
@@ -72,8 +73,9 @@ class ConsoleRuntime:
             self.viser,
             self.appliance,
             self.cell,
-            on_ghost_click=lambda key: self.targets.lock_by_key(key),
-            on_component_select=lambda name: self.targets.select_component(name),
+            on_ghost_click=lambda panel, key: self.targets.console_clicked(panel, key),
+            on_component_select=lambda panel, name: self.targets.console_selected(panel, name),
+            on_console_open=self._console_opened,
         )
         self.arm = build_driver("arm", parse_driver_spec(settings.arm_driver, "arm"))
         self.hand = build_driver("hand", parse_driver_spec(settings.hand_driver, "hand"))
@@ -176,6 +178,12 @@ class ConsoleRuntime:
         if self.demo is not None and not self.latch.engaged:
             self.demo.start()
             self.scene.robot.set_caption(DEMO_CAPTION)
+
+    def _console_opened(self, panel: ComponentPanel) -> None:
+        """A browser connected: its own component panel opens on the lock's or the default."""
+        targets = getattr(self, "targets", None)  # a browser may connect while starting
+        if targets is not None:
+            targets.console_opened(panel)
 
     def _before_teleop(self) -> None:
         self.replay.stop()  # the scene shows the live robot again
@@ -304,14 +312,13 @@ class ConsoleRuntime:
     def _guide(self, vis_T_palm: NDArray[np.float64], pulses: tuple[int, ...]) -> None:
         """Each robot update (console lock held): the guidance onto the locked AT, and every
         few updates a lock set by another process."""
-        key = self.scene.ghosts.locked
-        at_id = self.targets.at_id(key) if key is not None else None
-        if key is not None and at_id is not None:
-            at = self.store.get_at(at_id).template
+        target = self.targets.locked
+        if target is not None:
+            at = target.template
             readout = staged_guidance(
                 vis_T_palm,
                 pulses,
-                self.scene.vis_T_palm_of(key),
+                target.vis_T_palm,
                 at.approach.standoff_m,
                 at.approach.preshape_actuation,
                 at.actuation,
@@ -319,7 +326,7 @@ class ConsoleRuntime:
             self.scene.set_guidance(readout)
         if self.robot_loop.updates % LOCK_CHECK_EVERY == 0:
             lock = self.store.get_lock()
-            if lock.at_key != key:
+            if lock.at_key != (target.key if target is not None else None):
                 self.targets.show_lock(lock)  # another process changed it
 
     def _refresh_panels(self) -> None:

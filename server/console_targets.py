@@ -1,9 +1,18 @@
-"""What the console shows and targets: the chosen component, its ATs and the locked AT.
+"""What the consoles show and target: each console's chosen component, its ATs and the lock.
 
-`ConsoleTargets` keeps the scene's ghosts, the store's lock and the cell's reachability in step:
-a component choice (dropdown or API) shows its newest AT set, unreachable ATs last; a ghost
-click or the API locks an AT for every console; job and reachability events redraw the shown
-set. The console runtime (server/console.py) owns it and routes callbacks to it.
+`ConsoleTargets` keeps every console's ghosts, the store's lock and the cell's reachability in
+step. Each console (viser client, `ComponentPanel`) chooses its own component: its dropdown
+draws that component's newest AT set (unreachable ATs last) in that console only. The lock is
+one for every console (one robot): a ghost click or the API locks an AT, its approach is drawn
+for everyone and every console showing its component draws that ghost locked. Job and
+reachability events redraw the consoles showing the part concerned. The console runtime
+(server/console.py) owns it and routes callbacks to it.
+
+`selected_component` is not any one console's choice: it is the consoles' default, the
+component a newly connected console opens on when no lock is drawn (with a lock, it opens on
+the locked component). It follows the API's and the jobs' choices (`select_component`, a new
+set or preview for a part nobody was looking at) and the lock; a console's dropdown does not
+move it.
 """
 
 from __future__ import annotations
@@ -14,15 +23,18 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
 import trimesh
+from numpy.typing import NDArray
 
 from operator_ui import ConsoleScene
-from server.at_staleness import parts_added_since, stale_note
+from operator_ui.component_panel import ComponentPanel
 from server.console_cell import ConsoleCell
 from server.console_cell_view import CellConsoleView
+from server.console_shown import ShownSet, ShownSets
 from server.console_text import lock_details
 from server.storage import ATRecord, ComponentRecord, Store, TargetLock
-from sim.affordance_template import ATSet
+from sim.affordance_template import AffordanceTemplate, ATSet
 from sim.appliance import Component
 from sim.component_mesh import load_component_mesh
 
@@ -37,8 +49,20 @@ class LockView:
     at: ATRecord | None
 
 
+@dataclass(frozen=True)
+class LockedTarget:
+    """The lock as every console draws it: an AT of its component's shown set."""
+
+    at_id: int
+    key: str
+    component: str
+    template: AffordanceTemplate
+    vis_T_palm: NDArray[np.float64]
+
+
 class ConsoleTargets:
-    """The shown component and AT set, and the lock drawn on it (under the console's lock)."""
+    """The consoles' shown components and AT sets, and the lock drawn on them (under the
+    console's lock)."""
 
     def __init__(
         self,
@@ -55,9 +79,9 @@ class ConsoleTargets:
         self.cell_view = cell_view
         self._lock = lock
         self._on_retarget = on_retarget  # the locked AT changed (a recording starts anew)
-        self._selected: str | None = None
-        self._at_ids: dict[str, int] = {}  # AT key in the shown set -> database id
-        self._unreachable: dict[str, str] = {}  # AT key of the shown set -> why
+        self._default: str | None = None
+        self._sets = ShownSets(store, cell_state)
+        self.locked: LockedTarget | None = None
 
     # --- components ---------------------------------------------------------------------------
     def uploaded_components(self) -> list[ComponentRecord]:
@@ -67,10 +91,7 @@ class ConsoleTargets:
         return sorted(uploads, key=lambda c: c.id)
 
     def component_by_name(self, name: str) -> ComponentRecord:
-        matches = [c for c in self.store.list_components() if c.name == name]
-        if not matches:
-            raise KeyError(f"no component named {name!r}")
-        return max(matches, key=lambda c: c.id)  # the newest of that name
+        return self._sets.component_by_name(name)  # the newest of that name
 
     def add_to_scene(self, record: ComponentRecord) -> None:
         mesh: trimesh.Trimesh = load_component_mesh(self.store.mesh_path(record), record.mesh_units)
@@ -92,52 +113,80 @@ class ConsoleTargets:
         with self._lock:
             self.scene.appliance_view.clear_preview()
             self.add_to_scene(record)
-            if self._selected not in (None, record.name):
-                self.select_component(self._selected)
+            self._sets.forget()  # every other part's set now misses this one
+            for panel in self.scene.panels():
+                if panel.component not in (None, record.name):
+                    self._draw(panel, panel.component)  # type: ignore[arg-type]
         self.scene.notify(f"component {record.name} uploaded; generating its ATs")
 
-    def select_component(self, name: str) -> None:
-        """Show the latest ATs of component `name` (viser dropdown or API)."""
+    # --- what a console shows -----------------------------------------------------------------
+    def shown(self, name: str) -> ShownSet:
+        """The set a console choosing component `name` draws (KeyError: no such component)."""
         with self._lock:
-            record = self.component_by_name(name)
-            at_set_record = self.store.latest_at_set_record(record.id)
-            self._selected = name
-            self._unreachable = {}
-            if at_set_record is None:
-                self._at_ids = {}
-                self.scene.show_ats(name, None)
-            else:
-                templates = at_set_record.at_set.templates
-                self._at_ids = {
-                    t.id: db_id for t, db_id in zip(templates, at_set_record.at_ids, strict=True)
-                }
-                # Unreachable ATs last, so that they are never offered first.
-                at_set, self._unreachable = self.cell_state.ordered(record.id, at_set_record)
-                added = parts_added_since(
-                    at_set_record.created_at, record, self.store.list_components()
-                )
-                self.scene.show_ats(name, at_set, stale_note(added))
-            self.scene.ghosts.set_unreachable(self._unreachable)
-            self.show_lock(self.store.get_lock())
+            return self._sets.get(name)
+
+    def _draw(self, panel: ComponentPanel, name: str) -> None:
+        """Show component `name` and its set in one console, with the lock if it is there."""
+        shown = self.shown(name)
+        panel.show_ats(name, self.scene.vis_T_object(name), shown.at_set, shown.note)
+        panel.set_unreachable(frozenset(shown.unreachable))
+        locked = self.locked
+        here = locked is not None and shown.db_id(locked.key) == locked.at_id
+        panel.set_locked(locked.key if here else None)  # type: ignore[union-attr]
+
+    def console_opened(self, panel: ComponentPanel) -> None:
+        """A console connected: it opens on the locked component, else on the default."""
+        with self._lock:
+            name = self.locked.component if self.locked is not None else self._default
+            if name is None or name not in self.scene.appliance_view.components:
+                name = next(iter(self.scene.appliance_view.components), None)
+            if name is not None and not panel.closed:
+                self._draw(panel, name)
+
+    def console_selected(self, panel: ComponentPanel, name: str) -> None:
+        """A console's operator chose component `name` in its dropdown: that console only."""
+        with self._lock:
+            self._draw(panel, name)
+
+    def select_component(self, name: str) -> None:
+        """Show the latest ATs of component `name` on every console and make it the default
+        (the API's, the jobs' and a script's choice; a console's own is `console_selected`)."""
+        with self._lock:
+            self._sets.forget(name)
+            self.shown(name)  # KeyError before anything changes
+            self._default = name
+            for panel in self.scene.panels():
+                self._draw(panel, name)
 
     @property
     def selected_component(self) -> str | None:
-        return self._selected
+        """The consoles' default component (not any one console's choice: see the module)."""
+        return self._default
 
-    def at_id(self, at_key: str) -> int | None:
-        """The database id of an AT of the shown set (None for a preview's or an unknown key)."""
-        return self._at_ids.get(at_key)
+    def _redraw(self, name: str) -> None:
+        """`name`'s set changed: recompute it and redraw the consoles showing it."""
+        self._sets.forget(name)
+        for panel in self.scene.panels():
+            if panel.component == name:
+                self._draw(panel, name)
 
     def _show_preview(self, component_id: int, at_set: ATSet) -> None:
         record = self.store.get_component(component_id)
         with self._lock:
-            if self._selected not in (None, record.name) and self.store.has_at_set(
-                self.component_by_name(self._selected).id
-            ):
-                return  # the operator is looking at another part's final ATs
-            self._selected = record.name
-            self._at_ids = {}  # preview ATs are not in the database: clicks do not lock them
-            self.scene.show_ats(record.name, at_set)
+            self._sets.set_preview(record, at_set)  # not in the database: clicks do not lock it
+
+            def takes_preview(current: str | None) -> bool:
+                # Not while its operator is looking at another part's final ATs.
+                return current in (None, record.name) or not self._sets.has_final_set(current)
+
+            moved = [p for p in self.scene.panels() if takes_preview(p.component)]
+            default_moves = takes_preview(self._default)
+            if default_moves:
+                self._default = record.name
+            for panel in moved:
+                self._draw(panel, record.name)
+            if not moved and not default_moves:
+                return
             self.scene.set_details(
                 f"**Preview of {record.name}**: {len(at_set.templates)} ATs from a first "
                 f"{at_set.stats.trials_run} trials; the full set follows when the job ends."
@@ -147,8 +196,8 @@ class ConsoleTargets:
         )
 
     def on_job_event(self, event: Mapping[str, Any]) -> None:
-        """From the job thread: new ATs replace the shown ones when they are for the shown part;
-        a preview (not stored, so not lockable) is shown until its job's full set arrives."""
+        """From the job thread: new ATs replace the shown ones in the consoles showing their
+        part; a preview (not stored, so not lockable) is shown until its job's full set."""
         if event.get("type") == "preview":
             self._show_preview(int(event["component_id"]), event["at_set"])
             return
@@ -157,37 +206,51 @@ class ConsoleTargets:
         record = self.store.get_component(int(event["component_id"]))
         self.cell_state.runner.request(record.id)
         self.scene.notify(f"{event.get('count', 0)} new ATs for component {record.name}")
-        if self._selected in (None, record.name):
-            self.select_component(record.name)
+        with self._lock:
+            self._sets.drop_preview(record)
+            if self._default is None:
+                self._default = record.name
+            self._redraw(record.name)
+            self.show_lock(self.store.get_lock())
 
     def on_reachability_done(self, component: str, reachable: int, total: int) -> None:
-        """The cell's reachability of `component`'s ATs is known: redraw them if shown."""
+        """The cell's reachability of `component`'s ATs is known: redraw them where shown."""
         self.scene.notify(
             f"component {component}: {reachable} of {total} ATs reachable "
             f"in cell {self.cell_state.cell.name}"
         )
-        if self._selected == component:
-            self.select_component(component)
+        with self._lock:
+            self._redraw(component)
 
     # --- target lock --------------------------------------------------------------------------
-    def lock_by_key(self, at_key: str) -> None:
-        """A ghost was clicked: lock that AT of the shown set for every console."""
-        at_id = self._at_ids.get(at_key)
-        if at_id is None:
-            logger.warning("click on unknown AT %s ignored", at_key)
-            return
-        reason = self._unreachable.get(at_key)
-        if reason is not None and not self.cell_state.click_confirms(at_id):
-            self.scene.set_details(
-                f"**{at_key} is not reachable** in cell {self.cell_state.cell.name}: {reason}\n\n"
-                "Click it again within 10 s to lock it anyway."
-            )
-            return
-        self.set_lock(at_id, by="console", confirm_unreachable=True)
+    def lock_by_key(self, at_key: str, component: str | None = None) -> None:
+        """A ghost of `component` (default: the default component) was clicked: lock that AT
+        for every console."""
+        with self._lock:
+            name = component or self._default
+            shown = self.shown(name) if name is not None else None
+            at_id = shown.db_id(at_key) if shown is not None else None
+            if shown is None or at_id is None:
+                logger.warning("click on unknown AT %s ignored", at_key)
+                return
+            reason = shown.unreachable.get(at_key)
+            if reason is not None and not self.cell_state.click_confirms(at_id):
+                self.scene.set_details(
+                    f"**{at_key} is not reachable** in cell {self.cell_state.cell.name}: "
+                    f"{reason}\n\nClick it again within 10 s to lock it anyway."
+                )
+                return
+            self.set_lock(at_id, by="console", confirm_unreachable=True)
+
+    def console_clicked(self, panel: ComponentPanel, at_key: str) -> None:
+        """A ghost click (or next/previous) in one console: of the component it shows."""
+        if panel.component is not None:
+            self.lock_by_key(at_key, panel.component)
 
     def set_lock(self, at_id: int | None, by: str, confirm_unreachable: bool = False) -> LockView:
         """Lock `at_id` (None releases); an AT known unreachable in the cell needs
-        `confirm_unreachable` (else UnreachableLockError)."""
+        `confirm_unreachable` (else UnreachableLockError). New consoles (and the API's default)
+        then open on its component; the open ones keep their choice."""
         with self._lock:
             if at_id is not None:
                 self.cell_state.check_lock(at_id, confirm_unreachable)
@@ -195,11 +258,8 @@ class ConsoleTargets:
             lock = self.store.set_lock(at_id, by)
             if lock.at_id != before:
                 self._on_retarget()
-            if lock.at_id is not None:
-                at = self.store.get_at(lock.at_id)
-                component = self.store.get_component(at.component_id)
-                if component.name != self._selected:
-                    self.select_component(component.name)
+            if lock.component_id is not None:
+                self._default = self.store.get_component(lock.component_id).name
             self.show_lock(lock)
             return self.lock_view(lock)
 
@@ -207,21 +267,39 @@ class ConsoleTargets:
         lock = lock or self.store.get_lock()
         return LockView(lock, self.store.get_at(lock.at_id) if lock.at_id is not None else None)
 
+    def _locked_target(self, lock: TargetLock) -> LockedTarget | None:
+        """The lock as drawn: None unless its AT is in its component's shown set."""
+        if lock.at_id is None or lock.component_id is None:
+            return None
+        name = self.store.get_component(lock.component_id).name
+        if name not in self.scene.appliance_view.components:
+            return None
+        shown = self.shown(name)
+        if shown.at_set is None or shown.db_id(lock.at_key) != lock.at_id:
+            return None
+        template = next(t for t in shown.at_set.templates if t.id == lock.at_key)
+        vis_T_palm = self.scene.vis_T_object(name) @ template.object_T_palm
+        return LockedTarget(lock.at_id, lock.at_key, name, template, vis_T_palm)
+
     def show_lock(self, lock: TargetLock) -> None:
-        key = (
-            lock.at_key
-            if lock.at_id is not None and self._at_ids.get(lock.at_key) == lock.at_id
-            else None
-        )
-        # The panel text first: it is the operator's immediate feedback; the ghosts' colours
-        # (a heavier update for the browser) follow in the next message.
-        if key is None:
-            self.scene.set_details(
-                "**No target locked.** Click a ghost hand to lock it as the target."
-            )
-        else:
-            self.scene.set_details(
-                lock_details(self.store.get_at(lock.at_id).template)
-                + f"\n- {self.cell_view.reach_line(lock.at_id)}"
-            )
-        self.scene.set_locked(key)
+        """Draw `lock` for every console: the Target panel, the approach, the locked ghost in
+        the consoles showing its component."""
+        with self._lock:
+            self.locked = target = self._locked_target(lock)
+            # The panel text first: it is the operator's immediate feedback; the ghosts' colours
+            # (a heavier update for the browser) follow in the next message.
+            if target is None:
+                self.scene.set_details(
+                    "**No target locked.** Click a ghost hand to lock it as the target."
+                )
+                self.scene.set_locked(None)
+            else:
+                self.scene.set_details(
+                    lock_details(target.template) + f"\n- {self.cell_view.reach_line(target.at_id)}"
+                )
+                self.scene.set_locked(
+                    target.key, target.vis_T_palm, target.template.approach.standoff_m
+                )
+            for panel in self.scene.panels():
+                mine = target is not None and panel.component == target.component
+                panel.set_locked(target.key if mine else None)  # type: ignore[union-attr]

@@ -18,6 +18,7 @@ from operator_ui.appliance_view import (
     OUTLINE_PANEL_AREA_M2,
     SELECTED_COMPONENT_RGB,
 )
+from operator_ui.component_panel import ComponentPanel
 from operator_ui.errors import CellLayoutError, OperatorUiError
 from operator_ui.ghosts import DIM_GREY_MIX, GHOST_OPACITY, ghost_label
 from operator_ui.guidance import pregrasp_pose
@@ -26,6 +27,7 @@ from sim import appliance as appliance_module
 from sim.at_selection import d_h_color
 from sim.generation import GenerationConfig, appliance_scene_specs, generate
 from sim.hand_spec import ALL_LINK_NAMES
+from tests.viewer_client import Viewer, wait_for
 
 
 @pytest.fixture(scope="module")
@@ -49,22 +51,38 @@ def at_set(appliance):
 
 @pytest.fixture(scope="module")
 def console(cell, appliance):
+    """A scene with one connected console (a viewer without a browser) and its panel."""
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     clicks: list[str] = []
     selected: list[str] = []
+    opened: list[ComponentPanel] = []
     scene = ConsoleScene(
-        server, appliance, cell, on_ghost_click=clicks.append, on_component_select=selected.append
+        server, appliance, cell,
+        on_ghost_click=lambda panel, key: clicks.append(key),
+        on_component_select=lambda panel, name: selected.append(name),
+        on_console_open=opened.append,
+    )  # fmt: skip
+    viewer = Viewer(server)
+    wait_for(lambda: scene.panel(viewer.client_id) is not None, what="the console's panel")
+    panel = scene.panel(viewer.client_id)
+    assert opened == [panel]
+    yield SimpleNamespace(
+        server=server, scene=scene, clicks=clicks, selected=selected, panel=panel, viewer=viewer
     )
-    yield SimpleNamespace(server=server, scene=scene, clicks=clicks, selected=selected)
+    viewer.close()
     server.stop()
 
 
-def _nodes(server: viser.ViserServer) -> dict:
-    return server.scene._handle_from_node_name
+def _nodes(host: viser.ViserServer | viser.ClientHandle) -> dict:
+    return host.scene._handle_from_node_name
 
 
-def _instances(scene: ConsoleScene) -> int:
-    counts = {h.batched_positions.shape[0] for h in scene.ghosts.handles.values()}
+def _show(console, name: str, at_set) -> None:
+    console.panel.show_ats(name, console.scene.vis_T_object(name), at_set)
+
+
+def _instances(panel: ComponentPanel) -> int:
+    counts = {h.batched_positions.shape[0] for h in panel.ghosts.handles.values()}
     assert len(counts) <= 1
     return counts.pop() if counts else 0
 
@@ -142,8 +160,8 @@ def test_housing_and_components_are_in_the_scene(console, appliance) -> None:
 
 
 def test_ghosts_are_batched_with_poses_and_colours(console, at_set) -> None:
-    scene = console.scene
-    scene.show_ats("B", at_set)
+    scene = console.panel
+    _show(console, "B", at_set)
     n = len(at_set.templates)
     assert set(scene.ghosts.handles) == set(ALL_LINK_NAMES)
     assert _instances(scene) == min(DEFAULT_TOP_N, n)  # the best few by default
@@ -154,7 +172,7 @@ def test_ghosts_are_batched_with_poses_and_colours(console, at_set) -> None:
     palm = scene.ghosts.handles["palm"]
     assert palm.name == "/ats/B/palm"
     for i, at_id in enumerate(ids):
-        expected = scene.t_map @ at_set_pose(console, at_id) @ by_id[at_id].object_T_palm
+        expected = console.scene.t_map @ at_set_pose(console, at_id) @ by_id[at_id].object_T_palm
         np.testing.assert_allclose(palm.batched_positions[i], expected[:3, 3], atol=1e-6)
         np.testing.assert_array_equal(
             palm.batched_colors[i], np.rint(np.array(by_id[at_id].color) * 255)
@@ -167,8 +185,8 @@ def test_ghosts_are_batched_with_poses_and_colours(console, at_set) -> None:
 
 
 def test_colour_by_robustness(console, at_set) -> None:
-    scene = console.scene
-    scene.show_ats("B", at_set)
+    scene = console.panel
+    _show(console, "B", at_set)
     scene.top_n_slider.value = len(at_set.templates)
     scene.color_mode_dropdown.value = "robustness (simulated)"
     scene._filters_changed()
@@ -188,8 +206,8 @@ def at_set_pose(console, at_id: str) -> np.ndarray:
 
 
 def test_filters_change_the_instance_count(console, at_set) -> None:
-    scene = console.scene
-    scene.show_ats("B", at_set)
+    scene = console.panel
+    _show(console, "B", at_set)
     n = len(at_set.templates)
     scene.top_n_slider.value = n
     low = sum(t.quality == "Low" for t in at_set.templates)
@@ -199,33 +217,36 @@ def test_filters_change_the_instance_count(console, at_set) -> None:
     scene.top_n_slider.value = 2
     assert _instances(scene) == 2 and scene.top_n_slider.max == n
     scene.show_ghosts_checkbox.value = False
-    assert scene.ghosts.handles == {} and "/ats/B/palm" not in _nodes(console.server)
+    assert scene.ghosts.handles == {} and "/ats/B/palm" not in _nodes(console.viewer.client)
     scene.show_ghosts_checkbox.value = True
     scene.top_n_slider.value = n
     assert _instances(scene) == n
 
 
 def test_lock_draws_only_the_target_with_its_approach(console, at_set) -> None:
-    scene = console.scene
-    scene.show_ats("B", at_set)
+    scene = console.panel
+    _show(console, "B", at_set)
     scene.top_n_slider.value = len(at_set.templates)
     ids = scene.ghosts.shown_ids
     console.clicks.clear()
     _click(scene.ghosts.handles["index_distal"], 1)
     _click(scene.ghosts.handles["palm"], 99)  # out of range: ignored
     assert console.clicks == [ids[1]]
-    scene.set_locked(ids[1])
+    target = console.scene.vis_T_object("B") @ scene.ghosts.template(ids[1]).object_T_palm
+    standoff = scene.ghosts.template(ids[1]).approach.standoff_m
+    scene.set_locked(ids[1])  # the console's locked ghost
+    console.scene.set_locked(ids[1], target, standoff)  # the approach, drawn for every console
+    assert console.scene.locked == ids[1]
     # Only the locked ghost is drawn, in its own colour, with its approach.
     assert scene.ghosts.shown_ids == (ids[1],) and _instances(scene) == 1
     assert [h.text for h in scene.ghosts.labels] == [ghost_label(2, scene.ghosts.template(ids[1]))]
     locked_colour = np.rint(np.array(scene.ghosts.template(ids[1]).color) * 255)
     np.testing.assert_array_equal(scene.ghosts.handles["palm"].batched_colors[0], locked_colour)
-    target = scene.vis_T_palm_of(ids[1])
     np.testing.assert_allclose(
         scene.ghosts.handles["palm"].batched_positions[0], target[:3, 3], atol=1e-6
     )
     nodes = _nodes(console.server)
-    standoff = scene.ghosts.template(ids[1]).approach.standoff_m
+    assert "/target/approach/path" not in _nodes(console.viewer.client)  # shared, not its own
     pregrasp = pregrasp_pose(target, standoff)
     np.testing.assert_allclose(nodes["/target/approach/pregrasp"].position, pregrasp[:3, 3])
     np.testing.assert_allclose(
@@ -247,18 +268,20 @@ def test_lock_draws_only_the_target_with_its_approach(console, at_set) -> None:
     assert scene.ghosts.shown_ids == (ids[0], ids[1])
     scene.others_checkbox.value = False
     scene.set_locked(None)  # unlocked: the filtered ghosts again, no approach
+    console.scene.set_locked(None)
+    assert console.scene.locked is None
     assert scene.ghosts.shown_ids == (ids[0],)
     assert "/target/approach/path" not in _nodes(console.server)
     scene.top_n_slider.value = len(ids)
     own = np.rint(np.array([scene.ghosts.template(i).color for i in ids]) * 255)
     np.testing.assert_array_equal(scene.ghosts.handles["palm"].batched_colors, own)
-    with pytest.raises(KeyError):
-        scene.set_locked("no-such-at")
+    scene.set_locked("no-such-at")  # not among its ghosts (e.g. of another set): none drawn
+    assert scene.ghosts.locked is None
 
 
 def test_next_and_previous_step_in_rank_order(console, at_set) -> None:
-    scene = console.scene
-    scene.show_ats("B", at_set)
+    scene = console.panel
+    _show(console, "B", at_set)
     ranked = [t.id for t in at_set.templates]
     console.clicks.clear()
     scene._step(+1)  # nothing locked: the best
@@ -277,44 +300,84 @@ def test_next_and_previous_step_in_rank_order(console, at_set) -> None:
     scene.set_locked(None)
 
 
-def test_selected_component_is_highlighted_and_described(console, appliance) -> None:
-    scene = console.scene
-    nodes = _nodes(console.server)
+def test_selected_component_is_highlighted_in_its_console_and_described(console, appliance) -> None:
+    scene = console.panel
+    shared, own = _nodes(console.server), _nodes(console.viewer.client)
     scene.select_component("C")
-    assert nodes["/appliance/components/C"].color == SELECTED_COMPONENT_RGB
-    assert nodes["/appliance/components/A"].color == COMPONENT_RGB
+    # The console's own copy of C, in the selected colour, shadows the shared (neutral) mesh.
+    assert own["/appliance/components/C"].color == SELECTED_COMPONENT_RGB
+    assert shared["/appliance/components/C"].color == COMPONENT_RGB
+    assert "/appliance/components/A" not in own
     described = next(c for c in appliance.components if c.name == "C").description
     assert described in scene.component_markdown.content
     view = scene.focus_view()
     assert np.linalg.norm(np.subtract(view.position, view.look_at)) < 0.5  # close on C
-    bounds_centre = nodes["/appliance/components/C"].vertices.astype(float)
-    centre_vis = scene.vis_T_object("C") @ np.append(
+    bounds_centre = shared["/appliance/components/C"].vertices.astype(float)
+    centre_vis = console.scene.vis_T_object("C") @ np.append(
         (bounds_centre.min(0) + bounds_centre.max(0)) / 2, 1.0
     )
     np.testing.assert_allclose(view.look_at, centre_vis[:3], atol=1e-5)
     scene.select_component("A")
-    assert nodes["/appliance/components/C"].color == COMPONENT_RGB
+    assert "/appliance/components/C" not in own and "/appliance/components/A" in own
+    assert shared["/appliance/components/C"].color == COMPONENT_RGB
 
 
 def test_component_selection_and_replacement(console, at_set) -> None:
-    scene = console.scene
+    scene = console.panel
     console.selected.clear()
     scene.component_dropdown.value = "C"
     assert console.selected == ["C"]
     scene.select_component("A")
     assert console.selected == ["C"] and scene.component_dropdown.value == "A"
-    scene.show_ats("B", at_set)
+    _show(console, "B", at_set)
     other = dataclasses.replace(at_set, component="A")
-    scene.show_ats("A", other)
-    names = _nodes(console.server)
+    _show(console, "A", other)
+    names = _nodes(console.viewer.client)
     assert "/ats/A/palm" in names and "/ats/B/palm" not in names
+    assert "/ats/A/palm" not in _nodes(console.server)  # this console's ghosts only
     with pytest.raises(OperatorUiError, match="not 'C'"):
-        scene.show_ats("C", at_set)
-    scene.show_ats("B", None)
+        _show(console, "C", at_set)
+    _show(console, "B", None)
     assert scene.ghosts.handles == {}
-    scene.notify("new ATs for C")
-    scene.set_details("**C-1** d_h 0.01 m")
-    assert scene.details_markdown.content == "**C-1** d_h 0.01 m"
+    console.scene.notify("new ATs for C")
+    console.scene.set_details("**C-1** d_h 0.01 m")
+    assert console.scene.details_markdown.content == "**C-1** d_h 0.01 m"
+
+
+def test_each_console_gets_its_own_panel_freed_when_it_disconnects(console, at_set) -> None:
+    """A second console: its own panel and ghosts, independent of the first; gone (and no
+    longer drawn into) once it disconnects. The server's scene holds no ghosts."""
+    scene = console.scene
+    with Viewer(console.server) as second:
+        wait_for(lambda: scene.panel(second.client_id) is not None, what="the second panel")
+        panel = scene.panel(second.client_id)
+        assert panel is not console.panel and panel.client_id == second.client_id
+        assert len(scene.panels()) == 2
+        _show(console, "B", at_set)  # the first console shows B
+        other = dataclasses.replace(at_set, component="A")
+        panel.show_ats("A", scene.vis_T_object("A"), other)  # the second A
+        assert console.panel.component == "B" and panel.component == "A"
+        assert "/ats/B/palm" in _nodes(console.viewer.client)
+        assert "/ats/A/palm" not in _nodes(console.viewer.client)
+        assert "/ats/A/palm" in _nodes(second.client)
+        assert "/ats/B/palm" not in _nodes(second.client)
+        assert not any(name.startswith("/ats/") for name in _nodes(console.server))
+    wait_for(lambda: scene.panel(second.client_id) is None, what="the panel to be freed")
+    assert panel.closed and scene.panels() == [console.panel]
+    panel.show_ats("B", scene.vis_T_object("B"), at_set)  # late updates are dropped
+    assert panel.ghosts.handles == {}
+
+
+def test_a_console_less_panel_is_drawn_for_every_console_and_removed(console, at_set) -> None:
+    scene = console.scene
+    panel = scene.open_panel(console.server)
+    try:
+        assert panel.client_id is None and panel in scene.panels()
+        panel.show_ats("B", scene.vis_T_object("B"), at_set)
+        assert "/ats/B/palm" in _nodes(console.server)
+    finally:
+        scene.close_panel(panel)
+    assert panel not in scene.panels() and "/ats/B/palm" not in _nodes(console.server)
 
 
 def test_robot_updates_fast_and_places_the_hand_at_tool0(console, cell) -> None:

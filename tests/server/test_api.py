@@ -203,7 +203,7 @@ def test_ats_generated_before_an_upload_are_marked_stale(
     assert by_name["A"]["ats_stale_since"] == names
     assert by_name["relay box mm"]["ats_stale_since"] == []
     app.console.targets.select_component("A")
-    note = app.console.scene.validation_markdown.content
+    note = app.console.targets.shown("A").note  # under the verdict in every console showing A
     assert "**Stale:** generated before relay box, relay box mm were added" in note
 
 
@@ -359,7 +359,7 @@ def test_lock_an_at_then_another_then_unlock(
     c1, at1, c2, at2 = two_ats_of_different_components(client)
     released = client.delete("/api/lock").json()
     assert released["at_id"] is None and released["at"] is None
-    assert app.console.scene.ghosts.locked is None
+    assert app.console.scene.locked is None
 
     missing = client.put("/api/lock", json={"at_id": UNKNOWN_ID})
     assert missing.status_code == 404 and str(UNKNOWN_ID) in detail_text(missing)
@@ -376,14 +376,14 @@ def test_lock_an_at_then_another_then_unlock(
         assert body["component_id"] == component["id"] and body["locked_by"] == "tester"
         assert body["locked_at"] is not None and body["at"] == at
         assert client.get("/api/lock").json() == body
-        assert app.console.scene.ghosts.locked == at["key"]
+        assert app.console.scene.locked == at["key"]
         assert app.console.targets.selected_component == component["name"]
         assert client.get("/api/health").json()["selected"] == component["name"]
 
     unlocked = client.delete("/api/lock").json()
     assert unlocked["at_id"] is None and unlocked["locked_at"] is None
     assert client.get("/api/lock").json() == unlocked
-    assert app.console.scene.ghosts.locked is None
+    assert app.console.scene.locked is None
 
 
 # --- trials ------------------------------------------------------------------------------------
@@ -527,7 +527,7 @@ def test_restart_keeps_components_ats_and_lock(app: RunningApp, uploaded: Upload
     assert client.get("/api/lock").json() == lock
     assert client.get("/api/jobs").json() == jobs  # nothing regenerated
     assert app.console.jobs.wait_idle(timeout=0)
-    assert app.console.scene.ghosts.locked == at["key"]
+    assert app.console.scene.locked == at["key"]
     assert app.console.targets.selected_component == component["name"]
     client.delete("/api/lock")
 

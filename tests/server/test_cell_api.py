@@ -70,11 +70,12 @@ def test_every_at_gets_a_reachability_and_unreachable_ones_come_last(app: Runnin
         best, console.cell_state.runner.key, Reachability(False, "constructed: out of reach")
     )
     console.targets.select_component("B")
-    ghosts = console.scene.ghosts
-    assert record.at_set.templates[0].id in ghosts.unreachable
-    assert ghosts.shown_ids[-1] == record.at_set.templates[0].id or len(ghosts.unreachable) > 1
-    reachable_first = [k for k in ghosts.shown_ids if k not in ghosts.unreachable]
-    assert list(ghosts.shown_ids[: len(reachable_first)]) == reachable_first
+    shown = console.targets.shown("B")  # what every console choosing B draws, in this order
+    ranked = [t.id for t in shown.at_set.templates]
+    assert record.at_set.templates[0].id in shown.unreachable
+    assert ranked[-1] == record.at_set.templates[0].id or len(shown.unreachable) > 1
+    reachable_first = [k for k in ranked if k not in shown.unreachable]
+    assert ranked[: len(reachable_first)] == reachable_first
     # The lock asks for a confirmation (409 with the reason), then takes it.
     refused = app.client.put("/api/lock", json={"at_id": best})
     assert refused.status_code == 409 and "out of reach" in refused.json()["detail"]
@@ -87,7 +88,7 @@ def test_every_at_gets_a_reachability_and_unreachable_ones_come_last(app: Runnin
 def test_a_ghost_click_on_an_unreachable_at_needs_a_second_click(app: RunningApp) -> None:
     console = app.console
     console.targets.select_component("B")
-    key = next(iter(console.scene.ghosts.unreachable))
+    key = next(iter(console.targets.shown("B").unreachable))
     console.targets.lock_by_key(key)
     assert console.store.get_lock().at_id is None
     assert "not reachable" in console.scene.details_markdown.content

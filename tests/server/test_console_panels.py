@@ -1,0 +1,116 @@
+"""Every console (viser client) has its own component choice, opened on connect and freed on
+disconnect; the lock is one for all of them."""
+
+from __future__ import annotations
+
+import gc
+import weakref
+from collections.abc import Iterator
+
+import pytest
+
+from assets import asset_path
+from server.console import ConsoleRuntime
+from server.storage import Store
+from tests.server.conftest import JOB_TIMEOUT_S, RunningApp
+from tests.server.test_storage import component_id, sample_at_set
+from tests.viewer_client import Viewer, wait_for
+
+
+@pytest.fixture(scope="module")
+def running_app(tmp_path_factory: pytest.TempPathFactory) -> Iterator[RunningApp]:
+    """A console on a data dir that already holds AT sets for the shipped parts (no jobs)."""
+    data_dir = tmp_path_factory.mktemp("panels-data")
+    store = Store(f"sqlite:///{data_dir / 'atconsole.db'}", data_dir)
+    store.add_appliance_from_file(asset_path("appliances", "microwave", "microwave.yaml"))
+    for name in ("A", "B", "C"):
+        store.save_at_set(component_id(store, name), None, sample_at_set(name, 4, seed=1))
+    store.close()
+    running = RunningApp(data_dir)
+    try:
+        assert running.console.cell_state.runner.wait_idle(JOB_TIMEOUT_S)
+        yield running
+    finally:
+        running.close()
+
+
+def two_ats_of_different_components(client) -> tuple[dict, dict, dict, dict]:
+    """(c1, its best AT, c2, its best AT): two components with ATs."""
+    found = []
+    for component in client.get("/api/components").json():
+        ats = client.get(f"/api/components/{component['id']}/ats").json()
+        if ats:
+            found.append((component, ats[0]))
+    (c1, at1), (c2, at2) = found[:2]
+    return c1, at1, c2, at2
+
+
+def _panel(console: ConsoleRuntime, viewer: Viewer):
+    wait_for(lambda: console.scene.panel(viewer.client_id) is not None, what="its panel")
+    panel = console.scene.panel(viewer.client_id)
+    assert panel.drawn.wait(20.0), "its component was not drawn"
+    return panel
+
+
+def test_a_console_gets_its_own_state_on_connect_freed_on_disconnect(
+    running_app: RunningApp,
+) -> None:
+    console, client = running_app.console, running_app.client
+    client.delete("/api/lock")
+    c1, _, _, _ = two_ats_of_different_components(client)
+    console.targets.select_component(c1["name"])
+    assert console.scene.panels() == []  # no browser yet: no per-console state
+    freed = []
+    for _ in range(3):
+        with Viewer(console.viser) as viewer:
+            panel = _panel(console, viewer)
+            assert console.scene.panels() == [panel] and panel.client_id == viewer.client_id
+            assert panel.component == c1["name"]  # the default, with its set
+            assert panel.at_set == console.targets.shown(c1["name"]).at_set
+            assert len(panel.ghosts.shown_ids) >= 1
+            freed.append(weakref.ref(panel))
+            del panel
+        wait_for(lambda: console.scene.panel(viewer.client_id) is None, what="freed")
+        assert console.scene.panels() == []
+    gc.collect()
+    assert [ref() for ref in freed] == [None, None, None]  # nothing keeps a closed panel
+
+
+def test_component_choice_is_per_console_and_the_lock_shared(running_app: RunningApp) -> None:
+    console, client = running_app.console, running_app.client
+    c1, at1, c2, _ = two_ats_of_different_components(client)
+    client.delete("/api/lock")
+    console.targets.select_component(c1["name"])
+    with Viewer(console.viser) as first, Viewer(console.viser) as second:
+        one, two = _panel(console, first), _panel(console, second)
+        assert one.component == two.component == c1["name"]
+        two.component_dropdown.value = c2["name"]  # the second operator's choice
+        wait_for(lambda: two.component == c2["name"], what="the second console to show c2")
+        assert one.component == c1["name"] and one.component_dropdown.value == c1["name"]
+        assert client.get("/api/health").json()["selected"] == c1["name"]  # the default stays
+        one.component_dropdown.value = c2["name"]  # and the other way round
+        two.component_dropdown.value = c1["name"]
+        wait_for(lambda: (one.component, two.component) == (c2["name"], c1["name"]))
+        # The second console locks one of its ghosts: the lock is every console's.
+        two.ghosts.on_click(at1["key"])
+        if client.get("/api/lock").json()["at_key"] != at1["key"]:  # out of the arm's reach
+            assert "not reachable" in console.scene.details_markdown.content
+            two.ghosts.on_click(at1["key"])  # the confirming second click
+        assert client.get("/api/lock").json()["at_key"] == at1["key"]
+        assert console.scene.locked == at1["key"] and console.targets.locked.at_id == at1["id"]
+        assert two.ghosts.locked == at1["key"]
+        assert one.ghosts.locked is None and one.component == c2["name"]  # its choice kept
+        assert "Locked target" in console.scene.details_markdown.content  # shared panel
+        one.component_dropdown.value = c1["name"]  # on the locked part: drawn locked there too
+        wait_for(lambda: one.ghosts.locked == at1["key"], what="the lock in the first console")
+        # A console connecting while a lock is drawn opens on the locked component ...
+        console.targets.select_component(c2["name"])
+        with Viewer(console.viser) as third:
+            assert _panel(console, third).component == c1["name"]
+        # ... else on the default; an API choice moves every console.
+        client.delete("/api/lock")
+        assert one.ghosts.locked is None and two.ghosts.locked is None
+        assert one.component == two.component == c2["name"]
+        with Viewer(console.viser) as fourth:
+            assert _panel(console, fourth).component == c2["name"]
+    wait_for(lambda: console.scene.panels() == [], what="every panel freed")
