@@ -117,13 +117,17 @@ def _ghost_update_timing(console, name: str, repeats: int = 15) -> dict[str, flo
             )
         )
     at_set = dataclasses.replace(base, templates=tuple(templates))
-    console.scene.top_n_slider.value = console.scene.top_n_slider.max  # every ghost drawn
-    times = []
-    for _ in range(repeats):
-        started = time.perf_counter()
-        console.scene.show_ats(name, at_set)
-        times.append(time.perf_counter() - started)
-    console.targets.select_component(name)
+    panel = console.scene.open_panel(console.viser)  # a console-less panel: every page sees it
+    try:
+        panel.top_n_slider.value = panel.top_n_slider.max  # every ghost drawn
+        vis_T_object = console.scene.vis_T_object(name)
+        times = []
+        for _ in range(repeats):
+            started = time.perf_counter()
+            panel.show_ats(name, vis_T_object, at_set)
+            times.append(time.perf_counter() - started)
+    finally:
+        console.scene.close_panel(panel)
     return {"scene_update_200_ghosts_ms": 1000 * statistics.median(times)}
 
 
@@ -132,7 +136,6 @@ def _click_timing(console, url: str, name: str, clicks: int, top_n: int) -> dict
     from playwright.sync_api import sync_playwright
 
     console.targets.select_component(name)
-    console.scene.top_n_slider.value = top_n
     latencies = []
     with sync_playwright() as playwright:
         browser = playwright.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
@@ -141,8 +144,10 @@ def _click_timing(console, url: str, name: str, clicks: int, top_n: int) -> dict
         page.get_by_text("Connected").wait_for(timeout=30_000)
         page.wait_for_timeout(6000)
         client = next(iter(console.viser.get_clients().values()))
-        key = console.scene.ghosts.shown_ids[0]
-        center = _palm_center(console, key)
+        panel = console.scene.panel(client.client_id)  # the page's own Ghosts panel
+        panel.top_n_slider.value = top_n
+        key = panel.ghosts.shown_ids[0]
+        center = _palm_center(console, panel, key)
         client.camera.position = tuple(center + np.array([-0.2, -0.2, 0.35]))
         client.camera.look_at = tuple(center)
         page.wait_for_timeout(2500)
@@ -150,7 +155,7 @@ def _click_timing(console, url: str, name: str, clicks: int, top_n: int) -> dict
         for _ in range(clicks):
             console.targets.set_lock(None, "bench")
             page.get_by_text("No target locked.").wait_for(timeout=30_000)
-            if key in console.scene.ghosts.unreachable:  # the first click asks to confirm
+            if key in panel.ghosts.unreachable:  # the first click asks to confirm
                 page.mouse.click(x, y)
                 page.get_by_text(f"{key} is not reachable").wait_for(timeout=10_000)
             started = time.perf_counter()
@@ -159,7 +164,6 @@ def _click_timing(console, url: str, name: str, clicks: int, top_n: int) -> dict
             page.get_by_text("Locked target:").wait_for(timeout=10_000)
             latencies.append(time.perf_counter() - started)
         browser.close()
-    console.scene.top_n_slider.value = DEFAULT_TOP_N
     ms = sorted(1000 * v for v in latencies)
     figures = {
         "click_to_lock_p50_ms": statistics.median(ms),

@@ -1,5 +1,6 @@
-"""The console in a real browser: ghosts on screen, click-to-lock, upload with live progress,
-and what a page of another origin cannot do."""
+"""The console in a real browser: ghosts on screen, click-to-lock, each page's own component
+choice under one shared lock, upload with live progress, and what a page of another origin
+cannot do."""
 
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ import numpy as np
 import trimesh
 from PIL import Image
 
-from operator_ui.scene import DEFAULT_TOP_N
+from operator_ui.component_panel import DEFAULT_TOP_N, ComponentPanel
 from tests.browser.conftest import VIEWPORT, RunningConsole
 from tests.server.conftest import JOB_TIMEOUT_S
 
@@ -22,12 +23,21 @@ SCENE_SETTLE_MS = 6000  # software WebGL: first frames take a few seconds
 
 
 class OneGhost(NamedTuple):
-    """A page showing one ghost: its AT key and the pixel of its palm."""
+    """A page showing one ghost: its AT key, the pixel of its palm and the page's panel."""
 
     page: Any
     key: str
     x: float
     y: float
+    panel: ComponentPanel
+
+
+class OpenConsole(NamedTuple):
+    """A page on the console: its viser client and that client's own component panel."""
+
+    page: Any
+    client: Any
+    panel: ComponentPanel
 
 
 def _open_console(browser, url: str):
@@ -36,6 +46,23 @@ def _open_console(browser, url: str):
     page.get_by_text("Connected").wait_for(timeout=30_000)
     page.wait_for_timeout(SCENE_SETTLE_MS)
     return page
+
+
+def open_console(running_console: RunningConsole, browser) -> OpenConsole:
+    """A new page, once its client's panel is drawn (the pages closed before may still be
+    disconnecting: the new client is the one that was not there before)."""
+    viser, scene = running_console.console.viser, running_console.console.scene
+    before = set(viser.get_clients())
+    page = _open_console(browser, running_console.url)
+    deadline = time.monotonic() + 30.0
+    while not (new := set(viser.get_clients()) - before):
+        assert time.monotonic() < deadline, "the page's viser client did not connect"
+        time.sleep(0.05)
+    (client_id,) = new
+    while (panel := scene.panel(client_id)) is None or not panel.drawn.is_set():
+        assert time.monotonic() < deadline, "the page's component panel was not drawn"
+        time.sleep(0.05)
+    return OpenConsole(page, viser.get_clients()[client_id], panel)
 
 
 def _hue_pixels(png: Path) -> tuple[int, int]:
@@ -53,13 +80,11 @@ def test_console_shows_colour_graded_ghosts(
     console = running_console.console
     console.targets.set_lock(None, "test")
     console.targets.select_component("B")
-    console.scene.top_n_slider.value = console.scene.top_n_slider.max  # all, best to worst
-    page = _open_console(browser, running_console.url)
+    page, client, panel = open_console(running_console, browser)  # through the app's origin
     try:
-        assert len(console.viser.get_clients()) >= 1  # connected through the app's own origin
-        shown = console.scene.ghosts.shown_ids
+        panel.top_n_slider.value = panel.top_n_slider.max  # all, best to worst
+        shown = panel.ghosts.shown_ids
         assert len(shown) >= 2
-        client = next(iter(console.viser.get_clients().values()))
         target = console.scene.vis_T_object("B")[:3, 3]
         client.camera.look_at = tuple(target)
         client.camera.position = tuple(target + np.array([-0.25, -0.25, 0.3]))
@@ -76,12 +101,13 @@ def test_console_shows_colour_graded_ghosts(
         assert red > 200 and blue > 200, (red, blue)
         page.get_by_text("Ghost colour = normalised d_h").wait_for(timeout=5000)  # the legend
     finally:
-        console.scene.top_n_slider.value = DEFAULT_TOP_N
         page.close()
 
 
-def _palm_center(console, at_key: str) -> np.ndarray:
-    vis_T_palm = console.scene.vis_T_palm_of(at_key)
+def _palm_center(console, panel: ComponentPanel, at_key: str) -> np.ndarray:
+    """A point inside the palm of `at_key`, one of `panel`'s ghosts (vis frame)."""
+    template = panel.ghosts.template(at_key)
+    vis_T_palm = console.scene.vis_T_object(panel.component) @ template.object_T_palm
     return vis_T_palm[:3, :3] @ np.array([0.0, 0.0, -0.013]) + vis_T_palm[:3, 3]
 
 
@@ -114,21 +140,19 @@ def click_until(page, x: float, y: float, reached: Callable[[], bool], tries: in
 @contextmanager
 def one_ghost_in_view(running_console: RunningConsole, browser) -> Iterator[OneGhost]:
     """A page on B, unlocked, with only its best ghost drawn (the pointer target is then
-    unambiguous) and the page's camera 0.5 m from that ghost's palm; restores Top N after."""
+    unambiguous) and the page's camera 0.5 m from that ghost's palm."""
     console = running_console.console
     console.targets.set_lock(None, "test")
     console.targets.select_component("B")
-    console.scene.top_n_slider.value = 1
-    page = _open_console(browser, running_console.url)
+    page, client, panel = open_console(running_console, browser)
     try:
-        key = console.scene.ghosts.shown_ids[0]
-        client = next(iter(console.viser.get_clients().values()))
-        center = _palm_center(console, key)
+        panel.top_n_slider.value = 1  # this page's Ghosts panel only
+        key = panel.ghosts.shown_ids[0]
+        center = _palm_center(console, panel, key)
         client.camera.position = tuple(center + np.array([-0.2, -0.2, 0.35]))
         client.camera.look_at = tuple(center)
-        yield OneGhost(page, key, *project(client, center))
+        yield OneGhost(page, key, *project(client, center), panel)
     finally:
-        console.scene.top_n_slider.value = DEFAULT_TOP_N
         page.close()
 
 
@@ -136,21 +160,21 @@ def test_click_on_a_ghost_locks_it_in_page_and_api(
     running_console: RunningConsole, browser
 ) -> None:
     console = running_console.console
-    with one_ghost_in_view(running_console, browser) as (page, key, x, y):
+    with one_ghost_in_view(running_console, browser) as (page, key, x, y, panel):
         details = console.scene.details_markdown
-        if key in console.scene.ghosts.unreachable:
+        if key in panel.ghosts.unreachable:
             # The arm cannot reach it in the cell: the first click says why and locks nothing.
             click_until(page, x, y, lambda: f"{key} is not reachable" in details.content)
             page.get_by_text(f"{key} is not reachable").wait_for(timeout=30_000)
             assert running_console.http.get("/api/lock").json()["at_id"] is None
-        click_until(page, x, y, lambda: console.scene.ghosts.locked == key)
+        click_until(page, x, y, lambda: panel.ghosts.locked == key)
         page.get_by_text(f"Locked target: {key}").wait_for(timeout=30_000)
         lock = running_console.http.get("/api/lock").json()
         assert lock["at_key"] == key and lock["locked_by"] == "console"
-        assert console.scene.ghosts.locked == key
+        assert panel.ghosts.locked == key and console.scene.locked == key
         # Only the locked ghost is drawn, with its approach path and pre-grasp pose.
-        assert console.scene.ghosts.shown_ids == (key,)
-        assert {h.batched_positions.shape[0] for h in console.scene.ghosts.handles.values()} == {1}
+        assert panel.ghosts.shown_ids == (key,)
+        assert {h.batched_positions.shape[0] for h in panel.ghosts.handles.values()} == {1}
         nodes = console.viser.scene._handle_from_node_name
         assert "/target/approach/path" in nodes and "/target/approach/pregrasp" in nodes
         # Unlock over the API: the page follows.
@@ -165,13 +189,12 @@ def test_default_view_shows_the_best_three_and_describes_the_part(
     console = running_console.console
     console.targets.set_lock(None, "test")
     console.targets.select_component("B")
-    page = _open_console(browser, running_console.url)
+    page, client, panel = open_console(running_console, browser)
     try:
-        count = len(console.scene._at_set.templates)
-        assert len(console.scene.ghosts.shown_ids) == min(DEFAULT_TOP_N, count)
+        count = len(panel.at_set.templates)
+        assert len(panel.ghosts.shown_ids) == min(DEFAULT_TOP_N, count)
         description = console.scene.appliance_view.components["B"].description
         page.get_by_text(description).first.wait_for(timeout=30_000)  # the Component panel
-        client = next(iter(console.viser.get_clients().values()))
         page.get_by_role("button", name="Top", exact=True).click()
         top = console.scene.views["Top"]
         deadline = time.monotonic() + 10
@@ -180,6 +203,85 @@ def test_default_view_shows_the_best_three_and_describes_the_part(
             time.sleep(0.1)
     finally:
         page.close()
+
+
+def _choose(page, name: str) -> None:
+    """Pick component `name` in the page's own Component dropdown."""
+    page.get_by_label("Component", exact=True).click()
+    page.get_by_role("option", name=name, exact=True).click()
+
+
+def _wait(condition: Callable[[], bool], what: str, timeout_s: float = 30.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not condition():
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        time.sleep(0.05)
+
+
+def _drawn(client, name: str) -> bool:
+    """Whether `client`'s own scene holds ghosts of component `name` (their palm batch)."""
+    return f"/ats/{name}/palm" in client.scene._handle_from_node_name
+
+
+def test_two_pages_choose_components_apart_and_share_the_lock(
+    running_console: RunningConsole, browser
+) -> None:
+    console, http = running_console.console, running_console.http
+    console.targets.set_lock(None, "test")
+    console.targets.select_component("B")
+    first = open_console(running_console, browser)
+    second = open_console(running_console, browser)
+    try:
+        assert first.panel is not second.panel
+        assert first.panel.component == second.panel.component == "B"
+        # Page 2 picks A in its dropdown: page 1 stays on B (its dropdown, panel and ghosts).
+        _choose(second.page, "A")
+        _wait(lambda: second.panel.component == "A", "page 2's panel to show A")
+        assert second.page.get_by_label("Component", exact=True).input_value() == "A"
+        assert first.page.get_by_label("Component", exact=True).input_value() == "B"
+        assert first.panel.component == "B" and _drawn(first.client, "B")
+        assert not _drawn(second.client, "B")
+        assert http.get("/api/health").json()["selected"] == "B"  # the default did not move
+        # And the other way round: page 1 picks C, page 2 goes back to B.
+        _choose(first.page, "C")
+        _choose(second.page, "B")
+        _wait(lambda: (first.panel.component, second.panel.component) == ("C", "B"), "C, B")
+        assert first.page.get_by_label("Component", exact=True).input_value() == "C"
+        assert second.page.get_by_label("Component", exact=True).input_value() == "B"
+        assert _drawn(second.client, "B") and not _drawn(first.client, "B")
+        # Page 2 locks its best AT of B (Next AT; a second press confirms an unreachable one).
+        best = second.panel.ghosts.ranked_ids()[0]
+        next_at = second.page.get_by_role("button", name="Next AT", exact=True)
+        next_at.click()
+        if best in second.panel.ghosts.unreachable:
+            second.page.get_by_text(f"{best} is not reachable").wait_for(timeout=30_000)
+            next_at.click()
+        _wait(lambda: http.get("/api/lock").json()["at_key"] == best, "the lock")
+        # Page 1, still on C, sees the lock: the shared Target panel and approach path.
+        first.page.get_by_text(f"Locked target: {best}").wait_for(timeout=30_000)
+        second.page.get_by_text(f"Locked target: {best}").wait_for(timeout=30_000)
+        assert first.panel.component == "C" and first.panel.ghosts.locked is None
+        assert second.panel.ghosts.locked == best
+        assert "/target/approach/path" in console.viser.scene._handle_from_node_name
+        # On B, page 1 draws the locked ghost too.
+        _choose(first.page, "B")
+        _wait(lambda: first.panel.ghosts.locked == best, "page 1 to draw the lock")
+        assert first.panel.ghosts.shown_ids == (best,)
+        # Unlocked over the API: both pages follow.
+        http.delete("/api/lock")
+        for page in (first.page, second.page):
+            page.get_by_text("No target locked.").wait_for(timeout=30_000)
+    finally:
+        http.delete("/api/lock")
+        first.page.close()
+        second.page.close()
+    _wait(
+        lambda: {first.panel.client_id, second.panel.client_id}.isdisjoint(
+            p.client_id for p in console.scene.panels()
+        ),
+        "the closed pages' panels to be freed",
+    )
+    assert first.panel.closed and second.panel.closed
 
 
 def test_upload_shows_progress_and_new_ats_reach_an_open_console(

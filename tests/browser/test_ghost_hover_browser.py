@@ -37,7 +37,7 @@ def _count_until(page, shot: Path, x: float, y: float, done, timeout_s: float = 
 def test_hovering_a_ghost_outlines_it(
     running_console: RunningConsole, browser, tmp_path: Path
 ) -> None:
-    with one_ghost_in_view(running_console, browser) as (page, key, x, y):
+    with one_ghost_in_view(running_console, browser) as (page, key, x, y, _):
         assert 0 < x < VIEWPORT["width"] and 0 < y < VIEWPORT["height"]
         shot = tmp_path / "hover.png"
         page.mouse.move(5, VIEWPORT["height"] - 5)  # away from every ghost
