@@ -78,6 +78,7 @@ class ComponentPanel:
         self.drawn = threading.Event()
         """Set once the server has drawn into the panel as its console opened."""
         self._highlight: viser.MeshHandle | None = None
+        self._highlighted: str | None = None
         self.ghosts = GhostLayer(host, hand, lambda key: on_ghost_click(self, key), root="/ats")
         self._build_gui(folders)
 
@@ -160,7 +161,7 @@ class ComponentPanel:
                 finally:
                     self._quiet = False
             if self.component is not None:
-                self._highlight_component(self.component)  # a replaced mesh is redrawn
+                self._highlight_component(self.component, redraw=True)  # a mesh replaced
 
     def _describe(self, name: str) -> str:
         component = self._appliance_view.components.get(name)
@@ -201,13 +202,17 @@ class ComponentPanel:
                 )
             )
 
-    def _highlight_component(self, name: str) -> None:
+    def _highlight_component(self, name: str, redraw: bool = False) -> None:
         """This console's own copy of the component's mesh, in the selected colour: it shadows
-        the shared mesh for this console only."""
+        the shared mesh for this console only (sent again only for another part, or `redraw`
+        when the shared mesh was replaced)."""
+        if not redraw and self._highlighted == name and self._highlight is not None:
+            return
         previous, self._highlight = self._highlight, None
         if previous is not None:
             previous.remove()
         self._highlight = self._appliance_view.highlight(self.host.scene, name)
+        self._highlighted = name
 
     def select_component(self, name: str) -> None:
         """Show `name` in the dropdown, described and highlighted (no `on_component_select`)."""

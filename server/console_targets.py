@@ -3,10 +3,11 @@
 `ConsoleTargets` keeps every console's ghosts, the store's lock and the cell's reachability in
 step. Each console (viser client, `ComponentPanel`) chooses its own component: its dropdown
 draws that component's newest AT set (unreachable ATs last) in that console only. The lock is
-one for every console (one robot): a ghost click or the API locks an AT, its approach is drawn
-for everyone and every console showing its component draws that ghost locked. Job and
-reachability events redraw the consoles showing the part concerned. The console runtime
-(server/console.py) owns it and routes callbacks to it.
+one for every console (one robot, one target): a ghost click or the API locks an AT; its
+approach and the Target panel are drawn in the shared scene, so that every operator sees where
+the robot is headed while browsing another part, and every console showing its component draws
+that ghost locked. A lock does not move the open consoles' choices. Job and reachability events
+redraw the consoles showing the part concerned. The console runtime owns it.
 
 `selected_component` is not any one console's choice: it is the consoles' default, the
 component a newly connected console opens on when no lock is drawn (with a lock, it opens on

@@ -38,5 +38,6 @@ def health(console: ConsoleDep) -> dict[str, object]:
     return {
         "status": "ok",
         "robot_updates": console.robot_updates,
+        # The consoles' default component (new browsers open on it), not any one browser's.
         "selected": console.targets.selected_component,
     }
