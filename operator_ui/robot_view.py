@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 from operator_ui.hand_geometry import HandGeometry, joints_from_pulses
 from operator_ui.urdf_model import UrdfModel, wxyz_positions
 from sim.arm_chain import TOOL0_LINK
-from sim.arm_urdf import tool0_T_palm
+from sim.arm_urdf import tool0_T_palm as default_tool0_T_palm
 from sim.hand_spec import ACTUATORS
 
 
@@ -32,7 +32,8 @@ class RobotView:
 
     Each update sends only the poses that changed: when only the arm moves, the arm's links and
     the hand's frame; the fingers only when the hand's pulses change. `vis_T_base` (4x4) places
-    the arm base in the vis world.
+    the arm base in the vis world; `tool0_T_palm` (4x4) is the hand mounting (None:
+    sim.arm_urdf.tool0_T_palm).
     """
 
     def __init__(
@@ -42,13 +43,14 @@ class RobotView:
         hand: HandGeometry,
         vis_T_base: NDArray[np.float64],
         root: str = "/robot",
+        tool0_T_palm: NDArray[np.float64] | None = None,
     ) -> None:
         self._server = server
         self._arm = arm
         self._hand = hand
         self._vis_T_base = np.asarray(vis_T_base, dtype=np.float64)
         self._tool0 = arm.link_index[TOOL0_LINK]
-        self._tool0_T_palm = tool0_T_palm()
+        self._tool0_T_palm = default_tool0_T_palm() if tool0_T_palm is None else tool0_T_palm
         self._arm_rows = [arm.link_index[v.link] for v in arm.visuals]
         self._last: tuple[tuple[float, ...], tuple[int, ...]] | None = None
         self.vis_T_palm = np.eye(4)

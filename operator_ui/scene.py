@@ -100,7 +100,11 @@ class ConsoleScene:
         self.ghosts = GhostLayer(server, hand, on_ghost_click, root="/ats")
         self.approach = ApproachView(server)
         self.robot = RobotView(
-            server, UrdfModel.from_file(cell.arm_urdf_path), hand, cell.vis_T_base
+            server,
+            UrdfModel.from_file(cell.arm_urdf_path),
+            hand,
+            cell.vis_T_base,
+            tool0_T_palm=cell.tool0_T_palm,
         )
         self._build_gui()
         self.update_robot(cell.home_arm_positions, (0,) * 7)

@@ -43,11 +43,11 @@ def _say(text: str) -> None:
 
 def run_calibrate_workspace(args: argparse.Namespace) -> int:
     from mapping import camera_intrinsics
-    from mapping.arm_kinematics import base_T_palm
+    from mapping.arm_kinematics import ArmKinematics
     from mapping.hand_landmarks import HandLandmarkerConfig
     from mapping.wrist_tracker import WristTrackerConfig
     from operator_ui import default_cell_path, load_cell
-    from server.teleop.service import camera_size
+    from server.teleop.wrist_setup import camera_size
     from server.teleop.wrist_source import TrackingProcess
     from server.workspace_calibration_session import (
         WorkspaceCalibrationError,
@@ -63,7 +63,9 @@ def run_calibrate_workspace(args: argparse.Namespace) -> int:
         )
         landmarks = HandLandmarkerConfig(hand=args.hand, model=args.model)
         config = WristTrackerConfig(landmarks=landmarks)
-        home = base_T_palm(load_cell(default_cell_path()).home_arm_positions)[:3, 3]
+        cell = load_cell(default_cell_path())
+        palm = ArmKinematics(tool0_T_tool=cell.tool0_T_palm)
+        home = palm.forward(cell.home_arm_positions, tool=True)[:3, 3]
         tracking = TrackingProcess(camera, intrinsics, config)
         tracking.start()
     except (DriverError, ValueError, OSError) as e:

@@ -43,6 +43,7 @@ from server.storage import (
 from server.teleop.service import TeleopService
 from sim import appliance as appliance_data
 from sim.appliance import Appliance
+from sim.wrist import arm_wrist
 
 logger = logging.getLogger(__name__)
 
@@ -60,12 +61,18 @@ class ConsoleRuntime:
         self.settings = settings
         settings.data_dir.mkdir(parents=True, exist_ok=True)
         self.store = Store.from_settings(settings)
-        self.jobs = JobRunner(self.store, settings, on_event=self._on_job_event)
+        self.cell_state = ConsoleCell(settings.cell, self.store, self._on_reachability_event)
+        # Generation checks the wrist this cell's hand mounting puts behind the palm.
+        self.jobs = JobRunner(
+            self.store,
+            settings,
+            on_event=self._on_job_event,
+            wrist=arm_wrist(self.cell.tool0_T_palm),
+        )
         self.jobs.ensure_initial_data()
         record = self.store.list_appliances()[0]
         self.appliance: Appliance = appliance_data.load(record.source_path)
         self.appliance_id = record.id
-        self.cell_state = ConsoleCell(settings.cell, self.store, self._on_reachability_event)
         self.viser = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
         self._lock = threading.RLock()
         self.scene = ConsoleScene(
@@ -106,6 +113,7 @@ class ConsoleRuntime:
             control=self.control,
             arm_guard=lambda: self.cell_state.guard(settings.floor_z),
             hooks=self.demos,
+            tool0_T_palm=lambda: self.cell.tool0_T_palm,
         )
         self.finger_calibration = FingerCalibrationService(
             settings,

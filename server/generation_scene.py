@@ -9,6 +9,7 @@ from server.storage import ComponentRecord, Store
 from sim.generation import SceneSpec, default_hand_urdf
 from sim.physics_scene import BoxObstacle, MeshBody
 from sim.scene_spec import extraction_unit_vector
+from sim.wrist import WristCylinder
 
 
 class GenerationJobError(ServerError, RuntimeError):
@@ -28,8 +29,11 @@ def _mesh_body(store: Store, component: ComponentRecord, world_T_body: np.ndarra
     return MeshBody(np.asarray(mesh.vertices), np.asarray(mesh.faces), world_T_body)
 
 
-def scene_spec_for_component(store: Store, component_id: int) -> SceneSpec:
-    """The generation scene of a stored component.
+def scene_spec_for_component(
+    store: Store, component_id: int, wrist: tuple[WristCylinder, ...] = ()
+) -> SceneSpec:
+    """The generation scene of a stored component, with `wrist` behind the hand (() = the
+    default mounting's flange).
 
     In an appliance (world = appliance frame): the housing panels and the appliance's other
     components are the environment; a component with the same name is left out (an upload of
@@ -45,6 +49,7 @@ def scene_spec_for_component(store: Store, component_id: int) -> SceneSpec:
             hand_urdf=default_hand_urdf(),
             mass=component.mass,
             extraction_direction=extraction_unit_vector(component.extraction_direction),
+            wrist=wrist,
         )
     appliance = store.get_appliance(component.appliance_id)
     others = [
@@ -62,6 +67,7 @@ def scene_spec_for_component(store: Store, component_id: int) -> SceneSpec:
         hand_urdf=default_hand_urdf(),
         mass=component.mass,
         extraction_direction=extraction_unit_vector(component.extraction_direction),
+        wrist=wrist,
     )
 
 

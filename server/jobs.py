@@ -23,6 +23,7 @@ from server.storage.job_queries import ACTIVE_STATUSES
 from server.worker_registry import WorkerRegistry
 from sim.affordance_template import ATSet
 from sim.generation import GenerationConfig, SceneSpec
+from sim.wrist import WristCylinder
 
 logger = logging.getLogger(__name__)
 
@@ -67,8 +68,12 @@ class JobRunner:
         settings: Settings,
         on_event: EventCallback | None = None,
         progress_interval_s: float = 0.25,
+        wrist: tuple[WristCylinder, ...] = (),
     ) -> None:
+        """`wrist`: the wrist behind the hand that generation checks (sim/wrist.py; () = the
+        default mounting's flange)."""
         self.store, self.settings = store, settings
+        self.wrist = wrist
         self._on_event = on_event
         self._interval = progress_interval_s
         self._queue: queue.Queue[_Request | None] = queue.Queue()
@@ -164,7 +169,7 @@ class JobRunner:
         progress = _Progress(self, job.id)
         spec: SceneSpec | None = None
         try:
-            spec = scene_spec_for_component(self.store, job.component_id)
+            spec = scene_spec_for_component(self.store, job.component_id, self.wrist)
             generation = GenerationRequest(
                 spec,
                 GenerationConfig(

@@ -7,10 +7,13 @@ name: default
 appliance: ../appliances/microwave/microwave.yaml
 arm_urdf: ../arm/sda5f.urdf
 hand_urdf: ../hand/dhand5st.urdf
-# The SDA5F's base_link at the world origin, facing +x.
+# The SDA5F's base_link on the floor 0.35 m behind and 0.40 m to the right of the world
+# origin, turned 60 deg left (about z): the placement `python benchmarks/cell_placement.py
+# --search` found to reach every AT of A and B generated for this cell (README, "The robot
+# cell").
 world_T_robot_base:
-  position: [0.0, 0.0, 0.0]
-  wxyz: [1.0, 0.0, 0.0, 0.0]
+  position: [-0.35, -0.40, 0.0]
+  wxyz: [0.86602540378443865, 0.0, 0.0, 0.5]
 # The torso axis held here (rad); the right arm hangs from the torso's -y side.
 torso_angle: 0.0
 # The microwave on a table 0.50 m high, its front (appliance -y) facing the robot (appliance
@@ -21,8 +24,16 @@ world_T_appliance:
   position: [0.45, -0.20, 0.50]
   wxyz: [0.70710678118654752, 0.0, 0.0, -0.70710678118654752]
 # The hand's palm frame in tool0 (omit for sim.arm_urdf.tool0_T_palm: fingers out of the tool
-# face, palm facing tool0 +x, behind a 10 mm adapter plate).
+# face, palm facing tool0 +x, behind a 10 mm adapter plate). Here the back of the palm is on
+# the adapter plate: the palm faces out of the tool face (palm +z = tool0 +z), the fingers
+# point along tool0 +x, the palm's 26 mm thickness and the 10 mm plate put its palmar face
+# 36 mm out. With the fingers along the tool axis the arm's links T and B lie 0.26 m back
+# along them, inside the housing for most grasps of A and B; behind the palm they leave the
+# bay through its open side. Check the real hand's flange adapter before using this cell.
+tool0_T_palm:
+  position: [0.0, 0.0, 0.036]
+  wxyz: [0.70710678118654752, 0.0, 0.0, -0.70710678118654752]
 # Arm joints (rad, S L E U R B T) shown before the first state arrives: the palm 0.15 m above
-# the casing top over the bay's front, fingers forward and down (45 deg), every joint at least
-# 13 % of its range from a limit.
-home_arm_positions: [1.45, -1.359, -1.231, -1.099, -0.406, -1.348, 0.041]
+# the casing top over the bay's front (world (0.30, -0.34, 0.95) m), fingers along world -y
+# and 45 deg down, every joint at least 13 % of its range from a limit.
+home_arm_positions: [2.351, -1.238, -0.526, -0.33, -0.05, -1.299, -1.393]

@@ -18,6 +18,9 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, Protocol
 
+import numpy as np
+from numpy.typing import NDArray
+
 from drivers import build_driver, parse_driver_spec
 from drivers.arm.arm import ArmDriver
 from drivers.errors import DriverError
@@ -25,15 +28,16 @@ from drivers.hand.hand import HandDriver
 from mapping import lut_file
 from server.client_identity import current_client
 from server.control_lease import ControlError, ControlLease
-from server.errors import ConsoleError, ServerError
+from server.errors import ServerError
 from server.finger_calibration_service import lookup_path
 from server.motion_latch import LatchError, LatchState, MotionLatch
 from server.safety_limits import SafetyLimits
 from server.settings import Settings
 from server.teleop.controls import OperatorControls
+from server.teleop.errors import TeleopError
 from server.teleop.latency import CAMERA_STAGES, GLOVE_STAGES
 from server.teleop.loop import TeleopConfig, TeleopLoop
-from server.teleop.wrist_channel import WristChannel
+from server.teleop.wrist_setup import wrist_parts
 
 logger = logging.getLogger(__name__)
 
@@ -46,58 +50,6 @@ class SessionHooks(Protocol):
 
     def started(self, loop: TeleopLoop, operator: str) -> None: ...
     def stopped(self) -> None: ...
-
-
-class TeleopError(ConsoleError):
-    """Teleoperation cannot do what was asked (latched, not in control, a device or a file is
-    missing or broken)."""
-
-
-def camera_size(text: str) -> tuple[int, int]:
-    try:
-        width, height = (int(v) for v in text.lower().split("x"))
-    except ValueError as e:
-        raise TeleopError(f"camera_size must look like 640x480, got {text!r}") from e
-    return width, height
-
-
-def _wrist_parts(settings: Settings) -> tuple[Any, WristChannel]:
-    """The tracking process and the wrist channel for `settings.camera_driver`."""
-    from mapping import camera_intrinsics
-    from mapping.arm_ik import ArmIK
-    from mapping.arm_kinematics import base_T_palm
-    from mapping.hand_landmarks import HandLandmarkerConfig
-    from mapping.workspace import (
-        DEFAULT_CALIBRATION,
-        WorkspaceMap,
-        WorkspaceMapConfig,
-        load_calibration,
-    )
-    from mapping.wrist_tracker import WristTrackerConfig
-    from server.teleop.wrist_source import TrackingProcess
-
-    if settings.camera_intrinsics:
-        intrinsics = camera_intrinsics.load(settings.camera_intrinsics)
-    else:
-        intrinsics = camera_intrinsics.estimate_intrinsics(*camera_size(settings.camera_size))
-    calibration = (
-        load_calibration(settings.workspace_calibration)
-        if settings.workspace_calibration
-        else DEFAULT_CALIBRATION
-    )
-    workspace = WorkspaceMap(
-        WorkspaceMapConfig(calibration=calibration, motion_scale=settings.motion_scale)
-    )
-    landmarks = HandLandmarkerConfig(hand=settings.tracked_hand, model=settings.hand_model)
-    tracker_config = WristTrackerConfig(landmarks=landmarks)
-    camera = parse_driver_spec(settings.camera_driver, "camera")
-    frames = None
-    if settings.record_demos and settings.demo_frame_width > 0:
-        from server.demos.frames import FrameSampling
-
-        frames = FrameSampling(settings.demo_frame_every, settings.demo_frame_width)
-    tracking = TrackingProcess(camera, intrinsics, tracker_config, frames=frames)
-    return tracking, WristChannel(workspace, ArmIK(), base_T_palm)
 
 
 class TeleopService:
@@ -114,14 +66,18 @@ class TeleopService:
         control: ControlLease | None = None,
         arm_guard: Callable[[], ArmGuard | None] = lambda: None,
         hooks: SessionHooks | None = None,
+        tool0_T_palm: Callable[[], NDArray[np.float64] | None] = lambda: None,
     ) -> None:
         """`before_start()` runs once the inputs are up; `busy()` names another user of the
         hand (e.g. a finger calibration) that blocks starting, or None. `latch`: the console's
         (default: the one stored in the data directory); `control`: who may act (None: anyone).
         `arm_guard()` gives each session the cell's collision guard (SafetyLimits.arm_guard);
-        `hooks` hear of each session's start and stop (the recorder of demonstrations).
+        `hooks` hear of each session's start and stop (the recorder of demonstrations);
+        `tool0_T_palm()` gives the cell's hand mounting the wrist's IK solves for (None: the
+        default mounting, sim.arm_urdf.tool0_T_palm).
         """
         self.hooks = hooks
+        self._tool0_T_palm = tool0_T_palm
         self._arm_guard = arm_guard
         self.settings, self.arm, self.hand = settings, arm, hand
         self._before_start, self._busy = before_start, busy
@@ -187,7 +143,7 @@ class TeleopService:
         self._glove.connect()
         wrist = None
         if settings.camera_driver:
-            self._tracking, wrist = _wrist_parts(settings)
+            self._tracking, wrist = wrist_parts(settings, self._tool0_T_palm())
             self._tracking.start()
         self._before_start()
         config = TeleopConfig(limits=SafetyLimits(arm_guard=self._arm_guard()))

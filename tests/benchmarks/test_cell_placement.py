@@ -36,15 +36,15 @@ def bound():
 
 def test_a_wrist_leaving_through_the_opening_is_clear(bound) -> None:
     # Above the bay (open between the cavity wall, x = 0.02 m, and the side, x = 0.26 m), the
-    # fingers down: the tool axis and the wrist behind the palm point straight up.
-    clearance, what = bound.clearance(_palm([0.14, 0.0, 0.25], [0, 0, -1], [0, 1, 0]))
+    # palm facing down: its back on the tool face, the wrist behind it points straight up.
+    clearance, what = bound.clearance(_palm([0.14, 0.0, 0.25], [0, 1, 0], [0, 0, -1]))
     assert clearance == 0.0 and what == ""
 
 
 def test_a_wrist_through_the_cavity_wall_is_blocked_at_every_t_angle(bound) -> None:
-    # In the bay behind part A, the fingers towards the side wall: links T and B run back
-    # through the cavity wall 12 cm behind the palm centre, whatever the angle of joint T.
-    clearance, what = bound.clearance(_palm([0.14, 0.1, 0.2], [1, 0, 0], [0, 0, -1]))
+    # In the bay behind part A, the palm facing the side wall: links T and B run back through
+    # the cavity wall 12 cm behind the palm, whatever the angle of joint T.
+    clearance, what = bound.clearance(_palm([0.14, 0.1, 0.2], [0, 0, -1], [1, 0, 0]))
     assert clearance < -0.01 and "into the housing" in what
     assert what.startswith(("arm link link_6_b", "arm link link_7_t"))
 
@@ -64,9 +64,9 @@ def test_the_robot_footprint_is_kept_off_the_table() -> None:
 
 
 def test_the_bound_agrees_with_the_full_check_on_a_pose_the_arm_reaches(bound) -> None:
-    # 10 cm above the bay's opening, the fingers down: reached in the shipped cell, and the
+    # 10 cm above the bay's opening, the palm facing down: reached in the shipped cell, and the
     # bound (links B and T alone, any T angle) is clear along the same approach.
-    grasp = _palm([0.14, -0.1, 0.40], [0, 0, -1], [0, 1, 0])
+    grasp = _palm([0.14, -0.1, 0.40], [0, 1, 0], [0, 0, -1])
     pregrasp = grasp.copy()
     pregrasp[:3, 3] -= 0.05 * grasp[:3, 2]
     base_T_appliance = invert(CELL.appliance_T_base)

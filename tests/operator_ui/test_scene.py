@@ -77,7 +77,8 @@ def _click(handle: viser.BatchedMeshHandle, index: int) -> None:
 
 def test_cell_layout_and_t_map(cell) -> None:
     # The torso link stands on the robot base at the torso joint's published offset.
-    np.testing.assert_allclose(cell.vis_T_base[:3, 3], [0.045, 0.0, 0.7296], atol=1e-12)
+    base_T_torso = np.linalg.inv(cell.world_T_robot_base) @ cell.vis_T_base
+    np.testing.assert_allclose(base_T_torso[:3, 3], [0.045, 0.0, 0.7296], atol=1e-12)
     np.testing.assert_allclose(cell.t_map @ cell.sim_T_base, cell.vis_T_base, atol=1e-12)
     np.testing.assert_allclose(cell.t_map, cell.world_T_appliance, atol=1e-12)
     bay_centre = cell.t_map @ np.array([0.14, 0.0, 0.15, 1.0])
@@ -94,9 +95,9 @@ def test_cell_layout_and_t_map(cell) -> None:
         (lambda t: t.replace("torso_angle: 0.0", "torso_angle: 4.0"), "torso_angle"),
         (lambda t: t.replace("torso_angle: 0.0", "torso_angle: .nan"), "torso_angle"),
         (lambda t: t.replace("world_T_appliance:", "world_T_other:"), "world_T_appliance"),
-        (lambda t: t.replace("[1.0, 0.0, 0.0, 0.0]", "[2.0, 0.0, 0.0, 0.0]"), "unit norm"),
+        (lambda t: t.replace("[0.86602540378443865,", "[1.86602540378443865,"), "unit norm"),
         (lambda t: t.replace("../arm/sda5f.urdf", "../arm/none.urdf"), "does not exist"),
-        (lambda t: t.replace("[1.45, -1.359", "[9.9, -1.359"), "joint limits"),
+        (lambda t: t.replace("[2.351, -1.238", "[9.9, -1.238"), "joint limits"),
         (
             lambda t: t + "tool0_T_palm: {position: [0, 0, 0.1], wxyz: [0, 0, 0]}\n",
             "tool0_T_palm",

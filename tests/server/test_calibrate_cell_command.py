@@ -82,6 +82,23 @@ def test_bad_point_files_are_refused(tmp_path: Path, text: str, message: str) ->
         register_appliance(appliance, world)
 
 
+def _pointer_orientations() -> list[np.ndarray]:
+    """Palm orientations to try for a corner: the pointer (palm +y) down, tilted or level, with
+    the palm normal turned about it in 90 deg steps."""
+    found = []
+    for direction in ([0, 0, -1], [1, 0, -1], [0, -1, -1], [-1, 0, -1], [0, 1, -1], [1, 0, 0]):
+        y = np.asarray(direction, dtype=float) / np.linalg.norm(direction)
+        z0 = np.cross(y, [1.0, 0.0, 0.0]) if abs(y[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+        z0 /= np.linalg.norm(z0)
+        for turn in range(4):
+            z = Rotation.from_rotvec(turn * np.pi / 2 * y).apply(z0)
+            found.append(np.stack([np.cross(y, z), y, z], axis=1))
+    return found
+
+
+POINTER_ORIENTATIONS = _pointer_orientations()
+
+
 def test_points_touched_by_jogging_the_sim_arm(monkeypatch: pytest.MonkeyPatch) -> None:
     """Each prompt is answered by jogging the simulated arm (IK) until the pointer tip is on
     the corner; the fit from the arm's read-back joint angles recovers the pose."""
@@ -97,11 +114,7 @@ def test_points_touched_by_jogging_the_sim_arm(monkeypatch: pytest.MonkeyPatch) 
     def jog_then_enter(prompt: str) -> str:
         corner = next(corners)
         target_world = POSE @ np.append(corner, 1.0)
-        for direction in ([0.0, 0.0, -1.0], [1.0, 0.0, -1.0], [0.0, -1.0, -1.0]):
-            y = np.asarray(direction) / np.linalg.norm(direction)
-            z = np.cross(y, [1.0, 0.0, 0.0]) if abs(y[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-            z /= np.linalg.norm(z)
-            rotation = np.stack([np.cross(y, z), y, z], axis=1)
+        for rotation in POINTER_ORIENTATIONS:
             result = ik.solve(base_T_world @ se3(rotation, target_world[:3]), np.zeros(7))
             if result.reachable:
                 break

@@ -214,7 +214,8 @@ def test_the_cell_setting_names_another_cell_file(tmp_path: Path) -> None:
     cell = ConsoleCell(str(tmp_path / "cell.yaml"), store, None).cell
     assert cell.name == "bench-2" and cell.torso_angle == 0.3
     # The torso link turned by 0.3 rad about the base's z.
-    assert cell.world_T_torso[:2, 0] == pytest.approx([np.cos(0.3), np.sin(0.3)])
+    base_T_torso = np.linalg.inv(cell.world_T_robot_base) @ cell.world_T_torso
+    assert base_T_torso[:2, 0] == pytest.approx([np.cos(0.3), np.sin(0.3)])
     store.close()
 
 

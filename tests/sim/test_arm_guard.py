@@ -8,6 +8,7 @@ import pytest
 
 from drivers.arm.sda5f_limits import SDA5F_LIMITS
 from mapping.arm_ik import ArmIK, IKConfig
+from mapping.arm_kinematics import ArmKinematics
 from mapping.frames import invert, se3
 from mapping.reachability import shrink_limits
 from operator_ui.cell import default_cell_path, load
@@ -22,7 +23,11 @@ PANELS = [
     for p in appliance_data.load(CELL.appliance_path).panels
 ]
 # Postures inside the safety layer's joint bounds (its margin is 0.02 rad).
-IK = ArmIK(shrink_limits(SDA5F_LIMITS, 0.05), config=IKConfig(restarts=30))
+IK = ArmIK(
+    shrink_limits(SDA5F_LIMITS, 0.05),
+    config=IKConfig(restarts=30),
+    kinematics=ArmKinematics(tool0_T_tool=CELL.tool0_T_palm),
+)
 
 
 def _posture(point, fingers, normal) -> np.ndarray:
@@ -37,7 +42,8 @@ def _posture(point, fingers, normal) -> np.ndarray:
 
 
 ABOVE_BAY = _posture([0.14, -0.1, 0.36], [0, 0, -1], [0, 1, 0])  # fingers down, 6 cm above
-IN_THE_BAY = _posture([0.14, -0.05, 0.15], [1, 0, 0], [0, 0, -1])  # fingers sideways, inside
+# Fingers down inside the bay, the palm facing -x: the wrist behind it reaches into the +x wall.
+IN_THE_BAY = _posture([0.14, -0.05, 0.15], [0, 0, -1], [-1, 0, 0])
 PALM_ON_COVER = _posture([-0.12, -0.05, 0.30], [0, 0, -1], [0, 1, 0])  # palm across the cover
 
 
