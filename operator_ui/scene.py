@@ -106,7 +106,11 @@ class ConsoleScene:
             self.add_component(component, component_meshes[component.name])
         self.approach = ApproachView(server)
         self.robot = RobotView(
-            server, UrdfModel.from_file(cell.arm_urdf_path), hand, cell.vis_T_base
+            server,
+            UrdfModel.from_file(cell.arm_urdf_path),
+            hand,
+            cell.vis_T_base,
+            tool0_T_palm=cell.tool0_T_palm,
         )
         self._build_gui()
         self.update_robot(cell.home_arm_positions, (0,) * 7)
