@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from benchmarks import cell_placement
+from benchmarks import placement_search, wrist_bound
 from mapping.frames import invert, se3
 from mapping.reachability import ReachabilityChecker
 from operator_ui.cell import default_cell_path, load
@@ -29,7 +29,7 @@ def _palm(point, fingers, normal) -> np.ndarray:
 @pytest.fixture(scope="module")
 def bound():
     (spec,) = appliance_scene_specs(APPLIANCE, ["B"])
-    b = cell_placement.WristBound(spec, CELL)
+    b = wrist_bound.WristBound(spec, CELL)
     yield b
     b.close()
 
@@ -51,16 +51,16 @@ def test_a_wrist_through_the_cavity_wall_is_blocked_at_every_t_angle(bound) -> N
 
 def test_the_robot_footprint_is_kept_off_the_table() -> None:
     # The torso column (r 0.12 m) against a table 5 cm wider than the appliance all round.
-    assert cell_placement.table_overlap(CELL, APPLIANCE, 0.12, 0.05) < 0.0  # the shipped cell
-    under = cell_placement.placed(CELL, 0.45, -0.2, 0.0, 0.0)  # the robot under the appliance
-    assert cell_placement.table_overlap(under, APPLIANCE, 0.12, 0.05) > 0.12
+    assert placement_search.table_overlap(CELL, APPLIANCE, 0.12, 0.05) < 0.0  # the shipped cell
+    under = placement_search.placed(CELL, 0.45, -0.2, 0.0, 0.0)  # the robot under the appliance
+    assert placement_search.table_overlap(under, APPLIANCE, 0.12, 0.05) > 0.12
     # Facing the front (appliance -y = world -x, at world x = 0.26 m), the torso axis 45 mm
     # ahead of the base: 1 cm too close, then 1 cm clear.
     edge = 0.45 - 0.19 - 0.05 - 0.12 - 0.045
-    touching = cell_placement.placed(CELL, edge + 0.01, -0.2, 0.0, 0.0)
-    assert cell_placement.table_overlap(touching, APPLIANCE, 0.12, 0.05) == pytest.approx(0.01)
-    clear = cell_placement.placed(CELL, edge - 0.01, -0.2, 0.0, 0.0)
-    assert cell_placement.table_overlap(clear, APPLIANCE, 0.12, 0.05) == pytest.approx(-0.01)
+    touching = placement_search.placed(CELL, edge + 0.01, -0.2, 0.0, 0.0)
+    assert placement_search.table_overlap(touching, APPLIANCE, 0.12, 0.05) == pytest.approx(0.01)
+    clear = placement_search.placed(CELL, edge - 0.01, -0.2, 0.0, 0.0)
+    assert placement_search.table_overlap(clear, APPLIANCE, 0.12, 0.05) == pytest.approx(-0.01)
 
 
 def test_the_bound_agrees_with_the_full_check_on_a_pose_the_arm_reaches(bound) -> None:
