@@ -48,7 +48,7 @@ def test_the_robot_view_draws_the_hand_at_the_cells_mounting() -> None:
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     try:
         scene = ConsoleScene(
-            server, appliance_data.load(CELL.appliance_path), CELL, lambda _: None, lambda _: None
+            server, appliance_data.load(CELL.appliance_path), CELL, lambda *_: None, lambda *_: None
         )
         q = CELL.home_arm_positions
         palm = ArmKinematics(tool0_T_tool=CELL.tool0_T_palm).forward(q, tool=True)
