@@ -102,7 +102,7 @@ def _most_ats(console) -> str:
 
 
 def _ghost_update_timing(console, name: str, repeats: int = 15) -> dict[str, float]:
-    from mapping.frames import se3
+    from sim.transforms import se3
 
     record = console.store.latest_at_set_record(console.targets.component_by_name(name).id)
     base = record.at_set

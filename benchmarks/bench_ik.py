@@ -22,9 +22,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from drivers.arm.sda5f_limits import SDA5F_LIMITS  # noqa: E402
 from mapping.arm_ik import ArmIK  # noqa: E402
 from mapping.arm_kinematics import SDA5F_KINEMATICS, SDA5F_PALM_KINEMATICS  # noqa: E402
+from sim.arm_limits import SDA5F_LIMITS  # noqa: E402
 
 HOME = (1.45, -1.359, -1.231, -1.099, -0.406, -1.348, 0.041)  # rad, the default cell's
 

@@ -18,13 +18,13 @@ from typing import Any
 import numpy as np
 import yaml
 
-from mapping.frames import invert, se3
 from mapping.reachability import Reachability, ReachabilityChecker
 from operator_ui.cell import CellLayout, pose_entry
 from sim.affordance_template import ATSet
 from sim.arm_chain import TORSO_JOINT_XYZ
 from sim.arm_collision import ArmCollisionWorld
 from sim.scene_spec import SceneSpec
+from sim.transforms import invert, se3
 
 
 def _robot_base(x: float, y: float, yaw: float) -> np.ndarray:

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from drivers.glove.axis_studio_sender import BvhReplaySender
-from mapping.frames import se3
+from sim.transforms import se3
 
 
 class LossyGloveSender:

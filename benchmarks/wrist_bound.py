@@ -16,15 +16,15 @@ from typing import Any
 
 import numpy as np
 
-from drivers.arm.sda5f_limits import SDA5F_LIMITS
 from mapping.arm_kinematics import ArmKinematics
-from mapping.frames import invert
 from mapping.reachability import shrink_limits
 from operator_ui.cell import CellLayout
 from sim.affordance_template import AffordanceTemplate
 from sim.arm_chain import ARM_LINKS
 from sim.arm_collision import ArmCollisionWorld
+from sim.arm_limits import SDA5F_LIMITS
 from sim.scene_spec import SceneSpec
+from sim.transforms import invert
 
 WRIST_LINKS = ("link_6_b", "link_7_t", "tool0")
 """The links fixed by the tool0 pose up to the angle of joint T (and the flange on tool0)."""

@@ -29,12 +29,11 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from drivers.arm.arm import JointLimits
-from drivers.arm.sda5f_limits import SDA5F_LIMITS
 from mapping.arm_kinematics import ArmKinematics, KinematicsError
-from mapping.frames import Matrix4
 from sim.arm_chain import ARM_LINKS
+from sim.arm_limits import SDA5F_LIMITS, JointLimits
 from sim.arm_urdf import tool0_T_palm
+from sim.transforms import Matrix4
 
 _PALM_TOOL = tool0_T_palm()
 _PALM_TOOL.flags.writeable = False

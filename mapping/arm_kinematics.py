@@ -17,9 +17,9 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from mapping.frames import Matrix4
 from sim.arm_chain import ARM_LINKS, ArmLinkSpec, link7_T_tool0
 from sim.arm_urdf import tool0_T_palm
+from sim.transforms import Matrix4
 
 
 class KinematicsError(ValueError):

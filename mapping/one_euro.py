@@ -19,8 +19,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
-from mapping.frames import Matrix4, se3
 from mapping.tracking_errors import FilterInputError
+from sim.transforms import Matrix4, se3
 
 
 @dataclass(frozen=True)

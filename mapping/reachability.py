@@ -19,10 +19,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from drivers.arm.arm import JointLimits
-from drivers.arm.sda5f_limits import SDA5F_LIMITS
 from mapping.arm_ik import ArmIK, IKConfig
 from mapping.arm_kinematics import ArmKinematics, KinematicsError
+from sim.arm_limits import SDA5F_LIMITS, JointLimits
 
 ContactCheck = Callable[[NDArray[np.float64]], str | None]
 """Joint angles (7,) rad -> None when the arm is clear, else what touches what."""

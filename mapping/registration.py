@@ -15,8 +15,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from mapping.arm_kinematics import ArmKinematics
-from mapping.frames import Matrix4, se3
 from mapping.point_fit import as_points, fit_points
+from sim.transforms import Matrix4, se3
 
 MIN_POINTS = 3
 MIN_SPREAD = 0.02  # m, RMS spread of the points across their best-fit line

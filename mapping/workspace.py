@@ -38,14 +38,14 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from mapping.frames import (
+from mapping.point_fit import fit_points
+from sim.transforms import (
     Matrix4,
     se3,
     se3_from_wxyz_position,
     transform_points,
     wxyz_position_from_se3,
 )
-from mapping.point_fit import fit_points
 
 SCHEMA = "atconsole.workspace_calibration"
 VERSION = 1

@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from drivers.camera.camera import load_cv2
-from mapping.frames import Matrix4, invert, se3, transform_points
+from sim.transforms import Matrix4, invert, se3, transform_points
 
 PALM_LANDMARKS: tuple[int, ...] = (0, 1, 5, 9, 13, 17)
 """The landmarks that move rigidly with the palm: wrist, thumb CMC and the four finger MCPs."""

@@ -19,10 +19,10 @@ from types import TracebackType
 
 from drivers.camera.camera import CameraFrame
 from mapping.camera_intrinsics import CameraIntrinsics
-from mapping.frames import Matrix4
 from mapping.hand_landmarks import HandLandmarkDetector, HandLandmarkerConfig
 from mapping.one_euro import OneEuroConfig, PoseOneEuroFilter
 from mapping.wrist_pose import solve_wrist_pose
+from sim.transforms import Matrix4
 
 logger = logging.getLogger(__name__)
 

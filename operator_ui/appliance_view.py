@@ -12,8 +12,9 @@ import trimesh
 import viser
 from numpy.typing import NDArray
 
-from mapping.frames import transform_sim_to_vis, wxyz_position_from_se3
+from mapping.frames import transform_sim_to_vis
 from sim.appliance import Appliance, Component
+from sim.transforms import wxyz_position_from_se3
 
 HOUSING_RGB = (170, 172, 178)
 HOUSING_EDGE_RGB = (60, 62, 70)

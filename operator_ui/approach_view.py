@@ -6,8 +6,8 @@ import numpy as np
 import viser
 from numpy.typing import NDArray
 
-from mapping.frames import wxyz_position_from_se3
 from operator_ui.guidance import pregrasp_pose
+from sim.transforms import wxyz_position_from_se3
 
 PATH_RGB = (20, 20, 20)
 AXES_LENGTH_M = 0.04

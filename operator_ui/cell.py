@@ -19,17 +19,17 @@ import numpy as np
 import yaml
 from numpy.typing import NDArray
 
-from drivers.arm.sda5f_limits import SDA5F_LIMITS
-from mapping.frames import (
+from mapping.frames import t_map
+from operator_ui.errors import CellLayoutError
+from sim.arm_chain import TORSO_LIMITS, robot_base_T_torso
+from sim.arm_limits import SDA5F_LIMITS
+from sim.arm_urdf import tool0_T_palm
+from sim.transforms import (
     invert,
     is_rigid_transform,
     se3_from_wxyz_position,
-    t_map,
     wxyz_position_from_se3,
 )
-from operator_ui.errors import CellLayoutError
-from sim.arm_chain import TORSO_LIMITS, robot_base_T_torso
-from sim.arm_urdf import tool0_T_palm
 
 CELL_SCHEMA = "atconsole.cell"
 CELL_VERSION = 2

@@ -12,9 +12,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from mapping.frames import is_rigid_transform, rotation_angle_between
 from operator_ui.errors import OperatorUiError
 from sim.hand_spec import ACTUATOR_NAMES, ACTUATORS
+from sim.transforms import is_rigid_transform, rotation_angle_between
 
 POSITION_TOLERANCE_M = 0.010
 """Aligned needs the palm origin closer than this to the target's (m)."""

@@ -19,7 +19,7 @@ import trimesh
 import viser
 from numpy.typing import NDArray
 
-from mapping.frames import se3, transform_sim_to_vis
+from mapping.frames import transform_sim_to_vis
 from operator_ui.appliance_view import ApplianceView
 from operator_ui.approach_view import ApproachView
 from operator_ui.camera_presets import OPERATOR_OFFSET, CameraView, bay_views
@@ -34,6 +34,7 @@ from operator_ui.trial_chart import rates_chart
 from operator_ui.urdf_model import UrdfModel
 from sim.affordance_template import QUALITY_LEVELS
 from sim.appliance import Appliance, Component
+from sim.transforms import se3
 
 logger = logging.getLogger(__name__)
 

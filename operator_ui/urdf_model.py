@@ -10,8 +10,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
-from mapping.frames import se3
 from operator_ui.errors import UrdfModelError
+from sim.transforms import se3
 
 
 @dataclass(frozen=True)

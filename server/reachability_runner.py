@@ -13,7 +13,6 @@ from typing import Any
 
 import numpy as np
 
-from mapping.frames import invert
 from mapping.reachability import Reachability, ReachabilityChecker, ReachabilityConfig
 from operator_ui.cell import CellLayout
 from server.generation_scene import scene_spec_for_component
@@ -23,6 +22,7 @@ from sim.affordance_template import AffordanceTemplate
 from sim.arm_collision import ArmCollisionWorld
 from sim.arm_urdf import ARM_MODEL_ID
 from sim.scene_spec import SceneSpec
+from sim.transforms import invert
 
 logger = logging.getLogger(__name__)
 

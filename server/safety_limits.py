@@ -7,8 +7,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from drivers.arm.arm import JointLimits
-from drivers.arm.sda5f_limits import SDA5F_LIMITS
+from sim.arm_limits import SDA5F_LIMITS, JointLimits
 from sim.hand_spec import ACTUATORS
 
 PULSE_LIMITS: tuple[tuple[int, int], ...] = tuple((a.pulse_min, a.pulse_max) for a in ACTUATORS)

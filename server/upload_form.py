@@ -11,8 +11,8 @@ from numpy.typing import NDArray
 from pydantic import BaseModel, Field, field_validator, model_validator
 from scipy.spatial.transform import Rotation
 
-from mapping.frames import se3
 from sim.component_mesh import UNIT_SCALE
+from sim.transforms import se3
 
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9 _.-]{0,63}$")
 Vector3 = Annotated[list[float], Field(min_length=3, max_length=3)]

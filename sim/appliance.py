@@ -10,8 +10,8 @@ import numpy as np
 import yaml
 from numpy.typing import NDArray
 
-from mapping.frames import se3_from_wxyz_position
 from sim.errors import AssetError
+from sim.transforms import se3_from_wxyz_position
 
 APPLIANCE_SCHEMA = "atconsole.appliance"
 APPLIANCE_VERSION = 1

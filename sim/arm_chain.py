@@ -15,9 +15,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from drivers.arm.sda5f_limits import SDA5F_JOINT_NAMES
-from mapping.frames import Matrix4, se3
+from sim.arm_limits import SDA5F_JOINT_NAMES
 from sim.errors import ArmModelError
+from sim.transforms import Matrix4, se3
 
 ARM_ROOT_LINK = "torso_link_b1"
 """The arm base frame: the torso link the right arm hangs from (z along the torso axis, up)."""

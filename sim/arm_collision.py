@@ -14,7 +14,6 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from mapping.frames import invert, pybullet_from_se3, se3_from_pybullet
 from sim.arm_chain import ARM_JOINT_NAMES, ARM_ROOT_LINK, TOOL0_LINK
 from sim.errors import ArmModelError
 from sim.physics_scene import (
@@ -26,6 +25,7 @@ from sim.physics_scene import (
     pybullet,
 )
 from sim.scene_spec import SceneSpec
+from sim.transforms import invert, pybullet_from_se3, se3_from_pybullet
 
 BASE_INDEX = -1  # PyBullet's index of the root link
 

@@ -9,11 +9,11 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mapping.frames import se3
 from sim.arm_chain import ARM_ROOT_LINK
 from sim.arm_collision import ArmCollisionWorld, ToolBox
 from sim.hand_spec import PALM
 from sim.physics_scene import BoxObstacle
+from sim.transforms import se3
 
 PALM_BOX_NAME = "palm"
 

@@ -10,7 +10,6 @@ from typing import Any
 
 import numpy as np
 
-from mapping.frames import is_rigid_transform
 from sim.affordance_template import (
     QUALITY_LEVELS,
     AffordanceTemplate,
@@ -23,6 +22,7 @@ from sim.at_reader import FieldReader
 from sim.errors import ATFileError
 from sim.grasp_validation import GRAVITY_DIRECTIONS, GraspValidation
 from sim.hand_spec import ACTUATORS, ALL_JOINT_NAMES, FINGER_NAMES
+from sim.transforms import is_rigid_transform
 
 AT_FILE_SCHEMA = "atconsole.at_file"
 AT_FILE_VERSION = 2

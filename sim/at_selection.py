@@ -9,9 +9,9 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from mapping.frames import rotation_angle_between
 from sim.grasp_trial import GraspTrialResult
 from sim.hand_spec import ACTUATORS
+from sim.transforms import rotation_angle_between
 
 DISTINCT_POSITION_M = 0.01
 DISTINCT_ANGLE_RAD = math.radians(15.0)

@@ -8,7 +8,6 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from mapping.frames import invert, transform_points
 from sim.approach import ApproachConfig, approach_is_clear
 from sim.finger_coupling import Joints, advance, free_flexion, max_budget_for_travel, stroke_of
 from sim.grasp_quality import cages, hull_com_distance, is_degenerate
@@ -22,6 +21,7 @@ from sim.hand_spec import (
 )
 from sim.physics_scene import GraspScene
 from sim.sampling_region import PalmSample
+from sim.transforms import invert, transform_points
 
 REJECT_HOUSING = "housing"
 REJECT_OBJECT = "object"

@@ -9,7 +9,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from mapping.frames import invert
+from sim.transforms import invert
 from sim.validation_types import (
     CHECK_EVERY_STEPS,
     GRAVITY,

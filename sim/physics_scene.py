@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from mapping.frames import invert, pybullet_from_se3, se3, se3_from_pybullet
+from sim.transforms import invert, pybullet_from_se3, se3, se3_from_pybullet
 
 
 @contextlib.contextmanager

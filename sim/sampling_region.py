@@ -8,10 +8,10 @@ import numpy as np
 import trimesh
 from numpy.typing import NDArray
 
-from mapping.frames import se3, transform_points
 from sim.component_mesh import outward_face_normals
 from sim.hand_spec import ACTUATORS
 from sim.physics_scene import GraspScene
+from sim.transforms import se3, transform_points
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,6 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.stats import spearmanr
 
-from mapping.frames import invert
 from sim.affordance_template import (
     QUALITY_LEVELS,
     AffordanceTemplate,
@@ -23,6 +22,7 @@ from sim.at_selection import d_h_color, normalize_d_h, quality_level, select_div
 from sim.grasp_trial import GraspTrialResult
 from sim.grasp_validation import GraspValidation
 from sim.hand_spec import ALL_JOINT_NAMES
+from sim.transforms import invert
 
 # Targets of a set (issue "Grasps that hold"): the share of its ATs that extract the part.
 EXTRACTION_TARGET = 0.8

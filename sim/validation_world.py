@@ -11,7 +11,6 @@ import numpy as np
 import trimesh
 from numpy.typing import NDArray
 
-from mapping.frames import invert, pybullet_from_se3, rotation_angle_between, se3_from_pybullet
 from sim.convex_parts import convex_pieces
 from sim.hand_spec import ALL_JOINT_NAMES
 from sim.physics_scene import (
@@ -24,6 +23,7 @@ from sim.physics_scene import (
     pybullet,
     self_collision_pairs,
 )
+from sim.transforms import invert, pybullet_from_se3, rotation_angle_between, se3_from_pybullet
 from sim.validation_types import PartSpec, ValidationConfig
 
 

@@ -11,8 +11,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from mapping.frames import invert, se3
 from sim.hand_spec import PALM
+from sim.transforms import invert, se3
 
 # The wrist behind the hand: the flange adapter and the tool flange (r = 3 cm, 2 cm along
 # the tool axis, palm -y, through the middle of the palm's thickness). The links beyond it move

@@ -1,91 +1,12 @@
-"""Abstract arm driver, its state and target types, and per-joint limits."""
+"""Abstract arm driver and its state and target types (the joint limits: sim/arm_limits.py)."""
 
 from __future__ import annotations
 
 import abc
-import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 from drivers.device import MotionDevice
-from drivers.errors import DriverError
-
-
-@dataclass(frozen=True)
-class JointLimits:
-    """Per-joint limits, in the arm's wire order.
-
-    `lower`/`upper`: position limits in rad; `velocity`: maximum speed in rad/s (> 0);
-    `names`: joint names (e.g. "S", "L", ...), used in error messages.
-    """
-
-    names: tuple[str, ...]
-    lower: tuple[float, ...]
-    upper: tuple[float, ...]
-    velocity: tuple[float, ...]
-
-    def __post_init__(self) -> None:
-        n = len(self.names)
-        for field in ("lower", "upper", "velocity"):
-            values = tuple(float(v) for v in getattr(self, field))
-            if len(values) != n:
-                raise ValueError(f"JointLimits.{field} has {len(values)} values, expected {n}")
-            if not all(math.isfinite(v) for v in values):
-                raise ValueError(f"JointLimits.{field} must be finite, got {values}")
-            object.__setattr__(self, field, values)
-        for name, lo, hi, v in zip(self.names, self.lower, self.upper, self.velocity, strict=True):
-            if not lo < hi:
-                raise ValueError(f"joint {name}: lower limit {lo} rad is not below upper {hi} rad")
-            if not v > 0.0:
-                raise ValueError(f"joint {name}: velocity limit {v} rad/s must be > 0")
-
-    @property
-    def joint_count(self) -> int:
-        """Number of joints."""
-        return len(self.names)
-
-    def intersect(self, other: JointLimits) -> JointLimits:
-        """The tighter of two limit sets, joint by joint (names from `self`)."""
-        if other.joint_count != self.joint_count:
-            raise ValueError(f"cannot intersect {self.joint_count} and {other.joint_count} joints")
-        return JointLimits(
-            names=self.names,
-            lower=tuple(max(a, b) for a, b in zip(self.lower, other.lower, strict=True)),
-            upper=tuple(min(a, b) for a, b in zip(self.upper, other.upper, strict=True)),
-            velocity=tuple(min(a, b) for a, b in zip(self.velocity, other.velocity, strict=True)),
-        )
-
-    def check_positions(self, positions: Sequence[float], what: str = "target") -> None:
-        """Raise DriverError unless `positions` (rad) are finite, one per joint, within limits."""
-        if len(positions) != self.joint_count:
-            raise DriverError(
-                f"{what} has {len(positions)} joint positions, expected {self.joint_count} "
-                f"({', '.join(self.names)})"
-            )
-        bad = []
-        for name, q, lo, hi in zip(self.names, positions, self.lower, self.upper, strict=True):
-            if not math.isfinite(q):
-                bad.append(f"{name}={q} (not finite)")
-            elif not lo <= q <= hi:
-                bad.append(f"{name}={q:.4f} rad (accepted {lo:.4f}..{hi:.4f})")
-        if bad:
-            raise DriverError(f"{what} refused: {'; '.join(bad)}")
-
-    def check_velocities(self, velocities: Sequence[float], what: str = "segment") -> None:
-        """Raise DriverError unless every |velocity| (rad/s) is finite and within its limit."""
-        bad = []
-        for name, v, vmax in zip(self.names, velocities, self.velocity, strict=True):
-            if not math.isfinite(v) or abs(v) > vmax:
-                bad.append(f"{name}={v:.4f} rad/s (limit {vmax:.4f})")
-        if bad:
-            raise DriverError(f"{what} too fast: {'; '.join(bad)}")
-
-    def min_duration(self, start: Sequence[float], end: Sequence[float]) -> float:
-        """Shortest time in s to go from `start` to `end` (rad) with no joint over its limit."""
-        return max(
-            (abs(b - a) / v for a, b, v in zip(start, end, self.velocity, strict=True)),
-            default=0.0,
-        )
+from sim.arm_limits import JointLimits
 
 
 @dataclass(frozen=True)

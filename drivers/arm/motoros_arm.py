@@ -12,7 +12,7 @@ import logging
 from collections.abc import Mapping
 from typing import Any
 
-from drivers.arm.arm import ArmDriver, ArmState, JointLimits, JointTarget
+from drivers.arm.arm import ArmDriver, ArmState, JointTarget
 from drivers.arm.motoros_config import LinkCounters, MotorosConfig, MotorosLinkStats
 from drivers.arm.motoros_link import MotionLink
 from drivers.arm.motoros_protocol import Command, Result, describe_result
@@ -20,6 +20,7 @@ from drivers.arm.motoros_state import StateReader
 from drivers.arm.motoros_streamer import TrajectoryStreamer
 from drivers.errors import DriverError
 from drivers.registry import register
+from sim.arm_limits import JointLimits
 
 logger = logging.getLogger(__name__)
 

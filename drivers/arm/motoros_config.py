@@ -8,11 +8,10 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from drivers.arm.arm import JointLimits
 from drivers.arm.motoros_protocol import BYTE_ORDERS, ByteOrder
-from drivers.arm.sda5f_limits import SDA5F_JOINT_NAMES, SDA5F_LIMITS
 from drivers.errors import DriverConfigError
 from drivers.registry import reject_unknown_keys
+from sim.arm_limits import SDA5F_JOINT_NAMES, SDA5F_LIMITS, JointLimits
 
 
 @dataclass(frozen=True)

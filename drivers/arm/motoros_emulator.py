@@ -12,7 +12,6 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
-from drivers.arm.arm import JointLimits
 from drivers.arm.motoros_protocol import (
     BYTE_ORDERS,
     ByteOrder,
@@ -33,8 +32,8 @@ from drivers.arm.motoros_protocol import (
     ValidFields,
     encode,
 )
-from drivers.arm.sda5f_limits import SDA5F_LIMITS
 from drivers.arm.trajectory_player import JointSegment
+from sim.arm_limits import SDA5F_LIMITS, JointLimits
 
 logger = logging.getLogger(__name__)
 

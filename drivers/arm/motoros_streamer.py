@@ -17,6 +17,7 @@ import time
 from collections.abc import Callable
 
 from drivers.arm.arm import JointTarget
+from drivers.arm.limit_checks import check_positions, check_velocities
 from drivers.arm.motoros_config import LinkCounters, MotorosConfig
 from drivers.arm.motoros_link import MotionLink
 from drivers.arm.motoros_protocol import (
@@ -72,7 +73,7 @@ class TrajectoryStreamer:
 
     def send(self, target: JointTarget) -> None:
         cfg, limits = self.config, self.config.limits
-        limits.check_positions(target.positions)
+        check_positions(limits, target.positions)
         tfs = target.time_from_start
         if tfs is not None and not math.isfinite(tfs):
             raise DriverError(f"time_from_start {tfs} is not finite")
@@ -99,7 +100,7 @@ class TrajectoryStreamer:
                 )
             dt = f32(tfs) - f32(last_t)
             velocities = tuple((b - a) / dt for a, b in zip(last_q, q, strict=True))
-            limits.check_velocities(velocities, what=f"target reached in {dt:.3f} s")
+            check_velocities(limits, velocities, what=f"target reached in {dt:.3f} s")
             point = JointTrajPtFull(
                 group_no=cfg.group,
                 sequence=self._seq + 1,

@@ -11,15 +11,16 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from drivers.arm.arm import ArmDriver, ArmState, JointLimits, JointTarget
-from drivers.arm.sda5f_limits import SDA5F_JOINT_NAMES, SDA5F_LIMITS
+from drivers.arm.arm import ArmDriver, ArmState, JointTarget
+from drivers.arm.limit_checks import check_positions, check_velocities
 from drivers.arm.trajectory_player import JointSegment, TrajectoryPlayer
 from drivers.device import check_deadline
 from drivers.errors import DriverConfigError, DriverError
 from drivers.rate_loop import run_at_rate
 from drivers.registry import register, reject_unknown_keys
-from mapping.frames import Matrix4, se3_from_pybullet
+from sim.arm_limits import SDA5F_JOINT_NAMES, SDA5F_LIMITS, JointLimits
 from sim.physics_scene import pybullet  # imported there with its C banner silenced
+from sim.transforms import Matrix4, se3_from_pybullet
 
 logger = logging.getLogger(__name__)
 
@@ -78,7 +79,7 @@ class SimArmConfig:
             positions = tuple(float(q) for q in self.initial_positions)
             object.__setattr__(self, "initial_positions", positions)
             try:
-                self.limits.check_positions(positions, what="initial_positions")
+                check_positions(self.limits, positions, what="initial_positions")
             except DriverError as e:
                 raise DriverConfigError(str(e)) from e
 
@@ -205,7 +206,7 @@ class SimArm(ArmDriver):
         cfg, limits = self.config, self.config.limits
         if not self.is_connected:
             raise DriverError("sim arm not connected: call connect()")
-        limits.check_positions(target.positions)
+        check_positions(limits, target.positions)
         q = target.positions
         tfs = target.time_from_start
         if tfs is not None and not math.isfinite(tfs):
@@ -232,7 +233,7 @@ class SimArm(ArmDriver):
                 duration = tfs - last_t
                 reference = self._last_point if self._traj_active else q_now
                 velocities = tuple((b - a) / duration for a, b in zip(reference, q, strict=True))
-                limits.check_velocities(velocities, what=f"target reached in {duration:.3f} s")
+                check_velocities(limits, velocities, what=f"target reached in {duration:.3f} s")
                 if not self._traj_active:
                     self._player.stop(now)  # a new trajectory starts where the arm is
                 self._player.enqueue(q, duration, now)

@@ -20,12 +20,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from drivers.arm.sda5f_limits import SDA5F_JOINT_NAMES
 from server.demos import dataset_stats, episode_data
 from server.demos.errors import DemoError
 from server.demos.frames import decode_frame
 from server.demos.video import encode_video
 from server.storage.episode_store import EpisodeRecord
+from sim.arm_limits import SDA5F_JOINT_NAMES
 from sim.hand_spec import ACTUATOR_NAMES
 
 logger = logging.getLogger(__name__)

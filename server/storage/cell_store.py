@@ -11,12 +11,12 @@ from numpy.typing import NDArray
 from sqlalchemy import select
 
 from mapping.arm_kinematics import KinematicsError
-from mapping.frames import is_rigid_transform
 from mapping.reachability import Reachability
 from server.storage.base import checked_matrix
 from server.storage.errors import StorageError
 from server.storage.models import ATRow, CellRegistrationRow
 from server.storage.store import Store
+from sim.transforms import is_rigid_transform
 
 CELL_KEY = "cell_key"
 

@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 from benchmarks import placement_search, wrist_bound
-from mapping.frames import invert, se3
 from mapping.reachability import ReachabilityChecker
 from operator_ui.cell import default_cell_path, load
 from sim import appliance as appliance_data
 from sim.arm_collision import ArmCollisionWorld
 from sim.scene_spec import appliance_scene_specs
+from sim.transforms import invert, se3
 
 CELL = load(default_cell_path())
 APPLIANCE = appliance_data.load(CELL.appliance_path)

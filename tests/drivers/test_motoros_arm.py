@@ -12,7 +12,7 @@ from collections.abc import Callable, Iterator
 import pytest
 
 from drivers.arm import motoros_emulator
-from drivers.arm.arm import JointLimits, JointTarget
+from drivers.arm.arm import JointTarget
 from drivers.arm.motoros_arm import MotorosArm, MotorosConfig
 from drivers.arm.motoros_emulator import MotorosEmulator
 from drivers.arm.motoros_protocol import (
@@ -28,9 +28,9 @@ from drivers.arm.motoros_protocol import (
     Result,
     encode,
 )
-from drivers.arm.sda5f_limits import SDA5F_LIMITS
 from drivers.errors import DriverConfigError, DriverError
 from drivers.registry import build_driver
+from sim.arm_limits import SDA5F_LIMITS, JointLimits
 
 Q0 = (0.1, -0.2, 0.3, -0.4, 0.5, -0.6, 0.7)
 

@@ -17,12 +17,12 @@ from hypothesis import strategies as st
 
 from assets import asset_path
 from drivers.arm import ArmState, JointSegment, JointTarget, SimArm, SimArmConfig
-from drivers.arm.sda5f_limits import SDA5F_LIMITS
 from drivers.errors import DriverConfigError, DriverError
 from drivers.registry import build_driver, registered_types
 from mapping.arm_kinematics import forward
-from mapping.frames import is_rigid_transform
+from sim.arm_limits import SDA5F_LIMITS
 from sim.arm_urdf import ARM_JOINT_NAMES, build_arm_urdf, tool0_T_palm
+from sim.transforms import is_rigid_transform
 
 REPO = Path(__file__).resolve().parents[2]
 TARGET = (0.3, 0.5, -0.2, 1.0, 0.1, -0.4, 0.8)

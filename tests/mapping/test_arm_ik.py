@@ -11,10 +11,10 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from benchmarks.bench_ik import smooth_joint_path
-from drivers.arm.sda5f_limits import SDA5F_LIMITS
 from mapping.arm_ik import ArmIK, IKConfig, IKResult, rotation_log
 from mapping.arm_kinematics import KinematicsError, base_T_palm
-from mapping.frames import rotation_angle_between, se3
+from sim.arm_limits import SDA5F_LIMITS
+from sim.transforms import rotation_angle_between, se3
 
 LOWER = np.array(SDA5F_LIMITS.lower)
 UPPER = np.array(SDA5F_LIMITS.upper)

@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from drivers.arm.sda5f_limits import SDA5F_LIMITS
 from mapping.arm_kinematics import (
     SDA5F_PALM_KINEMATICS,
     ArmKinematics,
@@ -17,10 +16,11 @@ from mapping.arm_kinematics import (
     forward,
     jacobian,
 )
-from mapping.frames import is_rigid_transform, se3_from_pybullet
 from sim.arm_chain import ARM_LINKS, TOOL0_LINK
+from sim.arm_limits import SDA5F_LIMITS
 from sim.arm_urdf import default_arm_urdf_path, tool0_T_palm
 from sim.physics_scene import pybullet
+from sim.transforms import is_rigid_transform, se3_from_pybullet
 
 LOWER = np.array(SDA5F_LIMITS.lower)
 UPPER = np.array(SDA5F_LIMITS.upper)

@@ -5,14 +5,13 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from mapping.frames import (
+from mapping.frames import t_map, transform_sim_to_vis
+from sim.transforms import (
     invert,
     pybullet_from_se3,
     se3,
     se3_from_pybullet,
     se3_from_wxyz_position,
-    t_map,
-    transform_sim_to_vis,
     wxyz_position_from_se3,
 )
 
@@ -49,7 +48,7 @@ def test_quaternion_conventions_round_trip() -> None:
 
 
 def test_fast_quaternion_matches_scipy_on_all_branches() -> None:
-    from mapping.frames import quaternion_xyzw_from_rotation
+    from sim.transforms import quaternion_xyzw_from_rotation
 
     rng = np.random.default_rng(3)
     rotations = [Rotation.random(random_state=rng) for _ in range(200)]

@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from mapping.frames import rotation_angle_between, se3
 from mapping.one_euro import (
     OneEuroConfig,
     OneEuroFilter,
@@ -15,6 +14,7 @@ from mapping.one_euro import (
     smoothing_factor,
 )
 from mapping.tracking_errors import FilterInputError
+from sim.transforms import rotation_angle_between, se3
 
 RATE = 30.0  # Hz, the camera rate
 CONFIG = OneEuroConfig(min_cutoff_hz=1.0, beta=5.0, d_cutoff_hz=1.0)

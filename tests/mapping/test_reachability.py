@@ -7,13 +7,13 @@ import numpy as np
 import pytest
 
 from mapping.arm_kinematics import ArmKinematics, KinematicsError, base_T_palm
-from mapping.frames import invert, se3
 from mapping.reachability import Reachability, ReachabilityChecker, ReachabilityConfig
 from sim.arm_chain import robot_base_T_torso
 from sim.arm_collision import ArmCollisionWorld
 from sim.arm_urdf import default_arm_urdf_path, tool0_T_palm
 from sim.errors import ArmModelError
 from sim.physics_scene import BoxObstacle
+from sim.transforms import invert, se3
 
 # A posture well inside the limits: the palm in front of the torso, below the shoulder.
 Q_GRASP = np.array([-0.4, 0.7, 0.1, -1.1, 2.4, 1.3, -1.4])

@@ -11,7 +11,6 @@ from scipy.spatial.transform import Rotation
 
 from mapping.arm_ik import ArmIK, IKConfig
 from mapping.arm_kinematics import SDA5F_PALM_KINEMATICS
-from mapping.frames import invert, rotation_angle_between, se3
 from mapping.registration import (
     POINTER_TIP_IN_PALM,
     RegistrationError,
@@ -20,6 +19,7 @@ from mapping.registration import (
 )
 from sim.arm_chain import robot_base_T_torso
 from sim.arm_urdf import tool0_T_palm
+from sim.transforms import invert, rotation_angle_between, se3
 
 # The microwave casing's corners (appliance frame: bottom centre, 520 x 380 x 300 mm).
 CORNERS = np.array(list(itertools.product((-0.26, 0.26), (-0.19, 0.19), (0.0, 0.30))))

@@ -11,7 +11,6 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from mapping.arm_kinematics import base_T_palm
-from mapping.frames import rotation_angle_between, se3
 from mapping.workspace import (
     DEFAULT_CALIBRATION,
     SCHEMA,
@@ -23,6 +22,7 @@ from mapping.workspace import (
     load_calibration,
     save_calibration,
 )
+from sim.transforms import rotation_angle_between, se3
 
 HOME = np.array([1.45, -1.359, -1.231, -1.099, -0.406, -1.348, 0.041])
 

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from mapping.frames import rotation_angle_between, se3, transform_points
 from mapping.wrist_pose import PALM_LANDMARKS, solve_pose, solve_wrist_pose, world_T_wrist
+from sim.transforms import rotation_angle_between, se3, transform_points
 
 cv2 = pytest.importorskip("cv2")
 

@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from mapping.frames import se3
 from operator_ui.errors import OperatorUiError
 from operator_ui.guidance import (
     FLEXION_TOLERANCE_PULSES,
@@ -23,6 +22,7 @@ from operator_ui.guidance import (
     guidance,
     staged_guidance,
 )
+from sim.transforms import se3
 
 TARGET = se3(Rotation.from_euler("xyz", [0.3, -0.2, 1.1]).as_matrix(), [0.4, 0.1, 0.2])
 PULSES = (1200, 1500, 1600, 1400, 1000, 700, 300)

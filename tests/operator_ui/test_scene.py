@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 import viser
 
-from mapping.frames import invert, wxyz_position_from_se3
 from operator_ui import cell as cell_module
 from operator_ui.appliance_view import (
     COMPONENT_RGB,
@@ -27,6 +26,7 @@ from sim import appliance as appliance_module
 from sim.at_selection import d_h_color
 from sim.generation import GenerationConfig, appliance_scene_specs, generate
 from sim.hand_spec import ALL_LINK_NAMES
+from sim.transforms import invert, wxyz_position_from_se3
 from tests.viewer_client import Viewer, wait_for
 
 

@@ -15,7 +15,6 @@ import yaml
 from scipy.spatial.transform import Rotation
 
 from mapping.arm_ik import ArmIK, IKConfig
-from mapping.frames import invert, se3
 from mapping.registration import POINTER_TIP_IN_PALM, RegistrationError
 from operator_ui.cell import default_cell_path, load
 from server import calibrate_cell_command as command
@@ -23,6 +22,7 @@ from server.cell_registration_session import casing_corners
 from server.storage import Store
 from server.storage.cell_store import CellStore
 from sim import appliance as appliance_data
+from sim.transforms import invert, se3
 
 REPO = Path(__file__).resolve().parents[2]
 POSE = se3(Rotation.from_euler("z", -90, degrees=True).as_matrix(), [0.45, -0.2, 0.6])

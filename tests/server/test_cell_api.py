@@ -12,12 +12,12 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from assets import asset_path
-from mapping.frames import se3
 from mapping.reachability import Reachability
 from operator_ui import CellLayoutError
 from server.console_cell import ConsoleCell
 from server.storage import Store
 from server.storage.cell_store import CellStore
+from sim.transforms import se3
 from tests.server.conftest import JOB_TIMEOUT_S, RunningApp
 from tests.server.test_storage import component_id, sample_at_set
 
@@ -156,9 +156,9 @@ def test_pointer_registration_from_jogged_postures(tmp_path: Path) -> None:
     """The console's pointer registration: postures whose pointer tip is on the casing corners
     of a known pose (IK on the pointer tip) give that pose back."""
     from mapping.arm_ik import ArmIK, IKConfig
-    from mapping.frames import invert
     from mapping.registration import POINTER_TIP_IN_PALM, RegistrationError
     from server.cell_registration_session import PointerRegistration
+    from sim.transforms import invert
 
     store = Store(f"sqlite:///{tmp_path / 'db.sqlite'}", tmp_path)
     cell_state = ConsoleCell("", store, None)

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from sqlalchemy import inspect, text
 
-from mapping.frames import se3
 from mapping.reachability import Reachability
 from server.storage import MIGRATIONS, StorageError, Store, migrate
 from server.storage.cell_store import CellStore
+from sim.transforms import se3
 from tests.server.test_storage import MICROWAVE, component_id, open_store, sample_at_set
 
 

@@ -9,7 +9,6 @@ import pytest
 from hypothesis import event, given, settings
 from hypothesis import strategies as st
 
-from drivers.arm.sda5f_limits import SDA5F_LIMITS
 from server.safety import (
     Command,
     EventKind,
@@ -21,6 +20,7 @@ from server.safety import (
     input_fresh,
     step,
 )
+from sim.arm_limits import SDA5F_LIMITS
 from sim.hand_spec import ACTUATORS
 
 LIMITS = SafetyLimits()

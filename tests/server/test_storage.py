@@ -14,7 +14,6 @@ from sqlalchemy.dialects import postgresql
 from sqlalchemy.schema import CreateTable
 
 from assets import asset_path
-from mapping.frames import se3_from_wxyz_position
 from server.storage import (
     CSV_COLUMNS,
     MIGRATIONS,
@@ -38,6 +37,7 @@ from sim.at_file import set_to_dict
 from sim.at_selection import d_h_color, quality_level
 from sim.grasp_validation import GRAVITY_DIRECTIONS, GraspValidation
 from sim.hand_spec import ACTUATORS, ALL_JOINT_NAMES, HAND_MODEL_ID
+from sim.transforms import se3_from_wxyz_position
 
 MICROWAVE = asset_path("appliances", "microwave", "microwave.yaml")
 TABLES = {

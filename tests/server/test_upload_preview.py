@@ -7,11 +7,11 @@ import pytest
 import trimesh
 
 from assets import asset_path
-from mapping.frames import se3
 from server.upload_preview import check_placement
 from sim import appliance as appliance_data
 from sim.component_mesh import load_component_mesh
 from sim.physics_scene import MeshBody
+from sim.transforms import se3
 
 
 @pytest.fixture(scope="module")

@@ -6,16 +6,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from drivers.arm.sda5f_limits import SDA5F_LIMITS
 from mapping.arm_ik import ArmIK, IKConfig
 from mapping.arm_kinematics import ArmKinematics
-from mapping.frames import invert, se3
 from mapping.reachability import shrink_limits
 from operator_ui.cell import default_cell_path, load
 from server.safety import Command, EventKind, Hold, SafetyInputs, SafetyLimits, SafetyState, step
 from sim import appliance as appliance_data
 from sim.arm_guard import ArmWorkspaceGuard
+from sim.arm_limits import SDA5F_LIMITS
 from sim.physics_scene import BoxObstacle
+from sim.transforms import invert, se3
 
 CELL = load(default_cell_path())
 PANELS = [

@@ -7,9 +7,9 @@ import math
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from mapping.frames import se3
 from sim.at_selection import are_distinct, d_h_color, normalize_d_h, quality_level, select_diverse
 from sim.grasp_trial import GraspTrialResult
+from sim.transforms import se3
 
 
 def test_normalisation_ends_and_constant_set() -> None:

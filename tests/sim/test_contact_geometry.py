@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 import trimesh
 
-from mapping.frames import se3
 from sim.generation import default_hand_urdf
 from sim.grasp_trial import TrialConfig, evaluate, precheck
 from sim.physics_scene import PALM_LINK, GraspScene, MeshBody
+from sim.transforms import se3
 
 PALM_DOWN = np.diag([1.0, -1.0, -1.0])  # palm normal (+z) pointing at world -z
 SIZE = 0.06

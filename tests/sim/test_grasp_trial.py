@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 import trimesh
 
-from mapping.frames import se3
 from sim.generation import default_hand_urdf
 from sim.grasp_trial import REJECT_HOUSING, TrialConfig, close_fingers, run_trial
 from sim.physics_scene import BoxObstacle, GraspScene, MeshBody
 from sim.sampling_region import PalmSample
+from sim.transforms import se3
 
 CONFIG = TrialConfig()
 PALM_DOWN = np.diag([1.0, -1.0, -1.0])  # palm z (towards the object) = world -z

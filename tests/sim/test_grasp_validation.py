@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 
-from mapping.frames import se3
 from sim.generation import default_hand_urdf
 from sim.grasp_command import commanded_joints, joint_vector, pulses_for
 from sim.grasp_trial import TrialConfig, run_trial
@@ -13,6 +12,7 @@ from sim.grasp_validation import GRAVITY_DIRECTIONS, PartSpec, ValidationScene
 from sim.hand_spec import ALL_JOINT_NAMES
 from sim.physics_scene import GraspScene, MeshBody
 from sim.sampling_region import PalmSample
+from sim.transforms import se3
 
 PALM_DOWN = np.diag([1.0, -1.0, -1.0])
 SIZE = 0.05

@@ -8,12 +8,12 @@ import dataclasses
 import numpy as np
 import trimesh
 
-from mapping.frames import se3
 from sim.arm_urdf import tool0_T_palm
 from sim.generation import default_hand_urdf
 from sim.hand_spec import PALM
 from sim.physics_scene import BoxObstacle, GraspScene, MeshBody
 from sim.scene_spec import SceneSpec
+from sim.transforms import se3
 from sim.wrist import DEFAULT_WRIST, arm_wrist
 
 # The palm's back on the tool flange: the tool axis along the palm normal, fingers across it.

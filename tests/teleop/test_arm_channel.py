@@ -14,11 +14,11 @@ from drivers.camera.replay_camera import ReplayCamera, ReplayCameraConfig
 from drivers.errors import DriverError
 from mapping.arm_ik import ArmIK
 from mapping.arm_kinematics import base_T_palm
-from mapping.frames import se3
 from mapping.workspace import WorkspaceMap
 from server.teleop.loop import TeleopLoop
 from server.teleop.wrist_channel import WristChannel
 from server.teleop.wrist_source import InProcessWristSource
+from sim.transforms import se3
 from tests.teleop.waiting import wait_cycles, wait_until
 
 cv2 = pytest.importorskip("cv2")

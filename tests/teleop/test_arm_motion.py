@@ -17,12 +17,12 @@ from drivers.arm.motoros_emulator import MotorosEmulator
 from drivers.camera.replay_camera import ReplayCamera, ReplayCameraConfig
 from mapping.arm_ik import ArmIK
 from mapping.arm_kinematics import base_T_palm
-from mapping.frames import se3
 from mapping.workspace import WorkspaceMap
 from server.safety import EventKind
 from server.teleop.loop import TeleopLoop
 from server.teleop.wrist_channel import WristChannel
 from server.teleop.wrist_source import InProcessWristSource
+from sim.transforms import se3
 from tests.teleop.conftest import HOME_ARM
 from tests.teleop.motion_checks import executed_motion, segment_velocity
 from tests.teleop.test_arm_channel import Observation, blank_video  # noqa: F401 (fixture)

@@ -12,7 +12,6 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from assets import asset_path
-from mapping.frames import se3
 from mapping.workspace import load_calibration
 from server.cli import main
 from server.workspace_calibration_session import (
@@ -20,6 +19,7 @@ from server.workspace_calibration_session import (
     WorkspaceCalibrationError,
     WorkspaceCalibrationSession,
 )
+from sim.transforms import se3
 
 TRUE_ROTATION = Rotation.from_euler("xyz", [80, -5, 95], degrees=True).as_matrix()
 TRUE_TRANSLATION = np.array([0.9, 0.05, 0.2])
