@@ -79,8 +79,18 @@ class ApplianceView:
         self._centres: dict[str, NDArray[np.float64]] = {}  # mesh bounds centre, object frame
         self._preview: list[viser.SceneNodeHandle] = []
         self._preview_lock = threading.Lock()  # previews come from HTTP worker threads
+        self._appliance = appliance
+        self._mesh_data: dict[str, trimesh.Trimesh] = {}
         self.open_panels = cutaway_panels(appliance, toward_camera_appliance)
         self._add_housing(appliance)
+
+    def move(self, t_map: NDArray[np.float64]) -> None:
+        """Draw the housing, the parts and their labels again at a new appliance pose (a
+        registration): the nodes keep their names, so each is replaced in place."""
+        self._t_map = np.asarray(t_map, dtype=np.float64)
+        self._add_housing(self._appliance)
+        for name, component in list(self.components.items()):
+            self.add_component(component, self._mesh_data[name])
 
     def vis_T(self, appliance_T_body: NDArray[np.float64]) -> NDArray[np.float64]:
         return transform_sim_to_vis(self._t_map, appliance_T_body)
@@ -115,6 +125,7 @@ class ApplianceView:
 
     def add_component(self, component: Component, mesh: trimesh.Trimesh) -> None:
         """Draw (or replace) a component's mesh (object frame, m) and its label."""
+        self._mesh_data[component.name] = mesh
         wxyz, position = wxyz_position_from_se3(self.vis_T(component.appliance_T_object))
         top = np.asarray(mesh.bounds[1], dtype=np.float64)
         label_at = self.vis_T(component.appliance_T_object) @ np.array([0.0, 0.0, top[2], 1.0])

@@ -130,7 +130,8 @@ class ComponentPanel:
             self.color_mode_dropdown,
         ]  # fmt: skip
         for label, button in view_buttons.items():
-            button.on_click(lambda event, view=self.views[label]: move_camera(event, view))
+            # Looked up at the click: a registration moves the presets with the appliance.
+            button.on_click(lambda event, label=label: move_camera(event, self.views[label]))
         self.focus_button.on_click(lambda event: move_camera(event, self.focus_view()))
         self.next_button.on_click(lambda _: self._step(+1))
         self.previous_button.on_click(lambda _: self._step(-1))

@@ -124,6 +124,18 @@ class ConsoleScene:
         center_appliance = np.mean(panels, axis=0) if panels else np.zeros(3)
         return transform_sim_to_vis(self.t_map, se3(None, center_appliance))[:3, 3]
 
+    def move_appliance(self, t_map: NDArray[np.float64]) -> None:
+        """The appliance has a new pose in the vis world (a registration): draw it there and
+        move the camera presets with it. The ghosts follow when their sets are drawn again."""
+        with self._lock:
+            self.t_map = np.asarray(t_map, dtype=np.float64)
+            self.appliance_view.move(self.t_map)
+            self.views.update(bay_views(self._bay_centre()))  # the panels hold this mapping
+            self._set_initial_camera(self.views["Operator view"])
+            names = tuple(self._components)
+            for panel in self.panels():
+                panel.set_options(names)  # redraws each console's highlight
+
     def _set_initial_camera(self, view: CameraView) -> None:
         """Start every client's camera in the operator view, looking into the appliance."""
         self.server.initial_camera.look_at = view.look_at

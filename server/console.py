@@ -136,6 +136,7 @@ class ConsoleRuntime:
             self.appliance.panels,
             lambda: self.arm.read_state().positions,
             self.scene.notify,
+            on_registered=self._appliance_moved,
         )
         self.targets = ConsoleTargets(
             self.store, self.scene, self.cell_state, self.cell_view, self._lock,
@@ -240,6 +241,14 @@ class ConsoleRuntime:
             targets.on_reachability_done(record.name, event["reachable"], event["total"])
 
     # --- the cell -----------------------------------------------------------------------------
+    def _appliance_moved(self) -> None:
+        """After a registration: the appliance, the parts, the ghosts and the lock where the
+        registration puts them (the targets exist once the console is built)."""
+        self.scene.move_appliance(self.cell.t_map)
+        targets = getattr(self, "targets", None)
+        if targets is not None:
+            targets.redraw_everything()
+
     def register_appliance(self, appliance_points: Any, world_points: Any, note: str = "") -> None:
         """Fit, store and use the appliance pose from point pairs (RegistrationError if unusable);
         every component's reachability is recomputed. The scene keeps drawing the appliance

@@ -15,7 +15,8 @@ from server.console_cell import ConsoleCell
 
 class CellConsoleView:
     """Built by the console runtime; `arm_positions()` reads the arm (rad), `notify(text)`
-    shows a message in every console."""
+    shows a message in every console, `on_registered()` redraws the scene after a
+    registration."""
 
     def __init__(
         self,
@@ -24,9 +25,11 @@ class CellConsoleView:
         panels: Sequence[Any],
         arm_positions: Callable[[], Sequence[float]],
         notify: Callable[[str], None],
+        on_registered: Callable[[], None] = lambda: None,
     ) -> None:
         self.cell = cell
         self._notify = notify
+        self._on_registered = on_registered
         self.pointer = PointerRegistration(cell, arm_positions)
         self.panel = CellPanel(
             server,
@@ -68,7 +71,8 @@ class CellConsoleView:
 
     def _registered(self, summary: str) -> None:
         self.panel.show_status(self.cell.status_markdown())
-        self._notify(f"appliance registered: {summary}; restart to redraw the cell")
+        self._on_registered()
+        self._notify(f"appliance registered: {summary}")
 
     def reach_line(self, at_id: int) -> str:
         """One line for the lock panel: is the AT reachable in the cell."""

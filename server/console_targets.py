@@ -223,6 +223,13 @@ class ConsoleTargets:
         with self._lock:
             self._redraw(component)
 
+    def redraw_everything(self) -> None:
+        """The appliance moved (a registration): every console's ghosts and the lock again."""
+        with self._lock:
+            for name in {panel.component for panel in self.scene.panels()} - {None}:
+                self._redraw(name)
+        self.show_lock(self.store.get_lock())
+
     # --- target lock --------------------------------------------------------------------------
     def lock_by_key(self, at_key: str, component: str | None = None) -> None:
         """A ghost of `component` (default: the default component) was clicked: lock that AT

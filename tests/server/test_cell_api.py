@@ -97,9 +97,31 @@ def test_a_ghost_click_on_an_unreachable_at_needs_a_second_click(app: RunningApp
     app.client.delete("/api/lock")
 
 
+def _node_position(app: RunningApp, name: str) -> np.ndarray:
+    return np.asarray(app.console.viser.scene._handle_from_node_name[name].position)
+
+
 def test_registration_is_stored_used_and_survives_a_restart(app: RunningApp) -> None:
+    console = app.console
+    a = console.store.get_component(component_id(console.store, "A"))
+    at_id = console.store.latest_at_set_record(a.id).at_ids[0]
+    locked = app.client.put("/api/lock", json={"at_id": at_id, "confirm_unreachable": True})
+    assert locked.status_code == 200, locked.text
+    old_t_map = console.scene.t_map.copy()
+    old_look_at = np.array(console.scene.views["Operator view"].look_at)
     response = app.client.post("/api/cell/registration", json={"points": _pairs(REGISTERED)})
     assert response.status_code == 201, response.text
+    # Drawn at once where the registration puts it: the parts, the camera presets, the lock.
+    np.testing.assert_allclose(console.scene.t_map, REGISTERED, atol=1e-9)
+    world_T_a = REGISTERED @ a.appliance_T_object
+    np.testing.assert_allclose(_node_position(app, "/appliance/components/A"), world_T_a[:3, 3])
+    moved = REGISTERED @ np.linalg.inv(old_t_map) @ np.append(old_look_at, 1.0)
+    np.testing.assert_allclose(console.scene.views["Operator view"].look_at, moved[:3], atol=1e-9)
+    template = console.targets.locked.template
+    np.testing.assert_allclose(
+        console.targets.locked.vis_T_palm, world_T_a @ template.object_T_palm, atol=1e-9
+    )
+    app.client.delete("/api/lock")
     body = response.json()
     np.testing.assert_allclose(body["world_T_appliance"], REGISTERED, atol=1e-9)
     assert body["registration"]["points"] == 5 and max(body["registration"]["residuals_m"]) < 1e-9
