@@ -41,8 +41,10 @@ class ValidationConfig:
     - `friction`: Coulomb friction coefficient of hand, part and housing.
     - `solver_iterations`: PyBullet's constraint solver iterations per step. Its position motors
       are velocity constraints: with the default 50 a blocked finger presses with a small
-      fraction of its effort limit (about 1 N at a fingertip for 2 N m); from about 300 on it
-      reaches the limit and the holds stop changing.
+      fraction of its effort limit (about 1 N at a fingertip for 2 N m). 300 is not fully
+      converged: on A's 13 candidates that survive the squeeze, 600 and 1000 iterations agree on
+      every outcome, while 300 finds 7 of their 8 extracting grasps (and no other) and differs
+      in directions held on 4 that do not extract (docs/grasp_validation.md).
     - `squeeze_s`: time the fingers get to press before a test starts (s).
     - `gravity_s`: duration of each of the six gravity tests (s).
     - `extraction_distance_m`, `extraction_s`: the hand's travel along the extraction direction
