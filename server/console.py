@@ -82,6 +82,7 @@ class ConsoleRuntime:
             self.cell,
             on_ghost_click=lambda panel, key: self.targets.console_clicked(panel, key),
             on_component_select=lambda panel, name: self.targets.console_selected(panel, name),
+            on_trial=lambda success, note: self.record_trial_from_console(success, note),
             on_console_open=self._console_opened,
         )
         self.arm = build_driver("arm", parse_driver_spec(settings.arm_driver, "arm"))

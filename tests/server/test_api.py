@@ -9,6 +9,7 @@ import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
+from types import SimpleNamespace
 from typing import TYPE_CHECKING, Any
 
 import httpx
@@ -538,12 +539,20 @@ def test_trials_panel_records_against_the_lock_and_shows_table_one(
     console = app.console
     _, ats = components_with_ats(client)[0]
     client.delete("/api/lock")
-    console.record_trial_from_console(True, "no lock")  # refused: nothing recorded
+    scene = console.scene
+
+    def press(button, note: str) -> None:  # the panel's button, as a browser click runs it
+        scene.trial_note.value = note
+        for callback in button._impl.update_cb:
+            callback(SimpleNamespace(client=None, target=button))
+
+    press(scene.success_button, "no lock")  # refused: nothing recorded
     before = client.get("/api/trials/rates").json()
     confirmed = {"at_id": ats[0]["id"], "confirm_unreachable": True}
     assert client.put("/api/lock", json=confirmed).status_code == 200
-    console.record_trial_from_console(True, "slid out cleanly")
-    console.record_trial_from_console(False, "slipped")
+    press(scene.success_button, "slid out cleanly")
+    press(scene.failure_button, "slipped")
+    assert scene.trial_note.value == ""  # cleared after each record
     after = client.get("/api/trials/rates").json()
     level = ats[0]["quality"]
     assert after["per_quality"][level]["count"] == before["per_quality"][level]["count"] + 2
