@@ -4,7 +4,8 @@ WebGL), on a fresh data directory.
 
     python scripts/console_screenshots.py [--out docs/screenshots]
 
-Generation runs with few trials (as the browser tests do), so the ATs shown are a small set.
+The console starts with the AT sets it generates for the default cell
+(tests/data/default_cell_ats.json), as the browser tests do.
 """
 
 from __future__ import annotations
@@ -19,7 +20,12 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from tests.browser.conftest import CHROMIUM, CHROMIUM_ARGS, _free_port  # noqa: E402
+from tests.browser.conftest import (  # noqa: E402
+    CHROMIUM,
+    CHROMIUM_ARGS,
+    _free_port,
+    seed_default_cell_ats,
+)
 
 VIEWPORT = {"width": 1280, "height": 800}
 SETTLE_MS = 6000  # software WebGL: the first frames take a few seconds
@@ -31,6 +37,7 @@ def _start_console(data_dir: Path):
     from server.app import create_app
     from server.settings import Settings
 
+    seed_default_cell_ats(data_dir)  # the ATs the console generates for the default cell
     port = _free_port()
     settings = Settings(
         data_dir=data_dir,

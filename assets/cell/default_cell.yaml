@@ -34,6 +34,7 @@ tool0_T_palm:
   position: [0.0, 0.0, 0.036]
   wxyz: [0.70710678118654752, 0.0, 0.0, -0.70710678118654752]
 # Arm joints (rad, S L E U R B T) shown before the first state arrives: the palm 0.15 m above
-# the casing top over the bay's front (world (0.30, -0.34, 0.95) m), fingers along world -y
-# and 45 deg down, every joint at least 13 % of its range from a limit.
-home_arm_positions: [2.351, -1.238, -0.526, -0.33, -0.05, -1.299, -1.393]
+# the casing top over the bay's front (world (0.30, -0.34, 0.95) m), facing down, fingers
+# towards the front (world -x); the wrist behind the palm points straight up, out of the
+# operator view. Every joint is at least 11 % of its range from a limit.
+home_arm_positions: [-0.374, 1.339, 2.284, -0.257, -0.415, -1.471, 0.453]

@@ -14,11 +14,15 @@ import httpx
 import pytest
 import uvicorn
 
+from assets import asset_path
 from server.app import create_app
 from server.console import ConsoleRuntime
 from server.serve_command import WS_PING_INTERVAL_S, WS_PING_TIMEOUT_S
 from server.settings import Settings
+from server.storage import Store
+from sim import at_file
 from tests.server.conftest import JOB_TIMEOUT_S
+from tests.server.test_storage import component_id
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 CHROMIUM_ARGS = [
@@ -34,6 +38,7 @@ CHROMIUM_ARGS = [
     "--enable-unsafe-swiftshader",
 ]
 VIEWPORT = {"width": 1200, "height": 800}
+DEFAULT_CELL_ATS = Path(__file__).resolve().parents[1] / "data" / "default_cell_ats.json"
 
 
 @dataclass
@@ -49,11 +54,25 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+def seed_default_cell_ats(data_dir: Path) -> None:
+    """Store the shipped appliance and the AT sets the console generates for it in the default
+    cell (tests/data/default_cell_ats.json: full-size runs, 3 ATs each for A and B), so the
+    console starts with them instead of running its generation jobs."""
+    store = Store(f"sqlite:///{data_dir / 'atconsole.db'}", data_dir)
+    try:
+        store.add_appliance_from_file(asset_path("appliances", "microwave", "microwave.yaml"))
+        for at_set in at_file.load(DEFAULT_CELL_ATS):
+            store.save_at_set(component_id(store, at_set.component), None, at_set)
+    finally:
+        store.close()
+
+
 @pytest.fixture(scope="package")
 def running_console(tmp_path_factory: pytest.TempPathFactory) -> Iterator[RunningConsole]:
     data_dir: Path = tmp_path_factory.mktemp("console-data")
+    seed_default_cell_ats(data_dir)
     port = _free_port()
-    # B is the shipped part the hand holds best: 300 trials give it a few validated ATs.
+    # Uploads in these tests generate with few trials.
     settings = Settings(
         data_dir=data_dir,
         port=port,

@@ -18,7 +18,8 @@ from sim.transforms import rotation_angle_between, se3
 
 LOWER = np.array(SDA5F_LIMITS.lower)
 UPPER = np.array(SDA5F_LIMITS.upper)
-# The home pose of assets/cell/default_cell.yaml.
+# A reachable seed posture (the palm over the bay with the default mounting, in the old default
+# cell with the robot at the world origin).
 HOME = np.array([1.45, -1.359, -1.231, -1.099, -0.406, -1.348, 0.041])
 IK = ArmIK()
 
