@@ -27,7 +27,7 @@ from server.console_replay import ConsoleReplay
 from server.console_robot import LiveRobotLoop
 from server.console_targets import ConsoleTargets
 from server.console_teleop import ConsoleTeleop
-from server.console_text import trial_rates_table
+from server.console_trials import ConsoleTrials
 from server.control_lease import ControlLease
 from server.demo_motion import DemoMotion
 from server.demos.recorder import RecorderConfig
@@ -37,7 +37,6 @@ from server.jobs import JobRunner
 from server.motion_latch import MotionLatch
 from server.settings import Settings
 from server.storage import (
-    ExtractionTrial,
     NotFoundError,
     Store,
 )
@@ -82,7 +81,7 @@ class ConsoleRuntime:
             self.cell,
             on_ghost_click=lambda panel, key: self.targets.console_clicked(panel, key),
             on_component_select=lambda panel, name: self.targets.console_selected(panel, name),
-            on_trial=lambda success, note: self.record_trial_from_console(success, note),
+            on_trial=lambda success, note: self.trials.record_from_console(success, note),
             on_console_open=self._console_opened,
         )
         self.arm = build_driver("arm", parse_driver_spec(settings.arm_driver, "arm"))
@@ -104,6 +103,7 @@ class ConsoleRuntime:
             enabled=settings.record_demos,
         )
         self.demos.recover()
+        self.trials = ConsoleTrials(self.store, self.scene, self.demos)
         self.teleop = TeleopService(
             settings,
             self.arm,
@@ -182,7 +182,7 @@ class ConsoleRuntime:
             first = self.store.get_component(lock.component_id).name
         self.targets.select_component(first)
         self.targets.show_lock(lock)
-        self.show_trial_rates()
+        self.trials.show_rates()
         self.replay.refresh()
         self.robot_loop.start()
         if self.demo is not None and not self.latch.engaged:
@@ -258,35 +258,6 @@ class ConsoleRuntime:
 
     def cell_json(self) -> dict[str, Any]:
         return self.cell_view.as_json()
-
-    # --- extraction trials ------------------------------------------------------------------
-    def record_trial(
-        self, success: bool, note: str = "", at_id: int | None = None
-    ) -> ExtractionTrial:
-        """Record an extraction attempt against `at_id` (default: the locked AT)."""
-        at_id = at_id if at_id is not None else self.store.get_lock().at_id
-        if at_id is None:
-            raise LookupError(
-                "no AT is locked: lock a target (or give at_id) before recording a trial"
-            )
-        trial = self.store.add_extraction_trial(at_id, success, note)
-        self.demos.outcome(trial)
-        self.show_trial_rates()
-        return trial
-
-    def record_trial_from_console(self, success: bool, note: str) -> None:
-        try:
-            trial = self.record_trial(success, note)
-        except LookupError as e:
-            self.scene.notify(str(e))
-            return
-        self.scene.notify(f"trial {trial.id} recorded: {'success' if success else 'failure'}")
-
-    def show_trial_rates(self) -> None:
-        """Table I of the paper in the console: success rate per quality level and per AT."""
-        rates = self.store.success_rates()
-        levels = [(q, r.count, r.successes) for q, r in rates.per_quality.items()]
-        self.scene.set_trial_rates(trial_rates_table(rates), levels)
 
     # --- demonstrations ------------------------------------------------------------------------
     def _episode_target(self) -> EpisodeTarget | None:

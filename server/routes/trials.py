@@ -24,7 +24,7 @@ class TrialRequest(BaseModel):
 @router.post("", status_code=201)
 def add_trial(request: TrialRequest, console: ConsoleDep) -> dict[str, Any]:
     try:
-        trial = console.record_trial(request.success, request.note, request.at_id)
+        trial = console.trials.record(request.success, request.note, request.at_id)
     except NotFoundError as e:
         raise HTTPException(404, str(e)) from e
     except LookupError as e:
