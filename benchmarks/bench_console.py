@@ -155,6 +155,9 @@ def _click_timing(console, url: str, name: str, clicks: int, top_n: int) -> dict
         for _ in range(clicks):
             console.targets.set_lock(None, "bench")
             page.get_by_text("No target locked.").wait_for(timeout=30_000)
+            # The unlocked ghosts are drawn again after the text: let the page draw them before
+            # the click (not timed), or the click can land on nothing.
+            page.wait_for_timeout(1500)
             if key in panel.ghosts.unreachable:  # the first click asks to confirm
                 page.mouse.click(x, y)
                 page.get_by_text(f"{key} is not reachable").wait_for(timeout=10_000)
