@@ -5,13 +5,14 @@ camera is (viser counts a client as connected from its first camera message) and
 from __future__ import annotations
 
 import threading
-import time
 from collections.abc import Callable
 
 import msgspec
 import viser
 from viser import _messages
 from websockets.sync.client import ClientConnection, connect
+
+from tests.teleop.waiting import wait_until
 
 
 def _camera_message() -> bytes:
@@ -30,11 +31,9 @@ def _camera_message() -> bytes:
 
 
 def wait_for(condition: Callable[[], bool], timeout_s: float = 20.0, what: str = "") -> None:
-    deadline = time.monotonic() + timeout_s
-    while not condition():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out after {timeout_s} s waiting for {what or condition}")
-        time.sleep(0.02)
+    """Fail unless `condition()` becomes true within `timeout_s` s."""
+    if not wait_until(condition, timeout_s, period=0.02):
+        raise AssertionError(f"timed out after {timeout_s} s waiting for {what or condition}")
 
 
 class Viewer:

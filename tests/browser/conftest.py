@@ -14,15 +14,12 @@ import httpx
 import pytest
 import uvicorn
 
-from assets import asset_path
 from server.app import create_app
 from server.console import ConsoleRuntime
 from server.serve_command import WS_PING_INTERVAL_S, WS_PING_TIMEOUT_S
 from server.settings import Settings
-from server.storage import Store
 from sim import at_file
-from tests.server.conftest import JOB_TIMEOUT_S
-from tests.server.test_storage import component_id
+from tests.server.conftest import JOB_TIMEOUT_S, seed_store
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 CHROMIUM_ARGS = [
@@ -58,13 +55,7 @@ def seed_default_cell_ats(data_dir: Path) -> None:
     """Store the shipped appliance and the AT sets the console generates for it in the default
     cell (tests/data/default_cell_ats.json: full-size runs, 3 ATs each for A and B), so the
     console starts with them instead of running its generation jobs."""
-    store = Store(f"sqlite:///{data_dir / 'atconsole.db'}", data_dir)
-    try:
-        store.add_appliance_from_file(asset_path("appliances", "microwave", "microwave.yaml"))
-        for at_set in at_file.load(DEFAULT_CELL_ATS):
-            store.save_at_set(component_id(store, at_set.component), None, at_set)
-    finally:
-        store.close()
+    seed_store(data_dir, at_file.load(DEFAULT_CELL_ATS))
 
 
 @pytest.fixture(scope="package")

@@ -3,15 +3,19 @@
 from __future__ import annotations
 
 import shutil
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 import pytest
 from fastapi.testclient import TestClient
 
+from assets import asset_path
 from server.app import create_app
 from server.console import ConsoleRuntime
 from server.settings import Settings
+from server.storage import Store
+from sim.affordance_template import ATSet
+from tests.server.test_storage import component_id, sample_at_set
 
 # Jobs are waited for by their completion event; this bound only stops a run that hangs, so it
 # is far above what a loaded 2-core machine needs (a module's first generation took 40 s idle and
@@ -56,6 +60,33 @@ class RunningApp:
         if self._running:
             self._running = False
             self.client.__exit__(None, None, None)
+
+
+def seed_store(data_dir: Path, at_sets: Iterable[ATSet]) -> None:
+    """Store the shipped appliance and `at_sets` (sets of its parts) in the data dir's
+    database: a console started there has those ATs and runs no generation job for them."""
+    store = Store(f"sqlite:///{data_dir / 'atconsole.db'}", data_dir)
+    try:
+        store.add_appliance_from_file(asset_path("appliances", "microwave", "microwave.yaml"))
+        for at_set in at_sets:
+            store.save_at_set(component_id(store, at_set.component), None, at_set)
+    finally:
+        store.close()
+
+
+def app_with_sample_sets(
+    tmp_path_factory: pytest.TempPathFactory, name: str
+) -> Iterator[RunningApp]:
+    """For a module fixture: a console on a data dir that already holds 4 sample ATs for each
+    shipped part (no jobs), their reachability computed."""
+    data_dir = tmp_path_factory.mktemp(name)
+    seed_store(data_dir, (sample_at_set(part, 4, seed=1) for part in ("A", "B", "C")))
+    running = RunningApp(data_dir)
+    try:
+        assert running.console.cell_state.runner.wait_idle(JOB_TIMEOUT_S)
+        yield running
+    finally:
+        running.close()
 
 
 @pytest.fixture(scope="session")

@@ -18,8 +18,8 @@ from server.console_cell import ConsoleCell
 from server.storage import Store
 from server.storage.cell_store import CellStore
 from sim.transforms import se3
-from tests.server.conftest import JOB_TIMEOUT_S, RunningApp
-from tests.server.test_storage import component_id, sample_at_set
+from tests.server.conftest import JOB_TIMEOUT_S, RunningApp, app_with_sample_sets
+from tests.server.test_storage import component_id
 
 if TYPE_CHECKING:
     from collections.abc import Iterator
@@ -34,18 +34,7 @@ REGISTERED = se3(Rotation.from_euler("z", -85, degrees=True).as_matrix(), [0.5, 
 @pytest.fixture(scope="module")
 def app(tmp_path_factory: pytest.TempPathFactory) -> Iterator[RunningApp]:
     """A console on a data dir that already holds AT sets for the shipped parts (no jobs)."""
-    data_dir = tmp_path_factory.mktemp("cell-data")
-    store = Store(f"sqlite:///{data_dir / 'atconsole.db'}", data_dir)
-    store.add_appliance_from_file(asset_path("appliances", "microwave", "microwave.yaml"))
-    for name in ("A", "B", "C"):
-        store.save_at_set(component_id(store, name), None, sample_at_set(name, 4, seed=1))
-    store.close()
-    running = RunningApp(data_dir)
-    try:
-        assert running.console.cell_state.runner.wait_idle(JOB_TIMEOUT_S)
-        yield running
-    finally:
-        running.close()
+    yield from app_with_sample_sets(tmp_path_factory, "cell-data")
 
 
 def _pairs(pose: np.ndarray) -> list[dict]:

@@ -9,29 +9,15 @@ from collections.abc import Iterator
 
 import pytest
 
-from assets import asset_path
 from server.console import ConsoleRuntime
-from server.storage import Store
-from tests.server.conftest import JOB_TIMEOUT_S, RunningApp
-from tests.server.test_storage import component_id, sample_at_set
+from tests.server.conftest import RunningApp, app_with_sample_sets
 from tests.viewer_client import Viewer, wait_for
 
 
 @pytest.fixture(scope="module")
 def running_app(tmp_path_factory: pytest.TempPathFactory) -> Iterator[RunningApp]:
     """A console on a data dir that already holds AT sets for the shipped parts (no jobs)."""
-    data_dir = tmp_path_factory.mktemp("panels-data")
-    store = Store(f"sqlite:///{data_dir / 'atconsole.db'}", data_dir)
-    store.add_appliance_from_file(asset_path("appliances", "microwave", "microwave.yaml"))
-    for name in ("A", "B", "C"):
-        store.save_at_set(component_id(store, name), None, sample_at_set(name, 4, seed=1))
-    store.close()
-    running = RunningApp(data_dir)
-    try:
-        assert running.console.cell_state.runner.wait_idle(JOB_TIMEOUT_S)
-        yield running
-    finally:
-        running.close()
+    yield from app_with_sample_sets(tmp_path_factory, "panels-data")
 
 
 def two_ats_of_different_components(client) -> tuple[dict, dict, dict, dict]:
