@@ -133,12 +133,11 @@ class SoakRig:
         wrist.engage_clutch()
 
     def _wait_for_fault(self, count_before: int, timeout: float = 5.0) -> bool:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if self.latch.state.fault_count > count_before and self.latch.state.fault:
-                return True
-            time.sleep(0.005)
-        return False
+        def latched() -> bool:
+            state = self.latch.state
+            return state.fault_count > count_before and bool(state.fault)
+
+        return self._wait_until(latched, timeout)
 
     def _clear_unplanned_fault(self) -> None:
         """A fault the soak did not inject (a Modbus timeout on a loaded machine, say) is
@@ -150,9 +149,7 @@ class SoakRig:
         self.controls.release_deadman()
         self.latch.clear_fault(deadman_held=False)
         self.controls.press_deadman()
-        deadline = time.monotonic() + 5.0
-        while not self.loop.status().moving and time.monotonic() < deadline:
-            time.sleep(0.005)
+        self._wait_until(lambda: self.loop.status().moving, 5.0)
 
     def drop_motion_link(self) -> bool:
         """The MotoROS motion connection drops; True if the fault latched. Then recovered."""

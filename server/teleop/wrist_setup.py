@@ -64,4 +64,4 @@ def wrist_parts(
         SDA5F_PALM_KINEMATICS if tool0_T_palm is None else ArmKinematics(tool0_T_tool=tool0_T_palm)
     )
     ik = ArmIK(kinematics=kinematics)
-    return tracking, WristChannel(workspace, ik, lambda q: kinematics.forward(q, tool=True))
+    return tracking, WristChannel(workspace, ik, ik.forward)  # the clutch anchors on the IK's palm
