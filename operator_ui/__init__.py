@@ -14,7 +14,7 @@ from operator_ui.guidance import (
     guidance,
     staged_guidance,
 )
-from operator_ui.hand_geometry import HandGeometry, default_hand_geometry, joints_from_pulses
+from operator_ui.hand_geometry import HandGeometry, default_hand_geometry
 from operator_ui.robot_view import RobotView
 from operator_ui.scene import ConsoleScene
 from operator_ui.urdf_model import UrdfModel
@@ -40,6 +40,5 @@ __all__ = [
     "format_guidance",
     "guidance",
     "staged_guidance",
-    "joints_from_pulses",
     "load_cell",
 ]

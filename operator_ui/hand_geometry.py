@@ -13,16 +13,7 @@ import trimesh
 from numpy.typing import ArrayLike, NDArray
 
 from operator_ui.urdf_model import LinkVisual, UrdfModel
-from sim.finger_coupling import free_flexion
-from sim.hand_spec import (
-    ACTUATORS,
-    ALL_JOINT_NAMES,
-    FINGER_BY_NAME,
-    FLEX_PULSE_MAX,
-    THUMB_ROLL_JOINT,
-    THUMB_YAW_JOINT,
-    pulse_to_joint,
-)
+from sim.hand_spec import ALL_JOINT_NAMES
 
 ROUNDING_EXPONENT = 0.3
 """Superellipsoid exponent of the rounded display shapes: 1 is an ellipsoid, 0 the box itself."""
@@ -86,26 +77,6 @@ class HandGeometry:
         """palm_T_link (N, L, 4, 4) for N joint-position mappings (rad by joint name)."""
         q = np.array([[float(m[n]) for n in self.joint_names] for m in joint_positions])
         return self.palm_T_links(q.reshape(-1, len(self.joint_names)))
-
-
-def joints_from_pulses(pulses: Sequence[float]) -> dict[str, float]:
-    """Display joint angles (rad by name) of an unobstructed hand at 7 pulses (eq. 3 order).
-
-    Flexion pulses drive their finger through the free coupling (sim/finger_coupling.py); thumb
-    yaw and roll map linearly (sim/hand_spec.py). Pulses are clamped to each actuator's range.
-    """
-    if len(pulses) != len(ACTUATORS):
-        raise ValueError(f"expected {len(ACTUATORS)} pulses (eq. 3 order), got {len(pulses)}")
-    joints: dict[str, float] = {}
-    for actuator, pulse in zip(ACTUATORS, pulses, strict=True):
-        value = min(max(float(pulse), actuator.pulse_min), actuator.pulse_max)
-        if actuator.joint in (THUMB_YAW_JOINT, THUMB_ROLL_JOINT):
-            joints[actuator.joint] = pulse_to_joint(actuator, value)
-        else:
-            finger = FINGER_BY_NAME[actuator.finger]
-            q = free_flexion(value / FLEX_PULSE_MAX, finger.flex_limits)
-            joints.update(zip(finger.flex_joint_names, q, strict=True))
-    return joints
 
 
 @lru_cache(maxsize=1)

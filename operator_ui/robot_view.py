@@ -8,10 +8,11 @@ import numpy as np
 import viser
 from numpy.typing import NDArray
 
-from operator_ui.hand_geometry import HandGeometry, joints_from_pulses
+from operator_ui.hand_geometry import HandGeometry
 from operator_ui.urdf_model import UrdfModel, wxyz_positions
 from sim.arm_chain import TOOL0_LINK
 from sim.arm_urdf import tool0_T_palm as default_tool0_T_palm
+from sim.grasp_command import joints_from_pulses
 from sim.hand_spec import ACTUATORS
 
 

@@ -23,6 +23,7 @@ from sim import appliance as appliance_data
 from sim.affordance_template import ATSet
 from sim.arm_guard import ArmWorkspaceGuard
 from sim.physics_scene import BoxObstacle
+from sim.scene_spec import appliance_scene_specs
 
 logger = logging.getLogger(__name__)
 
@@ -77,18 +78,20 @@ class ConsoleCell:
 
     def guard(self, floor_z: float) -> ArmWorkspaceGuard:
         """The teleoperation collision guard for the current cell (built on first use, rebuilt
-        after a registration): arm links and palm against the housing and the floor."""
+        after a registration): arm and hand links against the housing and the floor, the fingers
+        stopped by the appliance's parts."""
         with self._lock:
             if self._guard is None:
                 cell = self.cell
-                panels = appliance_data.load(cell.appliance_path).panels
+                appliance = appliance_data.load(cell.appliance_path)
                 self._guard = ArmWorkspaceGuard(
                     str(cell.arm_urdf_path),
                     cell.world_T_torso,
                     cell.world_T_appliance,
-                    [BoxObstacle(p.size, p.appliance_T_panel) for p in panels],
+                    [BoxObstacle(p.size, p.appliance_T_panel) for p in appliance.panels],
                     cell.tool0_T_palm,
                     floor_z=floor_z,
+                    parts=[spec.target for spec in appliance_scene_specs(appliance)],
                 )
             return self._guard
 

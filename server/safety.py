@@ -25,6 +25,10 @@ cycle, what may be sent to the arm and the hand. Rules, in order of precedence:
    target: start, re-arm, clutch re-engage) it starts from rest at `arm_resume_from` (where
    the arm rests: the last point it was sent) or the measured joints; a target farther than
    `continuity_distance` from there is approached at `approach_velocity` until within it.
+8. Workspace (`limits.arm_guard`, the cell's collision model): each arm command, with the
+   hand at this cycle's pulses or where it is, and each new hand command, with the arm where it
+   was last sent or measured, is checked against the housing and the floor; a contact -> Hold
+   (the arm and the hand both), and so is a hand command with no arm position to check it at.
 
 The arm limiter steps only on cycles with `arm_step` (the loop: one per camera frame, the
 points it sends), over the time since its previous step; other cycles check the arm's inputs
@@ -44,6 +48,7 @@ from dataclasses import dataclass, field
 from dataclasses import replace as _replace
 
 from server.log_aggregation import AggregatedWarnings
+from server.safety_guard import workspace_refusal
 from server.safety_limiters import ArmMotion, clamped, limit_arm, limit_hand, start_motion
 from server.safety_limits import (
     PULSE_LIMITS,
@@ -265,13 +270,6 @@ def step(
             cap = limits.approach_velocity if motion.approaching else None
             arm_cmd, velocity = limit_arm(limits, arm_target, arm_ref, v_prev, arm_dt, events,
                                           cap)  # fmt: skip
-            if limits.arm_guard is not None:
-                try:
-                    collision = limits.arm_guard(arm_cmd)
-                except Exception as e:  # a broken guard holds, it never waves a target through
-                    collision = f"the collision guard failed: {e}"
-                if collision is not None:
-                    return hold(EventKind.WORKSPACE, f"arm command refused: {collision}", state)
             motion = motion.advanced(limits, arm_target, arm_cmd, arm_dt)
             last_arm_time = now
     if arm_target is None:
@@ -280,6 +278,12 @@ def step(
     if hand_target is not None:
         ref = tuple(int(round(p)) for p in hand_ref)  # type: ignore[union-attr]
         hand_cmd = limit_hand(limits, hand_target, ref, dt, events)
+    new_hand = hand_cmd is not None and hand_cmd != state.last_hand
+    if limits.arm_guard is not None and (arm_cmd is not None or new_hand):
+        refused = workspace_refusal(limits.arm_guard, arm_cmd, hand_cmd, state.last_arm,
+                                    checked["arm_measured"], hand_ref)  # fmt: skip
+        if refused is not None:
+            return hold(refused[0], refused[1], state)
     state = _replace(
         state,
         last_arm=arm_cmd or state.last_arm,

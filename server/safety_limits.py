@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import enum
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 from sim.arm_limits import SDA5F_LIMITS, JointLimits
 from sim.hand_spec import ACTUATORS
+
+# The cell's collision guard: (arm joints rad, hand pulses or None) -> None, or what touches what.
+WorkspaceGuard = Callable[[tuple[float, ...], Sequence[float] | None], str | None]
 
 PULSE_LIMITS: tuple[tuple[int, int], ...] = tuple((a.pulse_min, a.pulse_max) for a in ACTUATORS)
 """(min, max) pulses per actuator in eq. (3) order, from sim/hand_spec.py."""
@@ -38,7 +41,7 @@ class EventKind(enum.Enum):
     REARMED = "rearmed"
     FAULT_CLEARED = "fault_cleared"
     CONTINUITY = "continuity"
-    WORKSPACE = "workspace"  # an arm link or the palm would enter the housing or the floor
+    WORKSPACE = "workspace"  # an arm or hand link would enter the housing or the floor
 
 
 @dataclass(frozen=True)
@@ -73,11 +76,9 @@ class SafetyLimits:
     # rad: how far outside the enforced limits a measured arm may rest and still be started
     # from (clamped to the limit): a joint stopped at a clamped limit reads back a float32
     reference_tolerance: float = 1e-3
-    # The cell's collision model (sim/arm_guard.py): joint angles (rad) -> None when clear, else
-    # what would touch what; a limited arm command it names is held (EventKind.WORKSPACE).
-    arm_guard: Callable[[tuple[float, ...]], str | None] | None = field(
-        default=None, compare=False, repr=False
-    )
+    # The cell's collision model (sim/arm_guard.py): (arm joints rad, hand pulses or None) ->
+    # None when clear, else what would touch what; commands it names are held (WORKSPACE).
+    arm_guard: WorkspaceGuard | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         scalars = {

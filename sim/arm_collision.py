@@ -8,7 +8,7 @@ Joint angles are set kinematically and the contacts queried without stepping dyn
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,15 +32,16 @@ BASE_INDEX = -1  # PyBullet's index of the root link
 
 @dataclass(frozen=True)
 class ArmContact:
-    """An arm link closer than the clearance to a body: `link` name, `body` name, `distance` m
-    (negative = penetration)."""
+    """An arm or hand link closer than the clearance to a body: `link` name, `body` name,
+    `distance` m (negative = penetration), `part` "arm" or "hand"."""
 
     link: str
     body: str
     distance: float
+    part: str = "arm"  # "arm" or "hand": whose link
 
     def describe(self) -> str:
-        what = f"arm link {self.link}" if self.link.startswith(("link_", "torso")) else self.link
+        what = f"{self.part} link {self.link}"
         if self.body == "the floor":
             return f"{what} {-self.distance * 1e3:.1f} mm below the floor"
         depth = f"{-self.distance * 1e3:.1f} mm into" if self.distance < 0 else "touching"
@@ -48,12 +49,11 @@ class ArmContact:
 
 
 @dataclass(frozen=True)
-class ToolBox:
-    """A box carried by tool0 (e.g. the palm): `name`, full `size` (3,) m, `tool0_T_box` 4x4."""
+class CarriedHand:
+    """The hand on the flange: its URDF (root link the palm) mounted at `tool0_T_palm` (4x4)."""
 
-    name: str
-    size: tuple[float, float, float]
-    tool0_T_box: NDArray[np.float64]
+    urdf: str
+    tool0_T_palm: NDArray[np.float64]
 
 
 class ArmCollisionWorld:
@@ -61,8 +61,10 @@ class ArmCollisionWorld:
     the named `parts` (static meshes), in one world frame (the appliance frame unless the
     caller places everything in another). `clearance_m`: a link nearer than this to a body
     counts as a contact. `skip_links`: arm links left out of the check (e.g. the torso column).
-    `tool_boxes` ride on tool0 and are checked like links; `floor_z` (m, world z): a checked
-    link reaching below it is a contact with "the floor"."""
+    `hand` rides on tool0 and its links are checked like the arm's, in the posture given to
+    `set_joints`; `floor_z` (m, world z): a checked link reaching below it is a contact with
+    "the floor". `hand_blockers` (static meshes, e.g. the parts) are not obstacles: they are
+    what the hand may touch, asked about by `hand_links_on_blockers`."""
 
     def __init__(
         self,
@@ -72,8 +74,9 @@ class ArmCollisionWorld:
         parts: Sequence[tuple[str, MeshBody]] = (),
         clearance_m: float = 0.0,
         skip_links: Sequence[str] = (),
-        tool_boxes: Sequence[ToolBox] = (),
+        hand: CarriedHand | None = None,
         floor_z: float | None = None,
+        hand_blockers: Sequence[MeshBody] = (),
     ) -> None:
         if not (np.isfinite(clearance_m) and clearance_m >= 0.0):
             raise ArmModelError(f"clearance_m {clearance_m!r} invalid (accepted: >= 0 m)")
@@ -81,13 +84,12 @@ class ArmCollisionWorld:
             raise ArmModelError(f"floor_z {floor_z!r} invalid (accepted: a finite height, m)")
         self.clearance_m = float(clearance_m)
         self.floor_z = floor_z
-        self._tool_boxes = list(tool_boxes)
         with _quiet_c_output():
             self.client = pybullet.connect(pybullet.DIRECT)
         try:
             self._bodies: dict[int, str] = {}
-            if boxes:
-                self._bodies[add_static_boxes(self.client, boxes)] = "the housing"
+            for body in add_static_boxes(self.client, boxes):
+                self._bodies[body] = "the housing"
             for name, mesh in parts:
                 self._bodies[add_static_mesh(self.client, mesh)] = f"part {name}"
             with _quiet_c_output():
@@ -95,7 +97,8 @@ class ArmCollisionWorld:
                     arm_urdf, useFixedBase=True, physicsClientId=self.client
                 )
             self._index_links(skip_links)
-            self._tool_ids = [self._add_tool_box(box) for box in self._tool_boxes]
+            self._hand_body = None if hand is None else _HandBody(self.client, hand)
+            self._blockers = [add_static_mesh(self.client, mesh) for mesh in hand_blockers]
             self.set_base_pose(appliance_T_base)
         except Exception:
             self.close()
@@ -128,13 +131,6 @@ class ArmCollisionWorld:
         dynamics = p.getDynamicsInfo(self.arm_id, BASE_INDEX, physicsClientId=client)
         self._base_T_inertial = se3_from_pybullet(dynamics[3], dynamics[4])
 
-    def _add_tool_box(self, box: ToolBox) -> int:
-        p = pybullet
-        shape = p.createCollisionShape(
-            p.GEOM_BOX, halfExtents=[v / 2.0 for v in box.size], physicsClientId=self.client
-        )
-        return p.createMultiBody(0.0, shape, -1, [0.0, 0.0, -1e3], physicsClientId=self.client)
-
     def set_base_pose(self, appliance_T_base: ArrayLike) -> None:
         """Place the arm base (the torso link) at `appliance_T_base` (4x4)."""
         pose = np.asarray(appliance_T_base, dtype=np.float64)
@@ -146,58 +142,77 @@ class ArmCollisionWorld:
             self.arm_id, position, xyzw, physicsClientId=self.client
         )
 
-    def set_joints(self, arm_q: ArrayLike) -> None:
-        """Set the 7 arm joints (rad, S..T)."""
+    def set_joints(self, arm_q: ArrayLike, hand_joints: Mapping[str, float] | None = None) -> None:
+        """Set the 7 arm joints (rad, S..T) and the carried hand's joints (rad by name; those
+        not given keep their angles, 0 at first)."""
         q = np.asarray(arm_q, dtype=np.float64)
         if q.shape != (len(self._joints),) or not np.all(np.isfinite(q)):
             raise ArmModelError(f"expected {len(self._joints)} finite joint angles (rad)")
         for j, angle in zip(self._joints, q, strict=True):
             pybullet.resetJointState(self.arm_id, j, float(angle), physicsClientId=self.client)
-        if self._tool_ids:
-            world_T_tool0 = self.link_pose(TOOL0_LINK)
-            for box, body in zip(self._tool_boxes, self._tool_ids, strict=True):
-                position, xyzw = pybullet_from_se3(world_T_tool0 @ box.tool0_T_box)
-                pybullet.resetBasePositionAndOrientation(
-                    body, position, xyzw, physicsClientId=self.client
-                )
+        if self._hand_body is not None:
+            self._hand_body.set_joints(hand_joints or {})
+            self._hand_body.place(self.link_pose(TOOL0_LINK))
 
-    def contacts(self, arm_q: ArrayLike) -> list[ArmContact]:
-        """Arm links within the clearance of a body at `arm_q` (7,) rad, nearest first."""
-        self.set_joints(arm_q)
-        p, client = pybullet, self.client
-        found: dict[tuple[str, str], float] = {}
+    def set_hand_joints(self, hand_joints: Mapping[str, float]) -> None:
+        """Set some of the carried hand's joints (rad by name), the arm where it is."""
+        if self._hand_body is None:
+            raise ArmModelError("this collision world carries no hand")
+        self._hand_body.set_joints(hand_joints)
 
-        def note(link: str, body: str, distance: float) -> None:
-            found[(link, body)] = min(distance, found.get((link, body), np.inf))
-
-        for body, body_name in self._bodies.items():
-            for point in p.getClosestPoints(
-                self.arm_id, body, self.clearance_m, physicsClientId=client
+    def hand_links_on_blockers(self) -> set[str]:
+        """Names of the carried hand's links overlapping a blocker, at the joints last set."""
+        if self._hand_body is None:
+            return set()
+        hand, touched = self._hand_body, set()
+        for blocker in self._blockers:
+            for point in pybullet.getClosestPoints(
+                hand.body, blocker, 0.0, physicsClientId=self.client
             ):
-                if point[3] in self._checked and point[8] < self.clearance_m:
-                    note(self.link_names[point[3]], body_name, point[8])
-            for box, tool in zip(self._tool_boxes, self._tool_ids, strict=True):
+                if point[8] < 0.0:
+                    touched.add(hand.link_names[point[3]])
+        return touched
+
+    def contacts(
+        self, arm_q: ArrayLike, hand_joints: Mapping[str, float] | None = None
+    ) -> list[ArmContact]:
+        """Arm (and carried hand) links within the clearance of a body at `arm_q` (7,) rad and
+        `hand_joints` (rad by name), nearest first."""
+        self.set_joints(arm_q, hand_joints)
+        p, client = pybullet, self.client
+        found: dict[tuple[str, str, str], float] = {}
+        checked = [("arm", self.arm_id, self._checked, self.link_names)]
+        if self._hand_body is not None:
+            hand = self._hand_body
+            checked.append(("hand", hand.body, list(hand.link_names), hand.link_names))
+
+        def note(part: str, link: str, body: str, distance: float) -> None:
+            key = (part, link, body)
+            found[key] = min(distance, found.get(key, np.inf))
+
+        for part, multibody, links, names in checked:
+            wanted = set(links)
+            for body, body_name in self._bodies.items():
                 for point in p.getClosestPoints(
-                    tool, body, self.clearance_m, physicsClientId=client
+                    multibody, body, self.clearance_m, physicsClientId=client
                 ):
-                    if point[8] < self.clearance_m:
-                        note(box.name, body_name, point[8])
-        if self.floor_z is not None:
-            lows = [(self.link_names[i], p.getAABB(self.arm_id, i, physicsClientId=client)[0][2])
-                    for i in self._checked]  # fmt: skip
-            lows += [(b.name, p.getAABB(t, physicsClientId=client)[0][2])
-                     for b, t in zip(self._tool_boxes, self._tool_ids, strict=True)]  # fmt: skip
-            for name, low in lows:
-                if low < self.floor_z:
-                    note(name, "the floor", low - self.floor_z)
+                    if point[3] in wanted and point[8] < self.clearance_m:
+                        note(part, names[point[3]], body_name, point[8])
+            if self.floor_z is not None:
+                for i in links:
+                    low = p.getAABB(multibody, i, physicsClientId=client)[0][2]
+                    if low < self.floor_z:
+                        note(part, names[i], "the floor", low - self.floor_z)
         return sorted(
-            (ArmContact(link, body, float(d)) for (link, body), d in found.items()),
+            (ArmContact(link, body, float(d), part) for (part, link, body), d in found.items()),
             key=lambda c: c.distance,
         )
 
-    def first_contact(self, arm_q: ArrayLike) -> ArmContact | None:
-        """The deepest contact at `arm_q`, or None when the arm is clear."""
-        found = self.contacts(arm_q)
+    def first_contact(
+        self, arm_q: ArrayLike, hand_joints: Mapping[str, float] | None = None
+    ) -> ArmContact | None:
+        """The deepest contact at `arm_q` (and `hand_joints`), or None when all is clear."""
+        found = self.contacts(arm_q, hand_joints)
         return found[0] if found else None
 
     def link_pose(self, link: str) -> NDArray[np.float64]:
@@ -224,4 +239,44 @@ class ArmCollisionWorld:
         self.close()
 
 
-__all__ = ["ArmCollisionWorld", "ArmContact", "ToolBox"]
+class _HandBody:
+    """The carried hand's multibody in a client: placed by its palm, posed by joint name."""
+
+    def __init__(self, client: int, hand: CarriedHand) -> None:
+        p = pybullet
+        self.client, self.tool0_T_palm = client, np.asarray(hand.tool0_T_palm, dtype=np.float64)
+        with _quiet_c_output():
+            # A free base (never stepped): a fixed one is static, and PyBullet reports no
+            # distances between static bodies (the housing and the parts are static).
+            self.body = p.loadURDF(hand.urdf, useFixedBase=False, physicsClientId=client)
+        root = p.getBodyInfo(self.body, physicsClientId=client)[0].decode()
+        self.link_names: dict[int, str] = {BASE_INDEX: root}
+        self._joints: dict[str, int] = {}
+        for j in range(p.getNumJoints(self.body, physicsClientId=client)):
+            info = p.getJointInfo(self.body, j, physicsClientId=client)
+            self.link_names[j] = info[12].decode()
+            if info[2] != p.JOINT_FIXED:
+                self._joints[info[1].decode()] = j
+        dynamics = p.getDynamicsInfo(self.body, BASE_INDEX, physicsClientId=client)
+        self._palm_T_inertial = se3_from_pybullet(dynamics[3], dynamics[4])
+
+    def set_joints(self, joints: Mapping[str, float]) -> None:
+        p = pybullet
+        unknown = sorted(set(joints) - set(self._joints))
+        if unknown:
+            raise ArmModelError(f"the hand model has no joints {unknown}")
+        for name, angle in joints.items():
+            if not np.isfinite(angle):
+                raise ArmModelError(f"hand joint {name} angle {angle!r} is not finite")
+            p.resetJointState(self.body, self._joints[name], float(angle),
+                              physicsClientId=self.client)  # fmt: skip
+
+    def place(self, world_T_tool0: NDArray[np.float64]) -> None:
+        p = pybullet
+        # Like the arm's base, the hand's root is placed by its inertial frame.
+        pose = world_T_tool0 @ self.tool0_T_palm @ self._palm_T_inertial
+        position, xyzw = pybullet_from_se3(pose)
+        p.resetBasePositionAndOrientation(self.body, position, xyzw, physicsClientId=self.client)
+
+
+__all__ = ["ArmCollisionWorld", "ArmContact", "CarriedHand"]

@@ -15,7 +15,7 @@ import trimesh
 from numpy.typing import NDArray
 
 from sim.errors import SimError
-from sim.physics_scene import _quiet_c_output, pybullet
+from sim.physics_scene import MAX_COMPOUND_CHILDREN, _quiet_c_output, pybullet
 
 # A mesh whose convex hull is at most this much larger (by volume) than the mesh is convex enough.
 CONVEX_ENOUGH = 1.02
@@ -45,6 +45,23 @@ def convex_pieces(vertices: NDArray[np.float64], faces: NDArray[np.int64]) -> li
         pieces = _obj_pieces(target.read_text()) if target.is_file() else []
     if not pieces:
         raise SimError("convex decomposition (V-HACD) produced no piece for this mesh")
+    return at_most(pieces, MAX_COMPOUND_CHILDREN)
+
+
+def at_most(pieces: list[ConvexPiece], count: int) -> list[ConvexPiece]:
+    """The pieces merged down to `count` (PyBullet's compound shapes hold no more): the two
+    with the nearest centroids become the convex hull of both, until few enough. The union
+    only grows, so the part's surface is never lost."""
+    pieces = list(pieces)
+    while len(pieces) > count:
+        centroids = np.array([piece.mean(axis=0) for piece in pieces])
+        gaps = np.linalg.norm(centroids[:, None] - centroids[None], axis=-1)
+        gaps[np.diag_indices(len(pieces))] = np.inf
+        i, j = sorted(np.unravel_index(int(np.argmin(gaps)), gaps.shape))
+        merged = np.vstack([pieces[i], pieces[j]])
+        hull = trimesh.convex.convex_hull(merged)
+        pieces[i] = np.asarray(hull.vertices, dtype=np.float64)
+        del pieces[j]
     return pieces
 
 

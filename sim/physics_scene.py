@@ -101,18 +101,30 @@ def add_static_mesh(client: int, body: MeshBody) -> int:
     return body_id
 
 
-def add_static_boxes(client: int, boxes: Sequence[BoxObstacle]) -> int:
-    """One static body made of all `boxes` (the housing panels) in PyBullet client `client`."""
+MAX_COMPOUND_CHILDREN = 16
+"""PyBullet's createCollisionShapeArray keeps only the first 16 shapes and drops the rest
+without a word (checked: 17 boxes give 16 children), so larger box sets are split."""
+
+
+def add_static_boxes(client: int, boxes: Sequence[BoxObstacle]) -> list[int]:
+    """Static bodies holding all `boxes` (the housing panels) in PyBullet client `client`, at
+    most MAX_COMPOUND_CHILDREN boxes each."""
     p = pybullet
-    poses = [pybullet_from_se3(b.world_T_box) for b in boxes]
-    shape = p.createCollisionShapeArray(
-        shapeTypes=[p.GEOM_BOX] * len(boxes),
-        halfExtents=[[s / 2.0 for s in b.size] for b in boxes],
-        collisionFramePositions=[pose[0] for pose in poses],
-        collisionFrameOrientations=[pose[1] for pose in poses],
-        physicsClientId=client,
-    )
-    return p.createMultiBody(0.0, shape, -1, [0, 0, 0], [0, 0, 0, 1], physicsClientId=client)
+    bodies = []
+    for start in range(0, len(boxes), MAX_COMPOUND_CHILDREN):
+        chunk = boxes[start : start + MAX_COMPOUND_CHILDREN]
+        poses = [pybullet_from_se3(b.world_T_box) for b in chunk]
+        shape = p.createCollisionShapeArray(
+            shapeTypes=[p.GEOM_BOX] * len(chunk),
+            halfExtents=[[s / 2.0 for s in b.size] for b in chunk],
+            collisionFramePositions=[pose[0] for pose in poses],
+            collisionFrameOrientations=[pose[1] for pose in poses],
+            physicsClientId=client,
+        )
+        bodies.append(
+            p.createMultiBody(0.0, shape, -1, [0, 0, 0], [0, 0, 0, 1], physicsClientId=client)
+        )
+    return bodies
 
 
 class GraspScene:
@@ -136,7 +148,7 @@ class GraspScene:
         self.object_id = add_static_mesh(self.client, target)
         self.environment_ids: list[int] = []
         if boxes:
-            self.environment_ids.append(add_static_boxes(self.client, boxes))
+            self.environment_ids.extend(add_static_boxes(self.client, boxes))
         self.environment_ids += [add_static_mesh(self.client, m) for m in obstacles]
         with _quiet_c_output():
             self.hand_id = pybullet.loadURDF(

@@ -88,7 +88,7 @@ class ValidationWorld:
         )
         self.environment_ids: list[int] = []
         if self._boxes:
-            self.environment_ids.append(add_static_boxes(self.client, self._boxes))
+            self.environment_ids.extend(add_static_boxes(self.client, self._boxes))
         self.environment_ids += [add_static_mesh(self.client, m) for m in self._obstacles]
         self.part_id = self._add_part(self.part)
         self._set_part_collides_with_environment(False)

@@ -85,7 +85,7 @@ class ControlCycle:
         self.moving = False
         self.hold_reason: str | None = "not started"
         self._last_hand_sent: tuple[int, ...] | None = None
-        # Only a loop that drives the arm talks to it (reads, points, stops).
+        # Only a loop that drives the arm sends it points and stops it.
         self.arm_writer = (
             ArmWriter(
                 arm,
@@ -129,8 +129,10 @@ class ControlCycle:
 
     def _read_measured(self, resuming: bool) -> tuple[tuple | None, tuple | None]:
         arm_q = hand_p = None
+        # A hand-only loop reads the arm too when the collision guard checks the fingers there.
+        reads_arm = self.arm_active or self.limits.arm_guard is not None
         try:
-            if self.arm_active and self.arm is not None:
+            if reads_arm and self.arm is not None:
                 arm_q = self.arm.read_state().positions
                 self.arm_q = arm_q
             if self.hand_active and resuming and self.hand is not None:

@@ -6,10 +6,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import trimesh
+from scipy.spatial import ConvexHull
 
+from sim.convex_parts import at_most
 from sim.generation import default_hand_urdf
 from sim.grasp_trial import TrialConfig, evaluate, precheck
-from sim.physics_scene import PALM_LINK, GraspScene, MeshBody
+from sim.physics_scene import MAX_COMPOUND_CHILDREN, PALM_LINK, BoxObstacle, GraspScene, MeshBody
 from sim.transforms import se3
 
 PALM_DOWN = np.diag([1.0, -1.0, -1.0])  # palm normal (+z) pointing at world -z
@@ -62,3 +64,31 @@ def test_housing_mesh_distances_are_true_too() -> None:
     assert not _scene_with_palm_at_gap(0.0003, as_obstacle=True).touches_environment()
     assert _scene_with_palm_at_gap(-0.0001, as_obstacle=True).touches_environment()
     assert precheck(_scene_with_palm_at_gap(0.0003, as_obstacle=True), TrialConfig()) is None
+
+
+def test_every_housing_box_is_in_the_world() -> None:
+    """PyBullet's compound shapes keep only 16 children: all 20 boxes must still be there."""
+    boxes = [BoxObstacle((0.02, 0.02, 0.02), se3(None, [0.2 * i, 0.0, 0.0])) for i in range(20)]
+    far = trimesh.creation.box((SIZE, SIZE, SIZE))
+    scene = GraspScene(
+        default_hand_urdf(), MeshBody(far.vertices, far.faces, se3(None, [5.0, 5.0, 5.0])), boxes
+    )
+    scene.open_hand(0.0, 0.0)
+    for box in boxes:
+        top = box.world_T_box[:3, 3] + [0.0, 0.0, 0.01]
+        scene.set_palm_pose(se3(PALM_DOWN, top + [0.0, 0.0, 0.0005]))
+        assert not scene.touches_environment()
+        scene.set_palm_pose(se3(PALM_DOWN, top - [0.0, 0.0, 0.0005]))
+        assert scene.touches_environment()
+
+
+def test_convex_pieces_are_merged_down_to_what_a_compound_holds() -> None:
+    rng = np.random.default_rng(0)
+    cubes = [trimesh.creation.box((0.01, 0.01, 0.01)) for _ in range(40)]
+    pieces = [np.asarray(c.vertices) + rng.uniform(-0.1, 0.1, 3) for c in cubes]
+    merged = at_most(pieces, MAX_COMPOUND_CHILDREN)
+    assert len(merged) == MAX_COMPOUND_CHILDREN
+    planes = [ConvexHull(m).equations for m in merged]  # rows (n, d): n . x + d <= 0 inside
+    for piece in pieces:  # every original piece lies inside one merged hull
+        assert any(np.all(piece @ e[:, :3].T + e[:, 3] <= 1e-9) for e in planes)
+    assert at_most(pieces[:5], MAX_COMPOUND_CHILDREN) == pieces[:5]

@@ -6,11 +6,13 @@ import gc
 import threading
 import time
 
+import numpy as np
 import pytest
 
 from drivers.errors import DriverError
 from drivers.glove.axis_studio_sender import BvhReplaySender
 from server.motion_latch import LatchError
+from server.safety import SafetyLimits
 from server.teleop.loop import TeleopConfig, TeleopLoop
 from tests.teleop.waiting import wait_cycles, wait_until
 
@@ -193,3 +195,32 @@ def test_an_unexpected_driver_error_latches_a_fault_and_the_loop_keeps_cycling(
     glove_stream.stop.set()
     wait_cycles(hand_loop, 20)  # only the watchdog cycles now: it is alive
     assert hand_loop.status().hold_reason == "fault" and not hand_loop.status().moving
+
+
+def test_a_hand_only_loop_checks_the_fingers_where_the_arm_is(glove_stream, sim_hand, sim_arm,
+                                                               lookup):  # fmt: skip
+    """No camera, so the arm is not driven, but the collision guard gets its measured joints
+    with each new hand command, and its refusal holds the hand (a guard refusing any index
+    flexion past 1000 pulses stands in for a housing wall)."""
+    seen: list[tuple[tuple[float, ...], tuple[int, ...]]] = []
+
+    def guard(arm_q, hand_pulses):
+        seen.append((tuple(arm_q), tuple(hand_pulses)))
+        return "hand link index_distal 1.0 mm into the housing" if hand_pulses[1] > 1000 else None
+
+    config = TeleopConfig(limits=SafetyLimits(arm_guard=guard))
+    loop = TeleopLoop(arm=sim_arm, hand=sim_hand, glove=glove_stream.receiver, lookup=lookup,
+                      config=config)  # fmt: skip
+    loop.start()
+    try:
+        loop.controls.press_deadman()
+        glove_stream.start(max_frames=700)  # open -> fist
+        assert wait_until(lambda: loop.status().safety_counts.get("workspace", 0) > 0, timeout=6.0)
+        glove_stream.join()
+        assert max(c.hand[1] for c in loop.commands if c.hand is not None) <= 1000
+        assert sim_hand.read_state().pulses[1] <= 1000
+        arm_at = tuple(sim_arm.read_state().positions)
+        assert seen and all(np.allclose(q, arm_at) for q, _ in seen)
+        assert loop.status().arm_commands == 0  # the arm was read, never driven
+    finally:
+        loop.stop()
