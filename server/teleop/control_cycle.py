@@ -21,12 +21,13 @@ from collections.abc import Callable
 from dataclasses import replace
 
 from drivers.arm.arm import ArmDriver
-from drivers.errors import DriverError, MotionHaltedError, TargetExpiredError
-from drivers.hand.hand import HandDriver, PulseCommand
+from drivers.errors import DriverError
+from drivers.hand.hand import HandDriver
 from server import safety
 from server.motion_latch import MotionLatch
 from server.teleop.arm_writer import ArmSetpoint, ArmWriter
 from server.teleop.controls import OperatorControls
+from server.teleop.hand_writer import HandWriteFailed, HandWriter
 from server.teleop.latency import LatencyLog
 from server.teleop.records import CycleSample, HandInput, HoldRecord, WrittenCommand
 from server.teleop.wrist_channel import ArmInput
@@ -84,7 +85,9 @@ class ControlCycle:
         self.last_cycle = -math.inf
         self.moving = False
         self.hold_reason: str | None = "not started"
-        self._last_hand_sent: tuple[int, ...] | None = None
+        self.hand_writer = (
+            HandWriter(hand, clock, limits.max_input_age) if hand is not None else None
+        )
         # Only a loop that drives the arm sends it points and stops it.
         self.arm_writer = (
             ArmWriter(
@@ -99,8 +102,7 @@ class ControlCycle:
             if arm_active and arm is not None
             else None
         )
-        self.cycles = self.arm_commands = self.hand_commands = 0
-        self.hand_stale = self.hand_refused = 0
+        self.cycles = self.arm_commands = 0
 
     def trip(self, reason: str) -> None:
         """The latch engaged (any thread): the next cycle holds for `reason`."""
@@ -113,10 +115,16 @@ class ControlCycle:
         return self._input_stamp(self.hand_input, self.arm_input) + self.limits.max_input_age
 
     @property
+    def hand_commands(self) -> int:
+        """Hand commands the driver took."""
+        return self.hand_writer.stats.sent if self.hand_writer is not None else 0
+
+    @property
     def stale_at_write(self) -> int:
         """Commands dropped because their input was too old when they reached the driver."""
         arm = self.arm_writer.stats.expired if self.arm_writer is not None else 0
-        return arm + self.hand_stale
+        hand = self.hand_writer.stats.stale if self.hand_writer is not None else 0
+        return arm + hand
 
     def _input_stamp(self, hand_in: HandInput | None, arm_in: ArmInput | None) -> float:
         """The oldest stamp over the active channels (-inf if one has no input yet)."""
@@ -255,7 +263,8 @@ class ControlCycle:
                     {**timings, "safety": safety_s},
                 )
             )
-        if decision.hand is not None and decision.hand != self._last_hand_sent:
+        last_hand = self.hand_writer.last_sent if self.hand_writer is not None else None
+        if decision.hand is not None and decision.hand != last_hand:
             self._write_hand(decision.hand, trigger, timings, input_stamp, safety_s, now,
                              cycle_stamp, hand_in.stamp if hand_in else None,
                              camera_stamp)  # fmt: skip
@@ -272,40 +281,25 @@ class ControlCycle:
         glove_stamp: float | None,
         camera_stamp: float | None,
     ) -> None:
-        assert self.hand is not None
-        deadline = cycle_stamp + self.limits.max_input_age
-        sent_at = self._clock()
-        if not sent_at <= deadline:
-            self.hand_stale += 1
-            return
-        started = time.perf_counter()
-        try:
-            self.hand.send_pulses(PulseCommand.from_sequence(pulses, deadline=deadline))
-        except TargetExpiredError:
-            self.hand_stale += 1
-            return
-        except MotionHaltedError:
-            self.hand_refused += 1  # the latch engaged meanwhile: the next cycle holds
-            return
-        except (DriverError, ValueError) as e:
-            self.driver_error(f"hand command refused: {e}")
+        assert self.hand_writer is not None
+        outcome = self.hand_writer.write(pulses, cycle_stamp)
+        if isinstance(outcome, HandWriteFailed):
+            self.driver_error(f"hand command refused: {outcome.message}")
             self._hold("fault", decided_at, cycle_stamp)
             return
-        write_s = time.perf_counter() - started
-        written_at = self._clock()
-        self._last_hand_sent = pulses
-        self.hand_commands += 1
+        if outcome is None:
+            return
         notes = self._notes
         if notes is not None:
             notes.hand_command = pulses
-            notes.stages["hand_write"] = write_s
+            notes.stages["hand_write"] = outcome.write_s
             if input_stamp is not None:
-                notes.stages[f"{trigger}_to_hand"] = written_at - input_stamp
+                notes.stages[f"{trigger}_to_hand"] = outcome.written_at - input_stamp
         self.commands.append(
             WrittenCommand(
                 decided_at,
-                sent_at,
-                written_at,
+                outcome.sent_at,
+                outcome.written_at,
                 None,
                 pulses,
                 glove_stamp,
@@ -316,8 +310,8 @@ class ControlCycle:
         if trigger == "glove" and input_stamp is not None:
             self.latency.record_all(timings)
             self.latency.record("safety", safety_s)
-            self.latency.record("hand_write", write_s)
-            self.latency.record("glove_to_hand", written_at - input_stamp)
+            self.latency.record("hand_write", outcome.write_s)
+            self.latency.record("glove_to_hand", outcome.written_at - input_stamp)
 
     def _arm_written(
         self, setpoint: ArmSetpoint, write_s: float, sent_at: float, written_at: float
