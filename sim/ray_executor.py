@@ -9,6 +9,7 @@ from __future__ import annotations
 import logging
 import os
 import socket
+from collections import OrderedDict
 from collections.abc import Callable, Iterator
 from concurrent.futures import Future
 from contextlib import contextmanager
@@ -18,6 +19,7 @@ from typing import Any
 from sim.errors import ExecutorError
 
 MAX_RETRIES = 2
+STORED_ARGS = 8
 PROBE_S = 5.0  # how long the cluster's address may take to accept a connection
 INSTALL_HINT = "pip install 'atconsole[ray]'"
 
@@ -84,8 +86,18 @@ def ray_session(address: str | None, workers: int | None) -> Iterator[None]:
             import_ray().shutdown()
 
 
+_INLINE_TYPES = (int, float, str, bytes, bool, type(None))
+
+
 class RayExecutor:
-    """Runs each submitted call as a Ray task; `workers` None = the cluster's CPUs."""
+    """Runs each submitted call as a Ray task; `workers` None = the cluster's CPUs.
+
+    An argument object passed to many tasks (a generation's scene spec and sampling region) is
+    put into Ray's object store once, on first use, and later tasks get its reference, instead
+    of serialising it again for each task; the STORED_ARGS most recently used are kept, so
+    one-off arguments do not pile up. Ray hands the task the value either way. An argument must
+    not be changed between the submits that share it.
+    """
 
     def __init__(self, address: str | None, workers: int | None) -> None:
         self._ray = import_ray()
@@ -94,6 +106,8 @@ class RayExecutor:
         self._workers = max(1, workers or cluster_cpus)
         self._remotes: dict[Callable, Any] = {}
         self._refs: list[Any] = []
+        # id(arg) -> (arg, its ObjectRef), the most recently used STORED_ARGS of them
+        self._stored: OrderedDict[int, tuple[object, Any]] = OrderedDict()
 
     @property
     def workers(self) -> int:
@@ -104,9 +118,21 @@ class RayExecutor:
         if remote is None:
             remote = self._ray.remote(max_retries=MAX_RETRIES, retry_exceptions=False)(fn)
             self._remotes[fn] = remote
-        ref = remote.remote(*args)
+        ref = remote.remote(*(self._by_reference(arg) for arg in args))
         self._refs.append(ref)
         return ref.future()
+
+    def _by_reference(self, arg: object) -> object:
+        if isinstance(arg, _INLINE_TYPES):
+            return arg
+        stored = self._stored.get(id(arg))
+        if stored is None or stored[0] is not arg:
+            stored = (arg, self._ray.put(arg))  # holding `arg` keeps its id from being reused
+            self._stored[id(arg)] = stored
+            while len(self._stored) > STORED_ARGS:
+                self._stored.popitem(last=False)
+        self._stored.move_to_end(id(arg))
+        return stored[1]
 
     def shutdown(self, cancel_futures: bool = False) -> None:
         if cancel_futures and self._refs:
@@ -116,5 +142,6 @@ class RayExecutor:
             for ref in pending:
                 self._ray.cancel(ref)
         self._refs.clear()
+        self._stored.clear()
         if self._owns_ray:
             self._ray.shutdown()

@@ -81,3 +81,26 @@ def test_an_unreachable_cluster_names_its_address() -> None:
     for address in (f"127.0.0.1:{port}", f"ray://127.0.0.1:{port}"):
         with pytest.raises(ExecutorError, match=f"cannot reach the Ray cluster at '{address}'"):
             start_ray(address, None)
+
+
+def _total(values: list[int], offset: int) -> int:
+    return sum(values) + offset
+
+
+def test_a_shared_argument_is_stored_once_and_one_offs_do_not_pile_up(local_ray) -> None:
+    from ray import cloudpickle
+
+    from sim.ray_executor import STORED_ARGS
+
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])  # workers cannot import tests
+    executor = RayExecutor(None, 2)
+    try:
+        shared = list(range(1000))
+        futures = [executor.submit(_total, shared, k) for k in range(10)]
+        assert [f.result(timeout=60) for f in futures] == [499500 + k for k in range(10)]
+        assert len(executor._stored) == 1  # `shared` once; the ints travel inline
+        one_offs = [executor.submit(_total, [k], 0) for k in range(3 * STORED_ARGS)]
+        assert [f.result(timeout=60) for f in one_offs] == list(range(3 * STORED_ARGS))
+        assert len(executor._stored) == STORED_ARGS
+    finally:
+        executor.shutdown()
