@@ -2,10 +2,16 @@
 scene update time for 200 ghosts, and click-to-lock latency in headless Chromium, with the live
 robot moving (the embedded default's idle demo) and still.
 
-    python benchmarks/bench_console.py [--clicks 10] [--json PATH]
+    python benchmarks/bench_console.py [--clicks 10] [--clicks-only] [--json PATH]
 
 Runs a real console (uvicorn in this process, fresh data dir, default generation settings) and
-Debian's Chromium through Playwright (software WebGL). Prints medians; no verdicts.
+Debian's Chromium through Playwright (software WebGL). `--clicks-only` starts it on the default
+cell's AT sets of tests/data instead (no generation, no upload) and times only the clicks.
+Click-to-lock is timed twice: from Playwright's click to its locator seeing "Locked target:"
+(it polls, so this reads late by up to its polling step) and inside the page, from the
+pointerdown event to the frame after a MutationObserver saw the text (the operator's view).
+The server's share (the click message handled, the lock drawn) is reported too. Prints
+medians; no verdicts.
 """
 
 from __future__ import annotations
@@ -131,12 +137,46 @@ def _ghost_update_timing(console, name: str, repeats: int = 15) -> dict[str, flo
     return {"scene_update_200_ghosts_ms": 1000 * statistics.median(times)}
 
 
+# Installed before each timed click: the pointerdown's time and the first animation frame after
+# the text appeared (performance.now(), ms).
+_WATCH_LOCK = """() => {
+  window.__pressedAt = null; window.__lockShownAt = null;
+  document.addEventListener('pointerdown', (e) => { window.__pressedAt = e.timeStamp; },
+                            {once: true, capture: true});
+  const observer = new MutationObserver(() => {
+    if (window.__lockSeen || !document.body.textContent.includes('Locked target:')) return;
+    window.__lockSeen = true; observer.disconnect();
+    requestAnimationFrame(() => { window.__lockShownAt = performance.now(); });
+  });
+  window.__lockSeen = false;
+  observer.observe(document.body, {subtree: true, childList: true, characterData: true});
+}"""
+
+
+def _server_clock(console) -> list[float]:
+    """Wrap the console's ghost-click handler (once): the seconds it took per click, appended
+    to the list returned (the same list on every call)."""
+    if hasattr(console.targets, "bench_handled"):
+        return console.targets.bench_handled
+    handled: list[float] = []
+    console.targets.bench_handled = handled
+    original = console.targets.console_clicked
+
+    def timed(panel, at_key) -> None:
+        started = time.perf_counter()
+        original(panel, at_key)
+        handled.append(time.perf_counter() - started)
+
+    console.targets.console_clicked = timed
+    return handled
+
+
 def _click_timing(console, url: str, name: str, clicks: int, top_n: int) -> dict[str, float]:
     """Clicks on the best ghost of `name` with `top_n` drawn (a lock then draws it alone)."""
     from playwright.sync_api import sync_playwright
 
     console.targets.select_component(name)
-    latencies = []
+    latencies, in_page, server_s = [], [], []
     with sync_playwright() as playwright:
         browser = playwright.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
         page = browser.new_page(viewport=VIEWPORT)
@@ -161,17 +201,30 @@ def _click_timing(console, url: str, name: str, clicks: int, top_n: int) -> dict
             if key in panel.ghosts.unreachable:  # the first click asks to confirm
                 page.mouse.click(x, y)
                 page.get_by_text(f"{key} is not reachable").wait_for(timeout=10_000)
+            page.evaluate(_WATCH_LOCK)
+            handled = _server_clock(console)
+            handled.clear()
             started = time.perf_counter()
             page.mouse.click(x, y)
             # With more than one drawn another ghost may be in front: any lock counts.
             page.get_by_text("Locked target:").wait_for(timeout=10_000)
             latencies.append(time.perf_counter() - started)
+            page.wait_for_function("() => window.__lockShownAt !== null", timeout=10_000)
+            in_page.append(page.evaluate("() => window.__lockShownAt - window.__pressedAt"))
+            server_s.extend(handled)
         browser.close()
     ms = sorted(1000 * v for v in latencies)
+    page_ms = sorted(in_page)
+    server_ms = sorted(1000 * v for v in server_s)
     figures = {
         "click_to_lock_p50_ms": statistics.median(ms),
         "click_to_lock_p90_ms": float(np.percentile(ms, 90)),
         "click_to_lock_max_ms": ms[-1],
+        "in_page_press_to_lock_p50_ms": statistics.median(page_ms),
+        "in_page_press_to_lock_p90_ms": float(np.percentile(page_ms, 90)),
+        "in_page_press_to_lock_max_ms": page_ms[-1],
+        "server_click_handled_p50_ms": statistics.median(server_ms) if server_ms else -1.0,
+        "server_click_handled_p90_ms": (float(np.percentile(server_ms, 90)) if server_ms else -1.0),
         "clicks": len(ms),
     }
     print(f"clicks on {name}, top {top_n}: {figures}", flush=True)
@@ -183,17 +236,27 @@ def main() -> int:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--clicks", type=int, default=10)
+    parser.add_argument("--clicks-only", action="store_true", help="seeded ATs, clicks only")
     parser.add_argument("--json", default=None)
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
+        if args.clicks_only:
+            from sim import at_file
+            from tests.browser.conftest import DEFAULT_CELL_ATS
+            from tests.server.conftest import seed_store
+
+            seed_store(Path(tmp), at_file.load(DEFAULT_CELL_ATS))
         server, console, url = _start_console(Path(tmp))
         try:
             started = time.perf_counter()
             console.jobs.wait_idle(timeout=600)
-            figures = {"initial_generation_s": time.perf_counter() - started}
-            figures |= _upload_timing(console, url)
+            figures: dict[str, float] = {}
+            if not args.clicks_only:
+                figures["initial_generation_s"] = time.perf_counter() - started
+                figures |= _upload_timing(console, url)
             name = _most_ats(console)
-            figures |= _ghost_update_timing(console, name)
+            if not args.clicks_only:
+                figures |= _ghost_update_timing(console, name)
             for top_n in (1, DEFAULT_TOP_N):
                 moving = _click_timing(console, url, name, args.clicks, top_n)
                 figures |= {

@@ -160,17 +160,21 @@ class ArmCollisionWorld:
             raise ArmModelError("this collision world carries no hand")
         self._hand_body.set_joints(hand_joints)
 
-    def hand_links_on_blockers(self) -> set[str]:
-        """Names of the carried hand's links overlapping a blocker, at the joints last set."""
+    def hand_links_on_blockers(self, links: Sequence[str] | None = None) -> set[str]:
+        """Names of the carried hand's links (of `links`, default all) overlapping a blocker,
+        at the joints last set."""
         if self._hand_body is None:
             return set()
         hand, touched = self._hand_body, set()
+        indices = [None] if links is None else [hand.link_index[name] for name in links]
         for blocker in self._blockers:
-            for point in pybullet.getClosestPoints(
-                hand.body, blocker, 0.0, physicsClientId=self.client
-            ):
-                if point[8] < 0.0:
-                    touched.add(hand.link_names[point[3]])
+            for index in indices:
+                only = {} if index is None else {"linkIndexA": index}
+                for point in pybullet.getClosestPoints(
+                    hand.body, blocker, 0.0, physicsClientId=self.client, **only
+                ):
+                    if point[8] < 0.0:
+                        touched.add(hand.link_names[point[3]])
         return touched
 
     def contacts(
@@ -257,6 +261,7 @@ class _HandBody:
             self.link_names[j] = info[12].decode()
             if info[2] != p.JOINT_FIXED:
                 self._joints[info[1].decode()] = j
+        self.link_index = {name: index for index, name in self.link_names.items()}
         dynamics = p.getDynamicsInfo(self.body, BASE_INDEX, physicsClientId=client)
         self._palm_T_inertial = se3_from_pybullet(dynamics[3], dynamics[4])
 

@@ -98,7 +98,7 @@ class ArmWorkspaceGuard:
                 middle = (low + high) / 2.0
                 q = free_flexion(middle, finger.flex_limits)
                 world.set_hand_joints(dict(zip(finger.flex_joint_names, q, strict=True)))
-                if world.hand_links_on_blockers().intersection(finger.link_names):
+                if world.hand_links_on_blockers(finger.link_names):
                     high = middle
                 else:
                     low = middle
