@@ -10,7 +10,8 @@ cell's AT sets of tests/data instead (no generation, no upload) and times only t
 Click-to-lock is timed twice: from Playwright's click to its locator seeing "Locked target:"
 (it polls, so this reads late by up to its polling step) and inside the page, from the
 pointerdown event to the frame after a MutationObserver saw the text (the operator's view).
-The server's share (the click message handled, the lock drawn) is reported too. Prints
+The server's share (the click message handled, the lock drawn) and the page's frame intervals
+before the clicks (requestAnimationFrame, 60 frames) are reported too. Prints
 medians; no verdicts.
 """
 
@@ -153,6 +154,19 @@ _WATCH_LOCK = """() => {
 }"""
 
 
+# 60 requestAnimationFrame intervals (ms): how long the page's frames take (viser renders on
+# demand: 16.7 ms is an idle frame at the display rate, longer ones are renders).
+_FRAME_INTERVALS = """async () => {
+  const intervals = []; let last = performance.now();
+  await new Promise((done) => {
+    const frame = (t) => { intervals.push(t - last); last = t;
+      if (intervals.length < 60) requestAnimationFrame(frame); else done(); };
+    requestAnimationFrame(frame);
+  });
+  return intervals;
+}"""
+
+
 def _server_clock(console) -> list[float]:
     """Wrap the console's ghost-click handler (once): the seconds it took per click, appended
     to the list returned (the same list on every call)."""
@@ -192,6 +206,7 @@ def _click_timing(console, url: str, name: str, clicks: int, top_n: int) -> dict
         client.camera.look_at = tuple(center)
         page.wait_for_timeout(2500)
         x, y = project(client, center)
+        frames = page.evaluate(_FRAME_INTERVALS)
         for _ in range(clicks):
             console.targets.set_lock(None, "bench")
             page.get_by_text("No target locked.").wait_for(timeout=30_000)
@@ -225,6 +240,8 @@ def _click_timing(console, url: str, name: str, clicks: int, top_n: int) -> dict
         "in_page_press_to_lock_max_ms": page_ms[-1],
         "server_click_handled_p50_ms": statistics.median(server_ms) if server_ms else -1.0,
         "server_click_handled_p90_ms": (float(np.percentile(server_ms, 90)) if server_ms else -1.0),
+        "frame_interval_p50_ms": statistics.median(frames),
+        "frame_interval_p90_ms": float(np.percentile(frames, 90)),
         "clicks": len(ms),
     }
     print(f"clicks on {name}, top {top_n}: {figures}", flush=True)

@@ -33,8 +33,10 @@ world_T_appliance:
 tool0_T_palm:
   position: [0.0, 0.0, 0.036]
   wxyz: [0.70710678118654752, 0.0, 0.0, -0.70710678118654752]
-# Arm joints (rad, S L E U R B T) shown before the first state arrives: the palm 0.15 m above
-# the casing top over the bay's front (world (0.30, -0.34, 0.95) m), facing down, fingers
+# Arm joints (rad, S L E U R B T) shown before the first state arrives: the palm 0.20 m above
+# the casing top over the bay's front (world (0.30, -0.34, 1.00) m), facing down, fingers
 # towards the front (world -x); the wrist behind the palm points straight up, out of the
-# operator view. Every joint is at least 11 % of its range from a limit.
-home_arm_positions: [-0.374, 1.339, 2.284, -0.257, -0.415, -1.471, 0.453]
+# operator view. At 0.15 m the embedded demo's wrist motion brought the thumb onto the cover
+# (a workspace hold); here 528 hand postures (random and the range's corners) clear the
+# housing at home and the demo follows. Every joint is at least 6 % of its range from a limit.
+home_arm_positions: [-0.361, 1.295, 2.203, -0.045, -0.429, -1.664, 0.456]

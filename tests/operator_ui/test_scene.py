@@ -115,7 +115,7 @@ def test_cell_layout_and_t_map(cell) -> None:
         (lambda t: t.replace("world_T_appliance:", "world_T_other:"), "world_T_appliance"),
         (lambda t: t.replace("[0.86602540378443865,", "[1.86602540378443865,"), "unit norm"),
         (lambda t: t.replace("../arm/sda5f.urdf", "../arm/none.urdf"), "does not exist"),
-        (lambda t: t.replace("[-0.374, 1.339", "[9.9, 1.339"), "joint limits"),
+        (lambda t: t.replace("[-0.361, 1.295", "[9.9, 1.295"), "joint limits"),
         (
             lambda t: t + "tool0_T_palm: {position: [0, 0, 0.1], wxyz: [0, 0, 0]}\n",
             "tool0_T_palm",
