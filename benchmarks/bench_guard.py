@@ -30,7 +30,6 @@ from server.reachability_runner import check_templates  # noqa: E402
 from sim import appliance as appliance_data  # noqa: E402
 from sim import at_file  # noqa: E402
 from sim.arm_guard import OPEN_HAND, ArmWorkspaceGuard  # noqa: E402
-from sim.physics_scene import BoxObstacle  # noqa: E402
 from sim.scene_spec import appliance_scene_specs  # noqa: E402
 
 ATS = ROOT / "tests" / "data" / "default_cell_ats.json"
@@ -59,13 +58,12 @@ def measure_guard(samples: int = 500) -> dict[str, Any]:
     cell = load(default_cell_path())
     appliance = appliance_data.load(cell.appliance_path)
     specs = {s.component: s for s in appliance_scene_specs(appliance)}
-    guard = ArmWorkspaceGuard(
+    guard = ArmWorkspaceGuard.for_appliance(
         str(cell.arm_urdf_path),
         cell.world_T_torso,
         cell.world_T_appliance,
-        [BoxObstacle(p.size, p.appliance_T_panel) for p in appliance.panels],
+        appliance,
         cell.tool0_T_palm,
-        parts=[s.target for s in specs.values()],
     )
     checker = ReachabilityChecker(cell.tool0_T_palm)
     grasps = []

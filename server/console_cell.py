@@ -22,8 +22,6 @@ from server.storage.cell_store import CellRegistrationRecord, CellStore
 from sim import appliance as appliance_data
 from sim.affordance_template import ATSet
 from sim.arm_guard import ArmWorkspaceGuard
-from sim.physics_scene import BoxObstacle
-from sim.scene_spec import appliance_scene_specs
 
 logger = logging.getLogger(__name__)
 
@@ -83,15 +81,13 @@ class ConsoleCell:
         with self._lock:
             if self._guard is None:
                 cell = self.cell
-                appliance = appliance_data.load(cell.appliance_path)
-                self._guard = ArmWorkspaceGuard(
+                self._guard = ArmWorkspaceGuard.for_appliance(
                     str(cell.arm_urdf_path),
                     cell.world_T_torso,
                     cell.world_T_appliance,
-                    [BoxObstacle(p.size, p.appliance_T_panel) for p in appliance.panels],
+                    appliance_data.load(cell.appliance_path),
                     cell.tool0_T_palm,
                     floor_z=floor_z,
-                    parts=[spec.target for spec in appliance_scene_specs(appliance)],
                 )
             return self._guard
 

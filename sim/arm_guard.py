@@ -16,13 +16,14 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
+from sim.appliance import Appliance
 from sim.arm_chain import ARM_ROOT_LINK
 from sim.arm_collision import ArmCollisionWorld, CarriedHand
 from sim.finger_coupling import free_flexion
 from sim.grasp_command import joints_from_pulses
 from sim.hand_spec import ACTUATORS, FINGERS, FLEX_PULSE_MAX
 from sim.physics_scene import BoxObstacle, MeshBody
-from sim.scene_spec import default_hand_urdf
+from sim.scene_spec import appliance_scene_specs, default_hand_urdf
 
 OPEN_HAND = tuple(a.pulse_min for a in ACTUATORS)
 CLOSED_HAND = tuple(a.pulse_max for a in ACTUATORS)
@@ -69,6 +70,23 @@ class ArmWorkspaceGuard:
             hand_blockers=blockers,
         )
         self._lock = threading.Lock()
+
+    @classmethod
+    def for_appliance(
+        cls,
+        arm_urdf: str,
+        world_T_base: ArrayLike,
+        world_T_appliance: ArrayLike,
+        appliance: Appliance,
+        tool0_T_palm: ArrayLike,
+        floor_z: float = 0.0,
+    ) -> ArmWorkspaceGuard:
+        """The guard of `appliance` as a cell places it: its housing panels, and its parts as
+        what stops a closing finger."""
+        panels = [BoxObstacle(p.size, p.appliance_T_panel) for p in appliance.panels]
+        parts = [spec.target for spec in appliance_scene_specs(appliance)]
+        return cls(arm_urdf, world_T_base, world_T_appliance, panels, tool0_T_palm,
+                   floor_z=floor_z, parts=parts)  # fmt: skip
 
     def violation(self, arm_q: ArrayLike, hand_pulses: Sequence[float] | None = None) -> str | None:
         """None if the arm at `arm_q` (7,) rad with the hand at `hand_pulses` (7, eq. 3; the

@@ -59,9 +59,10 @@ PALM_ON_COVER = _posture([-0.12, -0.05, 0.30], [0, 0, -1], [0, 1, 0])  # palm ac
 
 @pytest.fixture(scope="module")
 def guard():
-    g = ArmWorkspaceGuard(
-        str(CELL.arm_urdf_path), CELL.world_T_torso, CELL.world_T_appliance, PANELS,
-        CELL.tool0_T_palm, parts=PARTS,
+    """The guard as the console builds it for the default cell."""
+    g = ArmWorkspaceGuard.for_appliance(
+        str(CELL.arm_urdf_path), CELL.world_T_torso, CELL.world_T_appliance, APPLIANCE,
+        CELL.tool0_T_palm,
     )  # fmt: skip
     yield g
     g.close()
