@@ -8,8 +8,10 @@ pool and, with `--executor ray`, on Ray tasks next to it in the same run.
 
 Each (component, executor, workers) run happens in a fresh subprocess so peak memory is its own;
 a ray run starts a local Ray with `workers` CPUs (its start-up is not timed) or, with
---ray-address, uses that cluster with `workers` tasks in flight. Prints medians over repeats,
-the all-workers / 1-worker ratio and ray / process ratio of trials/s; no verdicts.
+--ray-address, uses that cluster with `workers` tasks in flight. Repeat k runs seed k, so a
+run of --repeats N covers seeds 0..N-1. Prints medians over repeats (and the slowest complete
+set), the all-workers / 1-worker ratio and ray / process ratio of trials/s, and how many of the
+sets met the validation target (their verdict, sim/set_assembly.py).
 """
 
 from __future__ import annotations
@@ -69,6 +71,7 @@ def _one(component: str, workers: int, seed: int, args: argparse.Namespace) -> d
         "caging_trials": stats.caging_trials,
         "ats_kept": len(at_set.templates),
         "peak_memory_mb": peak_kb / 1024.0,
+        "meets_target": float(validation.verdict.startswith("meets")),
     }
 
 
@@ -83,7 +86,11 @@ def _run(component: str, executor: str, workers: int, args: argparse.Namespace) 
         command += ["--one", component, str(workers), str(repeat)]
         out = subprocess.run(command, check=True, capture_output=True, text=True)
         runs.append(json.loads(out.stdout.strip().splitlines()[-1]))
-    return {k: statistics.median(r[k] for r in runs) for k in runs[0]}
+    summary = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
+    summary["time_to_complete_set_s_max"] = max(r["time_to_complete_set_s"] for r in runs)
+    summary["sets_meeting_target"] = sum(r["meets_target"] for r in runs)
+    summary["seeds"] = len(runs)
+    return summary
 
 
 def _print_row(component: str, name: str, r: dict[str, float]) -> None:
@@ -94,9 +101,10 @@ def _print_row(component: str, name: str, r: dict[str, float]) -> None:
         f"{r['time_to_first_caging_s']:10.2f} {r['validation_time_s']:7.2f} "
         f"{r['validations_per_s']:6.2f} "
         f"{r['candidates_extracting']:3.0f}/{r['candidates_validated']:<4.0f} "
-        f"{r['time_to_complete_set_s']:7.2f} "
+        f"{r['time_to_complete_set_s']:7.2f} {r['time_to_complete_set_s_max']:7.2f} "
         f"{r['region_time_s']:8.2f} "
-        f"{r['caging_trials']:7.0f} {r['ats_kept']:5.0f} {r['peak_memory_mb']:8.0f}"
+        f"{r['caging_trials']:7.0f} {r['ats_kept']:5.0f} {r['peak_memory_mb']:8.0f} "
+        f"{r['sets_meeting_target']:.0f} of {r['seeds']:.0f}"
     )
 
 
@@ -138,7 +146,8 @@ def main() -> int:
     print(
         f"{'comp':>4} {'executor':>8} {'workers':>7} {'trials/s':>9} {'rej/s':>8} "
         f"{'first AT s':>10} {'valid s':>7} {'val/s':>6} {'extract':>8} "
-        f"{'set s':>7} {'region s':>8} {'caging':>7} {'kept':>5} {'peak MB':>8}"
+        f"{'set s':>7} {'max s':>7} {'region s':>8} {'caging':>7} {'kept':>5} {'peak MB':>8} "
+        "meet target"
     )
     for component in args.components.split(","):
         results[component] = {}

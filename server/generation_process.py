@@ -178,16 +178,20 @@ def _generate_both(request: GenerationRequest, send: Callable[..., None]) -> Non
     """The preview pass (if any), then the full run; their sets and progress go to `send`."""
     config = request.config
     if 0 < request.preview_trials < config.trials:
-        preview = generate(
-            request.spec,
-            replace(
-                config,
-                trials=request.preview_trials,
-                candidates=min(config.candidates, PREVIEW_CANDIDATES),
-            ),
+        shown: list[tuple[str, ...]] = []
+
+        def show(at_set: ATSet) -> None:  # the preview as its grasps are validated
+            ids = tuple(t.id for t in at_set.templates)
+            if at_set.templates and (not shown or shown[-1] != ids):
+                shown.append(ids)
+                send("preview", at_set)
+
+        preview_config = replace(
+            config,
+            trials=request.preview_trials,
+            candidates=min(config.candidates, PREVIEW_CANDIDATES),
         )
-        if preview.templates:
-            send("preview", preview)
+        show(generate(request.spec, preview_config, partial=show))
     started = time.perf_counter()
     at_set = generate(request.spec, config, lambda *p: send("progress", *p))
     logger.debug("generation ran %.1f s", time.perf_counter() - started)

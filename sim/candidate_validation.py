@@ -14,7 +14,14 @@ from sim.hand_spec import ALL_JOINT_NAMES
 from sim.scene_spec import SceneSpec
 from sim.set_assembly import ValidatedGrasp
 
-ChunkDone = Callable[[], None]  # called after each chunk of validations (lets a caller stop)
+# Called after each chunk of validations with the candidates validated so far (in the
+# candidates' order; a result that did not extract may still be replaced by a retry); lets a
+# caller report progress, show the grasps that hold so far, or stop.
+ChunkDone = Callable[[list[ValidatedGrasp]], None]
+# A commanded posture (17 joints, rad by name) and its validation (None: a retry that did not
+# extract the part)
+Commanded = tuple[dict[str, float], GraspValidation | None]
+ChunkValidated = Callable[[Sequence[int], Sequence[Commanded]], None]
 
 
 def opposes(trial: GraspTrialResult) -> bool:
@@ -49,45 +56,63 @@ def validate_candidates(
     gravity tests only after it succeeded, so a retry that fails costs no gravity tests.
     Results in the candidates' order; each validation is a deterministic simulation of its own,
     so the outcome does not depend on the number of workers."""
-    first = _validation_round(
-        spec, config, candidates, config.preload_rad, executor, workers, chunk_done, False
-    )
-    results: list[tuple[dict[str, float], GraspValidation]] = []
-    for target, validation in first:
-        assert validation is not None  # the full protocol always gives a result
-        results.append((target, validation))
+    results: list[tuple[dict[str, float], GraspValidation] | None] = [None] * len(candidates)
+
+    def chunk_validated(indices: Sequence[int], outcomes: Sequence[Commanded]) -> None:
+        for i, (target, validation) in zip(indices, outcomes, strict=True):
+            if validation is not None:  # None: a retry that did not extract
+                results[i] = (target, validation)
+        if chunk_done is not None:
+            chunk_done(_validated(candidates, results))
+
+    everyone = list(range(len(candidates)))
+    _validation_round(
+        spec, config, candidates, everyone, config.preload_rad, executor, workers,
+        chunk_validated, False,
+    )  # fmt: skip
     for preload in config.retry_preloads_rad:
-        retry = [i for i, (_, validation) in enumerate(results) if not validation.extracted]
+        retry = [i for i, result in enumerate(results) if result and not result[1].extracted]
         if not retry:
             break
-        again = _validation_round(
-            spec, config, [candidates[i] for i in retry], preload, executor, workers,
-            chunk_done, True,
-        )  # fmt: skip
-        for i, (target, validation) in zip(retry, again, strict=True):
-            if validation is not None:
-                results[i] = (target, validation)
-    return [
-        ValidatedGrasp(trial, target, pulses_for(target), validation)
-        for trial, (target, validation) in zip(candidates, results, strict=True)
-    ]
+        _validation_round(
+            spec, config, candidates, retry, preload, executor, workers, chunk_validated, True
+        )
+    assert all(r is not None for r in results)  # the full protocol always gives a result
+    return _validated(candidates, results)
+
+
+def _validated(
+    candidates: Sequence[GraspTrialResult],
+    results: Sequence[tuple[dict[str, float], GraspValidation] | None],
+) -> list[ValidatedGrasp]:
+    """The candidates with a validation so far, in their order."""
+    validated = []
+    for trial, result in zip(candidates, results, strict=True):
+        if result is not None:
+            target, validation = result
+            validated.append(ValidatedGrasp(trial, target, pulses_for(target), validation))
+    return validated
 
 
 def _validation_round(
     spec: SceneSpec,
     config: ValidationConfig,
     candidates: Sequence[GraspTrialResult],
+    indices: Sequence[int],
     preload: float,
     executor: Executor,
     workers: int,
-    chunk_done: ChunkDone | None,
+    chunk_validated: ChunkValidated,
     only_if_extracted: bool,
-) -> list[tuple[dict[str, float], GraspValidation | None]]:
-    """Validate `candidates` commanded with `preload` in the workers; with `only_if_extracted`
-    a candidate that does not extract the part gives None."""
+) -> None:
+    """Validate the candidates at `indices` commanded with `preload` in the workers and hand
+    each chunk's (indices, [(commanded posture, validation)]) to `chunk_validated` as it is
+    done, in submission order; with `only_if_extracted` a candidate that does not extract the
+    part gives None."""
     targets: list[dict[str, float]] = []
     jobs: list[ValidationJob] = []
-    for trial in candidates:
+    for i in indices:
+        trial = candidates[i]
         contact = dict(zip(ALL_JOINT_NAMES, (float(v) for v in trial.joint_positions), strict=True))
         target = commanded_joints(contact, preload)
         targets.append(target)
@@ -101,13 +126,13 @@ def _validation_round(
     # Small chunks: a grasp that holds costs several times one that drops the part, and
     # large chunks would leave a worker idle while another finishes a costly one.
     chunk = max(1, -(-len(jobs) // (6 * workers)))
+    starts = range(0, len(jobs), chunk)
     futures = [
-        executor.submit(validation_task, spec, config, jobs[i : i + chunk], only_if_extracted)
-        for i in range(0, len(jobs), chunk)
+        executor.submit(validation_task, spec, config, jobs[k : k + chunk], only_if_extracted)
+        for k in starts
     ]
-    validations: list[GraspValidation | None] = []
-    for future in futures:
-        validations += future.result()
-        if chunk_done is not None:
-            chunk_done()
-    return list(zip(targets, validations, strict=True))
+    for k, future in zip(starts, futures, strict=True):
+        validations = future.result()
+        chunk_validated(
+            indices[k : k + chunk], list(zip(targets[k : k + chunk], validations, strict=True))
+        )

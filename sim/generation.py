@@ -41,6 +41,8 @@ from sim.set_assembly import (
 logger = logging.getLogger(__name__)
 
 ProgressCallback = Callable[[int, int, int], None]  # (trials done, trials wanted, caging so far)
+# Called with the set of the grasps validated so far each time one more of them extracts the part
+PartialSetCallback = Callable[[ATSet], None]
 
 
 @dataclass(frozen=True)
@@ -88,9 +90,12 @@ def generate(
     spec: SceneSpec,
     config: GenerationConfig = GenerationConfig(),
     progress: ProgressCallback | None = None,
+    partial: PartialSetCallback | None = None,
 ) -> ATSet:
     """Generate the AT set of one component: sampling region, grasp trials, dynamic validation
-    of `candidates` diverse caging trials, and the representative set among those that hold.
+    of `candidates` diverse caging trials, and the representative set among those that hold;
+    `partial` gets the set of the candidates validated so far whenever it has grown by a grasp
+    that extracts the part (the first ATs long before the whole set).
 
     Sample i is drawn from its own RNG stream (seed, i) and the run keeps the first `trials`
     samples (in index order) that pass the pre-check, so the set does not depend on the number of
@@ -113,22 +118,27 @@ def generate(
             spec, region, config, executor, workers, started, progress
         )
         validation_started = time.perf_counter()
-        validated = _validate(spec, config, outcomes, executor, workers, progress)
-        validation_time = time.perf_counter() - validation_started
+
+        def assemble(validated: list[ValidatedGrasp]) -> ATSet:
+            now = time.perf_counter()
+            return _assemble_set(
+                spec, config, region, outcomes, validated, workers, now - started,
+                region_time, first_caging, now - validation_started,
+            )  # fmt: skip
+
+        extracting_shown = 0
+
+        def validated_so_far(validated: list[ValidatedGrasp]) -> None:
+            nonlocal extracting_shown
+            extracting = sum(g.validation.extracted for g in validated)
+            if partial is not None and extracting > extracting_shown:
+                extracting_shown = extracting
+                partial(assemble(validated))
+
+        validated = _validate(spec, config, outcomes, executor, workers, progress, validated_so_far)
     finally:
         executor.shutdown(cancel_futures=True)
-    return _assemble_set(
-        spec,
-        config,
-        region,
-        outcomes,
-        validated,
-        workers,
-        time.perf_counter() - started,
-        region_time,
-        first_caging,
-        validation_time,
-    )
+    return assemble(validated)
 
 
 def _validate(
@@ -138,15 +148,18 @@ def _validate(
     executor: Executor,
     workers: int,
     progress: ProgressCallback | None = None,
+    validated_so_far: Callable[[list[ValidatedGrasp]], None] | None = None,
 ) -> list[ValidatedGrasp]:
     """Validate `candidates` diverse caging trials in the workers (candidate_validation.py)."""
     candidates = choose_candidates(outcomes, config.candidates)
     trials = sum(not isinstance(o, str) for o in outcomes)
     caging = sum(not isinstance(o, str) and o.caging for o in outcomes)
 
-    def chunk_done() -> None:  # lets a caller stop the run between chunks
+    def chunk_done(validated: list[ValidatedGrasp]) -> None:  # lets a caller stop between chunks
         if progress is not None:
             progress(trials, config.trials, caging)
+        if validated_so_far is not None:
+            validated_so_far(validated)
 
     return validate_candidates(spec, config.validation, candidates, executor, workers, chunk_done)
 

@@ -202,9 +202,13 @@ def test_preview_is_shown_first_and_not_stored(tmp_path: Path) -> None:
         assert runner.wait_idle(timeout=JOB_TIMEOUT_S)
         runner.stop()
         kinds = [e["type"] for e in events.of(job.id) if e["type"] in ("preview", "ats")]
-        assert kinds == ["preview", "ats"]  # the preview comes before the full set
-        preview = next(e for e in events.of(job.id) if e["type"] == "preview")["at_set"]
-        assert preview.stats.trials_run == 30 and preview.templates
+        # The preview (growing as its grasps are validated) comes before the full set.
+        assert kinds[-1] == "ats" and kinds[:-1] and set(kinds[:-1]) == {"preview"}
+        previews = [e["at_set"] for e in events.of(job.id) if e["type"] == "preview"]
+        for preview in previews:
+            assert preview.stats.trials_run == 30 and preview.templates
+        ids = [tuple(t.id for t in p.templates) for p in previews]
+        assert len(set(ids)) == len(ids)  # a preview is sent again only when its ATs changed
         final = store.latest_at_set(cube)
         assert final is not None and final.stats.trials_run == 90
         assert len(store.list_jobs()) == 1
