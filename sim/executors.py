@@ -25,11 +25,21 @@ class ExecutorConfig:
     address: str | None = None
 
 
+# Grasp-trial samples per task on this machine's executors: a chunk of 16 costs a worker about
+# 0.15 s, little next to a process pool's hand-over and small enough that the samples run past
+# the trials wanted (whose results are dropped) stay few.
+SAMPLES_PER_TASK = 16
+
+
 class Executor(Protocol):
-    """Runs tasks (`submit`) on `workers` parallel workers."""
+    """Runs tasks (`submit`) on `workers` parallel workers; `samples_per_task` is the size of
+    the grasp-trial chunks that suits it (the AT set does not depend on it)."""
 
     @property
     def workers(self) -> int: ...
+
+    @property
+    def samples_per_task(self) -> int: ...
 
     def submit(self, fn: Callable, /, *args: object) -> Future: ...
 
@@ -40,6 +50,7 @@ class InlineExecutor:
     """Runs tasks in the calling process (one worker): same code path, no pickling."""
 
     workers = 1
+    samples_per_task = SAMPLES_PER_TASK
 
     def submit(self, fn: Callable, /, *args: object) -> Future:
         future: Future = Future()
@@ -58,6 +69,8 @@ class ProcessExecutor(ProcessPoolExecutor):
         context.set_forkserver_preload(["sim.generation"])
         super().__init__(max_workers=workers, mp_context=context)
         self._workers = workers
+
+    samples_per_task = SAMPLES_PER_TASK
 
     @property
     def workers(self) -> int:

@@ -58,7 +58,7 @@ class GenerationConfig:
     seed: int = 0
     workers: int | None = None
     executor: ExecutorConfig = field(default_factory=ExecutorConfig)
-    chunk: int = 16
+    chunk: int | None = None  # samples per trial task; None = the executor's samples_per_task
     max_samples_per_trial: int = 25
     trial: TrialConfig = field(default_factory=TrialConfig)
     region: RegionConfig = field(default_factory=RegionConfig)
@@ -180,7 +180,7 @@ def _run_trials(
     first_caging: float | None = None
     while trials_in_prefix < config.trials and prefix_end < max_samples:
         while len(pending) < 2 * workers and next_start < max_samples:
-            stop = min(next_start + config.chunk, max_samples)
+            stop = min(next_start + (config.chunk or executor.samples_per_task), max_samples)
             pending[next_start] = executor.submit(
                 trials_task, spec, region, config.seed, next_start, stop, config.trial
             )

@@ -20,6 +20,10 @@ from sim.errors import ExecutorError
 
 MAX_RETRIES = 2
 STORED_ARGS = 8
+# Each Ray task costs scheduling and hand-over in the raylet and the driver, which on a machine
+# whose cores all run tasks compete with the tasks themselves: 64 samples a task (about 0.6 s of
+# a worker) gave 122-129 trials/s on 2 CPUs where 16 gave 101-117 (the pool: 125-137 at 16).
+SAMPLES_PER_TASK = 64
 PROBE_S = 5.0  # how long the cluster's address may take to accept a connection
 INSTALL_HINT = "pip install 'atconsole[ray]'"
 
@@ -108,6 +112,8 @@ class RayExecutor:
         self._refs: list[Any] = []
         # id(arg) -> (arg, its ObjectRef), the most recently used STORED_ARGS of them
         self._stored: OrderedDict[int, tuple[object, Any]] = OrderedDict()
+
+    samples_per_task = SAMPLES_PER_TASK
 
     @property
     def workers(self) -> int:
