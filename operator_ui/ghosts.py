@@ -19,8 +19,9 @@ from sim.at_selection import d_h_color
 logger = logging.getLogger(__name__)
 
 GHOST_OPACITY = 1.0
-"""Opacity of every ghost: solid, so a few ghosts read as hands. Fixed: changing a batch's
-opacities makes the browser rebuild it, while a colour change takes tens of ms."""
+"""Opacity of every ghost: solid, so a few ghosts read as hands. A material opacity, not one
+per instance: the browser rebuilds a batch whose per-instance opacities change (and draws it as
+transparent, sorted every frame), while new instance poses or colours only update it."""
 DIM_GREY_MIX = 0.75
 """Fraction of grey mixed into the colour of the other ghosts while an AT is locked."""
 _GREY = np.array([128.0, 128.0, 128.0])
@@ -90,11 +91,16 @@ class GhostLayer:
         self._shown: list[int] = []  # indices into _templates, in instance order
         self._unreachable: frozenset[str] = frozenset()
         self.handles: dict[str, viser.BatchedMeshHandle] = {}
-        self.labels: list[viser.LabelHandle] = []
+        self._labels: dict[str, viser.LabelHandle] = {}  # AT id -> its label, in drawn order
 
     @property
     def component(self) -> str | None:
         return self._component
+
+    @property
+    def labels(self) -> list[viser.LabelHandle]:
+        """The drawn ghosts' labels, in instance order."""
+        return list(self._labels.values())
 
     @property
     def shown_ids(self) -> tuple[str, ...]:
@@ -132,7 +138,7 @@ class GhostLayer:
     def set_unreachable(self, at_ids: Collection[str]) -> None:
         """Hook for the cell's reachability: these ATs are drawn dark grey (and redrawn now)."""
         self._unreachable = frozenset(at_ids)
-        self.render()
+        self._redraw_instances()
 
     @property
     def unreachable(self) -> frozenset[str]:
@@ -140,7 +146,7 @@ class GhostLayer:
 
     def set_filter(self, ghost_filter: GhostFilter) -> None:
         self._filter = ghost_filter
-        self.render()
+        self._redraw_instances()
 
     def set_locked(self, at_id: str | None) -> None:
         """Draw `at_id` alone (or, with `others_when_locked`, with the others greyed); None
@@ -151,13 +157,7 @@ class GhostLayer:
         previous, self._locked = self._locked, at_id
         if previous == at_id:
             return
-        if self._select() != self._shown:
-            self.render()
-            return
-        colors, _ = self._appearance()
-        with self._server.atomic():
-            for handle in self.handles.values():
-                handle.batched_colors = colors
+        self._redraw_instances()
 
     def ranked_ids(self) -> tuple[str, ...]:
         """AT ids of the quality levels shown, in rank order (what next/previous steps)."""
@@ -175,16 +175,16 @@ class GhostLayer:
 
     def clear(self) -> None:
         with self._server.atomic():
-            for handle in (*self.handles.values(), *self.labels):
+            for handle in (*self.handles.values(), *self._labels.values()):
                 handle.remove()
         self.handles = {}
-        self.labels = []
+        self._labels = {}
         self._shown = []
 
     def forget(self) -> None:
         """Drop the ghosts' handles without removing them (their console has disconnected)."""
         self.handles = {}
-        self.labels = []
+        self._labels = {}
         self._shown = []
         self._templates = ()
         self._vis_T_links = np.empty((0, len(self._hand.link_names), 4, 4))
@@ -205,7 +205,8 @@ class GhostLayer:
                 chosen = sorted(chosen + [locked])
         return chosen
 
-    def _appearance(self) -> tuple[NDArray[np.uint8], NDArray[np.float32]]:
+    def _appearance(self) -> NDArray[np.uint8]:
+        """RGB (N, 3) of the drawn ghosts, in instance order."""
         templates = [self._templates[i] for i in self._shown]
         colors = (
             np.array(
@@ -213,7 +214,6 @@ class GhostLayer:
             ).reshape(-1, 3)
             * 255.0
         )
-        opacities = np.full(len(templates), GHOST_OPACITY, dtype=np.float32)
         if self._locked is not None:
             is_locked = np.array([t.id == self._locked for t in templates])
             dimmed = (1.0 - DIM_GREY_MIX) * colors + DIM_GREY_MIX * _GREY
@@ -222,7 +222,7 @@ class GhostLayer:
             out = np.array([t.id in self._unreachable for t in templates])
             grey = (1.0 - UNREACHABLE_MIX) * colors + UNREACHABLE_MIX * _UNREACHABLE_GREY
             colors = np.where(out[:, None], grey, colors)
-        return np.rint(colors).astype(np.uint8), opacities
+        return np.rint(colors).astype(np.uint8)
 
     def render(self) -> None:
         """Redraw the ghosts from the current templates, filter and lock."""
@@ -230,7 +230,7 @@ class GhostLayer:
         self._shown = self._select()
         if not self._shown or self._component is None:
             return
-        colors, opacities = self._appearance()
+        colors = self._appearance()
         poses = self._vis_T_links[self._shown]
         with self._server.atomic():
             for k, visual in enumerate(self._hand.visuals):
@@ -242,24 +242,58 @@ class GhostLayer:
                     batched_wxyzs=wxyzs,
                     batched_positions=positions,
                     batched_colors=colors,
-                    batched_opacities=opacities,
+                    opacity=GHOST_OPACITY,
                     lod="off",
                     cast_shadow=False,
                     receive_shadow=False,
                 )
                 handle.on_click(self._click)
                 self.handles[visual.link] = handle
-            for row, i in enumerate(self._shown):
-                self.labels.append(
-                    self._server.scene.add_label(
-                        f"{self._root}/{self._component}/labels/{self._templates[i].id}",
-                        ghost_label(i + 1, self._templates[i]),
-                        position=tuple(poses[row, 0, :3, 3]),
-                        font_screen_scale=0.8,
-                        anchor="bottom-left",
-                    )
-                )
+            self._sync_labels(poses)
         logger.debug("%d ghosts of %s drawn", len(self._shown), self._component)
+
+    def _redraw_instances(self) -> None:
+        """Draw what the filter and lock select by giving the drawn batches new instances (poses,
+        colours) and adding or removing labels: the browser keeps its meshes, where `render`
+        sends every link's geometry again and the browser rebuilds them."""
+        shown = self._select()
+        if not self.handles or not shown:
+            self.render()
+            return
+        moved, self._shown = shown != self._shown, shown
+        colors = self._appearance()
+        poses = self._vis_T_links[shown]
+        with self._server.atomic():
+            for k, visual in enumerate(self._hand.visuals):
+                handle = self.handles[visual.link]
+                if moved:
+                    wxyzs, positions = wxyz_positions(poses[:, k])
+                    handle.batched_wxyzs = wxyzs
+                    handle.batched_positions = positions
+                handle.batched_colors = colors
+            if moved:
+                self._sync_labels(poses)
+
+    def _sync_labels(self, poses: NDArray[np.float64]) -> None:
+        """One label per drawn ghost (at its palm, `poses` (N, links, 4, 4) in instance order):
+        those no longer drawn removed, the new ones added, the rest kept."""
+        wanted = [self._templates[i].id for i in self._shown]
+        for at_id in [a for a in self._labels if a not in wanted]:
+            self._labels.pop(at_id).remove()
+        labels = {}
+        for row, i in enumerate(self._shown):
+            template = self._templates[i]
+            label = self._labels.get(template.id)
+            if label is None:
+                label = self._server.scene.add_label(
+                    f"{self._root}/{self._component}/labels/{template.id}",
+                    ghost_label(i + 1, template),
+                    position=tuple(poses[row, 0, :3, 3]),
+                    font_screen_scale=0.8,
+                    anchor="bottom-left",
+                )
+            labels[template.id] = label
+        self._labels = labels
 
     def at_of_instance(self, instance_index: int | None) -> str | None:
         """AT id of instance `instance_index` of any link batch (None if out of range)."""

@@ -178,7 +178,7 @@ def test_ghosts_are_batched_with_poses_and_colours(console, at_set) -> None:
         np.testing.assert_array_equal(
             palm.batched_colors[i], np.rint(np.array(by_id[at_id].color) * 255)
         )
-    np.testing.assert_allclose(palm.batched_opacities, GHOST_OPACITY)
+    assert palm.opacity == GHOST_OPACITY and palm.batched_opacities is None  # solid, no rebuild
     assert list(ids) == [t.id for t in at_set.templates]  # the set's rank order: holders first
     labels = [h.text for h in scene.ghosts.labels]
     assert labels == [ghost_label(i + 1, by_id[at_id]) for i, at_id in enumerate(ids)]
@@ -235,9 +235,14 @@ def test_lock_draws_only_the_target_with_its_approach(console, at_set) -> None:
     assert console.clicks == [ids[1]]
     target = console.scene.vis_T_object("B") @ scene.ghosts.template(ids[1]).object_T_palm
     standoff = scene.ghosts.template(ids[1]).approach.standoff_m
+    drawn = dict(scene.ghosts.handles)
+    kept_label = scene.ghosts.labels[1]
     scene.set_locked(ids[1])  # the console's locked ghost
     console.scene.set_locked(ids[1], target, standoff)  # the approach, drawn for every console
     assert console.scene.locked == ids[1]
+    # The same batches with new instances (no geometry sent again), the target's label kept.
+    assert all(scene.ghosts.handles[link] is handle for link, handle in drawn.items())
+    assert scene.ghosts.labels == [kept_label]
     # Only the locked ghost is drawn, in its own colour, with its approach.
     assert scene.ghosts.shown_ids == (ids[1],) and _instances(scene) == 1
     assert [h.text for h in scene.ghosts.labels] == [ghost_label(2, scene.ghosts.template(ids[1]))]
@@ -258,7 +263,7 @@ def test_lock_draws_only_the_target_with_its_approach(console, at_set) -> None:
     scene.others_checkbox.value = True
     assert scene.ghosts.shown_ids == ids
     handle = scene.ghosts.handles["middle_proximal"]
-    np.testing.assert_allclose(handle.batched_opacities, GHOST_OPACITY)
+    assert handle.opacity == GHOST_OPACITY and handle.batched_opacities is None
     np.testing.assert_array_equal(handle.batched_colors[1], locked_colour)
     for i, at_id in enumerate(ids):
         if i != 1:  # every other ghost is greyed
