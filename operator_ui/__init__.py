@@ -4,7 +4,8 @@ from operator_ui.cell import CellLayout, default_cell_path
 from operator_ui.cell import load as load_cell
 from operator_ui.component_panel import ComponentPanel
 from operator_ui.errors import CellLayoutError, OperatorUiError, UrdfModelError
-from operator_ui.ghosts import GhostFilter, GhostLayer
+from operator_ui.ghost_style import GhostFilter
+from operator_ui.ghosts import GhostLayer
 from operator_ui.guidance import (
     FLEXION_TOLERANCE_PULSES,
     ORIENTATION_TOLERANCE_RAD,

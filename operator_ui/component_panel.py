@@ -22,7 +22,8 @@ from operator_ui.appliance_view import ApplianceView
 from operator_ui.camera_presets import CameraView, focus_view
 from operator_ui.errors import OperatorUiError
 from operator_ui.ghost_legend import COLOR_MODE_LABELS, LEGEND, format_validation, legend_image
-from operator_ui.ghosts import GhostFilter, GhostLayer, GhostsHost
+from operator_ui.ghost_style import GhostFilter
+from operator_ui.ghosts import GhostLayer, GhostsHost
 from operator_ui.hand_geometry import HandGeometry
 from sim.affordance_template import QUALITY_LEVELS, ATSet
 

@@ -5,64 +5,20 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Callable, Collection, Sequence
-from dataclasses import dataclass
 
 import numpy as np
 import viser
 from numpy.typing import NDArray
 
+from operator_ui.ghost_style import GHOST_OPACITY, GhostFilter, ghost_colors, ghost_label
 from operator_ui.hand_geometry import HandGeometry
 from operator_ui.urdf_model import wxyz_positions
-from sim.affordance_template import QUALITY_LEVELS, AffordanceTemplate
-from sim.at_selection import d_h_color
+from sim.affordance_template import AffordanceTemplate
 
 logger = logging.getLogger(__name__)
 
-GHOST_OPACITY = 1.0
-"""Opacity of every ghost: solid, so a few ghosts read as hands. A material opacity, not one
-per instance: the browser rebuilds a batch whose per-instance opacities change (and draws it as
-transparent, sorted every frame), while new instance poses or colours only update it."""
-DIM_GREY_MIX = 0.75
-"""Fraction of grey mixed into the colour of the other ghosts while an AT is locked."""
-_GREY = np.array([128.0, 128.0, 128.0])
-UNREACHABLE_MIX = 0.85
-"""Fraction of dark grey in the colour of a ghost the arm cannot reach in the current cell."""
-_UNREACHABLE_GREY = np.array([55.0, 55.0, 55.0])
-
 GhostsHost = viser.ViserServer | viser.ClientHandle
 """Where ghosts are drawn: one console (a viser client's own scene) or every console."""
-
-
-@dataclass(frozen=True)
-class GhostFilter:
-    """Which ATs are drawn: quality levels shown, at most `top_n` (in the set's rank order:
-    grasps that hold first), or none; and what their colour shows: `color_by` "d_h" (the
-    paper's normalised d_h, red best) or "robustness" (the simulated validation, red = 1).
-    While an AT is locked only it is drawn, unless `others_when_locked` (then greyed)."""
-
-    qualities: frozenset[str] = frozenset(QUALITY_LEVELS)
-    top_n: int | None = None
-    visible: bool = True
-    color_by: str = "d_h"
-    others_when_locked: bool = False
-
-
-COLOR_MODES = ("d_h", "robustness")
-
-
-def ghost_label(rank: int, template: AffordanceTemplate) -> str:
-    """The text beside a ghost: its rank (1 = best) and scores."""
-    return (
-        f"#{rank} {template.quality} · robustness {template.robustness:.2f} · "
-        f"d_h {1000 * template.d_h:.0f} mm"
-    )
-
-
-def ghost_color(template: AffordanceTemplate, color_by: str) -> tuple[float, float, float]:
-    """RGB in [0, 1] of a ghost in a colour mode (COLOR_MODES)."""
-    if color_by == "robustness":
-        return d_h_color(1.0 - template.robustness)
-    return template.color
 
 
 class GhostLayer:
@@ -208,21 +164,7 @@ class GhostLayer:
     def _appearance(self) -> NDArray[np.uint8]:
         """RGB (N, 3) of the drawn ghosts, in instance order."""
         templates = [self._templates[i] for i in self._shown]
-        colors = (
-            np.array(
-                [ghost_color(t, self._filter.color_by) for t in templates], dtype=np.float64
-            ).reshape(-1, 3)
-            * 255.0
-        )
-        if self._locked is not None:
-            is_locked = np.array([t.id == self._locked for t in templates])
-            dimmed = (1.0 - DIM_GREY_MIX) * colors + DIM_GREY_MIX * _GREY
-            colors = np.where(is_locked[:, None], colors, dimmed)
-        if self._unreachable:
-            out = np.array([t.id in self._unreachable for t in templates])
-            grey = (1.0 - UNREACHABLE_MIX) * colors + UNREACHABLE_MIX * _UNREACHABLE_GREY
-            colors = np.where(out[:, None], grey, colors)
-        return np.rint(colors).astype(np.uint8)
+        return ghost_colors(templates, self._filter.color_by, self._locked, self._unreachable)
 
     def render(self) -> None:
         """Redraw the ghosts from the current templates, filter and lock."""

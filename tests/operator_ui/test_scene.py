@@ -19,7 +19,7 @@ from operator_ui.appliance_view import (
 )
 from operator_ui.component_panel import ComponentPanel
 from operator_ui.errors import CellLayoutError, OperatorUiError
-from operator_ui.ghosts import DIM_GREY_MIX, GHOST_OPACITY, ghost_label
+from operator_ui.ghost_style import DIM_GREY_MIX, GHOST_OPACITY, ghost_label
 from operator_ui.guidance import pregrasp_pose
 from operator_ui.scene import DEFAULT_TOP_N, ConsoleScene
 from sim import appliance as appliance_module
