@@ -178,12 +178,13 @@ def _generate_both(request: GenerationRequest, send: Callable[..., None]) -> Non
     """The preview pass (if any), then the full run; their sets and progress go to `send`."""
     config = request.config
     if 0 < request.preview_trials < config.trials:
-        shown: list[tuple[str, ...]] = []
+        last_sent: tuple[str, ...] = ()
 
         def show(at_set: ATSet) -> None:  # the preview as its grasps are validated
+            nonlocal last_sent
             ids = tuple(t.id for t in at_set.templates)
-            if at_set.templates and (not shown or shown[-1] != ids):
-                shown.append(ids)
+            if ids and ids != last_sent:
+                last_sent = ids
                 send("preview", at_set)
 
         preview_config = replace(

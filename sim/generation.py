@@ -131,11 +131,14 @@ def generate(
         def validated_so_far(validated: list[ValidatedGrasp]) -> None:
             nonlocal extracting_shown
             extracting = sum(g.validation.extracted for g in validated)
-            if partial is not None and extracting > extracting_shown:
+            if extracting > extracting_shown:
                 extracting_shown = extracting
                 partial(assemble(validated))
 
-        validated = _validate(spec, config, outcomes, executor, workers, progress, validated_so_far)
+        validated = _validate(
+            spec, config, outcomes, executor, workers, progress,
+            validated_so_far if partial is not None else None,
+        )  # fmt: skip
     finally:
         executor.shutdown(cancel_futures=True)
     return assemble(validated)
