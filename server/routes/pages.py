@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from importlib.resources import files
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Request
 from fastapi.responses import HTMLResponse, RedirectResponse, Response
 
 from server.deps import ConsoleDep
@@ -12,13 +12,19 @@ from server.deps import ConsoleDep
 router = APIRouter(tags=["pages"])
 _PAGES = files("operator_ui") / "pages"
 SAFETY_BAR_PATH = "/console/safety-bar.js"
-SAFETY_BAR_TAG = f'<script src="{SAFETY_BAR_PATH}" defer></script>'
-"""The console's E-STOP and hold-to-run enable, pinned over the viewer (its page's head)."""
+RENDER_QUALITY_PATH = "/console/render-quality.js"
+VIEWER_HEAD_TAGS = (
+    # Not deferred: it must run before viser's module script creates the WebGL context.
+    f'<script src="{RENDER_QUALITY_PATH}"></script><script src="{SAFETY_BAR_PATH}" defer></script>'
+)
+"""Added to the viewer page's head: the render quality (antialiasing off on a software renderer)
+and the console's E-STOP and hold-to-run enable, pinned over the viewer."""
 
 
 @router.get("/", include_in_schema=False)
-def index() -> RedirectResponse:
-    return RedirectResponse("/viewer/")
+def index(request: Request) -> RedirectResponse:
+    query = request.url.query  # kept: e.g. ?antialias=on reaches the viewer page
+    return RedirectResponse("/viewer/" + (f"?{query}" if query else ""))
 
 
 @router.get("/upload", response_class=HTMLResponse)
@@ -27,10 +33,19 @@ def upload_page(console: ConsoleDep) -> HTMLResponse:
     return HTMLResponse(html.replace("{{MAX_MB}}", f"{console.settings.max_upload_mb:g}"))
 
 
+def _script(name: str) -> Response:
+    script = _PAGES.joinpath(name).read_text()
+    return Response(script, media_type="text/javascript", headers={"Cache-Control": "no-cache"})
+
+
 @router.get(SAFETY_BAR_PATH, include_in_schema=False)
 def safety_bar() -> Response:
-    script = _PAGES.joinpath("safety_bar.js").read_text()
-    return Response(script, media_type="text/javascript", headers={"Cache-Control": "no-cache"})
+    return _script("safety_bar.js")
+
+
+@router.get(RENDER_QUALITY_PATH, include_in_schema=False)
+def render_quality() -> Response:
+    return _script("render_quality.js")
 
 
 @router.get("/api/health")
