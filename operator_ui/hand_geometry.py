@@ -15,19 +15,49 @@ from numpy.typing import ArrayLike, NDArray
 from operator_ui.urdf_model import LinkVisual, UrdfModel
 from sim.hand_spec import ALL_JOINT_NAMES
 
-ROUNDING_EXPONENT = 0.3
-"""Superellipsoid exponent of the rounded display shapes: 1 is an ellipsoid, 0 the box itself."""
-_UNIT_SPHERE = trimesh.creation.icosphere(subdivisions=2)
+EDGE_ROUNDING = 0.35
+"""Radius of the display shapes' rounded edges, as a fraction of each half-extent."""
+
+
+def _unit_rounded_box(rounding: float) -> trimesh.Trimesh:
+    """A cube spanning [-1, 1]^3 with rounded edges and corners, faces outward: on each face a
+    3 x 3 grid whose middle quad is flat and whose outer quads bend over the edges (one row at
+    45 degrees along each edge, one vertex on each corner's diagonal), 108 triangles. Vertices
+    are on the cube's faces or on spheres of radius `rounding` around its inner corners."""
+    inner = 1.0 - rounding
+    grid = (-1.0, -inner, inner, 1.0)
+    points, faces = [], []
+    for axis in range(3):
+        a, b = (axis + 1) % 3, (axis + 2) % 3  # (a, b, axis) right-handed
+        for sign in (-1.0, 1.0):
+            base = len(points)
+            for u in grid:
+                for v in grid:
+                    point = np.zeros(3)
+                    point[[axis, a, b]] = sign, u, v
+                    points.append(point)
+            for i in range(3):
+                for j in range(3):
+                    q = base + 4 * i + j
+                    quad = (q, q + 4, q + 5, q + 1) if sign > 0 else (q, q + 1, q + 5, q + 4)
+                    faces += [(quad[0], quad[1], quad[2]), (quad[0], quad[2], quad[3])]
+    cube = np.array(points)
+    core = np.clip(cube, -inner, inner)
+    offset = cube - core
+    shaped = core + rounding * offset / np.linalg.norm(offset, axis=1, keepdims=True)
+    return trimesh.Trimesh(shaped, faces, process=True)  # merges the faces' shared vertices
+
+
+_UNIT_SHAPE = _unit_rounded_box(EDGE_ROUNDING)
 
 
 def rounded(visual: LinkVisual) -> LinkVisual:
-    """The visual's shape as a rounded box filling the same axis-aligned bounds (link frame, m):
-    a superellipsoid, so phalanges and palm read as a hand while keeping their extents."""
+    """The visual's shape as a rounded box filling the same axis-aligned bounds (link frame, m),
+    so phalanges and palm read as a hand while keeping their extents. Few triangles: software
+    WebGL pays for every one, in every frame, for every ghost."""
     low, high = visual.vertices.min(axis=0), visual.vertices.max(axis=0)
-    unit = np.asarray(_UNIT_SPHERE.vertices)
-    shaped = np.sign(unit) * np.abs(unit) ** ROUNDING_EXPONENT
-    vertices = (low + high) / 2 + shaped * (high - low) / 2
-    faces = np.asarray(_UNIT_SPHERE.faces, dtype=np.uint32)
+    vertices = (low + high) / 2 + np.asarray(_UNIT_SHAPE.vertices) * (high - low) / 2
+    faces = np.asarray(_UNIT_SHAPE.faces, dtype=np.uint32)
     return replace(visual, vertices=vertices.astype(np.float32), faces=faces)
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pybullet
 import pytest
+import trimesh
 
 from assets import asset_path
 from operator_ui.hand_geometry import HandGeometry
@@ -69,6 +70,11 @@ def test_links_and_shapes(geometry: HandGeometry) -> None:
         np.testing.assert_allclose(rounded.vertices.max(0), box.vertices.max(0), atol=1e-6)
         corner = box.vertices.max(0)
         assert np.linalg.norm(rounded.vertices - corner, axis=1).min() > 1e-4
+        # A closed surface facing outward (the viewer culls back faces), and few triangles: a
+        # software renderer pays for each in every frame, for every drawn ghost.
+        shape = trimesh.Trimesh(rounded.vertices, rounded.faces, process=False)
+        assert shape.is_watertight and shape.is_winding_consistent and shape.volume > 0
+        assert rounded.faces.shape[0] <= 128
 
 
 def test_fk_matches_pybullet_for_random_configurations(geometry: HandGeometry, bullet) -> None:
