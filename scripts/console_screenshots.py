@@ -90,7 +90,7 @@ def main() -> int:
             with sync_playwright() as playwright:
                 browser = playwright.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
                 page = browser.new_page(viewport=VIEWPORT)
-                page.goto(f"{url}/?antialias=on")  # as on a GPU, not this software renderer
+                page.goto(f"{url}/?render=full")  # as on a GPU, not this software renderer
                 page.get_by_text("Connected").wait_for(timeout=30_000)
                 page.wait_for_timeout(SETTLE_MS)
                 page.screenshot(path=str(args.out / "console_default.png"))

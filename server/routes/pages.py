@@ -17,13 +17,13 @@ VIEWER_HEAD_TAGS = (
     # Not deferred: it must run before viser's module script creates the WebGL context.
     f'<script src="{RENDER_QUALITY_PATH}"></script><script src="{SAFETY_BAR_PATH}" defer></script>'
 )
-"""Added to the viewer page's head: the render quality (antialiasing off on a software renderer)
+"""Added to the viewer page's head: the render quality (drawing "fast" on a software renderer)
 and the console's E-STOP and hold-to-run enable, pinned over the viewer."""
 
 
 @router.get("/", include_in_schema=False)
 def index(request: Request) -> RedirectResponse:
-    query = request.url.query  # kept: e.g. ?antialias=on reaches the viewer page
+    query = request.url.query  # kept: e.g. ?render=full reaches the viewer page
     return RedirectResponse("/viewer/" + (f"?{query}" if query else ""))
 
 
