@@ -9,9 +9,11 @@ pool and, with `--executor ray`, on Ray tasks next to it in the same run.
 Each (component, executor, workers) run happens in a fresh subprocess so peak memory is its own;
 a ray run starts a local Ray with `workers` CPUs (its start-up is not timed) or, with
 --ray-address, uses that cluster with `workers` tasks in flight. Repeat k runs seed k, so a
-run of --repeats N covers seeds 0..N-1. Prints medians over repeats (and the slowest complete
-set), the all-workers / 1-worker ratio and ray / process ratio of trials/s, and how many of the
-sets met the validation target (their verdict, sim/set_assembly.py).
+run of --repeats N covers seeds 0..N-1; each seed runs every configuration in turn, so slow
+drift in the machine's speed hits them alike. Prints medians over seeds (and the slowest
+complete set), the all-workers / 1-worker and ray / process ratios of trials/s (the median over
+seeds of each seed's paired ratio, with their range), and how many of the sets met the
+validation target (their verdict, sim/set_assembly.py).
 """
 
 from __future__ import annotations
@@ -75,22 +77,33 @@ def _one(component: str, workers: int, seed: int, args: argparse.Namespace) -> d
     }
 
 
-def _run(component: str, executor: str, workers: int, args: argparse.Namespace) -> dict:
-    """Medians over `args.repeats` fresh-subprocess runs of one (component, executor, workers)."""
-    runs = []
-    for repeat in range(args.repeats):
-        command = [sys.executable, __file__, "--trials", str(args.trials)]
-        command += ["--candidates", str(args.candidates), "--one-executor", executor]
-        if args.ray_address:
-            command += ["--ray-address", args.ray_address]
-        command += ["--one", component, str(workers), str(repeat)]
-        out = subprocess.run(command, check=True, capture_output=True, text=True)
-        runs.append(json.loads(out.stdout.strip().splitlines()[-1]))
+def _run_one(
+    component: str, executor: str, workers: int, seed: int, args: argparse.Namespace
+) -> dict[str, float]:
+    """One (component, executor, workers, seed) run in a fresh subprocess."""
+    command = [sys.executable, __file__, "--trials", str(args.trials)]
+    command += ["--candidates", str(args.candidates), "--one-executor", executor]
+    if args.ray_address:
+        command += ["--ray-address", args.ray_address]
+    command += ["--one", component, str(workers), str(seed)]
+    out = subprocess.run(command, check=True, capture_output=True, text=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def _summary(runs: list[dict[str, float]]) -> dict[str, float]:
+    """Medians over the seeds' runs, the slowest complete set and the sets meeting target."""
     summary = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
     summary["time_to_complete_set_s_max"] = max(r["time_to_complete_set_s"] for r in runs)
     summary["sets_meeting_target"] = sum(r["meets_target"] for r in runs)
     summary["seeds"] = len(runs)
     return summary
+
+
+def _paired_ratio(runs: dict[str, list[dict[str, float]]], top: str, bottom: str) -> list[float]:
+    """trials/s of `top` over `bottom`, seed by seed (the two ran one after the other)."""
+    return [
+        a["trials_per_s"] / b["trials_per_s"] for a, b in zip(runs[top], runs[bottom], strict=True)
+    ]
 
 
 def _print_row(component: str, name: str, r: dict[str, float]) -> None:
@@ -150,30 +163,40 @@ def main() -> int:
         "meet target"
     )
     for component in args.components.split(","):
-        results[component] = {}
-        for executor in executors:
-            for workers in counts:
-                name = f"{executor}_{workers}"
-                results[component][name] = _run(component, executor, workers, args)
-                _print_row(component, name, results[component][name])
-        by_run = results[component]
-        ratios: dict[str, float] = {}
+        # Seed by seed, every configuration in turn: a machine whose speed drifts over minutes
+        # then slows each configuration alike, and the ratios pair runs made side by side.
+        names = [f"{executor}_{workers}" for executor in executors for workers in counts]
+        runs: dict[str, list[dict[str, float]]] = {name: [] for name in names}
+        for seed in range(args.repeats):
+            for name in names:
+                executor, workers = name.rsplit("_", 1)
+                runs[name].append(_run_one(component, executor, int(workers), seed, args))
+        results[component] = {name: _summary(runs[name]) for name in names}
+        for name in names:
+            _print_row(component, name, results[component][name])
+        pairs: dict[str, tuple[str, str]] = {}
         for executor in executors:
             if len(counts) > 1:
-                ratios[f"{executor}_{counts[-1]}_over_1"] = (
-                    by_run[f"{executor}_{counts[-1]}"]["trials_per_s"]
-                    / by_run[f"{executor}_1"]["trials_per_s"]
+                pairs[f"{executor}_{counts[-1]}_over_1"] = (
+                    f"{executor}_{counts[-1]}",
+                    f"{executor}_1",
                 )
         if "ray" in executors:
             for workers in counts:
-                ratios[f"ray_over_process_{workers}"] = (
-                    by_run[f"ray_{workers}"]["trials_per_s"]
-                    / by_run[f"process_{workers}"]["trials_per_s"]
-                )
+                pairs[f"ray_over_process_{workers}"] = (f"ray_{workers}", f"process_{workers}")
+        ratios: dict[str, float] = {}
+        ranges: dict[str, list[float]] = {}
+        for key, (top, bottom) in pairs.items():
+            per_seed = _paired_ratio(runs, top, bottom)
+            ratios[key] = statistics.median(per_seed)
+            ranges[key] = [min(per_seed), max(per_seed)]
         results[component]["trials_per_s_ratios"] = ratios
+        results[component]["trials_per_s_ratio_ranges"] = ranges
         print(
-            f"{component:>4} trials/s ratios: "
-            + ", ".join(f"{k} {v:.2f}x" for k, v in ratios.items())
+            f"{component:>4} trials/s ratios (median over seeds of the paired runs, range): "
+            + ", ".join(
+                f"{k} {v:.2f}x ({ranges[k][0]:.2f}-{ranges[k][1]:.2f})" for k, v in ratios.items()
+            )
         )
     if "ray" in executors:
         print("peak MB of a ray run counts the driver only (Ray's workers are not its children)")
