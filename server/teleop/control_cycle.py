@@ -26,7 +26,9 @@ from drivers.hand.hand import HandDriver
 from server import safety
 from server.motion_latch import MotionLatch
 from server.teleop.arm_writer import ArmSetpoint, ArmWriter
+from server.teleop.command_log import CommandLog
 from server.teleop.controls import OperatorControls
+from server.teleop.cycle_notes import CycleNotes
 from server.teleop.hand_writer import HandWriteFailed, HandWriter
 from server.teleop.latency import LatencyLog
 from server.teleop.records import CycleSample, HandInput, HoldRecord, WrittenCommand
@@ -35,16 +37,6 @@ from server.teleop.wrist_channel import ArmInput
 logger = logging.getLogger(__name__)
 
 CycleSink = Callable[[CycleSample], None]
-
-
-class _CycleNotes:
-    """What the running cycle did, for its CycleSample (only kept while a sink is set)."""
-
-    __slots__ = ("arm_command", "hand_command", "arm_measured", "hand_measured", "stages")
-
-    def __init__(self) -> None:
-        self.arm_command = self.hand_command = self.arm_measured = self.hand_measured = None
-        self.stages: dict[str, float] = {}  # measured in the cycle (safety, hand write, ...)
 
 
 class ControlCycle:
@@ -69,14 +61,14 @@ class ControlCycle:
         self.arm_active, self.hand_active = arm_active, hand_active
         self.limits, self.controls, self.latch, self.latency = limits, controls, latch, latency
         self._clock = clock
-        self.commands: deque[WrittenCommand] = deque(maxlen=history)
+        self.log = CommandLog(history, latency)
         self.holds: deque[HoldRecord] = deque(maxlen=history)
         self.hand_input: HandInput | None = None
         self.arm_input: ArmInput | None = None
         self.arm_q: tuple[float, ...] | None = None  # the latest measured joints (rad)
         self.wrist_observation: object | None = None  # the newest one (recorded, not used)
         self.sink: CycleSink | None = None  # set while recording (server/demos/)
-        self._notes: _CycleNotes | None = None
+        self._notes: CycleNotes | None = None
         self.state = safety.SafetyState()
         self._lock = threading.Lock()
         self._restart_arm = threading.Event()
@@ -92,7 +84,7 @@ class ControlCycle:
         self.arm_writer = (
             ArmWriter(
                 arm,
-                self._arm_written,
+                self.log.arm_written,
                 self.driver_error,
                 clock,
                 max_input_age=limits.max_input_age,
@@ -102,7 +94,7 @@ class ControlCycle:
             if arm_active and arm is not None
             else None
         )
-        self.cycles = self.arm_commands = 0
+        self.cycles = 0
 
     def trip(self, reason: str) -> None:
         """The latch engaged (any thread): the next cycle holds for `reason`."""
@@ -113,6 +105,16 @@ class ControlCycle:
         """When the oldest input of the active channels turns older than the watchdog age
         (monotonic s; -inf if a channel has no input yet)."""
         return self._input_stamp(self.hand_input, self.arm_input) + self.limits.max_input_age
+
+    @property
+    def commands(self) -> deque[WrittenCommand]:
+        """The last `history` commands the drivers took (hand and arm)."""
+        return self.log.commands
+
+    @property
+    def arm_commands(self) -> int:
+        """Arm points the driver took."""
+        return self.log.arm_commands
 
     @property
     def hand_commands(self) -> int:
@@ -156,29 +158,15 @@ class ControlCycle:
             if sink is None:
                 self._run(trigger, timings, input_stamp)
                 return
-            self._notes = notes = _CycleNotes()
+            self._notes = notes = CycleNotes()
             hand_in, arm_in = self.hand_input, self.arm_input
             try:
                 self._run(trigger, timings, input_stamp)
             finally:
                 self._notes = None
-                stages = {**timings, **notes.stages} if notes.stages else timings
-                sink(
-                    CycleSample(
-                        self.last_cycle,
-                        trigger,
-                        hand_in.frame if hand_in else None,
-                        self.wrist_observation,
-                        notes.arm_command,
-                        notes.hand_command,
-                        notes.arm_measured,
-                        notes.hand_measured,
-                        None if self.moving else self.hold_reason,
-                        stages,
-                        hand_in.stamp if hand_in else None,
-                        arm_in.stamp if arm_in else None,
-                    )
-                )
+                hold = None if self.moving else self.hold_reason
+                sink(notes.sample(self.last_cycle, trigger, hand_in, arm_in,
+                                  self.wrist_observation, hold, timings))  # fmt: skip
 
     def _run(self, trigger: str, timings: dict[str, float], input_stamp: float | None) -> None:
         """The cycle itself (under `run`'s lock)."""
@@ -295,45 +283,11 @@ class ControlCycle:
             notes.stages["hand_write"] = outcome.write_s
             if input_stamp is not None:
                 notes.stages[f"{trigger}_to_hand"] = outcome.written_at - input_stamp
-        self.commands.append(
-            WrittenCommand(
-                decided_at,
-                outcome.sent_at,
-                outcome.written_at,
-                None,
-                pulses,
-                glove_stamp,
-                camera_stamp,
-                cycle_stamp,
-            )  # fmt: skip
-        )
-        if trigger == "glove" and input_stamp is not None:
-            self.latency.record_all(timings)
-            self.latency.record("safety", safety_s)
-            self.latency.record("hand_write", outcome.write_s)
-            self.latency.record("glove_to_hand", outcome.written_at - input_stamp)
-
-    def _arm_written(
-        self, setpoint: ArmSetpoint, write_s: float, sent_at: float, written_at: float
-    ) -> None:
-        """The arm writer sent `setpoint` (on its thread)."""
-        self.arm_commands += 1
-        self.commands.append(
-            WrittenCommand(
-                setpoint.decided_at,
-                sent_at,
-                written_at,
-                setpoint.q,
-                None,
-                None,
-                setpoint.camera_stamp,
-                setpoint.input_stamp,
-            )  # fmt: skip
-        )
-        if setpoint.timings and setpoint.camera_stamp is not None:
-            self.latency.record_all(setpoint.timings)
-            self.latency.record("arm_write", write_s)
-            self.latency.record("camera_to_arm", written_at - setpoint.camera_stamp)
+        self.log.hand_written(
+            outcome, pulses, trigger=trigger, timings=timings, input_stamp=input_stamp,
+            safety_s=safety_s, decided_at=decided_at, cycle_stamp=cycle_stamp,
+            glove_stamp=glove_stamp, camera_stamp=camera_stamp,
+        )  # fmt: skip
 
     def driver_error(self, message: str) -> None:
         """A driver refused a command or failed (any thread): latched in the console's latch at
