@@ -26,7 +26,7 @@ from drivers.hand.hand import HandDriver
 from server import safety
 from server.motion_latch import MotionLatch
 from server.teleop.arm_writer import ArmSetpoint, ArmWriter
-from server.teleop.command_log import CommandLog
+from server.teleop.command_log import CommandLog, HandDecision
 from server.teleop.controls import OperatorControls
 from server.teleop.cycle_notes import CycleNotes
 from server.teleop.hand_writer import HandWriteFailed, HandWriter
@@ -253,27 +253,18 @@ class ControlCycle:
             )
         last_hand = self.hand_writer.last_sent if self.hand_writer is not None else None
         if decision.hand is not None and decision.hand != last_hand:
-            self._write_hand(decision.hand, trigger, timings, input_stamp, safety_s, now,
-                             cycle_stamp, hand_in.stamp if hand_in else None,
-                             camera_stamp)  # fmt: skip
+            self._write_hand(
+                decision.hand,
+                HandDecision(trigger, timings, input_stamp, safety_s, now, cycle_stamp,
+                             hand_in.stamp if hand_in else None, camera_stamp),
+            )  # fmt: skip
 
-    def _write_hand(
-        self,
-        pulses: tuple[int, ...],
-        trigger: str,
-        timings: dict[str, float],
-        input_stamp: float | None,
-        safety_s: float,
-        decided_at: float,
-        cycle_stamp: float,
-        glove_stamp: float | None,
-        camera_stamp: float | None,
-    ) -> None:
+    def _write_hand(self, pulses: tuple[int, ...], decision: HandDecision) -> None:
         assert self.hand_writer is not None
-        outcome = self.hand_writer.write(pulses, cycle_stamp)
+        outcome = self.hand_writer.write(pulses, decision.cycle_stamp)
         if isinstance(outcome, HandWriteFailed):
             self.driver_error(f"hand command refused: {outcome.message}")
-            self._hold("fault", decided_at, cycle_stamp)
+            self._hold("fault", decision.decided_at, decision.cycle_stamp)
             return
         if outcome is None:
             return
@@ -281,13 +272,10 @@ class ControlCycle:
         if notes is not None:
             notes.hand_command = pulses
             notes.stages["hand_write"] = outcome.write_s
-            if input_stamp is not None:
-                notes.stages[f"{trigger}_to_hand"] = outcome.written_at - input_stamp
-        self.log.hand_written(
-            outcome, pulses, trigger=trigger, timings=timings, input_stamp=input_stamp,
-            safety_s=safety_s, decided_at=decided_at, cycle_stamp=cycle_stamp,
-            glove_stamp=glove_stamp, camera_stamp=camera_stamp,
-        )  # fmt: skip
+            if decision.input_stamp is not None:
+                stage = f"{decision.trigger}_to_hand"
+                notes.stages[stage] = outcome.written_at - decision.input_stamp
+        self.log.hand_written(outcome, pulses, decision)
 
     def driver_error(self, message: str) -> None:
         """A driver refused a command or failed (any thread): latched in the console's latch at
