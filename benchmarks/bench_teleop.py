@@ -102,8 +102,9 @@ def _dhand_emulator() -> Iterator[str]:
 def _motoros_emulator() -> Iterator[tuple[int, int]]:
     motion, state = _free_port(), _free_port()
     initial = ",".join(str(q) for q in HOME_ARM)
+    # One token: a first joint below zero would otherwise read as an option.
     args = ["motoros", "--motion-port", str(motion), "--state-port", str(state), "--servo-on",
-            "--initial-positions", initial]  # fmt: skip
+            f"--initial-positions={initial}"]  # fmt: skip
     with _process(args):
         deadline = time.monotonic() + 10.0
         while True:
