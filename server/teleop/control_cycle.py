@@ -59,7 +59,7 @@ class ControlCycle:
     ) -> None:
         self.arm, self.hand = arm, hand
         self.arm_active, self.hand_active = arm_active, hand_active
-        self.limits, self.controls, self.latch, self.latency = limits, controls, latch, latency
+        self.limits, self.controls, self.latch = limits, controls, latch
         self._clock = clock
         self.log = CommandLog(history, latency)
         self.holds: deque[HoldRecord] = deque(maxlen=history)
