@@ -40,8 +40,8 @@ from tests.browser.test_console_browser import _palm_center, project  # noqa: E4
 def _start_console(data_dir: Path):
     import uvicorn
 
-    from server.app import create_app
-    from server.settings import Settings
+    from server.core.settings import Settings
+    from server.web.app import create_app
 
     port = _free_port()
     app = create_app(Settings(data_dir=data_dir, port=port))

@@ -26,7 +26,7 @@ sys.path.insert(0, str(ROOT))
 
 from mapping.reachability import ReachabilityChecker  # noqa: E402
 from operator_ui.cell import default_cell_path, load  # noqa: E402
-from server.reachability_runner import check_templates  # noqa: E402
+from server.jobs.reachability import check_templates  # noqa: E402
 from sim import appliance as appliance_data  # noqa: E402
 from sim import at_file  # noqa: E402
 from sim.arm_guard import OPEN_HAND, ArmWorkspaceGuard  # noqa: E402

@@ -1,6 +1,6 @@
 """Reachability of AT sets in a cell: seconds per set and per AT (median), reachable share.
 
-    python -m server.cli generate --component all --out /tmp/ats.json   # once
+    python -m server.cli.main generate --component all --out /tmp/ats.json   # once
     python benchmarks/bench_reachability.py --ats /tmp/ats.json [--cell CELL.yaml]
         [--repeats 3] [--json PATH]
 
@@ -25,7 +25,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from mapping.reachability import Reachability, ReachabilityChecker  # noqa: E402
 from operator_ui.cell import CellLayout, default_cell_path, load  # noqa: E402
-from server.reachability_runner import check_templates  # noqa: E402
+from server.jobs.reachability import check_templates  # noqa: E402
 from sim import appliance as appliance_data  # noqa: E402
 from sim import at_file  # noqa: E402
 from sim.affordance_template import AffordanceTemplate  # noqa: E402

@@ -64,7 +64,7 @@ from server.teleop.wrist_source import TrackingProcess  # noqa: E402
 
 PHOTO = asset_path("camera", "hand_photo.jpg")
 HOME_ARM = load_cell(default_cell_path()).home_arm_positions
-EMULATE = [sys.executable, "-m", "server.cli", "emulate"]
+EMULATE = [sys.executable, "-m", "server.cli.main", "emulate"]
 
 
 def _free_port(kind: int = socket.SOCK_STREAM) -> int:

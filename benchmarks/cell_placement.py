@@ -1,12 +1,12 @@
 """Reachable ATs per component in a cell, why the others are not, and a search for a placement.
 
-    python -m server.cli generate --component all --seed 0 --out /tmp/ats.json   # once
+    python -m server.cli.main generate --component all --seed 0 --out /tmp/ats.json   # once
     python benchmarks/cell_placement.py --ats /tmp/ats.json [--cell CELL.yaml] [--json PATH]
         [--repeats 3] [--set-size 20]
     python benchmarks/cell_placement.py --ats /tmp/ats.json --search [--write-cell OUT.yaml]
 
 Without `--search`: every set of the AT files is checked in the cell as the console checks it
-(server.reachability_runner.check_templates: IK of pre-grasp and grasp inside 5 deg joint
+(server.jobs.reachability.check_templates: IK of pre-grasp and grasp inside 5 deg joint
 margins, the approach in 10 mm steps, the arm's links against the housing and the parts), with
 the time per set; each unreachable AT is listed with its reason.
 

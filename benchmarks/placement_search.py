@@ -52,7 +52,7 @@ def table_overlap(cell: CellLayout, appliance: Any, base_radius: float, margin: 
 
 class Evaluator:
     """Reachability of each component's ATs at many placements: one collision world per
-    component, moved to each placement (the check of server.reachability_runner)."""
+    component, moved to each placement (the check of server.jobs.reachability)."""
 
     def __init__(self, cell: CellLayout, specs: dict[str, SceneSpec], sets: Sequence[ATSet]):
         self.cell = cell

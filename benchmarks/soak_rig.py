@@ -20,8 +20,8 @@ from mapping.arm_kinematics import base_T_palm
 from mapping.default_lut import default_lookup
 from mapping.workspace import WorkspaceMap
 from operator_ui import default_cell_path, load_cell
-from server.motion_latch import MotionLatch
-from server.safety import SafetyLimits
+from server.safety.latch import MotionLatch
+from server.safety.step import SafetyLimits
 from server.teleop.controls import OperatorControls
 from server.teleop.loop import TeleopConfig, TeleopLoop
 from server.teleop.wrist_channel import WristChannel

@@ -186,7 +186,7 @@ class CalibrationActions:
 
     @classmethod
     def of(cls, service: Any) -> CalibrationActions:
-        """The actions of a server.finger_calibration_service.FingerCalibrationService."""
+        """The actions of a server.calibration.finger_service.FingerCalibrationService."""
         return cls(service.start, service.record, service.skip, service.finish, service.cancel)
 
 

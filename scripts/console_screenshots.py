@@ -34,8 +34,8 @@ SETTLE_MS = 6000  # software WebGL: the first frames take a few seconds
 def _start_console(data_dir: Path):
     import uvicorn
 
-    from server.app import create_app
-    from server.settings import Settings
+    from server.core.settings import Settings
+    from server.web.app import create_app
 
     seed_default_cell_ats(data_dir)  # the ATs the console generates for the default cell
     port = _free_port()

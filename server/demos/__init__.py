@@ -2,19 +2,17 @@
 back and resampled (episode_data.py), managed by the console (service.py) and exported as a
 LeRobotDataset v3.0 (lerobot_export.py, video.py, export_request.py).
 
-Only the light names are re-exported here: the wrist tracking process imports frames.py."""
+Only the light names are re-exported here."""
 
 from __future__ import annotations
 
 from server.demos.errors import DemoError, EpisodeFileError
-from server.demos.frames import FrameSampling
 from server.demos.recorder import EpisodeRecorder, RecorderConfig, RecordingSummary
 
 __all__ = [
     "DemoError",
     "EpisodeFileError",
     "EpisodeRecorder",
-    "FrameSampling",
     "RecorderConfig",
     "RecordingSummary",
 ]

@@ -22,9 +22,9 @@ from numpy.typing import NDArray
 
 from server.demos import dataset_stats, episode_data
 from server.demos.errors import DemoError
-from server.demos.frames import decode_frame
 from server.demos.video import encode_video
 from server.storage.episode_store import EpisodeRecord
+from server.teleop.frames import decode_frame
 from sim.arm_limits import SDA5F_JOINT_NAMES
 from sim.hand_spec import ACTUATOR_NAMES
 

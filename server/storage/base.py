@@ -22,7 +22,7 @@ from server.storage.errors import NotFoundError, StorageError
 from server.storage.schema import migrate
 
 if TYPE_CHECKING:
-    from server.settings import Settings
+    from server.core.settings import Settings
 
 logger = logging.getLogger(__name__)
 
@@ -58,7 +58,7 @@ class StoreBase:
 
     @classmethod
     def from_settings(cls, settings: Settings) -> Self:
-        """From `server.settings.Settings` (database_url, data_dir)."""
+        """From `server.core.settings.Settings` (database_url, data_dir)."""
         return cls(settings.database_url, settings.data_dir)
 
     def close(self) -> None:

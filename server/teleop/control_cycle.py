@@ -23,8 +23,8 @@ from dataclasses import replace
 from drivers.arm.arm import ArmDriver
 from drivers.errors import DriverError
 from drivers.hand.hand import HandDriver
-from server import safety
-from server.motion_latch import MotionLatch
+from server.safety import step as safety
+from server.safety.latch import MotionLatch
 from server.teleop.arm_writer import ArmSetpoint, ArmWriter
 from server.teleop.command_log import CommandLog, HandDecision
 from server.teleop.controls import OperatorControls

@@ -3,7 +3,7 @@
 The deadman is held either until released (a wired enable switch read by a bridge) or for a
 short lease that a client renews while its button is held (a browser page): a lost client
 therefore releases it by itself. The e-stop and driver-fault latches are the console's, not
-the loop's (server/motion_latch.py); pressing the e-stop also releases the deadman here.
+the loop's (server/safety/latch.py); pressing the e-stop also releases the deadman here.
 """
 
 from __future__ import annotations

@@ -13,7 +13,7 @@ Threads:
 * arm writer (server/teleop/arm_writer.py): sends approved arm setpoints off the cycle.
 
 A control cycle passes the latest hand and arm targets, the operator's deadman, the console's
-latch (server/motion_latch.py: e-stop and driver faults, which the loop reads and reports to
+latch (server/safety/latch.py: e-stop and driver faults, which the loop reads and reports to
 but never owns) and the measured state to `server.safety.step`; the input stamp of the cycle
 is the OLDEST stamp over the active channels, so one stale input holds the whole robot and an
 old target is never replayed. Every command carries that stamp and is dropped (and counted) if
@@ -39,8 +39,8 @@ from drivers.errors import DriverError
 from drivers.glove.glove import GloveDriver
 from drivers.hand.hand import HandDriver
 from mapping.finger_lut import FingerLookup, LutInputError, MappingState, map_glove_to_pulses
-from server import safety
-from server.motion_latch import LatchState, MotionLatch
+from server.safety import step as safety
+from server.safety.latch import LatchState, MotionLatch
 from server.teleop.arm_writer import ArmWriter
 from server.teleop.control_cycle import ControlCycle, CycleSink
 from server.teleop.controls import OperatorControls

@@ -1,8 +1,8 @@
 """Teleoperation as the console runs it: builds the loop from the settings, starts and stops it,
 and passes the operator's switches through (HTTP routes and the scene's panel share it).
 
-The service owns what outlives a loop: the console's motion latch (server/motion_latch.py),
-the deadman and the control lease (server/control_lease.py). The e-stop works whether or not a
+The service owns what outlives a loop: the console's motion latch (server/safety/latch.py),
+the deadman and the control lease (server/safety/lease.py). The e-stop works whether or not a
 loop runs: the latch halts the arm and hand drivers at once, and they refuse motion until the
 latch is released (re-arm, fault clear). Starting while latched is refused with the reason.
 Every action that can lead to motion (start, deadman, clutch, re-arm, fault clear) needs the
@@ -26,17 +26,17 @@ from drivers.arm.arm import ArmDriver
 from drivers.errors import DriverError
 from drivers.hand.hand import HandDriver
 from mapping import lut_file
-from server.client_identity import current_client
-from server.control_lease import ControlError, ControlLease
+from server.core.client_identity import current_client
+from server.core.settings import Settings
 from server.errors import ServerError
-from server.finger_calibration_service import lookup_path
-from server.motion_latch import LatchError, LatchState, MotionLatch
-from server.safety_limits import SafetyLimits
-from server.settings import Settings
+from server.safety.latch import LatchError, LatchState, MotionLatch
+from server.safety.lease import ControlError, ControlLease
+from server.safety.limits import SafetyLimits
 from server.teleop.controls import OperatorControls
 from server.teleop.errors import TeleopError
 from server.teleop.latency import CAMERA_STAGES, GLOVE_STAGES
 from server.teleop.loop import TeleopConfig, TeleopLoop
+from server.teleop.lut_choice import lookup_path
 from server.teleop.wrist_setup import wrist_parts
 
 logger = logging.getLogger(__name__)

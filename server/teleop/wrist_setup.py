@@ -8,8 +8,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from drivers import parse_driver_spec
-from server.settings import Settings
+from server.core.settings import Settings
 from server.teleop.errors import TeleopError
+from server.teleop.frames import FrameSampling
 from server.teleop.wrist_channel import WristChannel
 
 
@@ -56,8 +57,6 @@ def wrist_parts(
     camera = parse_driver_spec(settings.camera_driver, "camera")
     frames = None
     if settings.record_demos and settings.demo_frame_width > 0:
-        from server.demos.frames import FrameSampling
-
         frames = FrameSampling(settings.demo_frame_every, settings.demo_frame_width)
     tracking = TrackingProcess(camera, intrinsics, tracker_config, frames=frames)
     kinematics = (

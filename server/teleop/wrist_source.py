@@ -24,6 +24,7 @@ from typing import Any, Protocol
 from drivers import build_driver
 from drivers.camera.camera import CameraDriver
 from drivers.errors import DriverError
+from server.teleop.frames import FrameTap
 
 logger = logging.getLogger(__name__)
 
@@ -46,14 +47,12 @@ class InProcessWristSource:
     """Tracks frames of an (externally connected) camera driver on the calling thread."""
 
     def __init__(self, camera: CameraDriver, tracker: Tracker, frames: Any = None) -> None:
-        """`frames` (server.demos.frames.FrameSampling): while `on_frame(stamp, camera_index,
+        """`frames` (server.teleop.frames.FrameSampling): while `on_frame(stamp, camera_index,
         jpeg)` is set (recording), every n-th camera frame goes to it, downsampled."""
         self.camera, self.tracker = camera, tracker
         self.on_frame: Callable[[float, int, bytes], None] | None = None
         self._tap = None
         if frames is not None:
-            from server.demos.frames import FrameTap
-
             self._tap = FrameTap(frames, lambda *frame: self._send_frame(*frame))
         self._last_index: int | None = None
 
@@ -153,7 +152,7 @@ class TrackingProcess:
         frames: Any = None,
     ) -> None:
         """`cpu`: core to pin the child to; -1 = `tracking_cpu()`, None = no pinning.
-        `frames` (server.demos.frames.FrameSampling): also send downsampled camera frames,
+        `frames` (server.teleop.frames.FrameSampling): also send downsampled camera frames,
         handed to `on_frame(stamp, camera_index, jpeg)` when set (recording)."""
         self.frames = frames
         self.on_frame: Callable[[float, int, bytes], None] | None = None

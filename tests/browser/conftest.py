@@ -14,10 +14,10 @@ import httpx
 import pytest
 import uvicorn
 
-from server.app import create_app
-from server.console import ConsoleRuntime
-from server.serve_command import WS_PING_INTERVAL_S, WS_PING_TIMEOUT_S
-from server.settings import Settings
+from server.cli.serve import WS_PING_INTERVAL_S, WS_PING_TIMEOUT_S
+from server.console.runtime import ConsoleRuntime
+from server.core.settings import Settings
+from server.web.app import create_app
 from sim import at_file
 from tests.server.conftest import JOB_TIMEOUT_S, seed_store
 

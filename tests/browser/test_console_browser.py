@@ -470,7 +470,7 @@ def test_a_page_on_another_port_can_neither_open_the_viewer_nor_stop_teleoperati
         page.wait_for_function("document.body.dataset.posted === '1'", timeout=15_000)
         time.sleep(0.5)
         assert http.get("/api/teleop").json()["running"]  # the cross-site POST was refused
-        refusals = [r.getMessage() for r in caplog.records if r.name == "server.same_origin"]
+        refusals = [r.getMessage() for r in caplog.records if r.name == "server.web.same_origin"]
         assert any(m.startswith("refused POST /api/teleop/stop: Origin") for m in refusals)
         assert any(m.startswith("refused WEBSOCKET /viewer: Origin") for m in refusals)
     finally:

@@ -8,7 +8,7 @@ import time
 
 import pytest
 
-from server.console_replay import ReplayError
+from server.console.replay import ReplayError
 from server.demos import episode_data
 from tests.browser.conftest import RunningConsole
 from tests.browser.test_console_browser import _open_console

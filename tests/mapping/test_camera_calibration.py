@@ -11,7 +11,7 @@ from scipy.spatial.transform import Rotation
 from mapping import camera_intrinsics
 from mapping.camera_calibration import Checkerboard, calibrate, find_corners
 from mapping.tracking_errors import CalibrationError
-from server.cli import main as cli_main
+from server.cli.main import main as cli_main
 
 cv2 = pytest.importorskip("cv2")
 

@@ -12,8 +12,8 @@ import pytest
 from mapping.arm_kinematics import ArmKinematics
 from mapping.reachability import ReachabilityChecker
 from operator_ui.cell import default_cell_path, load
-from server.reachability_runner import check_templates
-from server.settings import Settings
+from server.core.settings import Settings
+from server.jobs.reachability import check_templates
 from server.teleop.wrist_setup import wrist_parts
 from sim import appliance as appliance_data
 from sim import at_file

@@ -10,10 +10,10 @@ import pytest
 from fastapi.testclient import TestClient
 
 from assets import asset_path
-from server.app import create_app
-from server.console import ConsoleRuntime
-from server.settings import Settings
+from server.console.runtime import ConsoleRuntime
+from server.core.settings import Settings
 from server.storage import Store
+from server.web.app import create_app
 from sim.affordance_template import ATSet
 from tests.server.test_storage import component_id, sample_at_set
 

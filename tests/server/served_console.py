@@ -69,7 +69,7 @@ def serve(tmp: Path, token: str = "", **settings: str) -> ServedConsole:
     }
     with log_path.open("wb") as log:
         process = subprocess.Popen(
-            [sys.executable, "-m", "server.cli", "serve"],
+            [sys.executable, "-m", "server.cli.main", "serve"],
             cwd=ROOT,
             env=env,
             stdout=log,

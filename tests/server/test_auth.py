@@ -9,7 +9,7 @@ from fastapi import FastAPI, WebSocket
 from fastapi.testclient import TestClient
 from starlette.websockets import WebSocketDisconnect
 
-from server.auth import COOKIE, TokenAuth
+from server.web.auth import COOKIE, TokenAuth
 
 
 def _client() -> TestClient:
@@ -81,8 +81,8 @@ def test_websocket_needs_the_token() -> None:
 
 
 def test_the_console_app_is_behind_the_token_when_configured(tmp_path) -> None:
-    from server.app import create_app
-    from server.settings import Settings
+    from server.core.settings import Settings
+    from server.web.app import create_app
 
     client = TestClient(create_app(Settings(data_dir=tmp_path, auth_token="t0ken")))  # no lifespan
     assert client.get("/api/health").status_code == 401

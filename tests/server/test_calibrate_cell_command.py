@@ -17,8 +17,8 @@ from scipy.spatial.transform import Rotation
 from mapping.arm_ik import ArmIK, IKConfig
 from mapping.registration import POINTER_TIP_IN_PALM, RegistrationError
 from operator_ui.cell import default_cell_path, load
-from server import calibrate_cell_command as command
-from server.cell_registration_session import casing_corners
+from server.calibration.cell_registration import casing_corners
+from server.cli import calibrate_cell as command
 from server.storage import Store
 from server.storage.cell_store import CellStore
 from sim import appliance as appliance_data
@@ -33,7 +33,7 @@ CORNERS = casing_corners(list(appliance_data.load(CELL.appliance_path).panels))
 def _run(data_dir: Path, *args: str) -> subprocess.CompletedProcess:
     env = os.environ | {"ATCONSOLE_DATA_DIR": str(data_dir)}
     return subprocess.run(
-        [sys.executable, "-m", "server.cli", "calibrate", "cell", *args],
+        [sys.executable, "-m", "server.cli.main", "calibrate", "cell", *args],
         capture_output=True, text=True, timeout=120, cwd=REPO, env=env,
     )  # fmt: skip
 

@@ -14,7 +14,7 @@ from scipy.spatial.transform import Rotation
 from assets import asset_path
 from mapping.reachability import Reachability
 from operator_ui import CellLayoutError
-from server.console_cell import ConsoleCell
+from server.console.cell import ConsoleCell
 from server.storage import Store
 from server.storage.cell_store import CellStore
 from sim.transforms import se3
@@ -168,7 +168,7 @@ def test_pointer_registration_from_jogged_postures(tmp_path: Path) -> None:
     of a known pose (IK on the pointer tip) give that pose back."""
     from mapping.arm_ik import ArmIK, IKConfig
     from mapping.registration import POINTER_TIP_IN_PALM, RegistrationError
-    from server.cell_registration_session import PointerRegistration
+    from server.calibration.cell_registration import PointerRegistration
     from sim.transforms import invert
 
     store = Store(f"sqlite:///{tmp_path / 'db.sqlite'}", tmp_path)
@@ -242,7 +242,7 @@ def test_serve_refuses_a_bad_cell_file_before_starting(tmp_path: Path) -> None:
         "ATCONSOLE_DATA_DIR": str(tmp_path),
     }
     result = subprocess.run(
-        [sys.executable, "-m", "server.cli", "serve", "--port", "18765"],
+        [sys.executable, "-m", "server.cli.main", "serve", "--port", "18765"],
         capture_output=True, text=True, timeout=60, env=env,
         cwd=Path(__file__).resolve().parents[2],
     )  # fmt: skip

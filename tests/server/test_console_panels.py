@@ -9,7 +9,7 @@ from collections.abc import Iterator
 
 import pytest
 
-from server.console import ConsoleRuntime
+from server.console.runtime import ConsoleRuntime
 from tests.server.conftest import RunningApp, app_with_sample_sets
 from tests.viewer_client import Viewer, wait_for
 

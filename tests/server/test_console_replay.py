@@ -9,7 +9,7 @@ import pytest
 import viser
 
 from operator_ui import GhostLayer, default_hand_geometry
-from server.console_replay import ConsoleReplay, ReplayError
+from server.console.replay import ConsoleReplay, ReplayError
 from server.demos.service import DemoService
 from server.storage import Store
 from tests.server.test_demo_export import _record

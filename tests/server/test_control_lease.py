@@ -7,7 +7,7 @@ import threading
 
 import pytest
 
-from server.control_lease import ControlError, ControlLease
+from server.safety.lease import ControlError, ControlLease
 
 
 class FakeClock:

@@ -12,12 +12,12 @@ import pytest
 from server.demos import episode_data
 from server.demos.errors import DemoError
 from server.demos.export_request import export, parse_episode_ids
-from server.demos.frames import encode_frame
 from server.demos.lerobot_export import CAMERA, STATE_NAMES
 from server.demos.recorder import EpisodeRecorder
 from server.demos.video import count_frames
 from server.storage import NotFoundError, Store
 from server.storage.episode_store import EpisodeStore
+from server.teleop.frames import encode_frame
 from server.teleop.records import CycleSample
 
 pa = pytest.importorskip("pyarrow")

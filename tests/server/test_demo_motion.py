@@ -6,10 +6,10 @@ import time
 
 import pytest
 
-import server.demo_motion as demo_motion
+import server.console.demo_motion as demo_motion
 from drivers import build_driver
 from operator_ui import default_cell_path, load_cell
-from server.demo_motion import DemoMotion
+from server.console.demo_motion import DemoMotion
 
 HOME = load_cell(default_cell_path()).home_arm_positions
 

@@ -12,9 +12,9 @@ import zipfile
 
 import pytest
 
-from server import cli
+from server.cli import main as cli
+from server.core.settings import get_settings
 from server.demos import episode_file
-from server.settings import get_settings
 from tests.server.test_teleop_api import Operator, status, wait_for
 
 pq = pytest.importorskip("pyarrow.parquet")

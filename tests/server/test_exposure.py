@@ -6,9 +6,9 @@ import logging
 
 import pytest
 
-from server.cli import main
-from server.exposure import ServeRefusedError, check_exposure, is_loopback, real_drivers
-from server.settings import Settings
+from server.cli.main import main
+from server.core.exposure import ServeRefusedError, check_exposure, is_loopback, real_drivers
+from server.core.settings import Settings
 
 MOTOROS = '{"type": "motoros", "host": "192.168.255.1"}'
 

@@ -10,8 +10,8 @@ import pytest
 import yaml
 
 from assets import asset_path
-from server import generation_catalogue
-from server.cli import main
+from server.cli.main import main
+from server.jobs import catalogue as generation_catalogue
 from sim import at_file
 from sim.generation import generate
 

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from assets import asset_path
-from server.generation_scene import scene_spec_for_component
-from server.job_report import Clearance, explain_no_ats, job_summary, part_clearance
+from server.jobs.generation_scene import scene_spec_for_component
+from server.jobs.report import Clearance, explain_no_ats, job_summary, part_clearance
 from server.storage import Store
 from sim.affordance_template import ATSet
 from tests.server.test_api import box_stl, fields_json, post_upload

@@ -11,8 +11,8 @@ import pytest
 import trimesh
 
 from assets import asset_path
-from server.jobs import GenerationJobError, JobRunner, scene_spec_for_component
-from server.settings import Settings
+from server.core.settings import Settings
+from server.jobs.runner import GenerationJobError, JobRunner, scene_spec_for_component
 from server.storage import NotFoundError, Store
 from sim import appliance
 from sim.generation import appliance_scene_specs

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import logging
 
-from server.log_aggregation import AggregatedWarnings
+from server.core.log_aggregation import AggregatedWarnings
 
 
 def test_one_line_per_reason_per_second_with_counts(caplog) -> None:

@@ -11,7 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from server.motion_latch import (
+from server.safety.latch import (
     MAX_FAULT_LOG,
     LatchError,
     LatchFile,

@@ -12,11 +12,11 @@ import sys
 import time
 from pathlib import Path
 
-from server.jobs import JobRunner
-from server.process_guard import group_members, is_running, start_ticks
-from server.settings import Settings
+from server.core.process_guard import group_members, is_running, start_ticks
+from server.core.settings import Settings
+from server.jobs.runner import JobRunner
+from server.jobs.worker_registry import RUN_DIR, WorkerRegistry
 from server.storage import Store
-from server.worker_registry import RUN_DIR, WorkerRegistry
 from tests.server.served_console import ROOT, serve
 
 GONE_WITHIN_S = 5.0
@@ -83,7 +83,7 @@ def test_a_parse_child_dies_with_its_parent() -> None:
     # A middle process starts a child tied to it (as the server starts the mesh parser), then
     # is killed with SIGKILL: the child must follow.
     child_code = (
-        "import sys, time; from server.process_guard import die_with_parent; "
+        "import sys, time; from server.core.process_guard import die_with_parent; "
         "die_with_parent(int(sys.argv[1])); print('armed', flush=True); time.sleep(60)"
     )
     middle_code = (

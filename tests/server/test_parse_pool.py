@@ -13,8 +13,8 @@ from pathlib import Path
 import pytest
 import trimesh
 
-from server.mesh_probe import _failure
-from server.parse_pool import ParsePool, ParseQueueFull
+from server.uploads.mesh_probe import _failure
+from server.uploads.parse_pool import ParsePool, ParseQueueFull
 from tests.server.served_console import ROOT
 
 
@@ -62,7 +62,7 @@ def test_queued_parses_all_finish(tmp_path: Path) -> None:
 
 
 def _limited_child(body: str) -> subprocess.CompletedProcess:
-    code = f"from server.mesh_probe import _limit_self\n{body}"
+    code = f"from server.uploads.mesh_probe import _limit_self\n{body}"
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     return subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=60

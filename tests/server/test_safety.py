@@ -9,7 +9,7 @@ import pytest
 from hypothesis import event, given, settings
 from hypothesis import strategies as st
 
-from server.safety import (
+from server.safety.step import (
     Command,
     EventKind,
     Hold,

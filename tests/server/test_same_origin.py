@@ -8,8 +8,8 @@ from typing import TYPE_CHECKING
 import pytest
 from starlette.testclient import WebSocketDenialResponse
 
-from server.origins import OriginPolicy, host_name, normalize_origin
-from server.settings import Settings
+from server.core.origins import OriginPolicy, host_name, normalize_origin
+from server.core.settings import Settings
 from tests.server.test_api import box_stl, fields_json
 
 if TYPE_CHECKING:

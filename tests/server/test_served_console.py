@@ -16,7 +16,7 @@ import viser
 from websockets.exceptions import InvalidStatus
 from websockets.sync.client import connect
 
-from server.log_redaction import REDACTED
+from server.core.log_redaction import REDACTED
 from tests.server.served_console import ServedConsole, serve
 from tests.server.test_api import box_stl, fields_json
 

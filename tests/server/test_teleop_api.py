@@ -13,7 +13,7 @@ import pytest
 from drivers.hand.sim_hand import SimHand
 from mapping import lut_file
 from operator_ui import default_cell_path, load_cell
-from server.settings import Settings
+from server.core.settings import Settings
 from server.teleop.service import TeleopError, TeleopService
 
 OPERATOR = {"X-Atconsole-Client": "operator"}

@@ -7,7 +7,7 @@ import pytest
 import trimesh
 
 from assets import asset_path
-from server.upload_preview import check_placement
+from server.uploads.preview import check_placement
 from sim import appliance as appliance_data
 from sim.component_mesh import load_component_mesh
 from sim.physics_scene import MeshBody

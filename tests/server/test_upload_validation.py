@@ -10,10 +10,10 @@ from fastapi import FastAPI, Request
 from fastapi.testclient import TestClient
 from pydantic import ValidationError
 
-from server.body_limit import BodySizeLimit
-from server.mesh_probe import MeshProbeError, probe_mesh
-from server.mesh_sniff import sniff_mesh_format
-from server.upload_form import ComponentUpload
+from server.uploads.form import ComponentUpload
+from server.uploads.mesh_probe import MeshProbeError, probe_mesh
+from server.uploads.mesh_sniff import sniff_mesh_format
+from server.web.body_limit import BodySizeLimit
 
 
 @pytest.mark.parametrize("fmt", ["stl", "obj", "ply", "glb"])

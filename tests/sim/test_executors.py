@@ -5,7 +5,7 @@ from __future__ import annotations
 import subprocess
 import sys
 
-from server.settings import Settings
+from server.core.settings import Settings
 from sim.executors import ExecutorConfig
 
 
@@ -13,7 +13,7 @@ def test_the_process_pool_path_never_imports_ray() -> None:
     code = (
         "import sys\n"
         "sys.modules['ray'] = None  # as if not installed: importing it would raise\n"
-        "import server.generate_command, server.generation_catalogue, server.jobs\n"
+        "import server.cli.generate, server.jobs.catalogue, server.jobs.runner\n"
         "from sim.executors import ExecutorConfig, executor_session, make_executor\n"
         "with executor_session(ExecutorConfig(), 2):\n"
         "    make_executor(ExecutorConfig(), 1).submit(print, 'inline').result()\n"

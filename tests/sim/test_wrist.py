@@ -77,7 +77,7 @@ def test_the_scene_key_stays_for_the_default_wrist_and_changes_with_another() ->
 
 
 def test_generate_with_a_bad_cell_file_says_so(tmp_path, caplog) -> None:
-    from server.cli import main
+    from server.cli.main import main
 
     out = tmp_path / "ats.json"
     code = main(["generate", "--component", "A", "--cell", str(tmp_path / "none.yaml"),

@@ -18,7 +18,7 @@ from drivers.camera.replay_camera import ReplayCamera, ReplayCameraConfig
 from mapping.arm_ik import ArmIK
 from mapping.arm_kinematics import base_T_palm
 from mapping.workspace import WorkspaceMap
-from server.safety import EventKind
+from server.safety.step import EventKind
 from server.teleop.loop import TeleopLoop
 from server.teleop.wrist_channel import WristChannel
 from server.teleop.wrist_source import InProcessWristSource

@@ -13,8 +13,8 @@ from drivers.glove.glove import GloveDriver, GloveFrame
 from mapping import finger_calibration as calib
 from mapping import lut_file
 from mapping.finger_lut import HumanPosture, map_glove_to_pulses
-from server.cli import main
-from server.finger_calibration_session import FingerCalibrationSession
+from server.calibration.finger_session import FingerCalibrationSession
+from server.cli.main import main
 
 CURL = np.array([1.1, 1.3, 0.8])  # rad of each joint at a full 3000-pulse flexion
 

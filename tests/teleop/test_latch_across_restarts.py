@@ -20,8 +20,8 @@ from hypothesis.stateful import (
 )
 
 from drivers.hand.sim_hand import SimHand, SimHandConfig
-from server.motion_latch import MotionLatch
-from server.settings import Settings
+from server.core.settings import Settings
+from server.safety.latch import MotionLatch
 from server.teleop.loop import TeleopLoop
 from server.teleop.service import TeleopError, TeleopService
 from tests.teleop.waiting import wait_cycles, wait_until

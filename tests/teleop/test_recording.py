@@ -14,10 +14,10 @@ from mapping.arm_ik import ArmIK
 from mapping.arm_kinematics import base_T_palm
 from mapping.workspace import WorkspaceMap
 from server.demos import episode_data, episode_file
-from server.demos.frames import FrameSampling, decode_frame
 from server.demos.recorder import EpisodeRecorder, RecorderConfig
 from server.demos.service import DemoService
 from server.storage import Store
+from server.teleop.frames import FrameSampling, decode_frame
 from server.teleop.loop import TeleopLoop
 from server.teleop.records import CycleSample
 from server.teleop.wrist_channel import WristChannel

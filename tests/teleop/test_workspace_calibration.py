@@ -13,12 +13,12 @@ from scipy.spatial.transform import Rotation
 
 from assets import asset_path
 from mapping.workspace import load_calibration
-from server.cli import main
-from server.workspace_calibration_session import (
+from server.calibration.workspace_session import (
     POSES,
     WorkspaceCalibrationError,
     WorkspaceCalibrationSession,
 )
+from server.cli.main import main
 from sim.transforms import se3
 
 TRUE_ROTATION = Rotation.from_euler("xyz", [80, -5, 95], degrees=True).as_matrix()

@@ -1,0 +1,1 @@
+"""Operator-to-robot calibration sessions: fingers, workspace, cell registration."""

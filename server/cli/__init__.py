@@ -1,0 +1,1 @@
+"""The `atconsole` command line: one module per command."""

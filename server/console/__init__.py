@@ -1,0 +1,1 @@
+"""The viser console runtime and its parts (scene, targets, teleoperation panel)."""

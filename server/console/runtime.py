@@ -1,0 +1,323 @@
+"""The console's runtime: the scene, the store, the jobs and the live robot, kept consistent.
+
+One `ConsoleRuntime` per server process. viser callbacks (ghost clicks, component choice) and
+HTTP routes both go through its methods; it is the only place that talks to the drivers, the
+store and the scene together (the scene itself does no I/O).
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+import viser
+from numpy.typing import NDArray
+
+from drivers import build_driver, parse_driver_spec
+from operator_ui import CellLayout, ConsoleScene, GhostLayer, staged_guidance
+from operator_ui.component_panel import ComponentPanel
+from operator_ui.teleop_panel import CalibrationActions, CalibrationPanel
+from server.calibration.finger_service import FingerCalibrationService
+from server.console.cell import ConsoleCell
+from server.console.cell_view import CellConsoleView
+from server.console.demo_motion import DemoMotion
+from server.console.replay import ConsoleReplay
+from server.console.robot import LiveRobotLoop
+from server.console.targets import ConsoleTargets
+from server.console.teleop import ConsoleTeleop
+from server.console.trials import ConsoleTrials
+from server.core.client_identity import current_client
+from server.core.settings import Settings
+from server.demos.recorder import RecorderConfig
+from server.demos.service import DemoService, EpisodeTarget
+from server.jobs.runner import JobRunner
+from server.safety.latch import MotionLatch
+from server.safety.lease import ControlLease
+from server.storage import (
+    NotFoundError,
+    Store,
+)
+from server.teleop.service import TeleopService
+from sim import appliance as appliance_data
+from sim.appliance import Appliance
+from sim.wrist import arm_wrist
+
+logger = logging.getLogger(__name__)
+
+DEMO_CAPTION = (
+    "Idle demo: the simulated robot moves by itself until teleoperation starts "
+    "(ATCONSOLE_DEMO_MOTION=false turns it off)"
+)
+LOCK_CHECK_EVERY = 10  # robot updates per look at the stored lock (2 Hz)
+
+
+class ConsoleRuntime:
+    """Owns the viser server, the scene, the store, the job runner and the robot drivers."""
+
+    def __init__(self, settings: Settings) -> None:
+        self.settings = settings
+        settings.data_dir.mkdir(parents=True, exist_ok=True)
+        self.store = Store.from_settings(settings)
+        self.cell_state = ConsoleCell(settings.cell, self.store, self._on_reachability_event)
+        # Generation checks the wrist this cell's hand mounting puts behind the palm.
+        self.jobs = JobRunner(
+            self.store,
+            settings,
+            on_event=self._on_job_event,
+            wrist=arm_wrist(self.cell.tool0_T_palm),
+        )
+        self.jobs.ensure_initial_data()
+        record = self.store.list_appliances()[0]
+        self.appliance: Appliance = appliance_data.load(record.source_path)
+        self.appliance_id = record.id
+        self.viser = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+        self._lock = threading.RLock()
+        self.scene = ConsoleScene(
+            self.viser,
+            self.appliance,
+            self.cell,
+            on_ghost_click=lambda panel, key: self.targets.console_clicked(panel, key),
+            on_component_select=lambda panel, name: self.targets.console_selected(panel, name),
+            on_trial=lambda success, note: self.trials.record_from_console(success, note),
+            on_console_open=self._console_opened,
+        )
+        self.arm = build_driver("arm", parse_driver_spec(settings.arm_driver, "arm"))
+        self.hand = build_driver("hand", parse_driver_spec(settings.hand_driver, "hand"))
+        self.demo: DemoMotion | None = None
+        if settings.demo_motion and settings.arm_driver == "sim" and settings.hand_driver == "sim":
+            self.demo = DemoMotion(self.arm, self.hand, self.cell.home_arm_positions)
+        # The console's latch and control outlive every teleoperation loop (and the latch this
+        # process: it is stored in the data directory).
+        self.latch = MotionLatch.in_data_dir(settings.data_dir)
+        self.control = ControlLease(
+            on_lost=lambda client: self.consoles.control_lost(client),
+            connected=lambda: self.consoles.connected(),
+        )
+        self.demos = DemoService(
+            self.store,
+            target=self._episode_target,
+            config=RecorderConfig(queue_size=settings.demo_queue),
+            enabled=settings.record_demos,
+        )
+        self.demos.recover()
+        self.trials = ConsoleTrials(self.store, self.scene, self.demos)
+        self.teleop = TeleopService(
+            settings,
+            self.arm,
+            self.hand,
+            before_start=self._before_teleop,
+            busy=lambda: (
+                "a finger calibration is running" if self.finger_calibration.session else None
+            ),
+            latch=self.latch,
+            control=self.control,
+            arm_guard=lambda: self.cell_state.guard(settings.floor_z),
+            hooks=self.demos,
+            tool0_T_palm=lambda: self.cell.tool0_T_palm,
+        )
+        self.finger_calibration = FingerCalibrationService(
+            settings,
+            self.hand,
+            lambda: self.teleop.running,
+            before_start=self._stop_demo,
+            guard=lambda: self._require_control("calibrating the fingers"),
+        )
+        self.consoles = ConsoleTeleop(
+            self.viser, self.teleop, self.control, self.latch, on_engaged=self._stop_demo
+        )
+        self.calibration_panel = CalibrationPanel(
+            self.viser, CalibrationActions.of(self.finger_calibration), self.scene.notify
+        )
+        self.cell_view = CellConsoleView(
+            self.viser,
+            self.cell_state,
+            self.appliance.panels,
+            lambda: self.arm.read_state().positions,
+            self.scene.notify,
+            on_registered=self._appliance_moved,
+        )
+        self.targets = ConsoleTargets(
+            self.store, self.scene, self.cell_state, self.cell_view, self._lock,
+            on_retarget=self.demos.retarget,
+        )  # fmt: skip
+        for component in self.targets.uploaded_components():
+            self.targets.add_to_scene(component)
+        self.replay = ConsoleReplay(
+            self.viser,
+            self.demos,
+            self._replay_robot,
+            GhostLayer(self.viser, self.scene.hand, lambda _: None, root="/replay/ghost"),
+            self._place_at,
+            lambda: self.teleop.running,
+            self.scene.notify,
+        )
+        self.demos.on_change = self.replay.refresh
+        self.robot_loop = LiveRobotLoop(
+            self.arm,
+            self.hand,
+            self._show_live_robot,
+            self._lock,
+            after=self._guide,
+            refresh_panels=self._refresh_panels,
+        )
+
+    @property
+    def cell(self) -> CellLayout:
+        """The cell in use (the file's, with the newest registration)."""
+        return self.cell_state.cell
+
+    # --- life cycle ---------------------------------------------------------------------------
+    def start(self) -> None:
+        self.arm.connect()
+        self.hand.connect()
+        self.control.start()
+        self.jobs.start()
+        self.cell_state.start()
+        lock = self.store.get_lock()
+        first = self.appliance.components[0].name
+        if lock.component_id is not None:  # show the restored lock's component, not the first
+            first = self.store.get_component(lock.component_id).name
+        self.targets.select_component(first)
+        self.targets.show_lock(lock)
+        self.trials.show_rates()
+        self.replay.refresh()
+        self.robot_loop.start()
+        if self.demo is not None and not self.latch.engaged:
+            self.demo.start()
+            self.scene.robot.set_caption(DEMO_CAPTION)
+
+    def _console_opened(self, panel: ComponentPanel) -> None:
+        """A browser connected: its own component panel opens on the lock's or the default."""
+        targets = getattr(self, "targets", None)  # a browser may connect while starting
+        if targets is not None:
+            targets.console_opened(panel)
+
+    def _before_teleop(self) -> None:
+        self.replay.stop()  # the scene shows the live robot again
+        self._stop_demo()
+
+    def _stop_demo(self) -> None:
+        if self.demo is not None:
+            self.demo.stop()
+            self.scene.robot.set_caption(None)
+
+    def _require_control(self, action: str) -> None:
+        self.control.check(current_client(), action)
+
+    def stop(self) -> None:
+        self.teleop.stop()
+        self.control.stop()
+        self.finger_calibration.cancel()
+        if self.demo is not None:
+            self.demo.stop()
+        self.robot_loop.stop()
+        self.replay.close()
+        self.jobs.stop()
+        self.cell_state.stop()
+        for driver in (self.arm, self.hand):
+            try:
+                driver.disconnect()
+            except Exception:  # a driver failing to stop must not keep the others running
+                logger.exception("driver disconnect failed")
+        self.viser.stop()
+        self.store.close()
+
+    # --- components, ATs and the lock (server/console/targets.py) -----------------------------
+    def _on_job_event(self, event: Mapping[str, Any]) -> None:
+        targets = getattr(self, "targets", None)  # jobs queued while starting come before it
+        if targets is not None:
+            targets.on_job_event(event)
+
+    def _on_reachability_event(self, event: Mapping[str, Any]) -> None:
+        """From the reachability thread: progress in the cell panel, results into the shown set."""
+        record = self.store.get_component(int(event["component_id"]))
+        view = getattr(self, "cell_view", None)  # the first events may come before it is built
+        if view is not None:
+            view.show_event(record.name, event)
+        targets = getattr(self, "targets", None)
+        if targets is not None and event.get("type") == "reachability_done":
+            targets.on_reachability_done(record.name, event["reachable"], event["total"])
+
+    # --- the cell -----------------------------------------------------------------------------
+    def _appliance_moved(self) -> None:
+        """After a registration: the appliance, the parts, the ghosts and the lock where the
+        registration puts them (the targets exist once the console is built)."""
+        self.scene.move_appliance(self.cell.t_map)
+        targets = getattr(self, "targets", None)
+        if targets is not None:
+            targets.redraw_everything()
+
+    def register_appliance(self, appliance_points: Any, world_points: Any, note: str = "") -> None:
+        """Fit, store and use the appliance pose from point pairs (RegistrationError if unusable);
+        every component's reachability is recomputed. The scene keeps drawing the appliance
+        where it was until the console restarts."""
+        self.cell_view.register(appliance_points, world_points, note)
+
+    def cell_json(self) -> dict[str, Any]:
+        return self.cell_view.as_json()
+
+    # --- demonstrations ------------------------------------------------------------------------
+    def _episode_target(self) -> EpisodeTarget | None:
+        """The locked AT and its scores, for the episode being started."""
+        lock = self.store.get_lock()
+        if lock.at_id is None:
+            return None
+        at = self.store.get_at(lock.at_id).template
+        component = self.store.get_component(lock.component_id).name if lock.component_id else None
+        scores = {"d_h": at.d_h, "d_h_normalized": at.d_h_normalized, "caging": at.caging,
+                  "robustness": at.robustness, "quality": at.quality}  # fmt: skip
+        return EpisodeTarget(lock.at_id, at.id, component, scores)
+
+    def _place_at(self, at_id: int) -> tuple[str, Any, NDArray[np.float64]] | None:
+        """An AT of a replayed episode as the scene places it: (component, template,
+        vis_T_object), or None if it is gone or its component is not in the scene."""
+        try:
+            at = self.store.get_at(at_id)
+            name = self.store.get_component(at.component_id).name
+            return name, at.template, self.scene.vis_T_object(name)
+        except (NotFoundError, KeyError):
+            return None
+
+    def _replay_robot(self, arm: Any, pulses: Any) -> None:
+        with self._lock:
+            self.scene.update_robot(arm, pulses)
+
+    # --- live robot ---------------------------------------------------------------------------
+    def _show_live_robot(self, arm: Any, pulses: Any) -> NDArray[np.float64]:
+        """The drivers' state: recorded (while an episode records) and drawn, unless a replay
+        holds the scene's robot."""
+        self.demos.offer_measured(arm, pulses)
+        if self.replay.active:
+            return self.scene.robot.vis_T_palm.copy()
+        return self.scene.update_robot(arm, pulses)
+
+    @property
+    def robot_updates(self) -> int:
+        return self.robot_loop.updates
+
+    def _guide(self, vis_T_palm: NDArray[np.float64], pulses: tuple[int, ...]) -> None:
+        """Each robot update (console lock held): the guidance onto the locked AT, and every
+        few updates a lock set by another process."""
+        target = self.targets.locked
+        if target is not None:
+            at = target.template
+            readout = staged_guidance(
+                vis_T_palm,
+                pulses,
+                target.vis_T_palm,
+                at.approach.standoff_m,
+                at.approach.preshape_actuation,
+                at.actuation,
+            )
+            self.scene.set_guidance(readout)
+        if self.robot_loop.updates % LOCK_CHECK_EVERY == 0:
+            lock = self.store.get_lock()
+            if lock.at_key != (target.key if target is not None else None):
+                self.targets.show_lock(lock)  # another process changed it
+
+    def _refresh_panels(self) -> None:
+        self.consoles.refresh()
+        self.calibration_panel.show(self.finger_calibration.status())

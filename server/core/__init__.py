@@ -1,0 +1,1 @@
+"""Deployment settings, origins, exposure, logging and the process guard."""

@@ -1,0 +1,1 @@
+"""Background AT generation: the job runner, its reports, processes and reachability."""

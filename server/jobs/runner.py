@@ -1,0 +1,273 @@
+"""Background AT generation: one job at a time, each in its own process group (see
+server/jobs/generation_process.py), progress in the store and as events."""
+
+from __future__ import annotations
+
+import logging
+import queue
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from server.core.settings import Settings
+from server.errors import ServerError
+from server.jobs.generation_process import GenerationRequest, GenerationStopped, run_generation
+from server.jobs.generation_scene import GenerationJobError, scene_spec_for_component
+from server.jobs.report import clearance_clause, job_summary, part_clearance
+from server.jobs.worker_registry import WorkerRegistry
+from server.storage import JobRecord, Store
+from server.storage.job_queries import ACTIVE_STATUSES
+from sim.affordance_template import ATSet
+from sim.generation import GenerationConfig, SceneSpec
+from sim.wrist import WristCylinder
+
+logger = logging.getLogger(__name__)
+
+EventCallback = Callable[[dict[str, Any]], None]
+SHIPPED_APPLIANCE = ("appliances", "microwave", "microwave.yaml")
+
+
+@dataclass(frozen=True)
+class _Request:
+    job_id: int
+    seed: int
+    trials: int
+
+
+def job_event(job: JobRecord) -> dict[str, Any]:
+    return {
+        "type": "job",
+        "job_id": job.id,
+        "component_id": job.component_id,
+        "status": job.status,
+        "trials_done": job.trials_done,
+        "trials_total": job.trials_total,
+        "caging": job.caging_so_far,
+        "message": job.message,
+    }
+
+
+class JobRunner:
+    """Runs generation jobs one at a time on a background thread.
+
+    Constructing it marks jobs a previous process left queued or running as failed (one runner
+    per database) and ends the worker processes a killed server left behind (recorded in the
+    data dir). `on_event(dict)` is called from the job thread (and from `submit`'s caller)
+    with {"type": "job", ...} on every status change and throttled progress, and
+    {"type": "ats", "component_id", "at_set_id", "job_id", "count"} when a set is saved;
+    a server marshals it to its event loop itself.
+    """
+
+    def __init__(
+        self,
+        store: Store,
+        settings: Settings,
+        on_event: EventCallback | None = None,
+        progress_interval_s: float = 0.25,
+        wrist: tuple[WristCylinder, ...] = (),
+    ) -> None:
+        """`wrist`: the wrist behind the hand that generation checks (sim/wrist.py; () = the
+        default mounting's flange)."""
+        self.store, self.settings = store, settings
+        self.wrist = wrist
+        self._on_event = on_event
+        self._interval = progress_interval_s
+        self._queue: queue.Queue[_Request | None] = queue.Queue()
+        self._stopping = threading.Event()
+        self._idle = threading.Condition()
+        self._unfinished = 0
+        self._thread: threading.Thread | None = None
+        self.workers = WorkerRegistry(settings.data_dir)
+        self.workers.sweep()
+        store.mark_interrupted_jobs_failed()
+
+    # --- control -----------------------------------------------------------------------------
+    def start(self) -> None:
+        if self._thread is not None:
+            return
+        self._thread = threading.Thread(target=self._loop, name="atconsole-jobs", daemon=True)
+        self._thread.start()
+        logger.info("generation job runner started")
+
+    def stop(self, timeout: float = 30.0) -> None:
+        """Stop after ending the running job's processes (it is marked failed); jobs still
+        queued are marked failed. Waits up to `timeout` s for the thread."""
+        self._stopping.set()
+        self._queue.put(None)
+        if self._thread is not None:
+            self._thread.join(timeout)
+            if self._thread.is_alive():
+                logger.warning("generation job thread did not stop within %.0f s", timeout)
+        self._drain("stopped: the server shut down before the job ran")
+        logger.info("generation job runner stopped")
+
+    def submit(self, component_id: int, *, seed: int = 0, trials: int | None = None) -> JobRecord:
+        """Queue a generation job for a stored component (NotFoundError if there is none)."""
+        trials = trials or self.settings.generation_trials
+        job = self.store.create_job(component_id, trials)
+        with self._idle:
+            self._unfinished += 1
+        self._queue.put(_Request(job.id, seed, trials))
+        self._emit(job_event(job))
+        logger.info("queued generation job %d for component %d", job.id, component_id)
+        return job
+
+    def wait_idle(self, timeout: float | None = None) -> bool:
+        """Block until every submitted job has finished; False on timeout."""
+        with self._idle:
+            return self._idle.wait_for(lambda: self._unfinished == 0, timeout)
+
+    def ensure_initial_data(self) -> list[JobRecord]:
+        """Register the shipped microwave on a fresh data dir and queue generation for every
+        shipped component that has no AT set and no job queued or running. Returns the jobs."""
+        from assets import asset_path
+
+        if not self.store.list_appliances():
+            self.store.add_appliance_from_file(asset_path(*SHIPPED_APPLIANCE))
+        active = {j.component_id for j in self.store.list_jobs(statuses=ACTIVE_STATUSES)}
+        return [
+            self.submit(c.id)
+            for c in self.store.list_components()
+            if c.source == "shipped" and c.id not in active and not self.store.has_at_set(c.id)
+        ]
+
+    # --- the job thread ----------------------------------------------------------------------
+    def _loop(self) -> None:
+        while not self._stopping.is_set():
+            request = self._queue.get()
+            if request is None:
+                break
+            try:
+                self._run(request)
+            except Exception:  # the store itself failed; keep serving the other jobs
+                logger.exception("generation job %d could not be recorded", request.job_id)
+            finally:
+                self._done_one()
+
+    def _done_one(self) -> None:
+        with self._idle:
+            self._unfinished -= 1
+            self._idle.notify_all()
+
+    def _drain(self, message: str) -> None:
+        while True:
+            try:
+                request = self._queue.get_nowait()
+            except queue.Empty:
+                return
+            if request is not None:
+                self._emit(job_event(self.store.fail_job(request.job_id, message)))
+                self._done_one()
+
+    def _run(self, request: _Request) -> None:
+        job = self.store.start_job(request.job_id)
+        self._emit(job_event(job))
+        progress = _Progress(self, job.id)
+        spec: SceneSpec | None = None
+        try:
+            spec = scene_spec_for_component(self.store, job.component_id, self.wrist)
+            generation = GenerationRequest(
+                spec,
+                GenerationConfig(
+                    trials=request.trials,
+                    keep=self.settings.generation_keep,
+                    candidates=self.settings.generation_candidates,
+                    seed=request.seed,
+                    workers=self.settings.generation_workers,
+                    executor=self.settings.generation_executor_config,
+                ),
+                self.settings.generation_preview_trials,
+            )
+            at_set = run_generation(
+                generation,
+                self.workers,
+                self._stopping,
+                progress,
+                lambda preview: self._emit_preview(job, preview),
+            )
+            progress.flush()
+            record = self.store.save_at_set(job.component_id, job.id, at_set)
+        except GenerationStopped as e:
+            self._emit(job_event(self.store.fail_job(job.id, str(e))))
+            return
+        except Exception as e:
+            logger.exception("generation job %d failed", job.id)
+            message = str(e) if isinstance(e, ServerError) else f"{type(e).__name__}: {e}"
+            self._emit(job_event(self.store.fail_job(job.id, message + self._hint(spec))))
+            return
+        clearance = part_clearance(spec) if not at_set.templates else None
+        done = self.store.finish_job(job.id, job_summary(at_set, clearance))
+        self._emit(
+            {
+                "type": "ats",
+                "component_id": job.component_id,
+                "at_set_id": record.id,
+                "job_id": job.id,
+                "count": len(record.at_ids),
+            }
+        )
+        self._emit(job_event(done))
+        logger.info("generation job %d done: %s", job.id, done.message)
+
+    @staticmethod
+    def _hint(spec: SceneSpec | None) -> str:
+        """The clearance clause for a failed run's message (empty when the part has room)."""
+        if spec is None:
+            return ""
+        try:
+            return clearance_clause(part_clearance(spec))
+        except Exception:  # a hint only: the failure itself is already reported
+            logger.exception("clearance of the failed job's part could not be computed")
+            return ""
+
+    def _emit_preview(self, job: JobRecord, preview: ATSet) -> None:
+        """A quick first pass (`generation_preview_trials`) sent to the consoles at once, so the
+        operator sees ATs within seconds. It is not stored: the job's one stored set is the full
+        one, saved when the job ends (a failed job leaves none)."""
+        self._emit(
+            {
+                "type": "preview",
+                "component_id": job.component_id,
+                "job_id": job.id,
+                "at_set": preview,
+            }
+        )
+
+    def _emit(self, event: dict[str, Any]) -> None:
+        if self._on_event is None:
+            return
+        try:
+            self._on_event(event)
+        except Exception:
+            logger.exception("event listener failed on %s", event.get("type"))
+
+
+class _Progress:
+    """The progress callback of one run: writes the job row and emits an event at most every
+    `interval` s (and at once when the first caging trial appears)."""
+
+    def __init__(self, runner: JobRunner, job_id: int) -> None:
+        self.runner, self.job_id = runner, job_id
+        self.last_write = -np.inf
+        self.latest: tuple[int, int, int] | None = None
+        self.written: tuple[int, int, int] | None = None
+
+    def __call__(self, done: int, total: int, caging: int) -> None:
+        first_caging = caging > 0 and (self.written is None or self.written[2] == 0)
+        self.latest = (done, total, caging)
+        if first_caging or time.monotonic() - self.last_write >= self.runner._interval:
+            self.flush()
+
+    def flush(self) -> None:
+        if self.latest is None or self.latest == self.written:
+            return
+        job = self.runner.store.update_job_progress(self.job_id, *self.latest)
+        self.written, self.last_write = self.latest, time.monotonic()
+        self.runner._emit(job_event(job))
+
+
+__all__ = ["GenerationJobError", "JobRunner", "job_event", "scene_spec_for_component"]

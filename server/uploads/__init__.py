@@ -1,0 +1,1 @@
+"""Component uploads: the form, staging, preview, mesh probe and parse pool."""

@@ -1,0 +1,56 @@
+"""The robot cell: its layout, the appliance registration and each AT's reachability in it."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+from fastapi import APIRouter, HTTPException
+from pydantic import BaseModel, Field
+
+from mapping.registration import RegistrationError
+from server.storage import NotFoundError
+from server.web.deps import ConsoleDep
+from server.web.routes.params import IdPath
+
+router = APIRouter(prefix="/api/cell", tags=["cell"])
+
+Coordinate = Annotated[float, Field(allow_inf_nan=False, ge=-100.0, le=100.0)]
+Point = tuple[Coordinate, Coordinate, Coordinate]
+
+
+class PointPair(BaseModel):
+    appliance: Point = Field(description="the feature in the appliance frame (m)")
+    world: Point = Field(description="where it was touched in the cell world (m)")
+
+
+class RegistrationRequest(BaseModel):
+    points: list[PointPair] = Field(min_length=3, max_length=100)
+    note: str = Field("", max_length=2000)
+
+
+@router.get("")
+def get_cell(console: ConsoleDep) -> dict[str, Any]:
+    return console.cell_json()
+
+
+@router.post("/registration", status_code=201)
+def post_registration(request: RegistrationRequest, console: ConsoleDep) -> dict[str, Any]:
+    try:
+        console.register_appliance(
+            [p.appliance for p in request.points], [p.world for p in request.points], request.note
+        )
+    except RegistrationError as e:
+        raise HTTPException(422, str(e)) from e
+    return console.cell_json()
+
+
+@router.get("/reachability/{at_id}")
+def get_reachability(at_id: IdPath, console: ConsoleDep) -> dict[str, Any]:
+    try:
+        console.store.get_at(at_id)
+    except NotFoundError as e:
+        raise HTTPException(404, str(e)) from e
+    result = console.cell_state.reachability(at_id)
+    if result is None:
+        return {"at_id": at_id, "computed": False}
+    return {"at_id": at_id, "computed": True, **result.to_json()}

@@ -1,0 +1,95 @@
+"""Recorded demonstrations: the episode list, an episode's note, the LeRobotDataset download."""
+
+from __future__ import annotations
+
+import shutil
+from typing import Annotated, Any
+
+from fastapi import APIRouter, HTTPException, Query
+from fastapi.responses import FileResponse
+from pydantic import BaseModel, Field
+from starlette.background import BackgroundTask
+
+from server.demos.errors import DemoError
+from server.demos.export_request import export_zip, parse_episode_ids
+from server.storage import NotFoundError
+from server.storage.episode_store import EpisodeRecord
+from server.web.deps import ConsoleDep
+from server.web.routes.params import IdPath, LimitQuery
+
+router = APIRouter(prefix="/api/demos", tags=["demonstrations"])
+
+
+def episode_json(record: EpisodeRecord) -> dict[str, Any]:
+    return {
+        "id": record.id,
+        "operator": record.operator,
+        "at_id": record.at_id,
+        "at_key": record.at_key,
+        "component": record.component,
+        "trial_id": record.trial_id,
+        "outcome": record.outcome,
+        "note": record.note,
+        "samples": record.samples,
+        "frames": record.frames,
+        "duration_s": record.duration_s,
+        "counts": record.counts,
+        "complete": record.complete,
+        "recording": record.open,
+        "started_at": record.started_at.isoformat(),
+        "ended_at": record.ended_at.isoformat() if record.ended_at else None,
+    }
+
+
+class NoteRequest(BaseModel):
+    note: str = Field(..., max_length=2000)
+
+
+@router.get("")
+def list_episodes(console: ConsoleDep, limit: LimitQuery = 100) -> dict[str, Any]:
+    """Episodes, newest first."""
+    return {"episodes": [episode_json(r) for r in console.demos.episodes.list_episodes(limit)]}
+
+
+@router.get("/export.zip", response_class=FileResponse)
+def export_lerobot_zip(
+    console: ConsoleDep,
+    episodes: Annotated[
+        str | None, Query(max_length=2000, description="ids, comma-separated (default: all)")
+    ] = None,
+) -> FileResponse:
+    """The episodes as a zipped LeRobotDataset v3.0 folder."""
+    try:
+        ids = parse_episode_ids(episodes)
+    except DemoError as e:
+        raise HTTPException(422, str(e)) from e
+    demos = console.demos
+    try:
+        path = export_zip(demos.episodes, demos.data_dir, ids, console.settings.demo_fps)
+    except NotFoundError as e:
+        raise HTTPException(404, str(e)) from e
+    except DemoError as e:
+        raise HTTPException(409, str(e)) from e
+    return FileResponse(
+        path,
+        media_type="application/zip",
+        filename="lerobot_dataset.zip",
+        background=BackgroundTask(shutil.rmtree, path.parent, ignore_errors=True),
+    )
+
+
+@router.get("/{episode_id}")
+def get_episode(episode_id: IdPath, console: ConsoleDep) -> dict[str, Any]:
+    try:
+        return episode_json(console.demos.episodes.get_episode(episode_id))
+    except NotFoundError as e:
+        raise HTTPException(404, str(e)) from e
+
+
+@router.patch("/{episode_id}")
+def set_note(episode_id: IdPath, request: NoteRequest, console: ConsoleDep) -> dict[str, Any]:
+    """The operator's note on an episode."""
+    try:
+        return episode_json(console.demos.episodes.set_note(episode_id, request.note))
+    except NotFoundError as e:
+        raise HTTPException(404, str(e)) from e

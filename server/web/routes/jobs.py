@@ -1,0 +1,29 @@
+"""Generation jobs and their progress."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from fastapi import APIRouter, HTTPException
+
+from server.storage import NotFoundError
+from server.web.deps import ConsoleDep
+from server.web.routes.params import IdPath, LimitQuery
+from server.web.routes.serialize import job_json
+
+router = APIRouter(prefix="/api/jobs", tags=["jobs"])
+
+
+@router.get("")
+def list_jobs(console: ConsoleDep, limit: LimitQuery = 50) -> list[dict[str, Any]]:
+    return [job_json(j) for j in console.store.list_jobs(limit=limit)]
+
+
+@router.get("/{job_id}")
+def get_job(job_id: IdPath, console: ConsoleDep) -> dict[str, Any]:
+    try:
+        job = console.store.get_job(job_id)
+    except NotFoundError as e:
+        raise HTTPException(404, str(e)) from e
+    count = console.store.job_ats_count(job_id) if job.status == "done" else None
+    return job_json(job, count)

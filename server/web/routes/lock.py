@@ -1,0 +1,46 @@
+"""The target lock shared by every console."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from fastapi import APIRouter, HTTPException
+from pydantic import BaseModel, Field
+
+from server.console.cell import UnreachableLockError
+from server.storage import NotFoundError
+from server.web.deps import ConsoleDep
+from server.web.routes.params import IdField
+from server.web.routes.serialize import lock_json
+
+router = APIRouter(prefix="/api/lock", tags=["lock"])
+
+
+class LockRequest(BaseModel):
+    at_id: IdField
+    by: str = Field("api", max_length=64, description="who locks it")
+    confirm_unreachable: bool = Field(
+        False, description="lock it even though the arm cannot reach it in the cell"
+    )
+
+
+@router.get("")
+def get_lock(console: ConsoleDep) -> dict[str, Any]:
+    return lock_json(console.targets.lock_view())
+
+
+@router.put("")
+def put_lock(request: LockRequest, console: ConsoleDep) -> dict[str, Any]:
+    try:
+        return lock_json(
+            console.targets.set_lock(request.at_id, request.by, request.confirm_unreachable)
+        )
+    except NotFoundError as e:
+        raise HTTPException(404, str(e)) from e
+    except UnreachableLockError as e:
+        raise HTTPException(409, str(e)) from e
+
+
+@router.delete("")
+def delete_lock(console: ConsoleDep) -> dict[str, Any]:
+    return lock_json(console.targets.set_lock(None, "api"))

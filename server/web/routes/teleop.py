@@ -1,0 +1,76 @@
+"""Teleoperation: start/stop, the operator's switches, and the loop's state and latency."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from fastapi import APIRouter, HTTPException
+from pydantic import BaseModel, Field
+
+from server.teleop.service import TeleopError
+from server.web.deps import ConsoleDep
+
+router = APIRouter(prefix="/api/teleop", tags=["teleoperation"])
+
+
+class DeadmanRequest(BaseModel):
+    """`held` true with `lease_s`: held for that long unless renewed (a client holding a button
+    renews it); without `lease_s`: held until released (a wired enabling switch's bridge)."""
+
+    held: bool
+    lease_s: float | None = Field(None, gt=0, le=5.0)
+
+
+class ClutchRequest(BaseModel):
+    engaged: bool
+
+
+def _conflict(call) -> dict[str, Any]:
+    try:
+        call()
+    except TeleopError as e:
+        raise HTTPException(409, str(e)) from e
+    return {"ok": True}
+
+
+@router.get("")
+def get_status(console: ConsoleDep) -> dict[str, Any]:
+    return console.teleop.status()
+
+
+@router.post("/start")
+def start(console: ConsoleDep) -> dict[str, Any]:
+    _conflict(console.teleop.start)
+    return console.teleop.status()
+
+
+@router.post("/stop")
+def stop(console: ConsoleDep) -> dict[str, Any]:
+    console.teleop.stop()
+    return console.teleop.status()
+
+
+@router.post("/estop")
+def estop(console: ConsoleDep) -> dict[str, Any]:
+    console.teleop.press_estop()
+    return {"ok": True}
+
+
+@router.post("/rearm")
+def rearm(console: ConsoleDep) -> dict[str, Any]:
+    return _conflict(console.teleop.rearm)
+
+
+@router.post("/clear-fault")
+def clear_fault(console: ConsoleDep) -> dict[str, Any]:
+    return _conflict(console.teleop.clear_fault)
+
+
+@router.post("/deadman")
+def deadman(request: DeadmanRequest, console: ConsoleDep) -> dict[str, Any]:
+    return _conflict(lambda: console.teleop.set_deadman(request.held, request.lease_s))
+
+
+@router.post("/clutch")
+def clutch(request: ClutchRequest, console: ConsoleDep) -> dict[str, Any]:
+    return _conflict(lambda: console.teleop.set_clutch(request.engaged))

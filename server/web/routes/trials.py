@@ -1,0 +1,72 @@
+"""Extraction trials: outcomes recorded against the locked AT, success rates, CSV export."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from fastapi import APIRouter, HTTPException
+from fastapi.responses import PlainTextResponse
+from pydantic import BaseModel, Field
+
+from server.storage import NotFoundError
+from server.web.deps import ConsoleDep
+from server.web.routes.params import IdField, IdQuery
+
+router = APIRouter(prefix="/api/trials", tags=["trials"])
+
+
+class TrialRequest(BaseModel):
+    success: bool
+    note: str = Field("", max_length=2000)
+    at_id: IdField | None = None  # default: the locked AT
+
+
+@router.post("", status_code=201)
+def add_trial(request: TrialRequest, console: ConsoleDep) -> dict[str, Any]:
+    try:
+        trial = console.trials.record(request.success, request.note, request.at_id)
+    except NotFoundError as e:
+        raise HTTPException(404, str(e)) from e
+    except LookupError as e:
+        raise HTTPException(409, str(e)) from e
+    return {
+        "id": trial.id,
+        "at_id": trial.at_id,
+        "success": trial.success,
+        "note": trial.note,
+        "created_at": trial.created_at.isoformat(),
+    }
+
+
+@router.get("/rates")
+def success_rates(console: ConsoleDep, component_id: IdQuery = None) -> dict[str, Any]:
+    """Success rate per AT and per quality level (the paper's Table I)."""
+    rates = console.store.success_rates(component_id)
+    return {
+        "per_quality": {
+            level: {"count": r.count, "successes": r.successes, "rate": r.rate}
+            for level, r in rates.per_quality.items()
+        },
+        "per_at": [
+            {
+                "at_id": a.at_id,
+                "at_key": a.at_key,
+                "component_id": a.component_id,
+                "quality": a.quality,
+                "d_h": a.d_h,
+                "count": a.result.count,
+                "successes": a.result.successes,
+                "rate": a.result.rate,
+            }
+            for a in rates.per_at
+        ],
+    }
+
+
+@router.get(".csv", response_class=PlainTextResponse)
+def trials_csv(console: ConsoleDep, component_id: IdQuery = None) -> PlainTextResponse:
+    return PlainTextResponse(
+        console.store.export_trials_csv(component_id),
+        media_type="text/csv",
+        headers={"Content-Disposition": 'attachment; filename="extraction_trials.csv"'},
+    )
