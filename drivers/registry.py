@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import json
 from collections.abc import Callable, Mapping
 from typing import Any, TypeVar
@@ -14,6 +15,21 @@ Factory = Callable[[Mapping[str, Any]], T]  # factory(config) -> driver
 
 # kind ("arm", "hand", "glove", "camera") -> type name -> factory(config) -> driver
 _FACTORIES: dict[str, dict[str, Callable[[Mapping[str, Any]], Any]]] = {}
+# The shipped drivers: kind -> type name -> the module whose `@register` defines it, imported
+# only when that type is built (so a real-protocol driver loads without PyBullet).
+BUILTIN_DRIVERS: dict[str, dict[str, str]] = {
+    "arm": {"sim": "drivers.arm.sim_arm", "motoros": "drivers.arm.motoros_arm"},
+    "hand": {"sim": "drivers.hand.sim_hand", "modbus": "drivers.hand.modbus_hand"},
+    "glove": {
+        "replay": "drivers.glove.sim_glove",
+        "axis_studio": "drivers.glove.axis_studio_glove",
+    },
+    "camera": {
+        "opencv": "drivers.camera.opencv_camera",
+        "demo": "drivers.camera.demo_camera",
+        "replay": "drivers.camera.replay_camera",
+    },
+}
 
 
 def register(kind: str, type_name: str) -> Callable[[Factory[T]], Factory[T]]:
@@ -39,9 +55,8 @@ def reject_unknown_keys(config_class: type, config: Mapping[str, Any], what: str
 
 
 def registered_types(kind: str) -> list[str]:
-    """Type names registered for a device kind, sorted."""
-    _import_builtin_drivers()
-    return sorted(_FACTORIES.get(kind, {}))
+    """Type names registered for a device kind, sorted (nothing is imported)."""
+    return sorted(set(BUILTIN_DRIVERS.get(kind, {})) | set(_FACTORIES.get(kind, {})))
 
 
 def parse_driver_spec(spec: str, kind: str = "device") -> dict[str, Any]:
@@ -63,24 +78,18 @@ def parse_driver_spec(spec: str, kind: str = "device") -> dict[str, Any]:
 
 def build_driver(kind: str, config: Mapping[str, Any]) -> Any:
     """Build the `kind` driver described by `config`; its `type` key picks the implementation."""
-    _import_builtin_drivers()
     if "type" not in config:
         raise DriverConfigError(
             f"{kind} driver config has no 'type' key (accepted: {registered_types(kind)})"
         )
-    types = _FACTORIES.get(kind, {})
     type_name = config["type"]
+    module = BUILTIN_DRIVERS.get(kind, {}).get(type_name)
+    if module is not None and type_name not in _FACTORIES.get(kind, {}):
+        importlib.import_module(module)
+    types = _FACTORIES.get(kind, {})
     if type_name not in types:
         raise DriverConfigError(
-            f"unknown {kind} driver type {type_name!r} (accepted: {sorted(types)})"
+            f"unknown {kind} driver type {type_name!r} (accepted: {registered_types(kind)})"
         )
     params = {k: v for k, v in config.items() if k != "type"}
     return types[type_name](params)
-
-
-def _import_builtin_drivers() -> None:
-    """Import the driver packages so their `@register` decorators run."""
-    import importlib
-
-    for module in ("drivers.arm", "drivers.hand", "drivers.glove", "drivers.camera"):
-        importlib.import_module(module)

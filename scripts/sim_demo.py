@@ -12,8 +12,10 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout
 
 from drivers import DriverError, build_driver  # noqa: E402
-from drivers.arm import JointTarget, SimArm  # noqa: E402
-from drivers.hand import PulseCommand, SimHand  # noqa: E402
+from drivers.arm import JointTarget  # noqa: E402
+from drivers.arm.sim_arm import SimArm  # noqa: E402
+from drivers.hand import PulseCommand  # noqa: E402
+from drivers.hand.sim_hand import SimHand  # noqa: E402
 
 logger = logging.getLogger("sim_demo")
 

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from sim.grasp_validation import GraspValidation
+from sim.validation_types import GraspValidation
 
 QUALITY_LEVELS = ("High", "Medium", "Low")
 

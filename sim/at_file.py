@@ -20,9 +20,9 @@ from sim.affordance_template import (
 )
 from sim.at_reader import FieldReader
 from sim.errors import ATFileError
-from sim.grasp_validation import GRAVITY_DIRECTIONS, GraspValidation
 from sim.hand_spec import ACTUATORS, ALL_JOINT_NAMES, FINGER_NAMES
 from sim.transforms import is_rigid_transform
+from sim.validation_types import GRAVITY_DIRECTIONS, GraspValidation
 
 AT_FILE_SCHEMA = "atconsole.at_file"
 AT_FILE_VERSION = 2

@@ -9,10 +9,10 @@ from sim.executors import Executor
 from sim.generation_workers import Outcome, ValidationJob, validation_task
 from sim.grasp_command import commanded_joints, joint_vector, pulses_for
 from sim.grasp_trial import GraspTrialResult
-from sim.grasp_validation import GraspValidation, ValidationConfig
 from sim.hand_spec import ALL_JOINT_NAMES
 from sim.scene_spec import SceneSpec
 from sim.set_assembly import ValidatedGrasp
+from sim.validation_types import GraspValidation, ValidationConfig
 
 # Called after each chunk of validations with the candidates validated so far (in the
 # candidates' order; a result that did not extract may still be replaced by a retry); lets a

@@ -17,7 +17,6 @@ from sim.errors import SimError
 from sim.executors import Executor, ExecutorConfig, make_executor
 from sim.generation_workers import Outcome, scene_for, sectors_task, trials_task
 from sim.grasp_trial import REJECTION_REASONS, TrialConfig
-from sim.grasp_validation import ValidationConfig
 from sim.hand_spec import HAND_MODEL_ID
 from sim.sampling_region import (
     RegionConfig,
@@ -37,6 +36,7 @@ from sim.set_assembly import (
     object_T_world,
     validation_stats,
 )
+from sim.validation_types import ValidationConfig
 
 logger = logging.getLogger(__name__)
 

@@ -20,9 +20,9 @@ from sim.affordance_template import (
 from sim.approach import pregrasp_pose
 from sim.at_selection import d_h_color, normalize_d_h, quality_level, select_diverse
 from sim.grasp_trial import GraspTrialResult
-from sim.grasp_validation import GraspValidation
 from sim.hand_spec import ALL_JOINT_NAMES
 from sim.transforms import invert
+from sim.validation_types import GraspValidation
 
 # Targets of a set (issue "Grasps that hold"): the share of its ATs that extract the part.
 EXTRACTION_TARGET = 0.8

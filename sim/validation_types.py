@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
-from sim.physics_scene import MeshBody
+if TYPE_CHECKING:
+    from sim.physics_scene import MeshBody
+
 
 GRAVITY = 9.81  # m/s^2
 CHECK_EVERY_STEPS = 8  # how often a test checks whether the part is still held

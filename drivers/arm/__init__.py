@@ -1,11 +1,12 @@
-"""Arm drivers: the abstract base, the simulated arm, the MotoROS1 driver, its codec, emulator."""
+"""Arm drivers: the abstract base, the simulated arm, the MotoROS1 driver, its codec, emulator.
 
-from drivers.arm import motoros_arm  # noqa: F401  (registers the "motoros" arm type)
+Only the PyBullet-free names are re-exported: the simulated arm (`drivers.arm.sim_arm`) and the
+emulator (`drivers.arm.motoros_emulator`) load PyBullet and are imported from their modules; the
+registry imports a driver's module only when its type is built."""
+
 from drivers.arm.arm import ArmDriver, ArmState, JointTarget
 from drivers.arm.motoros_arm import MotorosArm, MotorosConfig, MotorosLinkStats
-from drivers.arm.motoros_emulator import MotorosEmulator
 from drivers.arm.motoros_protocol import FrameReader, ProtocolError
-from drivers.arm.sim_arm import SimArm, SimArmConfig  # registers "sim"
 from drivers.arm.trajectory_player import JointSegment, TrajectoryPlayer
 from sim.arm_limits import SDA5F_JOINT_NAMES, SDA5F_LIMITS, JointLimits
 
@@ -20,10 +21,7 @@ __all__ = [
     "JointTarget",
     "MotorosArm",
     "MotorosConfig",
-    "MotorosEmulator",
     "MotorosLinkStats",
     "ProtocolError",
-    "SimArm",
-    "SimArmConfig",
     "TrajectoryPlayer",
 ]

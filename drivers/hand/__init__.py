@@ -1,4 +1,7 @@
-"""Hand drivers: the abstract base, a simulated hand, the Modbus D-Hand 5ST driver, its emulator."""
+"""Hand drivers: the abstract base, a simulated hand, the Modbus D-Hand 5ST driver, its emulator.
+
+Only the PyBullet-free names are re-exported: the simulated hand (`drivers.hand.sim_hand`) and
+the emulator (`drivers.hand.modbus_emulator`) load PyBullet and are imported from their modules."""
 
 from drivers.hand.hand import (
     ACTUATOR_NAMES,
@@ -12,18 +15,10 @@ from drivers.hand.hand import (
 from drivers.hand.modbus_bus import BusProtocolError, BusTimeoutError, BusUnpluggedError
 from drivers.hand.modbus_hand import HandFaultError, ModbusHand, ModbusHandConfig
 from drivers.hand.register_map import RegisterMap, RegisterMapError, default_register_map_path
-from drivers.hand.sim_hand import (  # registers the "sim" hand type
-    SIM_PULSE_RANGES,
-    SimHand,
-    SimHandConfig,
-    joint_angles_from_pulses,
-    pulses_from_joint_angles,
-)
 
 __all__ = [
     "ACTUATOR_NAMES",
     "DEFAULT_PULSE_RANGES",
-    "SIM_PULSE_RANGES",
     "BusProtocolError",
     "BusTimeoutError",
     "BusUnpluggedError",
@@ -37,9 +32,5 @@ __all__ = [
     "PulseRanges",
     "RegisterMap",
     "RegisterMapError",
-    "SimHand",
-    "SimHandConfig",
     "default_register_map_path",
-    "joint_angles_from_pulses",
-    "pulses_from_joint_angles",
 ]

@@ -16,7 +16,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from assets import asset_path
-from drivers.arm import ArmState, JointSegment, JointTarget, SimArm, SimArmConfig
+from drivers.arm import ArmState, JointSegment, JointTarget
+from drivers.arm.sim_arm import SimArm, SimArmConfig
 from drivers.errors import DriverConfigError, DriverError
 from drivers.registry import build_driver, registered_types
 from mapping.arm_kinematics import forward

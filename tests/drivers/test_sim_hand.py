@@ -12,18 +12,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from drivers.errors import DriverConfigError, DriverError
-from drivers.hand import (
+from drivers.hand import HandState, PulseCommand, PulseCommandError, PulseRanges
+from drivers.hand.sim_hand import (
     SIM_PULSE_RANGES,
-    HandState,
-    PulseCommand,
-    PulseCommandError,
-    PulseRanges,
     SimHand,
     SimHandConfig,
     joint_angles_from_pulses,
     pulses_from_joint_angles,
+    ramp,
 )
-from drivers.hand.sim_hand import ramp
 from drivers.registry import build_driver, registered_types
 from sim.finger_coupling import free_flexion
 from sim.hand_spec import ACTUATORS, ALL_JOINT_NAMES, FINGER_BY_NAME

@@ -35,9 +35,9 @@ from sim.affordance_template import (
 )
 from sim.at_file import set_to_dict
 from sim.at_selection import d_h_color, quality_level
-from sim.grasp_validation import GRAVITY_DIRECTIONS, GraspValidation
 from sim.hand_spec import ACTUATORS, ALL_JOINT_NAMES, HAND_MODEL_ID
 from sim.transforms import se3_from_wxyz_position
+from sim.validation_types import GRAVITY_DIRECTIONS, GraspValidation
 
 MICROWAVE = asset_path("appliances", "microwave", "microwave.yaml")
 TABLES = {

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 
 from sim.grasp_trial import GraspTrialResult
-from sim.grasp_validation import GRAVITY_DIRECTIONS, GraspValidation
 from sim.hand_spec import ALL_JOINT_NAMES
 from sim.set_assembly import ValidatedGrasp, choose_templates, validation_stats
 from sim.transforms import se3
+from sim.validation_types import GRAVITY_DIRECTIONS, GraspValidation
 
 
 def _grasp(index: int, extracted: bool, held: int) -> ValidatedGrasp:
