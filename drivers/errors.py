@@ -3,11 +3,17 @@
 from __future__ import annotations
 
 
-class DriverError(ConnectionError):
-    """A device driver failed: connection lost, protocol violation, timeout or latched fault.
+class DriverError(Exception):
+    """The root of the drivers' errors: a device failed (connection lost, protocol violation,
+    timeout, latched fault) or its configuration or file is invalid.
 
-    The message says what went wrong and, where it applies, what is accepted.
+    The message says what went wrong and, where it applies, what is accepted. A configuration
+    or file error is not a ConnectionError: only the connection errors below are.
     """
+
+
+class DriverConnectionError(DriverError, ConnectionError):
+    """The link to the device could not be opened or was lost."""
 
 
 class DriverConfigError(DriverError, ValueError):

@@ -17,12 +17,13 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from mapping.errors import MappingError
 from sim.arm_chain import ARM_LINKS, ArmLinkSpec, link7_T_tool0
 from sim.arm_urdf import tool0_T_palm
 from sim.transforms import Matrix4
 
 
-class KinematicsError(ValueError):
+class KinematicsError(MappingError, ValueError):
     """Joint angles or a pose given to the arm kinematics or IK are malformed or not finite."""
 
 

@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 
 from drivers.camera.camera import load_cv2
 from mapping.camera_intrinsics import CameraIntrinsics
-from mapping.tracking_errors import CalibrationError
+from mapping.errors import CameraCalibrationError
 
 logger = logging.getLogger(__name__)
 
@@ -31,18 +31,18 @@ class Checkerboard:
 
     def __post_init__(self) -> None:
         if self.cols < 3 or self.rows < 3:
-            raise CalibrationError(
+            raise CameraCalibrationError(
                 f"board needs at least 3x3 inner corners, got {self.cols}x{self.rows}"
             )
         if not 0 < self.square_m < 1:
-            raise CalibrationError(f"square size must be in (0, 1) m, got {self.square_m} m")
+            raise CameraCalibrationError(f"square size must be in (0, 1) m, got {self.square_m} m")
 
     @classmethod
     def parse(cls, spec: str, square_mm: float) -> Checkerboard:
         """From "COLSxROWS" (inner corners) and the square side in mm."""
         match = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", spec)
         if match is None:
-            raise CalibrationError(
+            raise CameraCalibrationError(
                 f"board must be COLSxROWS inner corners (e.g. 9x6), got {spec!r}"
             )
         return cls(int(match[1]), int(match[2]), square_mm / 1000.0)
@@ -95,7 +95,7 @@ def calibrate(
 ) -> CalibrationResult:
     """Intrinsics from views of `board` (all the same size, BGR or grey).
 
-    Raises CalibrationError when the images differ in size or fewer than `min_views` of them
+    Raises CameraCalibrationError when the images differ in size or fewer than `min_views` of them
     show the whole board.
     """
     cv2 = load_cv2()
@@ -109,7 +109,7 @@ def calibrate(
         if size is None:
             size = this_size
         elif this_size != size:
-            raise CalibrationError(
+            raise CameraCalibrationError(
                 f"view {index} is {this_size[0]}x{this_size[1]} px, the first was "
                 f"{size[0]}x{size[1]}: calibrate one resolution at a time"
             )
@@ -120,7 +120,7 @@ def calibrate(
         else:
             image_points.append(corners)
     if size is None or len(image_points) < max(min_views, 3):
-        raise CalibrationError(
+        raise CameraCalibrationError(
             f"the {board.cols}x{board.rows} board was found in {len(image_points)} of {total} "
             f"views; need at least {max(min_views, 3)} (show the whole board, tilted in "
             "different directions, across the image)"

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from mapping.tracking_errors import IntrinsicsError
+from mapping.errors import IntrinsicsError
 
 SCHEMA = "atconsole.camera_intrinsics"
 VERSION = 1

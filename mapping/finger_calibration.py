@@ -43,7 +43,7 @@ from sim.hand_spec import ACTUATOR_NAMES
 logger = logging.getLogger(__name__)
 
 
-class CalibrationError(LutError):
+class FingerCalibrationError(LutError):
     """A calibration plan or sample is malformed, or the session is used out of order."""
 
 
@@ -67,24 +67,28 @@ class CalibrationPlan:
 
     def __post_init__(self) -> None:
         if not self.steps:
-            raise CalibrationError("a calibration plan needs at least one step")
+            raise FingerCalibrationError("a calibration plan needs at least one step")
         for i, s in enumerate(self.steps):
             spec = ACTUATOR_BY_NAME.get(s.actuator)
             if spec is None:
-                raise CalibrationError(f"steps[{i}]: unknown actuator {s.actuator!r}")
+                raise FingerCalibrationError(f"steps[{i}]: unknown actuator {s.actuator!r}")
             if not isinstance(s.pulse, int) or not spec.pulse_min <= s.pulse <= spec.pulse_max:
-                raise CalibrationError(
+                raise FingerCalibrationError(
                     f"steps[{i}]: pulse {s.pulse!r} outside {s.actuator}'s range "
                     f"{spec.pulse_min}..{spec.pulse_max}"
                 )
         if not isinstance(self.samples_per_step, int) or self.samples_per_step < 1:
-            raise CalibrationError(f"samples_per_step must be >= 1, got {self.samples_per_step!r}")
+            raise FingerCalibrationError(
+                f"samples_per_step must be >= 1, got {self.samples_per_step!r}"
+            )
         if len(self.rest_pulses) != 7:
-            raise CalibrationError(f"rest_pulses needs 7 values, got {len(self.rest_pulses)}")
+            raise FingerCalibrationError(f"rest_pulses needs 7 values, got {len(self.rest_pulses)}")
         for name in ("repeat_tolerance", "monotonic_tolerance"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
-                raise CalibrationError(f"{name} must be a finite angle >= 0 rad, got {value!r}")
+                raise FingerCalibrationError(
+                    f"{name} must be a finite angle >= 0 rad, got {value!r}"
+                )
 
 
 def sweep_plan(
@@ -99,7 +103,7 @@ def sweep_plan(
     for name in actuators:
         spec = ACTUATOR_BY_NAME.get(name)
         if spec is None:
-            raise CalibrationError(f"unknown actuator {name!r}; accepted: {ACTUATOR_NAMES}")
+            raise FingerCalibrationError(f"unknown actuator {name!r}; accepted: {ACTUATOR_NAMES}")
         increment = flex_step if name in FLEX_ACTUATORS else thumb_step
         up = list(range(spec.pulse_min, spec.pulse_max + 1, increment))
         if up[-1] != spec.pulse_max:
@@ -160,13 +164,17 @@ def add_posture(state: CalibrationState, posture: ArrayLike) -> CalibrationState
     """Add one sample (rad) for the current step; records and advances after enough samples."""
     step = state.current_step
     if step is None:
-        raise CalibrationError("calibration is finished; no step takes samples")
+        raise FingerCalibrationError("calibration is finished; no step takes samples")
     dim = posture_dim(step.actuator)
     x = np.asarray(posture, dtype=np.float64).reshape(-1)
     if x.shape != (dim,):
-        raise CalibrationError(f"{step.actuator} sample needs {dim} angles (rad), got {x.size}")
+        raise FingerCalibrationError(
+            f"{step.actuator} sample needs {dim} angles (rad), got {x.size}"
+        )
     if not np.all(np.isfinite(x)):
-        raise CalibrationError(f"{step.actuator} sample {x.tolist()} is not finite (rejected)")
+        raise FingerCalibrationError(
+            f"{step.actuator} sample {x.tolist()} is not finite (rejected)"
+        )
     samples = state.samples + (tuple(float(v) for v in x),)
     if len(samples) < state.plan.samples_per_step:
         return replace(state, samples=samples)
@@ -182,7 +190,7 @@ def add_sample(state: CalibrationState, source: PostureSource) -> CalibrationSta
     """add_posture with the current step's table input read from a GloveFrame-like `source`."""
     step = state.current_step
     if step is None:
-        raise CalibrationError("calibration is finished; no step takes samples")
+        raise FingerCalibrationError("calibration is finished; no step takes samples")
     return add_posture(state, actuator_posture(source, step.actuator))
 
 
@@ -190,7 +198,7 @@ def skip_step(state: CalibrationState) -> CalibrationState:
     """Leave the current step out (its samples are dropped); reported as missing."""
     step = state.current_step
     if step is None:
-        raise CalibrationError("calibration is finished; nothing to skip")
+        raise FingerCalibrationError("calibration is finished; nothing to skip")
     return replace(state, index=state.index + 1, samples=(), skipped=state.skipped + (step,))
 
 
@@ -307,7 +315,7 @@ def build_lookup(tables: Mapping[str, PostureTable], fallback: FingerLookup) -> 
     """`fallback` with every table found in `tables` replaced by the calibrated one."""
     for name, table in tables.items():
         if table.actuator != name:
-            raise CalibrationError(f"table under {name!r} is for {table.actuator!r}")
+            raise FingerCalibrationError(f"table under {name!r} is for {table.actuator!r}")
     return FingerLookup(
         tuple(tables.get(t.actuator, t) for t in fallback.tables), hand_model=fallback.hand_model
     )

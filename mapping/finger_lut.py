@@ -35,6 +35,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
+from mapping.errors import MappingError
 from sim.hand_spec import ACTUATORS, FINGER_NAMES, ActuatorSpec
 
 logger = logging.getLogger(__name__)
@@ -45,7 +46,7 @@ THUMB_INPUTS: dict[str, str] = {"thumb_yaw": "thumb_abduction", "thumb_roll": "t
 """Glove quantity (rad) each thumb yaw/roll table is indexed by."""
 
 
-class LutError(ValueError):
+class LutError(MappingError, ValueError):
     """Base error of the finger lookup: a malformed table or a malformed posture input."""
 
 

@@ -24,8 +24,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from drivers.camera.camera import CameraFrame, load_cv2
+from mapping.errors import TrackingError
 from mapping.model_bundle import BUNDLES, hand_landmarker_path
-from mapping.tracking_errors import TrackingError
 
 logger = logging.getLogger(__name__)
 

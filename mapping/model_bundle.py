@@ -22,7 +22,7 @@ import sys
 import zipfile
 from pathlib import Path
 
-from mapping.tracking_errors import ModelBundleError
+from mapping.errors import ModelBundleError
 
 logger = logging.getLogger(__name__)
 

@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
-from mapping.tracking_errors import FilterInputError
+from mapping.errors import FilterInputError
 from sim.transforms import Matrix4, se3
 
 

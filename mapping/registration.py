@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from mapping.arm_kinematics import ArmKinematics
+from mapping.errors import MappingError
 from mapping.point_fit import as_points, fit_points
 from sim.transforms import Matrix4, se3
 
@@ -24,7 +25,7 @@ POINTER_TIP_IN_PALM = (0.0, 0.15, 0.0)
 """Default pointer tip (m) in the palm frame: a pointer held 150 mm out along the fingers."""
 
 
-class RegistrationError(ValueError):
+class RegistrationError(MappingError, ValueError):
     """Registration points are too few, not finite, mismatched or do not span a plane."""
 
 

@@ -38,6 +38,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from mapping.errors import MappingError
 from mapping.point_fit import fit_points
 from sim.transforms import (
     Matrix4,
@@ -52,7 +53,7 @@ VERSION = 1
 MIN_SPREAD = 0.01  # m, RMS spread of the points across their best-fit line
 
 
-class WorkspaceError(ValueError):
+class WorkspaceError(MappingError, ValueError):
     """A calibration, its file, or a pose given to the workspace map is unusable."""
 
 

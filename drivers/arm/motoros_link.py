@@ -18,7 +18,7 @@ from drivers.arm.motoros_protocol import (
     ProtocolError,
     encode,
 )
-from drivers.errors import DriverError
+from drivers.errors import DriverConnectionError, DriverError
 
 logger = logging.getLogger(__name__)
 
@@ -28,7 +28,7 @@ def open_socket(config: MotorosConfig, port: int, kind: str) -> socket.socket:
     try:
         sock = socket.create_connection((config.host, port), config.connect_timeout)
     except OSError as e:
-        raise DriverError(f"{kind} port {config.host}:{port} unreachable: {e}") from e
+        raise DriverConnectionError(f"{kind} port {config.host}:{port} unreachable: {e}") from e
     sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
     return sock
 

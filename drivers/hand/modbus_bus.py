@@ -13,7 +13,7 @@ from pymodbus import FramerType
 from pymodbus.client import ModbusSerialClient
 from pymodbus.exceptions import ConnectionException, ModbusException, ModbusIOException
 
-from drivers.errors import DriverError
+from drivers.errors import DriverConnectionError, DriverError
 from drivers.hand.register_map import PortSettings
 
 logger = logging.getLogger(__name__)
@@ -38,7 +38,7 @@ class BusTimeoutError(DriverError, TimeoutError):
     """A station did not answer within the timeout, retries included."""
 
 
-class BusUnpluggedError(DriverError):
+class BusUnpluggedError(DriverConnectionError):
     """The serial port vanished or reported a hang-up (adapter unplugged, cable cut)."""
 
 

@@ -72,7 +72,7 @@ class FingerCalibrationSession:
         with self._lock:
             state = self._state
             if state.done:
-                raise calib.CalibrationError("calibration is finished; nothing to record")
+                raise calib.FingerCalibrationError("calibration is finished; nothing to record")
             index = None
             target = state.index + 1
             while state.index < target:

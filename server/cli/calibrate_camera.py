@@ -38,17 +38,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _load_images(pattern: str) -> list[np.ndarray]:
     from drivers.camera.camera import load_cv2
-    from mapping.tracking_errors import CalibrationError
+    from mapping.errors import CameraCalibrationError
 
     cv2 = load_cv2()
     paths = sorted(glob.glob(pattern))
     if not paths:
-        raise CalibrationError(f"no files match {pattern!r}")
+        raise CameraCalibrationError(f"no files match {pattern!r}")
     images = []
     for path in paths:
         image = cv2.imread(path)
         if image is None:
-            raise CalibrationError(f"{path} is not an image OpenCV reads")
+            raise CameraCalibrationError(f"{path} is not an image OpenCV reads")
         images.append(image)
     return images
 
@@ -81,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
     from drivers.errors import DriverError
     from mapping import camera_intrinsics
     from mapping.camera_calibration import MIN_VIEWS, Checkerboard, calibrate
-    from mapping.tracking_errors import TrackingError
+    from mapping.errors import TrackingError
 
     try:
         board = Checkerboard.parse(args.board, args.square)

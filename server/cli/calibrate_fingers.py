@@ -65,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
         base = lut_file.load(args.base)
         glove = build_driver("glove", parse_driver_spec(args.glove, "glove"))
         hand = build_driver("hand", parse_driver_spec(args.hand, "hand"))
-    except (calib.CalibrationError, lut_file.LutError, DriverError, OSError) as e:
+    except (calib.FingerCalibrationError, lut_file.LutError, DriverError, OSError) as e:
         logger.error("%s", e)
         return 2
     with glove, hand:

@@ -10,7 +10,7 @@ from scipy.spatial.transform import Rotation
 
 from mapping import camera_intrinsics
 from mapping.camera_calibration import Checkerboard, calibrate, find_corners
-from mapping.tracking_errors import CalibrationError
+from mapping.errors import CameraCalibrationError
 from server.cli.main import main as cli_main
 
 cv2 = pytest.importorskip("cv2")
@@ -85,9 +85,9 @@ def test_calibration_recovers_the_camera_within_2_percent(views) -> None:
 
 def test_too_few_views_are_refused(views) -> None:
     blank = np.full((H, W, 3), 200, np.uint8)
-    with pytest.raises(CalibrationError, match="found in 2 of 4 views; need at least 5"):
+    with pytest.raises(CameraCalibrationError, match="found in 2 of 4 views; need at least 5"):
         calibrate([views[0], views[1], blank, blank], BOARD)
-    with pytest.raises(CalibrationError, match="calibrate one resolution"):
+    with pytest.raises(CameraCalibrationError, match="calibrate one resolution"):
         calibrate([views[0], views[0][:240]], BOARD)
 
 
@@ -95,11 +95,11 @@ def test_board_spec() -> None:
     board = Checkerboard.parse("9x6", 25.0)
     assert board.pattern_size == (9, 6) and board.square_m == pytest.approx(0.025)
     assert board.object_points()[1].tolist() == pytest.approx([0.025, 0.0, 0.0])
-    with pytest.raises(CalibrationError, match="COLSxROWS"):
+    with pytest.raises(CameraCalibrationError, match="COLSxROWS"):
         Checkerboard.parse("9 by 6", 25.0)
-    with pytest.raises(CalibrationError, match="at least 3x3"):
+    with pytest.raises(CameraCalibrationError, match="at least 3x3"):
         Checkerboard.parse("2x6", 25.0)
-    with pytest.raises(CalibrationError, match="square size"):
+    with pytest.raises(CameraCalibrationError, match="square size"):
         Checkerboard.parse("9x6", 0.0)
 
 

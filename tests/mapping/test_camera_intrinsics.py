@@ -12,7 +12,7 @@ import pytest
 
 from mapping import camera_intrinsics
 from mapping.camera_intrinsics import CameraIntrinsics, estimate_intrinsics
-from mapping.tracking_errors import IntrinsicsError
+from mapping.errors import IntrinsicsError
 
 CALIBRATED = CameraIntrinsics(
     camera_matrix=[[612.5, 0.0, 318.2], [0.0, 611.9, 242.7], [0.0, 0.0, 1.0]],

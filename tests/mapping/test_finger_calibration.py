@@ -9,10 +9,10 @@ import pytest
 
 from mapping.default_lut import default_lookup
 from mapping.finger_calibration import (
-    CalibrationError,
     CalibrationPlan,
     CalibrationState,
     CalibrationStep,
+    FingerCalibrationError,
     add_posture,
     add_sample,
     build_lookup,
@@ -140,31 +140,31 @@ def test_coverage_and_missing_steps() -> None:
 
 
 def test_errors() -> None:
-    with pytest.raises(CalibrationError, match="at least one step"):
+    with pytest.raises(FingerCalibrationError, match="at least one step"):
         CalibrationPlan(())
-    with pytest.raises(CalibrationError, match=r"steps\[0\]: unknown actuator"):
+    with pytest.raises(FingerCalibrationError, match=r"steps\[0\]: unknown actuator"):
         CalibrationPlan((CalibrationStep("wrist", 0),))
-    with pytest.raises(CalibrationError, match=r"steps\[0\]: pulse 1600 outside"):
+    with pytest.raises(FingerCalibrationError, match=r"steps\[0\]: pulse 1600 outside"):
         CalibrationPlan((CalibrationStep("thumb_yaw", 1600),))
-    with pytest.raises(CalibrationError, match="samples_per_step"):
+    with pytest.raises(FingerCalibrationError, match="samples_per_step"):
         CalibrationPlan((CalibrationStep("thumb_yaw", 0),), samples_per_step=0)
-    with pytest.raises(CalibrationError, match="repeat_tolerance"):
+    with pytest.raises(FingerCalibrationError, match="repeat_tolerance"):
         CalibrationPlan((CalibrationStep("thumb_yaw", 0),), repeat_tolerance=math.nan)
-    with pytest.raises(CalibrationError, match="unknown actuator"):
+    with pytest.raises(FingerCalibrationError, match="unknown actuator"):
         sweep_plan(["elbow"])
     state = start(sweep_plan(["index_flex"]))
-    with pytest.raises(CalibrationError, match="not finite"):
+    with pytest.raises(FingerCalibrationError, match="not finite"):
         add_posture(state, (0.0, math.nan, 0.0))
-    with pytest.raises(CalibrationError, match="needs 3 angles"):
+    with pytest.raises(FingerCalibrationError, match="needs 3 angles"):
         add_posture(state, (0.0, 0.0))
     done = start(CalibrationPlan((CalibrationStep("thumb_yaw", 0),), samples_per_step=1))
     done = add_posture(done, [0.1])
-    with pytest.raises(CalibrationError, match="finished"):
+    with pytest.raises(FingerCalibrationError, match="finished"):
         add_posture(done, [0.1])
-    with pytest.raises(CalibrationError, match="finished"):
+    with pytest.raises(FingerCalibrationError, match="finished"):
         skip_step(done)
     tables, _ = finish(
         _run(start(sweep_plan(["index_flex"], flex_step=1500)), np.random.default_rng(1))
     )
-    with pytest.raises(CalibrationError, match="is for"):
+    with pytest.raises(FingerCalibrationError, match="is for"):
         build_lookup({"ring_flex": tables["index_flex"]}, default_lookup())

@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 
 from mapping import model_bundle
+from mapping.errors import ModelBundleError
 from mapping.model_bundle import BUNDLE_MEMBERS, BUNDLES, build_bundle, hand_landmarker_path
-from mapping.tracking_errors import ModelBundleError
 
 
 def _fake_wheel(path: Path, members: dict[str, bytes]) -> Path:

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from mapping.errors import FilterInputError
 from mapping.one_euro import (
     OneEuroConfig,
     OneEuroFilter,
@@ -13,7 +14,6 @@ from mapping.one_euro import (
     RotationOneEuroFilter,
     smoothing_factor,
 )
-from mapping.tracking_errors import FilterInputError
 from sim.transforms import rotation_angle_between, se3
 
 RATE = 30.0  # Hz, the camera rate

@@ -16,8 +16,8 @@ from assets import asset_path
 from drivers.camera import CameraFrame
 from drivers.camera.synthetic_video import ImageMotion, write_video
 from mapping.camera_intrinsics import estimate_intrinsics
+from mapping.errors import IntrinsicsError
 from mapping.hand_landmarks import HandLandmarkDetector, HandLandmarkerConfig
-from mapping.tracking_errors import IntrinsicsError
 from mapping.wrist_tracker import WristObservation, WristTracker, WristTrackerConfig
 
 cv2 = pytest.importorskip("cv2")

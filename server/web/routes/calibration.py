@@ -9,7 +9,7 @@ from fastapi.concurrency import run_in_threadpool
 from pydantic import BaseModel, Field
 
 from drivers.errors import DriverError
-from mapping.finger_calibration import CalibrationError
+from mapping.finger_calibration import FingerCalibrationError
 from server.calibration.finger_service import CalibrationServiceError
 from server.web.deps import ConsoleDep
 
@@ -26,7 +26,7 @@ class StartRequest(BaseModel):
 async def _call(function, *args) -> dict[str, Any]:
     try:
         await run_in_threadpool(function, *args)
-    except (CalibrationServiceError, CalibrationError) as e:
+    except (CalibrationServiceError, FingerCalibrationError) as e:
         raise HTTPException(409, str(e)) from e
     except DriverError as e:
         raise HTTPException(503, f"glove or hand not available: {e}") from e

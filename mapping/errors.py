@@ -1,9 +1,15 @@
-"""Errors of the camera-based wrist tracking (landmarker, PnP, filter, intrinsics, calibration)."""
+"""The mapping package's errors: the root MappingError, and the camera-based wrist tracking's
+(landmarker, PnP, filter, intrinsics, camera calibration). The lookup tables, kinematics,
+workspace and registration errors subclass MappingError where they are raised."""
 
 from __future__ import annotations
 
 
-class TrackingError(Exception):
+class MappingError(Exception):
+    """The root of the mapping package's errors."""
+
+
+class TrackingError(MappingError):
     """Base error of the wrist tracking pipeline."""
 
 
@@ -15,7 +21,7 @@ class IntrinsicsError(TrackingError, ValueError):
     """A camera intrinsics file or value is malformed; the message names the field."""
 
 
-class CalibrationError(TrackingError, ValueError):
+class CameraCalibrationError(TrackingError, ValueError):
     """A checkerboard calibration cannot be done (too few usable views, bad board spec)."""
 
 
@@ -24,9 +30,10 @@ class FilterInputError(TrackingError, ValueError):
 
 
 __all__ = [
-    "CalibrationError",
+    "CameraCalibrationError",
     "FilterInputError",
     "IntrinsicsError",
+    "MappingError",
     "ModelBundleError",
     "TrackingError",
 ]
