@@ -33,8 +33,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from operator_ui.scene import DEFAULT_TOP_N  # noqa: E402
-from tests.browser.conftest import CHROMIUM, CHROMIUM_ARGS, VIEWPORT, _free_port  # noqa: E402
 from tests.browser.test_console_browser import _palm_center, project  # noqa: E402
+from tests.support.chromium import CHROMIUM, CHROMIUM_ARGS, VIEWPORT  # noqa: E402
+from tests.support.ports import free_port  # noqa: E402
 
 
 def _start_console(data_dir: Path):
@@ -43,7 +44,7 @@ def _start_console(data_dir: Path):
     from server.core.settings import Settings
     from server.web.app import create_app
 
-    port = _free_port()
+    port = free_port()
     app = create_app(Settings(data_dir=data_dir, port=port))
     server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
     threading.Thread(target=server.run, daemon=True).start()

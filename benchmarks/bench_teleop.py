@@ -61,16 +61,11 @@ from server.teleop.latency import CAMERA_STAGES, GLOVE_STAGES, LatencyLog  # noq
 from server.teleop.loop import TeleopLoop  # noqa: E402
 from server.teleop.wrist_channel import WristChannel  # noqa: E402
 from server.teleop.wrist_source import TrackingProcess  # noqa: E402
+from tests.support.ports import free_port  # noqa: E402
 
 PHOTO = asset_path("camera", "hand_photo.jpg")
 HOME_ARM = load_cell(default_cell_path()).home_arm_positions
 EMULATE = [sys.executable, "-m", "server.cli.main", "emulate"]
-
-
-def _free_port(kind: int = socket.SOCK_STREAM) -> int:
-    with socket.socket(socket.AF_INET, kind) as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
 
 
 @contextmanager
@@ -100,7 +95,7 @@ def _dhand_emulator() -> Iterator[str]:
 
 @contextmanager
 def _motoros_emulator() -> Iterator[tuple[int, int]]:
-    motion, state = _free_port(), _free_port()
+    motion, state = free_port(), free_port()
     initial = ",".join(str(q) for q in HOME_ARM)
     # One token: a first joint below zero would otherwise read as an option.
     args = ["motoros", "--motion-port", str(motion), "--state-port", str(state), "--servo-on",

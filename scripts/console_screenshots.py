@@ -20,12 +20,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from tests.browser.conftest import (  # noqa: E402
-    CHROMIUM,
-    CHROMIUM_ARGS,
-    _free_port,
-    seed_default_cell_ats,
-)
+from tests.browser.conftest import seed_default_cell_ats  # noqa: E402
+from tests.support.chromium import CHROMIUM, CHROMIUM_ARGS  # noqa: E402
+from tests.support.ports import free_port  # noqa: E402
 
 VIEWPORT = {"width": 1280, "height": 800}
 SETTLE_MS = 6000  # software WebGL: the first frames take a few seconds
@@ -38,7 +35,7 @@ def _start_console(data_dir: Path):
     from server.web.app import create_app
 
     seed_default_cell_ats(data_dir)  # the ATs the console generates for the default cell
-    port = _free_port()
+    port = free_port()
     settings = Settings(
         data_dir=data_dir,
         port=port,

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import shutil
-import socket
 import threading
 import time
 from collections.abc import Iterator
@@ -20,21 +18,9 @@ from server.core.settings import Settings
 from server.web.app import create_app
 from sim import at_file
 from tests.server.conftest import JOB_TIMEOUT_S, seed_store
+from tests.support.chromium import CHROMIUM, CHROMIUM_ARGS
+from tests.support.ports import free_port
 
-CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
-CHROMIUM_ARGS = [
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-dev-shm-usage",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-    "--use-gl=angle",
-    "--use-angle=swiftshader",
-    "--enable-unsafe-swiftshader",
-]
-VIEWPORT = {"width": 1200, "height": 800}
 DEFAULT_CELL_ATS = Path(__file__).resolve().parents[1] / "data" / "default_cell_ats.json"
 
 
@@ -43,12 +29,6 @@ class RunningConsole:
     url: str
     console: ConsoleRuntime
     http: httpx.Client
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def seed_default_cell_ats(data_dir: Path) -> None:
@@ -62,7 +42,7 @@ def seed_default_cell_ats(data_dir: Path) -> None:
 def running_console(tmp_path_factory: pytest.TempPathFactory) -> Iterator[RunningConsole]:
     data_dir: Path = tmp_path_factory.mktemp("console-data")
     seed_default_cell_ats(data_dir)
-    port = _free_port()
+    port = free_port()
     # Uploads in these tests generate with few trials.
     settings = Settings(
         data_dir=data_dir,

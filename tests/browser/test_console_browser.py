@@ -16,8 +16,9 @@ import trimesh
 from PIL import Image
 
 from operator_ui.component_panel import DEFAULT_TOP_N, ComponentPanel
-from tests.browser.conftest import VIEWPORT, RunningConsole
+from tests.browser.conftest import RunningConsole
 from tests.server.conftest import JOB_TIMEOUT_S
+from tests.support.chromium import VIEWPORT
 
 SCENE_SETTLE_MS = 6000  # software WebGL: first frames take a few seconds
 

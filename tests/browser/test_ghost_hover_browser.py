@@ -9,8 +9,9 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-from tests.browser.conftest import VIEWPORT, RunningConsole
+from tests.browser.conftest import RunningConsole
 from tests.browser.test_console_browser import one_ghost_in_view
+from tests.support.chromium import VIEWPORT
 
 HALF_CROP = 90  # px around the ghost's projected palm
 

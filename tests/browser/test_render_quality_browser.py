@@ -5,7 +5,8 @@ defaults."""
 
 from __future__ import annotations
 
-from tests.browser.conftest import VIEWPORT, RunningConsole
+from tests.browser.conftest import RunningConsole
+from tests.support.chromium import VIEWPORT
 
 # The viewer's own canvas: the largest one with a WebGL2 context (viser also has a 2D overlay).
 _VIEWER_CANVAS = """() => {
