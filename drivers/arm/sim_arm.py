@@ -18,6 +18,7 @@ from drivers.device import check_deadline
 from drivers.errors import DriverConfigError, DriverError
 from drivers.rate_loop import run_at_rate
 from drivers.registry import register, reject_unknown_keys
+from drivers.sim_device import SimModelThread
 from sim.arm_limits import SDA5F_JOINT_NAMES, SDA5F_LIMITS, JointLimits
 from sim.physics_scene import pybullet  # imported there with its C banner silenced
 from sim.transforms import Matrix4, se3_from_pybullet
@@ -108,7 +109,7 @@ def build_sim_arm(config: Mapping[str, Any]) -> SimArm:
     return SimArm(SimArmConfig.from_mapping(config))
 
 
-class SimArm(ArmDriver):
+class SimArm(SimModelThread[ArmState], ArmDriver):
     """The SDA5F arm model in a private PyBullet DIRECT client, stepped by its own thread.
 
     Motion, as a controller plays it (drivers/arm/trajectory_player.py):
@@ -135,6 +136,7 @@ class SimArm(ArmDriver):
 
     def __init__(self, config: SimArmConfig | None = None) -> None:
         self.config = config or SimArmConfig()
+        self._what = "sim arm"
         n = self.config.limits.joint_count
         self._cond = threading.Condition()
         self._player = TrajectoryPlayer(self.config.initial_positions or (0.0,) * n)
@@ -143,25 +145,13 @@ class SimArm(ArmDriver):
         self._last_point: tuple[float, ...] = self._player.hold
         self._state: ArmState | None = None
         self._tool0_pose: tuple[tuple[float, ...], tuple[float, ...]] | None = None
-        self._thread: threading.Thread | None = None
-        self._stop = threading.Event()
-        self._ready = threading.Event()
-        self._error: BaseException | None = None
+        self._init_model_thread()
 
     # -- ArmDriver -------------------------------------------------------------------------
 
     @property
     def limits(self) -> JointLimits:
         return self.config.limits
-
-    @property
-    def is_connected(self) -> bool:
-        return (
-            self._thread is not None
-            and self._thread.is_alive()
-            and self._ready.is_set()
-            and self._error is None
-        )
 
     @property
     def trajectory_time(self) -> float:
@@ -171,17 +161,8 @@ class SimArm(ArmDriver):
     def connect(self) -> None:
         if self.is_connected:
             return
-        self._shutdown()
-        self._stop.clear()
-        self._ready.clear()
-        self._error = None
         path = self.config.urdf_path
-        self._thread = threading.Thread(target=self._run, args=(path,), daemon=True, name="sim-arm")
-        self._thread.start()
-        if not self._ready.wait(self.config.connect_timeout) or self._error is not None:
-            error = self._error
-            self._shutdown()
-            raise DriverError(f"sim arm failed to start with model {path}: {error}") from error
+        self._start_model_thread(path, self.config.connect_timeout)
         logger.info("sim arm connected (%s, %.0f Hz)", path.name, self.config.rate_hz)
 
     def disconnect(self) -> None:
@@ -251,17 +232,6 @@ class SimArm(ArmDriver):
 
     # -- simulation extras -----------------------------------------------------------------
 
-    def wait_for_state(self, after: float, timeout: float) -> ArmState:
-        """The first state stamped after `after` (monotonic s); DriverError after `timeout` s."""
-        deadline = time.monotonic() + timeout
-        with self._cond:
-            while self._state is None or self._state.stamp <= after:
-                remaining = deadline - time.monotonic()
-                if remaining <= 0 or not self.is_connected:
-                    raise DriverError(f"no sim arm state within {timeout:.3f} s")
-                self._cond.wait(min(remaining, 0.05))
-            return self._state
-
     def executed_segments(self) -> list[JointSegment]:
         """The segments played so far (oldest first; the last few thousand)."""
         with self._cond:
@@ -282,24 +252,9 @@ class SimArm(ArmDriver):
         with self._cond:
             return self._player.sample(t)
 
-    def _run(self, path: Path) -> None:
-        try:
-            client = pybullet.connect(pybullet.DIRECT)
-        except Exception as e:  # reported to connect()
-            self._error = e
-            self._ready.set()
-            return
-        try:
-            body = pybullet.loadURDF(str(path), useFixedBase=True, physicsClientId=client)
-            joints, tool0 = self._model_indices(client, body)
-            self._loop(client, body, joints, tool0)
-        except Exception as e:  # reported to connect(), or logged once running
-            self._error = e
-            if self._ready.is_set():
-                logger.error("sim arm thread stopped: %s", e)
-            self._ready.set()
-        finally:
-            pybullet.disconnect(physicsClientId=client)
+    def _serve(self, client: int, body: int) -> None:
+        joints, tool0 = self._model_indices(client, body)
+        self._loop(client, body, joints, tool0)
 
     def _model_indices(self, client: int, body: int) -> tuple[list[int], int]:
         joints, tool0 = [], None
@@ -341,12 +296,6 @@ class SimArm(ArmDriver):
             self._ready.set()
 
         run_at_rate(self._stop, self.config.rate_hz, step, "sim arm")
-
-    def _shutdown(self) -> None:
-        self._stop.set()
-        thread, self._thread = self._thread, None
-        if thread is not None and thread is not threading.current_thread():
-            thread.join(timeout=2.0)
 
 
 def _fmt(positions: Sequence[float]) -> str:

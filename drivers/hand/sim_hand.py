@@ -23,6 +23,7 @@ from drivers.hand.hand import (
 )
 from drivers.rate_loop import run_at_rate
 from drivers.registry import register, reject_unknown_keys
+from drivers.sim_device import SimModelThread
 from sim.finger_coupling import free_flexion, stroke_of
 from sim.hand_spec import (
     ACTUATORS,
@@ -149,7 +150,7 @@ def build_sim_hand(config: Mapping[str, Any]) -> SimHand:
     return SimHand(SimHandConfig.from_mapping(config))
 
 
-class SimHand(HandDriver):
+class SimHand(SimModelThread[HandState], HandDriver):
     """The hand model in a private PyBullet DIRECT client, stepped by its own thread.
 
     Each actuator moves from where it is towards its newest target at its pulse rate (a newer
@@ -168,6 +169,7 @@ class SimHand(HandDriver):
 
     def __init__(self, config: SimHandConfig | None = None) -> None:
         self.config = config or SimHandConfig()
+        self._what = "sim hand"
         home = self.config.initial_pulses or PulseCommand.home(SIM_PULSE_RANGES).as_tuple()
         self._rates = self.config.pulse_rates
         self._cond = threading.Condition()
@@ -176,10 +178,7 @@ class SimHand(HandDriver):
         self._t0 = 0.0
         self._state: HandState | None = None
         self._angles: tuple[float, ...] | None = None
-        self._thread: threading.Thread | None = None
-        self._stop = threading.Event()
-        self._ready = threading.Event()
-        self._error: BaseException | None = None
+        self._init_model_thread()
         self.commands_accepted = 0
 
     @property
@@ -187,31 +186,11 @@ class SimHand(HandDriver):
         """Accepted pulse ranges (those of the simulated hand)."""
         return SIM_PULSE_RANGES
 
-    @property
-    def is_connected(self) -> bool:
-        return (
-            self._thread is not None
-            and self._thread.is_alive()
-            and self._ready.is_set()
-            and self._error is None
-        )
-
     def connect(self) -> None:
         if self.is_connected:
             return
-        self._shutdown()
-        self._stop.clear()
-        self._ready.clear()
-        self._error = None
         path = self.config.urdf_path
-        self._thread = threading.Thread(
-            target=self._run, args=(path,), daemon=True, name="sim-hand"
-        )
-        self._thread.start()
-        if not self._ready.wait(self.config.connect_timeout) or self._error is not None:
-            error = self._error
-            self._shutdown()
-            raise DriverError(f"sim hand failed to start with model {path}: {error}") from error
+        self._start_model_thread(path, self.config.connect_timeout)
         logger.info(
             "sim hand connected (%s, %.0f Hz, full stroke in %.2f s)",
             path.name,
@@ -267,17 +246,6 @@ class SimHand(HandDriver):
 
     # -- simulation extras -----------------------------------------------------------------
 
-    def wait_for_state(self, after: float, timeout: float) -> HandState:
-        """The first state stamped after `after` (monotonic s); DriverError after `timeout` s."""
-        deadline = time.monotonic() + timeout
-        with self._cond:
-            while self._state is None or self._state.stamp <= after:
-                remaining = deadline - time.monotonic()
-                if remaining <= 0 or not self.is_connected:
-                    raise DriverError(f"no sim hand state within {timeout:.3f} s")
-                self._cond.wait(min(remaining, 0.05))
-            return self._state
-
     def joint_angles(self) -> dict[str, float]:
         """Joint angles (rad) of the model at the latest state, by URDF joint name."""
         with self._cond:
@@ -296,29 +264,14 @@ class SimHand(HandDriver):
             for s, g, r in zip(self._start, self._target, self._rates, strict=True)
         )
 
-    def _run(self, path: Path) -> None:
-        try:
-            client = pybullet.connect(pybullet.DIRECT)
-        except Exception as e:  # reported to connect()
-            self._error = e
-            self._ready.set()
-            return
-        try:
-            body = pybullet.loadURDF(str(path), useFixedBase=True, physicsClientId=client)
-            names = {}
-            for j in range(pybullet.getNumJoints(body, physicsClientId=client)):
-                names[pybullet.getJointInfo(body, j, physicsClientId=client)[1].decode()] = j
-            missing = [n for n in ALL_JOINT_NAMES if n not in names]
-            if missing:
-                raise DriverError(f"hand model {path} lacks the joints {missing}")
-            self._loop(client, body, [names[n] for n in ALL_JOINT_NAMES])
-        except Exception as e:  # reported to connect(), or logged once running
-            self._error = e
-            if self._ready.is_set():
-                logger.error("sim hand thread stopped: %s", e)
-            self._ready.set()
-        finally:
-            pybullet.disconnect(physicsClientId=client)
+    def _serve(self, client: int, body: int) -> None:
+        names = {}
+        for j in range(pybullet.getNumJoints(body, physicsClientId=client)):
+            names[pybullet.getJointInfo(body, j, physicsClientId=client)[1].decode()] = j
+        missing = [n for n in ALL_JOINT_NAMES if n not in names]
+        if missing:
+            raise DriverError(f"hand model {self.config.urdf_path} lacks the joints {missing}")
+        self._loop(client, body, [names[n] for n in ALL_JOINT_NAMES])
 
     def _loop(self, client: int, body: int, joints: list[int]) -> None:
         def step(now: float) -> None:
@@ -341,9 +294,3 @@ class SimHand(HandDriver):
             self._ready.set()
 
         run_at_rate(self._stop, self.config.rate_hz, step, "sim hand")
-
-    def _shutdown(self) -> None:
-        self._stop.set()
-        thread, self._thread = self._thread, None
-        if thread is not None and thread is not threading.current_thread():
-            thread.join(timeout=2.0)
