@@ -15,6 +15,7 @@ ROOTS = {
     "drivers": "drivers.errors.DriverError",
     "mapping": "mapping.errors.MappingError",
     "operator_ui": "operator_ui.errors.OperatorUiError",
+    "server": "server.errors.ServerError",
 }
 
 

@@ -22,7 +22,7 @@ from server.teleop.lut_choice import lookup_path
 from sim.hand_spec import ACTUATOR_NAMES
 
 
-class CalibrationServiceError(RuntimeError):
+class CalibrationServiceError(ConsoleError):
     """The request does not fit the session's state (none running, one already running...)."""
 
 

@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 
 from drivers.errors import DriverError
 from mapping.workspace import WorkspaceCalibration, calibrate, save_calibration
+from server.errors import ServerError
 from server.teleop.wrist_source import WristSource
 
 # (prompt for the operator, direction in the arm base frame: +x forward, +y left, +z up)
@@ -34,7 +35,7 @@ POSES: tuple[tuple[str, tuple[float, float, float]], ...] = (
 )
 
 
-class WorkspaceCalibrationError(RuntimeError):
+class WorkspaceCalibrationError(ServerError, RuntimeError):
     """A pose could not be recorded or the poses do not determine a transform."""
 
 

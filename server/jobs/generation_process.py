@@ -39,7 +39,7 @@ class GenerationProcessError(ServerError, RuntimeError):
     """The generation failed in its process (the message names the error) or the process died."""
 
 
-class GenerationStopped(ServerError):
+class GenerationStoppedError(ServerError):
     """The run was abandoned because the server is stopping."""
 
 
@@ -63,7 +63,7 @@ def run_generation(
     """Run `request` in a child process group and return its set.
 
     Calls `on_progress(done, total, caging)` and `on_preview(at_set)` from this thread as the
-    child reports them. Raises GenerationStopped once `stopping` is set (the group is ended),
+    child reports them. Raises GenerationStoppedError once `stopping` is set (the group is ended),
     GenerationProcessError if the generation raised or its process died.
     """
     context = multiprocessing.get_context("spawn")
@@ -94,7 +94,7 @@ def _receive(
 ) -> ATSet:
     while True:
         if stopping.is_set():
-            raise GenerationStopped("stopped: the server shut down during generation")
+            raise GenerationStoppedError("stopped: the server shut down during generation")
         if not receiver.poll(POLL_S):
             continue
         try:
@@ -202,6 +202,6 @@ def _generate_both(request: GenerationRequest, send: Callable[..., None]) -> Non
 __all__ = [
     "GenerationProcessError",
     "GenerationRequest",
-    "GenerationStopped",
+    "GenerationStoppedError",
     "run_generation",
 ]

@@ -15,7 +15,7 @@ import numpy as np
 
 from server.core.settings import Settings
 from server.errors import ServerError
-from server.jobs.generation_process import GenerationRequest, GenerationStopped, run_generation
+from server.jobs.generation_process import GenerationRequest, GenerationStoppedError, run_generation
 from server.jobs.generation_scene import GenerationJobError, scene_spec_for_component
 from server.jobs.report import clearance_clause, job_summary, part_clearance
 from server.jobs.worker_registry import WorkerRegistry
@@ -191,7 +191,7 @@ class JobRunner:
             )
             progress.flush()
             record = self.store.save_at_set(job.component_id, job.id, at_set)
-        except GenerationStopped as e:
+        except GenerationStoppedError as e:
             self._emit(job_event(self.store.fail_job(job.id, str(e))))
             return
         except Exception as e:

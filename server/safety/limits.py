@@ -7,6 +7,7 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
+from server.errors import ServerError
 from sim.arm_limits import SDA5F_LIMITS, JointLimits
 from sim.hand_spec import ACTUATORS
 
@@ -17,7 +18,7 @@ PULSE_LIMITS: tuple[tuple[int, int], ...] = tuple((a.pulse_min, a.pulse_max) for
 """(min, max) pulses per actuator in eq. (3) order, from sim/hand_spec.py."""
 
 
-class SafetyConfigError(ValueError):
+class SafetyConfigError(ServerError, ValueError):
     """SafetyLimits are malformed (non-finite, negative, wrong length)."""
 
 

@@ -33,7 +33,7 @@ class MeshProbeError(ServerError, ValueError):
     """The uploaded mesh was refused; the message says what is wrong and what is accepted."""
 
 
-class MeshParserStalled(MeshProbeError):
+class MeshParserStalledError(MeshProbeError):
     """The parser neither finished nor used its CPU time: the machine is overloaded (retry)."""
 
 
@@ -57,7 +57,7 @@ def wall_limit_s(cpu_s: float) -> float:
 
 def probe_mesh(path: Path, units: str, cpu_s: float = 30.0, memory_mb: int = 1024) -> MeshSummary:
     """Parse and validate `path` in a limited child process; raise MeshProbeError on refusal
-    (MeshParserStalled when it ran out of wall time without using its CPU time)."""
+    (MeshParserStalledError when it ran out of wall time without using its CPU time)."""
     command = [
         sys.executable, "-m", "server.uploads.mesh_probe", "--parent", str(os.getpid()),
         "--cpu-s", str(cpu_s), "--memory-mb", str(memory_mb), str(path), units,
@@ -73,7 +73,7 @@ def probe_mesh(path: Path, units: str, cpu_s: float = 30.0, memory_mb: int = 102
             check=False,
         )
     except subprocess.TimeoutExpired as e:
-        raise MeshParserStalled(
+        raise MeshParserStalledError(
             f"the mesh parser did not finish within {wall:.0f} s of wall time without reaching "
             f"its {cpu_s:g} s CPU limit: the server is overloaded; try again"
         ) from e

@@ -2,7 +2,7 @@
 
 Each parse is still its own limited child process (server/uploads/mesh_probe.py); the pool only
 bounds how many run at once, so that concurrent uploads wait for a core instead of sharing it and
-being refused by a clock. When the queue is full, `admission()` raises ParseQueueFull with the
+being refused by a clock. When the queue is full, `admission()` raises ParseQueueFullError with the
 seconds after which a retry is likely to be admitted.
 """
 
@@ -27,7 +27,7 @@ FIRST_ESTIMATE_S = 1.5  # one small mesh: interpreter start, imports, parse
 RETRY_AFTER_MAX_S = 120
 
 
-class ParseQueueFull(ServerError):
+class ParseQueueFullError(ServerError):
     """Every parse slot is busy and the queue behind them is full."""
 
     def __init__(self, retry_after_s: int, message: str) -> None:
@@ -63,7 +63,7 @@ class ParsePool:
         if self._admitted >= self.slots + self.queue:
             retry = self.retry_after_s()
             logger.warning("upload refused: %d parses running or queued", self._admitted)
-            raise ParseQueueFull(
+            raise ParseQueueFullError(
                 retry,
                 f"the server is parsing {self._admitted} uploads already "
                 f"({self.slots} at a time, {self.queue} queued); retry in {retry} s",
@@ -85,4 +85,4 @@ class ParsePool:
                 self._mean_s = 0.8 * self._mean_s + 0.2 * elapsed
 
 
-__all__ = ["ParsePool", "ParseQueueFull"]
+__all__ = ["ParsePool", "ParseQueueFullError"]

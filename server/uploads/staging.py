@@ -15,7 +15,7 @@ SNIFF_BYTES = 4096
 CHUNK_BYTES = 1 << 20
 
 
-class UploadRefused(ServerError):
+class UploadRefusedError(ServerError):
     """The uploaded file cannot be accepted; `status` is the HTTP status that says why."""
 
     def __init__(self, status: int, message: str) -> None:
@@ -44,17 +44,17 @@ async def stage_upload(upload: UploadFile, folder: Path, max_bytes: int) -> Stag
             while chunk := await upload.read(CHUNK_BYTES):
                 size += len(chunk)
                 if size > max_bytes:
-                    raise UploadRefused(
+                    raise UploadRefusedError(
                         413, f"the mesh file is over {max_bytes} bytes; at most that is accepted"
                     )
                 if len(head) < SNIFF_BYTES:
                     head += chunk[: SNIFF_BYTES - len(head)]
                 out.write(chunk)
         if size == 0:
-            raise UploadRefused(422, "the mesh file is empty")
+            raise UploadRefusedError(422, "the mesh file is empty")
         fmt = sniff_mesh_format(head, size)
         if fmt is None:
-            raise UploadRefused(
+            raise UploadRefusedError(
                 415,
                 "unrecognised mesh format (the file name is not trusted); "
                 f"accepted: {ACCEPTED_FORMATS}",
@@ -65,4 +65,4 @@ async def stage_upload(upload: UploadFile, folder: Path, max_bytes: int) -> Stag
     return StagedMesh(path.rename(path.with_suffix(f".{fmt}")), fmt, size)
 
 
-__all__ = ["StagedMesh", "UploadRefused", "stage_upload"]
+__all__ = ["StagedMesh", "UploadRefusedError", "stage_upload"]

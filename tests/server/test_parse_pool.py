@@ -1,5 +1,5 @@
-"""The upload parser's pool (queue, then ParseQueueFull) and the child's own CPU-time and memory
-limits, which refuse a mesh by the work it costs, not by the wall clock."""
+"""The upload parser's pool (queue, then ParseQueueFullError) and the child's own CPU-time and
+memory limits, which refuse a mesh by the work it costs, not by the wall clock."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ import pytest
 import trimesh
 
 from server.uploads.mesh_probe import _failure
-from server.uploads.parse_pool import ParsePool, ParseQueueFull
+from server.uploads.parse_pool import ParsePool, ParseQueueFullError
 from tests.server.served_console import ROOT
 
 
@@ -35,7 +35,9 @@ def test_the_pool_queues_then_refuses_with_a_retry_time() -> None:
         holders = [asyncio.create_task(hold()) for _ in range(2)]
         await asyncio.sleep(0)
         assert pool.admitted == 2
-        with pytest.raises(ParseQueueFull, match=r"parsing 2 uploads already .* retry in") as full:
+        with pytest.raises(
+            ParseQueueFullError, match=r"parsing 2 uploads already .* retry in"
+        ) as full:
             async with pool.admission():
                 pass
         assert full.value.retry_after_s >= 1

@@ -15,10 +15,10 @@ from server.console.runtime import ConsoleRuntime
 from server.jobs.staleness import parts_added_since
 from server.storage import ComponentRecord, NotFoundError, StorageError
 from server.uploads.form import ComponentUpload
-from server.uploads.mesh_probe import MeshParserStalled, MeshProbeError, MeshSummary
-from server.uploads.parse_pool import ParseQueueFull
+from server.uploads.mesh_probe import MeshParserStalledError, MeshProbeError, MeshSummary
+from server.uploads.parse_pool import ParseQueueFullError
 from server.uploads.preview import preview_upload
-from server.uploads.staging import StagedMesh, UploadRefused, stage_upload
+from server.uploads.staging import StagedMesh, UploadRefusedError, stage_upload
 from server.web.deps import ConsoleDep, ParsePoolDep
 from server.web.routes.params import IdPath
 from server.web.routes.serialize import at_json, component_json, job_json
@@ -184,11 +184,11 @@ async def _with_probed_upload(
                 return await run_in_threadpool(then, staged, summary)
             finally:
                 staged.path.unlink(missing_ok=True)
-    except ParseQueueFull as e:
+    except ParseQueueFullError as e:
         raise _busy(str(e), e.retry_after_s) from e
-    except MeshParserStalled as e:
+    except MeshParserStalledError as e:
         raise _busy(f"mesh not parsed: {e}", pool.retry_after_s()) from e
     except MeshProbeError as e:
         raise HTTPException(422, f"mesh refused: {e}") from e
-    except UploadRefused as e:
+    except UploadRefusedError as e:
         raise HTTPException(e.status, str(e)) from e
