@@ -14,7 +14,7 @@ from server.core.log_redaction import install_redaction
 from server.core.origins import WILDCARD_HOSTS, OriginPolicy
 from server.core.settings import Settings, get_settings
 from server.uploads.parse_pool import ParsePool
-from server.web import validation_errors
+from server.web import error_handlers, validation_errors
 from server.web.auth import TokenAuth
 from server.web.body_limit import BodySizeLimit
 from server.web.client_header import ClientIdentity
@@ -89,6 +89,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     app = FastAPI(title="atconsole", version="0.1.0", lifespan=lifespan)
     validation_errors.install(app)
+    error_handlers.install(app)
     routers = (components, jobs, lock, trials, teleop, control, calibration, cell, demos, pages)
     for module in routers:
         app.include_router(module.router)

@@ -10,7 +10,6 @@ from pydantic import BaseModel, Field
 
 from drivers.errors import DriverError
 from mapping.finger_calibration import FingerCalibrationError
-from server.calibration.finger_service import CalibrationServiceError
 from server.web.deps import ConsoleDep
 
 router = APIRouter(prefix="/api/calibration/fingers", tags=["calibration"])
@@ -26,7 +25,7 @@ class StartRequest(BaseModel):
 async def _call(function, *args) -> dict[str, Any]:
     try:
         await run_in_threadpool(function, *args)
-    except (CalibrationServiceError, FingerCalibrationError) as e:
+    except FingerCalibrationError as e:  # a step that does not fit the session: not now
         raise HTTPException(409, str(e)) from e
     except DriverError as e:
         raise HTTPException(503, f"glove or hand not available: {e}") from e

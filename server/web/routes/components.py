@@ -13,7 +13,7 @@ from pydantic import ValidationError
 
 from server.console.runtime import ConsoleRuntime
 from server.jobs.staleness import parts_added_since
-from server.storage import ComponentRecord, NotFoundError, StorageError
+from server.storage import ComponentRecord, StorageError
 from server.uploads.form import ComponentUpload
 from server.uploads.mesh_probe import MeshParserStalledError, MeshProbeError, MeshSummary
 from server.uploads.parse_pool import ParseQueueFullError
@@ -46,20 +46,14 @@ def list_components(console: ConsoleDep) -> list[dict[str, Any]]:
 
 @router.get("/{component_id}")
 def get_component(component_id: IdPath, console: ConsoleDep) -> dict[str, Any]:
-    try:
-        component = console.store.get_component(component_id)
-    except NotFoundError as e:
-        raise HTTPException(404, str(e)) from e
+    component = console.store.get_component(component_id)
     return _with_staleness(console, component, console.store.list_components())
 
 
 @router.get("/{component_id}/ats")
 def component_ats(component_id: IdPath, console: ConsoleDep) -> list[dict[str, Any]]:
     """The ATs of the component's latest set, best d_h first."""
-    try:
-        console.store.get_component(component_id)
-    except NotFoundError as e:
-        raise HTTPException(404, str(e)) from e
+    console.store.get_component(component_id)  # NotFoundError: 404
     return [at_json(a) for a in console.store.latest_ats(component_id)]
 
 
