@@ -56,6 +56,8 @@ class MotionDevice(Device):
     separate and do not latch.
     """
 
+    _halted: threading.Event  # set in __new__, so subclasses need not call super().__init__()
+
     def __new__(cls, *args: object, **kwargs: object) -> Self:
         device = super().__new__(cls)
         device._halted = threading.Event()
@@ -103,7 +105,8 @@ def check_deadline(deadline: float | None, what: str = "command") -> None:
 
 
 class _Indexed(Protocol):
-    frame_index: int
+    @property
+    def frame_index(self) -> int: ...
 
 
 FrameT = TypeVar("FrameT", bound=_Indexed)
@@ -119,6 +122,7 @@ class FrameSource(Device, Generic[FrameT]):
 
     kind = "device"  # used in messages
     poll_interval: float | None = 0.001
+    _frame_ready: threading.Condition  # set in __new__, like MotionDevice._halted
 
     def __new__(cls, *args: object, **kwargs: object) -> Self:
         source = super().__new__(cls)

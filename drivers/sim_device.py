@@ -16,7 +16,8 @@ logger = logging.getLogger(__name__)
 
 
 class Stamped(Protocol):
-    stamp: float
+    @property
+    def stamp(self) -> float: ...
 
 
 StateT = TypeVar("StateT", bound=Stamped)

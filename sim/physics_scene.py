@@ -37,7 +37,7 @@ def _quiet_c_output() -> Iterator[None]:
 
 
 with _quiet_c_output():
-    import pybullet
+    import pybullet as pybullet  # re-exported: import it from here to have its banner silenced
 
 from sim.hand_spec import ALL_JOINT_NAMES, ALL_LINK_NAMES, FINGERS  # noqa: E402
 from sim.wrist import DEFAULT_WRIST, WristCylinder  # noqa: E402

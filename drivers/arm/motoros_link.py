@@ -88,14 +88,16 @@ class MotionLink:
             sock = self._sock
             assert sock is not None
             is_ctrl = isinstance(msg, MotoMotionCtrl)
-            name = Command(msg.command).name if is_ctrl else "point"
-            expected = msg.command if is_ctrl else MsgType.JOINT_TRAJ_PT_FULL
+            if isinstance(msg, MotoMotionCtrl):
+                name, expected = Command(msg.command).name, int(msg.command)
+            else:
+                name, expected = "point", int(MsgType.JOINT_TRAJ_PT_FULL)
             deadline = time.monotonic() + self.config.reply_timeout
             try:
                 sock.sendall(encode(msg, self.config.byte_order))
                 if not is_ctrl:
                     self._counters.add("point_frames_sent")
-                return self._await_reply(sock, msg.sequence, int(expected), deadline)
+                return self._await_reply(sock, msg.sequence, expected, deadline)
             except TimeoutError as e:
                 raise self._latch(f"no reply to {name} within {self.config.reply_timeout} s") from e
             except ProtocolError as e:

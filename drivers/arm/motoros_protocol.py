@@ -11,7 +11,7 @@ import enum
 import struct
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import ClassVar, Literal
+from typing import Any, ClassVar, Literal
 
 from drivers.errors import DriverError
 
@@ -341,10 +341,21 @@ def _feedback_from(v: Sequence[float]) -> JointFeedback:
     )
 
 
-def _build(msg_type: MsgType, comm: int, reply: int, v: tuple) -> Message:
+def _build(msg_type: MsgType, comm: int, reply: int, v: tuple[Any, ...]) -> Message:
+    """The message of `msg_type` from its body `v` as struct unpacked it (ints and floats)."""
     j = MAX_JOINTS
     if msg_type is MsgType.ROBOT_STATUS:
-        return RobotStatus(*v, comm_type=comm, reply_type=reply)
+        return RobotStatus(
+            drives_powered=v[0],
+            e_stopped=v[1],
+            error_code=v[2],
+            in_error=v[3],
+            in_motion=v[4],
+            mode=v[5],
+            motion_possible=v[6],
+            comm_type=comm,
+            reply_type=reply,
+        )
     if msg_type is MsgType.JOINT_TRAJ_PT_FULL:
         return JointTrajPtFull(
             group_no=v[0],

@@ -38,7 +38,7 @@ _F32 = struct.Struct("<f")
 
 def f32(x: float) -> float:
     """`x` rounded to the float32 the wire carries."""
-    return _F32.unpack(_F32.pack(x))[0]
+    return float(_F32.unpack(_F32.pack(x))[0])
 
 
 class TrajectoryStreamer:

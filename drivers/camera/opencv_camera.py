@@ -16,7 +16,7 @@ from drivers.errors import DriverConfigError, DriverError
 from drivers.registry import register, reject_unknown_keys
 
 if TYPE_CHECKING:
-    import cv2
+    from cv2 import VideoCapture
 
 logger = logging.getLogger(__name__)
 
@@ -68,7 +68,7 @@ class OpenCVCamera(CameraDriver):
 
     def __init__(self, config: OpenCVCameraConfig | None = None) -> None:
         self.config = config or OpenCVCameraConfig()
-        self._cap: cv2.VideoCapture | None = None
+        self._cap: VideoCapture | None = None
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self._lock = threading.Lock()
@@ -118,9 +118,9 @@ class OpenCVCamera(CameraDriver):
             self._fetched = True
             return self._latest
 
-    def _open(self) -> cv2.VideoCapture | None:
+    def _open(self) -> VideoCapture | None:
         cv2 = load_cv2()
-        cap = cv2.VideoCapture(self.config.source)
+        cap: VideoCapture = cv2.VideoCapture(self.config.source)
         if not cap.isOpened():
             cap.release()
             return None

@@ -16,7 +16,8 @@ from drivers.errors import DriverConfigError, DriverError
 from drivers.registry import register, reject_unknown_keys
 
 if TYPE_CHECKING:
-    import cv2
+    import numpy as np
+    from cv2 import VideoCapture
 
 logger = logging.getLogger(__name__)
 
@@ -53,7 +54,7 @@ class ReplayCamera(CameraDriver):
 
     def __init__(self, config: ReplayCameraConfig) -> None:
         self.config = config
-        self._cap: cv2.VideoCapture | None = None
+        self._cap: VideoCapture | None = None
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self._latest: CameraFrame | None = None
@@ -106,7 +107,7 @@ class ReplayCamera(CameraDriver):
     def latest_frame(self) -> CameraFrame | None:
         return self._latest
 
-    def _next_image(self, cap: cv2.VideoCapture):
+    def _next_image(self, cap: VideoCapture) -> np.ndarray | None:
         ok, image = cap.read()
         if ok or not self.config.loop:
             return image if ok else None
@@ -115,7 +116,7 @@ class ReplayCamera(CameraDriver):
         self.loops += 1
         return image if ok else None
 
-    def _loop(self, first) -> None:
+    def _loop(self, first: np.ndarray | None) -> None:
         cap = self._cap
         assert cap is not None
         period = 1.0 / (self.fps * self.config.speed)

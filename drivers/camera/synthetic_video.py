@@ -60,7 +60,7 @@ def render(image: np.ndarray, motion: ImageMotion, base_scale: float = 0.6) -> n
     centre = (width / 2, height / 2)
     m = cv2.getRotationMatrix2D(centre, motion.angle_deg, base_scale * motion.scale)
     m[:, 2] += (motion.dx_px, motion.dy_px)
-    return cv2.warpAffine(image, m, (width, height), borderValue=background)
+    return np.asarray(cv2.warpAffine(image, m, (width, height), borderValue=background))
 
 
 def write_video(

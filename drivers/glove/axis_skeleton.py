@@ -156,7 +156,7 @@ def to_yxz(euler_deg: np.ndarray, order: str) -> np.ndarray:
     x = np.arcsin(np.clip(-r[..., 1, 2], -1.0, 1.0))
     y = np.arctan2(r[..., 0, 2], r[..., 2, 2])
     z = np.arctan2(r[..., 1, 0], r[..., 1, 1])
-    return np.degrees(np.stack([y, x, z], axis=-1))
+    return np.asarray(np.degrees(np.stack([y, x, z], axis=-1)), dtype=np.float64)
 
 
 def hand_angles(

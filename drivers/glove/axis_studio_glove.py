@@ -127,7 +127,8 @@ class AxisStudioGlove(GloveDriver):
         """The bound (host, port); the port is the real one when configured as 0."""
         if self._sock is None:
             raise DriverError("glove receiver is not connected")
-        return self._sock.getsockname()[:2]
+        host, port = self._sock.getsockname()[:2]
+        return str(host), int(port)
 
     def connect(self) -> None:
         if self._thread is not None:

@@ -6,6 +6,7 @@ import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -113,9 +114,9 @@ def parse(text: str, source: str = "<bvh>") -> BvhFile:
 
 
 def _parse_hierarchy(lines: Sequence[str], source: str) -> list[BvhJoint]:
-    joints: list[dict] = []
+    joints: list[dict[str, Any]] = []  # BvhJoint fields, filled in as the lines arrive
     stack: list[int] = []
-    pending: dict | None = None
+    pending: dict[str, Any] | None = None
     in_end_site = False
     for number, raw in enumerate(lines, start=1):
         words = raw.split()

@@ -58,7 +58,7 @@ class GloveFrame:
 
     def finger(self, name: str) -> np.ndarray:
         """theta_h row (3,) of finger `name`, rad."""
-        return self.theta_h[FINGER_NAMES.index(name)]
+        return np.asarray(self.theta_h[FINGER_NAMES.index(name)], dtype=np.float64)
 
     def age(self, now: float | None = None) -> float:
         """Seconds since `stamp` (monotonic clock)."""

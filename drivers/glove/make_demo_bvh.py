@@ -7,6 +7,7 @@ import logging
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from drivers.glove.axis_skeleton import (
     END_SITES_CM,
@@ -26,7 +27,7 @@ HIPS_HEIGHT_CM = 98.5
 _ROT = ("Yrotation", "Xrotation", "Zrotation")
 
 
-def _pose(flex: np.ndarray, abduction: np.ndarray, thumb_rotation: float) -> np.ndarray:
+def _pose(flex: ArrayLike, abduction: np.ndarray, thumb_rotation: float) -> np.ndarray:
     """Pack a hand pose (deg) into a flat vector: flex (5, 3), abduction (5,), thumb rotation."""
     return np.concatenate([np.asarray(flex, float).ravel(), abduction, [thumb_rotation]])
 
@@ -64,7 +65,7 @@ def script() -> list[tuple[np.ndarray, float, float]]:
 
 def min_jerk(tau: np.ndarray) -> np.ndarray:
     """Minimum-jerk profile 10t^3 - 15t^4 + 6t^5 on [0, 1]."""
-    t = np.clip(tau, 0.0, 1.0)
+    t = np.clip(np.asarray(tau, dtype=np.float64), 0.0, 1.0)
     return t**3 * (10.0 + t * (-15.0 + 6.0 * t))
 
 
@@ -80,6 +81,10 @@ def pose_trajectory(rate_hz: float = FRAME_RATE_HZ) -> np.ndarray:
         poses.append(np.repeat(target[None, :], round(hold_s * rate_hz), axis=0))
         current = target
     return np.concatenate(poses)
+
+
+def _xyz(row: np.ndarray) -> tuple[float, float, float]:
+    return float(row[0]), float(row[1]), float(row[2])
 
 
 def generate(seed: int = DEFAULT_SEED, rate_hz: float = FRAME_RATE_HZ) -> BvhFile:
@@ -109,7 +114,7 @@ def generate(seed: int = DEFAULT_SEED, rate_hz: float = FRAME_RATE_HZ) -> BvhFil
         BvhJoint(
             name=name,
             parent=PARENTS[i],
-            offset=tuple(float(v) for v in T_POSE_OFFSETS_CM[i]),
+            offset=_xyz(T_POSE_OFFSETS_CM[i]),
             channels=channels[i],
             end_site=END_SITES_CM.get(name),
         )

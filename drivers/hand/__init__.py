@@ -13,7 +13,8 @@ from drivers.hand.hand import (
     PulseRanges,
 )
 from drivers.hand.modbus_bus import BusProtocolError, BusTimeoutError, BusUnpluggedError
-from drivers.hand.modbus_hand import HandFaultError, ModbusHand, ModbusHandConfig
+from drivers.hand.modbus_hand import HandFaultError, ModbusHand
+from drivers.hand.modbus_hand_config import ModbusHandConfig
 from drivers.hand.register_map import RegisterMap, RegisterMapError, default_register_map_path
 
 __all__ = [

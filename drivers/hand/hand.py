@@ -113,7 +113,18 @@ class PulseCommand:
                 f"a pulse command has {len(ACTUATOR_NAMES)} values ({', '.join(ACTUATOR_NAMES)}), "
                 f"got {len(items)}"
             )
-        return cls(*items, ranges=ranges, deadline=deadline)
+        thumb_flex, index_flex, middle_flex, ring_flex, pinky_flex, thumb_yaw, thumb_roll = items
+        return cls(
+            thumb_flex,
+            index_flex,
+            middle_flex,
+            ring_flex,
+            pinky_flex,
+            thumb_yaw,
+            thumb_roll,
+            ranges=ranges,
+            deadline=deadline,
+        )
 
     @classmethod
     def home(cls, ranges: PulseRanges = DEFAULT_PULSE_RANGES) -> PulseCommand:

@@ -8,6 +8,7 @@ import os
 import select
 import threading
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 from pymodbus import FramerType
 from pymodbus.client import ModbusSerialClient
@@ -15,6 +16,9 @@ from pymodbus.exceptions import ConnectionException, ModbusException, ModbusIOEx
 
 from drivers.errors import DriverConnectionError, DriverError
 from drivers.hand.register_map import PortSettings
+
+if TYPE_CHECKING:
+    from pymodbus.pdu import ModbusPDU
 
 logger = logging.getLogger(__name__)
 
@@ -81,7 +85,7 @@ class _RtuSerialClient(ModbusSerialClient):
                 data += sock.read(sock.in_waiting)
             return bytes(data)
         except OSError as e:  # serial.SerialException is an OSError
-            self.close()
+            self.close()  # type: ignore[no-untyped-call]  # pymodbus leaves close() unannotated
             raise ConnectionException(f"{self.comm_params.host}: {e}") from e
 
 
@@ -120,7 +124,7 @@ class ModbusBus:
         """Close the port; safe to call twice."""
         with self._lock:
             if self._client is not None:
-                self._client.close()
+                self._client.close()  # type: ignore[no-untyped-call]  # as in recv() above
                 self._client = None
 
     def read_registers(self, slave: int, address: int, count: int) -> list[int]:
@@ -156,13 +160,16 @@ class ModbusBus:
             "write_coil", slave, f"write coil {address:#06x}={int(value)}", address, value
         )
 
-    def _execute(self, method: str, slave: int, what: str, *args: object, **kwargs: object):
+    def _execute(
+        self, method: str, slave: int, what: str, *args: object, **kwargs: object
+    ) -> ModbusPDU:
         with self._lock:
             client = self._client
             if client is None:
                 raise BusUnpluggedError(f"hand serial port {self.port} is not open")
             try:
-                response = getattr(client, method)(*args, **kwargs, **{_UNIT_KW: slave})
+                # every request method of the sync client returns its response PDU
+                response: ModbusPDU = getattr(client, method)(*args, **kwargs, **{_UNIT_KW: slave})
             except ModbusIOException as e:
                 lost = self._link_lost()
                 if lost:

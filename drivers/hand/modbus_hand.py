@@ -5,9 +5,10 @@ from __future__ import annotations
 import logging
 import threading
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import replace
-from typing import Any
+from functools import partial
+from typing import Any, TypeVar
 
 from drivers.device import check_deadline
 from drivers.errors import DriverError
@@ -24,6 +25,8 @@ from drivers.hand.register_map import (
 from drivers.registry import register
 
 logger = logging.getLogger(__name__)
+
+_T = TypeVar("_T")
 
 
 class HandFaultError(DriverError):
@@ -44,16 +47,14 @@ class ModbusHand(HandDriver):
     def __init__(self, config: ModbusHandConfig, register_map: RegisterMap | None = None) -> None:
         self.config = config
         self.map = register_map if register_map is not None else load(config.map)
-        overrides = {
-            k: v
-            for k, v in (
-                ("timeout_s", config.timeout_s),
-                ("retries", config.retries),
-                ("baudrate", config.baudrate),
-            )
-            if v is not None
-        }
-        self._settings = replace(self.map.port, **overrides)
+        settings = self.map.port
+        if config.timeout_s is not None:
+            settings = replace(settings, timeout_s=config.timeout_s)
+        if config.retries is not None:
+            settings = replace(settings, retries=config.retries)
+        if config.baudrate is not None:
+            settings = replace(settings, baudrate=config.baudrate)
+        self._settings = settings
         self._bus = ModbusBus(config.port, self._settings)
         self._ranges = self.map.pulse_ranges()
         self._cond = threading.Condition()
@@ -178,9 +179,7 @@ class ModbusHand(HandDriver):
             acts = [a for a in self.map.actuators if a.slave_id == slave]
             start = min(min(a.current_register, a.status_register) for a in acts)
             end = max(max(a.current_register + a.words, a.status_register + 1) for a in acts)
-            regs = self._guarded(
-                lambda s=slave, b=start, n=end - start: self._bus.read_registers(s, b, n)
-            )
+            regs = self._guarded(partial(self._bus.read_registers, slave, start, end - start))
             for a in acts:
                 cur = regs[a.current_register - start : a.current_register - start + a.words]
                 values[a.name] = (
@@ -201,10 +200,9 @@ class ModbusHand(HandDriver):
         """Pulse the alarm-reset coil of every station (rising edge, then back to 0)."""
         self._check_usable()
         for slave in self.map.slave_ids():
-            self._guarded(lambda s=slave: self._bus.write_coil(s, self.map.coils.alarm_reset, True))
-            self._guarded(
-                lambda s=slave: self._bus.write_coil(s, self.map.coils.alarm_reset, False)
-            )
+            coil = self.map.coils.alarm_reset
+            self._guarded(partial(self._bus.write_coil, slave, coil, True))
+            self._guarded(partial(self._bus.write_coil, slave, coil, False))
 
     @property
     def stats(self) -> ModbusHandStats:
@@ -226,7 +224,7 @@ class ModbusHand(HandDriver):
         if err is not None:
             raise err
 
-    def _guarded(self, call):
+    def _guarded(self, call: Callable[[], _T]) -> _T:
         """Run one bus call; latch a fault on unplug or on too many timeouts in a row."""
         try:
             result = call()
@@ -260,7 +258,7 @@ class ModbusHand(HandDriver):
                     self._cond.wait(wait)
                     continue  # a newer command may have arrived meanwhile: latest wins
                 cmd, self._pending = self._pending, None
-                if self.halted:
+                if cmd is None or self.halted:  # never None: the wait above ends with one pending
                     continue
                 if cmd.deadline is not None and not time.monotonic() <= cmd.deadline:
                     self._counts["expired"] += 1
@@ -290,9 +288,7 @@ class ModbusHand(HandDriver):
             for block in _contiguous(acts):
                 regs = [r for a in block for r in encode_counts(a.sign * pulses[a.name], a.words)]
                 self._guarded(
-                    lambda s=slave, b=block[0].target_register, v=regs: self._bus.write_registers(
-                        s, b, v
-                    )
+                    partial(self._bus.write_registers, slave, block[0].target_register, regs)
                 )
 
 

@@ -175,7 +175,7 @@ def _require(section: Mapping[str, Any], keys: Sequence[str], where: str) -> Non
         raise RegisterMapError(f"{where} is missing keys: {', '.join(missing)}")
 
 
-def _int(value: Any, where: str, low: int, high: int) -> int:
+def _int(value: object, where: str, low: int, high: int) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
         raise RegisterMapError(f"{where} must be an integer in {low}..{high}, got {value!r}")
     return value
