@@ -142,7 +142,7 @@ def rotation_log(rotation: NDArray[np.float64]) -> NDArray[np.float64]:
     # Near pi the skew part vanishes: (R + R^T) / 2 = cos(angle) I + (1 - cos(angle)) a a^T.
     outer = (0.5 * (m + m.T) - cos_angle * np.eye(3)) / (1.0 - cos_angle)
     k = int(np.argmax(np.diag(outer)))
-    axis = outer[:, k] / math.sqrt(outer[k, k])
+    axis = np.asarray(outer[:, k], dtype=np.float64) / math.sqrt(outer[k, k])
     if axis @ vee < 0.0:
         axis = -axis
     return axis * angle
@@ -258,7 +258,7 @@ class ArmIK:
         )
 
     @staticmethod
-    def _cost(attempt: tuple) -> float:
+    def _cost(attempt: tuple[NDArray[np.float64], float, float, int, bool]) -> float:
         return attempt[1] + _RAD_TO_M * attempt[2]
 
     def _attempt(
@@ -313,7 +313,8 @@ class ArmIK:
         largest = float(np.abs(dq).max())
         if largest > self.config.max_joint_step:
             dq *= self.config.max_joint_step / largest
-        return np.minimum(np.maximum(q + dq, self._lower), self._upper)
+        stepped = np.minimum(np.maximum(q + dq, self._lower), self._upper)
+        return np.asarray(stepped, dtype=np.float64)
 
     def _dls(
         self,
@@ -324,7 +325,7 @@ class ArmIK:
     ) -> NDArray[np.float64]:
         config = self.config
         u, s, vt = np.linalg.svd(jac, full_matrices=False)
-        s_min = s[-1]
+        s_min = float(s[-1])
         eps = config.singular_threshold
         damping2 = 0.0 if s_min >= eps else (1.0 - (s_min / eps) ** 2) * config.max_damping**2
         s2 = s * s + 1e-12  # keeps s / (s^2 + l^2) finite when s = 0 and l = 0
@@ -341,7 +342,7 @@ class ArmIK:
             if locked is not None:
                 z[locked] = 0.0
             dq += z - vt.T @ (vt @ z)  # exact null-space projector: J (I - V V^T) = 0
-        return dq
+        return np.asarray(dq, dtype=np.float64)  # numpy's stubs leave svd's singular values Any
 
 
 __all__ = ["ArmIK", "IKConfig", "IKResult", "rotation_log"]

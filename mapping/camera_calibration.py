@@ -87,7 +87,7 @@ def find_corners(image: np.ndarray, board: Checkerboard) -> NDArray[np.float32] 
         return None
     criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 30, 1e-3)
     corners = cv2.cornerSubPix(grey, corners, (5, 5), (-1, -1), criteria)
-    return corners.reshape(-1, 2).astype(np.float32)
+    return np.array(corners.reshape(-1, 2), dtype=np.float32)
 
 
 def calibrate(

@@ -54,14 +54,14 @@ def default_lookup() -> FingerLookup:
             [round(v, DECIMALS) for v in free_flexion(p / spec.pulse_max, finger.flex_limits)]
             for p in pulses
         ]
-        tables.append(PostureTable(actuator, pulses, postures))  # type: ignore[arg-type]
+        tables.append(PostureTable.from_entries(actuator, pulses, postures))
     yaw, roll = ACTUATOR_BY_NAME["thumb_yaw"], ACTUATOR_BY_NAME["thumb_roll"]
     yaw_pulses = _pulses("thumb_yaw", THUMB_STEP)
     abduction = [round(THUMB_YAW_RANGE[1] - pulse_to_joint(yaw, p), DECIMALS) for p in yaw_pulses]
-    tables.append(PostureTable("thumb_yaw", yaw_pulses, abduction))  # type: ignore[arg-type]
+    tables.append(PostureTable.from_entries("thumb_yaw", yaw_pulses, abduction))
     roll_pulses = _pulses("thumb_roll", THUMB_STEP)
     rotation = [round(pulse_to_joint(roll, p), DECIMALS) for p in roll_pulses]
-    tables.append(PostureTable("thumb_roll", roll_pulses, rotation))  # type: ignore[arg-type]
+    tables.append(PostureTable.from_entries("thumb_roll", roll_pulses, rotation))
     return FingerLookup(tuple(tables), hand_model=HAND_MODEL_ID)
 
 

@@ -300,11 +300,13 @@ def finish(state: CalibrationState) -> tuple[dict[str, PostureTable], Calibratio
     for actuator in order:
         planned = {s.pulse for s in state.plan.steps if s.actuator == actuator}
         recs = [r for r in state.recordings if r.actuator == actuator]
-        report, means = _actuator_report(state.plan, actuator, recs, planned)
-        reports.append(report)
+        actuator_report, means = _actuator_report(state.plan, actuator, recs, planned)
+        reports.append(actuator_report)
         if len(means) >= 2:
             pulses = sorted(means)
-            tables[actuator] = PostureTable(actuator, pulses, [means[p] for p in pulses])  # type: ignore[arg-type]
+            tables[actuator] = PostureTable.from_entries(
+                actuator, pulses, [means[p] for p in pulses]
+            )
     report = CalibrationReport(tuple(reports), complete=state.done)
     for issue in report.issues():
         logger.warning("calibration: %s", issue)

@@ -125,6 +125,12 @@ class PostureTable:
         object.__setattr__(self, "postures", q)
         object.__setattr__(self, "tree", cKDTree(q))
 
+    @classmethod
+    def from_entries(cls, actuator: str, pulses: ArrayLike, postures: ArrayLike) -> PostureTable:
+        """The table of raw entries (lists or arrays), checked as by `validate_entries`."""
+        p, q = validate_entries(actuator, pulses, postures)
+        return cls(actuator, p, q)
+
     def __len__(self) -> int:
         return int(self.pulses.size)
 
@@ -137,6 +143,7 @@ class PostureTable:
             and np.array_equal(self.postures, other.postures)
         )
 
+    # None is the data model's "unhashable" marker; typeshed declares __hash__ a method only
     __hash__ = None  # type: ignore[assignment]
 
     def nearest(
@@ -225,7 +232,7 @@ def actuator_posture(source: PostureSource, actuator: str) -> NDArray[np.float64
         theta = np.asarray(source.theta_h, dtype=np.float64)
         if theta.shape != (5, 3):
             raise LutInputError(f"theta_h must have shape (5, 3) rad, got {theta.shape}")
-        return theta[FLEX_ACTUATORS.index(actuator)]
+        return np.asarray(theta[FLEX_ACTUATORS.index(actuator)], dtype=np.float64)
     if actuator in THUMB_INPUTS:
         value = getattr(source, THUMB_INPUTS[actuator])
         try:

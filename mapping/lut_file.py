@@ -52,10 +52,15 @@ def _number(value: Any, where: str) -> float:
     return float(value)
 
 
-def _entries(raw: Any, where: str, posture_key: str, dim: int | None) -> tuple[list, list]:
+def _entries(
+    raw: Any, where: str, posture_key: str, dim: int | None
+) -> tuple[list[int], list[float] | list[list[float]]]:
+    """Pulses and postures of `raw`: one number per entry if `dim` is None, else `dim` each."""
     if not isinstance(raw, list):
         raise LutFileError(f"{where} must be a list of entries, got {type(raw).__name__}")
-    pulses, postures = [], []
+    pulses: list[int] = []
+    numbers: list[float] = []  # dim None: one angle per entry
+    vectors: list[list[float]] = []  # else: dim angles per entry
     for k, entry in enumerate(raw):
         at = f"{where}[{k}]"
         if not isinstance(entry, dict) or set(entry) != {"pulse", posture_key}:
@@ -66,19 +71,19 @@ def _entries(raw: Any, where: str, posture_key: str, dim: int | None) -> tuple[l
             raise LutFileError(f"{at}.pulse must be an integer, got {pulse!r}")
         value = entry[posture_key]
         if dim is None:
-            postures.append(_number(value, f"{at}.{posture_key}"))
+            numbers.append(_number(value, f"{at}.{posture_key}"))
         else:
             if not isinstance(value, list) or len(value) != dim:
                 raise LutFileError(f"{at}.{posture_key} must be a list of {dim} numbers (rad)")
-            postures.append([_number(v, f"{at}.{posture_key}[{j}]") for j, v in enumerate(value)])
+            vectors.append([_number(v, f"{at}.{posture_key}[{j}]") for j, v in enumerate(value)])
         pulses.append(pulse)
-    return pulses, postures
+    return pulses, numbers if dim is None else vectors
 
 
 def _table(actuator: str, raw: Any, where: str, posture_key: str, dim: int | None) -> PostureTable:
     pulses, postures = _entries(raw, where, posture_key, dim)
     try:
-        return PostureTable(actuator, pulses, postures)  # type: ignore[arg-type]
+        return PostureTable.from_entries(actuator, pulses, postures)
     except LutError as e:
         detail = str(e).split(": ", 1)[-1]
         raise LutFileError(f"{where}: {detail}") from e

@@ -126,7 +126,7 @@ class RotationOneEuroFilter:
         if dt is None or self._rotation is None or self._raw is None:
             self._rotation = self._raw = sample
             self._omega = np.zeros(3)
-            return sample.as_matrix()
+            return np.asarray(sample.as_matrix(), dtype=np.float64)
         cfg = self.config
         omega = (self._raw.inv() * sample).as_rotvec() / dt
         self._omega = self._omega + smoothing_factor(dt, cfg.d_cutoff_hz) * (omega - self._omega)
@@ -134,7 +134,7 @@ class RotationOneEuroFilter:
         step = (self._rotation.inv() * sample).as_rotvec()
         self._rotation = self._rotation * Rotation.from_rotvec(smoothing_factor(dt, cutoff) * step)
         self._raw = sample
-        return self._rotation.as_matrix()
+        return np.asarray(self._rotation.as_matrix(), dtype=np.float64)
 
     def filter_wxyz(self, t: float, wxyz: ArrayLike) -> NDArray[np.float64]:
         """The same for a (w, x, y, z) quaternion (normalised first); returns wxyz with w >= 0."""

@@ -12,7 +12,7 @@ sample. The result keeps the grasp's joint solution and the tool0 pose it gives.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -130,7 +130,7 @@ class ReachabilityChecker:
         self,
         base_T_pregrasp: ArrayLike,
         base_T_grasp: ArrayLike,
-        q_seed: Sequence[float],
+        q_seed: ArrayLike,
         contact: ContactCheck | None = None,
     ) -> Reachability:
         """Reachability of the approach from `base_T_pregrasp` to `base_T_grasp` (palm, 4x4)."""
