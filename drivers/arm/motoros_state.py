@@ -21,6 +21,7 @@ from drivers.arm.motoros_protocol import (
     ValidFields,
 )
 from drivers.errors import DriverError
+from drivers.worker_thread import WorkerThread
 
 logger = logging.getLogger(__name__)
 
@@ -36,32 +37,27 @@ class StateReader:
         self.config, self._counters = config, counters
         self._cond = threading.Condition()
         self._sock: socket.socket | None = None
-        self._thread: threading.Thread | None = None
-        self._closing = threading.Event()
+        self._worker = WorkerThread("motoros-state")
         self._feedback: Feedback | None = None
         self._status: tuple[RobotStatus, float] | None = None
 
     @property
     def alive(self) -> bool:
-        return self._thread is not None and self._thread.is_alive()
+        return self._worker.is_alive
 
     def start(self) -> None:
-        self._closing.clear()
         self._sock = open_socket(self.config, self.config.state_port, "state")
-        self._thread = threading.Thread(target=self._loop, daemon=True, name="motoros-state")
-        self._thread.start()
+        self._worker.start(self._loop)
 
     def stop(self) -> None:
-        self._closing.set()
+        self._worker.stopping.set()  # before the socket closes under the reader
         sock = self._sock
         if sock is not None:
             try:
                 sock.shutdown(socket.SHUT_RDWR)
             except OSError:
                 pass
-        if self._thread is not None and self._thread is not threading.current_thread():
-            self._thread.join(timeout=2.0)
-        self._thread = None
+        self._worker.stop()
         if self._sock is not None:
             self._sock.close()
             self._sock = None
@@ -148,14 +144,14 @@ class StateReader:
         cfg = self.config
         backoff = cfg.reconnect_backoff_min
         reader = FrameReader(cfg.byte_order)
-        while not self._closing.is_set():
+        while not self._worker.stopping.is_set():
             sock = self._sock
             if sock is None:
                 try:
                     sock = open_socket(cfg, cfg.state_port, "state")
                 except DriverError as e:
                     logger.debug("state reconnect failed: %s", e)
-                    self._closing.wait(backoff)
+                    self._worker.stopping.wait(backoff)
                     backoff = min(backoff * 2.0, cfg.reconnect_backoff_max)
                     continue
                 self._sock = sock
@@ -171,7 +167,7 @@ class StateReader:
             except OSError:
                 data = b""
             if not data:
-                if not self._closing.is_set():
+                if not self._worker.stopping.is_set():
                     logger.warning("state link to %s lost; reconnecting", cfg.host)
                 self._sock = None
                 sock.close()

@@ -14,6 +14,7 @@ import numpy as np
 from drivers.camera.camera import CameraDriver, CameraFrame, load_cv2
 from drivers.errors import DriverConfigError, DriverError
 from drivers.registry import register, reject_unknown_keys
+from drivers.worker_thread import WorkerThread
 
 if TYPE_CHECKING:
     from cv2 import VideoCapture
@@ -69,8 +70,7 @@ class OpenCVCamera(CameraDriver):
     def __init__(self, config: OpenCVCameraConfig | None = None) -> None:
         self.config = config or OpenCVCameraConfig()
         self._cap: VideoCapture | None = None
-        self._thread: threading.Thread | None = None
-        self._stop = threading.Event()
+        self._worker = WorkerThread("opencv-camera")
         self._lock = threading.Lock()
         self._latest: CameraFrame | None = None
         self._fetched = True
@@ -81,7 +81,7 @@ class OpenCVCamera(CameraDriver):
 
     @property
     def is_connected(self) -> bool:
-        return self._thread is not None
+        return self._worker.started
 
     @property
     def stats(self) -> CameraStats:
@@ -90,7 +90,7 @@ class OpenCVCamera(CameraDriver):
             return CameraStats(**self._counts)
 
     def connect(self) -> None:
-        if self._thread is not None:
+        if self._worker.started:
             return
         self._cap = self._open()
         if self._cap is None:
@@ -98,16 +98,11 @@ class OpenCVCamera(CameraDriver):
                 f"cannot open camera source {self.config.source!r} "
                 "(device index, video file path or stream URL): not found, busy or unsupported"
             )
-        self._stop.clear()
-        self._thread = threading.Thread(target=self._loop, name="opencv-camera", daemon=True)
-        self._thread.start()
+        self._worker.start(self._loop)
         logger.info("camera %r opened", self.config.source)
 
     def disconnect(self) -> None:
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join(timeout=2.0)
-            self._thread = None
+        self._worker.stop()
         if self._cap is not None:
             self._cap.release()
             self._cap = None
@@ -151,7 +146,7 @@ class OpenCVCamera(CameraDriver):
 
     def _loop(self) -> None:
         backoff = self.config.backoff_initial_s
-        while not self._stop.is_set():
+        while not self._worker.stopping.is_set():
             cap = self._cap
             ok, image = cap.read() if cap is not None else (False, None)
             if ok and image is not None:
@@ -167,7 +162,7 @@ class OpenCVCamera(CameraDriver):
                 logger.warning("camera %r: read failed, reopening", self.config.source)
                 cap.release()
                 self._cap = None
-            if self._stop.wait(backoff):
+            if self._worker.stopping.wait(backoff):
                 return
             backoff = min(2 * backoff, self.config.backoff_max_s)
             self._cap = self._open()

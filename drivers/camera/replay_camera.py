@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import logging
 import math
-import threading
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -14,6 +13,7 @@ from typing import TYPE_CHECKING, Any
 from drivers.camera.camera import CameraDriver, CameraFrame, load_cv2
 from drivers.errors import DriverConfigError, DriverError
 from drivers.registry import register, reject_unknown_keys
+from drivers.worker_thread import WorkerThread
 
 if TYPE_CHECKING:
     import numpy as np
@@ -55,8 +55,7 @@ class ReplayCamera(CameraDriver):
     def __init__(self, config: ReplayCameraConfig) -> None:
         self.config = config
         self._cap: VideoCapture | None = None
-        self._thread: threading.Thread | None = None
-        self._stop = threading.Event()
+        self._worker = WorkerThread("replay-camera")
         self._latest: CameraFrame | None = None
         self.fps = 0.0
         self.finished = False
@@ -65,10 +64,10 @@ class ReplayCamera(CameraDriver):
 
     @property
     def is_connected(self) -> bool:
-        return self._thread is not None
+        return self._worker.started
 
     def connect(self) -> None:
-        if self._thread is not None:
+        if self._worker.started:
             return
         path = Path(self.config.path)
         if not path.is_file():
@@ -87,19 +86,12 @@ class ReplayCamera(CameraDriver):
             fps = self.config.fps
         self.fps = float(fps)
         self._cap = cap
-        self._stop.clear()
         self.finished = False
-        self._thread = threading.Thread(
-            target=self._loop, args=(first,), name="replay-camera", daemon=True
-        )
-        self._thread.start()
+        self._worker.start(self._loop, first)
         logger.info("replaying %s at %.2f fps x %.2f", path, self.fps, self.config.speed)
 
     def disconnect(self) -> None:
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join(timeout=2.0)
-            self._thread = None
+        self._worker.stop()
         if self._cap is not None:
             self._cap.release()
             self._cap = None
@@ -130,7 +122,7 @@ class ReplayCamera(CameraDriver):
                 index += 1  # decoding is late: skip frames to stay on the timeline
                 self.skipped += 1
             image = self._next_image(cap)
-            if self._stop.wait(max(0.0, t0 + index * period - time.monotonic())):
+            if self._worker.stopping.wait(max(0.0, t0 + index * period - time.monotonic())):
                 return
         self.finished = True
         logger.info("replay of %s finished", self.config.path)

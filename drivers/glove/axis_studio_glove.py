@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import logging
 import socket
-import threading
 import time
 from collections import Counter
 from collections.abc import Mapping
@@ -24,6 +23,7 @@ from drivers.glove.axis_skeleton import (
 )
 from drivers.glove.glove import GloveDriver, GloveFrame
 from drivers.registry import register, reject_unknown_keys
+from drivers.worker_thread import WorkerThread
 
 logger = logging.getLogger(__name__)
 
@@ -108,8 +108,7 @@ class AxisStudioGlove(GloveDriver):
     def __init__(self, config: AxisStudioGloveConfig | None = None) -> None:
         self.config = config or AxisStudioGloveConfig()
         self._sock: socket.socket | None = None
-        self._thread: threading.Thread | None = None
-        self._running = threading.Event()
+        self._worker = WorkerThread("axis-studio-glove")
         self._latest: GloveFrame | None = None
         self._received = 0
         self._frames = 0
@@ -120,7 +119,7 @@ class AxisStudioGlove(GloveDriver):
 
     @property
     def is_connected(self) -> bool:
-        return self._thread is not None
+        return self._worker.started
 
     @property
     def address(self) -> tuple[str, int]:
@@ -131,7 +130,7 @@ class AxisStudioGlove(GloveDriver):
         return str(host), int(port)
 
     def connect(self) -> None:
-        if self._thread is not None:
+        if self._worker.started:
             return
         sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
@@ -145,16 +144,11 @@ class AxisStudioGlove(GloveDriver):
             ) from e
         sock.settimeout(0.05)
         self._sock = sock
-        self._running.set()
-        self._thread = threading.Thread(target=self._loop, name="axis-studio-glove", daemon=True)
-        self._thread.start()
+        self._worker.start(self._loop)
         logger.info("listening for Axis Studio BVH broadcast on UDP %s:%d", *self.address)
 
     def disconnect(self) -> None:
-        self._running.clear()
-        if self._thread is not None:
-            self._thread.join(timeout=1.0)
-            self._thread = None
+        self._worker.stop(timeout=1.0)
         if self._sock is not None:
             self._sock.close()
             self._sock = None
@@ -224,13 +218,13 @@ class AxisStudioGlove(GloveDriver):
     def _loop(self) -> None:
         sock = self._sock
         assert sock is not None
-        while self._running.is_set():
+        while not self._worker.stopping.is_set():
             try:
                 data = sock.recv(65536)
             except TimeoutError:
                 continue
             except OSError as e:
-                if self._running.is_set():
+                if not self._worker.stopping.is_set():
                     logger.warning("glove receiver stopped: %s", e)
                 break
             self.handle_datagram(data)
