@@ -11,6 +11,7 @@ import yaml
 from numpy.typing import NDArray
 
 from sim.errors import AssetError
+from sim.retention import Retention, retention_from_dict
 from sim.transforms import se3_from_wxyz_position
 
 APPLIANCE_SCHEMA = "atconsole.appliance"
@@ -32,7 +33,8 @@ class Panel:
 @dataclass(frozen=True)
 class Component:
     """A component to extract. `com_object` (3,) m in the object (mesh) frame;
-    `appliance_T_object` 4x4; `extraction_direction` (3,) unit vector in the appliance frame."""
+    `appliance_T_object` 4x4; `extraction_direction` (3,) unit vector in the appliance frame;
+    `retention` how its fixture holds it (None: not declared)."""
 
     name: str
     description: str
@@ -42,6 +44,7 @@ class Component:
     appliance_T_object: NDArray[np.float64]
     extraction_direction: NDArray[np.float64]
     material: str
+    retention: Retention | None = None
 
 
 @dataclass(frozen=True)
@@ -124,6 +127,9 @@ def load(path: str | Path) -> Appliance:
                     appliance_T_object=_pose(c["pose"], where),
                     extraction_direction=direction / np.linalg.norm(direction),
                     material=str(c.get("material", "")),
+                    retention=None
+                    if c.get("retention") is None
+                    else retention_from_dict(c["retention"], where),
                 )
             )
     except (KeyError, TypeError) as e:

@@ -25,7 +25,10 @@ from sim.hand_spec import ACTUATORS, ALL_JOINT_NAMES, FINGER_NAMES
 from sim.transforms import is_rigid_transform
 
 AT_FILE_SCHEMA = "atconsole.at_file"
-AT_FILE_VERSION = 2
+AT_FILE_VERSION = 3
+# Still read: version 2 files (validated with position-controlled fingers, before the tendon
+# drives, the fixture, the margin and the perturbed runs) load with those fields absent (None).
+_READABLE_VERSIONS = (2, 3)
 _OLD_VERSIONS = {
     1: "version 1 files predate contact-true closing and dynamic validation: their grasps were "
     "never shown to hold; regenerate them with `atconsole generate`"
@@ -48,6 +51,11 @@ def validation_to_dict(v: GraspValidation) -> dict[str, Any]:
         "extraction_travel_m": _r(v.extraction_travel_m),
         "settle_translation_m": _r(v.settle_translation_m),
         "settle_rotation_rad": _r(v.settle_rotation_rad),
+        "extraction_margin_n": None if v.extraction_margin_n is None else _r(v.extraction_margin_n),
+        "robustness_pass_rate": None
+        if v.robustness_pass_rate is None
+        else _r(v.robustness_pass_rate),
+        "robustness_runs": v.robustness_runs,
     }
 
 
@@ -187,6 +195,9 @@ def validation_from_dict(r: FieldReader) -> GraspValidation:
         extraction_travel_m=r.number("extraction_travel_m"),
         settle_translation_m=r.number("settle_translation_m", 0.0),
         settle_rotation_rad=r.number("settle_rotation_rad", 0.0),
+        extraction_margin_n=r.optional_number("extraction_margin_n", 0.0),
+        robustness_pass_rate=r.optional_number("robustness_pass_rate", 0.0, 1.0),
+        robustness_runs=int(r.optional_number("robustness_runs", 0) or 0),
     )
 
 
@@ -303,8 +314,8 @@ def load(path: str | Path) -> list[ATSet]:
     version = r.get("version", int)
     if version in _OLD_VERSIONS:
         raise ATFileError(f"{path.name}: unsupported version {version}: {_OLD_VERSIONS[version]}")
-    if version != AT_FILE_VERSION:
+    if version not in _READABLE_VERSIONS:
         raise ATFileError(
-            f"{path.name}: unsupported version {version} (accepted: {AT_FILE_VERSION})"
+            f"{path.name}: unsupported version {version} (accepted: {list(_READABLE_VERSIONS)})"
         )
     return [set_from_dict(s, f"{path.name}: sets[{i}]") for i, s in enumerate(r.get("sets", list))]

@@ -6,7 +6,12 @@ from collections.abc import Callable, Sequence
 
 from sim.at_selection import select_diverse
 from sim.executors import Executor
-from sim.generation_workers import Outcome, ValidationJob, validation_task
+from sim.generation_workers import (
+    Outcome,
+    ValidationJob,
+    characterization_task,
+    validation_task,
+)
 from sim.grasp_command import commanded_joints, joint_vector, pulses_for
 from sim.grasp_trial import GraspTrialResult
 from sim.grasp_validation import GraspValidation, ValidationConfig
@@ -136,3 +141,39 @@ def _validation_round(
         chunk_validated(
             indices[k : k + chunk], list(zip(targets[k : k + chunk], validations, strict=True))
         )
+
+
+def characterize_offered(
+    spec: SceneSpec,
+    config: ValidationConfig,
+    validated: Sequence[ValidatedGrasp],
+    keep: int,
+    executor: Executor,
+    workers: int,
+) -> list[ValidatedGrasp]:
+    """`validated` with the extraction margin and the perturbed runs' pass rate added to the
+    grasps the set will offer (set_assembly.choose_templates' diverse choice of `keep` among
+    those that extract; the others are left as they are): some twenty short extractions each,
+    spent on the ATs shown only. Same result for any number of workers."""
+    holding = [g.trial for g in validated if g.validation.extracted]
+    offered = {t.index for t in select_diverse(holding, keep)}
+    picked = [k for k, g in enumerate(validated) if g.trial.index in offered]
+    jobs = []
+    for k in picked:
+        g = validated[k]
+        contact = dict(zip(ALL_JOINT_NAMES, (float(v) for v in g.trial.joint_positions), strict=True))
+        pose = spec.target.world_T_body @ g.trial.object_T_palm
+        jobs.append(((pose, joint_vector(contact), joint_vector(g.target_joints)), g.validation))
+    result = list(validated)
+    if not jobs:
+        return result
+    chunk = max(1, -(-len(jobs) // (2 * workers)))
+    starts = range(0, len(jobs), chunk)
+    futures = [
+        executor.submit(characterization_task, spec, config, jobs[s : s + chunk]) for s in starts
+    ]
+    for s, future in zip(starts, futures, strict=True):
+        for k, validation in zip(picked[s : s + chunk], future.result(), strict=True):
+            g = result[k]
+            result[k] = ValidatedGrasp(g.trial, g.target_joints, g.actuation, validation)
+    return result

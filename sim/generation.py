@@ -12,12 +12,16 @@ import numpy as np
 import trimesh
 
 from sim.affordance_template import ATSet, GenerationStats
-from sim.candidate_validation import choose_candidates, validate_candidates
+from sim.candidate_validation import (
+    characterize_offered,
+    choose_candidates,
+    validate_candidates,
+)
 from sim.errors import SimError
 from sim.executors import Executor, ExecutorConfig, make_executor
 from sim.generation_workers import Outcome, scene_for, sectors_task, trials_task
 from sim.grasp_trial import REJECTION_REASONS, TrialConfig
-from sim.grasp_validation import ValidationConfig
+from sim.grasp_validation import ValidationConfig, validation_parameters
 from sim.hand_spec import HAND_MODEL_ID
 from sim.sampling_region import (
     RegionConfig,
@@ -164,7 +168,11 @@ def _validate(
         if validated_so_far is not None:
             validated_so_far(validated)
 
-    return validate_candidates(spec, config.validation, candidates, executor, workers, chunk_done)
+    validated = validate_candidates(
+        spec, config.validation, candidates, executor, workers, chunk_done
+    )
+    # The grasps the set will offer get their extraction margin and perturbed runs.
+    return characterize_offered(spec, config.validation, validated, config.keep, executor, workers)
 
 
 def _run_trials(
@@ -262,15 +270,7 @@ def _assemble_set(
         "max_step_travel_m": config.trial.max_step_travel,
         "penetration_tolerance_m": config.trial.penetration_tolerance,
         "approach_standoff_m": standoff,
-        "joint_effort_limit_nm": v.joint_effort_limit_nm,
-        "preload_rad": v.preload_rad,
-        "retry_preloads_rad": list(v.retry_preloads_rad),
-        "friction": v.friction,
-        "gravity_s": v.gravity_s,
-        "extraction_distance_m": v.extraction_distance_m,
-        "resistance_weights": v.resistance_weights,
-        "hold_max_translation_m": v.max_translation_m,
-        "hold_max_rotation_rad": round(v.max_rotation_rad, 9),
+        **validation_parameters(v),
         "mass_kg": spec.mass,
         "extraction_direction": list(spec.extraction_direction),
         "object_T_world": object_T_world(spec.target.world_T_body),

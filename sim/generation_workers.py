@@ -41,7 +41,11 @@ def validation_scene_for(spec: SceneSpec, config: ValidationConfig) -> Validatio
     key = (spec.key, config)
     if key not in _VALIDATION_SCENES:
         part = PartSpec(
-            spec.target, spec.mass, spec.com_object, np.asarray(spec.extraction_direction)
+            spec.target,
+            spec.mass,
+            spec.com_object,
+            np.asarray(spec.extraction_direction),
+            spec.retention,
         )
         _VALIDATION_SCENES[key] = ValidationScene(
             spec.hand_urdf, part, spec.boxes, spec.obstacles, config
@@ -77,6 +81,16 @@ def trials_task(
         )
         for index in range(start, stop)
     ]
+
+
+def characterization_task(
+    spec: SceneSpec,
+    config: ValidationConfig,
+    jobs: Sequence[tuple[ValidationJob, GraspValidation]],
+) -> list[GraspValidation]:
+    """Each validation of `jobs` with its extraction margin and perturbed runs (an offered AT's)."""
+    scene = validation_scene_for(spec, config)
+    return [scene.characterize(pose, contact, target, v) for (pose, contact, target), v in jobs]
 
 
 def validation_task(

@@ -1,27 +1,35 @@
-"""Dynamic validation of a grasp in PyBullet: does the hand hold the part under gravity and
-carry it out of the appliance? The protocol is docs/grasp_validation.md."""
+"""Dynamic validation of a grasp in PyBullet: squeezed by the tendon-driven hand with the part in
+its fixture, is it pulled out against its retention, does it stay in the hand under gravity, by
+what margin, and how often under perturbation? The protocol is docs/grasp_validation.md."""
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
 from sim.transforms import invert
+from sim.validation_robustness import perturbed_runs
 from sim.validation_types import (
     CHECK_EVERY_STEPS,
     GRAVITY,
     GRAVITY_DIRECTIONS,
     GraspValidation,
     PartSpec,
+    Retention,
     ValidationConfig,
+    validation_parameters,
 )
 from sim.validation_world import ValidationWorld, inertia_about_com
 
 
-class _Settled(NamedTuple):
+SHORTEST_PULL_M = 0.03  # a short pull (margin, perturbed runs) is never shorter than this
+
+
+class Settled(NamedTuple):
     """The part after the squeeze: its pose in the palm frame (4x4) and how far the squeeze
     moved it from the AT's pose (m, rad)."""
 
@@ -30,25 +38,26 @@ class _Settled(NamedTuple):
     rotation_rad: float
 
 
-# Per gravity direction: held, largest translation (m), largest rotation (rad)
-_GravityResults = tuple[dict[str, bool], dict[str, float], dict[str, float]]
-# The extraction: extracted, part travel (m), largest displacement (m, rad)
-_ExtractionResult = tuple[bool, float, float, float]
+class Pulled(NamedTuple):
+    """An extraction: the part stayed in the hand and cleared its fixture; its travel along the
+    extraction direction (m) and largest displacement relative to the palm (m, rad)."""
+
+    extracted: bool
+    travel_m: float
+    translation_m: float
+    rotation_rad: float
 
 
-def _result(
-    settled: _Settled, gravity: _GravityResults, extraction: _ExtractionResult
-) -> GraspValidation:
-    holds, translations, rotations = gravity
-    extracted, travel, translation, rotation = extraction
+def _rejected(settled: Settled) -> GraspValidation:
+    """The squeeze alone moved the part out of the AT's pose: nothing else is tested."""
     return GraspValidation(
-        holds=holds,
-        translation_m=translations,
-        rotation_rad=rotations,
-        extracted=extracted,
-        extraction_translation_m=translation,
-        extraction_rotation_rad=rotation,
-        extraction_travel_m=travel,
+        holds=dict.fromkeys(GRAVITY_DIRECTIONS, False),
+        translation_m=dict.fromkeys(GRAVITY_DIRECTIONS, settled.translation_m),
+        rotation_rad=dict.fromkeys(GRAVITY_DIRECTIONS, settled.rotation_rad),
+        extracted=False,
+        extraction_translation_m=settled.translation_m,
+        extraction_rotation_rad=settled.rotation_rad,
+        extraction_travel_m=0.0,
         settle_translation_m=settled.translation_m,
         settle_rotation_rad=settled.rotation_rad,
     )
@@ -59,25 +68,72 @@ class ValidationScene(ValidationWorld):
     built world, so its result does not depend on what the client simulated before (worker
     count, order)."""
 
+    @property
+    def weight_n(self) -> float:
+        return self.part.mass * GRAVITY
+
     def validate(
         self,
         world_T_palm: NDArray[np.float64],
         contact_q: NDArray[np.float64],
         target_q: NDArray[np.float64],
     ) -> GraspValidation:
-        """Run the six gravity tests and the extraction for the hand at `world_T_palm` (4x4),
-        starting at its contact posture `contact_q` (17,) rad and commanded to `target_q` (17,)
-        rad (ALL_JOINT_NAMES order).
+        """The protocol for the hand at `world_T_palm` (4x4), starting at its contact posture
+        `contact_q` (17,) rad and commanded to `target_q` (17,) rad (ALL_JOINT_NAMES order):
+        squeeze in the fixture, extraction against the declared retention plus
+        `resistance_weights` part weights, and for a grasp that extracts, the six gravity tests
+        on the part in the hand (`characterize` adds the margin and the perturbed runs)."""
+        c = self.config
+        settled = self.squeeze(world_T_palm, contact_q, target_q, c.grip)
+        if not self.settled_in_place(settled):
+            return _rejected(settled)
+        p = self._p
+        squeezed = p.saveState(physicsClientId=self.client)
+        retention_squeezed = self.retention_state
+        pulled = self.pull(world_T_palm, settled, c.resistance_weights * self.weight_n)
+        holds = dict.fromkeys(GRAVITY_DIRECTIONS, False)
+        translations = dict.fromkeys(GRAVITY_DIRECTIONS, pulled.translation_m)
+        rotations = dict.fromkeys(GRAVITY_DIRECTIONS, pulled.rotation_rad)
+        if pulled.extracted:
+            holds, translations, rotations = self._gravity_tests(world_T_palm)
+        p.removeState(squeezed, physicsClientId=self.client)
+        return GraspValidation(
+            holds=holds,
+            translation_m=translations,
+            rotation_rad=rotations,
+            extracted=pulled.extracted,
+            extraction_translation_m=pulled.translation_m,
+            extraction_rotation_rad=pulled.rotation_rad,
+            extraction_travel_m=pulled.travel_m,
+            settle_translation_m=settled.translation_m,
+            settle_rotation_rad=settled.rotation_rad,
+        )
 
-        Each test starts from the grasp as the squeeze left it; the part is held if, from
-        there, it never moves `max_translation_m` / `max_rotation_rad` relative to the palm
-        (a test stops as soon as it has), and the squeeze itself moved it less than that from
-        the AT's pose."""
-        settled = self._squeeze(world_T_palm, contact_q, target_q)
-        if isinstance(settled, GraspValidation):
-            return settled
-        gravity = self._gravity_tests(world_T_palm, target_q, settled)
-        return _result(settled, gravity, self._extract(world_T_palm, contact_q, target_q))
+    def characterize(
+        self,
+        world_T_palm: NDArray[np.float64],
+        contact_q: NDArray[np.float64],
+        target_q: NDArray[np.float64],
+        validation: GraspValidation,
+    ) -> GraspValidation:
+        """`validation` (of this grasp, by `validate`) with its extraction margin and perturbed
+        runs' pass rate, for a grasp that extracted (unchanged otherwise): what an offered AT
+        carries. Run for the offered ATs only: it costs some twenty short extractions."""
+        c, p = self.config, self._p
+        if not validation.extracted:
+            return validation
+        settled = self.squeeze(world_T_palm, contact_q, target_q, c.grip)
+        squeezed = p.saveState(physicsClientId=self.client)
+        margin = self._margin(world_T_palm, settled, (squeezed, self.retention_state))
+        p.removeState(squeezed, physicsClientId=self.client)
+        runs = c.robustness_runs
+        pass_rate = perturbed_runs(self, world_T_palm, contact_q, target_q) if runs else None
+        return replace(
+            validation,
+            extraction_margin_n=margin,
+            robustness_pass_rate=pass_rate,
+            robustness_runs=runs if pass_rate is not None else 0,
+        )
 
     def validate_if_extracted(
         self,
@@ -85,69 +141,148 @@ class ValidationScene(ValidationWorld):
         contact_q: NDArray[np.float64],
         target_q: NDArray[np.float64],
     ) -> GraspValidation | None:
-        """What `validate` returns when the grasp extracts the part, else None: the extraction
-        runs first and the gravity tests only after it succeeded. Each phase starts from a
-        freshly built world, so the result equals `validate`'s."""
-        extraction = self._extract(world_T_palm, contact_q, target_q)
-        if not extraction[0]:
-            return None
-        settled = self._squeeze(world_T_palm, contact_q, target_q)
-        if isinstance(settled, GraspValidation):
-            return None  # the squeeze alone pushed the part out of the AT
-        return _result(settled, self._gravity_tests(world_T_palm, target_q, settled), extraction)
+        """What `validate` returns when the grasp extracts the part, else None (the protocol
+        already runs the extraction before anything that costs more)."""
+        validation = self.validate(world_T_palm, contact_q, target_q)
+        return validation if validation.extracted else None
 
-    def _squeeze(
+    # --- the phases ----------------------------------------------------------------------
+    def squeeze(
         self,
         world_T_palm: NDArray[np.float64],
         contact_q: NDArray[np.float64],
         target_q: NDArray[np.float64],
-    ) -> _Settled | GraspValidation:
-        """Build the world and squeeze: how the part settled in the hand, or the failed
-        validation if the squeeze alone pushed the part out of the AT."""
-        c = self.config
-        self._build()
+        grip: float,
+        mass_scale: float = 1.0,
+        friction_scale: float = 1.0,
+        squeeze_s: float | None = None,
+    ) -> Settled:
+        """Build the world, put the hand at the grasp and let the drives press for `squeeze_s`,
+        the part in its fixture under gravity: how far that moved it from the AT's pose."""
+        self._build(mass_scale, friction_scale)
         palm_T_part_at = invert(world_T_palm) @ self.part.target.world_T_body
-        # The part does not touch the housing (its fixtures are the extraction's resistance);
-        # the housing stays solid for the hand.
-        self._reset(world_T_palm, contact_q, target_q)
-        for _ in range(self._steps(c.squeeze_s)):
+        self._reset(world_T_palm, contact_q, target_q, grip)
+        for _ in range(self._steps(self.config.squeeze_s if squeeze_s is None else squeeze_s)):
             self._step()
-        settle_translation, settle_rotation = self._displacement(palm_T_part_at)
-        if settle_translation < c.max_translation_m and settle_rotation < c.max_rotation_rad:
-            palm_T_part = invert(self._palm_pose()) @ self._part_pose()
-            return _Settled(palm_T_part, settle_translation, settle_rotation)
-        return GraspValidation(
-            holds=dict.fromkeys(GRAVITY_DIRECTIONS, False),
-            translation_m=dict.fromkeys(GRAVITY_DIRECTIONS, settle_translation),
-            rotation_rad=dict.fromkeys(GRAVITY_DIRECTIONS, settle_rotation),
-            extracted=False,
-            extraction_translation_m=settle_translation,
-            extraction_rotation_rad=settle_rotation,
-            extraction_travel_m=0.0,
-            settle_translation_m=settle_translation,
-            settle_rotation_rad=settle_rotation,
+        translation, rotation = self._displacement(palm_T_part_at)
+        palm_T_part = invert(self._palm_pose()) @ self._part_pose()
+        return Settled(palm_T_part, translation, rotation)
+
+    def settled_in_place(self, settled: Settled) -> bool:
+        c = self.config
+        return (
+            settled.translation_m <= c.settle_max_translation_m
+            and settled.rotation_rad <= c.settle_max_rotation_rad
         )
 
-    def _gravity_tests(
+    def clear_distance_m(self) -> float:
+        """The part's travel after which it is out of its fixture (0 for a free part)."""
+        retention: Retention | None = self.part.retention
+        return 0.0 if retention is None else retention.clear_m
+
+    def pull(
         self,
         world_T_palm: NDArray[np.float64],
-        target_q: NDArray[np.float64],
-        settled: _Settled,
-    ) -> _GravityResults:
-        """The six gravity tests, each from the state the squeeze (just run) left."""
+        settled: Settled,
+        extra_resistance_n: float,
+        distance_m: float | None = None,
+        hold_s: float | None = None,
+    ) -> Pulled:
+        """From the squeezed state: the hand moves `distance_m` (default `extraction_distance_m`)
+        along the extraction direction, a minimum-jerk profile at the protocol's pace, against
+        the retention and `extra_resistance_n` (N, where the retention acts), then holds still
+        for `squeeze_s`. Extracted = the part stayed in the hand, made `min_extraction_travel`
+        of the hand's travel and cleared its fixture."""
+        c = self.config
+        distance = c.extraction_distance_m if distance_m is None else distance_m
+        direction = np.asarray(self.part.extraction_direction, dtype=np.float64)
+        self.extra_resistance_n = extra_resistance_n
+        start = self.travel()
+        moves = self._steps(c.extraction_s * distance / c.extraction_distance_m)
+
+        def move(k: int) -> None:
+            if k < moves:
+                s = (k + 1) / moves
+                progress = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)  # minimum-jerk profile
+                pose = world_T_palm.copy()
+                pose[:3, 3] += progress * distance * direction
+                self._hold_palm(pose)
+            self._step()
+
+        kept, translation, rotation = self._run_while_held(
+            moves + self._steps(c.squeeze_s if hold_s is None else hold_s), settled.palm_T_part, move
+        )
+        self.extra_resistance_n = 0.0
+        travel = self.travel() - start
+        extracted = bool(
+            kept
+            and travel >= c.min_extraction_travel * distance
+            and self.travel() >= self.clear_distance_m()
+        )
+        return Pulled(extracted, travel, translation, rotation)
+
+    def short_pull(
+        self, world_T_palm: NDArray[np.float64], settled: Settled, extra_resistance_n: float
+    ) -> Pulled:
+        """The pull of the margin search and the perturbed runs: until the part is
+        `short_pull_past_clear_m` past its fixture, at the full pull's pace, then `short_hold_s`
+        still."""
+        c = self.config
+        distance = min(
+            c.extraction_distance_m,
+            max(self.clear_distance_m() + c.short_pull_past_clear_m, SHORTEST_PULL_M),
+        )
+        return self.pull(world_T_palm, settled, extra_resistance_n, distance, c.short_hold_s)
+
+    def _margin(
+        self,
+        world_T_palm: NDArray[np.float64],
+        settled: Settled,
+        squeezed: tuple[int, tuple[bool, float]],
+    ) -> float:
+        """The largest extra resistance (N) the grasp, which extracted against
+        `resistance_weights` weights, still extracts against: bisection between that and
+        `margin_max_weights` weights, each trial from the squeezed state."""
+        c, p = self.config, self._p
+
+        def extracts(force: float) -> bool:
+            p.restoreState(stateId=squeezed[0], physicsClientId=self.client)
+            self.hand.disable_motors()
+            self.retention_active, self.retention_state = True, squeezed[1]
+            return self.short_pull(world_T_palm, settled, force).extracted
+
+        low, high = c.resistance_weights * self.weight_n, c.margin_max_weights * self.weight_n
+        if extracts(high):
+            return high
+        for _ in range(c.margin_bisections):
+            middle = 0.5 * (low + high)
+            if extracts(middle):
+                low = middle
+            else:
+                high = middle
+        return low
+
+    def _gravity_tests(
+        self, world_T_palm: NDArray[np.float64]
+    ) -> tuple[dict[str, bool], dict[str, float], dict[str, float]]:
+        """The six gravity tests, each from the part as the extraction (just run) left it, out
+        of its fixture and in the hand: held if it never moves `max_translation_m` /
+        `max_rotation_rad` relative to the palm in `gravity_s`."""
         p, c = self._p, self.config
-        squeezed = p.saveState(physicsClientId=self.client)
+        extracted = p.saveState(physicsClientId=self.client)
+        palm_T_part = invert(self._palm_pose()) @ self._part_pose()
         holds, translations, rotations = {}, {}, {}
+        self.retention_active = False  # out of the fixture
         for name, direction in GRAVITY_DIRECTIONS.items():
-            p.restoreState(stateId=squeezed, physicsClientId=self.client)
-            self._drive_fingers(target_q)
-            self._hold_palm(world_T_palm)
+            p.restoreState(stateId=extracted, physicsClientId=self.client)
+            self.hand.disable_motors()
             p.setGravity(*(GRAVITY * np.asarray(direction)), physicsClientId=self.client)
-            kept, translations[name], rotations[name] = self._run_while_held(
-                self._steps(c.gravity_s), settled.palm_T_part, lambda _: self._step()
+            holds[name], translations[name], rotations[name] = self._run_while_held(
+                self._steps(c.gravity_s), palm_T_part, lambda _: self._step()
             )
-            holds[name] = kept
-        p.removeState(squeezed, physicsClientId=self.client)
+        p.setGravity(0.0, 0.0, -GRAVITY, physicsClientId=self.client)
+        self.retention_active = True
+        p.removeState(extracted, physicsClientId=self.client)
         return holds, translations, rotations
 
     def _run_while_held(
@@ -170,55 +305,14 @@ class ValidationScene(ValidationWorld):
                     return False, worst_translation, worst_rotation
         return True, worst_translation, worst_rotation
 
-    def _extract(
-        self,
-        world_T_palm: NDArray[np.float64],
-        contact_q: NDArray[np.float64],
-        target_q: NDArray[np.float64],
-    ) -> _ExtractionResult:
-        """The hand pulls the part out along the extraction direction against a constant
-        resistance; returns (extracted, part travel m, largest displacement m, rad)."""
-        p, c = self._p, self.config
-        direction = np.asarray(self.part.extraction_direction, dtype=np.float64)
-        resistance = (-c.resistance_weights * self.part.mass * GRAVITY * direction).tolist()
-        self._build()
-        self._reset(world_T_palm, contact_q, target_q)
-
-        def pulled_step() -> None:
-            position = p.getBasePositionAndOrientation(self.part_id, physicsClientId=self.client)[0]
-            p.applyExternalForce(
-                self.part_id, -1, resistance, position, p.WORLD_FRAME, physicsClientId=self.client
-            )
-            self._step()
-
-        for _ in range(self._steps(c.squeeze_s)):
-            pulled_step()
-        start = self._part_pose()[:3, 3]
-        palm_T_part_settled = invert(self._palm_pose()) @ self._part_pose()
-        moves = self._steps(c.extraction_s)
-
-        def move(k: int) -> None:
-            if k < moves:
-                s = (k + 1) / moves
-                progress = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)  # minimum-jerk profile
-                pose = world_T_palm.copy()
-                pose[:3, 3] += progress * c.extraction_distance_m * direction
-                self._hold_palm(pose)
-            pulled_step()
-
-        kept, translation, rotation = self._run_while_held(
-            moves + self._steps(c.squeeze_s), palm_T_part_settled, move
-        )
-        travel = float((self._part_pose()[:3, 3] - start) @ direction)
-        extracted = bool(kept and travel >= c.min_extraction_travel * c.extraction_distance_m)
-        return extracted, travel, translation, rotation
-
 
 __all__ = [
     "GRAVITY_DIRECTIONS",
     "GraspValidation",
     "PartSpec",
+    "Retention",
     "ValidationConfig",
     "ValidationScene",
     "inertia_about_com",
+    "validation_parameters",
 ]

@@ -151,6 +151,17 @@ COMPONENTS = (
         # Slot sleeve: A's inner end touches the cavity wall, 15 mm inside the sleeve.
         "position": (CAVITY_WALL_X + SHEET + 0.0550 + 0.0005, 0.0, 0.2000),
         "extraction_direction": [1.0, 0.0, 0.0],
+        # The sleeve's top and bottom plates clamp A's inner 15 mm (object frame x = -0.048).
+        "retention": {
+            "kind": "sleeve_friction",
+            "points": [[-0.048, 0.0, 0.025], [-0.048, 0.0, -0.025]],
+            "force_n": 3.0,
+            "release_m": 0.0145,
+            "clear_m": 0.015,
+            "source": "assumption: the spring-steel sleeve clamps the can with about 10 N, "
+            "steel on aluminium mu ~0.3, so 3 N of sliding friction along the slot until the "
+            "can's inner end leaves the 15 mm sleeve (14.5 mm of travel)",
+        },
     },
     {
         "name": "B",
@@ -161,6 +172,16 @@ COMPONENTS = (
         "material": "FR4 board on ABS carrier",
         "position": (0.140, -0.128, 0.0880 + 0.0400 + 0.0005),
         "extraction_direction": [0.0, 0.0, 1.0],
+        # The two edge clips grip the carrier at its lower edge (object frame z = -0.028).
+        "retention": {
+            "kind": "clip",
+            "points": [[-0.041, -0.004, -0.028], [0.041, -0.004, -0.028]],
+            "force_n": 12.0,
+            "release_m": 0.0015,
+            "clear_m": 0.025,
+            "source": "assumption: two ABS snap clips break out at about 6 N each (12 N in "
+            "all) after a 1.5 mm detent; the board leaves the 25 mm clip plates after 25 mm",
+        },
     },
     {
         "name": "C",
@@ -171,6 +192,15 @@ COMPONENTS = (
         "material": "laminated steel core, copper windings",
         "position": (0.140, 0.030, 0.0310 + 0.029 + 0.0005),
         "extraction_direction": [0.0, 0.0, 1.0],
+        "retention": {
+            "kind": "resting",
+            "points": [],
+            "force_n": 0.0,
+            "release_m": 0.0,
+            "clear_m": 0.005,
+            "source": "its bolts removed, C rests on its two posts: gravity and contact only; "
+            "5 mm lifts its flange off them",
+        },
     },
 )
 
@@ -201,6 +231,7 @@ def build(out_dir: Path) -> Path:
                     "wxyz": [1.0, 0.0, 0.0, 0.0],
                 },
                 "extraction_direction": spec["extraction_direction"],
+                "retention": spec["retention"],
             }
         )
     document = {

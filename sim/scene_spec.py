@@ -14,6 +14,7 @@ from sim.appliance import Appliance
 from sim.component_mesh import load_component_mesh, mesh_center_of_mass
 from sim.errors import SimError
 from sim.physics_scene import BoxObstacle, MeshBody
+from sim.retention import Retention
 from sim.wrist import WristCylinder
 
 
@@ -31,6 +32,7 @@ class SceneSpec:
     mass: float = 0.3  # kg
     extraction_direction: tuple[float, float, float] = (0.0, 0.0, 1.0)  # unit, world frame
     wrist: tuple[WristCylinder, ...] = ()  # the wrist behind the hand; () = DEFAULT_WRIST
+    retention: Retention | None = None  # how its fixture holds it (appliance YAML)
 
     @property
     def key(self) -> str:
@@ -58,6 +60,8 @@ class SceneSpec:
                 np.asarray([cylinder.radius, cylinder.length]).tobytes()
                 + np.ascontiguousarray(cylinder.palm_T_cylinder).tobytes()
             )
+        if self.retention is not None:  # none for a free part: its keys stay as they were
+            digest.update(repr(self.retention.to_dict()).encode())
         return digest.hexdigest()
 
     @property
@@ -109,6 +113,7 @@ def appliance_scene_specs(
                 hand_urdf=default_hand_urdf(),
                 mass=component.mass,
                 extraction_direction=extraction_unit_vector(component.extraction_direction),
+                retention=component.retention,
             )
         )
     return specs

@@ -42,9 +42,17 @@ class ValidatedGrasp:
 
 
 def rank_key(grasp: ValidatedGrasp) -> tuple[float, ...]:
-    """The default order: grasps that extract first, then by directions held, then by d_h."""
+    """The default order: grasps that extract first, then by the share of perturbed runs that
+    extract, then by extraction margin (N), directions held, and d_h."""
     v = grasp.validation
-    return (-float(v.extracted), -v.directions_held, grasp.trial.d_h, grasp.trial.index)
+    return (
+        -float(v.extracted),
+        -(v.robustness_pass_rate or 0.0),
+        -(v.extraction_margin_n or 0.0),
+        -v.directions_held,
+        grasp.trial.d_h,
+        grasp.trial.index,
+    )
 
 
 def choose_templates(

@@ -1,8 +1,11 @@
-"""The PyBullet world of a grasp validation: housing and other parts static, the part a free
-body of convex pieces, the hand held at the palm by a constraint and position-driven."""
+"""The PyBullet world of a grasp validation: the housing and the other parts static, the part a
+free body of convex pieces where it is installed, collidable with them, under gravity from the
+first step to the last, held by its declared retention; the hand held at the palm by a
+constraint and driven by its tendon drives (sim/tendon_drive.py)."""
 
 from __future__ import annotations
 
+import math
 import tempfile
 from collections.abc import Sequence
 from pathlib import Path
@@ -23,8 +26,22 @@ from sim.physics_scene import (
     pybullet,
     self_collision_pairs,
 )
-from sim.transforms import invert, pybullet_from_se3, rotation_angle_between, se3_from_pybullet
-from sim.validation_types import PartSpec, ValidationConfig
+from sim.tendon_drive import TendonHand
+from sim.transforms import (
+    invert,
+    pybullet_from_se3,
+    rotation_angle_between,
+    se3_from_pybullet,
+    transform_points,
+)
+from sim.retention import Retention
+from sim.validation_types import GRAVITY, HAND_FRICTION, PartSpec, ValidationConfig
+
+# The sleeve's friction as a stick-slip element (a bristle model): stuck, the part is held by a
+# stiff spring-damper to an anchor that follows it once the force reaches the friction figure.
+STICK_STIFFNESS_N_PER_M = 3000.0
+STICK_DAMPING_N_S_PER_M = 15.0
+CLIP_DAMPING_RATIO = 0.5  # of the clip spring's critical damping on the part's mass
 
 
 def inertia_about_com(
@@ -48,9 +65,9 @@ def inertia_about_com(
 
 
 class ValidationWorld:
-    """A PyBullet DIRECT client with the static housing and other parts, the part as a free body
-    and the hand, whose palm is held (and moved) by a fixed constraint. `_build` recreates the
-    whole world, so that what runs next does not depend on what ran before."""
+    """A PyBullet DIRECT client with the static housing and other parts, the part and the hand,
+    whose palm is held (and moved) by a fixed constraint. `_build` recreates the whole world, so
+    that what runs next does not depend on what ran before."""
 
     def __init__(
         self,
@@ -72,26 +89,32 @@ class ValidationWorld:
         self._moments = moments
         self._axes_xyzw = pybullet_from_se3(np.block([[axes, np.zeros((3, 1))], [0, 0, 0, 1]]))[1]
         self._object_T_inertial = se3_from_pybullet(np.asarray(part.com_object), self._axes_xyzw)
+        self._direction = np.asarray(part.extraction_direction, dtype=np.float64)
+        self._installed = part.target.world_T_body[:3, 3] @ self._direction
         p = pybullet
         with _quiet_c_output():
             self.client = p.connect(p.DIRECT)
         self._p = p
+        self.extra_resistance_n = 0.0  # constant force opposing the extraction (N)
+        self.retention_active = True
         self._build()
 
-    def _build(self) -> None:
-        """(Re)create the whole world: an empty simulation, then housing, part, hand."""
+    def _build(self, mass_scale: float = 1.0, friction_scale: float = 1.0) -> None:
+        """(Re)create the whole world: an empty simulation, then housing, part, hand; the part's
+        mass and the friction pairs scaled (the robustness runs' perturbations)."""
         p, config = self._p, self.config
         p.resetSimulation(physicsClientId=self.client)
         p.setTimeStep(config.time_step_s, physicsClientId=self.client)
         p.setPhysicsEngineParameter(
             numSolverIterations=config.solver_iterations, physicsClientId=self.client
         )
+        p.setGravity(0.0, 0.0, -GRAVITY, physicsClientId=self.client)
         self.environment_ids: list[int] = []
         if self._boxes:
             self.environment_ids.extend(add_static_boxes(self.client, self._boxes))
         self.environment_ids += [add_static_mesh(self.client, m) for m in self._obstacles]
-        self.part_id = self._add_part(self.part)
-        self._set_part_collides_with_environment(False)
+        self.mass = self.part.mass * mass_scale
+        self.part_id = self._add_part(self.mass)
         with _quiet_c_output():
             self.hand_id = p.loadURDF(
                 self._hand_urdf,
@@ -103,22 +126,30 @@ class ValidationWorld:
         for j in range(p.getNumJoints(self.hand_id, physicsClientId=self.client)):
             joints[p.getJointInfo(self.hand_id, j, physicsClientId=self.client)[1].decode()] = j
         self.joint_indices = [joints[n] for n in ALL_JOINT_NAMES]
-        self._limit_self_collision(joints)
+        self._limit_self_collision()
+        self.hand = TendonHand(p, self.client, self.hand_id, self.joint_indices, config.drive)
+        self.hand.setup()
         dynamics = p.getDynamicsInfo(self.hand_id, PALM_LINK, physicsClientId=self.client)
         self._palm_T_inertial = se3_from_pybullet(dynamics[3], dynamics[4])
-        for body in (*self.environment_ids, self.part_id):
-            p.changeDynamics(body, -1, lateralFriction=config.friction, physicsClientId=self.client)
+        # Bullet multiplies the two coefficients of a pair: the hand's are 1.0, so the part's
+        # coefficient is the hand-part pair; the housing's make the part-housing pair the same.
+        part_mu = config.friction * friction_scale
+        p.changeDynamics(self.part_id, -1, lateralFriction=part_mu, physicsClientId=self.client)
+        for body in self.environment_ids:
+            p.changeDynamics(body, -1, lateralFriction=1.0, physicsClientId=self.client)
         for link in [PALM_LINK, *self.joint_indices]:
             p.changeDynamics(
-                self.hand_id, link, lateralFriction=config.friction, physicsClientId=self.client
+                self.hand_id, link, lateralFriction=HAND_FRICTION, physicsClientId=self.client
             )
         self.constraint = p.createConstraint(
             self.hand_id, -1, -1, -1, p.JOINT_FIXED, [0, 0, 0], [0, 0, 0], [0, 0, 0],
             physicsClientId=self.client,
         )  # fmt: skip
+        self.extra_resistance_n, self.retention_active = 0.0, True
+        self.retention_state: tuple[bool, float] = (False, 0.0)  # clip released, sleeve anchor m
 
     # --- building -----------------------------------------------------------------------
-    def _limit_self_collision(self, joints: dict[str, int]) -> None:
+    def _limit_self_collision(self) -> None:
         """Only the link pairs that can really meet collide (physics_scene.self_collision_pairs,
         as in the trials): the thumb's metacarpal sits inside the palm's thenar region by
         design, and a simulated overlap there would throw the thumb open."""
@@ -137,9 +168,9 @@ class ValidationWorld:
                         physicsClientId=self.client,
                     )  # fmt: skip
 
-    def _add_part(self, part: PartSpec) -> int:
+    def _add_part(self, mass: float) -> int:
         """The part as a compound of its convex pieces, its inertial frame at the given COM
-        along its principal axes."""
+        along its principal axes, where it is installed."""
         p = self._p
         shape = p.createCollisionShapeArray(
             shapeTypes=[p.GEOM_MESH] * len(self._piece_files),
@@ -148,19 +179,20 @@ class ValidationWorld:
         )
         if shape < 0:
             raise RuntimeError("PyBullet refused the part's convex pieces")
-        position, xyzw = pybullet_from_se3(part.target.world_T_body)
+        position, xyzw = pybullet_from_se3(self.part.target.world_T_body)
         body = p.createMultiBody(
-            part.mass,
+            mass,
             shape,
             -1,
             position,
             xyzw,
-            baseInertialFramePosition=np.asarray(part.com_object).tolist(),
+            baseInertialFramePosition=np.asarray(self.part.com_object).tolist(),
             baseInertialFrameOrientation=self._axes_xyzw,
             physicsClientId=self.client,
         )
+        moments = self._moments * (mass / self.part.mass)
         p.changeDynamics(
-            body, -1, localInertiaDiagonal=self._moments.tolist(), collisionMargin=0.0,
+            body, -1, localInertiaDiagonal=moments.tolist(), collisionMargin=0.0,
             physicsClientId=self.client,
         )  # fmt: skip
         return body
@@ -185,6 +217,10 @@ class ValidationWorld:
         )
         return se3_from_pybullet(position, xyzw) @ invert(self._palm_T_inertial)
 
+    def travel(self) -> float:
+        """The part's travel (m) along the extraction direction from where it is installed."""
+        return float(self._part_pose()[:3, 3] @ self._direction - self._installed)
+
     def _hold_palm(self, world_T_palm: NDArray[np.float64]) -> None:
         position, xyzw = pybullet_from_se3(world_T_palm @ self._palm_T_inertial)
         self._p.changeConstraint(
@@ -195,58 +231,73 @@ class ValidationWorld:
             physicsClientId=self.client,
         )
 
-    def _set_part_collides_with_environment(self, enabled: bool) -> None:
-        for body in self.environment_ids:
-            self._p.setCollisionFilterPair(
-                self.part_id, body, -1, -1, int(enabled), physicsClientId=self.client
-            )
-
     def _reset(
         self,
         world_T_palm: NDArray[np.float64],
         contact_q: NDArray[np.float64],
         target_q: NDArray[np.float64],
+        grip: float,
     ) -> None:
+        """Hand at `world_T_palm` in the contact posture, commanded to `target_q` at `grip`."""
         p = self._p
         position, xyzw = pybullet_from_se3(world_T_palm @ self._palm_T_inertial)
         p.resetBasePositionAndOrientation(self.hand_id, position, xyzw, physicsClientId=self.client)
         p.resetBaseVelocity(self.hand_id, [0, 0, 0], [0, 0, 0], physicsClientId=self.client)
         for index, angle in zip(self.joint_indices, contact_q, strict=True):
             p.resetJointState(self.hand_id, index, float(angle), 0.0, physicsClientId=self.client)
-        self._drive_fingers(target_q)
+        self.hand.command(target_q, grip)
         self._hold_palm(world_T_palm)
-        self._reset_part()
-
-    def _drive_fingers(self, target_q: NDArray[np.float64]) -> None:
-        """Position control of every joint towards `target_q` (17,) rad under the effort limit
-        (re-applied after every restoreState, which does not keep motor settings): a blocked
-        finger presses with at most the effort limit."""
-        p = self._p
-        for index, angle in zip(self.joint_indices, target_q, strict=True):
-            p.setJointMotorControl2(
-                self.hand_id,
-                index,
-                p.POSITION_CONTROL,
-                targetPosition=float(angle),
-                force=self.config.joint_effort_limit_nm,
-                maxVelocity=self.config.joint_max_velocity,
-                positionGain=self.config.position_gain,
-                physicsClientId=self.client,
-            )
-
-    def _reset_part(self) -> None:
-        p = self._p
-        part_position, part_xyzw = pybullet_from_se3(
-            self.part.target.world_T_body @ self._object_T_inertial
-        )
-        p.resetBasePositionAndOrientation(
-            self.part_id, part_position, part_xyzw, physicsClientId=self.client
-        )
-        p.resetBaseVelocity(self.part_id, [0, 0, 0], [0, 0, 0], physicsClientId=self.client)
-        p.setGravity(0, 0, 0, physicsClientId=self.client)
 
     def _step(self) -> None:
+        """One step: the drives' torques, the retention and extra resistance, then the solver."""
+        self.hand.apply()
+        self._apply_part_forces()
         self._p.stepSimulation(physicsClientId=self.client)
+
+    def _apply_part_forces(self) -> None:
+        retention = self.part.retention
+        force = self.extra_resistance_n
+        if retention is not None and self.retention_active:
+            force += self._retention_force(retention)
+        if force == 0.0:
+            return
+        if retention is not None and retention.points_object:
+            points = transform_points(self._part_pose(), np.asarray(retention.points_object))
+        else:
+            points = transform_points(self._part_pose(), self.part.com_object)
+        share = (-force / len(points) * self._direction).tolist()
+        for point in points:
+            self._p.applyExternalForce(
+                self.part_id, -1, share, point.tolist(), self._p.WORLD_FRAME,
+                physicsClientId=self.client,
+            )  # fmt: skip
+
+    def _retention_force(self, retention: Retention) -> float:
+        """The force (N) the fixture opposes the extraction with now (negative: pulls it out);
+        updates the clip's and the sleeve's state."""
+        released, anchor = self.retention_state
+        travel = self.travel()
+        if retention.kind == "sleeve_friction" and travel < retention.release_m:
+            velocity = self._p.getBaseVelocity(self.part_id, physicsClientId=self.client)[0]
+            speed = float(np.asarray(velocity) @ self._direction)
+            force = STICK_STIFFNESS_N_PER_M * (travel - anchor) + STICK_DAMPING_N_S_PER_M * speed
+            if abs(force) > retention.force_n:  # slipping: the anchor follows the part
+                force = float(np.sign(force)) * retention.force_n
+                anchor = travel - force / STICK_STIFFNESS_N_PER_M
+            self.retention_state = (released, anchor)
+            return force
+        if retention.kind == "clip" and not released:
+            if travel >= retention.release_m:
+                self.retention_state = (True, anchor)  # broken out: the clips let go
+                return 0.0
+            if travel <= 0.0:
+                return 0.0
+            stiffness = retention.force_n / retention.release_m
+            velocity = self._p.getBaseVelocity(self.part_id, physicsClientId=self.client)[0]
+            speed = float(np.asarray(velocity) @ self._direction)
+            damping = CLIP_DAMPING_RATIO * 2.0 * math.sqrt(stiffness * self.mass)
+            return float(np.clip(stiffness * travel + damping * speed, 0.0, retention.force_n))
+        return 0.0
 
     def _steps(self, seconds: float) -> int:
         return max(1, int(round(seconds / self.config.time_step_s)))
@@ -255,8 +306,6 @@ class ValidationWorld:
         palm_T_part = invert(self._palm_pose()) @ self._part_pose()
         translation = float(np.linalg.norm(palm_T_part[:3, 3] - palm_T_part_start[:3, 3]))
         return translation, rotation_angle_between(palm_T_part, palm_T_part_start)
-
-    # --- the protocol -------------------------------------------------------------------
 
 
 def _write_pieces(pieces: Sequence[NDArray[np.float64]], folder: Path) -> list[str]:

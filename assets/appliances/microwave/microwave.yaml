@@ -286,6 +286,21 @@ components:
   - 1.0
   - 0.0
   - 0.0
+  retention:
+    kind: sleeve_friction
+    points:
+    - - -0.048
+      - 0.0
+      - 0.025
+    - - -0.048
+      - 0.0
+      - -0.025
+    force_n: 3.0
+    release_m: 0.0145
+    clear_m: 0.015
+    source: 'assumption: the spring-steel sleeve clamps the can with about 10 N, steel
+      on aluminium mu ~0.3, so 3 N of sliding friction along the slot until the can''s
+      inner end leaves the 15 mm sleeve (14.5 mm of travel)'
 - name: B
   description: Control board assembly, wide and flat with fragile plastic edges; lift
     out of its clips
@@ -310,6 +325,20 @@ components:
   - 0.0
   - 0.0
   - 1.0
+  retention:
+    kind: clip
+    points:
+    - - -0.041
+      - -0.004
+      - -0.028
+    - - 0.041
+      - -0.004
+      - -0.028
+    force_n: 12.0
+    release_m: 0.0015
+    clear_m: 0.025
+    source: 'assumption: two ABS snap clips break out at about 6 N each (12 N in all)
+      after a 1.5 mm detent; the board leaves the 25 mm clip plates after 25 mm'
 - name: C
   description: HV transformer, heavy and box-like, deep in the housing; lift out through
     the opening
@@ -334,3 +363,11 @@ components:
   - 0.0
   - 0.0
   - 1.0
+  retention:
+    kind: resting
+    points: []
+    force_n: 0.0
+    release_m: 0.0
+    clear_m: 0.005
+    source: 'its bolts removed, C rests on its two posts: gravity and contact only;
+      5 mm lifts its flange off them'
