@@ -42,9 +42,12 @@ COLOR_MODES = ("d_h", "robustness")
 
 
 def ghost_label(rank: int, template: AffordanceTemplate) -> str:
-    """The text beside a ghost: its rank (1 = best) and scores."""
+    """The text beside a ghost: its rank (1 = best) and scores (the extraction margin in N
+    where the validation measured it)."""
+    margin = template.validation.extraction_margin_n
+    margin_text = "" if margin is None else f" · margin {margin:.1f} N"
     return (
-        f"#{rank} {template.quality} · robustness {template.robustness:.2f} · "
+        f"#{rank} {template.quality} · robustness {template.robustness:.2f}{margin_text} · "
         f"d_h {1000 * template.d_h:.0f} mm"
     )
 

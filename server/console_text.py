@@ -20,9 +20,27 @@ def lock_details(at: AffordanceTemplate) -> str:
         f"\n- robustness: **{at.robustness:.2f}** (simulated: holds against gravity "
         f"along {held}; extraction {'OK' if v.extracted else 'FAILED'}, part moved "
         f"{1000 * v.extraction_translation_m:.0f} mm in the hand)"
+        f"{_margin_line(at)}"
         f"\n- fingers touching nothing: {loose}"
         f"\n- commanded pulses (with preload): [{pulses}]"
     )
+
+
+def _margin_line(at: AffordanceTemplate) -> str:
+    """The extraction margin in newtons and the perturbed runs' pass rate, where measured."""
+    v = at.validation
+    parts = []
+    if v.extraction_margin_n is not None:
+        parts.append(
+            f"\n- extraction margin: **{v.extraction_margin_n:.1f} N** beyond the part's "
+            "retention (simulated)"
+        )
+    if v.robustness_pass_rate is not None:
+        parts.append(
+            f"\n- perturbed runs extracting: {100 * v.robustness_pass_rate:.0f} % of "
+            f"{v.robustness_runs}"
+        )
+    return "".join(parts)
 
 
 def trial_rates_table(rates: SuccessRates) -> str:

@@ -60,10 +60,22 @@ def test_generated_set_is_consistent(set_one_worker) -> None:
     best = min(s.templates, key=lambda t: t.d_h)
     worst = max(s.templates, key=lambda t: t.d_h)
     assert best.color == (1.0, 0.0, 0.0) and worst.color == (0.0, 0.0, 1.0)
-    # Only grasps that extracted the part are offered, ranked by directions held, then d_h.
+    # Only grasps that extracted the part are offered, ranked by the perturbed runs' pass rate,
+    # then the extraction margin, directions held and d_h; each carries its margin and rate.
     assert all(t.validation.extracted for t in s.templates)
-    order = [(-t.validation.directions_held, t.d_h) for t in s.templates]
+    order = [
+        (
+            -(t.validation.robustness_pass_rate or 0.0),
+            -(t.validation.extraction_margin_n or 0.0),
+            -t.validation.directions_held,
+            t.d_h,
+        )
+        for t in s.templates
+    ]
     assert order == sorted(order)
+    for t in s.templates:
+        assert t.validation.extraction_margin_n is not None
+        assert t.validation.robustness_runs >= 16 and t.validation.robustness_pass_rate is not None
     v = s.stats.validation
     assert 0 < v.candidates <= s.stats.caging_trials and 0 <= v.extracted <= v.candidates
     assert sum(row["attempts"] for row in v.table_i.values()) == v.candidates
@@ -80,7 +92,9 @@ def test_generated_set_is_consistent(set_one_worker) -> None:
             np.linalg.norm(t.object_T_palm[:3, 3] - t.approach.object_T_pregrasp[:3, 3]),
             t.approach.standoff_m,
         )
-    assert s.parameters["joint_effort_limit_nm"] <= 3.0
+    torques = s.parameters["flexion_torque_nm"]
+    assert len(torques) == 15 and all(0.1 < t <= 3.0 for t in torques.values())
+    assert s.parameters["friction_pair"] == 0.5
 
 
 def test_json_round_trip(tmp_path: Path, set_one_worker) -> None:
