@@ -82,7 +82,9 @@ class ValidationScene(ValidationWorld):
         `contact_q` (17,) rad and commanded to `target_q` (17,) rad (ALL_JOINT_NAMES order):
         squeeze in the fixture, extraction against the declared retention plus
         `resistance_weights` part weights, and for a grasp that extracts, the six gravity tests
-        on the part in the hand (`characterize` adds the margin and the perturbed runs)."""
+        on the part in the hand, and the same squeeze and extraction at each weaker grip of
+        `verdict_grips` (extracted = at all of them; `characterize` adds the margin and the
+        perturbed runs)."""
         c = self.config
         settled = self.squeeze(world_T_palm, contact_q, target_q, c.grip)
         if not self.settled_in_place(settled):
@@ -97,6 +99,11 @@ class ValidationScene(ValidationWorld):
         if pulled.extracted:
             holds, translations, rotations = self._gravity_tests(world_T_palm)
         p.removeState(squeezed, physicsClientId=self.client)
+        if pulled.extracted and not self._extracts_at_weaker_grips(
+            world_T_palm, contact_q, target_q
+        ):
+            pulled = pulled._replace(extracted=False)
+            holds = dict.fromkeys(GRAVITY_DIRECTIONS, False)
         return GraspValidation(
             holds=holds,
             translation_m=translations,
@@ -134,6 +141,25 @@ class ValidationScene(ValidationWorld):
             robustness_pass_rate=pass_rate,
             robustness_runs=runs if pass_rate is not None else 0,
         )
+
+    def _extracts_at_weaker_grips(
+        self,
+        world_T_palm: NDArray[np.float64],
+        contact_q: NDArray[np.float64],
+        target_q: NDArray[np.float64],
+    ) -> bool:
+        """The grasp also settles and extracts (full pull) at each of `verdict_grips` below the
+        protocol's grip: a verdict that does not need the drives at their rating."""
+        c = self.config
+        for grip in c.verdict_grips:
+            if grip >= c.grip:
+                continue
+            settled = self.squeeze(world_T_palm, contact_q, target_q, grip)
+            if not self.settled_in_place(settled):
+                return False
+            if not self.pull(world_T_palm, settled, c.resistance_weights * self.weight_n).extracted:
+                return False
+        return True
 
     def validate_if_extracted(
         self,

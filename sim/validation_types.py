@@ -39,7 +39,8 @@ class ValidationConfig:
     """The validation protocol's parameters (docs/grasp_validation.md).
 
     - `drive`: the hand's tendon drives (assets/hand/tendon_drive.yaml); `grip` the share of the
-      rated pull the drives are limited to.
+      rated pull the drives are limited to; `verdict_grips`: weaker grips (shares of the rated
+      pull) at which the grasp must extract the part too for the verdict "extracted".
     - `preload_rad`: how far past the contact posture (rad per flexion joint, up to its limit)
       the fingers are commanded: the tendon loop then pulls at its limit. `retry_preloads_rad`:
       other preloads a grasp that did not extract is tried with (none: under torque control the
@@ -70,6 +71,7 @@ class ValidationConfig:
 
     drive: HandDrive = field(default_factory=_shipped_drive)
     grip: float = 1.0
+    verdict_grips: tuple[float, ...] = (0.5,)
     preload_rad: float = 0.25
     retry_preloads_rad: tuple[float, ...] = ()
     friction: float = 0.5
@@ -111,6 +113,7 @@ def validation_parameters(config: ValidationConfig) -> dict[str, Any]:
         "drive_reflected_inertia_kg_m2": f.reflected_inertia_kg_m2,
         "no_load_tendon_speed_m_s": f.no_load_tendon_speed_m_s,
         "grip": config.grip,
+        "verdict_grips": list(config.verdict_grips),
         "friction_pair": config.friction,
         "preload_rad": config.preload_rad,
         "retry_preloads_rad": list(config.retry_preloads_rad),
