@@ -161,7 +161,9 @@ def characterize_offered(
     jobs = []
     for k in picked:
         g = validated[k]
-        contact = dict(zip(ALL_JOINT_NAMES, (float(v) for v in g.trial.joint_positions), strict=True))
+        contact = dict(
+            zip(ALL_JOINT_NAMES, (float(v) for v in g.trial.joint_positions), strict=True)
+        )
         pose = spec.target.world_T_body @ g.trial.object_T_palm
         jobs.append(((pose, joint_vector(contact), joint_vector(g.target_joints)), g.validation))
     result = list(validated)

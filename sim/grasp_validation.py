@@ -11,8 +11,9 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from sim.part_body import inertia_about_com
 from sim.transforms import invert
-from sim.validation_robustness import perturbed_runs
+from sim.validation_robustness import extraction_margin, perturbed_runs
 from sim.validation_types import (
     CHECK_EVERY_STEPS,
     GRAVITY,
@@ -23,8 +24,7 @@ from sim.validation_types import (
     ValidationConfig,
     validation_parameters,
 )
-from sim.validation_world import ValidationWorld, inertia_about_com
-
+from sim.validation_world import ValidationWorld
 
 SHORTEST_PULL_M = 0.03  # a short pull (margin, perturbed runs) is never shorter than this
 
@@ -89,16 +89,12 @@ class ValidationScene(ValidationWorld):
         settled = self.squeeze(world_T_palm, contact_q, target_q, c.grip)
         if not self.settled_in_place(settled):
             return _rejected(settled)
-        p = self._p
-        squeezed = p.saveState(physicsClientId=self.client)
-        retention_squeezed = self.retention_state
         pulled = self.pull(world_T_palm, settled, c.resistance_weights * self.weight_n)
         holds = dict.fromkeys(GRAVITY_DIRECTIONS, False)
         translations = dict.fromkeys(GRAVITY_DIRECTIONS, pulled.translation_m)
         rotations = dict.fromkeys(GRAVITY_DIRECTIONS, pulled.rotation_rad)
         if pulled.extracted:
             holds, translations, rotations = self._gravity_tests(world_T_palm)
-        p.removeState(squeezed, physicsClientId=self.client)
         if pulled.extracted and not self._extracts_at_weaker_grips(
             world_T_palm, contact_q, target_q
         ):
@@ -131,7 +127,7 @@ class ValidationScene(ValidationWorld):
             return validation
         settled = self.squeeze(world_T_palm, contact_q, target_q, c.grip)
         squeezed = p.saveState(physicsClientId=self.client)
-        margin = self._margin(world_T_palm, settled, (squeezed, self.retention_state))
+        margin = extraction_margin(self, world_T_palm, settled, (squeezed, self.retention_state))
         p.removeState(squeezed, physicsClientId=self.client)
         runs = c.robustness_runs
         pass_rate = perturbed_runs(self, world_T_palm, contact_q, target_q) if runs else None
@@ -236,7 +232,9 @@ class ValidationScene(ValidationWorld):
             self._step()
 
         kept, translation, rotation = self._run_while_held(
-            moves + self._steps(c.squeeze_s if hold_s is None else hold_s), settled.palm_T_part, move
+            moves + self._steps(c.squeeze_s if hold_s is None else hold_s),
+            settled.palm_T_part,
+            move,
         )
         self.extra_resistance_n = 0.0
         travel = self.travel() - start
@@ -259,34 +257,6 @@ class ValidationScene(ValidationWorld):
             max(self.clear_distance_m() + c.short_pull_past_clear_m, SHORTEST_PULL_M),
         )
         return self.pull(world_T_palm, settled, extra_resistance_n, distance, c.short_hold_s)
-
-    def _margin(
-        self,
-        world_T_palm: NDArray[np.float64],
-        settled: Settled,
-        squeezed: tuple[int, tuple[bool, float]],
-    ) -> float:
-        """The largest extra resistance (N) the grasp, which extracted against
-        `resistance_weights` weights, still extracts against: bisection between that and
-        `margin_max_weights` weights, each trial from the squeezed state."""
-        c, p = self.config, self._p
-
-        def extracts(force: float) -> bool:
-            p.restoreState(stateId=squeezed[0], physicsClientId=self.client)
-            self.hand.disable_motors()
-            self.retention_active, self.retention_state = True, squeezed[1]
-            return self.short_pull(world_T_palm, settled, force).extracted
-
-        low, high = c.resistance_weights * self.weight_n, c.margin_max_weights * self.weight_n
-        if extracts(high):
-            return high
-        for _ in range(c.margin_bisections):
-            middle = 0.5 * (low + high)
-            if extracts(middle):
-                low = middle
-            else:
-                high = middle
-        return low
 
     def _gravity_tests(
         self, world_T_palm: NDArray[np.float64]

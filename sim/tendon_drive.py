@@ -66,7 +66,9 @@ class HandDrive:
 
     def flexion_torque_nm(self) -> dict[str, float]:
         """`parameters.flexion_torque_nm` of a set: the torque at rated pull by joint name."""
-        return {j: round(self.flexion.joint_torque_nm, 9) for f in FINGERS for j in f.flex_joint_names}
+        return {
+            j: round(self.flexion.joint_torque_nm, 9) for f in FINGERS for j in f.flex_joint_names
+        }
 
 
 def _positive(section: dict[str, Any], key: str, where: str) -> float:
@@ -94,7 +96,9 @@ def load_hand_drive(path: str | Path | None = None) -> HandDrive:
     springs = f.get("return_spring_nm_per_rad")
     if not (isinstance(springs, list) and len(springs) == 3):
         raise AssetError(f"{path}: flexion.return_spring_nm_per_rad must list 3 stiffnesses")
-    spring_values = tuple(_positive({"k": k}, "k", f"{path}: flexion.return_spring") for k in springs)
+    spring_values = tuple(
+        _positive({"k": k}, "k", f"{path}: flexion.return_spring") for k in springs
+    )
     return HandDrive(
         FlexionDrive(
             rated_tendon_pull_n=_positive(f, "rated_tendon_pull_n", "flexion"),
@@ -176,8 +180,12 @@ class TendonHand:
             stroke = f.moment_arm_m * q[joints].sum()
             speed = f.moment_arm_m * qd[joints].sum()
             limit = self._grip * f.rated_tendon_pull_n
-            limit = min(limit, f.rated_tendon_pull_n * max(0.0, 1.0 - speed / f.no_load_tendon_speed_m_s))
-            tension[k] = min(max(f.servo_stiffness_n_per_m * (self._stroke_cmd[k] - stroke), 0.0), limit)
+            limit = min(
+                limit, f.rated_tendon_pull_n * max(0.0, 1.0 - speed / f.no_load_tendon_speed_m_s)
+            )
+            tension[k] = min(
+                max(f.servo_stiffness_n_per_m * (self._stroke_cmd[k] - stroke), 0.0), limit
+            )
             tau[joints] = (
                 f.moment_arm_m * tension[k]
                 - self._springs * q[joints]

@@ -1,5 +1,6 @@
-"""The perturbed runs of a validation: how often a grasp that extracted still does when the hand
-is placed, the joints set, the friction, the part's mass and the grip are a little off."""
+"""What an offered AT carries beyond its verdict: the extraction margin (bisection on an extra
+resistance) and the perturbed runs (how often a grasp that extracted still does when the hand is
+placed, the joints set, the friction, the part's mass and the grip are a little off)."""
 
 from __future__ import annotations
 
@@ -13,9 +14,11 @@ from sim.hand_spec import ALL_JOINT_NAMES, FINGERS
 from sim.transforms import se3
 
 if TYPE_CHECKING:
-    from sim.grasp_validation import ValidationScene
+    from sim.grasp_validation import Settled, ValidationScene
 
-_UPPER = {j: limit for f in FINGERS for j, limit in zip(f.flex_joint_names, f.flex_limits)}
+_UPPER = {
+    j: limit for f in FINGERS for j, limit in zip(f.flex_joint_names, f.flex_limits, strict=True)
+}
 
 
 def _rotation(axis: NDArray[np.float64], angle: float) -> NDArray[np.float64]:
@@ -69,3 +72,33 @@ def perturbed_runs(
         pulled = scene.short_pull(pose, settled, c.resistance_weights * weight)
         passed += int(pulled.extracted)
     return passed / c.robustness_runs if c.robustness_runs else 0.0
+
+
+def extraction_margin(
+    scene: ValidationScene,
+    world_T_palm: NDArray[np.float64],
+    settled: Settled,
+    squeezed: tuple[int, tuple[bool, float]],
+) -> float:
+    """The largest extra resistance (N) a grasp that extracted against `resistance_weights`
+    weights still extracts against: bisection between that and `margin_max_weights` weights,
+    each trial a short pull from the squeezed state `squeezed` (PyBullet state id, retention
+    state)."""
+    c, p = scene.config, scene._p
+
+    def extracts(force: float) -> bool:
+        p.restoreState(stateId=squeezed[0], physicsClientId=scene.client)
+        scene.hand.disable_motors()
+        scene.retention_active, scene.retention_state = True, squeezed[1]
+        return scene.short_pull(world_T_palm, settled, force).extracted
+
+    low, high = c.resistance_weights * scene.weight_n, c.margin_max_weights * scene.weight_n
+    if extracts(high):
+        return high
+    for _ in range(c.margin_bisections):
+        middle = 0.5 * (low + high)
+        if extracts(middle):
+            low = middle
+        else:
+            high = middle
+    return low

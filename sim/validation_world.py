@@ -11,11 +11,11 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
-import trimesh
 from numpy.typing import NDArray
 
 from sim.convex_parts import convex_pieces
 from sim.hand_spec import ALL_JOINT_NAMES
+from sim.part_body import inertia_about_com, write_pieces
 from sim.physics_scene import (
     PALM_LINK,
     BoxObstacle,
@@ -26,6 +26,7 @@ from sim.physics_scene import (
     pybullet,
     self_collision_pairs,
 )
+from sim.retention import Retention
 from sim.tendon_drive import TendonHand
 from sim.transforms import (
     invert,
@@ -34,7 +35,6 @@ from sim.transforms import (
     se3_from_pybullet,
     transform_points,
 )
-from sim.retention import Retention
 from sim.validation_types import GRAVITY, HAND_FRICTION, PartSpec, ValidationConfig
 
 # The sleeve's friction as a stick-slip element (a bristle model): stuck, the part is held by a
@@ -42,26 +42,6 @@ from sim.validation_types import GRAVITY, HAND_FRICTION, PartSpec, ValidationCon
 STICK_STIFFNESS_N_PER_M = 3000.0
 STICK_DAMPING_N_S_PER_M = 15.0
 CLIP_DAMPING_RATIO = 0.5  # of the clip spring's critical damping on the part's mass
-
-
-def inertia_about_com(
-    vertices: NDArray[np.float64], faces: NDArray[np.int64], mass: float, com: NDArray[np.float64]
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Principal moments (3,) kg m^2 and principal axes (3, 3; columns, object frame) of a solid
-    of uniform density and total `mass` kg, about the point `com` (m)."""
-    mesh = trimesh.Trimesh(vertices, faces, process=False)
-    volume = abs(float(mesh.volume))
-    if not mesh.is_volume or volume <= 0.0:
-        extent = np.ptp(np.asarray(vertices), axis=0)  # fall back on the bounding box
-        moments = mass * (np.sum(extent**2) - extent**2) / 12.0
-        return np.maximum(moments, 1e-9), np.eye(3)
-    tensor = np.asarray(mesh.moment_inertia) * (mass / volume)
-    offset = np.asarray(com, dtype=np.float64) - np.asarray(mesh.center_mass)
-    tensor = tensor + mass * (float(offset @ offset) * np.eye(3) - np.outer(offset, offset))
-    moments, axes = np.linalg.eigh(tensor)
-    if np.linalg.det(axes) < 0:
-        axes[:, 0] = -axes[:, 0]
-    return np.maximum(moments, 1e-9), axes
 
 
 class ValidationWorld:
@@ -80,7 +60,7 @@ class ValidationWorld:
         self.config, self.part = config or ValidationConfig(), part
         self._hand_urdf, self._boxes, self._obstacles = hand_urdf, tuple(boxes), tuple(obstacles)
         self._folder = tempfile.TemporaryDirectory(prefix="atconsole-part-")
-        self._piece_files = _write_pieces(
+        self._piece_files = write_pieces(
             convex_pieces(part.target.vertices, part.target.faces), Path(self._folder.name)
         )
         moments, axes = inertia_about_com(
@@ -306,17 +286,3 @@ class ValidationWorld:
         palm_T_part = invert(self._palm_pose()) @ self._part_pose()
         translation = float(np.linalg.norm(palm_T_part[:3, 3] - palm_T_part_start[:3, 3]))
         return translation, rotation_angle_between(palm_T_part, palm_T_part_start)
-
-
-def _write_pieces(pieces: Sequence[NDArray[np.float64]], folder: Path) -> list[str]:
-    """Each convex piece as an OBJ file of its hull (PyBullet builds a compound from files)."""
-    files = []
-    for k, piece in enumerate(pieces):
-        hull = trimesh.convex.convex_hull(piece)
-        path = folder / f"piece{k}.obj"
-        path.write_text(
-            "".join(f"v {x:.9g} {y:.9g} {z:.9g}\n" for x, y, z in hull.vertices)
-            + "".join(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in hull.faces)
-        )
-        files.append(str(path))
-    return files

@@ -23,11 +23,13 @@ from operator_ui.ghost_style import DIM_GREY_MIX, GHOST_OPACITY, ghost_label
 from operator_ui.guidance import pregrasp_pose
 from operator_ui.scene import DEFAULT_TOP_N, ConsoleScene
 from sim import appliance as appliance_module
+from sim import at_file
 from sim.at_selection import d_h_color
-from sim.generation import GenerationConfig, appliance_scene_specs, generate
 from sim.hand_spec import ALL_LINK_NAMES
 from sim.transforms import invert, wxyz_position_from_se3
 from tests.viewer_client import Viewer, wait_for
+
+DEFAULT_CELL_ATS = Path(__file__).resolve().parents[1] / "data" / "default_cell_ats.json"
 
 
 @pytest.fixture(scope="module")
@@ -42,11 +44,11 @@ def appliance(cell):
 
 @pytest.fixture(scope="module")
 def at_set(appliance):
-    spec = appliance_scene_specs(appliance, ["B"])[0]
-    # B (the board) is the part the hand holds best: enough trials for a few validated ATs.
-    at_set = generate(spec, GenerationConfig(trials=300, keep=8, candidates=16, workers=1))
-    assert len(at_set.templates) >= 2, at_set.stats.validation.verdict
-    return at_set
+    # B's set of the default cell as stored (full-size run, 3 ATs): the scene's business is to
+    # show a set, whatever the validation that made it (generation is tested in tests/sim).
+    (b_set,) = [s for s in at_file.load(DEFAULT_CELL_ATS) if s.component == "B"]
+    assert len(b_set.templates) >= 2
+    return b_set
 
 
 @pytest.fixture(scope="module")

@@ -104,7 +104,7 @@ def test_the_margin_is_where_the_extraction_stops_succeeding() -> None:
     cube extracts against all 5 weights."""
     world_T_palm, contact = _wrapping_grasp()
     grasp = (world_T_palm, joint_vector(contact), joint_vector(commanded_joints(contact, 0.25)))
-    config = replace(ValidationConfig(), robustness_runs=0)
+    config = replace(ValidationConfig(), robustness_runs=0, verdict_grips=())
     light = _validation_scene(0.1, config)
     assert light.characterize(*grasp, light.validate(*grasp)).extraction_margin_n == pytest.approx(
         5 * 0.1 * 9.81

@@ -86,7 +86,9 @@ def _fingertip_press(iterations: int) -> tuple[float, float, float]:
     axis = np.asarray(p.getMatrixFromQuaternion(state[5])).reshape(3, 3)[:, 0]
     plate = p.createMultiBody(
         0.0,
-        p.createCollisionShape(p.GEOM_BOX, halfExtents=[0.02, 0.005, 0.005], physicsClientId=client),
+        p.createCollisionShape(
+            p.GEOM_BOX, halfExtents=[0.02, 0.005, 0.005], physicsClientId=client
+        ),
         -1,
         [origin[0], origin[1] + 0.017, origin[2] + 0.009],
         physicsClientId=client,
@@ -109,7 +111,9 @@ def _fingertip_press(iterations: int) -> tuple[float, float, float]:
                 continue
             normal = np.asarray(contact[7])
             force += contact[9]
-            moment += contact[9] * abs(float(np.cross(np.asarray(contact[5]) - origin, normal) @ axis))
+            moment += contact[9] * abs(
+                float(np.cross(np.asarray(contact[5]) - origin, normal) @ axis)
+            )
         samples.append((drive.last_torques[k3], force, moment / force if force else 0.0))
     p.disconnect(client)
     return tuple(float(v) for v in np.mean(samples, axis=0))  # type: ignore[return-value]

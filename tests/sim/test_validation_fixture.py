@@ -75,7 +75,10 @@ def test_the_friction_pair_is_the_stated_one(support: str) -> None:
     config = scene.config
     assert config.friction == 0.5
     critical = math.atan(config.friction)
-    for tilt, still in ((critical - math.radians(4.0), True), (critical + math.radians(4.0), False)):
+    for tilt, still in (
+        (critical - math.radians(4.0), True),
+        (critical + math.radians(4.0), False),
+    ):
         scene._build()
         if support == "housing":
             scene._reset(AWAY, OPEN, OPEN, 1.0)
