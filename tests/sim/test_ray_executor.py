@@ -20,7 +20,9 @@ from sim.generation import GenerationConfig, generate, mesh_scene_spec  # noqa: 
 from sim.ray_executor import MAX_RETRIES, RayExecutor, ray_session, start_ray  # noqa: E402
 from tests.sim.test_generation import assert_same_set  # noqa: E402
 
-SMALL = {"trials": 16, "keep": 4, "candidates": 4, "seed": 3, "workers": 2}
+# Enough for a set that is not empty under the fixture-and-tendon validation (the cube of
+# tests/sim/test_generation.py, same seed).
+SMALL = {"trials": 48, "keep": 2, "candidates": 12, "seed": 3, "workers": 2}
 
 
 @pytest.fixture(scope="module")
