@@ -123,7 +123,8 @@ def validation_stats(
 ) -> ValidationStats:
     """Statistics over the validated candidates, and the set's verdict against its target."""
     d_h = np.array([g.trial.d_h for g in validated], dtype=np.float64)
-    robustness = np.array([g.validation.robustness for g in validated], dtype=np.float64)
+    # Over all candidates: the score each of them has (the perturbed runs are the offered ATs').
+    robustness = np.array([g.validation.verdict_score for g in validated], dtype=np.float64)
     levels = [quality_level(float(n)) for n in normalize_d_h(d_h)]
     table = {
         level: {

@@ -160,12 +160,17 @@ class GraspValidation:
         return sum(self.holds.values())
 
     @property
+    def verdict_score(self) -> float:
+        """(directions held / 6 + extracted) / 2: the figure every validated candidate has."""
+        return 0.5 * self.directions_held / len(GRAVITY_DIRECTIONS) + 0.5 * float(self.extracted)
+
+    @property
     def robustness(self) -> float:
         """In [0, 1]: the perturbed runs' pass rate where they ran (0 for a grasp that does not
-        extract), else (files of before them) (directions held / 6 + extracted) / 2."""
+        extract), else (candidates not offered, files of before them) the verdict score."""
         if self.robustness_pass_rate is not None:
             return self.robustness_pass_rate if self.extracted else 0.0
-        return 0.5 * self.directions_held / len(GRAVITY_DIRECTIONS) + 0.5 * float(self.extracted)
+        return self.verdict_score
 
 
 @dataclass(frozen=True)
