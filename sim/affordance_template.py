@@ -76,6 +76,9 @@ class GenerationStats:
     max_penetration_m: float
     workers: int
     validation: ValidationStats
+    # Per sampling stratum (face or hook) and for the refinements of near misses, the counts of
+    # samples, trials, caging and opposing trials (sim/generation_trials.sampling_stats).
+    sampling: dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -84,7 +87,10 @@ class ValidationStats:
     `extracted`: how many of them extracted the part; `time_s`; `spearman_d_h_robustness`
     over the candidates (None without spread); `table_i`: per quality level (normalised d_h over
     the candidates) {"attempts", "extracted"}, the simulated Table I; `verdict`: one sentence
-    saying whether the set meets its target and why not."""
+    saying whether the set meets its target and why not; `grip_needed_n`: the squeeze (N) two
+    opposing sides must press with for friction to carry the part's weight and its declared
+    resistance, `grip_available_n`: the most this hand presses with (sim/grip_estimate.py;
+    None in files written before they were recorded)."""
 
     candidates: int
     extracted: int
@@ -92,6 +98,8 @@ class ValidationStats:
     spearman_d_h_robustness: float | None
     table_i: dict[str, dict[str, int]]
     verdict: str
+    grip_needed_n: float | None = None
+    grip_available_n: float | None = None
 
 
 @dataclass(frozen=True)

@@ -104,7 +104,10 @@ def stats_to_dict(stats: GenerationStats) -> dict[str, Any]:
             else round(v.spearman_d_h_robustness, 6),
             "table_i": {level: dict(row) for level, row in v.table_i.items()},
             "verdict": v.verdict,
+            "grip_needed_n": None if v.grip_needed_n is None else _r(v.grip_needed_n),
+            "grip_available_n": None if v.grip_available_n is None else _r(v.grip_available_n),
         },
+        "sampling": stats.sampling,
     }
 
 
@@ -245,6 +248,8 @@ def _validation_stats(r: FieldReader) -> ValidationStats:
         spearman_d_h_robustness=r.optional_number("spearman_d_h_robustness", -1.0, 1.0),
         table_i=rows,
         verdict=r.get("verdict", str),
+        grip_needed_n=r.optional_number("grip_needed_n", 0.0),
+        grip_available_n=r.optional_number("grip_available_n", 0.0),
     )
 
 
@@ -264,6 +269,7 @@ def stats_from_dict(s: FieldReader) -> GenerationStats:
         max_penetration_m=s.number("max_penetration_m", 0.0),
         workers=int(s.number("workers", 1)),
         validation=_validation_stats(s.child("validation")),
+        sampling=s.get("sampling", dict, optional=True) or {},
     )
 
 

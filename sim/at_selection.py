@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import colorsys
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -35,29 +36,55 @@ def _aperture(result: GraspTrialResult) -> NDArray[np.float64]:
     return np.asarray(result.actuation, dtype=np.float64) / spans
 
 
+def _approach_angle(a: GraspTrialResult, b: GraspTrialResult) -> float:
+    cosine = float(np.clip(a.object_T_palm[:3, 2] @ b.object_T_palm[:3, 2], -1.0, 1.0))
+    return math.acos(cosine)
+
+
 def _spread(a: GraspTrialResult, b: GraspTrialResult) -> float:
     """Diversity metric: approach direction (palm normal) angle / 15 deg, palm position / 1 cm and
     aperture difference / 0.25, combined as a Euclidean norm."""
     distance, _ = pose_distance(a.object_T_palm, b.object_T_palm)
-    cos_approach = float(np.clip(a.object_T_palm[:3, 2] @ b.object_T_palm[:3, 2], -1.0, 1.0))
-    approach = math.acos(cos_approach) / DISTINCT_ANGLE_RAD
+    approach = _approach_angle(a, b) / DISTINCT_ANGLE_RAD
     aperture = float(np.linalg.norm(_aperture(a) - _aperture(b))) / 0.25
     return math.sqrt((distance / DISTINCT_POSITION_M) ** 2 + approach**2 + aperture**2)
 
 
-def select_diverse(caging: Sequence[GraspTrialResult], keep: int) -> list[GraspTrialResult]:
+def _by_d_h(result: GraspTrialResult) -> tuple[float, int]:
+    return (result.d_h, result.index)
+
+
+def select_diverse(
+    caging: Sequence[GraspTrialResult],
+    keep: int,
+    key: Callable[[GraspTrialResult], Any] = _by_d_h,
+    second_approach_rad: float | None = None,
+) -> list[GraspTrialResult]:
     """Farthest-point selection of up to `keep` pairwise-distinct caging grasps.
 
-    Starts from the smallest d_h, then repeatedly adds the candidate farthest (in `_spread`) from
-    everything chosen so far, among those distinct (are_distinct) from all chosen; ties go to the
-    smaller d_h, then the lower trial index, so the choice is deterministic.
+    Starts from the best by `key` (default: the smallest d_h); with `second_approach_rad`, the
+    second pick is the best whose approach direction (palm normal) is at least that far from the
+    first's, if there is one, so the set spans two approaches. Then repeatedly adds the
+    candidate farthest (in `_spread`) from everything chosen so far, among those distinct
+    (are_distinct) from all chosen; ties go to the better by `key`, so the choice is
+    deterministic.
     """
-    candidates = sorted(caging, key=lambda r: (r.d_h, r.index))
+    candidates = sorted(caging, key=key)
     if not candidates or keep <= 0:
         return []
     chosen = [candidates[0]]
-    nearest = [_spread(c, chosen[0]) for c in candidates]
-    allowed = [are_distinct(c.object_T_palm, chosen[0].object_T_palm) for c in candidates]
+    if second_approach_rad is not None and keep > 1:
+        other = next(
+            (c for c in candidates[1:] if _approach_angle(c, chosen[0]) >= second_approach_rad),
+            None,
+        )
+        if other is not None:
+            chosen.append(other)
+    nearest = [min(_spread(c, pick) for pick in chosen) for c in candidates]
+    allowed = [
+        all(are_distinct(c.object_T_palm, pick.object_T_palm) for pick in chosen)
+        for c in candidates
+    ]
     while len(chosen) < keep:
         best = -1
         for i in range(len(candidates)):

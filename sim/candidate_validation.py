@@ -8,6 +8,7 @@ from sim.at_selection import select_diverse
 from sim.executors import Executor
 from sim.generation_workers import Outcome, ValidationJob, validation_task
 from sim.grasp_command import commanded_joints, joint_vector, pulses_for
+from sim.grasp_opposition import approach_clusters, envelopment, opposes
 from sim.grasp_trial import GraspTrialResult
 from sim.grasp_validation import GraspValidation, ValidationConfig
 from sim.hand_spec import ALL_JOINT_NAMES
@@ -24,21 +25,38 @@ Commanded = tuple[dict[str, float], GraspValidation | None]
 ChunkValidated = Callable[[Sequence[int], Sequence[Commanded]], None]
 
 
-def opposes(trial: GraspTrialResult) -> bool:
-    """The thumb and at least two of the four fingers touch the part."""
-    loose = set(trial.fingers_without_contact)
-    return "thumb" not in loose and len(loose) <= 2
-
-
 def choose_candidates(outcomes: Sequence[Outcome], count: int) -> list[GraspTrialResult]:
-    """A diverse choice (farthest-point, best d_h first) of `count` caging trials, those whose
-    thumb opposes at least two touching fingers first: a hand that touches the part from one
-    side only pushes it away when it squeezes."""
-    caging = [o for o in outcomes if not isinstance(o, str) and o.caging]
-    candidates = select_diverse([t for t in caging if opposes(t)], count)
-    return candidates + select_diverse(
-        [t for t in caging if not opposes(t)], count - len(candidates)
-    )
+    """Up to `count` opposing caging trials to validate: a trial that does not oppose
+    (sim/grasp_opposition.py) pushes the part away when it squeezes and is never validated,
+    even when too few others are left to fill the quota.
+
+    The opposing caging trials are clustered by approach direction (palm normals 30 degrees
+    apart); the quota goes round the clusters (largest first) one candidate at a time, so every
+    approach that found grasps is validated; within a cluster the choice is farthest-point
+    diverse, starting from the most enveloping trial (palm and proximal phalanges in contact:
+    a fingertip grasp is ejected by equal tendon torques), then the smallest d_h."""
+    caging = [o for o in outcomes if not isinstance(o, str) and o.caging and opposes(o)]
+    caging.sort(key=_preference)
+    labels = approach_clusters([t.object_T_palm for t in caging])
+    clusters = [[t for t, k in zip(caging, labels, strict=True) if k == c] for c in set(labels)]
+    clusters.sort(key=lambda members: (-len(members), _preference(members[0])))
+    shares = [0] * len(clusters)
+    left = count
+    while left > 0 and any(s < len(c) for s, c in zip(shares, clusters, strict=True)):
+        for i, members in enumerate(clusters):
+            if left > 0 and shares[i] < len(members):
+                shares[i] += 1
+                left -= 1
+    chosen = [
+        t
+        for members, share in zip(clusters, shares, strict=True)
+        for t in select_diverse(members, share, key=_preference)
+    ]
+    return sorted(chosen, key=_preference)
+
+
+def _preference(trial: GraspTrialResult) -> tuple[float, float, int]:
+    return (-envelopment(trial), trial.d_h, trial.index)
 
 
 def validate_candidates(

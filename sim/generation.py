@@ -5,26 +5,24 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Callable
-from concurrent.futures import Future
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
-import trimesh
 
 from sim.affordance_template import ATSet, GenerationStats
 from sim.candidate_validation import choose_candidates, validate_candidates
 from sim.errors import SimError
 from sim.executors import Executor, ExecutorConfig, make_executor
-from sim.generation_workers import Outcome, scene_for, sectors_task, trials_task
+from sim.generation_inputs import INPUTS_DIGEST_KEY, inputs_digest
+from sim.generation_trials import build_plan, refine_near_misses, run_trials, sampling_stats
+from sim.generation_workers import Outcome
 from sim.grasp_trial import REJECTION_REASONS, TrialConfig
 from sim.grasp_validation import ValidationConfig
+from sim.grip_estimate import grip_figures
 from sim.hand_spec import HAND_MODEL_ID
-from sim.sampling_region import (
-    RegionConfig,
-    SamplingRegion,
-    assemble_region,
-    candidate_points,
-)
+from sim.sampling_plan import SamplingPlan
+from sim.sampling_region import RegionConfig
 from sim.scene_spec import (
     SceneSpec,
     appliance_scene_specs,
@@ -65,27 +63,6 @@ class GenerationConfig:
     validation: ValidationConfig = field(default_factory=ValidationConfig)
 
 
-def _build_region(
-    spec: SceneSpec,
-    config: GenerationConfig,
-    executor: Executor,
-    workers: int,
-) -> SamplingRegion:
-    mesh = trimesh.Trimesh(spec.target.vertices, spec.target.faces, process=False)
-    probe = scene_for(spec)
-    points, normals = candidate_points(
-        mesh, spec.com_object, spec.target.world_T_body, probe, config.seed, config.region
-    )
-    bounds = np.linspace(0, len(points), workers * 2 + 1).astype(int)
-    futures = [
-        executor.submit(sectors_task, spec, points[a:b], normals[a:b], int(a), config.region)
-        for a, b in zip(bounds[:-1], bounds[1:], strict=False)
-        if b > a
-    ]
-    sectors = [pair for f in futures for pair in f.result()]
-    return assemble_region(points, normals, sectors, config.region)
-
-
 def generate(
     spec: SceneSpec,
     config: GenerationConfig = GenerationConfig(),
@@ -106,7 +83,8 @@ def generate(
     executor = make_executor(config.executor, config.workers)
     workers = executor.workers
     try:
-        region = _build_region(spec, config, executor, workers)
+        plan = build_plan(spec, config, executor, workers)
+        region = plan.region
         region_time = time.perf_counter() - started
         if len(region) == 0:
             raise SimError(
@@ -114,16 +92,18 @@ def generate(
                 f"{config.region.clearance * 100:.0f} cm of clearance "
                 "with a collision-free palm spin)"
             )
-        outcomes, first_caging = _run_trials(
-            spec, region, config, executor, workers, started, progress
+        outcomes, first_caging = run_trials(
+            spec, plan, config, executor, workers, started, progress
         )
+        refined = refine_near_misses(spec, outcomes, config, executor, workers)
+        sampling = sampling_stats(plan, outcomes, refined)
         validation_started = time.perf_counter()
 
         def assemble(validated: list[ValidatedGrasp]) -> ATSet:
             now = time.perf_counter()
             return _assemble_set(
-                spec, config, region, outcomes, validated, workers, now - started,
-                region_time, first_caging, now - validation_started,
+                spec, config, plan, outcomes, validated, workers, now - started,
+                region_time, first_caging, now - validation_started, sampling,
             )  # fmt: skip
 
         extracting_shown = 0
@@ -136,7 +116,7 @@ def generate(
                 partial(assemble(validated))
 
         validated = _validate(
-            spec, config, outcomes, executor, workers, progress,
+            spec, config, outcomes, refined, executor, workers, progress,
             validated_so_far if partial is not None else None,
         )  # fmt: skip
     finally:
@@ -148,13 +128,15 @@ def _validate(
     spec: SceneSpec,
     config: GenerationConfig,
     outcomes: list[Outcome],
+    refined: list[Outcome],
     executor: Executor,
     workers: int,
     progress: ProgressCallback | None = None,
     validated_so_far: Callable[[list[ValidatedGrasp]], None] | None = None,
 ) -> list[ValidatedGrasp]:
-    """Validate `candidates` diverse caging trials in the workers (candidate_validation.py)."""
-    candidates = choose_candidates(outcomes, config.candidates)
+    """Validate up to `candidates` diverse opposing caging trials (the sampled ones and the
+    refinements of near misses) in the workers (candidate_validation.py)."""
+    candidates = choose_candidates([*outcomes, *refined], config.candidates)
     trials = sum(not isinstance(o, str) for o in outcomes)
     caging = sum(not isinstance(o, str) and o.caging for o in outcomes)
 
@@ -167,65 +149,10 @@ def _validate(
     return validate_candidates(spec, config.validation, candidates, executor, workers, chunk_done)
 
 
-def _run_trials(
-    spec: SceneSpec,
-    region: SamplingRegion,
-    config: GenerationConfig,
-    executor: Executor,
-    workers: int,
-    started: float,
-    progress: ProgressCallback | None,
-) -> tuple[list[Outcome], float | None]:
-    max_samples = config.trials * config.max_samples_per_trial
-    pending: dict[int, Future] = {}
-    done: dict[int, list[Outcome]] = {}
-    next_start, prefix_end, trials_in_prefix, caging_seen = 0, 0, 0, 0
-    first_caging: float | None = None
-    while trials_in_prefix < config.trials and prefix_end < max_samples:
-        while len(pending) < 2 * workers and next_start < max_samples:
-            stop = min(next_start + (config.chunk or executor.samples_per_task), max_samples)
-            pending[next_start] = executor.submit(
-                trials_task, spec, region, config.seed, next_start, stop, config.trial
-            )
-            next_start = stop
-        start = min(pending)  # the chunk that extends the contiguous prefix
-        done[start] = pending.pop(start).result()
-        while prefix_end in done:
-            chunk = done[prefix_end]
-            passed = [o for o in chunk if not isinstance(o, str)]
-            trials_in_prefix += len(passed)
-            caging_now = sum(o.caging for o in passed)
-            if caging_now and first_caging is None:
-                first_caging = time.perf_counter() - started
-            caging_seen += caging_now
-            prefix_end += len(chunk)
-            if progress is not None:
-                progress(min(trials_in_prefix, config.trials), config.trials, caging_seen)
-    for future in pending.values():
-        future.cancel()
-    ordered = [o for s in sorted(done) if s < prefix_end for o in done[s]]
-    kept: list[Outcome] = []
-    count = 0
-    for outcome in ordered:
-        if count >= config.trials:
-            break
-        kept.append(outcome)
-        count += not isinstance(outcome, str)
-    if count < config.trials:
-        logger.warning(
-            "%s: only %d of %d trials passed the pre-check in %d samples",
-            spec.component,
-            count,
-            config.trials,
-            len(kept),
-        )
-    return kept, first_caging
-
-
 def _assemble_set(
     spec: SceneSpec,
     config: GenerationConfig,
-    region: SamplingRegion,
+    plan: SamplingPlan,
     outcomes: list[Outcome],
     validated: list[ValidatedGrasp],
     workers: int,
@@ -233,6 +160,7 @@ def _assemble_set(
     region_time: float,
     first_caging: float | None,
     validation_time: float,
+    sampling: dict[str, Any],
 ) -> ATSet:
     trials = [o for o in outcomes if not isinstance(o, str)]
     caging = [t for t in trials if t.caging]
@@ -246,11 +174,18 @@ def _assemble_set(
         wall_time_s=wall_time,
         region_time_s=region_time,
         time_to_first_caging_s=first_caging,
-        region_candidates=region.candidates,
-        region_entries=len(region),
+        region_candidates=plan.region.candidates,
+        region_entries=len(plan.region),
         max_penetration_m=max((t.max_penetration for t in trials), default=0.0),
         workers=workers,
-        validation=validation_stats(validated, templates, spec.mass, validation_time),
+        validation=validation_stats(
+            validated,
+            templates,
+            spec.mass,
+            validation_time,
+            grip_figures(config.validation, spec.mass, spec.extraction_direction),
+        ),
+        sampling=sampling,
     )
     v = config.validation
     parameters = {
@@ -274,6 +209,7 @@ def _assemble_set(
         "mass_kg": spec.mass,
         "extraction_direction": list(spec.extraction_direction),
         "object_T_world": object_T_world(spec.target.world_T_body),
+        INPUTS_DIGEST_KEY: inputs_digest(spec, config),
     }
     return ATSet(
         component=spec.component,

@@ -9,10 +9,19 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from sim.grasp_trial import GraspTrialResult, TrialConfig, run_trial
+from sim.grasp_trial import GraspTrialResult, TrialConfig, place_hand, run_trial
 from sim.grasp_validation import GraspValidation, PartSpec, ValidationConfig, ValidationScene
 from sim.physics_scene import GraspScene
-from sim.sampling_region import RegionConfig, SamplingRegion, free_sectors, sample_palm_pose
+from sim.sampling_plan import (
+    PROBES_PER_STRATUM,
+    REFINE_PER_PARENT,
+    SamplingPlan,
+    draw_in_stratum,
+    draw_sample,
+    probe_index,
+    refine_sample,
+)
+from sim.sampling_region import RegionConfig, free_sectors
 from sim.wrist import DEFAULT_WRIST
 
 if TYPE_CHECKING:
@@ -64,18 +73,57 @@ def sectors_task(
 
 
 def trials_task(
-    spec: SceneSpec, region: SamplingRegion, seed: int, start: int, stop: int, config: TrialConfig
+    spec: SceneSpec, plan: SamplingPlan, seed: int, start: int, stop: int, config: TrialConfig
 ) -> list[Outcome]:
+    """Samples start..stop-1 of the run (sim/sampling_plan.py), each closed and evaluated."""
     scene = scene_for(spec)
     return [
         run_trial(
             scene,
             spec.target.world_T_body,
             spec.com_object,
-            sample_palm_pose(region, spec.com_object, seed, index, config.palm_gap),
+            draw_sample(plan, spec.com_object, seed, index, config.palm_gap),
             config,
         )
         for index in range(start, stop)
+    ]
+
+
+def probe_task(
+    spec: SceneSpec, plan: SamplingPlan, seed: int, strata: Sequence[int], config: TrialConfig
+) -> list[int]:
+    """For each of `strata`, how many of its PROBES_PER_STRATUM probe samples place the open
+    hand on the part clear of the housing (the pre-check and the approach, no closing)."""
+    scene = scene_for(spec)
+    counts = []
+    for stratum in strata:
+        passed = 0
+        for k in range(PROBES_PER_STRATUM):
+            sample = draw_in_stratum(
+                plan, stratum, spec.com_object, seed, probe_index(stratum, k), config.palm_gap
+            )
+            passed += not isinstance(
+                place_hand(scene, spec.target.world_T_body, sample, config), str
+            )
+        counts.append(passed)
+    return counts
+
+
+def refine_task(
+    spec: SceneSpec, parents: Sequence[GraspTrialResult], seed: int, config: TrialConfig
+) -> list[Outcome]:
+    """The REFINE_PER_PARENT local refinements of each near miss in `parents`, in order."""
+    scene = scene_for(spec)
+    return [
+        run_trial(
+            scene,
+            spec.target.world_T_body,
+            spec.com_object,
+            refine_sample(parent, seed, k),
+            config,
+        )
+        for parent in parents
+        for k in range(REFINE_PER_PARENT)
     ]
 
 

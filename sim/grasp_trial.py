@@ -3,14 +3,25 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
-from sim.approach import ApproachConfig, approach_is_clear
+from sim.approach import approach_is_clear
 from sim.finger_coupling import Joints, advance, free_flexion, max_budget_for_travel, stroke_of
+from sim.grasp_opposition import contact_normal
 from sim.grasp_quality import cages, hull_com_distance, is_degenerate
+from sim.grasp_trial_types import (
+    REJECT_APPROACH,
+    REJECT_HOUSING,
+    REJECT_OBJECT,
+    REJECT_SELF,
+    REJECTION_REASONS,
+    GraspTrialResult,
+    TrialConfig,
+)
 from sim.hand_spec import (
     ACTUATORS,
     ALL_LINK_NAMES,
@@ -22,62 +33,6 @@ from sim.hand_spec import (
 from sim.physics_scene import GraspScene
 from sim.sampling_region import PalmSample
 from sim.transforms import invert, transform_points
-
-REJECT_HOUSING = "housing"
-REJECT_OBJECT = "object"
-REJECT_SELF = "self"
-REJECT_APPROACH = "approach"  # the straight approach from the pre-grasp pose collides
-REJECTION_REASONS = (REJECT_HOUSING, REJECT_OBJECT, REJECT_SELF, REJECT_APPROACH)
-
-
-@dataclass(frozen=True)
-class TrialConfig:
-    """Tolerances of a trial, all in m.
-
-    - `palm_gap`: the palmar face is placed this far off the sampled surface point.
-    - `penetration_tolerance`: overlap accepted as resting contact while closing; a step that
-      overlaps deeper is a collision and is bisected back.
-    - `max_step_travel`: bound on how far any point of a finger moves per closing step (below the
-      12 mm thinnest phalanx: a link cannot cross a surface, however thin, without overlapping it).
-    - `bisection_steps`: halvings of a colliding step (final resolution max_step_travel / 2^n,
-      62.5 µm: a finger stopped by the bisection is within 0.2 mm of what stopped it).
-    - `contact_distance`: a link closer than this to the object is in contact with it (true
-      distances: mesh collision margins are zero, sim/physics_scene.py).
-    - `surround_distance`: a link closer than this to the object (but not in contact) surrounds
-      it; contact and surrounding links give the representative points P of eq. (1).
-    - `precheck_object_tolerance`: the open hand may overlap the object this much before the
-      pose counts as starting in collision.
-    - `max_approach_backoff`: how far the open hand may be backed off along the palm normal to
-      clear the object before the sample is given up (approach_until_free).
-    """
-
-    palm_gap: float = 0.0001
-    penetration_tolerance: float = 0.0002
-    max_step_travel: float = 0.008
-    bisection_steps: int = 7
-    contact_distance: float = 0.0002
-    surround_distance: float = 0.015
-    precheck_object_tolerance: float = 0.0005
-    max_approach_backoff: float = 0.04
-    approach: ApproachConfig = field(default_factory=ApproachConfig)
-
-
-@dataclass(frozen=True)
-class GraspTrialResult:
-    """A closed and evaluated grasp. Poses are 4x4 (object frame), points (N, 3) m object frame."""
-
-    index: int
-    object_T_palm: NDArray[np.float64]
-    actuation: tuple[int, ...]  # the 7 pulses of eq. (3) of the contact posture
-    joint_positions: NDArray[np.float64]  # (17,) rad, ALL_JOINT_NAMES order: contact posture
-    contact_links: tuple[str, ...]
-    surrounding_links: tuple[str, ...]
-    points: NDArray[np.float64]
-    caging: bool
-    d_h: float  # m; nan when the points span no volume
-    max_penetration: float  # m, deepest overlap of the hand with anything at grasp completion
-    preshape_actuation: tuple[int, ...] = (0, 0, 0, 0, 0, 0, 0)  # pulses of the approach pre-shape
-    fingers_without_contact: tuple[str, ...] = ()  # fingers none of whose phalanges touch the part
 
 
 @dataclass
@@ -254,21 +209,34 @@ def _bisect_to_contact(
     state.stalled = state.locked_through >= 2
 
 
+class _Evaluation(NamedTuple):
+    contact: tuple[str, ...]
+    surrounding: tuple[str, ...]
+    points: NDArray[np.float64]
+    caging: bool
+    d_h: float
+    penetration: float
+    normals: NDArray[np.float64]
+
+
 def evaluate(
     scene: GraspScene,
     world_T_object: NDArray[np.float64],
     com_object: NDArray[np.float64],
     config: TrialConfig,
-) -> tuple[tuple[str, ...], tuple[str, ...], NDArray[np.float64], bool, float, float]:
+) -> _Evaluation:
     """Contact and surrounding links, points P (object frame), caging (eq. 1), d_h (eq. 2),
-    penetration."""
-    contact, surrounding, links = [], [], []
+    penetration, and the part's outward normal at each contact (object frame)."""
+    contact, surrounding, links, normals = [], [], [], []
+    object_R_world = world_T_object[:3, :3].T
     for name in ALL_LINK_NAMES:
         link = scene.link_index[name]
         distance = scene.link_distance(link, scene.object_id, config.surround_distance)
         if distance <= config.contact_distance:
             contact.append(name)
             links.append(link)
+            normal = contact_normal(scene, link, config.surround_distance)
+            normals.append(object_R_world @ normal if normal is not None else np.zeros(3))
         elif distance <= config.surround_distance:
             surrounding.append(name)
             links.append(link)
@@ -280,17 +248,25 @@ def evaluate(
     caging = cages(points, com_object)
     d_h = hull_com_distance(points, com_object) if not is_degenerate(points) else float("nan")
     overlaps = [-d for _, _, d in scene.overlaps(0.0)]
-    return tuple(contact), tuple(surrounding), points, caging, d_h, max(overlaps, default=0.0)
+    return _Evaluation(
+        tuple(contact),
+        tuple(surrounding),
+        points,
+        caging,
+        d_h,
+        max(overlaps, default=0.0),
+        np.asarray(normals, dtype=np.float64).reshape(-1, 3),
+    )
 
 
-def run_trial(
+def place_hand(
     scene: GraspScene,
     world_T_object: NDArray[np.float64],
-    com_object: NDArray[np.float64],
     sample: PalmSample,
     config: TrialConfig,
-) -> GraspTrialResult | str:
-    """Run one trial; returns the result, or the pre-check rejection reason (REJECTION_REASONS)."""
+) -> tuple[NDArray[np.float64], dict[str, Joints]] | str:
+    """Put the pre-shaped open hand of `sample` on the part (backed off until free) and check
+    it: the palm pose used and the pre-shape (rad per finger), or the rejection reason."""
     yaw_actuator, roll_actuator = ACTUATORS[5], ACTUATORS[6]
     world_T_palm = world_T_object @ sample.object_T_palm
     scene.set_palm_pose(world_T_palm)
@@ -312,8 +288,23 @@ def run_trial(
         return rejection
     if not approach_is_clear(scene, world_T_palm, config.approach):
         return REJECT_APPROACH
+    return world_T_palm, preshape
+
+
+def run_trial(
+    scene: GraspScene,
+    world_T_object: NDArray[np.float64],
+    com_object: NDArray[np.float64],
+    sample: PalmSample,
+    config: TrialConfig,
+) -> GraspTrialResult | str:
+    """Run one trial; returns the result, or the pre-check rejection reason (REJECTION_REASONS)."""
+    placed = place_hand(scene, world_T_object, sample, config)
+    if isinstance(placed, str):
+        return placed
+    world_T_palm, preshape = placed
     states = close_fingers(scene, config, preshape)
-    contact, surrounding, points, caging, d_h, penetration = evaluate(
+    contact, surrounding, points, caging, d_h, penetration, normals = evaluate(
         scene, world_T_object, com_object, config
     )
     flex_pulses = tuple(
@@ -338,4 +329,19 @@ def run_trial(
         caging=caging,
         d_h=d_h,
         max_penetration=penetration,
+        contact_normals=normals,
     )
+
+
+__all__ = [
+    "REJECTION_REASONS",
+    "REJECT_APPROACH",
+    "REJECT_HOUSING",
+    "REJECT_OBJECT",
+    "REJECT_SELF",
+    "GraspTrialResult",
+    "TrialConfig",
+    "evaluate",
+    "place_hand",
+    "run_trial",
+]

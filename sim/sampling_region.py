@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import trimesh
@@ -22,6 +22,9 @@ class SamplingRegion:
     sector `spins[k]` (rad, centre of a sector of width `spin_width`) in which the open hand clears
     the housing and other parts. `cumulative` (K,) is the cumulative sampling weight (ends at 1);
     `candidates` is how many surface points were tested, `free_points` how many had clearance.
+    `groups` (K,) is the face of each entry (an index into `group_normals` (G, 3), the outward
+    directions of the part's faces the housing leaves open, object frame): every face gets its
+    quota of samples (sim/sampling_plan.py).
     """
 
     points: NDArray[np.float64]
@@ -31,6 +34,8 @@ class SamplingRegion:
     cumulative: NDArray[np.float64]
     candidates: int
     free_points: int
+    groups: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    group_normals: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 3)))
 
     def __len__(self) -> int:
         return len(self.points)
@@ -128,30 +133,52 @@ def free_sectors(
     return free
 
 
+def face_groups(
+    normals: NDArray[np.float64], axes: NDArray[np.float64]
+) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """The face of each outward normal (K, 3): the nearest of the six directions +-axes[:, i]
+    (`axes` (3, 3), columns the part's box axes, object frame). Returns (labels (K,) into the
+    directions present, those directions (G, 3)), faces in the order +a0, -a0, +a1, ..."""
+    directions = np.concatenate([axes.T[:, None, :], -axes.T[:, None, :]], axis=1).reshape(6, 3)
+    if len(normals) == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros((0, 3))
+    nearest = np.argmax(np.asarray(normals) @ directions.T, axis=1)
+    present = np.unique(nearest)
+    relabel = np.full(6, -1, dtype=np.int64)
+    relabel[present] = np.arange(len(present))
+    return relabel[nearest], directions[present]
+
+
 def assemble_region(
     points: NDArray[np.float64],
     normals: NDArray[np.float64],
     sectors: list[tuple[int, float]],
     config: RegionConfig,
+    axes: NDArray[np.float64] | None = None,
 ) -> SamplingRegion:
     """The region from the free (point, spin) pairs. Each free point weighs the same, shared
     among its free spins: the palm positions stay area-uniform over the free surface however
     many spins each point allows (a small end face where every spin is free would otherwise
-    outweigh a large side face that only a few spins fit)."""
+    outweigh a large side face that only a few spins fit). Entries are grouped by face along
+    `axes` (3, 3) (columns; None = the object frame's axes)."""
     index = np.array([k for k, _ in sectors], dtype=np.int64)
     if len(index):
         weights = np.cumsum(1.0 / np.bincount(index)[index])
         cumulative = weights / weights[-1]
     else:
         cumulative = np.zeros(0)
+    entry_normals = normals[index].reshape(-1, 3)
+    groups, group_normals = face_groups(entry_normals, np.eye(3) if axes is None else axes)
     return SamplingRegion(
         points[index].reshape(-1, 3),
-        normals[index].reshape(-1, 3),
+        entry_normals,
         np.array([s for _, s in sectors]),
         2.0 * np.pi / config.spin_sectors,
         cumulative,
         config.candidates,
         len(points),
+        groups,
+        group_normals,
     )
 
 
@@ -183,6 +210,35 @@ MAX_PRESHAPE = 0.4
 POSITION_JITTER = 0.015
 
 
+def tilted_normals(
+    normals: NDArray[np.float64], direction: NDArray[np.float64], angle: float
+) -> NDArray[np.float64]:
+    """Unit normals (K, 3) tilted by `angle` rad towards `direction` (3,) (its part
+    orthogonal to each normal; a normal parallel to it is left as it is)."""
+    along = normals @ direction
+    side = direction[None, :] - along[:, None] * normals
+    length = np.linalg.norm(side, axis=1, keepdims=True)
+    side = np.where(length > 1e-9, side / np.maximum(length, 1e-12), 0.0)
+    tilted = np.cos(angle) * normals + np.sin(angle) * side
+    tilted[length[:, 0] <= 1e-9] = normals[length[:, 0] <= 1e-9]
+    return tilted / np.linalg.norm(tilted, axis=1, keepdims=True)
+
+
+def _draw_entries(
+    region: SamplingRegion, rng: np.random.Generator, count: int, group: int | None
+) -> NDArray[np.int64]:
+    """`count` region entries drawn by their weights, among those of face `group` (None: all)."""
+    if group is None:
+        return np.minimum(
+            np.searchsorted(region.cumulative, rng.random(count), side="right"), len(region) - 1
+        )
+    members = np.flatnonzero(region.groups == group)
+    weights = np.diff(np.concatenate([[0.0], region.cumulative]))[members]
+    cumulative = np.cumsum(weights) / weights.sum()
+    picks = np.searchsorted(cumulative, rng.random(count), side="right")
+    return members[np.minimum(picks, len(members) - 1)]
+
+
 def sample_palm_pose(
     region: SamplingRegion,
     com_object: NDArray[np.float64],
@@ -190,23 +246,29 @@ def sample_palm_pose(
     index: int,
     palm_gap: float,
     wrap_bias: float = 0.7,
+    group: int | None = None,
+    tilt: tuple[NDArray[np.float64], float] | None = None,
 ) -> PalmSample:
     """Sample `index` of a run: its own RNG stream, so results do not depend on the worker count.
 
-    Picks a region entry, a spin inside its sector and a slide of the palm centre in the palm
-    plane (POSITION_JITTER): with probability `wrap_bias` the best of
-    WRAP_CANDIDATES draws weighted by how close the COM projects to WRAP_TARGET_XY in the palm
-    frame (sampling biased towards wrapping), otherwise one uniform draw; then the thumb's yaw and
-    roll pulses and the pre-shape strokes uniformly over their ranges (the aperture).
+    Picks a region entry (of face `group` only, unless None), a spin inside its sector and a
+    slide of the palm centre in the palm plane (POSITION_JITTER); with `tilt` (a unit direction
+    (3,) object frame and an angle in rad) the palm normal is tilted from the surface normal by
+    that angle towards that direction (an oblique approach). With probability `wrap_bias`
+    the best of WRAP_CANDIDATES draws weighted by how close the COM projects to WRAP_TARGET_XY
+    in the palm frame (sampling biased towards wrapping), otherwise one uniform draw; then the
+    thumb's yaw and roll pulses and the pre-shape strokes uniformly over their ranges (the
+    aperture).
     """
     rng = np.random.default_rng([seed, index])
     biased = rng.random() < wrap_bias
     count = WRAP_CANDIDATES if biased else 1
-    entries = np.minimum(
-        np.searchsorted(region.cumulative, rng.random(count), side="right"), len(region) - 1
-    )
+    entries = _draw_entries(region, rng, count, group)
     spins = region.spins[entries] + (rng.random(count) - 0.5) * region.spin_width
-    rotations = palm_rotations(region.normals[entries], spins)
+    approach = region.normals[entries]
+    if tilt is not None:
+        approach = tilted_normals(approach, *tilt)
+    rotations = palm_rotations(approach, spins)
     slides = rng.uniform(-POSITION_JITTER, POSITION_JITTER, (count, 2))
     centers = region.points[entries] + np.einsum("kij,kj->ki", rotations[:, :, :2], slides)
     choice = 0
@@ -216,12 +278,11 @@ def sample_palm_pose(
             np.exp(-0.5 * np.sum((offsets - WRAP_TARGET_XY) ** 2, axis=1) / WRAP_SIGMA**2) + 1e-12
         )
         choice = int(rng.choice(count, p=weights / weights.sum()))
-    k = int(entries[choice])
     yaw, roll = ACTUATORS[5], ACTUATORS[6]
     yaw_pulse = int(rng.integers(yaw.pulse_min, yaw.pulse_max + 1))
     roll_pulse = int(rng.integers(roll.pulse_min, roll.pulse_max + 1))
     finger_preshape, thumb_preshape = (float(v) for v in rng.uniform(0.0, MAX_PRESHAPE, 2))
-    position = centers[choice] + palm_gap * region.normals[k]
+    position = centers[choice] + palm_gap * approach[choice]
     return PalmSample(
         index,
         se3(rotations[choice], position),

@@ -19,6 +19,7 @@ from sim.affordance_template import (
 )
 from sim.approach import pregrasp_pose
 from sim.at_selection import d_h_color, normalize_d_h, quality_level, select_diverse
+from sim.grasp_opposition import APPROACH_SEPARATION_RAD
 from sim.grasp_trial import GraspTrialResult
 from sim.grasp_validation import GraspValidation
 from sim.hand_spec import ALL_JOINT_NAMES
@@ -54,12 +55,19 @@ def choose_templates(
     component: str,
 ) -> tuple[AffordanceTemplate, ...]:
     """The representative set: a diverse choice (farthest-point) of up to `keep` among the
-    grasps that extracted the part in simulation. A grasp that failed validation is never
-    offered: a part no grasp holds gets an empty set, and its verdict says so. Ranked by
-    `rank_key`, d_h normalised over the set."""
+    grasps that extracted the part in simulation, starting from the best by `rank_key` and, if
+    any holds from an approach 30 degrees or more from the best's, that approach's best next
+    (the set spans two approaches). A grasp that failed validation is never offered: a part no
+    grasp holds gets an empty set, and its verdict says so. Ranked by `rank_key`, d_h
+    normalised over the set."""
     holding = [g for g in validated if g.validation.extracted]
     by_index = {g.trial.index: g for g in holding}
-    picked = select_diverse([g.trial for g in holding], keep)
+    picked = select_diverse(
+        [g.trial for g in holding],
+        keep,
+        key=lambda t: rank_key(by_index[t.index]),
+        second_approach_rad=APPROACH_SEPARATION_RAD,
+    )
     chosen = sorted((by_index[t.index] for t in picked), key=rank_key)
     normalized = normalize_d_h([g.trial.d_h for g in chosen])
     return tuple(
@@ -112,8 +120,11 @@ def validation_stats(
     templates: Sequence[AffordanceTemplate],
     mass: float,
     time_s: float,
+    grip: tuple[float, float] | None = None,
 ) -> ValidationStats:
-    """Statistics over the validated candidates, and the set's verdict against its target."""
+    """Statistics over the validated candidates, and the set's verdict against its target;
+    `grip` (needed N, available N, sim/grip_estimate.py) is recorded and, for a set without
+    ATs, said in its verdict."""
     d_h = np.array([g.trial.d_h for g in validated], dtype=np.float64)
     robustness = np.array([g.validation.robustness for g in validated], dtype=np.float64)
     levels = [quality_level(float(n)) for n in normalize_d_h(d_h)]
@@ -134,7 +145,25 @@ def validation_stats(
         time_s=time_s,
         spearman_d_h_robustness=_spearman(d_h, robustness),
         table_i=table,
-        verdict=_verdict(validated, templates, mass),
+        verdict=_verdict(validated, templates, mass) + _grip_clause(templates, grip),
+        grip_needed_n=None if grip is None else grip[0],
+        grip_available_n=None if grip is None else grip[1],
+    )
+
+
+def _grip_clause(templates: Sequence[AffordanceTemplate], grip: tuple[float, float] | None) -> str:
+    """For a set without ATs: the grip the part needs and what the hand has, in words."""
+    if templates or grip is None:
+        return ""
+    needed, available = grip
+    comparison = (
+        "more than the hand has"
+        if needed > available
+        else "within what the hand has, yet no grasp found held it"
+    )
+    return (
+        f"; held by friction between two opposing sides it needs a squeeze of about "
+        f"{needed:.0f} N, {comparison}: at most {available:.0f} N from its four fingertips"
     )
 
 
