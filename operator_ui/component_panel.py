@@ -22,10 +22,10 @@ from operator_ui.appliance_view import ApplianceView
 from operator_ui.camera_presets import CameraView, focus_view
 from operator_ui.errors import OperatorUiError
 from operator_ui.ghost_legend import COLOR_MODE_LABELS, LEGEND, format_validation, legend_image
-from operator_ui.ghost_style import GhostFilter
+from operator_ui.ghost_style import NOT_HOLDING_TEXT, GhostFilter, not_holding_label
 from operator_ui.ghosts import GhostLayer, GhostsHost
 from operator_ui.hand_geometry import HandGeometry
-from sim.affordance_template import QUALITY_LEVELS, ATSet
+from sim.affordance_template import QUALITY_LEVELS, AffordanceTemplate, ATSet
 
 DEFAULT_TOP_N = 3  # the best few ghosts by default; the rest on demand
 
@@ -81,6 +81,11 @@ class ComponentPanel:
         self._highlight: viser.MeshHandle | None = None
         self._highlighted: str | None = None
         self.ghosts = GhostLayer(host, hand, lambda key: on_ghost_click(self, key), root="/ats")
+        # A set without ATs: its caging grasps that do not hold, on request; clicks do nothing.
+        self.not_holding = GhostLayer(
+            host, hand, lambda _key: None, root="/not_holding", label=not_holding_label, grey=True
+        )
+        self._vis_T_object: NDArray[np.float64] | None = None
         self._build_gui(folders)
 
     @property
@@ -123,12 +128,19 @@ class ComponentPanel:
             self.color_mode_dropdown = gui.add_dropdown(
                 "Colour by", labels, initial_value=labels[0]
             )
+            self.not_holding_checkbox = gui.add_checkbox(
+                "Show caging grasps that do not hold",
+                False,
+                disabled=True,
+                hint="A part no grasp holds: its best caging grasps, grey, labelled "
+                f"'{NOT_HOLDING_TEXT}'; never targets",
+            )
         self._handles: list[Any] = [
             self.component_dropdown, self.component_markdown, *view_buttons.values(),
             self.focus_button, legend, self.validation_markdown, image,
             *self.quality_checkboxes.values(), self.top_n_slider, self.previous_button,
             self.next_button, self.show_ghosts_checkbox, self.others_checkbox,
-            self.color_mode_dropdown,
+            self.color_mode_dropdown, self.not_holding_checkbox,
         ]  # fmt: skip
         for label, button in view_buttons.items():
             # Looked up at the click: a registration moves the presets with the appliance.
@@ -142,6 +154,7 @@ class ComponentPanel:
             if not self._quiet and self._on_component_select is not None:
                 self._on_component_select(self, self.component_dropdown.value)
 
+        self.not_holding_checkbox.on_update(lambda _: self._show_not_holding())
         for handle in (
             *self.quality_checkboxes.values(),
             self.top_n_slider,
@@ -266,7 +279,23 @@ class ComponentPanel:
             self.ghosts.set_templates(
                 component_name, vis_T_object, at_set.templates if at_set else ()
             )
+            self._vis_T_object = vis_T_object
+            self.not_holding_checkbox.disabled = not self._not_holding()
+            self._show_not_holding()
             self._filters_changed()
+
+    def _not_holding(self) -> tuple[AffordanceTemplate, ...]:
+        """The shown set's caging grasps that do not hold (only a set without ATs has them)."""
+        at_set = self._at_set
+        return at_set.not_holding if at_set is not None and not at_set.templates else ()
+
+    def _show_not_holding(self) -> None:
+        """Draw the caging grasps that do not hold if asked (grey, never targets), else none."""
+        with self._lock:
+            if self._closed or self.component is None or self._vis_T_object is None:
+                return
+            wanted = self._not_holding() if self.not_holding_checkbox.value else ()
+            self.not_holding.set_templates(self.component, self._vis_T_object, wanted)
 
     def set_unreachable(self, at_keys: frozenset[str] | Mapping[str, str]) -> None:
         with self._lock:
@@ -290,10 +319,12 @@ class ComponentPanel:
             self._closed = True
             if remove_elements:
                 self.ghosts.clear()
+                self.not_holding.clear()
                 for handle in (*self._handles, self._highlight):
                     if handle is not None:
                         handle.remove()
             self.ghosts.forget()
+            self.not_holding.forget()
             self._handles = []
             self._highlight = None
             self._at_set = None

@@ -49,6 +49,17 @@ def ghost_label(rank: int, template: AffordanceTemplate) -> str:
     )
 
 
+NOT_HOLDING_TEXT = "does not hold in simulation"
+NOT_HOLDING_RGB = (150, 150, 150)
+"""Grey of a caging grasp that did not hold, shown on request: never a target."""
+
+
+def not_holding_label(rank: int, template: AffordanceTemplate) -> str:
+    """The text beside a caging grasp that did not hold in simulation."""
+    held = template.validation.directions_held
+    return f"{NOT_HOLDING_TEXT} · caging #{rank} · held in {held} of 6 directions"
+
+
 def ghost_color(template: AffordanceTemplate, color_by: str) -> tuple[float, float, float]:
     """RGB in [0, 1] of a ghost in a colour mode (COLOR_MODES)."""
     if color_by == "robustness":

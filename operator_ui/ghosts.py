@@ -10,7 +10,13 @@ import numpy as np
 import viser
 from numpy.typing import NDArray
 
-from operator_ui.ghost_style import GHOST_OPACITY, GhostFilter, ghost_colors, ghost_label
+from operator_ui.ghost_style import (
+    GHOST_OPACITY,
+    NOT_HOLDING_RGB,
+    GhostFilter,
+    ghost_colors,
+    ghost_label,
+)
 from operator_ui.hand_geometry import HandGeometry
 from operator_ui.urdf_model import wxyz_positions
 from sim.affordance_template import AffordanceTemplate
@@ -26,6 +32,8 @@ class GhostLayer:
     the scene of `server` (a viser client: that console only; the server: every console).
 
     `on_click(at_id)` is called when a ghost is clicked; the caller decides what it means.
+    `label(rank, template)` gives each ghost's label; with `grey` every ghost is drawn in
+    NOT_HOLDING_RGB (the caging grasps that do not hold, shown on request).
     """
 
     def __init__(
@@ -34,11 +42,15 @@ class GhostLayer:
         hand: HandGeometry,
         on_click: Callable[[str], None],
         root: str = "/ats",
+        label: Callable[[int, AffordanceTemplate], str] = ghost_label,
+        grey: bool = False,
     ) -> None:
         self._server = server
         self._hand = hand
         self.on_click = on_click
         self._root = root
+        self._label = label
+        self._grey = grey
         self._component: str | None = None
         self._templates: tuple[AffordanceTemplate, ...] = ()
         self._vis_T_links = np.empty((0, len(hand.link_names), 4, 4))
@@ -164,6 +176,8 @@ class GhostLayer:
     def _appearance(self) -> NDArray[np.uint8]:
         """RGB (N, 3) of the drawn ghosts, in instance order."""
         templates = [self._templates[i] for i in self._shown]
+        if self._grey:
+            return np.tile(np.array(NOT_HOLDING_RGB, dtype=np.uint8), (len(templates), 1))
         return ghost_colors(templates, self._filter.color_by, self._locked, self._unreachable)
 
     def render(self) -> None:
@@ -229,7 +243,7 @@ class GhostLayer:
             if label is None:
                 label = self._server.scene.add_label(
                     f"{self._root}/{self._component}/labels/{template.id}",
-                    ghost_label(i + 1, template),
+                    self._label(i + 1, template),
                     position=tuple(poses[row, 0, :3, 3]),
                     font_screen_scale=0.8,
                     anchor="bottom-left",

@@ -115,3 +115,6 @@ class ATSet:
     templates: tuple[AffordanceTemplate, ...]
     stats: GenerationStats
     parameters: dict[str, Any] = field(default_factory=dict)
+    # A set without ATs keeps its best caging grasps that did not hold in simulation, to be
+    # shown on request (grey, "does not hold in simulation"); never offered as targets.
+    not_holding: tuple[AffordanceTemplate, ...] = ()

@@ -122,6 +122,7 @@ def set_to_dict(at_set: ATSet) -> dict[str, Any]:
         "parameters": at_set.parameters,
         "stats": stats_to_dict(at_set.stats),
         "ats": [template_to_dict(t) for t in at_set.templates],
+        "not_holding": [template_to_dict(t) for t in at_set.not_holding],
     }
 
 
@@ -281,6 +282,12 @@ def set_from_dict(data: Any, where: str = "set") -> ATSet:
     ids = [t.id for t in templates]
     if len(set(ids)) != len(ids):
         raise ATFileError(f"{where}.ats: duplicate AT ids")
+    not_holding = tuple(
+        template_from_dict(t, f"{where}.not_holding[{i}]")
+        for i, t in enumerate(r.get("not_holding", list, optional=True) or [])
+    )
+    if any(t.validation.extracted for t in not_holding):
+        raise ATFileError(f"{where}.not_holding: a grasp listed there extracted the part")
     return ATSet(
         component=r.get("component", str),
         appliance=r.get("appliance", str, optional=True),
@@ -291,6 +298,7 @@ def set_from_dict(data: Any, where: str = "set") -> ATSet:
         templates=templates,
         stats=stats_from_dict(r.child("stats")),
         parameters=r.get("parameters", dict, optional=True) or {},
+        not_holding=not_holding,
     )
 
 

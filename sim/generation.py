@@ -32,6 +32,7 @@ from sim.scene_spec import (
 from sim.set_assembly import (
     ValidatedGrasp,
     choose_templates,
+    not_holding_templates,
     object_T_world,
     validation_stats,
 )
@@ -221,6 +222,7 @@ def _assemble_set(
         templates=templates,
         stats=stats,
         parameters=parameters,
+        not_holding=not_holding_templates(validated, templates, standoff, spec.component),
     )
 
 

@@ -76,6 +76,29 @@ def choose_templates(
     )
 
 
+NOT_HOLDING_SHOWN = 5  # caging grasps that did not hold, kept with a set that has no AT
+
+
+def not_holding_templates(
+    validated: Sequence[ValidatedGrasp],
+    templates: Sequence[AffordanceTemplate],
+    standoff_m: float,
+    component: str,
+) -> tuple[AffordanceTemplate, ...]:
+    """For a set without ATs, its best NOT_HOLDING_SHOWN validated caging grasps (by
+    `rank_key`: most directions held, then d_h), none of which extracted the part: shown on
+    request, never offered."""
+    if templates:
+        return ()
+    best = sorted(validated, key=rank_key)[:NOT_HOLDING_SHOWN]
+    normalized = normalize_d_h([g.trial.d_h for g in best])
+    return tuple(
+        _template(g, float(n), standoff_m, component)
+        for g, n in zip(best, normalized, strict=True)
+        if not g.validation.extracted
+    )
+
+
 def _template(
     grasp: ValidatedGrasp, normalized: float, standoff_m: float, component: str
 ) -> AffordanceTemplate:

@@ -151,6 +151,7 @@ def set_row_and_at_rows(
         mesh_sha256=data["mesh_sha256"],
         stats=data["stats"],
         parameters=data["parameters"],
+        not_holding=data["not_holding"],
         format_version=AT_FILE_VERSION,
     )
     at_values = [
@@ -176,6 +177,7 @@ def at_set_from_rows(set_row: ATSetRow, at_rows: list[ATRow]) -> ATSet:
         "parameters": set_row.parameters,
         "stats": set_row.stats,
         "ats": [_at_dict(row) for row in at_rows],
+        "not_holding": set_row.not_holding or [],
     }
     try:
         return set_from_dict(data, where=f"at_sets[{set_row.id}]")

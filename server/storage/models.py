@@ -109,6 +109,8 @@ class ATSetRow(Base):
     mesh_sha256: Mapped[str] = mapped_column(String(64))
     stats: Mapped[dict[str, Any]] = mapped_column(JSON)
     parameters: Mapped[dict[str, Any]] = mapped_column(JSON)
+    # A set without ATs: its best caging grasps that did not hold (AT dicts, shown on request).
+    not_holding: Mapped[list[Any] | None] = mapped_column(JSON, nullable=True)
     # The AT file format version its ATs follow; only sets of the current version are offered.
     format_version: Mapped[int] = mapped_column(Integer, default=1, server_default="1")
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utc_now)

@@ -83,6 +83,12 @@ def _v4_episodes(connection: Connection) -> None:
     EpisodeRow.__table__.create(connection, checkfirst=True)
 
 
+def _v5_not_holding(connection: Connection) -> None:
+    # A set without ATs keeps its best caging grasps that did not hold in simulation.
+    if "not_holding" not in {c["name"] for c in inspect(connection).get_columns("at_sets")}:
+        connection.execute(text("ALTER TABLE at_sets ADD COLUMN not_holding JSON"))
+
+
 MIGRATIONS: tuple[Migration, ...] = (
     (
         1,
@@ -96,6 +102,7 @@ MIGRATIONS: tuple[Migration, ...] = (
     ),
     (3, "cell registrations; per-AT reachability in the cell", _v3_cell),
     (4, "recorded demonstration episodes", _v4_episodes),
+    (5, "a set's caging grasps that did not hold, shown on request", _v5_not_holding),
 )
 
 

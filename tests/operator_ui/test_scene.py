@@ -423,3 +423,32 @@ def test_robot_updates_fast_and_places_the_hand_at_tool0(console, cell) -> None:
         robot._send = original
     with pytest.raises(ValueError, match="7 hand pulses"):
         scene.update_robot(home, [0] * 6)
+
+
+def test_a_set_without_ats_shows_its_failed_caging_grasps_grey_on_request(console, at_set) -> None:
+    from operator_ui.ghost_style import NOT_HOLDING_RGB, NOT_HOLDING_TEXT
+
+    panel = console.panel
+    failed = tuple(
+        dataclasses.replace(t, validation=dataclasses.replace(t.validation, extracted=False))
+        for t in at_set.templates[:2]
+    )
+    empty = dataclasses.replace(at_set, templates=(), not_holding=failed)
+    _show(console, "B", empty)
+    assert _instances(panel) == 0 and not panel.not_holding.handles  # nothing until asked
+    assert not panel.not_holding_checkbox.disabled
+    panel.not_holding_checkbox.value = True
+    panel._show_not_holding()  # what the checkbox's update runs
+    handles = panel.not_holding.handles
+    assert set(handles) == set(ALL_LINK_NAMES)
+    palm = handles["palm"]
+    assert palm.name == "/not_holding/B/palm" and palm.batched_positions.shape[0] == len(failed)
+    assert np.all(palm.batched_colors == np.array(NOT_HOLDING_RGB))
+    labels = [h.text for h in panel.not_holding.labels]
+    assert len(labels) == len(failed) and all(NOT_HOLDING_TEXT in text for text in labels)
+    before = list(console.clicks)
+    _click(palm, 0)
+    assert console.clicks == before  # never a target
+    _show(console, "B", at_set)  # a set with ATs: nothing of the kind
+    assert panel.not_holding_checkbox.disabled and not panel.not_holding.handles
+    panel.not_holding_checkbox.value = False

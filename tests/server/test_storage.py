@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import threading
 from pathlib import Path
@@ -124,14 +125,15 @@ def component_id(store: Store, name: str) -> int:
 # --- schema --------------------------------------------------------------------------------
 def test_migrations_are_versioned_and_idempotent(tmp_path: Path) -> None:
     s = open_store(tmp_path)
-    assert s.schema_version == len(MIGRATIONS) == 4
+    assert s.schema_version == len(MIGRATIONS) == 5
     assert TABLES <= set(inspect(s.engine).get_table_names())
-    assert migrate(s.engine) == 4  # nothing left to apply
+    assert migrate(s.engine) == 5  # nothing left to apply
     with s.engine.connect() as c:
-        assert c.execute(text("SELECT version FROM schema_version")).scalars().all() == [1, 2, 3, 4]
+        versions = c.execute(text("SELECT version FROM schema_version")).scalars().all()
+        assert versions == [1, 2, 3, 4, 5]
     s.close()
     again = open_store(tmp_path)  # reopening does not re-run migration 1
-    assert again.schema_version == 4
+    assert again.schema_version == 5
     again.close()
 
 
@@ -413,3 +415,19 @@ def test_schema_has_nothing_sqlite_specific() -> None:
         ddl = str(CreateTable(table).compile(dialect=dialect))
         assert "CREATE TABLE" in ddl
     assert "JSON" in str(CreateTable(Base.metadata.tables["ats"]).compile(dialect=dialect))
+
+
+def test_a_set_without_ats_keeps_the_grasps_that_did_not_hold(tmp_path: Path) -> None:
+    s = open_store(tmp_path)
+    s.add_appliance_from_file(MICROWAVE)
+    failing = [
+        dataclasses.replace(t, validation=dataclasses.replace(t.validation, extracted=False))
+        for t in sample_at_set(count=3).templates
+    ]
+    empty = dataclasses.replace(sample_at_set(count=0), not_holding=tuple(failing))
+    record = s.save_at_set(component_id(s, "C"), None, empty)
+    stored = s.latest_at_set(component_id(s, "C"))
+    assert stored is not None and stored.templates == () and record.at_ids == ()
+    assert [t.id for t in stored.not_holding] == [t.id for t in failing]
+    assert not any(t.validation.extracted for t in stored.not_holding)
+    s.close()
