@@ -46,11 +46,13 @@ class GenerationStopped(ServerError):
 @dataclass(frozen=True)
 class GenerationRequest:
     """What the child runs: the scene, the config and the trials of a first preview pass
-    (0 = none; only when fewer than the full run)."""
+    (0 = none; only when fewer than the full run); with `preview_only` the preview pass alone
+    (its set is the result), as the preview lane runs it (server/preview_lane.py)."""
 
     spec: SceneSpec
     config: GenerationConfig
     preview_trials: int = 0
+    preview_only: bool = False
 
 
 def run_generation(
@@ -174,8 +176,17 @@ def _child_main(sender: Connection, parent_pid: int, request: GenerationRequest)
         sender.close()
 
 
+def preview_config(config: GenerationConfig, preview_trials: int) -> GenerationConfig:
+    """The preview pass of a run: `preview_trials` trials, at most PREVIEW_CANDIDATES
+    validated."""
+    return replace(
+        config, trials=preview_trials, candidates=min(config.candidates, PREVIEW_CANDIDATES)
+    )
+
+
 def _generate_both(request: GenerationRequest, send: Callable[..., None]) -> None:
-    """The preview pass (if any), then the full run; their sets and progress go to `send`."""
+    """The preview pass (if any), then the full run (unless `preview_only`: then the preview's
+    set is the result); their sets and progress go to `send`."""
     config = request.config
     if 0 < request.preview_trials < config.trials:
         last_sent: tuple[str, ...] = ()
@@ -187,12 +198,15 @@ def _generate_both(request: GenerationRequest, send: Callable[..., None]) -> Non
                 last_sent = ids
                 send("preview", at_set)
 
-        preview_config = replace(
-            config,
-            trials=request.preview_trials,
-            candidates=min(config.candidates, PREVIEW_CANDIDATES),
+        preview = generate(
+            request.spec, preview_config(config, request.preview_trials), partial=show
         )
-        show(generate(request.spec, preview_config, partial=show))
+        if request.preview_only:
+            send("done", preview)
+            return
+        show(preview)
+    elif request.preview_only:
+        raise ValueError("a preview-only request needs 0 < preview_trials < trials")
     started = time.perf_counter()
     at_set = generate(request.spec, config, lambda *p: send("progress", *p))
     logger.debug("generation ran %.1f s", time.perf_counter() - started)

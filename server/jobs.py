@@ -6,18 +6,18 @@ from __future__ import annotations
 import logging
 import queue
 import threading
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
 from server.errors import ServerError
 from server.generation_process import GenerationRequest, GenerationStopped, run_generation
 from server.generation_scene import GenerationJobError, scene_spec_for_component
+from server.job_progress import JobProgress, job_event
 from server.job_report import clearance_clause, job_summary, part_clearance
+from server.preview_lane import PreviewLane
 from server.settings import Settings
+from server.shipped_sets import SHIPPED_APPLIANCE, matching_shipped_set
 from server.storage import JobRecord, Store
 from server.storage.job_queries import ACTIVE_STATUSES
 from server.worker_registry import WorkerRegistry
@@ -28,7 +28,8 @@ from sim.wrist import WristCylinder
 logger = logging.getLogger(__name__)
 
 EventCallback = Callable[[dict[str, Any]], None]
-SHIPPED_APPLIANCE = ("appliances", "microwave", "microwave.yaml")
+_STOPPED_BEFORE = "stopped: the server shut down before the job ran"
+_STOPPED_DURING = "stopped: the server shut down during generation"
 
 
 @dataclass(frozen=True)
@@ -36,19 +37,6 @@ class _Request:
     job_id: int
     seed: int
     trials: int
-
-
-def job_event(job: JobRecord) -> dict[str, Any]:
-    return {
-        "type": "job",
-        "job_id": job.id,
-        "component_id": job.component_id,
-        "status": job.status,
-        "trials_done": job.trials_done,
-        "trials_total": job.trials_total,
-        "caging": job.caging_so_far,
-        "message": job.message,
-    }
 
 
 class JobRunner:
@@ -84,6 +72,7 @@ class JobRunner:
         self.workers = WorkerRegistry(settings.data_dir)
         self.workers.sweep()
         store.mark_interrupted_jobs_failed()
+        self._previews = PreviewLane(self.workers, self._stopping)
 
     # --- control -----------------------------------------------------------------------------
     def start(self) -> None:
@@ -91,6 +80,7 @@ class JobRunner:
             return
         self._thread = threading.Thread(target=self._loop, name="atconsole-jobs", daemon=True)
         self._thread.start()
+        self._previews.start()
         logger.info("generation job runner started")
 
     def stop(self, timeout: float = 30.0) -> None:
@@ -98,11 +88,12 @@ class JobRunner:
         queued are marked failed. Waits up to `timeout` s for the thread."""
         self._stopping.set()
         self._queue.put(None)
+        self._previews.stop(timeout)
         if self._thread is not None:
             self._thread.join(timeout)
             if self._thread.is_alive():
                 logger.warning("generation job thread did not stop within %.0f s", timeout)
-        self._drain("stopped: the server shut down before the job ran")
+        self._drain(_STOPPED_BEFORE)
         logger.info("generation job runner stopped")
 
     def submit(self, component_id: int, *, seed: int = 0, trials: int | None = None) -> JobRecord:
@@ -111,7 +102,21 @@ class JobRunner:
         job = self.store.create_job(component_id, trials)
         with self._idle:
             self._unfinished += 1
-        self._queue.put(_Request(job.id, seed, trials))
+        request = _Request(job.id, seed, trials)
+        preview_trials = self.settings.generation_preview_trials
+        if 0 < preview_trials < trials:  # on its own lane: never behind another job
+
+            def preview_request() -> GenerationRequest:
+                spec = scene_spec_for_component(self.store, component_id, self.wrist)
+                return GenerationRequest(spec, self._config(request), preview_trials, True)
+
+            self._previews.submit(
+                job.id,
+                preview_request,
+                lambda preview: self._emit_preview(job, preview),
+                lambda: self._start(job.id),
+            )
+        self._queue.put(request)
         self._emit(job_event(job))
         logger.info("queued generation job %d for component %d", job.id, component_id)
         return job
@@ -122,18 +127,47 @@ class JobRunner:
             return self._idle.wait_for(lambda: self._unfinished == 0, timeout)
 
     def ensure_initial_data(self) -> list[JobRecord]:
-        """Register the shipped microwave on a fresh data dir and queue generation for every
-        shipped component that has no AT set and no job queued or running. Returns the jobs."""
+        """Register the shipped microwave on a fresh data dir and give every shipped component
+        that has no AT set and no job queued or running its shipped set
+        (server/shipped_sets.py) if that was generated from the inputs this runner would
+        generate from, else queue its generation. Returns the jobs queued."""
         from assets import asset_path
 
         if not self.store.list_appliances():
             self.store.add_appliance_from_file(asset_path(*SHIPPED_APPLIANCE))
         active = {j.component_id for j in self.store.list_jobs(statuses=ACTIVE_STATUSES)}
-        return [
-            self.submit(c.id)
-            for c in self.store.list_components()
-            if c.source == "shipped" and c.id not in active and not self.store.has_at_set(c.id)
-        ]
+        jobs = []
+        for c in self.store.list_components():
+            if c.source != "shipped" or c.id in active or self.store.has_at_set(c.id):
+                continue
+            spec = scene_spec_for_component(self.store, c.id, self.wrist)
+            shipped = matching_shipped_set(spec, self._config(_Request(0, 0, 0)))
+            if shipped is None:
+                jobs.append(self.submit(c.id))
+                continue
+            record = self.store.save_at_set(c.id, None, shipped)
+            logger.info("component %s: the shipped set (%d ATs)", c.name, len(record.at_ids))
+            self._emit(
+                {
+                    "type": "ats",
+                    "component_id": c.id,
+                    "at_set_id": record.id,
+                    "job_id": None,
+                    "count": len(record.at_ids),
+                }
+            )
+        return jobs
+
+    def _config(self, request: _Request) -> GenerationConfig:
+        """The run of `request` (trials 0 = the settings' own)."""
+        return GenerationConfig(
+            trials=request.trials or self.settings.generation_trials,
+            keep=self.settings.generation_keep,
+            candidates=self.settings.generation_candidates,
+            seed=request.seed,
+            workers=self.settings.generation_workers,
+            executor=self.settings.generation_executor_config,
+        )
 
     # --- the job thread ----------------------------------------------------------------------
     def _loop(self) -> None:
@@ -164,24 +198,32 @@ class JobRunner:
                 self._done_one()
 
     def _run(self, request: _Request) -> None:
-        job = self.store.start_job(request.job_id)
-        self._emit(job_event(job))
-        progress = _Progress(self, job.id)
+        self._previews.wait(request.job_id)  # the job's preview comes first
+        try:
+            self._run_full(request)
+        finally:
+            self._previews.close(request.job_id)
+
+    def _start(self, job_id: int) -> JobRecord:
+        """The job begins (its preview or, without one, its full run): it is running."""
+        job = self.store.get_job(job_id)
+        if job.status != "running":
+            job = self.store.start_job(job_id)
+            self._emit(job_event(job))
+        return job
+
+    def _run_full(self, request: _Request) -> None:
+        if self._stopping.is_set():
+            began = self.store.get_job(request.job_id).status == "running"
+            message = _STOPPED_DURING if began else _STOPPED_BEFORE
+            self._emit(job_event(self.store.fail_job(request.job_id, message)))
+            return
+        job = self._start(request.job_id)
+        progress = JobProgress(self.store, self._emit, self._interval, job.id)
         spec: SceneSpec | None = None
         try:
             spec = scene_spec_for_component(self.store, job.component_id, self.wrist)
-            generation = GenerationRequest(
-                spec,
-                GenerationConfig(
-                    trials=request.trials,
-                    keep=self.settings.generation_keep,
-                    candidates=self.settings.generation_candidates,
-                    seed=request.seed,
-                    workers=self.settings.generation_workers,
-                    executor=self.settings.generation_executor_config,
-                ),
-                self.settings.generation_preview_trials,
-            )
+            generation = GenerationRequest(spec, self._config(request))  # preview: its lane
             at_set = run_generation(
                 generation,
                 self.workers,
@@ -244,30 +286,6 @@ class JobRunner:
             self._on_event(event)
         except Exception:
             logger.exception("event listener failed on %s", event.get("type"))
-
-
-class _Progress:
-    """The progress callback of one run: writes the job row and emits an event at most every
-    `interval` s (and at once when the first caging trial appears)."""
-
-    def __init__(self, runner: JobRunner, job_id: int) -> None:
-        self.runner, self.job_id = runner, job_id
-        self.last_write = -np.inf
-        self.latest: tuple[int, int, int] | None = None
-        self.written: tuple[int, int, int] | None = None
-
-    def __call__(self, done: int, total: int, caging: int) -> None:
-        first_caging = caging > 0 and (self.written is None or self.written[2] == 0)
-        self.latest = (done, total, caging)
-        if first_caging or time.monotonic() - self.last_write >= self.runner._interval:
-            self.flush()
-
-    def flush(self) -> None:
-        if self.latest is None or self.latest == self.written:
-            return
-        job = self.runner.store.update_job_progress(self.job_id, *self.latest)
-        self.written, self.last_write = self.latest, time.monotonic()
-        self.runner._emit(job_event(job))
 
 
 __all__ = ["GenerationJobError", "JobRunner", "job_event", "scene_spec_for_component"]

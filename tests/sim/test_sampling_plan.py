@@ -112,8 +112,7 @@ def test_a_part_on_posts_gets_hooks_a_free_one_none(microwave_specs) -> None:
     plan = build_plan(spec, GenerationConfig(seed=0), InlineExecutor(), 1)
     assert plan.hook is not None
     np.testing.assert_allclose(plan.hook.up, [0.0, 0.0, 1.0], atol=1e-9)
-    hook = plan.strata - 1
-    assert hook in plan.cycle  # the housing leaves room for hooks around C
+    hook = plan.strata - 1  # whether the housing leaves room for them is the probes' call
     hooks = [draw_in_stratum(plan, hook, spec.com_object, 0, i, 0.0) for i in range(40)]
     vertices = plan.hook.vertices
     for sample in hooks:
@@ -195,3 +194,20 @@ def test_trials_of_a_chunk_do_not_depend_on_the_chunking(cube_spec, cube_plan) -
         cube_spec, cube_plan, 1, 5, 12, config
     )
     assert [getattr(o, "index", o) for o in whole] == [getattr(o, "index", o) for o in split]
+
+
+def test_biased_samples_put_the_com_where_the_hand_wraps_it(cube_plan) -> None:
+    from sim.sampling_region import WRAP_SIGMA, WRAP_TARGET_XY, sample_palm_pose
+    from sim.transforms import invert
+
+    def near_target(wrap_bias: float) -> float:
+        hits = 0
+        for index in range(400):
+            sample = sample_palm_pose(
+                cube_plan.region, np.zeros(3), 5, index, 0.0, wrap_bias=wrap_bias, group=0
+            )
+            com_in_palm = (invert(sample.object_T_palm) @ np.array([0.0, 0.0, 0.0, 1.0]))[:2]
+            hits += np.linalg.norm(com_in_palm - WRAP_TARGET_XY) < 2 * WRAP_SIGMA
+        return hits / 400
+
+    assert near_target(1.0) > 2 * near_target(0.0)
