@@ -76,16 +76,6 @@ def opposes(trial: GraspTrialResult) -> bool:
     return opposition_cosine(trial.contact_links, trial.contact_normals) <= _OPPOSITION_COS + 1e-9
 
 
-def push_imbalance(trial: GraspTrialResult) -> float:
-    """|sum of the contacts' inward normals| / their number, in [0, 1]: 0 when equal pushes
-    along the normals cancel (the squeeze holds the part in place), 1 when they all push it the
-    same way (the squeeze moves it out of the hand); 1 without contacts."""
-    normals = np.asarray(trial.contact_normals, dtype=np.float64).reshape(-1, 3)
-    if len(normals) == 0:
-        return 1.0
-    return float(np.linalg.norm(normals.sum(axis=0))) / len(normals)
-
-
 def envelopment(trial: GraspTrialResult) -> float:
     """How much of the hand holds the part: palm contact 2, each proximal or middle phalanx 1,
     each fingertip 0.5 (higher = more enveloping)."""

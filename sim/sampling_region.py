@@ -199,9 +199,12 @@ def build_sampling_region(
 
 # Where the COM should project in the palm frame (x, y in m) for the fingers (curling down beyond
 # y = +47.5 mm) and the opposed thumb (coming down near x = +30 mm, y = -36 mm) to wrap around it.
-WRAP_TARGET_XY = (0.015, 0.030)
-WRAP_SIGMA = 0.02
-WRAP_CANDIDATES = 32
+# Measured on 1500 trials each of the shipped A and B (seed 0): opposing caging trials came
+# 5-20 times as often with the COM at x in [-20, 10] mm, y in [20, 50] mm as elsewhere, where
+# (15, 30) mm with a 20 mm spread had put most samples.
+WRAP_TARGET_XY = (-0.005, 0.032)
+WRAP_SIGMA = 0.01
+WRAP_CANDIDATES = 64
 # Pre-shapes (initial strokes) are drawn in [0, MAX_PRESHAPE]: a partly curled hand fits where an
 # open one would hit the housing.
 MAX_PRESHAPE = 0.4
@@ -245,7 +248,7 @@ def sample_palm_pose(
     seed: int,
     index: int,
     palm_gap: float,
-    wrap_bias: float = 0.7,
+    wrap_bias: float = 0.85,
     group: int | None = None,
     tilt: tuple[NDArray[np.float64], float] | None = None,
 ) -> PalmSample:
