@@ -11,13 +11,15 @@ from typing import Any
 import numpy as np
 
 from sim.affordance_template import ATSet, GenerationStats
+from sim.at_selection import are_distinct
 from sim.candidate_validation import choose_candidates, validate_candidates
 from sim.errors import SimError
 from sim.executors import Executor, ExecutorConfig, make_executor
 from sim.generation_inputs import INPUTS_DIGEST_KEY, inputs_digest
 from sim.generation_trials import build_plan, refine_near_misses, run_trials, sampling_stats
-from sim.generation_workers import Outcome
-from sim.grasp_trial import REJECTION_REASONS, TrialConfig
+from sim.generation_workers import Outcome, neighbour_task
+from sim.grasp_opposition import opposes
+from sim.grasp_trial import REJECTION_REASONS, GraspTrialResult, TrialConfig
 from sim.grasp_validation import ValidationConfig
 from sim.grip_estimate import grip_figures
 from sim.hand_spec import HAND_MODEL_ID
@@ -136,7 +138,9 @@ def _validate(
     validated_so_far: Callable[[list[ValidatedGrasp]], None] | None = None,
 ) -> list[ValidatedGrasp]:
     """Validate up to `candidates` diverse opposing caging trials (the sampled ones and the
-    refinements of near misses) in the workers (candidate_validation.py)."""
+    refinements of near misses) in the workers (candidate_validation.py), then the opposing
+    caging neighbours of those that held (sim/sampling_plan.py), distinct from every
+    candidate."""
     candidates = choose_candidates([*outcomes, *refined], config.candidates)
     trials = sum(not isinstance(o, str) for o in outcomes)
     caging = sum(not isinstance(o, str) and o.caging for o in outcomes)
@@ -147,7 +151,37 @@ def _validate(
         if validated_so_far is not None:
             validated_so_far(validated)
 
-    return validate_candidates(spec, config.validation, candidates, executor, workers, chunk_done)
+    first = validate_candidates(spec, config.validation, candidates, executor, workers, chunk_done)
+    # The neighbours of the grasps that held, distinct from every candidate validated.
+    holding = [g for g in first if g.validation.extracted]
+    neighbours = [
+        t
+        for t in neighbours_of(holding, spec, config, executor)
+        if t.caging
+        and opposes(t)
+        and all(are_distinct(t.object_T_palm, c.object_T_palm) for c in candidates)
+    ]
+    if not neighbours:
+        return first
+
+    def more_done(validated: list[ValidatedGrasp]) -> None:
+        chunk_done([*first, *validated])
+
+    more = validate_candidates(spec, config.validation, neighbours, executor, workers, more_done)
+    return [*first, *more]
+
+
+def neighbours_of(
+    holding: list[ValidatedGrasp], spec: SceneSpec, config: GenerationConfig, executor: Executor
+) -> list[GraspTrialResult]:
+    """The neighbour trials (sim/sampling_plan.py) of the grasps that held, closed and
+    evaluated in the workers, in the holders' order."""
+    parents = [g.trial for g in holding]
+    futures = [
+        executor.submit(neighbour_task, spec, parents[k : k + 2], config.trial)
+        for k in range(0, len(parents), 2)
+    ]
+    return [o for f in futures for o in f.result() if not isinstance(o, str)]
 
 
 def _assemble_set(

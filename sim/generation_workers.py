@@ -13,11 +13,13 @@ from sim.grasp_trial import GraspTrialResult, TrialConfig, place_hand, run_trial
 from sim.grasp_validation import GraspValidation, PartSpec, ValidationConfig, ValidationScene
 from sim.physics_scene import GraspScene
 from sim.sampling_plan import (
+    NEIGHBOUR_SLIDES_M,
     PROBES_PER_STRATUM,
     REFINE_PER_PARENT,
     SamplingPlan,
     draw_in_stratum,
     draw_sample,
+    neighbour_sample,
     probe_index,
     refine_sample,
 )
@@ -137,3 +139,21 @@ def validation_task(
     scene = validation_scene_for(spec, config)
     run = scene.validate_if_extracted if only_if_extracted else scene.validate
     return [run(pose, contact, target) for pose, contact, target in jobs]
+
+
+def neighbour_task(
+    spec: SceneSpec, parents: Sequence[GraspTrialResult], config: TrialConfig
+) -> list[Outcome]:
+    """The neighbours (NEIGHBOUR_SLIDES_M) of each grasp that held in `parents`, in order."""
+    scene = scene_for(spec)
+    return [
+        run_trial(
+            scene,
+            spec.target.world_T_body,
+            spec.com_object,
+            neighbour_sample(parent, k),
+            config,
+        )
+        for parent in parents
+        for k in range(len(NEIGHBOUR_SLIDES_M))
+    ]

@@ -13,6 +13,12 @@ down, its knuckle line just past the part's edge along the finger direction so t
 down beside the part into the gap, and a deeper pre-curl (HOOK_PRESHAPE) so they start below
 the palm; the thumb on the other side.
 
+Neighbours. A grasp that held in the validation is tried again with its palm slid along the
+palm x axis, across the fingers (NEIGHBOUR_SLIDES_M: 1.4 and 2.6 cm each way, so that a
+neighbour is a distinct pose, 1 cm or more away), the rest of it unchanged: along a part that
+the fingers wrap across, the same grasp a little further along holds as well, and the set gets
+more grasps to choose from.
+
 Refinements. A near miss (a trial that cages without opposing, or opposes without caging) is
 tried again REFINE_PER_PARENT times with its palm slid, spun and tilted and its pre-shape and
 thumb changed a little (REFINE_*) before it is dropped.
@@ -50,6 +56,8 @@ APPROACHES_PER_FACE = 1 + TILTS
 TILT_RAD = (np.radians(30.0), np.radians(50.0))  # how far an oblique approach is tilted
 
 REFINE_OFFSET = 1_000_000  # sample indices of refinements start here
+NEIGHBOUR_OFFSET = 2_000_000  # and those of the neighbours of grasps that held here
+NEIGHBOUR_SLIDES_M = (-0.026, -0.014, 0.014, 0.026)  # along the palm x axis (across the fingers)
 PROBE_OFFSET = 900_000  # and those of the probes that find the open strata here
 PROBES_PER_STRATUM = 32  # a stratum none of whose probes clears the housing is closed
 REFINE_PER_PARENT = 6
@@ -261,4 +269,24 @@ def refine_sample(parent: GraspTrialResult, seed: int, k: int) -> PalmSample:
         thumb(pulses[6], roll),
         finger_preshape,
         thumb_preshape,
+    )
+
+
+def neighbour_index(parent: int, k: int) -> int:
+    return NEIGHBOUR_OFFSET + parent * len(NEIGHBOUR_SLIDES_M) + k
+
+
+def neighbour_sample(parent: GraspTrialResult, k: int) -> PalmSample:
+    """Neighbour `k` of a grasp that held: its palm slid by NEIGHBOUR_SLIDES_M[k] along the
+    palm x axis, the same spin, tilt, pre-shape and thumb."""
+    pose = np.array(parent.object_T_palm, dtype=np.float64, copy=True)
+    pose[:3, 3] += NEIGHBOUR_SLIDES_M[k] * pose[:3, 0]
+    pulses = parent.preshape_actuation
+    return PalmSample(
+        neighbour_index(parent.index, k),
+        pose,
+        pulses[5],
+        pulses[6],
+        float(np.mean(pulses[1:5])) / FLEX_PULSE_MAX,
+        pulses[0] / FLEX_PULSE_MAX,
     )
