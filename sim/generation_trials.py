@@ -36,8 +36,10 @@ if TYPE_CHECKING:
 logger = logging.getLogger(__name__)
 
 ProgressCallback = Callable[[int, int, int], None]  # (trials done, trials wanted, caging so far)
-# Near misses refined per run: at most this many, a diverse choice among them.
+# Near misses refined per run: a diverse choice of at most this many, and no more than makes
+# the refinements REFINE_SHARE of the run's trials (a quick preview refines a few).
 REFINE_PARENTS = 24
+REFINE_SHARE = 0.1
 _SUPPORT_PROBES = 512
 
 
@@ -163,10 +165,12 @@ def refine_near_misses(
     executor: Executor,
     workers: int,
 ) -> list[Outcome]:
-    """Refinements (sim/sampling_plan.py) of a diverse choice of up to REFINE_PARENTS near
-    misses, in the parents' order (so the result does not depend on the worker count)."""
+    """Refinements (sim/sampling_plan.py) of a diverse choice of near misses (up to
+    REFINE_PARENTS, and REFINE_SHARE of the trials), in the parents' order (so the result does
+    not depend on the worker count)."""
     near = [o for o in outcomes if not isinstance(o, str) and is_near_miss(o)]
-    parents = sorted(select_diverse(near, REFINE_PARENTS), key=lambda t: t.index)
+    budget = min(REFINE_PARENTS, max(1, round(REFINE_SHARE * config.trials / REFINE_PER_PARENT)))
+    parents = sorted(select_diverse(near, budget), key=lambda t: t.index)
     if not parents:
         return []
     chunk = max(1, -(-len(parents) // (2 * workers)))

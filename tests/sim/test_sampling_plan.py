@@ -211,3 +211,20 @@ def test_biased_samples_put_the_com_where_the_hand_wraps_it(cube_plan) -> None:
         return hits / 400
 
     assert near_target(1.0) > 2 * near_target(0.0)
+
+
+def test_neighbours_of_a_grasp_are_the_same_grasp_slid_across_the_fingers(cube_trials) -> None:
+    from sim.at_selection import are_distinct
+    from sim.sampling_plan import NEIGHBOUR_SLIDES_M, neighbour_sample
+
+    parent = next(t for t in cube_trials if not isinstance(t, str) and t.caging)
+    samples = [neighbour_sample(parent, k) for k in range(len(NEIGHBOUR_SLIDES_M))]
+    for slide, sample in zip(NEIGHBOUR_SLIDES_M, samples, strict=True):
+        np.testing.assert_allclose(sample.object_T_palm[:3, :3], parent.object_T_palm[:3, :3])
+        shift = sample.object_T_palm[:3, 3] - parent.object_T_palm[:3, 3]
+        np.testing.assert_allclose(shift, slide * parent.object_T_palm[:3, 0], atol=1e-12)
+        assert sample.index != parent.index
+    poses = [parent.object_T_palm] + [s.object_T_palm for s in samples]
+    for i, a in enumerate(poses):
+        for b in poses[i + 1 :]:
+            assert are_distinct(a, b)  # each a pose of its own in the set's sense
