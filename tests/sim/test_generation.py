@@ -256,7 +256,9 @@ def test_a_part_no_grasp_holds_gets_no_at_and_says_why(tmp_path: Path) -> None:
 def test_the_shipped_parts_sets_are_validated_and_say_how_they_fare() -> None:
     (spec,) = appliance_scene_specs(appliance.load(MICROWAVE), ["B"])
     assert spec.mass == pytest.approx(0.18) and spec.extraction_direction == (0.0, 0.0, 1.0)
-    at_set = generate(spec, GenerationConfig(trials=60, keep=4, candidates=6, workers=1))
+    # Enough trials for opposing caging candidates on the faces and approaches sampled in turn
+    # (only those are validated).
+    at_set = generate(spec, GenerationConfig(trials=300, keep=4, candidates=6, workers=1))
     v = at_set.stats.validation
     assert 0 < v.candidates <= 6 and len(at_set.templates) <= min(4, v.extracted)
     assert (v.extracted > 0) == (len(at_set.templates) > 0)
