@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import viser
 
+from assets import asset_path
 from operator_ui import cell as cell_module
 from operator_ui.appliance_view import (
     COMPONENT_RGB,
@@ -23,11 +24,13 @@ from operator_ui.ghost_style import DIM_GREY_MIX, GHOST_OPACITY, ghost_label
 from operator_ui.guidance import pregrasp_pose
 from operator_ui.scene import DEFAULT_TOP_N, ConsoleScene
 from sim import appliance as appliance_module
+from sim import at_file
 from sim.at_selection import d_h_color
-from sim.generation import GenerationConfig, appliance_scene_specs, generate
 from sim.hand_spec import ALL_LINK_NAMES
 from sim.transforms import invert, wxyz_position_from_se3
 from tests.viewer_client import Viewer, wait_for
+
+SHIPPED_SETS = asset_path("appliances", "microwave", "default_cell_ats.json")
 
 
 @pytest.fixture(scope="module")
@@ -42,9 +45,9 @@ def appliance(cell):
 
 @pytest.fixture(scope="module")
 def at_set(appliance):
-    spec = appliance_scene_specs(appliance, ["B"])[0]
-    # B (the board) is the part the hand holds best: enough trials for a few validated ATs.
-    at_set = generate(spec, GenerationConfig(trials=300, keep=8, candidates=16, workers=1))
+    # B's generated set as the console gets it on a fresh data dir (the shipped default-cell
+    # sets, checked against their generator by tests/server/test_shipped_sets.py).
+    (at_set,) = [s for s in at_file.load(SHIPPED_SETS) if s.component == "B"]
     assert len(at_set.templates) >= 2, at_set.stats.validation.verdict
     return at_set
 
