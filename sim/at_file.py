@@ -112,7 +112,10 @@ def stats_to_dict(stats: GenerationStats) -> dict[str, Any]:
             else round(v.spearman_d_h_robustness, 6),
             "table_i": {level: dict(row) for level, row in v.table_i.items()},
             "verdict": v.verdict,
+            "grip_needed_n": None if v.grip_needed_n is None else _r(v.grip_needed_n),
+            "grip_available_n": None if v.grip_available_n is None else _r(v.grip_available_n),
         },
+        "sampling": stats.sampling,
     }
 
 
@@ -127,6 +130,7 @@ def set_to_dict(at_set: ATSet) -> dict[str, Any]:
         "parameters": at_set.parameters,
         "stats": stats_to_dict(at_set.stats),
         "ats": [template_to_dict(t) for t in at_set.templates],
+        "not_holding": [template_to_dict(t) for t in at_set.not_holding],
     }
 
 
@@ -256,6 +260,8 @@ def _validation_stats(r: FieldReader) -> ValidationStats:
         spearman_d_h_robustness=r.optional_number("spearman_d_h_robustness", -1.0, 1.0),
         table_i=rows,
         verdict=r.get("verdict", str),
+        grip_needed_n=r.optional_number("grip_needed_n", 0.0),
+        grip_available_n=r.optional_number("grip_available_n", 0.0),
     )
 
 
@@ -275,6 +281,7 @@ def stats_from_dict(s: FieldReader) -> GenerationStats:
         max_penetration_m=s.number("max_penetration_m", 0.0),
         workers=int(s.number("workers", 1)),
         validation=_validation_stats(s.child("validation")),
+        sampling=s.get("sampling", dict, optional=True) or {},
     )
 
 
@@ -286,6 +293,12 @@ def set_from_dict(data: Any, where: str = "set") -> ATSet:
     ids = [t.id for t in templates]
     if len(set(ids)) != len(ids):
         raise ATFileError(f"{where}.ats: duplicate AT ids")
+    not_holding = tuple(
+        template_from_dict(t, f"{where}.not_holding[{i}]")
+        for i, t in enumerate(r.get("not_holding", list, optional=True) or [])
+    )
+    if any(t.validation.extracted for t in not_holding):
+        raise ATFileError(f"{where}.not_holding: a grasp listed there extracted the part")
     return ATSet(
         component=r.get("component", str),
         appliance=r.get("appliance", str, optional=True),
@@ -296,6 +309,7 @@ def set_from_dict(data: Any, where: str = "set") -> ATSet:
         templates=templates,
         stats=stats_from_dict(r.child("stats")),
         parameters=r.get("parameters", dict, optional=True) or {},
+        not_holding=not_holding,
     )
 
 
