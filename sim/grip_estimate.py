@@ -21,37 +21,23 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from sim.hand_spec import FINGERS
+from sim.validation_types import ValidationConfig
 
 GRAVITY = 9.81  # m/s^2
 _FOUR_FINGERS = ("index", "middle", "ring", "pinky")
 
 
-def pair_friction(config: object) -> float:
-    """The effective friction coefficient of the hand-part pair of a validation config: its
-    `friction_pair` if it declares one, else its `friction` squared (Bullet multiplies the
-    two bodies' coefficients, FACTS.md)."""
-    pair = getattr(config, "friction_pair", None)
-    if isinstance(pair, (int, float)):
-        return float(pair)
-    return float(getattr(config, "friction", 0.5)) ** 2
+def pair_friction(config: ValidationConfig) -> float:
+    """The effective friction coefficient of the hand-part pair the validation simulates (the
+    hand's links are 1.0, so the pair is the part's coefficient: Bullet multiplies them)."""
+    return float(config.friction)
 
 
-def flexion_torques(config: object) -> dict[str, float]:
-    """Torque (N m) on each finger's flexion joints at the rated grip: the config's
-    `flexion_torque_nm` (a number or a map by joint or finger name) if it has one, else its
-    position motors' `joint_effort_limit_nm`."""
-    rated = getattr(config, "flexion_torque_nm", None)
-    if rated is None:
-        rated = float(getattr(config, "joint_effort_limit_nm", 0.0))
-    torques = {}
-    for finger in FINGERS:
-        if isinstance(rated, Mapping):
-            values = [rated[j] for j in finger.flex_joint_names if j in rated]
-            value = min(values) if values else rated.get(finger.name, 0.0)
-        else:
-            value = rated
-        torques[finger.name] = float(value)
-    return torques
+def flexion_torques(config: ValidationConfig) -> dict[str, float]:
+    """Torque (N m) on each finger's flexion joints at the drives' rated pull, by finger (the
+    smallest of its joints'; `parameters.flexion_torque_nm` of a set is the map by joint)."""
+    by_joint = config.drive.flexion_torque_nm()
+    return {finger.name: min(by_joint[j] for j in finger.flex_joint_names) for finger in FINGERS}
 
 
 def grip_needed_n(
@@ -78,13 +64,10 @@ def grip_available_n(torques: Mapping[str, float]) -> float:
 
 
 def grip_figures(
-    config: object, mass_kg: float, extraction_direction: Sequence[float]
+    config: ValidationConfig, mass_kg: float, extraction_direction: Sequence[float]
 ) -> tuple[float, float]:
     """(grip needed N, grip available N) of a part under validation `config`."""
     needed = grip_needed_n(
-        mass_kg,
-        extraction_direction,
-        float(getattr(config, "resistance_weights", 1.0)),
-        pair_friction(config),
+        mass_kg, extraction_direction, config.resistance_weights, pair_friction(config)
     )
     return needed, grip_available_n(flexion_torques(config))

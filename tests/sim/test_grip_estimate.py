@@ -3,11 +3,9 @@
 from __future__ import annotations
 
 import math
-from types import SimpleNamespace
 
 import pytest
 
-from sim.grasp_validation import ValidationConfig
 from sim.grip_estimate import (
     flexion_torques,
     grip_available_n,
@@ -15,7 +13,8 @@ from sim.grip_estimate import (
     grip_needed_n,
     pair_friction,
 )
-from sim.hand_spec import FINGER_BY_NAME
+from sim.hand_spec import FINGER_BY_NAME, FINGERS
+from sim.validation_types import ValidationConfig
 
 
 def test_a_lift_against_its_weight_needs_twice_the_weight_over_twice_the_friction() -> None:
@@ -41,18 +40,11 @@ def test_the_hand_has_its_four_fingertips_at_the_rated_torque() -> None:
 
 def test_the_configs_torque_and_friction_pair_are_read_as_declared() -> None:
     config = ValidationConfig()
-    assert pair_friction(config) == pytest.approx(config.friction**2)  # Bullet's product
-    assert set(flexion_torques(config).values()) == {config.joint_effort_limit_nm}
-    tendon = SimpleNamespace(
-        friction_pair=0.5,
-        flexion_torque_nm={"index_flex1": 0.3, "index_flex2": 0.2, "thumb": 0.9},
-        resistance_weights=1.0,
-    )
-    assert pair_friction(tendon) == 0.5
-    torques = flexion_torques(tendon)
-    assert torques["index"] == 0.2 and torques["thumb"] == 0.9 and torques["pinky"] == 0.0
-    needed, available = grip_figures(tendon, 1.0, (0, 0, 1))
-    assert needed == pytest.approx(2 * 9.81 / 1.0)
-    assert available == pytest.approx(
-        0.2 / sum(p.length for p in FINGER_BY_NAME["index"].phalanges)
-    )
+    assert pair_friction(config) == config.friction  # the hand's links are 1.0: the part's value
+    rated = config.drive.flexion.joint_torque_nm
+    torques = flexion_torques(config)
+    assert rated > 0 and set(torques) == {f.name for f in FINGERS}
+    assert all(t == pytest.approx(rated) for t in torques.values())
+    needed, available = grip_figures(config, 1.0, (0, 0, 1))
+    assert needed == pytest.approx(2 * 9.81 / (2 * config.friction))  # weight + 1 weight pull-out
+    assert available == pytest.approx(grip_available_n(flexion_torques(config)))
