@@ -5,10 +5,12 @@ from __future__ import annotations
 
 import logging
 import queue
+import socket
 import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -18,7 +20,7 @@ from server.generation_process import GenerationRequest, GenerationStopped, run_
 from server.generation_scene import GenerationJobError, scene_spec_for_component
 from server.job_report import clearance_clause, job_summary, part_clearance
 from server.settings import Settings
-from server.storage import JobRecord, Store
+from server.storage import JobRecord, StorageError, Store
 from server.storage.job_queries import ACTIVE_STATUSES
 from server.worker_registry import WorkerRegistry
 from sim.affordance_template import ATSet
@@ -29,6 +31,15 @@ logger = logging.getLogger(__name__)
 
 EventCallback = Callable[[dict[str, Any]], None]
 SHIPPED_APPLIANCE = ("appliances", "microwave", "microwave.yaml")
+HEARTBEAT_S = 10.0  # how often a runner refreshes its jobs' heartbeat in the database
+STALE_AFTER_S = 60.0  # another console's job whose heartbeat is older than this is failed
+
+
+def job_owner(data_dir: Path) -> str:
+    """The identity of a console in the jobs it queues: this machine and its data dir. One
+    console runs per data dir (its worker registry is there), so a job of this owner found
+    queued or running at start was left by this console's previous run."""
+    return f"{socket.gethostname()}:{Path(data_dir).resolve()}"
 
 
 @dataclass(frozen=True)
@@ -54,8 +65,11 @@ def job_event(job: JobRecord) -> dict[str, Any]:
 class JobRunner:
     """Runs generation jobs one at a time on a background thread.
 
-    Constructing it marks jobs a previous process left queued or running as failed (one runner
-    per database) and ends the worker processes a killed server left behind (recorded in the
+    Several consoles may share one database: each runs only the jobs it queued (`job_owner`),
+    claimed atomically, and refreshes their heartbeat every `heartbeat_s` on a thread of its own.
+    Constructing it marks as failed the jobs this console's previous run left queued or running,
+    and those of any console whose heartbeat is older than `stale_after_s` (checked again at
+    every heartbeat), and ends the worker processes a killed server left behind (recorded in the
     data dir). `on_event(dict)` is called from the job thread (and from `submit`'s caller)
     with {"type": "job", ...} on every status change and throttled progress, and
     {"type": "ats", "component_id", "at_set_id", "job_id", "count"} when a set is saved;
@@ -69,6 +83,8 @@ class JobRunner:
         on_event: EventCallback | None = None,
         progress_interval_s: float = 0.25,
         wrist: tuple[WristCylinder, ...] = (),
+        heartbeat_s: float = HEARTBEAT_S,
+        stale_after_s: float = STALE_AFTER_S,
     ) -> None:
         """`wrist`: the wrist behind the hand that generation checks (sim/wrist.py; () = the
         default mounting's flange)."""
@@ -81,9 +97,12 @@ class JobRunner:
         self._idle = threading.Condition()
         self._unfinished = 0
         self._thread: threading.Thread | None = None
+        self._heartbeat_thread: threading.Thread | None = None
+        self.heartbeat_s, self.stale_after_s = heartbeat_s, stale_after_s
+        self.owner = job_owner(settings.data_dir)
         self.workers = WorkerRegistry(settings.data_dir)
         self.workers.sweep()
-        store.mark_interrupted_jobs_failed()
+        store.mark_interrupted_jobs_failed(owner=self.owner, stale_after_s=stale_after_s)
 
     # --- control -----------------------------------------------------------------------------
     def start(self) -> None:
@@ -91,6 +110,10 @@ class JobRunner:
             return
         self._thread = threading.Thread(target=self._loop, name="atconsole-jobs", daemon=True)
         self._thread.start()
+        self._heartbeat_thread = threading.Thread(
+            target=self._heartbeat, name="atconsole-job-heartbeat", daemon=True
+        )
+        self._heartbeat_thread.start()
         logger.info("generation job runner started")
 
     def stop(self, timeout: float = 30.0) -> None:
@@ -102,13 +125,15 @@ class JobRunner:
             self._thread.join(timeout)
             if self._thread.is_alive():
                 logger.warning("generation job thread did not stop within %.0f s", timeout)
+        if self._heartbeat_thread is not None:
+            self._heartbeat_thread.join(timeout)
         self._drain("stopped: the server shut down before the job ran")
         logger.info("generation job runner stopped")
 
     def submit(self, component_id: int, *, seed: int = 0, trials: int | None = None) -> JobRecord:
         """Queue a generation job for a stored component (NotFoundError if there is none)."""
         trials = trials or self.settings.generation_trials
-        job = self.store.create_job(component_id, trials)
+        job = self.store.create_job(component_id, trials, owner=self.owner)
         with self._idle:
             self._unfinished += 1
         self._queue.put(_Request(job.id, seed, trials))
@@ -127,13 +152,33 @@ class JobRunner:
         from assets import asset_path
 
         if not self.store.list_appliances():
-            self.store.add_appliance_from_file(asset_path(*SHIPPED_APPLIANCE))
+            try:
+                self.store.add_appliance_from_file(asset_path(*SHIPPED_APPLIANCE))
+            except StorageError:  # another console on this database registered it meanwhile
+                if not self.store.list_appliances():
+                    raise
         active = {j.component_id for j in self.store.list_jobs(statuses=ACTIVE_STATUSES)}
         return [
             self.submit(c.id)
             for c in self.store.list_components()
             if c.source == "shipped" and c.id not in active and not self.store.has_at_set(c.id)
         ]
+
+    # --- the heartbeat thread ----------------------------------------------------------------
+    def _heartbeat(self) -> None:
+        """Say this console still runs its jobs; fail those of consoles that stopped saying so.
+        A database that is down is logged and tried again at the next beat."""
+        while not self._stopping.wait(self.heartbeat_s):
+            try:
+                self.store.heartbeat_jobs(self.owner)
+                failed = self.store.mark_interrupted_jobs_failed(
+                    "interrupted: its console stopped refreshing it (crashed or cut off)",
+                    stale_after_s=self.stale_after_s,
+                )
+                for job_id in failed:
+                    self._emit(job_event(self.store.get_job(job_id)))
+            except Exception:
+                logger.exception("generation job heartbeat failed (will try again)")
 
     # --- the job thread ----------------------------------------------------------------------
     def _loop(self) -> None:
@@ -164,7 +209,10 @@ class JobRunner:
                 self._done_one()
 
     def _run(self, request: _Request) -> None:
-        job = self.store.start_job(request.job_id)
+        job = self.store.claim_job(request.job_id, self.owner)
+        if job is None:  # failed meanwhile (e.g. as stale by another console): not run twice
+            logger.warning("generation job %d is no longer queued; not run", request.job_id)
+            return
         self._emit(job_event(job))
         progress = _Progress(self, job.id)
         spec: SceneSpec | None = None

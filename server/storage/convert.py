@@ -122,6 +122,8 @@ def job_record(row: GenerationJobRow) -> JobRecord:
         created_at=_required(row.created_at),
         started_at=aware(row.started_at),
         finished_at=aware(row.finished_at),
+        owner=row.owner,
+        heartbeat_at=aware(row.heartbeat_at),
     )
 
 

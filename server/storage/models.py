@@ -87,6 +87,10 @@ class GenerationJobRow(Base):
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utc_now)
     started_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)
     finished_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)
+    # Schema 5: the console that queued and runs it (server/jobs.py's job_owner; null: from
+    # before, or any) and when that console last said it still runs it.
+    owner: Mapped[str | None] = mapped_column(String(500), nullable=True, index=True)
+    heartbeat_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)
 
 
 class ATSetRow(Base):

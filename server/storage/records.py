@@ -86,6 +86,8 @@ class JobRecord:
     created_at: datetime
     started_at: datetime | None
     finished_at: datetime | None
+    owner: str | None = None  # the console that runs it (server/jobs.py's job_owner)
+    heartbeat_at: datetime | None = None  # when that console last said it still runs it
 
 
 @dataclass(frozen=True)

@@ -20,7 +20,13 @@ from sqlalchemy import (
 )
 
 from server.storage.errors import StorageError
-from server.storage.models import Base, CellRegistrationRow, EpisodeRow, utc_now
+from server.storage.models import (
+    Base,
+    CellRegistrationRow,
+    EpisodeRow,
+    GenerationJobRow,
+    utc_now,
+)
 
 logger = logging.getLogger(__name__)
 
@@ -83,6 +89,19 @@ def _v4_episodes(connection: Connection) -> None:
     EpisodeRow.__table__.create(connection, checkfirst=True)
 
 
+def _v5_job_owners(connection: Connection) -> None:
+    # Several consoles on one database: each job's owner and heartbeat (a restarted or vanished
+    # console's jobs are failed, another's are left alone).
+    table = GenerationJobRow.__table__
+    columns = {c["name"] for c in inspect(connection).get_columns("generation_jobs")}
+    for name in ("owner", "heartbeat_at"):
+        if name not in columns:
+            kind = table.c[name].type.compile(dialect=connection.dialect)
+            connection.execute(text(f"ALTER TABLE generation_jobs ADD COLUMN {name} {kind}"))
+    for index in table.indexes:
+        index.create(connection, checkfirst=True)
+
+
 MIGRATIONS: tuple[Migration, ...] = (
     (
         1,
@@ -96,6 +115,7 @@ MIGRATIONS: tuple[Migration, ...] = (
     ),
     (3, "cell registrations; per-AT reachability in the cell", _v3_cell),
     (4, "recorded demonstration episodes", _v4_episodes),
+    (5, "generation jobs' owner console and heartbeat", _v5_job_owners),
 )
 
 

@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 from sqlalchemy import func, select
+from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from server.storage import convert
@@ -98,6 +99,10 @@ class Store(JobQueries, LockAndTrialQueries):
                     )  # fmt: skip
                 session.flush()
                 record = convert.appliance_record(row)
+        except IntegrityError as e:  # another console registered it at the same moment
+            for file in copied:
+                file.unlink(missing_ok=True)
+            raise StorageError(f"appliance {data.name!r} is already registered") from e
         except BaseException:
             for file in copied:
                 file.unlink(missing_ok=True)

@@ -16,6 +16,7 @@ from server.settings import Settings
 from server.storage import Store
 from sim.affordance_template import ATSet
 from tests.server.test_storage import component_id, sample_at_set
+from tests.support.database import Databases
 
 # Jobs are waited for by their completion event; this bound only stops a run that hangs, so it
 # is far above what a loaded 2-core machine needs (a module's first generation took 40 s idle and
@@ -27,9 +28,11 @@ BASE_URL = "http://127.0.0.1:8000"  # a name the console serves (not TestClient'
 class RunningApp:
     """A console app under TestClient (lifespan running) that can be restarted on its data dir."""
 
-    def __init__(self, data_dir: Path) -> None:
+    def __init__(self, data_dir: Path, database_url: str = "") -> None:
+        """`database_url` "" = SQLite in the data dir."""
         self.settings = Settings(
             data_dir=data_dir,
+            database_url=database_url,
             generation_trials=30,
             generation_candidates=6,
             generation_workers=1,
@@ -62,10 +65,11 @@ class RunningApp:
             self.client.__exit__(None, None, None)
 
 
-def seed_store(data_dir: Path, at_sets: Iterable[ATSet]) -> None:
-    """Store the shipped appliance and `at_sets` (sets of its parts) in the data dir's
-    database: a console started there has those ATs and runs no generation job for them."""
-    store = Store(f"sqlite:///{data_dir / 'atconsole.db'}", data_dir)
+def seed_store(data_dir: Path, at_sets: Iterable[ATSet], database_url: str = "") -> None:
+    """Store the shipped appliance and `at_sets` (sets of its parts) in the database
+    (`database_url`, "" = the data dir's SQLite): a console started on it has those ATs and
+    runs no generation job for them."""
+    store = Store(database_url or f"sqlite:///{data_dir / 'atconsole.db'}", data_dir)
     try:
         store.add_appliance_from_file(asset_path("appliances", "microwave", "microwave.yaml"))
         for at_set in at_sets:
@@ -103,13 +107,20 @@ def generated_data_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 @pytest.fixture(scope="module")
 def running_app(
-    tmp_path_factory: pytest.TempPathFactory, generated_data_dir: Path
+    tmp_path_factory: pytest.TempPathFactory,
+    generated_data_dir: Path,
+    module_databases: Databases,
 ) -> Iterator[RunningApp]:
     """The app on its own copy of `generated_data_dir`: as after the first start's generation
-    jobs finished (database, meshes and AT sets), without running them again per module."""
+    jobs finished (database, meshes and AT sets), without running them again per module. On
+    PostgreSQL (modules marked `both_backends`) the SQLite database's rows are copied into a
+    new PostgreSQL database."""
     data_dir = tmp_path_factory.mktemp("atconsole-data")
     shutil.copytree(generated_data_dir, data_dir, dirs_exist_ok=True)
-    app = RunningApp(data_dir)
+    url = ""
+    if module_databases.backend != "sqlite":
+        url = module_databases.copy_of(data_dir / "atconsole.db", data_dir)
+    app = RunningApp(data_dir, url)
     try:
         app.wait_idle()
         yield app

@@ -28,6 +28,7 @@ BOX_EXTENTS_M = (0.05, 0.04, 0.03)
 FREE_POSITION_M = [0.0, 0.0, 0.5]  # above the housing, clear of the shipped components
 BOX_COM_M = [0.01, -0.005, 0.0]  # inside the box, off its centre
 UNKNOWN_ID = 987_654
+pytestmark = pytest.mark.both_backends
 
 
 def box_stl(extents: tuple[float, float, float] = BOX_EXTENTS_M) -> bytes:

@@ -10,12 +10,15 @@ import sys
 import textwrap
 from pathlib import Path
 
+import pytest
+
 from server.demos import episode_data, episode_file
 from server.demos.service import DemoService
 from server.storage import Store
 from tests.teleop.waiting import wait_until
 
 ROOT = Path(__file__).resolve().parents[2]
+pytestmark = pytest.mark.both_backends
 RECORDING = textwrap.dedent(
     """
     import sys, time
@@ -39,8 +42,10 @@ RECORDING = textwrap.dedent(
 )
 
 
-def test_a_killed_recorder_leaves_an_incomplete_episode_up_to_its_last_sample(tmp_path) -> None:
-    url, data_dir = f"sqlite:///{tmp_path / 'db.sqlite'}", tmp_path / "data"
+def test_a_killed_recorder_leaves_an_incomplete_episode_up_to_its_last_sample(
+    tmp_path, database_url
+) -> None:
+    url, data_dir = database_url, tmp_path / "data"
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     child = subprocess.Popen([sys.executable, "-c", RECORDING, url, str(data_dir)], env=env)
     samples = data_dir / "episodes/killed" / episode_file.SAMPLES

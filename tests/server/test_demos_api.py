@@ -18,6 +18,7 @@ from server.settings import get_settings
 from tests.server.test_teleop_api import Operator, status, wait_for
 
 pq = pytest.importorskip("pyarrow.parquet")
+pytestmark = pytest.mark.both_backends
 
 
 def _first_at(client) -> int:
@@ -86,6 +87,7 @@ def test_a_session_records_episodes_ended_by_the_outcome_and_by_stop(
     assert client.get("/api/demos/999999").status_code == 404
 
     monkeypatch.setenv("ATCONSOLE_DATA_DIR", str(running_app.settings.data_dir))
+    monkeypatch.setenv("ATCONSOLE_DATABASE_URL", running_app.settings.database_url)
     get_settings.cache_clear()
     try:
         out = tmp_path / "cli-export"

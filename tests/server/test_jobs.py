@@ -19,6 +19,7 @@ from sim.generation import appliance_scene_specs
 from tests.server.conftest import JOB_TIMEOUT_S
 
 MICROWAVE = asset_path("appliances", "microwave", "microwave.yaml")
+pytestmark = pytest.mark.both_backends
 
 
 class Events:
@@ -38,9 +39,13 @@ class Events:
 
 
 @pytest.fixture
-def settings(tmp_path: Path) -> Settings:
+def settings(tmp_path: Path, database_url: str) -> Settings:
     return Settings(
-        data_dir=tmp_path, generation_trials=30, generation_candidates=6, generation_workers=1
+        data_dir=tmp_path,
+        database_url=database_url,
+        generation_trials=30,
+        generation_candidates=6,
+        generation_workers=1,
     )
 
 
@@ -183,9 +188,10 @@ def test_stop_abandons_the_running_job(settings: Settings, store: Store) -> None
     assert store.latest_at_set(component_id(store, "C")) is None
 
 
-def test_preview_is_shown_first_and_not_stored(tmp_path: Path) -> None:
+def test_preview_is_shown_first_and_not_stored(tmp_path: Path, database_url: str) -> None:
     settings = Settings(
         data_dir=tmp_path,
+        database_url=database_url,
         generation_trials=90,
         generation_preview_trials=30,
         generation_candidates=6,

@@ -105,13 +105,16 @@ def sample_at_set(component: str = "C", count: int = 5, seed: int = 0) -> ATSet:
     )
 
 
-def open_store(data_dir: Path) -> Store:
-    return Store(f"sqlite:///{data_dir / 'atconsole.db'}", data_dir)
+pytestmark = pytest.mark.both_backends
+
+
+def open_store(database_url: str, data_dir: Path) -> Store:
+    return Store(database_url, data_dir)
 
 
 @pytest.fixture
-def store(tmp_path: Path) -> Store:
-    s = open_store(tmp_path)
+def store(database_url: str, tmp_path: Path) -> Store:
+    s = open_store(database_url, tmp_path)
     s.add_appliance_from_file(MICROWAVE)
     yield s
     s.close()
@@ -122,25 +125,26 @@ def component_id(store: Store, name: str) -> int:
 
 
 # --- schema --------------------------------------------------------------------------------
-def test_migrations_are_versioned_and_idempotent(tmp_path: Path) -> None:
-    s = open_store(tmp_path)
-    assert s.schema_version == len(MIGRATIONS) == 4
+def test_migrations_are_versioned_and_idempotent(database_url: str, tmp_path: Path) -> None:
+    s = open_store(database_url, tmp_path)
+    assert s.schema_version == len(MIGRATIONS) == 5
     assert TABLES <= set(inspect(s.engine).get_table_names())
-    assert migrate(s.engine) == 4  # nothing left to apply
+    assert migrate(s.engine) == 5  # nothing left to apply
     with s.engine.connect() as c:
-        assert c.execute(text("SELECT version FROM schema_version")).scalars().all() == [1, 2, 3, 4]
+        versions = c.execute(text("SELECT version FROM schema_version")).scalars().all()
+        assert versions == [1, 2, 3, 4, 5]
     s.close()
-    again = open_store(tmp_path)  # reopening does not re-run migration 1
-    assert again.schema_version == 4
+    again = open_store(database_url, tmp_path)  # reopening does not re-run migration 1
+    assert again.schema_version == 5
     again.close()
 
 
 def test_a_version_1_database_keeps_its_trials_and_offers_no_unvalidated_set(
-    tmp_path: Path,
+    database_url: str, tmp_path: Path
 ) -> None:
     """Migration 2 on a database written before dynamic validation: the old set and its trial
     history stay, the set is no longer offered, and the lock on its AT is released."""
-    s = open_store(tmp_path)
+    s = open_store(database_url, tmp_path)
     s.add_appliance_from_file(MICROWAVE)
     cid = component_id(s, "C")
     record = s.save_at_set(cid, None, sample_at_set())
@@ -161,8 +165,8 @@ def test_a_version_1_database_keeps_its_trials_and_offers_no_unvalidated_set(
     s.close()
 
 
-def test_later_migrations_apply_once_in_order(tmp_path: Path) -> None:
-    s = open_store(tmp_path)
+def test_later_migrations_apply_once_in_order(database_url: str, tmp_path: Path) -> None:
+    s = open_store(database_url, tmp_path)
     applied: list[int] = []
     n = len(MIGRATIONS)
 
@@ -287,8 +291,8 @@ def test_job_lifecycle(store: Store) -> None:
         store.get_job(999)
 
 
-def test_interrupted_jobs_are_failed_on_restart(tmp_path: Path) -> None:
-    first = open_store(tmp_path)
+def test_interrupted_jobs_are_failed_on_restart(database_url: str, tmp_path: Path) -> None:
+    first = open_store(database_url, tmp_path)
     first.add_appliance_from_file(MICROWAVE)
     cid = component_id(first, "A")
     running = first.start_job(first.create_job(cid, 30).id)
@@ -297,7 +301,7 @@ def test_interrupted_jobs_are_failed_on_restart(tmp_path: Path) -> None:
     done = first.finish_job(first.create_job(cid, 30).id)
     first.close()  # a crash: nobody finished the jobs
 
-    restarted = open_store(tmp_path)
+    restarted = open_store(database_url, tmp_path)
     assert sorted(restarted.mark_interrupted_jobs_failed()) == [running.id, queued.id]
     for job_id in (running.id, queued.id):
         job = restarted.get_job(job_id)
@@ -309,8 +313,8 @@ def test_interrupted_jobs_are_failed_on_restart(tmp_path: Path) -> None:
 
 
 # --- lock ----------------------------------------------------------------------------------
-def test_lock_is_kept_across_restarts(tmp_path: Path) -> None:
-    first = open_store(tmp_path)
+def test_lock_is_kept_across_restarts(database_url: str, tmp_path: Path) -> None:
+    first = open_store(database_url, tmp_path)
     first.add_appliance_from_file(MICROWAVE)
     cid = component_id(first, "C")
     at_ids = first.save_at_set(cid, None, sample_at_set()).at_ids
@@ -321,13 +325,13 @@ def test_lock_is_kept_across_restarts(tmp_path: Path) -> None:
         first.set_lock(123456, "operator-1")
     first.close()
 
-    restarted = open_store(tmp_path)
+    restarted = open_store(database_url, tmp_path)
     lock = restarted.get_lock()
     assert (lock.at_id, lock.locked_by) == (at_ids[1], "operator-1") and lock.locked_at
     released = restarted.set_lock(None, "operator-2")
     assert released.at_id is None and released.locked_at is None
     restarted.close()
-    assert open_store(tmp_path).get_lock().at_id is None
+    assert open_store(database_url, tmp_path).get_lock().at_id is None
 
 
 # --- extraction trials ---------------------------------------------------------------------
