@@ -58,6 +58,14 @@ def run_serve(args: argparse.Namespace) -> int:
     except CellLayoutError as e:
         logger.error("ATCONSOLE_CELL: %s", e)
         return 2
+    from server.storage import StorageError
+    from server.storage.schema import check_database
+
+    try:
+        check_database(settings.database_url)  # unreachable or too new: said here, not in startup
+    except StorageError as e:
+        logger.error("ATCONSOLE_DATABASE_URL: %s", e)
+        return 2
     logger.info("serving the console at %s (data in %s)", console_url(settings), settings.data_dir)
     config = uvicorn.Config(
         create_app(settings),

@@ -127,6 +127,42 @@ def current_version(engine: Engine) -> int:
         return int(connection.execute(select(func.max(schema_version.c.version))).scalar() or 0)
 
 
+def newer_schema_message(version: int, known: int) -> str:
+    return (
+        f"database schema version {version} is newer than this atconsole "
+        f"(knows versions up to {known}); upgrade atconsole"
+    )
+
+
+def check_database(database_url: str) -> int:
+    """Before serving: that the database answers and its schema is one this code can migrate
+    (not newer than it knows). Returns its version; raises StorageError saying what is wrong,
+    with the URL's password hidden."""
+    from sqlalchemy import make_url
+    from sqlalchemy.exc import SQLAlchemyError
+
+    from server.storage.engine import make_engine
+
+    url = make_url(database_url)
+    shown = url.render_as_string(hide_password=True)
+    if url.get_backend_name() == "sqlite" and url.database not in (None, "", ":memory:"):
+        from pathlib import Path
+
+        if not Path(url.database).exists():
+            return 0  # a fresh data dir: the Store creates the file
+    engine = make_engine(database_url)
+    try:
+        version = current_version(engine)
+    except SQLAlchemyError as e:
+        reason = str(getattr(e, "orig", None) or e).strip().splitlines()[0]
+        raise StorageError(f"cannot reach the database {shown}: {reason}") from e
+    finally:
+        engine.dispose()
+    if version > len(MIGRATIONS):
+        raise StorageError(f"{shown}: {newer_schema_message(version, len(MIGRATIONS))}")
+    return version
+
+
 def migrate(engine: Engine, migrations: Sequence[Migration] = MIGRATIONS) -> int:
     """Apply the migrations the database has not had yet, each in its own transaction.
 
@@ -139,10 +175,7 @@ def migrate(engine: Engine, migrations: Sequence[Migration] = MIGRATIONS) -> int
     _version_metadata.create_all(engine, checkfirst=True)
     version = current_version(engine)
     if version > len(migrations):
-        raise StorageError(
-            f"database schema version {version} is newer than this atconsole "
-            f"(knows versions up to {len(migrations)}); upgrade atconsole"
-        )
+        raise StorageError(newer_schema_message(version, len(migrations)))
     for number, description, apply in migrations[version:]:
         with engine.begin() as connection:
             apply(connection)
