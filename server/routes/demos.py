@@ -13,7 +13,7 @@ from starlette.background import BackgroundTask
 from server.demos.errors import DemoError
 from server.demos.export_request import export_zip, parse_episode_ids
 from server.deps import ConsoleDep
-from server.routes.params import IdPath, LimitQuery
+from server.routes.params import BeforeQuery, IdPath, LimitQuery, next_before
 from server.storage import NotFoundError
 from server.storage.episode_store import EpisodeRecord
 
@@ -46,9 +46,15 @@ class NoteRequest(BaseModel):
 
 
 @router.get("")
-def list_episodes(console: ConsoleDep, limit: LimitQuery = 100) -> dict[str, Any]:
-    """Episodes, newest first."""
-    return {"episodes": [episode_json(r) for r in console.demos.episodes.list_episodes(limit)]}
+def list_episodes(
+    console: ConsoleDep, limit: LimitQuery = 100, before: BeforeQuery = None
+) -> dict[str, Any]:
+    """Episodes, newest first, a page at a time (`next_before`: the next page's `before`)."""
+    records = console.demos.episodes.list_episodes(limit, before)
+    return {
+        "episodes": [episode_json(r) for r in records],
+        "next_before": next_before([r.id for r in records], limit),
+    }
 
 
 @router.get("/export.zip", response_class=FileResponse)

@@ -7,7 +7,7 @@ from typing import Any
 from fastapi import APIRouter, HTTPException
 
 from server.deps import ConsoleDep
-from server.routes.params import IdPath, LimitQuery
+from server.routes.params import BeforeQuery, IdPath, IdQuery, LimitQuery
 from server.routes.serialize import job_json
 from server.storage import NotFoundError
 
@@ -15,8 +15,15 @@ router = APIRouter(prefix="/api/jobs", tags=["jobs"])
 
 
 @router.get("")
-def list_jobs(console: ConsoleDep, limit: LimitQuery = 50) -> list[dict[str, Any]]:
-    return [job_json(j) for j in console.store.list_jobs(limit=limit)]
+def list_jobs(
+    console: ConsoleDep,
+    limit: LimitQuery = 50,
+    before: BeforeQuery = None,
+    component_id: IdQuery = None,
+) -> list[dict[str, Any]]:
+    """Jobs newest first, a page at a time: the next page is `?before=<last id>`."""
+    jobs = console.store.list_jobs(component_id, limit=limit, before=before)
+    return [job_json(j) for j in jobs]
 
 
 @router.get("/{job_id}")

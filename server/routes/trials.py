@@ -9,7 +9,7 @@ from fastapi.responses import PlainTextResponse
 from pydantic import BaseModel, Field
 
 from server.deps import ConsoleDep
-from server.routes.params import IdField, IdQuery
+from server.routes.params import BeforeQuery, IdField, IdQuery, LimitQuery, next_before
 from server.storage import NotFoundError
 
 router = APIRouter(prefix="/api/trials", tags=["trials"])
@@ -35,6 +35,37 @@ def add_trial(request: TrialRequest, console: ConsoleDep) -> dict[str, Any]:
         "success": trial.success,
         "note": trial.note,
         "created_at": trial.created_at.isoformat(),
+    }
+
+
+@router.get("")
+def list_trials(
+    console: ConsoleDep,
+    limit: LimitQuery = 100,
+    before: BeforeQuery = None,
+    at_id: IdQuery = None,
+    component_id: IdQuery = None,
+) -> dict[str, Any]:
+    """Trials with their AT, newest first, a page at a time (`next_before`: the next page's
+    `before`), of every AT, one AT or one component."""
+    lines = console.store.trial_page(limit, before, at_id=at_id, component_id=component_id)
+    return {
+        "trials": [
+            {
+                "id": t.trial_id,
+                "created_at": t.created_at.isoformat() if t.created_at else None,
+                "at_id": t.at_id,
+                "at_key": t.at_key,
+                "component_id": t.component_id,
+                "component": t.component,
+                "quality": t.quality,
+                "d_h": t.d_h,
+                "success": t.success,
+                "note": t.note,
+            }  # fmt: skip
+            for t in lines
+        ],
+        "next_before": next_before([t.trial_id for t in lines], limit),
     }
 
 

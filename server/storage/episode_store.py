@@ -132,9 +132,13 @@ class EpisodeStore:
                 raise NotFoundError(f"no episodes with ids {missing}")
             return [_record(rows[i]) for i in episode_ids]
 
-    def list_episodes(self, limit: int | None = None) -> list[EpisodeRecord]:
-        """Episodes, newest first."""
+    def list_episodes(
+        self, limit: int | None = None, before: int | None = None
+    ) -> list[EpisodeRecord]:
+        """Episodes, newest first; a page: at most `limit`, ids below `before`."""
         query = select(EpisodeRow).order_by(EpisodeRow.id.desc()).limit(limit)
+        if before is not None:
+            query = query.where(EpisodeRow.id < before)
         with self._store._transaction() as session:
             return [_record(r) for r in session.scalars(query)]
 

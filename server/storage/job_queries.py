@@ -133,9 +133,13 @@ class JobQueries(StoreBase):
         component_id: int | None = None,
         statuses: Sequence[str] | None = None,
         limit: int | None = None,
+        before: int | None = None,
     ) -> list[JobRecord]:
-        """Jobs, newest first, optionally of one component and/or with the given statuses."""
+        """Jobs, newest first, optionally of one component and/or with the given statuses;
+        a page: at most `limit`, with ids below `before` (the last id of the previous page)."""
         query = select(GenerationJobRow).order_by(GenerationJobRow.id.desc()).limit(limit)
+        if before is not None:
+            query = query.where(GenerationJobRow.id < before)
         if component_id is not None:
             query = query.where(GenerationJobRow.component_id == component_id)
         if statuses is not None:

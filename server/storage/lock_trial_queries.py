@@ -65,22 +65,39 @@ class LockAndTrialQueries(StoreBase):
             return convert.trial_record(row)
 
     def list_extraction_trials(self, at_id: int | None = None) -> list[ExtractionTrial]:
+        """Every trial (of one AT), oldest first; the history a page at a time: `trial_page`."""
         query = select(ExtractionTrialRow).order_by(ExtractionTrialRow.id)
         if at_id is not None:
             query = query.where(ExtractionTrialRow.at_id == at_id)
         with self._transaction() as session:
             return [convert.trial_record(r) for r in session.scalars(query)]
 
-    def _trial_lines(self, component_id: int | None) -> list[trials.TrialLine]:
+    def trial_page(
+        self,
+        limit: int,
+        before: int | None = None,
+        *,
+        at_id: int | None = None,
+        component_id: int | None = None,
+    ) -> list[trials.TrialLine]:
+        """At most `limit` trials with their AT, newest first, with ids below `before` (the
+        last id of the previous page), optionally of one AT or one component."""
+        query = trials.trial_lines_query(
+            component_id, at_id, newest_first=True, limit=limit, before=before
+        )
         with self._transaction() as session:
-            rows = session.execute(trials.trial_lines_query(component_id))
-            return [trials.trial_line(*row) for row in rows]
+            return [trials.trial_line(*row) for row in session.execute(query)]
 
     def success_rates(self, component_id: int | None = None) -> SuccessRates:
         """Extraction success per AT and per quality level (the paper's Table I), of all
-        components or of one."""
-        return trials.success_rates(self._trial_lines(component_id))
+        components or of one; counted by the database."""
+        with self._transaction() as session:
+            rows = [tuple(r) for r in session.execute(trials.rates_query(component_id))]
+        return trials.success_rates(rows)
 
     def export_trials_csv(self, component_id: int | None = None) -> str:
-        """Every extraction trial with its AT as CSV (header `trials.CSV_COLUMNS`)."""
-        return trials.trials_csv(self._trial_lines(component_id))
+        """Every extraction trial with its AT as CSV (header `trials.CSV_COLUMNS`), read from
+        the database in batches."""
+        query = trials.trial_lines_query(component_id).execution_options(yield_per=2000)
+        with self._transaction() as session:
+            return trials.trials_csv(trials.trial_line(*row) for row in session.execute(query))

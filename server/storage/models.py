@@ -11,6 +11,7 @@ from sqlalchemy import (
     DateTime,
     Float,
     ForeignKey,
+    Index,
     Integer,
     String,
     Text,
@@ -71,6 +72,8 @@ class ComponentRow(Base):
 
 class GenerationJobRow(Base):
     __tablename__ = "generation_jobs"
+    # Schema 5: a component's jobs newest first, a page at a time.
+    __table_args__ = (Index("ix_generation_jobs_component_id_id", "component_id", "id"),)
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     component_id: Mapped[int] = mapped_column(
@@ -185,6 +188,8 @@ class ExtractionTrialRow(Base):
     """One physical extraction attempt with an AT and its outcome."""
 
     __tablename__ = "extraction_trials"
+    # Schema 5: an AT's trials newest first, a page at a time.
+    __table_args__ = (Index("ix_extraction_trials_at_id_id", "at_id", "id"),)
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     at_id: Mapped[int] = mapped_column(ForeignKey("ats.id", ondelete="CASCADE"), index=True)
@@ -220,4 +225,7 @@ class EpisodeRow(Base):
     counts: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
     complete: Mapped[bool] = mapped_column(Boolean, default=False)
     started_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utc_now)
-    ended_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)
+    # Indexed (schema 5): the episodes left open are looked up at every start.
+    ended_at: Mapped[datetime | None] = mapped_column(
+        DateTime(timezone=True), nullable=True, index=True
+    )

@@ -24,6 +24,7 @@ from server.storage.models import (
     Base,
     CellRegistrationRow,
     EpisodeRow,
+    ExtractionTrialRow,
     GenerationJobRow,
     utc_now,
 )
@@ -89,17 +90,19 @@ def _v4_episodes(connection: Connection) -> None:
     EpisodeRow.__table__.create(connection, checkfirst=True)
 
 
-def _v5_job_owners(connection: Connection) -> None:
+def _v5_job_owners_and_history_indexes(connection: Connection) -> None:
     # Several consoles on one database: each job's owner and heartbeat (a restarted or vanished
-    # console's jobs are failed, another's are left alone).
+    # console's jobs are failed, another's are left alone). Indexes for the history read a page
+    # at a time (jobs of a component, trials of an AT, open episodes).
     table = GenerationJobRow.__table__
     columns = {c["name"] for c in inspect(connection).get_columns("generation_jobs")}
     for name in ("owner", "heartbeat_at"):
         if name not in columns:
             kind = table.c[name].type.compile(dialect=connection.dialect)
             connection.execute(text(f"ALTER TABLE generation_jobs ADD COLUMN {name} {kind}"))
-    for index in table.indexes:
-        index.create(connection, checkfirst=True)
+    for model in (GenerationJobRow, ExtractionTrialRow, EpisodeRow):
+        for index in model.__table__.indexes:
+            index.create(connection, checkfirst=True)
 
 
 MIGRATIONS: tuple[Migration, ...] = (
@@ -115,7 +118,11 @@ MIGRATIONS: tuple[Migration, ...] = (
     ),
     (3, "cell registrations; per-AT reachability in the cell", _v3_cell),
     (4, "recorded demonstration episodes", _v4_episodes),
-    (5, "generation jobs' owner console and heartbeat", _v5_job_owners),
+    (
+        5,
+        "generation jobs' owner console and heartbeat; indexes for paged history",
+        _v5_job_owners_and_history_indexes,
+    ),
 )
 
 

@@ -343,6 +343,16 @@ def test_jobs_list_and_one_with_its_ats_count(client: TestClient) -> None:
     assert shipped_ids <= {j["component_id"] for j in jobs}
     assert [j["id"] for j in jobs] == sorted((j["id"] for j in jobs), reverse=True)
     assert len(client.get("/api/jobs", params={"limit": 1}).json()) == 1
+    paged, before = [], None  # a page at a time: ?before=<last id of the previous page>
+    while page := client.get("/api/jobs", params={"limit": 2, "before": before}).json():
+        paged += page
+        before = page[-1]["id"]
+    assert [j["id"] for j in paged] == [j["id"] for j in jobs]
+    one_component = jobs[0]["component_id"]
+    assert {
+        j["component_id"]
+        for j in client.get("/api/jobs", params={"component_id": one_component}).json()
+    } == {one_component}
     for job in jobs:
         one = client.get(f"/api/jobs/{job['id']}").json()
         assert one["status"] == "done"
@@ -483,6 +493,35 @@ def test_trials_csv_parses_and_matches_the_trials(
         "/api/trials.csv", params={"component_id": c1["id"]}
     ).text)))  # fmt: skip
     assert only_c1 and {int(r["component_id"]) for r in only_c1} == {c1["id"]}
+
+
+def test_trials_are_listed_newest_first_a_page_at_a_time(
+    app: RunningApp, client: TestClient, uploaded: Uploaded
+) -> None:
+    _, at1, _, at2 = two_ats_of_different_components(client)
+    for k in range(5):
+        posted = client.post("/api/trials", json={"success": k % 2 == 0, "at_id": at1["id"]})
+        assert posted.status_code == 201
+    client.post("/api/trials", json={"success": True, "at_id": at2["id"], "note": "other"})
+    every = [t.id for t in app.console.store.list_extraction_trials()][::-1]
+    seen, before, pages = [], None, 0
+    while True:
+        page = client.get("/api/trials", params={"limit": 2, "before": before}).json()
+        seen += [t["id"] for t in page["trials"]]
+        pages += 1
+        if page["next_before"] is None:
+            break
+        assert len(page["trials"]) == 2 and page["next_before"] == page["trials"][-1]["id"]
+        before = page["next_before"]
+    assert seen == every and pages >= len(every) // 2
+    of_at1 = client.get("/api/trials", params={"at_id": at1["id"], "limit": 3}).json()
+    assert [t["at_id"] for t in of_at1["trials"]] == [at1["id"]] * 3
+    newest = of_at1["trials"][0]
+    assert newest["at_key"] == at1["key"] and newest["quality"] == at1["quality"]
+    assert newest["success"] is True and newest["id"] < every[0]  # the at2 trial came after
+    bad = client.get("/api/trials", params={"limit": 0})
+    assert bad.status_code == 422
+    assert client.get("/api/trials", params={"before": 2**63}).status_code == 422
 
 
 # --- pages -------------------------------------------------------------------------------------

@@ -34,7 +34,11 @@ def _as_previous_version(database_url: str) -> None:
     assert PREVIOUS == 4, "update this test's downgrade to the new latest migration"
     engine = make_engine(database_url)
     with engine.begin() as c:
-        c.execute(text("DROP INDEX ix_generation_jobs_owner"))
+        for index in (
+            "ix_generation_jobs_owner", "ix_generation_jobs_component_id_id",
+            "ix_extraction_trials_at_id_id", "ix_episodes_ended_at",
+        ):  # fmt: skip
+            c.execute(text(f"DROP INDEX {index}"))
         c.execute(text("ALTER TABLE generation_jobs DROP COLUMN owner"))
         c.execute(text("ALTER TABLE generation_jobs DROP COLUMN heartbeat_at"))
         c.execute(text("DELETE FROM schema_version WHERE version = 5"))

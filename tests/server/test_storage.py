@@ -373,6 +373,41 @@ def test_trials_export_as_csv(store: Store) -> None:
     assert {r["quality"] for r in rows} == {"High", "Medium", "Low"}
 
 
+def test_history_reads_a_page_at_a_time(store: Store) -> None:
+    """Trials, jobs and episodes newest first, `limit` at a time, each page below the last id
+    of the previous one, filtered by AT or component; every row once."""
+    from server.storage.episode_store import EpisodeStore
+
+    at_ids = _record_table_one(store)
+    everything = [t.id for t in store.list_extraction_trials()][::-1]
+
+    def walk(read, limit: int) -> list[int]:
+        seen: list[int] = []
+        while page := read(limit, seen[-1] if seen else None):
+            assert len(page) <= limit
+            seen += page
+        return seen
+
+    assert walk(lambda n, b: [t.trial_id for t in store.trial_page(n, b)], 7) == everything
+    of_one = walk(lambda n, b: [t.trial_id for t in store.trial_page(n, b, at_id=at_ids[2])], 4)
+    assert of_one == [t.id for t in store.list_extraction_trials(at_ids[2])][::-1]
+    assert store.trial_page(5, component_id=component_id(store, "B")) == []
+    line = store.trial_page(1)[0]
+    assert (line.at_id, line.quality, line.component) == (at_ids[4], "Low", "A")
+
+    cid = component_id(store, "C")
+    jobs = [store.create_job(cid if k % 2 else component_id(store, "B"), 30).id for k in range(9)]
+    paged = walk(lambda n, b: [j.id for j in store.list_jobs(limit=n, before=b)], 4)
+    assert paged == jobs[::-1]
+    of_c = [job_id for k, job_id in enumerate(jobs) if k % 2][::-1]
+    assert [j.id for j in store.list_jobs(cid, limit=2)] == of_c[:2]
+    assert [j.id for j in store.list_jobs(cid, limit=2, before=of_c[1])] == of_c[2:4]
+
+    episodes = EpisodeStore(store)
+    opened = [episodes.open_episode(f"episodes/e{k}", "console", None).id for k in range(5)]
+    assert walk(lambda n, b: [e.id for e in episodes.list_episodes(n, b)], 2) == opened[::-1]
+
+
 def test_latest_ats_carry_their_database_ids(store: Store) -> None:
     cid = component_id(store, "C")
     assert store.latest_ats(cid) == []
