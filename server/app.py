@@ -9,7 +9,7 @@ from contextlib import asynccontextmanager, contextmanager
 
 from fastapi import FastAPI
 
-from server import validation_errors
+from server import database_errors, validation_errors
 from server.auth import TokenAuth
 from server.body_limit import BodySizeLimit
 from server.client_identity import ClientIdentity
@@ -89,6 +89,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     app = FastAPI(title="atconsole", version="0.1.0", lifespan=lifespan)
     validation_errors.install(app)
+    database_errors.install(app)
     routers = (components, jobs, lock, trials, teleop, control, calibration, cell, demos, pages)
     for module in routers:
         app.include_router(module.router)

@@ -18,7 +18,12 @@ from server.mesh_probe import MeshParserStalled, MeshProbeError, MeshSummary
 from server.parse_pool import ParseQueueFull
 from server.routes.params import IdPath
 from server.routes.serialize import at_json, component_json, job_json
-from server.storage import ComponentRecord, NotFoundError, StorageError
+from server.storage import (
+    ComponentRecord,
+    DatabaseUnavailableError,
+    NotFoundError,
+    StorageError,
+)
 from server.upload_form import ComponentUpload
 from server.upload_preview import preview_upload
 from server.upload_staging import StagedMesh, UploadRefused, stage_upload
@@ -161,6 +166,8 @@ def _register(
             appliance_T_object=pose,
             extraction_direction=form.extraction_direction,
         )
+    except DatabaseUnavailableError:
+        raise  # a 503 (server/database_errors.py), not the upload's fault
     except StorageError as e:
         raise HTTPException(422, f"component not stored: {e}") from e
 

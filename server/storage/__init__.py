@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from server.storage.engine import make_engine
-from server.storage.errors import NotFoundError, StorageError
+from server.storage.errors import DatabaseUnavailableError, NotFoundError, StorageError
 from server.storage.records import (
     ApplianceRecord,
     ATRecord,
@@ -23,6 +23,7 @@ from server.storage.trials import CSV_COLUMNS
 __all__ = [
     "CSV_COLUMNS",
     "MIGRATIONS",
+    "DatabaseUnavailableError",
     "ATRecord",
     "ATSetRecord",
     "ATSuccessRate",

@@ -12,7 +12,7 @@ from sqlalchemy import select
 
 from mapping.arm_kinematics import KinematicsError
 from mapping.reachability import Reachability
-from server.storage.base import checked_matrix
+from server.storage.base import checked_matrix, idempotent_read
 from server.storage.errors import StorageError
 from server.storage.models import ATRow, CellRegistrationRow
 from server.storage.store import Store
@@ -82,6 +82,7 @@ class CellStore:
             session.flush()
             return _record(row)
 
+    @idempotent_read
     def latest_registration(self, cell_name: str) -> CellRegistrationRecord | None:
         """The newest registration stored for the cell named `cell_name`, or None."""
         with self._store._transaction() as session:
@@ -100,6 +101,7 @@ class CellStore:
             row = self._store._get(session, ATRow, at_id)
             row.reachability = reachability.to_json() | {CELL_KEY: cell_key}
 
+    @idempotent_read
     def reachability(self, at_ids: list[int], cell_key: str) -> dict[int, Reachability]:
         """The stored reachability of each of `at_ids` computed for `cell_key` (others are
         left out: not computed yet, or for another cell)."""

@@ -10,6 +10,7 @@ from typing import Any
 
 from sqlalchemy import select
 
+from server.storage.base import idempotent_read
 from server.storage.convert import aware
 from server.storage.errors import NotFoundError, StorageError
 from server.storage.models import ATRow, EpisodeRow, ExtractionTrialRow, utc_now
@@ -116,10 +117,12 @@ class EpisodeStore:
             session.flush()
             return _record(row)
 
+    @idempotent_read
     def get_episode(self, episode_id: int) -> EpisodeRecord:
         with self._store._transaction() as session:
             return _record(self._store._get(session, EpisodeRow, episode_id))
 
+    @idempotent_read
     def get_episodes(self, episode_ids: Sequence[int]) -> list[EpisodeRecord]:
         """The episodes in the order asked; NotFoundError naming every unknown id."""
         with self._store._transaction() as session:
@@ -132,6 +135,7 @@ class EpisodeStore:
                 raise NotFoundError(f"no episodes with ids {missing}")
             return [_record(rows[i]) for i in episode_ids]
 
+    @idempotent_read
     def list_episodes(
         self, limit: int | None = None, before: int | None = None
     ) -> list[EpisodeRecord]:
@@ -142,6 +146,7 @@ class EpisodeStore:
         with self._store._transaction() as session:
             return [_record(r) for r in session.scalars(query)]
 
+    @idempotent_read
     def open_episodes(self) -> list[EpisodeRecord]:
         """Episodes never closed (their recorder stopped by a crash), oldest first."""
         query = select(EpisodeRow).where(EpisodeRow.ended_at.is_(None)).order_by(EpisodeRow.id)

@@ -11,3 +11,8 @@ class StorageError(ServerError):
 
 class NotFoundError(StorageError, LookupError):
     """No row with the requested id (appliance, component, AT, job)."""
+
+
+class DatabaseUnavailableError(StorageError):
+    """The database cannot be reached (down, restarting, connection cut, SQLite locked): the
+    request may succeed later; the console answers 503."""

@@ -17,7 +17,7 @@ from typing import Any
 from sqlalchemy import ColumnElement, false, or_, select, update
 
 from server.storage import convert
-from server.storage.base import StoreBase
+from server.storage.base import StoreBase, idempotent_read
 from server.storage.errors import StorageError
 from server.storage.models import ComponentRow, GenerationJobRow, utc_now
 from server.storage.records import JobRecord
@@ -124,10 +124,12 @@ class JobQueries(StoreBase):
             session.flush()
             return convert.job_record(row)
 
+    @idempotent_read
     def get_job(self, job_id: int) -> JobRecord:
         with self._transaction() as session:
             return convert.job_record(self._get(session, GenerationJobRow, job_id))
 
+    @idempotent_read
     def list_jobs(
         self,
         component_id: int | None = None,

@@ -6,7 +6,7 @@ from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from server.storage import convert, trials
-from server.storage.base import StoreBase
+from server.storage.base import StoreBase, idempotent_read
 from server.storage.models import (
     LOCK_ROW_ID,
     ATRow,
@@ -22,6 +22,7 @@ class LockAndTrialQueries(StoreBase):
     """The target_lock row and the extraction_trials table."""
 
     # --- target lock -------------------------------------------------------------------------
+    @idempotent_read
     def get_lock(self) -> TargetLock:
         with self._transaction() as session:
             return self._lock(session)
@@ -64,6 +65,7 @@ class LockAndTrialQueries(StoreBase):
             session.flush()
             return convert.trial_record(row)
 
+    @idempotent_read
     def list_extraction_trials(self, at_id: int | None = None) -> list[ExtractionTrial]:
         """Every trial (of one AT), oldest first; the history a page at a time: `trial_page`."""
         query = select(ExtractionTrialRow).order_by(ExtractionTrialRow.id)
@@ -72,6 +74,7 @@ class LockAndTrialQueries(StoreBase):
         with self._transaction() as session:
             return [convert.trial_record(r) for r in session.scalars(query)]
 
+    @idempotent_read
     def trial_page(
         self,
         limit: int,
@@ -88,6 +91,7 @@ class LockAndTrialQueries(StoreBase):
         with self._transaction() as session:
             return [trials.trial_line(*row) for row in session.execute(query)]
 
+    @idempotent_read
     def success_rates(self, component_id: int | None = None) -> SuccessRates:
         """Extraction success per AT and per quality level (the paper's Table I), of all
         components or of one; counted by the database."""
@@ -95,6 +99,7 @@ class LockAndTrialQueries(StoreBase):
             rows = [tuple(r) for r in session.execute(trials.rates_query(component_id))]
         return trials.success_rates(rows)
 
+    @idempotent_read
     def export_trials_csv(self, component_id: int | None = None) -> str:
         """Every extraction trial with its AT as CSV (header `trials.CSV_COLUMNS`), read from
         the database in batches."""

@@ -16,7 +16,7 @@ from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from server.storage import convert
-from server.storage.base import MESH_DIR, checked_matrix, file_sha256
+from server.storage.base import MESH_DIR, checked_matrix, file_sha256, idempotent_read
 from server.storage.errors import StorageError
 from server.storage.job_queries import JobQueries
 from server.storage.lock_trial_queries import LockAndTrialQueries
@@ -110,15 +110,18 @@ class Store(JobQueries, LockAndTrialQueries):
         logger.info("registered appliance %s (%d components)", data.name, len(data.components))
         return record
 
+    @idempotent_read
     def list_appliances(self) -> list[ApplianceRecord]:
         with self._transaction() as session:
             rows = session.scalars(select(ApplianceRow).order_by(ApplianceRow.id))
             return [convert.appliance_record(r) for r in rows]
 
+    @idempotent_read
     def get_appliance(self, appliance_id: int) -> ApplianceRecord:
         with self._transaction() as session:
             return convert.appliance_record(self._get(session, ApplianceRow, appliance_id))
 
+    @idempotent_read
     def list_components(self, appliance_id: int | None = None) -> list[ComponentRecord]:
         """All components (or those of one appliance), oldest first."""
         query = select(ComponentRow).order_by(ComponentRow.id)
@@ -127,6 +130,7 @@ class Store(JobQueries, LockAndTrialQueries):
         with self._transaction() as session:
             return [convert.component_record(r) for r in session.scalars(query)]
 
+    @idempotent_read
     def get_component(self, component_id: int) -> ComponentRecord:
         with self._transaction() as session:
             return convert.component_record(self._get(session, ComponentRow, component_id))
@@ -213,6 +217,7 @@ class Store(JobQueries, LockAndTrialQueries):
         logger.info("saved %d ATs of component %d", len(at_rows), component_id)
         return record
 
+    @idempotent_read
     def job_ats_count(self, job_id: int) -> int:
         """How many ATs the sets stored by job `job_id` hold (0 if it stored none)."""
         with self._transaction() as session:
@@ -224,6 +229,7 @@ class Store(JobQueries, LockAndTrialQueries):
             )
             return int(count or 0)
 
+    @idempotent_read
     def latest_at_set_record(self, component_id: int) -> ATSetRecord | None:
         """The newest stored set of a component with the database ids of its ATs, or None."""
         with self._transaction() as session:
@@ -251,6 +257,7 @@ class Store(JobQueries, LockAndTrialQueries):
                 at_ids=tuple(r.id for r in at_rows),
             )
 
+    @idempotent_read
     def has_at_set(self, component_id: int) -> bool:
         """Whether any AT set (even an empty one) of the current format is stored for it."""
         with self._transaction() as session:
@@ -262,6 +269,7 @@ class Store(JobQueries, LockAndTrialQueries):
             )
             return session.scalar(query) is not None
 
+    @idempotent_read
     def latest_at_set_time(self, component_id: int) -> datetime | None:
         """When the newest set of the current format of a component was stored (None if none),
         without loading the set."""
@@ -298,6 +306,7 @@ class Store(JobQueries, LockAndTrialQueries):
             )
         ]
 
+    @idempotent_read
     def get_at(self, at_id: int) -> ATRecord:
         with self._transaction() as session:
             row = self._get(session, ATRow, at_id)
