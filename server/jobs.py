@@ -7,17 +7,15 @@ import logging
 import queue
 import socket
 import threading
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from server.errors import ServerError
 from server.generation_process import GenerationRequest, GenerationStopped, run_generation
 from server.generation_scene import GenerationJobError, scene_spec_for_component
+from server.job_progress import JobProgress, job_event
 from server.job_report import clearance_clause, job_summary, part_clearance
 from server.settings import Settings
 from server.storage import JobRecord, StorageError, Store
@@ -47,19 +45,6 @@ class _Request:
     job_id: int
     seed: int
     trials: int
-
-
-def job_event(job: JobRecord) -> dict[str, Any]:
-    return {
-        "type": "job",
-        "job_id": job.id,
-        "component_id": job.component_id,
-        "status": job.status,
-        "trials_done": job.trials_done,
-        "trials_total": job.trials_total,
-        "caging": job.caging_so_far,
-        "message": job.message,
-    }
 
 
 class JobRunner:
@@ -214,7 +199,7 @@ class JobRunner:
             logger.warning("generation job %d is no longer queued; not run", request.job_id)
             return
         self._emit(job_event(job))
-        progress = _Progress(self, job.id)
+        progress = JobProgress(self.store, job.id, self._interval, self._emit)
         spec: SceneSpec | None = None
         try:
             spec = scene_spec_for_component(self.store, job.component_id, self.wrist)
@@ -292,30 +277,6 @@ class JobRunner:
             self._on_event(event)
         except Exception:
             logger.exception("event listener failed on %s", event.get("type"))
-
-
-class _Progress:
-    """The progress callback of one run: writes the job row and emits an event at most every
-    `interval` s (and at once when the first caging trial appears)."""
-
-    def __init__(self, runner: JobRunner, job_id: int) -> None:
-        self.runner, self.job_id = runner, job_id
-        self.last_write = -np.inf
-        self.latest: tuple[int, int, int] | None = None
-        self.written: tuple[int, int, int] | None = None
-
-    def __call__(self, done: int, total: int, caging: int) -> None:
-        first_caging = caging > 0 and (self.written is None or self.written[2] == 0)
-        self.latest = (done, total, caging)
-        if first_caging or time.monotonic() - self.last_write >= self.runner._interval:
-            self.flush()
-
-    def flush(self) -> None:
-        if self.latest is None or self.latest == self.written:
-            return
-        job = self.runner.store.update_job_progress(self.job_id, *self.latest)
-        self.written, self.last_write = self.latest, time.monotonic()
-        self.runner._emit(job_event(job))
 
 
 __all__ = ["GenerationJobError", "JobRunner", "job_event", "scene_spec_for_component"]

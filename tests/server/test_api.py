@@ -343,10 +343,10 @@ def test_jobs_list_and_one_with_its_ats_count(client: TestClient) -> None:
     assert shipped_ids <= {j["component_id"] for j in jobs}
     assert [j["id"] for j in jobs] == sorted((j["id"] for j in jobs), reverse=True)
     assert len(client.get("/api/jobs", params={"limit": 1}).json()) == 1
-    paged, before = [], None  # a page at a time: ?before=<last id of the previous page>
-    while page := client.get("/api/jobs", params={"limit": 2, "before": before}).json():
+    paged, params = [], {"limit": 2}  # a page at a time: ?before=<last id of the previous page>
+    while page := client.get("/api/jobs", params=params).json():
         paged += page
-        before = page[-1]["id"]
+        params["before"] = page[-1]["id"]
     assert [j["id"] for j in paged] == [j["id"] for j in jobs]
     one_component = jobs[0]["component_id"]
     assert {
@@ -504,15 +504,15 @@ def test_trials_are_listed_newest_first_a_page_at_a_time(
         assert posted.status_code == 201
     client.post("/api/trials", json={"success": True, "at_id": at2["id"], "note": "other"})
     every = [t.id for t in app.console.store.list_extraction_trials()][::-1]
-    seen, before, pages = [], None, 0
+    seen, params, pages = [], {"limit": 2}, 0
     while True:
-        page = client.get("/api/trials", params={"limit": 2, "before": before}).json()
+        page = client.get("/api/trials", params=params).json()
         seen += [t["id"] for t in page["trials"]]
         pages += 1
         if page["next_before"] is None:
             break
         assert len(page["trials"]) == 2 and page["next_before"] == page["trials"][-1]["id"]
-        before = page["next_before"]
+        params["before"] = page["next_before"]
     assert seen == every and pages >= len(every) // 2
     of_at1 = client.get("/api/trials", params={"at_id": at1["id"], "limit": 3}).json()
     assert [t["at_id"] for t in of_at1["trials"]] == [at1["id"]] * 3

@@ -12,7 +12,8 @@ import pytest
 from sqlalchemy import event
 
 from server.database_errors import RETRY_AFTER_S
-from server.storage import DatabaseUnavailableError, Store
+from server.storage import DatabaseUnavailableError, StorageError, Store
+from server.storage.schema import check_database
 from tests.server.conftest import JOB_TIMEOUT_S, RunningApp, seed_store
 from tests.server.test_storage import MICROWAVE, component_id, sample_at_set
 from tests.support.postgres import PostgresServer
@@ -61,6 +62,8 @@ def test_the_console_answers_503_while_the_database_is_down_and_recovers(
         locked = client.put("/api/lock", json={"at_id": at_id, "confirm_unreachable": True})
         assert locked.status_code == 503, locked.text
         assert "password" not in refused.text.lower()
+        with pytest.raises(StorageError, match="cannot reach the database postgresql"):
+            check_database(app_on_postgres.settings.database_url)  # what `atconsole serve` says
     finally:
         postgres_server.start()
 
