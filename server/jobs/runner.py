@@ -5,9 +5,11 @@ from __future__ import annotations
 
 import logging
 import queue
+import socket
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from server.core.settings import Settings
@@ -19,7 +21,7 @@ from server.jobs.progress import JobProgress, job_event
 from server.jobs.report import clearance_clause, job_summary, part_clearance
 from server.jobs.shipped_sets import SHIPPED_APPLIANCE, matching_shipped_set
 from server.jobs.worker_registry import WorkerRegistry
-from server.storage import JobRecord, Store
+from server.storage import JobRecord, StorageError, Store
 from server.storage.job_queries import ACTIVE_STATUSES
 from sim.affordance_template import ATSet
 from sim.generation import GenerationConfig, SceneSpec
@@ -30,6 +32,15 @@ logger = logging.getLogger(__name__)
 EventCallback = Callable[[dict[str, Any]], None]
 _STOPPED_BEFORE = "stopped: the server shut down before the job ran"
 _STOPPED_DURING = "stopped: the server shut down during generation"
+HEARTBEAT_S = 10.0  # how often a runner refreshes its jobs' heartbeat in the database
+STALE_AFTER_S = 60.0  # another console's job whose heartbeat is older than this is failed
+
+
+def job_owner(data_dir: Path) -> str:
+    """The identity of a console in the jobs it queues: this machine and its data dir. One
+    console runs per data dir (its worker registry is there), so a job of this owner found
+    queued or running at start was left by this console's previous run."""
+    return f"{socket.gethostname()}:{Path(data_dir).resolve()}"
 
 
 @dataclass(frozen=True)
@@ -42,8 +53,11 @@ class _Request:
 class JobRunner:
     """Runs generation jobs one at a time on a background thread.
 
-    Constructing it marks jobs a previous process left queued or running as failed (one runner
-    per database) and ends the worker processes a killed server left behind (recorded in the
+    Several consoles may share one database: each runs only the jobs it queued (`job_owner`),
+    claimed atomically, and refreshes their heartbeat every `heartbeat_s` on a thread of its own.
+    Constructing it marks as failed the jobs this console's previous run left queued or running,
+    and those of any console whose heartbeat is older than `stale_after_s` (checked again at
+    every heartbeat), and ends the worker processes a killed server left behind (recorded in the
     data dir). `on_event(dict)` is called from the job thread (and from `submit`'s caller)
     with {"type": "job", ...} on every status change and throttled progress, and
     {"type": "ats", "component_id", "at_set_id", "job_id", "count"} when a set is saved;
@@ -57,6 +71,8 @@ class JobRunner:
         on_event: EventCallback | None = None,
         progress_interval_s: float = 0.25,
         wrist: tuple[WristCylinder, ...] = (),
+        heartbeat_s: float = HEARTBEAT_S,
+        stale_after_s: float = STALE_AFTER_S,
     ) -> None:
         """`wrist`: the wrist behind the hand that generation checks (sim/wrist.py; () = the
         default mounting's flange)."""
@@ -69,9 +85,12 @@ class JobRunner:
         self._idle = threading.Condition()
         self._unfinished = 0
         self._thread: threading.Thread | None = None
+        self._heartbeat_thread: threading.Thread | None = None
+        self.heartbeat_s, self.stale_after_s = heartbeat_s, stale_after_s
+        self.owner = job_owner(settings.data_dir)
         self.workers = WorkerRegistry(settings.data_dir)
         self.workers.sweep()
-        store.mark_interrupted_jobs_failed()
+        store.mark_interrupted_jobs_failed(owner=self.owner, stale_after_s=stale_after_s)
         self._previews = PreviewLane(self.workers, self._stopping)
 
     # --- control -----------------------------------------------------------------------------
@@ -81,6 +100,10 @@ class JobRunner:
         self._thread = threading.Thread(target=self._loop, name="atconsole-jobs", daemon=True)
         self._thread.start()
         self._previews.start()
+        self._heartbeat_thread = threading.Thread(
+            target=self._heartbeat, name="atconsole-job-heartbeat", daemon=True
+        )
+        self._heartbeat_thread.start()
         logger.info("generation job runner started")
 
     def stop(self, timeout: float = 30.0) -> None:
@@ -93,13 +116,15 @@ class JobRunner:
             self._thread.join(timeout)
             if self._thread.is_alive():
                 logger.warning("generation job thread did not stop within %.0f s", timeout)
+        if self._heartbeat_thread is not None:
+            self._heartbeat_thread.join(timeout)
         self._drain(_STOPPED_BEFORE)
         logger.info("generation job runner stopped")
 
     def submit(self, component_id: int, *, seed: int = 0, trials: int | None = None) -> JobRecord:
         """Queue a generation job for a stored component (NotFoundError if there is none)."""
         trials = trials or self.settings.generation_trials
-        job = self.store.create_job(component_id, trials)
+        job = self.store.create_job(component_id, trials, owner=self.owner)
         with self._idle:
             self._unfinished += 1
         request = _Request(job.id, seed, trials)
@@ -134,7 +159,11 @@ class JobRunner:
         from assets import asset_path
 
         if not self.store.list_appliances():
-            self.store.add_appliance_from_file(asset_path(*SHIPPED_APPLIANCE))
+            try:
+                self.store.add_appliance_from_file(asset_path(*SHIPPED_APPLIANCE))
+            except StorageError:  # another console on this database registered it meanwhile
+                if not self.store.list_appliances():
+                    raise
         active = {j.component_id for j in self.store.list_jobs(statuses=ACTIVE_STATUSES)}
         jobs = []
         for c in self.store.list_components():
@@ -168,6 +197,22 @@ class JobRunner:
             workers=self.settings.generation_workers,
             executor=self.settings.generation_executor_config,
         )
+
+    # --- the heartbeat thread ----------------------------------------------------------------
+    def _heartbeat(self) -> None:
+        """Say this console still runs its jobs; fail those of consoles that stopped saying so.
+        A database that is down is logged and tried again at the next beat."""
+        while not self._stopping.wait(self.heartbeat_s):
+            try:
+                self.store.heartbeat_jobs(self.owner)
+                failed = self.store.mark_interrupted_jobs_failed(
+                    "interrupted: its console stopped refreshing it (crashed or cut off)",
+                    stale_after_s=self.stale_after_s,
+                )
+                for job_id in failed:
+                    self._emit(job_event(self.store.get_job(job_id)))
+            except Exception:
+                logger.exception("generation job heartbeat failed (will try again)")
 
     # --- the job thread ----------------------------------------------------------------------
     def _loop(self) -> None:
@@ -204,13 +249,19 @@ class JobRunner:
         finally:
             self._previews.close(request.job_id)
 
-    def _start(self, job_id: int) -> JobRecord:
-        """The job begins (its preview or, without one, its full run): it is running."""
+    def _start(self, job_id: int) -> JobRecord | None:
+        """The job begins (its preview or, without one, its full run): it is claimed, atomically,
+        unless its preview already did; None when it is no longer queued (failed meanwhile, e.g.
+        as stale by another console): it is then not run twice."""
         job = self.store.get_job(job_id)
-        if job.status != "running":
-            job = self.store.start_job(job_id)
-            self._emit(job_event(job))
-        return job
+        if job.status == "running" and job.owner == self.owner:
+            return job
+        claimed = self.store.claim_job(job_id, self.owner)
+        if claimed is None:
+            logger.warning("generation job %d is no longer queued; not run", job_id)
+            return None
+        self._emit(job_event(claimed))
+        return claimed
 
     def _run_full(self, request: _Request) -> None:
         if self._stopping.is_set():
@@ -219,6 +270,8 @@ class JobRunner:
             self._emit(job_event(self.store.fail_job(request.job_id, message)))
             return
         job = self._start(request.job_id)
+        if job is None:
+            return
         progress = JobProgress(self.store, self._emit, self._interval, job.id)
         spec: SceneSpec | None = None
         try:

@@ -20,7 +20,14 @@ from sqlalchemy import (
 )
 
 from server.storage.errors import StorageError
-from server.storage.models import Base, CellRegistrationRow, EpisodeRow, utc_now
+from server.storage.models import (
+    Base,
+    CellRegistrationRow,
+    EpisodeRow,
+    ExtractionTrialRow,
+    GenerationJobRow,
+    utc_now,
+)
 
 logger = logging.getLogger(__name__)
 
@@ -83,7 +90,22 @@ def _v4_episodes(connection: Connection) -> None:
     EpisodeRow.__table__.create(connection, checkfirst=True)
 
 
-def _v5_not_holding(connection: Connection) -> None:
+def _v5_job_owners_and_history_indexes(connection: Connection) -> None:
+    # Several consoles on one database: each job's owner and heartbeat (a restarted or vanished
+    # console's jobs are failed, another's are left alone). Indexes for the history read a page
+    # at a time (jobs of a component, trials of an AT, open episodes).
+    table = GenerationJobRow.__table__
+    columns = {c["name"] for c in inspect(connection).get_columns("generation_jobs")}
+    for name in ("owner", "heartbeat_at"):
+        if name not in columns:
+            kind = table.c[name].type.compile(dialect=connection.dialect)
+            connection.execute(text(f"ALTER TABLE generation_jobs ADD COLUMN {name} {kind}"))
+    for model in (GenerationJobRow, ExtractionTrialRow, EpisodeRow):
+        for index in model.__table__.indexes:
+            index.create(connection, checkfirst=True)
+
+
+def _v6_not_holding(connection: Connection) -> None:
     # A set without ATs keeps its best caging grasps that did not hold in simulation.
     if "not_holding" not in {c["name"] for c in inspect(connection).get_columns("at_sets")}:
         connection.execute(text("ALTER TABLE at_sets ADD COLUMN not_holding JSON"))
@@ -102,7 +124,12 @@ MIGRATIONS: tuple[Migration, ...] = (
     ),
     (3, "cell registrations; per-AT reachability in the cell", _v3_cell),
     (4, "recorded demonstration episodes", _v4_episodes),
-    (5, "a set's caging grasps that did not hold, shown on request", _v5_not_holding),
+    (
+        5,
+        "generation jobs' owner console and heartbeat; indexes for paged history",
+        _v5_job_owners_and_history_indexes,
+    ),
+    (6, "a set's caging grasps that did not hold, shown on request", _v6_not_holding),
 )
 
 
@@ -112,6 +139,42 @@ def current_version(engine: Engine) -> int:
         return 0
     with engine.connect() as connection:
         return int(connection.execute(select(func.max(schema_version.c.version))).scalar() or 0)
+
+
+def newer_schema_message(version: int, known: int) -> str:
+    return (
+        f"database schema version {version} is newer than this atconsole "
+        f"(knows versions up to {known}); upgrade atconsole"
+    )
+
+
+def check_database(database_url: str) -> int:
+    """Before serving: that the database answers and its schema is one this code can migrate
+    (not newer than it knows). Returns its version; raises StorageError saying what is wrong,
+    with the URL's password hidden."""
+    from sqlalchemy import make_url
+    from sqlalchemy.exc import SQLAlchemyError
+
+    from server.storage.engine import make_engine
+
+    url = make_url(database_url)
+    shown = url.render_as_string(hide_password=True)
+    if url.get_backend_name() == "sqlite" and url.database not in (None, "", ":memory:"):
+        from pathlib import Path
+
+        if not Path(url.database).exists():
+            return 0  # a fresh data dir: the Store creates the file
+    engine = make_engine(database_url)
+    try:
+        version = current_version(engine)
+    except SQLAlchemyError as e:
+        reason = str(getattr(e, "orig", None) or e).strip().splitlines()[0]
+        raise StorageError(f"cannot reach the database {shown}: {reason}") from e
+    finally:
+        engine.dispose()
+    if version > len(MIGRATIONS):
+        raise StorageError(f"{shown}: {newer_schema_message(version, len(MIGRATIONS))}")
+    return version
 
 
 def migrate(engine: Engine, migrations: Sequence[Migration] = MIGRATIONS) -> int:
@@ -126,10 +189,7 @@ def migrate(engine: Engine, migrations: Sequence[Migration] = MIGRATIONS) -> int
     _version_metadata.create_all(engine, checkfirst=True)
     version = current_version(engine)
     if version > len(migrations):
-        raise StorageError(
-            f"database schema version {version} is newer than this atconsole "
-            f"(knows versions up to {len(migrations)}); upgrade atconsole"
-        )
+        raise StorageError(newer_schema_message(version, len(migrations)))
     for number, description, apply in migrations[version:]:
         with engine.begin() as connection:
             apply(connection)

@@ -106,13 +106,16 @@ def sample_at_set(component: str = "C", count: int = 5, seed: int = 0) -> ATSet:
     )
 
 
-def open_store(data_dir: Path) -> Store:
-    return Store(f"sqlite:///{data_dir / 'atconsole.db'}", data_dir)
+pytestmark = pytest.mark.both_backends
+
+
+def open_store(database_url: str, data_dir: Path) -> Store:
+    return Store(database_url, data_dir)
 
 
 @pytest.fixture
-def store(tmp_path: Path) -> Store:
-    s = open_store(tmp_path)
+def store(database_url: str, tmp_path: Path) -> Store:
+    s = open_store(database_url, tmp_path)
     s.add_appliance_from_file(MICROWAVE)
     yield s
     s.close()
@@ -123,8 +126,8 @@ def component_id(store: Store, name: str) -> int:
 
 
 # --- schema --------------------------------------------------------------------------------
-def test_migrations_are_versioned_and_idempotent(tmp_path: Path) -> None:
-    s = open_store(tmp_path)
+def test_migrations_are_versioned_and_idempotent(database_url: str, tmp_path: Path) -> None:
+    s = open_store(database_url, tmp_path)
     assert s.schema_version == len(MIGRATIONS) == 5
     assert TABLES <= set(inspect(s.engine).get_table_names())
     assert migrate(s.engine) == 5  # nothing left to apply
@@ -132,17 +135,17 @@ def test_migrations_are_versioned_and_idempotent(tmp_path: Path) -> None:
         versions = c.execute(text("SELECT version FROM schema_version")).scalars().all()
         assert versions == [1, 2, 3, 4, 5]
     s.close()
-    again = open_store(tmp_path)  # reopening does not re-run migration 1
+    again = open_store(database_url, tmp_path)  # reopening does not re-run migration 1
     assert again.schema_version == 5
     again.close()
 
 
 def test_a_version_1_database_keeps_its_trials_and_offers_no_unvalidated_set(
-    tmp_path: Path,
+    database_url: str, tmp_path: Path
 ) -> None:
     """Migration 2 on a database written before dynamic validation: the old set and its trial
     history stay, the set is no longer offered, and the lock on its AT is released."""
-    s = open_store(tmp_path)
+    s = open_store(database_url, tmp_path)
     s.add_appliance_from_file(MICROWAVE)
     cid = component_id(s, "C")
     record = s.save_at_set(cid, None, sample_at_set())
@@ -163,8 +166,8 @@ def test_a_version_1_database_keeps_its_trials_and_offers_no_unvalidated_set(
     s.close()
 
 
-def test_later_migrations_apply_once_in_order(tmp_path: Path) -> None:
-    s = open_store(tmp_path)
+def test_later_migrations_apply_once_in_order(database_url: str, tmp_path: Path) -> None:
+    s = open_store(database_url, tmp_path)
     applied: list[int] = []
     n = len(MIGRATIONS)
 
@@ -289,8 +292,8 @@ def test_job_lifecycle(store: Store) -> None:
         store.get_job(999)
 
 
-def test_interrupted_jobs_are_failed_on_restart(tmp_path: Path) -> None:
-    first = open_store(tmp_path)
+def test_interrupted_jobs_are_failed_on_restart(database_url: str, tmp_path: Path) -> None:
+    first = open_store(database_url, tmp_path)
     first.add_appliance_from_file(MICROWAVE)
     cid = component_id(first, "A")
     running = first.start_job(first.create_job(cid, 30).id)
@@ -299,7 +302,7 @@ def test_interrupted_jobs_are_failed_on_restart(tmp_path: Path) -> None:
     done = first.finish_job(first.create_job(cid, 30).id)
     first.close()  # a crash: nobody finished the jobs
 
-    restarted = open_store(tmp_path)
+    restarted = open_store(database_url, tmp_path)
     assert sorted(restarted.mark_interrupted_jobs_failed()) == [running.id, queued.id]
     for job_id in (running.id, queued.id):
         job = restarted.get_job(job_id)
@@ -311,8 +314,8 @@ def test_interrupted_jobs_are_failed_on_restart(tmp_path: Path) -> None:
 
 
 # --- lock ----------------------------------------------------------------------------------
-def test_lock_is_kept_across_restarts(tmp_path: Path) -> None:
-    first = open_store(tmp_path)
+def test_lock_is_kept_across_restarts(database_url: str, tmp_path: Path) -> None:
+    first = open_store(database_url, tmp_path)
     first.add_appliance_from_file(MICROWAVE)
     cid = component_id(first, "C")
     at_ids = first.save_at_set(cid, None, sample_at_set()).at_ids
@@ -323,13 +326,13 @@ def test_lock_is_kept_across_restarts(tmp_path: Path) -> None:
         first.set_lock(123456, "operator-1")
     first.close()
 
-    restarted = open_store(tmp_path)
+    restarted = open_store(database_url, tmp_path)
     lock = restarted.get_lock()
     assert (lock.at_id, lock.locked_by) == (at_ids[1], "operator-1") and lock.locked_at
     released = restarted.set_lock(None, "operator-2")
     assert released.at_id is None and released.locked_at is None
     restarted.close()
-    assert open_store(tmp_path).get_lock().at_id is None
+    assert open_store(database_url, tmp_path).get_lock().at_id is None
 
 
 # --- extraction trials ---------------------------------------------------------------------
@@ -369,6 +372,41 @@ def test_trials_export_as_csv(store: Store) -> None:
     assert rows[1]["note"] == "slipped, re-grasped" and rows[0]["component"] == "A"
     assert sum(int(r["success"]) for r in rows) == 27
     assert {r["quality"] for r in rows} == {"High", "Medium", "Low"}
+
+
+def test_history_reads_a_page_at_a_time(store: Store) -> None:
+    """Trials, jobs and episodes newest first, `limit` at a time, each page below the last id
+    of the previous one, filtered by AT or component; every row once."""
+    from server.storage.episode_store import EpisodeStore
+
+    at_ids = _record_table_one(store)
+    everything = [t.id for t in store.list_extraction_trials()][::-1]
+
+    def walk(read, limit: int) -> list[int]:
+        seen: list[int] = []
+        while page := read(limit, seen[-1] if seen else None):
+            assert len(page) <= limit
+            seen += page
+        return seen
+
+    assert walk(lambda n, b: [t.trial_id for t in store.trial_page(n, b)], 7) == everything
+    of_one = walk(lambda n, b: [t.trial_id for t in store.trial_page(n, b, at_id=at_ids[2])], 4)
+    assert of_one == [t.id for t in store.list_extraction_trials(at_ids[2])][::-1]
+    assert store.trial_page(5, component_id=component_id(store, "B")) == []
+    line = store.trial_page(1)[0]
+    assert (line.at_id, line.quality, line.component) == (at_ids[4], "Low", "A")
+
+    cid = component_id(store, "C")
+    jobs = [store.create_job(cid if k % 2 else component_id(store, "B"), 30).id for k in range(9)]
+    paged = walk(lambda n, b: [j.id for j in store.list_jobs(limit=n, before=b)], 4)
+    assert paged == jobs[::-1]
+    of_c = [job_id for k, job_id in enumerate(jobs) if k % 2][::-1]
+    assert [j.id for j in store.list_jobs(cid, limit=2)] == of_c[:2]
+    assert [j.id for j in store.list_jobs(cid, limit=2, before=of_c[1])] == of_c[2:4]
+
+    episodes = EpisodeStore(store)
+    opened = [episodes.open_episode(f"episodes/e{k}", "console", None).id for k in range(5)]
+    assert walk(lambda n, b: [e.id for e in episodes.list_episodes(n, b)], 2) == opened[::-1]
 
 
 def test_latest_ats_carry_their_database_ids(store: Store) -> None:

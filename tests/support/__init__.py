@@ -1,2 +1,3 @@
 """Helpers the tests, benchmarks and scripts share: free ports, the headless browser's
-settings. Nothing here is a fixture; conftest files build their fixtures from these."""
+settings, the throwaway PostgreSQL server (postgres.py) and the database back ends the tests run
+on (database.py). Nothing here is a fixture; conftest files build their fixtures from these."""

@@ -13,7 +13,11 @@ from pydantic import ValidationError
 
 from server.console.runtime import ConsoleRuntime
 from server.jobs.staleness import parts_added_since
-from server.storage import ComponentRecord, StorageError
+from server.storage import (
+    ComponentRecord,
+    DatabaseUnavailableError,
+    StorageError,
+)
 from server.uploads.form import ComponentUpload
 from server.uploads.mesh_probe import MeshParserStalledError, MeshProbeError, MeshSummary
 from server.uploads.parse_pool import ParseQueueFullError
@@ -155,6 +159,8 @@ def _register(
             appliance_T_object=pose,
             extraction_direction=form.extraction_direction,
         )
+    except DatabaseUnavailableError:
+        raise  # a 503 (server/web/database_errors.py), not the upload's fault
     except StorageError as e:
         raise HTTPException(422, f"component not stored: {e}") from e
 

@@ -8,15 +8,22 @@ from fastapi import APIRouter, HTTPException
 
 from server.storage import NotFoundError
 from server.web.deps import ConsoleDep
-from server.web.routes.params import IdPath, LimitQuery
+from server.web.routes.params import BeforeQuery, IdPath, IdQuery, LimitQuery
 from server.web.routes.serialize import job_json
 
 router = APIRouter(prefix="/api/jobs", tags=["jobs"])
 
 
 @router.get("")
-def list_jobs(console: ConsoleDep, limit: LimitQuery = 50) -> list[dict[str, Any]]:
-    return [job_json(j) for j in console.store.list_jobs(limit=limit)]
+def list_jobs(
+    console: ConsoleDep,
+    limit: LimitQuery = 50,
+    before: BeforeQuery = None,
+    component_id: IdQuery = None,
+) -> list[dict[str, Any]]:
+    """Jobs newest first, a page at a time: the next page is `?before=<last id>`."""
+    jobs = console.store.list_jobs(component_id, limit=limit, before=before)
+    return [job_json(j) for j in jobs]
 
 
 @router.get("/{job_id}")
