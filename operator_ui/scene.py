@@ -20,6 +20,8 @@ import viser
 from numpy.typing import NDArray
 
 from mapping.frames import transform_sim_to_vis
+from operator_ui.alignment import Alignment
+from operator_ui.alignment_gauges import AlignmentGauges
 from operator_ui.appliance_view import ApplianceView
 from operator_ui.approach_view import ApproachView
 from operator_ui.camera_presets import OPERATOR_OFFSET, CameraView, bay_views
@@ -228,6 +230,7 @@ class ConsoleScene:
         )
         with gui.add_folder("Target"):
             self.details_markdown = gui.add_markdown("No AT locked.")
+            self.gauges = AlignmentGauges(self.server)
             self.guidance_markdown = gui.add_markdown(format_guidance(None))
         with gui.add_folder("Extraction trials"):
             self.trial_note = gui.add_text("Note", initial_value="")
@@ -262,6 +265,7 @@ class ConsoleScene:
                 self.locked = None
                 self.approach.clear()
                 self.set_guidance(None)
+                self.gauges.show(None)
             else:
                 self.approach.show(vis_T_palm, standoff_m)
 
@@ -276,6 +280,10 @@ class ConsoleScene:
 
     def set_guidance(self, readout: GuidanceReadout | None) -> None:
         self.guidance_markdown.content = format_guidance(readout)
+
+    def set_alignment(self, readout: Alignment | None) -> bool:
+        """The alignment gauges (None: no target); True if they were resent."""
+        return self.gauges.show(readout)
 
     def notify(self, text: str, title: str = "atconsole") -> None:
         """A toast in every connected browser (e.g. "new ATs for X")."""

@@ -18,7 +18,9 @@ from numpy.typing import NDArray
 
 from drivers import build_driver, parse_driver_spec
 from operator_ui import CellLayout, ConsoleScene, GhostLayer, staged_guidance
+from operator_ui.alignment import alignment
 from operator_ui.component_panel import ComponentPanel
+from operator_ui.errors import OperatorUiError
 from operator_ui.teleop_panel import CalibrationActions, CalibrationPanel
 from server.calibration.finger_service import FingerCalibrationService
 from server.console.cell import ConsoleCell
@@ -118,6 +120,9 @@ class ConsoleRuntime:
             hooks=self.demos,
             tool0_T_palm=lambda: self.cell.tool0_T_palm,
         )
+        self.alignment_status: dict[str, Any] | None = None
+        """The live alignment onto the locked AT (operator_ui.alignment), each robot update."""
+        self.teleop.alignment = lambda: self.alignment_status
         self.finger_calibration = FingerCalibrationService(
             settings,
             self.hand,
@@ -304,6 +309,15 @@ class ConsoleRuntime:
         target = self.targets.locked
         if target is not None:
             at = target.template
+            try:
+                aligned = alignment(
+                    vis_T_palm, pulses, target.vis_T_palm, at.approach.standoff_m,
+                    at.approach.preshape_actuation, at.actuation,
+                )  # fmt: skip
+            except OperatorUiError:  # a non-finite robot state: no gauges rather than a crash
+                aligned = None
+            self.alignment_status = None if aligned is None else aligned.as_dict()
+            self.scene.set_alignment(aligned)
             readout = staged_guidance(
                 vis_T_palm,
                 pulses,
@@ -313,6 +327,8 @@ class ConsoleRuntime:
                 at.actuation,
             )
             self.scene.set_guidance(readout)
+        else:
+            self.alignment_status = None
         if self.robot_loop.updates % LOCK_CHECK_EVERY == 0:
             lock = self.store.get_lock()
             if lock.at_key != (target.key if target is not None else None):

@@ -77,6 +77,8 @@ class TeleopService:
         default mounting, sim.arm_urdf.tool0_T_palm).
         """
         self.hooks = hooks
+        self.alignment: Callable[[], dict[str, Any] | None] = lambda: None
+        """The live alignment onto the locked AT (operator_ui.alignment), set by the console."""
         self._tool0_T_palm = tool0_T_palm
         self._arm_guard = arm_guard
         self.settings, self.arm, self.hand = settings, arm, hand
@@ -259,6 +261,7 @@ class TeleopService:
             "estop_latched": latch.estop,
             "fault": latch.fault,
             "latch": latch.as_dict(),
+            "alignment": self.alignment(),
         }
         if self.control is not None:
             out["control"] = self.control.as_dict(current_client())
