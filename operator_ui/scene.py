@@ -24,12 +24,13 @@ from operator_ui.alignment import Alignment
 from operator_ui.alignment_gauges import AlignmentGauges
 from operator_ui.appliance_view import ApplianceView
 from operator_ui.approach_view import ApproachView
-from operator_ui.camera_presets import OPERATOR_OFFSET, CameraView, bay_views
+from operator_ui.camera_presets import HAND_FOLLOW_LABEL, OPERATOR_OFFSET, CameraView, bay_views
 from operator_ui.cell import CellLayout
 from operator_ui.component_panel import DEFAULT_TOP_N, ComponentPanel, PanelFolders
 from operator_ui.errors import OperatorUiError
 from operator_ui.ghosts import GhostsHost
 from operator_ui.guidance import GuidanceReadout, format_guidance
+from operator_ui.hand_follow import HandFollow
 from operator_ui.hand_geometry import HandGeometry
 from operator_ui.robot_view import RobotView
 from operator_ui.trial_chart import rates_chart
@@ -44,6 +45,14 @@ __all__ = ["DEFAULT_TOP_N", "ConsoleScene"]
 
 SERVER_PANEL = -1
 """The key of a panel drawn on the server itself (every console sees it), not on one client."""
+
+RENDER_NOTE_HTML = (
+    '<div class="atconsole-render-note" hidden style="font-size:12px;opacity:0.8">'
+    "Software WebGL (no GPU in use): the view draws in fast mode and may lag; "
+    "<code>?render=full</code> on the URL draws at full quality.</div>"
+)
+"""Shown only where the page finds a software renderer (operator_ui/pages/render_quality.js),
+in place of viser's notification over the safety controls."""
 
 PanelCallback = Callable[[ComponentPanel], None]
 
@@ -115,6 +124,8 @@ class ConsoleScene:
             cell.vis_T_base,
             tool0_T_palm=cell.tool0_T_palm,
         )
+        self.hand_follow = HandFollow(server, self.robot.arm_handles)
+        self._locked_vis_T_palm: NDArray[np.float64] | None = None
         self._build_gui()
         self.update_robot(cell.home_arm_positions, (0,) * 7)
         server.on_client_connect(self.open_panel)
@@ -197,7 +208,12 @@ class ConsoleScene:
         self._free(SERVER_PANEL if panel.client_id is None else panel.client_id, remove=True)
 
     def _client_disconnected(self, client: viser.ClientHandle) -> None:
+        self.hand_follow.stop(client.client_id)
         self._free(client.client_id)
+
+    def _follow_hand(self, client: viser.ClientHandle | None) -> None:
+        if client is not None and self.hand_follow.start(client) is None:
+            client.add_notification("atconsole", "No live hand pose yet.", auto_close_seconds=4.0)
 
     def _free(self, key: int, remove: bool = False) -> None:
         with self._panels_lock:
@@ -228,6 +244,13 @@ class ConsoleScene:
             view=gui.add_folder("View"),
             ghosts=gui.add_folder("Ghosts"),
         )
+        with self._folders.view:
+            # Shared (every console has it); the click makes only that console follow.
+            self.hand_follow_button = gui.add_button(
+                HAND_FOLLOW_LABEL, hint="Camera on the live hand and the locked target (key F)"
+            )
+            gui.add_html(RENDER_NOTE_HTML)
+        self.hand_follow_button.on_click(lambda event: self._follow_hand(event.client))
         with gui.add_folder("Target"):
             self.details_markdown = gui.add_markdown("No AT locked.")
             self.gauges = AlignmentGauges(self.server)
@@ -261,8 +284,10 @@ class ConsoleScene:
         Each console draws the locked ghost itself (`ComponentPanel.set_locked`)."""
         with self._lock:
             self.locked = at_key
+            self._locked_vis_T_palm = None if vis_T_palm is None else np.array(vis_T_palm)
             if at_key is None or vis_T_palm is None:
                 self.locked = None
+                self._locked_vis_T_palm = None
                 self.approach.clear()
                 self.set_guidance(None)
                 self.gauges.show(None)
@@ -295,5 +320,8 @@ class ConsoleScene:
     def update_robot(
         self, arm_positions: Sequence[float], hand_pulses: Sequence[int]
     ) -> NDArray[np.float64]:
-        """Move the live robot (arm angles (7,) rad, hand pulses (7,)); returns vis_T_palm 4x4."""
-        return self.robot.update(arm_positions, hand_pulses)
+        """Move the live robot (arm angles (7,) rad, hand pulses (7,)) and the cameras following
+        it; returns vis_T_palm 4x4."""
+        vis_T_palm = self.robot.update(arm_positions, hand_pulses)
+        self.hand_follow.update(vis_T_palm, self._locked_vis_T_palm)
+        return vis_T_palm

@@ -5,6 +5,11 @@
 // viser's lowest adaptive pixel ratio, 0.75 of the display's (about 20 %). Elsewhere it draws
 // "full": viser's defaults. `?render=full|fast` on the console's URL overrides the choice. The
 // outcome is on <html> as data-atconsole-renderer and data-atconsole-render.
+//
+// On a software renderer viser also raises a "Software WebGL rendering detected ... Performance
+// may be degraded" notification that never closes, in the corner of the E-STOP and the enable
+// button. It is hidden here (data-atconsole-software="true" on <html>) and the panel's own note
+// (.atconsole-render-note, hidden elsewhere) says it once instead.
 (() => {
   "use strict";
   const SOFTWARE = /swiftshader|llvmpipe|softpipe|software|basic render/i;
@@ -20,12 +25,35 @@
     return name;
   }
 
+  function quietSoftwareNotice() {
+    const root = document.documentElement;
+    root.dataset.atconsoleSoftware = "true";
+    const style = document.createElement("style");
+    style.textContent =
+      'html[data-atconsole-software="true"] .atconsole-render-note[hidden] { display: block !important; }';
+    (document.head || root).appendChild(style);
+    const NOTICE = "Software WebGL rendering detected";
+    const hide = () => {
+      for (const title of document.querySelectorAll(".mantine-Notification-title")) {
+        if (!title.textContent.includes(NOTICE)) continue;
+        const notice = title.closest(".mantine-Notification-root") || title.parentElement;
+        if (notice.style.display !== "none") {
+          notice.style.display = "none";
+          notice.setAttribute("aria-hidden", "true");
+          root.dataset.atconsoleSoftwareNoticeHidden = "true";
+        }
+      }
+    };
+    new MutationObserver(hide).observe(root, { childList: true, subtree: true });
+  }
+
   const params = new URLSearchParams(window.location.search);
   const requested = params.get("render");
   const renderer = rendererName();
   const fast = requested === "fast" || (requested !== "full" && SOFTWARE.test(renderer));
   document.documentElement.dataset.atconsoleRenderer = renderer;
   document.documentElement.dataset.atconsoleRender = fast ? "fast" : "full";
+  if (SOFTWARE.test(renderer)) quietSoftwareNotice();
   if (!fast) return;
 
   // viser reads a fixed pixel ratio from its URL (its `fixedDpr` setting) when it starts.

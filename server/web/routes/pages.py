@@ -13,12 +13,14 @@ router = APIRouter(tags=["pages"])
 _PAGES = files("operator_ui") / "pages"
 SAFETY_BAR_PATH = "/console/safety-bar.js"
 RENDER_QUALITY_PATH = "/console/render-quality.js"
+VIEW_KEYS_PATH = "/console/view-keys.js"
 VIEWER_HEAD_TAGS = (
     # Not deferred: it must run before viser's module script creates the WebGL context.
-    f'<script src="{RENDER_QUALITY_PATH}"></script><script src="{SAFETY_BAR_PATH}" defer></script>'
+    f'<script src="{RENDER_QUALITY_PATH}"></script><script src="{VIEW_KEYS_PATH}" defer></script>'
+    f'<script src="{SAFETY_BAR_PATH}" defer></script>'
 )
-"""Added to the viewer page's head: the render quality (drawing "fast" on a software renderer)
-and the console's E-STOP and hold-to-run enable, pinned over the viewer."""
+"""Added to the viewer page's head: the render quality (drawing "fast" on a software renderer),
+the console's E-STOP and hold-to-run enable, pinned over the viewer, and the camera views' keys."""
 
 
 @router.get("/", include_in_schema=False)
@@ -46,6 +48,11 @@ def safety_bar() -> Response:
 @router.get(RENDER_QUALITY_PATH, include_in_schema=False)
 def render_quality() -> Response:
     return _script("render_quality.js")
+
+
+@router.get(VIEW_KEYS_PATH, include_in_schema=False)
+def view_keys() -> Response:
+    return _script("view_keys.js")
 
 
 @router.get("/api/health")

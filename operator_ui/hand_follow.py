@@ -1,0 +1,115 @@
+"""The hand-follow view: per console, a camera that keeps the live palm and the locked target in
+view, looking along the approach, with the robot's arm faded so it does not fill the view.
+
+A console follows from its "Hand follow" click until its operator takes the camera (orbits,
+or picks another view): the camera is then further than TAKEN_M from where it was last put.
+The arm is shared by every console (one scene node per link), so it is faded while any console
+follows.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Sequence
+
+import numpy as np
+import viser
+from numpy.typing import NDArray
+
+from operator_ui.camera_presets import CameraView, hand_follow_view
+
+ARM_FADED_OPACITY = 0.18
+MOVE_M = 0.004
+"""The camera is moved once the view it should have is this far (m) from the one it has."""
+TAKEN_M = 0.03
+"""A following console's camera this far (m) from where it was put: its operator took it."""
+
+
+class HandFollow:
+    """The consoles following the hand, and the arm's links to fade while any does."""
+
+    def __init__(self, server: viser.ViserServer, arm_handles: Sequence[viser.MeshHandle]) -> None:
+        self._server = server
+        self._arm_handles = list(arm_handles)
+        self._lock = threading.Lock()
+        self._following: dict[int, CameraView] = {}  # client id -> the view it was last put in
+        self._palm: NDArray[np.float64] | None = None
+        self._target: NDArray[np.float64] | None = None
+        self._faded = False
+        self.moves = 0
+        """How many times a following camera was moved."""
+
+    @property
+    def following(self) -> tuple[int, ...]:
+        with self._lock:
+            return tuple(self._following)
+
+    def start(self, client: viser.ClientHandle) -> CameraView | None:
+        """`client` follows the hand from now on (None: no live palm pose yet)."""
+        with self._lock:
+            if self._palm is None:
+                return None
+            view = hand_follow_view(self._palm, self._target)
+            self._following[client.client_id] = view
+        _put(client, view)
+        self._fade()
+        return view
+
+    def stop(self, client_id: int) -> None:
+        with self._lock:
+            self._following.pop(client_id, None)
+        self._fade()
+
+    def update(
+        self, vis_T_palm: NDArray[np.float64], target_vis_T_palm: NDArray[np.float64] | None
+    ) -> None:
+        """The live palm (4x4, vis) and the locked target's palm pose (None: no lock) of this
+        robot update: move the following cameras that should move, drop those taken."""
+        clients = self._server.get_clients()
+        moves: list[tuple[viser.ClientHandle, CameraView]] = []
+        with self._lock:
+            self._palm = np.array(vis_T_palm, dtype=np.float64)
+            self._target = None if target_vis_T_palm is None else np.array(target_vis_T_palm)
+            if not self._following:
+                return
+            view = hand_follow_view(self._palm, self._target)
+            for client_id, last in list(self._following.items()):
+                client = clients.get(client_id)
+                if client is None or _distance(client.camera.position, last.position) > TAKEN_M:
+                    del self._following[client_id]
+                    continue
+                if (
+                    _distance(view.position, last.position) > MOVE_M
+                    or _distance(view.look_at, last.look_at) > MOVE_M
+                ):
+                    self._following[client_id] = view
+                    moves.append((client, view))
+        for client, moved in moves:
+            _put(client, moved)
+            self.moves += 1
+        self._fade()
+
+    def _fade(self) -> None:
+        with self._lock:
+            fade = bool(self._following)
+            if fade == self._faded:
+                return
+            self._faded = fade
+        with self._server.atomic():
+            for handle in self._arm_handles:
+                handle.opacity = ARM_FADED_OPACITY if fade else None
+
+    @property
+    def faded(self) -> bool:
+        return self._faded
+
+
+def _distance(a, b) -> float:
+    return float(np.linalg.norm(np.asarray(a, dtype=np.float64) - np.asarray(b, np.float64)))
+
+
+def _put(client: viser.ClientHandle, view: CameraView) -> None:
+    with client.atomic():
+        client.camera.position = view.position
+        client.camera.look_at = view.look_at
+        client.camera.up_direction = (0.0, 0.0, 1.0)
