@@ -4,6 +4,7 @@ highlights the component it has selected with its own copy of that mesh (`highli
 
 from __future__ import annotations
 
+import re
 import threading
 from collections.abc import Sequence
 
@@ -58,6 +59,24 @@ def cutaway_panels(appliance: Appliance, toward_camera_appliance: NDArray[np.flo
         if outer and float(outward @ direction) > CUTAWAY_MIN_COSINE:
             open_side.add(panel.name)
     return open_side
+
+
+SHORT_NAME_CHARS = 22
+"""A part label's short name is cut to this many characters (at a word)."""
+_CLAUSE_END = re.compile(r"[;,(]| in | on | with | under | behind | at | near ")
+
+
+def part_label(name: str, description: str) -> str:
+    """The label beside a part in the scene: a shipped part's letter and a short name from the
+    first words of its description ("A · HV capacitor block"); a part with a name of its own
+    (an upload's given name) is labelled by that name alone. The full description is in the
+    panel."""
+    if len(name) > 2 or not description.strip():
+        return name
+    short = _CLAUSE_END.split(description.strip(), maxsplit=1)[0].strip()
+    if len(short) > SHORT_NAME_CHARS:
+        short = short[:SHORT_NAME_CHARS].rsplit(" ", 1)[0].rstrip() + "…"
+    return f"{name} · {short}"
 
 
 class ApplianceView:
@@ -123,6 +142,19 @@ class ApplianceView:
                     thickness_units="screen",
                 )
 
+    @property
+    def labels(self) -> dict[str, viser.LabelHandle]:
+        """The parts' labels, by component name."""
+        return dict(self._labels)
+
+    def show_labels_except(self, hidden: str | None) -> None:
+        """Show every part's label but `hidden`'s (the locked part: its ghost's label is drawn
+        there instead, and the two would overlap)."""
+        for name, label in self._labels.items():
+            visible = name != hidden
+            if label.visible != visible:
+                label.visible = visible
+
     def add_component(self, component: Component, mesh: trimesh.Trimesh) -> None:
         """Draw (or replace) a component's mesh (object frame, m) and its label."""
         self._mesh_data[component.name] = mesh
@@ -140,10 +172,9 @@ class ApplianceView:
                 wxyz=wxyz,
                 position=position,
             )
-            description = f": {component.description}" if component.description else ""
             self._labels[component.name] = self._server.scene.add_label(
                 f"/appliance/labels/{component.name}",
-                f"{component.name}{description}",
+                part_label(component.name, component.description),
                 position=tuple(label_at[:3]),
                 font_screen_scale=0.8,
                 anchor="bottom-center",

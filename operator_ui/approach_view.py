@@ -14,8 +14,9 @@ AXES_LENGTH_M = 0.04
 
 
 class ApproachView:
-    """Nodes under `root`: `path` (pre-grasp -> grasp palm origin), `pregrasp` (axes) and its
-    label. `show` replaces them, `clear` removes them."""
+    """Nodes under `root`: `path` (pre-grasp -> grasp palm origin) and `pregrasp` (axes); no
+    label beside the locked ghost's own (the gauges name the pre-grasp and its distance).
+    `show` replaces them, `clear` removes them."""
 
     def __init__(self, server: viser.ViserServer, root: str = "/target/approach") -> None:
         self._server = server
@@ -48,11 +49,6 @@ class ApproachView:
                     position=position,
                     axes_length=AXES_LENGTH_M,
                     axes_radius=AXES_LENGTH_M / 20,
-                ),
-                scene.add_label(
-                    f"{self._root}/pregrasp_label",
-                    f"pre-grasp ({1000 * standoff_m:.0f} mm back)",
-                    position=position,
                 ),
             ]
 

@@ -213,18 +213,22 @@ class GhostLayer:
                     handle.batched_wxyzs = wxyzs
                     handle.batched_positions = positions
                 handle.batched_colors = colors
-            if moved:
-                self._sync_labels(poses)
+            self._sync_labels(poses)  # the lock may have changed with the same ghosts drawn
 
     def _sync_labels(self, poses: NDArray[np.float64]) -> None:
-        """One label per drawn ghost (at its palm, `poses` (N, links, 4, 4) in instance order):
-        those no longer drawn removed, the new ones added, the rest kept."""
-        wanted = [self._templates[i].id for i in self._shown]
+        """A label for the locked ghost only (at its palm, `poses` (N, links, 4, 4) in instance
+        order; the others' ranks and scores are in the panel, so labels do not pile up over the
+        part): a label no longer wanted removed, a new one added, a kept one left."""
+        wanted = [
+            self._templates[i].id for i in self._shown if self._templates[i].id == self._locked
+        ]
         for at_id in [a for a in self._labels if a not in wanted]:
             self._labels.pop(at_id).remove()
         labels = {}
         for row, i in enumerate(self._shown):
             template = self._templates[i]
+            if template.id not in wanted:
+                continue
             label = self._labels.get(template.id)
             if label is None:
                 label = self._server.scene.add_label(
@@ -232,7 +236,7 @@ class GhostLayer:
                     ghost_label(i + 1, template),
                     position=tuple(poses[row, 0, :3, 3]),
                     font_screen_scale=0.8,
-                    anchor="bottom-left",
+                    anchor="top-left",  # below the palm: clear of the parts' labels above them
                 )
             labels[template.id] = label
         self._labels = labels

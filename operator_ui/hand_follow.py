@@ -1,9 +1,11 @@
 """The hand-follow view: per console, a camera that keeps the live palm and the locked target in
-view, looking along the approach, with the robot's arm faded so it does not fill the view.
+view, looking along the approach, with the robot's arm hidden so it does not fill the view
+(the hand stays drawn). Hidden rather than translucent: a hidden link costs the software renderer
+nothing, where a translucent one is still drawn, and sorted, every frame.
 
 A console follows from its "Hand follow" click until its operator takes the camera (orbits,
 or picks another view): the camera is then further than TAKEN_M from where it was last put.
-The arm is shared by every console (one scene node per link), so it is faded while any console
+The arm is shared by every console (one scene node per link), so it is hidden while any console
 follows.
 """
 
@@ -18,7 +20,6 @@ from numpy.typing import NDArray
 
 from operator_ui.camera_presets import CameraView, hand_follow_view
 
-ARM_FADED_OPACITY = 0.18
 MOVE_M = 0.004
 """The camera is moved once the view it should have is this far (m) from the one it has."""
 TAKEN_M = 0.03
@@ -26,7 +27,7 @@ TAKEN_M = 0.03
 
 
 class HandFollow:
-    """The consoles following the hand, and the arm's links to fade while any does."""
+    """The consoles following the hand, and the arm's links to hide while any does."""
 
     def __init__(self, server: viser.ViserServer, arm_handles: Sequence[viser.MeshHandle]) -> None:
         self._server = server
@@ -35,7 +36,7 @@ class HandFollow:
         self._following: dict[int, CameraView] = {}  # client id -> the view it was last put in
         self._palm: NDArray[np.float64] | None = None
         self._target: NDArray[np.float64] | None = None
-        self._faded = False
+        self._hidden = False
         self.moves = 0
         """How many times a following camera was moved."""
 
@@ -52,13 +53,13 @@ class HandFollow:
             view = hand_follow_view(self._palm, self._target)
             self._following[client.client_id] = view
         _put(client, view)
-        self._fade()
+        self._hide_arm()
         return view
 
     def stop(self, client_id: int) -> None:
         with self._lock:
             self._following.pop(client_id, None)
-        self._fade()
+        self._hide_arm()
 
     def update(
         self, vis_T_palm: NDArray[np.float64], target_vis_T_palm: NDArray[np.float64] | None
@@ -87,21 +88,21 @@ class HandFollow:
         for client, moved in moves:
             _put(client, moved)
             self.moves += 1
-        self._fade()
+        self._hide_arm()
 
-    def _fade(self) -> None:
+    def _hide_arm(self) -> None:
         with self._lock:
-            fade = bool(self._following)
-            if fade == self._faded:
+            hide = bool(self._following)
+            if hide == self._hidden:
                 return
-            self._faded = fade
+            self._hidden = hide
         with self._server.atomic():
             for handle in self._arm_handles:
-                handle.opacity = ARM_FADED_OPACITY if fade else None
+                handle.visible = not hide
 
     @property
-    def faded(self) -> bool:
-        return self._faded
+    def arm_hidden(self) -> bool:
+        return self._hidden
 
 
 def _distance(a, b) -> float:

@@ -306,7 +306,10 @@ class ConsoleTargets:
                     lock_details(target.template) + f"\n- {self.cell_view.reach_line(target.at_id)}"
                 )
                 self.scene.set_locked(
-                    target.key, target.vis_T_palm, target.template.approach.standoff_m
+                    target.key,
+                    target.vis_T_palm,
+                    target.template.approach.standoff_m,
+                    component=target.component,
                 )
             for panel in self.scene.panels():
                 mine = target is not None and panel.component == target.component

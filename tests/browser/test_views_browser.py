@@ -1,7 +1,7 @@
 """The console's views in a real browser (software WebGL): nothing covers the E-STOP, the enable
 button or the status line (viser's software-renderer notice is replaced by a note in the
 panel) at 1280x800 and 1024x768; F puts this console's camera in the hand-follow view with the
-arm faded, O takes it back to the operator view and ends the following."""
+arm hidden, O takes it back to the operator view and ends the following."""
 
 from __future__ import annotations
 
@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 
 from operator_ui.camera_presets import hand_follow_view
-from operator_ui.hand_follow import ARM_FADED_OPACITY
 from tests.browser.conftest import RunningConsole
 
 SAFETY_CONTROLS = ("#atconsole-estop", "#atconsole-enable", "#atconsole-safety-msg")
@@ -94,8 +93,8 @@ def test_hand_follow_by_key_and_back(running_console: RunningConsole, browser) -
     try:
         page.keyboard.press("f")
         client = _wait(lambda: _client(running_console), what="the console to follow the hand")
-        assert console.scene.hand_follow.faded
-        assert all(h.opacity == ARM_FADED_OPACITY for h in console.scene.robot.arm_handles)
+        assert console.scene.hand_follow.arm_hidden
+        assert not any(h.visible for h in console.scene.robot.arm_handles)
         target = console.targets.locked.vis_T_palm
         expected = hand_follow_view(console.scene.robot.vis_T_palm, target)
         _wait(
@@ -113,8 +112,92 @@ def test_hand_follow_by_key_and_back(running_console: RunningConsole, browser) -
             what="the operator view",
         )
         _wait(lambda: not console.scene.hand_follow.following, what="the following to end")
-        assert not console.scene.hand_follow.faded
-        assert all(h.opacity is None for h in console.scene.robot.arm_handles)
+        assert not console.scene.hand_follow.arm_hidden
+        assert all(h.visible for h in console.scene.robot.arm_handles)
+    finally:
+        http.delete("/api/lock")
+        page.close()
+
+
+EM_CSS_PX = 12.0  # viser's screen-space label em at font_screen_scale 1, 800 px tall viewport
+CHAR_EM = 0.62  # a generous average glyph advance of the system sans-serif, in em
+PAD_EM = 0.35  # the label's background margin on each side
+
+
+def label_rect(client, label, viewport: dict) -> tuple[float, float, float, float] | None:
+    """The screen rectangle (x0, y0, x1, y1 px) a scene label covers in `client`'s view, from
+    its anchor point projected through the client's camera and its text's size; None if it is
+    behind the camera or off screen."""
+    from scipy.spatial.transform import Rotation
+
+    w, x, y, z = client.camera.wxyz
+    rotation = Rotation.from_quat([x, y, z, w]).as_matrix()
+    p = rotation.T @ (np.asarray(label.position) - np.asarray(client.camera.position))
+    if p[2] <= 0:
+        return None
+    focal = (viewport["height"] / 2) / np.tan(client.camera.fov / 2)
+    u = viewport["width"] / 2 + focal * p[0] / p[2]
+    v = viewport["height"] / 2 + focal * p[1] / p[2]
+    if not (0 <= u <= viewport["width"] and 0 <= v <= viewport["height"]):
+        return None
+    em = EM_CSS_PX * (label.font_screen_scale or 1.0) * viewport["height"] / 800.0
+    width = em * (CHAR_EM * len(label.text) + 2 * PAD_EM)
+    height = em * (1.2 + 2 * PAD_EM)
+    horizontal, vertical = ("center", "center")
+    anchor = label.anchor or "center-center"
+    if "-" in anchor:
+        vertical, horizontal = anchor.split("-")
+    x0 = {"left": u, "center": u - width / 2, "right": u - width}[horizontal]
+    y0 = {"top": v, "center": v - height / 2, "bottom": v - height}[vertical]
+    return (x0, y0, x0 + width, y0 + height)
+
+
+def _intersect(a, b) -> bool:
+    return a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]
+
+
+def test_no_two_labels_overlap_in_any_view(running_console: RunningConsole, browser) -> None:
+    from tests.browser.test_console_browser import open_console
+
+    console, http = running_console.console, running_console.http
+    component = next(c for c in http.get("/api/components").json() if c["name"] == "A")
+    at = http.get(f"/api/components/{component['id']}/ats").json()[0]
+    assert http.put("/api/lock", json={"at_id": at["id"], "confirm_unreachable": True}).is_success
+    page, client, panel = open_console(running_console, browser)
+    viewport = page.viewport_size
+    try:
+        _wait(lambda: panel.ghosts.labels, what="the locked ghost's label")
+        # The locked part's label gives way to its ghost's; the other parts keep theirs.
+        part_labels = console.scene.appliance_view.labels
+        assert not part_labels["A"].visible and part_labels["B"].visible
+        for view in ("Operator view", "Top", "Side", "Hand follow"):
+            page.get_by_role("button", name=view, exact=True).click()
+            expected = (
+                console.scene.views[view].position
+                if view != "Hand follow"
+                else hand_follow_view(
+                    console.scene.robot.vis_T_palm, console.targets.locked.vis_T_palm
+                ).position
+            )
+            _wait(
+                lambda e=expected: np.linalg.norm(client.camera.position - e) < 0.02,
+                what=f"the {view} camera",
+            )
+            labels = [
+                *console.scene.appliance_view.labels.values(),
+                *panel.ghosts.labels,
+                *([console.scene.robot.caption] if console.scene.robot.caption else []),
+            ]
+            rects = [
+                (label.text, label_rect(client, label, viewport))
+                for label in labels
+                if label.visible
+            ]
+            shown = [(text, r) for text, r in rects if r is not None]
+            assert len(shown) >= 2, (view, rects)  # the test sees labels to compare
+            for i, (text_a, a) in enumerate(shown):
+                for text_b, b in shown[i + 1 :]:
+                    assert not _intersect(a, b), f"{view}: {text_a!r} {a} overlaps {text_b!r} {b}"
     finally:
         http.delete("/api/lock")
         page.close()

@@ -16,6 +16,7 @@ from operator_ui.appliance_view import (
     COMPONENT_RGB,
     OUTLINE_PANEL_AREA_M2,
     SELECTED_COMPONENT_RGB,
+    part_label,
 )
 from operator_ui.component_panel import ComponentPanel
 from operator_ui.errors import CellLayoutError, OperatorUiError
@@ -155,7 +156,8 @@ def test_housing_and_components_are_in_the_scene(console, appliance) -> None:
         wxyz, position = wxyz_position_from_se3(console.scene.vis_T_object(component.name))
         np.testing.assert_allclose(node.position, position, atol=1e-6)
         label = nodes[f"/appliance/labels/{component.name}"]
-        assert label.text == f"{component.name}: {component.description}"
+        assert label.text == part_label(component.name, component.description)
+        assert label.text.startswith(f"{component.name} · ") and len(label.text) <= 30
     assert any(name.startswith("/robot/arm/") for name in nodes)
     assert f"/robot/hand/{ALL_LINK_NAMES[-1]}" in nodes
 
@@ -180,9 +182,7 @@ def test_ghosts_are_batched_with_poses_and_colours(console, at_set) -> None:
         )
     assert palm.opacity == GHOST_OPACITY and palm.batched_opacities is None  # solid, no rebuild
     assert list(ids) == [t.id for t in at_set.templates]  # the set's rank order: holders first
-    labels = [h.text for h in scene.ghosts.labels]
-    assert labels == [ghost_label(i + 1, by_id[at_id]) for i, at_id in enumerate(ids)]
-    assert labels[0].startswith("#1 ") and "robustness" in labels[0]
+    assert scene.ghosts.labels == []  # no lock: no ghost labels (ranks are in the panel)
 
 
 def test_colour_by_robustness(console, at_set) -> None:
@@ -236,13 +236,12 @@ def test_lock_draws_only_the_target_with_its_approach(console, at_set) -> None:
     target = console.scene.vis_T_object("B") @ scene.ghosts.template(ids[1]).object_T_palm
     standoff = scene.ghosts.template(ids[1]).approach.standoff_m
     drawn = dict(scene.ghosts.handles)
-    kept_label = scene.ghosts.labels[1]
+    assert scene.ghosts.labels == []
     scene.set_locked(ids[1])  # the console's locked ghost
     console.scene.set_locked(ids[1], target, standoff)  # the approach, drawn for every console
     assert console.scene.locked == ids[1]
-    # The same batches with new instances (no geometry sent again), the target's label kept.
+    # The same batches with new instances (no geometry sent again), the target labelled alone.
     assert all(scene.ghosts.handles[link] is handle for link, handle in drawn.items())
-    assert scene.ghosts.labels == [kept_label]
     # Only the locked ghost is drawn, in its own colour, with its approach.
     assert scene.ghosts.shown_ids == (ids[1],) and _instances(scene) == 1
     assert [h.text for h in scene.ghosts.labels] == [ghost_label(2, scene.ghosts.template(ids[1]))]
