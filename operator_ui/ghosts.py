@@ -17,6 +17,9 @@ from sim.affordance_template import AffordanceTemplate
 
 logger = logging.getLogger(__name__)
 
+LOCKED_GHOST_OPACITY = 0.45
+"""The locked ghost's opacity: the live (solid, grey) hand reads through it as it aligns."""
+
 GhostsHost = viser.ViserServer | viser.ClientHandle
 """Where ghosts are drawn: one console (a viser client's own scene) or every console."""
 
@@ -161,6 +164,11 @@ class GhostLayer:
                 chosen = sorted(chosen + [locked])
         return chosen
 
+    def _opacity(self) -> float:
+        """Solid ghosts; a translucent one once locked, so the live hand shows through it
+        where the two overlap."""
+        return GHOST_OPACITY if self._locked is None else LOCKED_GHOST_OPACITY
+
     def _appearance(self) -> NDArray[np.uint8]:
         """RGB (N, 3) of the drawn ghosts, in instance order."""
         templates = [self._templates[i] for i in self._shown]
@@ -184,7 +192,7 @@ class GhostLayer:
                     batched_wxyzs=wxyzs,
                     batched_positions=positions,
                     batched_colors=colors,
-                    opacity=GHOST_OPACITY,
+                    opacity=self._opacity(),
                     lod="off",
                     cast_shadow=False,
                     receive_shadow=False,
@@ -213,6 +221,8 @@ class GhostLayer:
                     handle.batched_wxyzs = wxyzs
                     handle.batched_positions = positions
                 handle.batched_colors = colors
+                if handle.opacity != self._opacity():
+                    handle.opacity = self._opacity()  # the material only: no rebuild
             self._sync_labels(poses)  # the lock may have changed with the same ghosts drawn
 
     def _sync_labels(self, poses: NDArray[np.float64]) -> None:

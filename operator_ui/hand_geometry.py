@@ -16,7 +16,11 @@ from operator_ui.urdf_model import LinkVisual, UrdfModel
 from sim.hand_spec import ALL_JOINT_NAMES
 
 EDGE_ROUNDING = 0.35
-"""Radius of the display shapes' rounded edges, as a fraction of each half-extent."""
+"""Radius of the palm's rounded edges, as a fraction of each half-extent."""
+PHALANX_ROUNDING = 0.85
+"""The phalanges' rounding: nearly round in section with domed ends, so the fingers read as
+fingers rather than boxes (the same 108 triangles per link)."""
+PALM_LINK = "palm"
 
 
 def _unit_rounded_box(rounding: float) -> trimesh.Trimesh:
@@ -48,22 +52,23 @@ def _unit_rounded_box(rounding: float) -> trimesh.Trimesh:
     return trimesh.Trimesh(shaped, faces, process=True)  # merges the faces' shared vertices
 
 
-_UNIT_SHAPE = _unit_rounded_box(EDGE_ROUNDING)
+_UNIT_SHAPES = {r: _unit_rounded_box(r) for r in (EDGE_ROUNDING, PHALANX_ROUNDING)}
 
 
-def rounded(visual: LinkVisual) -> LinkVisual:
+def rounded(visual: LinkVisual, rounding: float = EDGE_ROUNDING) -> LinkVisual:
     """The visual's shape as a rounded box filling the same axis-aligned bounds (link frame, m),
     so phalanges and palm read as a hand while keeping their extents. Few triangles: software
     WebGL pays for every one, in every frame, for every ghost."""
+    unit = _UNIT_SHAPES.get(rounding) or _unit_rounded_box(rounding)
     low, high = visual.vertices.min(axis=0), visual.vertices.max(axis=0)
-    vertices = (low + high) / 2 + np.asarray(_UNIT_SHAPE.vertices) * (high - low) / 2
-    faces = np.asarray(_UNIT_SHAPE.faces, dtype=np.uint32)
+    vertices = (low + high) / 2 + np.asarray(unit.vertices) * (high - low) / 2
+    faces = np.asarray(unit.faces, dtype=np.uint32)
     return replace(visual, vertices=vertices.astype(np.float32), faces=faces)
 
 
 class HandGeometry:
-    """The hand URDF as display shapes: one rounded mesh per link with a visual box (`rounded`),
-    in the link frame.
+    """The hand URDF as display shapes: one rounded mesh per link with a visual box (`rounded`:
+    the palm a slab with rounded edges, each phalanx nearly a capsule), in the link frame.
 
     `link_names` are the links with a shape (palm first, then the phalanges), the order of the
     second axis of `palm_T_links`; `joint_names` are `sim.hand_spec.ALL_JOINT_NAMES`.
@@ -82,7 +87,10 @@ class HandGeometry:
             )
         self.joint_names: tuple[str, ...] = ALL_JOINT_NAMES
         self._columns = [self.model.joint_names.index(n) for n in ALL_JOINT_NAMES]
-        self.visuals: tuple[LinkVisual, ...] = tuple(rounded(v) for v in self.model.visuals)
+        self.visuals: tuple[LinkVisual, ...] = tuple(
+            rounded(v, EDGE_ROUNDING if v.link == PALM_LINK else PHALANX_ROUNDING)
+            for v in self.model.visuals
+        )
         self.link_names: tuple[str, ...] = tuple(v.link for v in self.visuals)
         self._rows = [self.model.link_index[n] for n in self.link_names]
 

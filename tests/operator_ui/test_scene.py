@@ -21,6 +21,7 @@ from operator_ui.appliance_view import (
 from operator_ui.component_panel import ComponentPanel
 from operator_ui.errors import CellLayoutError, OperatorUiError
 from operator_ui.ghost_style import DIM_GREY_MIX, GHOST_OPACITY, ghost_label
+from operator_ui.ghosts import LOCKED_GHOST_OPACITY
 from operator_ui.guidance import pregrasp_pose
 from operator_ui.scene import DEFAULT_TOP_N, ConsoleScene
 from sim import appliance as appliance_module
@@ -242,6 +243,8 @@ def test_lock_draws_only_the_target_with_its_approach(console, at_set) -> None:
     assert console.scene.locked == ids[1]
     # The same batches with new instances (no geometry sent again), the target labelled alone.
     assert all(scene.ghosts.handles[link] is handle for link, handle in drawn.items())
+    # Translucent once locked, so the live hand shows through it (its material only).
+    assert all(h.opacity == LOCKED_GHOST_OPACITY for h in scene.ghosts.handles.values())
     # Only the locked ghost is drawn, in its own colour, with its approach.
     assert scene.ghosts.shown_ids == (ids[1],) and _instances(scene) == 1
     assert [h.text for h in scene.ghosts.labels] == [ghost_label(2, scene.ghosts.template(ids[1]))]
@@ -262,7 +265,8 @@ def test_lock_draws_only_the_target_with_its_approach(console, at_set) -> None:
     scene.others_checkbox.value = True
     assert scene.ghosts.shown_ids == ids
     handle = scene.ghosts.handles["middle_proximal"]
-    assert handle.opacity == GHOST_OPACITY and handle.batched_opacities is None
+    # One material for the batch: the greyed others are as translucent as the target.
+    assert handle.opacity == LOCKED_GHOST_OPACITY and handle.batched_opacities is None
     np.testing.assert_array_equal(handle.batched_colors[1], locked_colour)
     for i, at_id in enumerate(ids):
         if i != 1:  # every other ghost is greyed
@@ -280,6 +284,7 @@ def test_lock_draws_only_the_target_with_its_approach(console, at_set) -> None:
     scene.top_n_slider.value = len(ids)
     own = np.rint(np.array([scene.ghosts.template(i).color for i in ids]) * 255)
     np.testing.assert_array_equal(scene.ghosts.handles["palm"].batched_colors, own)
+    assert scene.ghosts.handles["palm"].opacity == GHOST_OPACITY  # solid again
     scene.set_locked("no-such-at")  # not among its ghosts (e.g. of another set): none drawn
     assert scene.ghosts.locked is None
 
