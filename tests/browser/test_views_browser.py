@@ -105,6 +105,11 @@ def test_hand_follow_by_key_and_back(running_console: RunningConsole, browser) -
         view = np.asarray(client.camera.look_at) - np.asarray(client.camera.position)
         assert float(view @ target[:3, 2]) / np.linalg.norm(view) > 0.8
 
+        # It keeps following (the page's reports of its camera do not end it).
+        start = console.robot_updates
+        _wait(lambda: console.robot_updates >= start + 40, what="40 robot updates")
+        assert console.scene.hand_follow.following and console.scene.hand_follow.arm_hidden
+
         page.keyboard.press("o")
         operator = console.scene.views["Operator view"]
         _wait(
