@@ -239,10 +239,11 @@ class ConsoleScene:
     def _build_gui(self) -> None:
         gui = self.server.gui
         # Every console's own elements (ComponentPanel) go into these shared folders.
+        component, view = gui.add_folder("Component"), gui.add_folder("View")
+        with gui.add_folder("Alignment"):  # high in the panel: read while moving
+            self.gauges = AlignmentGauges(self.server)
         self._folders = PanelFolders(
-            component=gui.add_folder("Component"),
-            view=gui.add_folder("View"),
-            ghosts=gui.add_folder("Ghosts"),
+            component=component, view=view, ghosts=gui.add_folder("Ghosts")
         )
         with self._folders.view:
             # Shared (every console has it); the click makes only that console follow.
@@ -253,7 +254,6 @@ class ConsoleScene:
         self.hand_follow_button.on_click(lambda event: self._follow_hand(event.client))
         with gui.add_folder("Target"):
             self.details_markdown = gui.add_markdown("No AT locked.")
-            self.gauges = AlignmentGauges(self.server)
             self.guidance_markdown = gui.add_markdown(format_guidance(None))
         with gui.add_folder("Extraction trials"):
             self.trial_note = gui.add_text("Note", initial_value="")
