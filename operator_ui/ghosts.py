@@ -23,6 +23,9 @@ from sim.affordance_template import AffordanceTemplate
 
 logger = logging.getLogger(__name__)
 
+LOCKED_GHOST_OPACITY = 0.45
+"""The locked ghost's opacity: the live (solid, grey) hand reads through it as it aligns."""
+
 GhostsHost = viser.ViserServer | viser.ClientHandle
 """Where ghosts are drawn: one console (a viser client's own scene) or every console."""
 
@@ -173,6 +176,11 @@ class GhostLayer:
                 chosen = sorted(chosen + [locked])
         return chosen
 
+    def _opacity(self) -> float:
+        """Solid ghosts; a translucent one once locked, so the live hand shows through it
+        where the two overlap."""
+        return GHOST_OPACITY if self._locked is None else LOCKED_GHOST_OPACITY
+
     def _appearance(self) -> NDArray[np.uint8]:
         """RGB (N, 3) of the drawn ghosts, in instance order."""
         templates = [self._templates[i] for i in self._shown]
@@ -198,7 +206,7 @@ class GhostLayer:
                     batched_wxyzs=wxyzs,
                     batched_positions=positions,
                     batched_colors=colors,
-                    opacity=GHOST_OPACITY,
+                    opacity=self._opacity(),
                     lod="off",
                     cast_shadow=False,
                     receive_shadow=False,
@@ -227,18 +235,24 @@ class GhostLayer:
                     handle.batched_wxyzs = wxyzs
                     handle.batched_positions = positions
                 handle.batched_colors = colors
-            if moved:
-                self._sync_labels(poses)
+                if handle.opacity != self._opacity():
+                    handle.opacity = self._opacity()  # the material only: no rebuild
+            self._sync_labels(poses)  # the lock may have changed with the same ghosts drawn
 
     def _sync_labels(self, poses: NDArray[np.float64]) -> None:
-        """One label per drawn ghost (at its palm, `poses` (N, links, 4, 4) in instance order):
-        those no longer drawn removed, the new ones added, the rest kept."""
-        wanted = [self._templates[i].id for i in self._shown]
+        """A label for the locked ghost only (at its palm, `poses` (N, links, 4, 4) in instance
+        order; the others' ranks and scores are in the panel, so labels do not pile up over the
+        part): a label no longer wanted removed, a new one added, a kept one left."""
+        wanted = [
+            self._templates[i].id for i in self._shown if self._templates[i].id == self._locked
+        ]
         for at_id in [a for a in self._labels if a not in wanted]:
             self._labels.pop(at_id).remove()
         labels = {}
         for row, i in enumerate(self._shown):
             template = self._templates[i]
+            if template.id not in wanted:
+                continue
             label = self._labels.get(template.id)
             if label is None:
                 label = self._server.scene.add_label(
@@ -246,7 +260,7 @@ class GhostLayer:
                     self._label(i + 1, template),
                     position=tuple(poses[row, 0, :3, 3]),
                     font_screen_scale=0.8,
-                    anchor="bottom-left",
+                    anchor="top-left",  # below the palm: clear of the parts' labels above them
                 )
             labels[template.id] = label
         self._labels = labels
