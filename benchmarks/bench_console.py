@@ -32,7 +32,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from operator_ui.scene import DEFAULT_TOP_N  # noqa: E402
+from operator_ui.component_panel import DEFAULT_TOP_N  # noqa: E402
 from tests.browser.test_console_browser import _palm_center, project  # noqa: E402
 from tests.support.chromium import CHROMIUM, CHROMIUM_ARGS, VIEWPORT  # noqa: E402
 from tests.support.ports import free_port  # noqa: E402

@@ -21,7 +21,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from drivers.arm.arm import JointTarget  # noqa: E402
-from drivers.arm.motoros_arm import MotorosArm, MotorosConfig  # noqa: E402
+from drivers.arm.motoros_arm import MotorosArm  # noqa: E402
+from drivers.arm.motoros_config import MotorosConfig  # noqa: E402
 from drivers.arm.motoros_emulator import MotorosEmulator  # noqa: E402
 from drivers.arm.motoros_protocol import (  # noqa: E402
     Command,
@@ -38,7 +39,8 @@ from drivers.glove.axis_studio_glove import AxisStudioGlove  # noqa: E402
 from drivers.hand.hand import PulseCommand  # noqa: E402
 from drivers.hand.modbus_bus import ModbusBus  # noqa: E402
 from drivers.hand.modbus_emulator import DHandEmulator  # noqa: E402
-from drivers.hand.modbus_hand import ModbusHand, ModbusHandConfig  # noqa: E402
+from drivers.hand.modbus_hand import ModbusHand  # noqa: E402
+from drivers.hand.modbus_hand_config import ModbusHandConfig  # noqa: E402
 from drivers.hand.register_map import encode_counts  # noqa: E402
 
 logger = logging.getLogger("bench_drivers")

@@ -32,7 +32,8 @@ def _one(component: str, workers: int, seed: int, args: argparse.Namespace) -> d
     from assets import asset_path
     from sim import appliance
     from sim.executors import ExecutorConfig, executor_session
-    from sim.generation import GenerationConfig, appliance_scene_specs, generate
+    from sim.generation import GenerationConfig, generate
+    from sim.scene_spec import appliance_scene_specs
 
     spec = appliance_scene_specs(
         appliance.load(asset_path("appliances", "microwave", "microwave.yaml")), [component]

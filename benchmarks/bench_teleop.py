@@ -44,11 +44,13 @@ sys.path.insert(0, str(ROOT))
 import numpy as np  # noqa: E402
 
 from assets import asset_path  # noqa: E402
-from drivers.arm.motoros_arm import MotorosArm, MotorosConfig  # noqa: E402
+from drivers.arm.motoros_arm import MotorosArm  # noqa: E402
+from drivers.arm.motoros_config import MotorosConfig  # noqa: E402
 from drivers.camera.synthetic_video import circle_path, write_video  # noqa: E402
 from drivers.glove.axis_studio_glove import AxisStudioGlove, AxisStudioGloveConfig  # noqa: E402
 from drivers.hand.hand import HandDriver  # noqa: E402
-from drivers.hand.modbus_hand import ModbusHand, ModbusHandConfig  # noqa: E402
+from drivers.hand.modbus_hand import ModbusHand  # noqa: E402
+from drivers.hand.modbus_hand_config import ModbusHandConfig  # noqa: E402
 from drivers.hand.sim_hand import SimHand  # noqa: E402
 from mapping.arm_ik import ArmIK  # noqa: E402
 from mapping.arm_kinematics import base_T_palm  # noqa: E402

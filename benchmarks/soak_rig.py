@@ -8,20 +8,22 @@ import time
 from collections.abc import Callable
 
 from benchmarks.soak_inputs import LossyGloveSender, ScriptedWrist
-from drivers.arm.motoros_arm import MotorosArm, MotorosConfig
+from drivers.arm.motoros_arm import MotorosArm
+from drivers.arm.motoros_config import MotorosConfig
 from drivers.arm.motoros_emulator import MotorosEmulator
 from drivers.glove import bvh_file
 from drivers.glove.axis_studio_glove import AxisStudioGlove, AxisStudioGloveConfig
 from drivers.glove.axis_studio_sender import BvhReplaySender
 from drivers.hand.modbus_emulator import DHandEmulator
-from drivers.hand.modbus_hand import ModbusHand, ModbusHandConfig
+from drivers.hand.modbus_hand import ModbusHand
+from drivers.hand.modbus_hand_config import ModbusHandConfig
 from mapping.arm_ik import ArmIK
 from mapping.arm_kinematics import base_T_palm
 from mapping.default_lut import default_lookup
 from mapping.workspace import WorkspaceMap
 from operator_ui import default_cell_path, load_cell
 from server.safety.latch import MotionLatch
-from server.safety.step import SafetyLimits
+from server.safety.limits import SafetyLimits
 from server.teleop.controls import OperatorControls
 from server.teleop.loop import TeleopConfig, TeleopLoop
 from server.teleop.wrist_channel import WristChannel

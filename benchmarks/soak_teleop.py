@@ -38,7 +38,7 @@ sys.path.insert(0, str(ROOT))
 
 from benchmarks.soak_rig import SoakRig  # noqa: E402
 from operator_ui import default_cell_path, load_cell  # noqa: E402
-from server.safety.step import SafetyLimits  # noqa: E402
+from server.safety.limits import SafetyLimits  # noqa: E402
 from server.teleop.records import WrittenCommand  # noqa: E402
 
 logger = logging.getLogger("soak_teleop")

@@ -16,8 +16,8 @@ from assets import asset_path
 from sim import appliance, at_file
 from sim.generation_workers import validation_scene_for
 from sim.grasp_command import joint_vector
-from sim.grasp_validation import ValidationConfig
 from sim.scene_spec import appliance_scene_specs
+from sim.validation_types import ValidationConfig
 
 
 def main() -> None:

@@ -19,10 +19,10 @@ from sim.errors import ArmModelError
 from sim.physics_scene import (
     BoxObstacle,
     MeshBody,
-    _quiet_c_output,
     add_static_boxes,
     add_static_mesh,
     pybullet,
+    quiet_c_output,
 )
 from sim.scene_spec import SceneSpec
 from sim.transforms import invert, pybullet_from_se3, se3_from_pybullet
@@ -84,7 +84,7 @@ class ArmCollisionWorld:
             raise ArmModelError(f"floor_z {floor_z!r} invalid (accepted: a finite height, m)")
         self.clearance_m = float(clearance_m)
         self.floor_z = floor_z
-        with _quiet_c_output():
+        with quiet_c_output():
             self.client = pybullet.connect(pybullet.DIRECT)
         try:
             self._bodies: dict[int, str] = {}
@@ -92,7 +92,7 @@ class ArmCollisionWorld:
                 self._bodies[body] = "the housing"
             for name, mesh in parts:
                 self._bodies[add_static_mesh(self.client, mesh)] = f"part {name}"
-            with _quiet_c_output():
+            with quiet_c_output():
                 self.arm_id = pybullet.loadURDF(
                     arm_urdf, useFixedBase=True, physicsClientId=self.client
                 )
@@ -249,7 +249,7 @@ class _HandBody:
     def __init__(self, client: int, hand: CarriedHand) -> None:
         p = pybullet
         self.client, self.tool0_T_palm = client, np.asarray(hand.tool0_T_palm, dtype=np.float64)
-        with _quiet_c_output():
+        with quiet_c_output():
             # A free base (never stepped): a fixed one is static, and PyBullet reports no
             # distances between static bodies (the housing and the parts are static).
             self.body = p.loadURDF(hand.urdf, useFixedBase=False, physicsClientId=client)

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from sim.grasp_trial import GraspTrialResult
+from sim.grasp_trial_types import GraspTrialResult
 from sim.hand_spec import ACTUATORS
 from sim.transforms import rotation_angle_between
 

@@ -14,7 +14,7 @@ from sim.generation_workers import (
 )
 from sim.grasp_command import commanded_joints, joint_vector, pulses_for
 from sim.grasp_opposition import approach_clusters, envelopment, opposes
-from sim.grasp_trial import GraspTrialResult
+from sim.grasp_trial_types import GraspTrialResult
 from sim.hand_spec import ALL_JOINT_NAMES
 from sim.scene_spec import SceneSpec
 from sim.set_assembly import ValidatedGrasp

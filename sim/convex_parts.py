@@ -15,7 +15,7 @@ import trimesh
 from numpy.typing import NDArray
 
 from sim.errors import SimError
-from sim.physics_scene import MAX_COMPOUND_CHILDREN, _quiet_c_output, pybullet
+from sim.physics_scene import MAX_COMPOUND_CHILDREN, pybullet, quiet_c_output
 
 # A mesh whose convex hull is at most this much larger (by volume) than the mesh is convex enough.
 CONVEX_ENOUGH = 1.02
@@ -34,7 +34,7 @@ def convex_pieces(vertices: NDArray[np.float64], faces: NDArray[np.int64]) -> li
     with tempfile.TemporaryDirectory() as folder:
         source, target = Path(folder, "in.obj"), Path(folder, "out.obj")
         mesh.export(source)
-        with _quiet_c_output():
+        with quiet_c_output():
             pybullet.vhacd(
                 str(source),
                 str(target),

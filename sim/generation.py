@@ -23,7 +23,7 @@ from sim.generation_inputs import INPUTS_DIGEST_KEY, inputs_digest
 from sim.generation_trials import build_plan, refine_near_misses, run_trials, sampling_stats
 from sim.generation_workers import Outcome, neighbour_task
 from sim.grasp_opposition import opposes
-from sim.grasp_trial import REJECTION_REASONS, GraspTrialResult, TrialConfig
+from sim.grasp_trial_types import REJECTION_REASONS, GraspTrialResult, TrialConfig
 from sim.grip_estimate import grip_figures
 from sim.hand_spec import HAND_MODEL_ID
 from sim.sampling_plan import SamplingPlan

@@ -25,7 +25,7 @@ from sim.generation_workers import (
     trials_task,
 )
 from sim.grasp_opposition import opposes
-from sim.grasp_trial import GraspTrialResult
+from sim.grasp_trial_types import GraspTrialResult
 from sim.sampling_plan import REFINE_PER_PARENT, SamplingPlan, supported_hook
 from sim.sampling_region import assemble_region, candidate_points
 

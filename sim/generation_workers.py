@@ -9,8 +9,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from sim.grasp_trial import GraspTrialResult, TrialConfig, place_hand, run_trial
-from sim.grasp_validation import GraspValidation, PartSpec, ValidationConfig, ValidationScene
+from sim.grasp_trial import place_hand, run_trial
+from sim.grasp_trial_types import GraspTrialResult, TrialConfig
+from sim.grasp_validation import ValidationScene
 from sim.physics_scene import GraspScene
 from sim.sampling_plan import (
     NEIGHBOUR_SLIDES_M,
@@ -24,6 +25,7 @@ from sim.sampling_plan import (
     refine_sample,
 )
 from sim.sampling_region import RegionConfig, free_sectors
+from sim.validation_types import GraspValidation, PartSpec, ValidationConfig
 from sim.wrist import DEFAULT_WRIST
 
 if TYPE_CHECKING:

@@ -12,6 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sim.part_body import inertia_about_com
+from sim.retention import Retention
 from sim.transforms import invert
 from sim.validation_robustness import extraction_margin, perturbed_runs
 from sim.validation_types import (
@@ -20,7 +21,6 @@ from sim.validation_types import (
     GRAVITY_DIRECTIONS,
     GraspValidation,
     PartSpec,
-    Retention,
     ValidationConfig,
     validation_parameters,
 )

@@ -15,7 +15,7 @@ from sim.transforms import invert, pybullet_from_se3, se3, se3_from_pybullet
 
 
 @contextlib.contextmanager
-def _quiet_c_output() -> Iterator[None]:
+def quiet_c_output() -> Iterator[None]:
     """PyBullet's C code prints banners to fd 1/2 at import and connect: keep them out of ours."""
     try:
         saved = [os.dup(1), os.dup(2)]
@@ -36,7 +36,7 @@ def _quiet_c_output() -> Iterator[None]:
             os.close(fd)
 
 
-with _quiet_c_output():
+with quiet_c_output():
     import pybullet as pybullet  # re-exported: import it from here to have its banner silenced
 
 from sim.hand_spec import ALL_JOINT_NAMES, ALL_LINK_NAMES, FINGERS  # noqa: E402
@@ -142,7 +142,7 @@ class GraspScene:
         obstacles: Sequence[MeshBody] = (),
         wrist: Sequence[WristCylinder] = DEFAULT_WRIST,
     ) -> None:
-        with _quiet_c_output():
+        with quiet_c_output():
             self.client = pybullet.connect(pybullet.DIRECT)
         self._p = pybullet
         self.object_id = add_static_mesh(self.client, target)
@@ -150,7 +150,7 @@ class GraspScene:
         if boxes:
             self.environment_ids.extend(add_static_boxes(self.client, boxes))
         self.environment_ids += [add_static_mesh(self.client, m) for m in obstacles]
-        with _quiet_c_output():
+        with quiet_c_output():
             self.hand_id = pybullet.loadURDF(
                 hand_urdf,
                 useFixedBase=True,

@@ -20,7 +20,7 @@ from sim.affordance_template import (
 from sim.approach import pregrasp_pose
 from sim.at_selection import d_h_color, normalize_d_h, quality_level, select_diverse
 from sim.grasp_opposition import APPROACH_SEPARATION_RAD
-from sim.grasp_trial import GraspTrialResult
+from sim.grasp_trial_types import GraspTrialResult
 from sim.hand_spec import ALL_JOINT_NAMES
 from sim.transforms import invert
 from sim.validation_types import GraspValidation

@@ -20,10 +20,10 @@ from sim.physics_scene import (
     PALM_LINK,
     BoxObstacle,
     MeshBody,
-    _quiet_c_output,
     add_static_boxes,
     add_static_mesh,
     pybullet,
+    quiet_c_output,
     self_collision_pairs,
 )
 from sim.retention import Retention
@@ -72,7 +72,7 @@ class ValidationWorld:
         self._direction = np.asarray(part.extraction_direction, dtype=np.float64)
         self._installed = part.target.world_T_body[:3, 3] @ self._direction
         p = pybullet
-        with _quiet_c_output():
+        with quiet_c_output():
             self.client = p.connect(p.DIRECT)
         self._p = p
         self.extra_resistance_n = 0.0  # constant force opposing the extraction (N)
@@ -95,7 +95,7 @@ class ValidationWorld:
         self.environment_ids += [add_static_mesh(self.client, m) for m in self._obstacles]
         self.mass = self.part.mass * mass_scale
         self.part_id = self._add_part(self.mass)
-        with _quiet_c_output():
+        with quiet_c_output():
             self.hand_id = p.loadURDF(
                 self._hand_urdf,
                 useFixedBase=False,

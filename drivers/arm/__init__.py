@@ -5,7 +5,8 @@ emulator (`drivers.arm.motoros_emulator`) load PyBullet and are imported from th
 registry imports a driver's module only when its type is built."""
 
 from drivers.arm.arm import ArmDriver, ArmState, JointTarget
-from drivers.arm.motoros_arm import MotorosArm, MotorosConfig, MotorosLinkStats
+from drivers.arm.motoros_arm import MotorosArm
+from drivers.arm.motoros_config import MotorosConfig, MotorosLinkStats
 from drivers.arm.motoros_protocol import FrameReader, ProtocolError
 from drivers.arm.trajectory_player import JointSegment, TrajectoryPlayer
 from sim.arm_limits import SDA5F_JOINT_NAMES, SDA5F_LIMITS, JointLimits

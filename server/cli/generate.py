@@ -133,7 +133,8 @@ def _run_sets(args: argparse.Namespace, config: GenerationConfig) -> None:
     from sim import appliance as appliance_data
     from sim.at_file import dump
     from sim.errors import SimError
-    from sim.generation import appliance_scene_specs, generate, mesh_scene_spec
+    from sim.generation import generate
+    from sim.scene_spec import appliance_scene_specs, mesh_scene_spec
 
     if args.mesh:
         specs = [

@@ -20,7 +20,8 @@ from sim import appliance as appliance_data
 from sim import at_file
 from sim.affordance_template import ATSet
 from sim.errors import ATFileError, SimError
-from sim.generation import GenerationConfig, SceneSpec, appliance_scene_specs, generate
+from sim.generation import GenerationConfig, generate
+from sim.scene_spec import SceneSpec, appliance_scene_specs
 
 logger = logging.getLogger(__name__)
 

@@ -24,7 +24,8 @@ from server.errors import ServerError
 from server.jobs.worker_registry import WorkerRegistry
 from sim.affordance_template import ATSet
 from sim.errors import SimError
-from sim.generation import GenerationConfig, SceneSpec, generate
+from sim.generation import GenerationConfig, generate
+from sim.scene_spec import SceneSpec
 
 logger = logging.getLogger(__name__)
 

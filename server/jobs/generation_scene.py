@@ -6,9 +6,8 @@ import numpy as np
 
 from server.errors import ServerError
 from server.storage import ComponentRecord, Store
-from sim.generation import SceneSpec, default_hand_urdf
 from sim.physics_scene import BoxObstacle, MeshBody
-from sim.scene_spec import extraction_unit_vector
+from sim.scene_spec import SceneSpec, default_hand_urdf, extraction_unit_vector
 from sim.wrist import WristCylinder
 
 

@@ -13,8 +13,8 @@ from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 from sim.affordance_template import ATSet
-from sim.generation import SceneSpec
 from sim.physics_scene import BoxObstacle, MeshBody
+from sim.scene_spec import SceneSpec
 
 FINGER_THICKNESS_M = 0.016  # the procedural hand's phalanges (sim/hand_spec.py)
 SURFACE_SAMPLES = 4000

@@ -24,7 +24,8 @@ from server.jobs.worker_registry import WorkerRegistry
 from server.storage import JobRecord, StorageError, Store
 from server.storage.job_queries import ACTIVE_STATUSES
 from sim.affordance_template import ATSet
-from sim.generation import GenerationConfig, SceneSpec
+from sim.generation import GenerationConfig
+from sim.scene_spec import SceneSpec
 from sim.wrist import WristCylinder
 
 logger = logging.getLogger(__name__)

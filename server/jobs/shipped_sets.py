@@ -21,8 +21,9 @@ from pathlib import Path
 
 from sim.affordance_template import ATSet
 from sim.errors import ATFileError
-from sim.generation import GenerationConfig, SceneSpec
+from sim.generation import GenerationConfig
 from sim.generation_inputs import INPUTS_DIGEST_KEY, inputs_digest
+from sim.scene_spec import SceneSpec
 
 logger = logging.getLogger(__name__)
 
@@ -44,7 +45,7 @@ def default_cell_specs(names: Sequence[str] | None = None) -> list[SceneSpec]:
     from assets import asset_path
     from operator_ui.cell import load as load_cell
     from sim import appliance as appliance_data
-    from sim.generation import appliance_scene_specs
+    from sim.scene_spec import appliance_scene_specs
     from sim.wrist import arm_wrist
 
     wrist = arm_wrist(load_cell(asset_path(*DEFAULT_CELL)).tool0_T_palm)

@@ -10,13 +10,15 @@ from collections.abc import Iterator
 import pytest
 
 from drivers.arm.arm import JointTarget
-from drivers.arm.motoros_arm import MotorosArm, MotorosConfig
+from drivers.arm.motoros_arm import MotorosArm
+from drivers.arm.motoros_config import MotorosConfig
 from drivers.arm.motoros_emulator import MotorosEmulator
 from drivers.arm.sim_arm import SimArm, SimArmConfig
 from drivers.errors import DriverError, MotionHaltedError, TargetExpiredError
 from drivers.hand.hand import PulseCommand
 from drivers.hand.modbus_emulator import DHandEmulator
-from drivers.hand.modbus_hand import ModbusHand, ModbusHandConfig
+from drivers.hand.modbus_hand import ModbusHand
+from drivers.hand.modbus_hand_config import ModbusHandConfig
 from drivers.hand.sim_hand import SimHand, SimHandConfig
 
 Q0 = (0.1, -0.2, 0.3, -0.4, 0.5, -0.6, 0.7)

@@ -13,7 +13,8 @@ import pytest
 
 from drivers.arm import motoros_emulator
 from drivers.arm.arm import JointTarget
-from drivers.arm.motoros_arm import MotorosArm, MotorosConfig
+from drivers.arm.motoros_arm import MotorosArm
+from drivers.arm.motoros_config import MotorosConfig
 from drivers.arm.motoros_emulator import MotorosEmulator
 from drivers.arm.motoros_protocol import (
     Command,

@@ -21,8 +21,9 @@ from drivers.arm.sim_arm import SimArm, SimArmConfig
 from drivers.errors import DriverConfigError, DriverError
 from drivers.registry import build_driver, registered_types
 from mapping.arm_kinematics import forward
+from sim.arm_chain import ARM_JOINT_NAMES
 from sim.arm_limits import SDA5F_LIMITS
-from sim.arm_urdf import ARM_JOINT_NAMES, build_arm_urdf, tool0_T_palm
+from sim.arm_urdf import build_arm_urdf, tool0_T_palm
 from sim.transforms import is_rigid_transform
 
 REPO = Path(__file__).resolve().parents[2]

@@ -8,8 +8,9 @@ import pytest
 import trimesh
 
 from assets import asset_path
+from operator_ui.errors import UrdfModelError
 from operator_ui.hand_geometry import HandGeometry
-from operator_ui.urdf_model import UrdfModel, UrdfModelError
+from operator_ui.urdf_model import UrdfModel
 from sim.grasp_command import joints_from_pulses
 from sim.hand_spec import ALL_JOINT_NAMES, ALL_LINK_NAMES, FLEX_PULSE_MAX, PALM
 from sim.transforms import invert, se3_from_pybullet

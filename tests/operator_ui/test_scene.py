@@ -18,12 +18,12 @@ from operator_ui.appliance_view import (
     SELECTED_COMPONENT_RGB,
     part_label,
 )
-from operator_ui.component_panel import ComponentPanel
+from operator_ui.component_panel import DEFAULT_TOP_N, ComponentPanel
 from operator_ui.errors import CellLayoutError, OperatorUiError
 from operator_ui.ghost_style import DIM_GREY_MIX, GHOST_OPACITY, ghost_label
 from operator_ui.ghosts import LOCKED_GHOST_OPACITY
 from operator_ui.guidance import pregrasp_pose
-from operator_ui.scene import DEFAULT_TOP_N, ConsoleScene
+from operator_ui.scene import ConsoleScene
 from sim import appliance as appliance_module
 from sim import at_file
 from sim.at_selection import d_h_color

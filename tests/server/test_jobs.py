@@ -12,10 +12,11 @@ import trimesh
 
 from assets import asset_path
 from server.core.settings import Settings
-from server.jobs.runner import GenerationJobError, JobRunner, scene_spec_for_component
+from server.jobs.generation_scene import GenerationJobError, scene_spec_for_component
+from server.jobs.runner import JobRunner
 from server.storage import NotFoundError, Store
 from sim import appliance
-from sim.generation import appliance_scene_specs
+from sim.scene_spec import appliance_scene_specs
 from tests.server.conftest import JOB_TIMEOUT_S
 
 MICROWAVE = asset_path("appliances", "microwave", "microwave.yaml")

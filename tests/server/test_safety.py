@@ -9,17 +9,8 @@ import pytest
 from hypothesis import event, given, settings
 from hypothesis import strategies as st
 
-from server.safety.step import (
-    Command,
-    EventKind,
-    Hold,
-    SafetyConfigError,
-    SafetyInputs,
-    SafetyLimits,
-    SafetyState,
-    input_fresh,
-    step,
-)
+from server.safety.limits import EventKind, SafetyConfigError, SafetyLimits
+from server.safety.step import Command, Hold, SafetyInputs, SafetyState, input_fresh, step
 from sim.arm_limits import SDA5F_LIMITS
 from sim.hand_spec import ACTUATORS
 

@@ -14,7 +14,8 @@ from drivers.hand.sim_hand import SimHand
 from mapping import lut_file
 from operator_ui import default_cell_path, load_cell
 from server.core.settings import Settings
-from server.teleop.service import TeleopError, TeleopService
+from server.teleop.errors import TeleopError
+from server.teleop.service import TeleopService
 
 OPERATOR = {"X-Atconsole-Client": "operator"}
 OTHER = {"X-Atconsole-Client": "visitor"}

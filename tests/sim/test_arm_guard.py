@@ -15,15 +15,8 @@ from mapping.arm_kinematics import ArmKinematics
 from mapping.reachability import ReachabilityChecker, shrink_limits
 from operator_ui.cell import default_cell_path, load
 from server.jobs.reachability import check_templates
-from server.safety.step import (
-    Command,
-    EventKind,
-    Hold,
-    SafetyInputs,
-    SafetyLimits,
-    SafetyState,
-    step,
-)
+from server.safety.limits import EventKind, SafetyLimits
+from server.safety.step import Command, Hold, SafetyInputs, SafetyState, step
 from sim import appliance as appliance_data
 from sim import at_file
 from sim.arm_guard import CLOSED_HAND, OPEN_HAND, ArmWorkspaceGuard

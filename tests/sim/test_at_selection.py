@@ -8,7 +8,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from sim.at_selection import are_distinct, d_h_color, normalize_d_h, quality_level, select_diverse
-from sim.grasp_trial import GraspTrialResult
+from sim.grasp_trial_types import GraspTrialResult
 from sim.transforms import se3
 
 

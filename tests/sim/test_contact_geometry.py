@@ -9,9 +9,10 @@ import trimesh
 from scipy.spatial import ConvexHull
 
 from sim.convex_parts import at_most
-from sim.generation import default_hand_urdf
-from sim.grasp_trial import TrialConfig, evaluate, precheck
+from sim.grasp_trial import evaluate, precheck
+from sim.grasp_trial_types import TrialConfig
 from sim.physics_scene import MAX_COMPOUND_CHILDREN, PALM_LINK, BoxObstacle, GraspScene, MeshBody
+from sim.scene_spec import default_hand_urdf
 from sim.transforms import se3
 
 PALM_DOWN = np.diag([1.0, -1.0, -1.0])  # palm normal (+z) pointing at world -z

@@ -13,9 +13,10 @@ from assets import asset_path
 from sim import appliance, at_file
 from sim.component_mesh import load_component_mesh
 from sim.errors import AssetError, ATFileError, MeshError
-from sim.generation import GenerationConfig, appliance_scene_specs, generate, mesh_scene_spec
+from sim.generation import GenerationConfig, generate
 from sim.hand_urdf import build_hand_urdf
 from sim.microwave_builder import build
+from sim.scene_spec import appliance_scene_specs, mesh_scene_spec
 from sim.validation_types import ValidationConfig
 
 MICROWAVE = asset_path("appliances", "microwave", "microwave.yaml")

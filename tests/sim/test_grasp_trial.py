@@ -6,10 +6,11 @@ import numpy as np
 import pytest
 import trimesh
 
-from sim.generation import default_hand_urdf
-from sim.grasp_trial import REJECT_HOUSING, TrialConfig, close_fingers, run_trial
+from sim.grasp_trial import close_fingers, run_trial
+from sim.grasp_trial_types import REJECT_HOUSING, TrialConfig
 from sim.physics_scene import BoxObstacle, GraspScene, MeshBody
 from sim.sampling_region import PalmSample
+from sim.scene_spec import default_hand_urdf
 from sim.transforms import se3
 
 CONFIG = TrialConfig()

@@ -8,14 +8,16 @@ import numpy as np
 import pytest
 import trimesh
 
-from sim.generation import default_hand_urdf
 from sim.grasp_command import commanded_joints, joint_vector, pulses_for
-from sim.grasp_trial import TrialConfig, run_trial
-from sim.grasp_validation import GRAVITY_DIRECTIONS, PartSpec, ValidationConfig, ValidationScene
+from sim.grasp_trial import run_trial
+from sim.grasp_trial_types import TrialConfig
+from sim.grasp_validation import ValidationScene
 from sim.hand_spec import ALL_JOINT_NAMES
 from sim.physics_scene import GraspScene, MeshBody
 from sim.sampling_region import PalmSample
+from sim.scene_spec import default_hand_urdf
 from sim.transforms import se3
+from sim.validation_types import GRAVITY_DIRECTIONS, PartSpec, ValidationConfig
 
 PALM_DOWN = np.diag([1.0, -1.0, -1.0])
 SIZE = 0.05

@@ -6,7 +6,8 @@ from __future__ import annotations
 import trimesh
 
 from sim.affordance_template import ATSet
-from sim.generation import GenerationConfig, generate, mesh_scene_spec
+from sim.generation import GenerationConfig, generate
+from sim.scene_spec import mesh_scene_spec
 
 
 def test_partial_sets_grow_with_each_grasp_that_holds_and_end_at_the_set(tmp_path) -> None:

@@ -16,8 +16,9 @@ pytest.importorskip("ray")
 
 from sim.errors import ExecutorError  # noqa: E402
 from sim.executors import ExecutorConfig, make_executor  # noqa: E402
-from sim.generation import GenerationConfig, generate, mesh_scene_spec  # noqa: E402
+from sim.generation import GenerationConfig, generate  # noqa: E402
 from sim.ray_executor import MAX_RETRIES, RayExecutor, ray_session, start_ray  # noqa: E402
+from sim.scene_spec import mesh_scene_spec  # noqa: E402
 from tests.sim.test_generation import assert_same_set  # noqa: E402
 
 # Enough for a set that is not empty under the fixture-and-tendon validation (the cube of

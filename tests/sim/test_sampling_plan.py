@@ -18,7 +18,7 @@ from operator_ui.cell import load as load_cell
 from sim import appliance
 from sim.candidate_validation import choose_candidates
 from sim.executors import InlineExecutor
-from sim.generation import GenerationConfig, appliance_scene_specs, mesh_scene_spec
+from sim.generation import GenerationConfig
 from sim.generation_trials import build_plan, is_near_miss, refine_near_misses, run_trials
 from sim.generation_workers import trials_task
 from sim.grasp_opposition import approach_angle, opposes, opposition_cosine
@@ -36,6 +36,7 @@ from sim.sampling_plan import (
     draw_sample,
     refine_sample,
 )
+from sim.scene_spec import appliance_scene_specs, mesh_scene_spec
 from sim.transforms import rotation_angle_between
 from sim.wrist import arm_wrist
 

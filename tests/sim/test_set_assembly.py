@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from sim.grasp_trial import GraspTrialResult
+from sim.grasp_trial_types import GraspTrialResult
 from sim.hand_spec import ALL_JOINT_NAMES
 from sim.set_assembly import ValidatedGrasp, choose_templates, validation_stats
 from sim.transforms import se3

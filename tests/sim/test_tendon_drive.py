@@ -10,7 +10,7 @@ import pytest
 
 from sim.errors import AssetError
 from sim.hand_spec import ALL_JOINT_NAMES, FINGERS
-from sim.physics_scene import _quiet_c_output, pybullet
+from sim.physics_scene import pybullet, quiet_c_output
 from sim.scene_spec import default_hand_urdf
 from sim.tendon_drive import TendonHand, load_hand_drive
 
@@ -20,7 +20,7 @@ FLEX = [k for k, name in enumerate(ALL_JOINT_NAMES) if "_flex" in name]
 
 
 def _hand(iterations: int, gravity: bool = True) -> tuple[int, int, dict[str, int], TendonHand]:
-    with _quiet_c_output():
+    with quiet_c_output():
         client = p.connect(p.DIRECT)
     p.setTimeStep(STEP_S, physicsClientId=client)
     p.setPhysicsEngineParameter(numSolverIterations=iterations, physicsClientId=client)

@@ -15,14 +15,14 @@ import trimesh
 
 from assets import asset_path
 from sim import appliance
-from sim.generation import default_hand_urdf
 from sim.grasp_command import joint_vector
-from sim.grasp_validation import PartSpec, ValidationConfig, ValidationScene
+from sim.grasp_validation import ValidationScene
 from sim.hand_spec import ALL_JOINT_NAMES
 from sim.physics_scene import BoxObstacle, MeshBody
 from sim.retention import Retention
-from sim.scene_spec import SceneSpec, appliance_scene_specs
+from sim.scene_spec import SceneSpec, appliance_scene_specs, default_hand_urdf
 from sim.transforms import se3
+from sim.validation_types import PartSpec, ValidationConfig
 
 MICROWAVE = asset_path("appliances", "microwave", "microwave.yaml")
 SHIPPED = Path(__file__).resolve().parents[1] / "data" / "default_cell_ats.json"

@@ -9,10 +9,9 @@ import numpy as np
 import trimesh
 
 from sim.arm_urdf import tool0_T_palm
-from sim.generation import default_hand_urdf
 from sim.hand_spec import PALM
 from sim.physics_scene import BoxObstacle, GraspScene, MeshBody
-from sim.scene_spec import SceneSpec
+from sim.scene_spec import SceneSpec, default_hand_urdf
 from sim.transforms import se3
 from sim.wrist import DEFAULT_WRIST, arm_wrist
 

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from drivers.arm.trajectory_player import JointSegment
-from server.safety.step import SafetyLimits
+from server.safety.limits import SafetyLimits
 
 GAP_S = 1e-3  # a later start than this after the previous segment's end is a stop
 

@@ -12,13 +12,14 @@ from dataclasses import dataclass, field
 import numpy as np
 import pytest
 
-from drivers.arm.motoros_arm import MotorosArm, MotorosConfig
+from drivers.arm.motoros_arm import MotorosArm
+from drivers.arm.motoros_config import MotorosConfig
 from drivers.arm.motoros_emulator import MotorosEmulator
 from drivers.camera.replay_camera import ReplayCamera, ReplayCameraConfig
 from mapping.arm_ik import ArmIK
 from mapping.arm_kinematics import base_T_palm
 from mapping.workspace import WorkspaceMap
-from server.safety.step import EventKind
+from server.safety.limits import EventKind
 from server.teleop.loop import TeleopLoop
 from server.teleop.wrist_channel import WristChannel
 from server.teleop.wrist_source import InProcessWristSource

@@ -7,7 +7,8 @@ from collections.abc import Iterator
 
 import pytest
 
-from drivers.arm.motoros_arm import MotorosArm, MotorosConfig
+from drivers.arm.motoros_arm import MotorosArm
+from drivers.arm.motoros_config import MotorosConfig
 from drivers.arm.motoros_emulator import MotorosEmulator
 from tests.teleop.conftest import HOME_ARM
 from tests.teleop.test_arm_channel import blank_video  # noqa: F401 (fixture)

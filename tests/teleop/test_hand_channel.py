@@ -12,7 +12,7 @@ import pytest
 from drivers.errors import DriverError
 from drivers.glove.axis_studio_sender import BvhReplaySender
 from server.safety.latch import LatchError
-from server.safety.step import SafetyLimits
+from server.safety.limits import SafetyLimits
 from server.teleop.loop import TeleopConfig, TeleopLoop
 from tests.teleop.waiting import wait_cycles, wait_until
 

@@ -22,8 +22,9 @@ from hypothesis.stateful import (
 from drivers.hand.sim_hand import SimHand, SimHandConfig
 from server.core.settings import Settings
 from server.safety.latch import MotionLatch
+from server.teleop.errors import TeleopError
 from server.teleop.loop import TeleopLoop
-from server.teleop.service import TeleopError, TeleopService
+from server.teleop.service import TeleopService
 from tests.teleop.waiting import wait_cycles, wait_until
 
 

@@ -7,7 +7,7 @@ from typing import Any
 from fastapi import APIRouter, HTTPException
 from pydantic import BaseModel, Field
 
-from server.teleop.service import TeleopError
+from server.teleop.errors import TeleopError
 from server.web.deps import ConsoleDep
 
 router = APIRouter(prefix="/api/teleop", tags=["teleoperation"])
