@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from server.errors import ServerError
 from server.storage import ComponentRecord, Store
 from sim.physics_scene import BoxObstacle, MeshBody
+from sim.retention import Retention
 from sim.scene_spec import SceneSpec, default_hand_urdf, extraction_unit_vector
 from sim.wrist import WristCylinder
 
@@ -26,6 +29,17 @@ def _mesh_body(store: Store, component: ComponentRecord, world_T_body: np.ndarra
         )
     mesh = load_component_mesh(path, component.mesh_units)
     return MeshBody(np.asarray(mesh.vertices), np.asarray(mesh.faces), world_T_body)
+
+
+def _retention(appliance_source: str, component: ComponentRecord) -> Retention | None:
+    """How a shipped component's fixture holds it (its appliance YAML); an upload declares
+    none, so it is validated free of any retention but its housing's."""
+    if component.source != "shipped":
+        return None
+    from sim import appliance as appliance_data
+
+    declared = appliance_data.load(Path(appliance_source)).components
+    return next((c.retention for c in declared if c.name == component.name), None)
 
 
 def scene_spec_for_component(
@@ -67,6 +81,7 @@ def scene_spec_for_component(
         mass=component.mass,
         extraction_direction=extraction_unit_vector(component.extraction_direction),
         wrist=wrist,
+        retention=_retention(appliance.source_path, component),
     )
 
 
