@@ -93,7 +93,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     for module in routers:
         app.include_router(module.router)
     app.include_router(
-        viewer_router(lambda: app.state.console.viser.get_port(), head_extra=pages.VIEWER_HEAD_TAGS)
+        viewer_router(
+            lambda: app.state.console.viser.get_port(),
+            head_extra=pages.VIEWER_HEAD_TAGS,
+            upstream_headers=lambda: app.state.console.viewer_gate.headers(),
+        )
     )
     # Added innermost first: a request passes the token check, then the origin check, then the
     # body cap; HEAD is turned into GET last.

@@ -36,6 +36,7 @@ from server.finger_calibration_service import FingerCalibrationService
 from server.jobs import JobRunner
 from server.motion_latch import MotionLatch
 from server.settings import Settings
+from server.viewer_gate import ViewerGate
 from server.storage import (
     NotFoundError,
     Store,
@@ -74,6 +75,10 @@ class ConsoleRuntime:
         self.appliance: Appliance = appliance_data.load(record.source_path)
         self.appliance_id = record.id
         self.viser = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+        # Its port answers only the relay, which presents this process's secret
+        # (server/viewer_gate.py); before anything that can act is on the scene.
+        self.viewer_gate = ViewerGate()
+        self.viewer_gate.close(self.viser)
         self._lock = threading.RLock()
         self.scene = ConsoleScene(
             self.viser,

@@ -24,10 +24,15 @@ VIEWER_PATH = "/viewer"
 _CLIENT_INDEX = Path(viser.__file__).resolve().parent / "client" / "build" / "index.html"
 
 
-def viewer_router(upstream_port: Callable[[], int], head_extra: str = "") -> APIRouter:
+def viewer_router(
+    upstream_port: Callable[[], int],
+    head_extra: str = "",
+    upstream_headers: Callable[[], dict[str, str]] = dict,
+) -> APIRouter:
     """Routes: GET /viewer/ (the viser client, with `head_extra` HTML at the end of its head)
     and the websocket /viewer relayed to viser (`upstream_port()` gives the internal viser
-    server's port)."""
+    server's port, `upstream_headers()` what the relay presents to it: the gate's secret,
+    server/viewer_gate.py)."""
     router = APIRouter(tags=["viewer"])
     index_html = _CLIENT_INDEX.read_bytes()
     end = index_html.rfind(b"</head>")
@@ -54,11 +59,12 @@ def viewer_router(upstream_port: Callable[[], int], head_extra: str = "") -> API
             upstream = await websockets.connect(
                 f"ws://127.0.0.1:{upstream_port()}",
                 subprotocols=[subprotocol] if subprotocol else None,
+                additional_headers=upstream_headers(),
                 max_size=None,
                 compression=None,
                 open_timeout=5,
             )
-        except OSError as e:
+        except (OSError, websockets.InvalidHandshake) as e:
             logger.warning("viewer relay: viser server unreachable: %s", e)
             await client.close(code=1011)
             return

@@ -37,15 +37,18 @@ def wait_for(condition: Callable[[], bool], timeout_s: float = 20.0, what: str =
 
 
 class Viewer:
-    """One connected viser client of `server` (a context manager; `client_id` once connected)."""
+    """One connected viser client of `server` (a context manager; `client_id` once connected).
+    `headers`: sent with the handshake (a console's viser port wants its gate's secret,
+    `console.viewer_gate.headers()`)."""
 
-    def __init__(self, server: viser.ViserServer) -> None:
+    def __init__(self, server: viser.ViserServer, headers: dict[str, str] | None = None) -> None:
         self._server = server
         before = set(server.get_clients())
         self._ws: ClientConnection = connect(
             f"ws://127.0.0.1:{server.get_port()}",
             subprotocols=[f"viser-v{viser.__version__}"],  # type: ignore[list-item]
             max_size=None,
+            additional_headers=headers,
         )
         self._ws.send(_camera_message())
         self._stop = threading.Event()

@@ -31,6 +31,11 @@ def two_ats_of_different_components(client) -> tuple[dict, dict, dict, dict]:
     return c1, at1, c2, at2
 
 
+def _viewer(console: ConsoleRuntime) -> Viewer:
+    """A viewer on the console's viser port, with the secret the relay presents."""
+    return Viewer(console.viser, console.viewer_gate.headers())
+
+
 def _panel(console: ConsoleRuntime, viewer: Viewer):
     wait_for(lambda: console.scene.panel(viewer.client_id) is not None, what="its panel")
     panel = console.scene.panel(viewer.client_id)
@@ -48,7 +53,7 @@ def test_a_console_gets_its_own_state_on_connect_freed_on_disconnect(
     assert console.scene.panels() == []  # no browser yet: no per-console state
     freed = []
     for _ in range(3):
-        with Viewer(console.viser) as viewer:
+        with _viewer(console) as viewer:
             panel = _panel(console, viewer)
             assert console.scene.panels() == [panel] and panel.client_id == viewer.client_id
             assert panel.component == c1["name"]  # the default, with its set
@@ -67,7 +72,7 @@ def test_component_choice_is_per_console_and_the_lock_shared(running_app: Runnin
     c1, at1, c2, _ = two_ats_of_different_components(client)
     client.delete("/api/lock")
     console.targets.select_component(c1["name"])
-    with Viewer(console.viser) as first, Viewer(console.viser) as second:
+    with _viewer(console) as first, _viewer(console) as second:
         one, two = _panel(console, first), _panel(console, second)
         assert one.component == two.component == c1["name"]
         two.component_dropdown.value = c2["name"]  # the second operator's choice
@@ -91,12 +96,12 @@ def test_component_choice_is_per_console_and_the_lock_shared(running_app: Runnin
         wait_for(lambda: one.ghosts.locked == at1["key"], what="the lock in the first console")
         # A console connecting while a lock is drawn opens on the locked component ...
         console.targets.select_component(c2["name"])
-        with Viewer(console.viser) as third:
+        with _viewer(console) as third:
             assert _panel(console, third).component == c1["name"]
         # ... else on the default; an API choice moves every console.
         client.delete("/api/lock")
         assert one.ghosts.locked is None and two.ghosts.locked is None
         assert one.component == two.component == c2["name"]
-        with Viewer(console.viser) as fourth:
+        with _viewer(console) as fourth:
             assert _panel(console, fourth).component == c2["name"]
     wait_for(lambda: console.scene.panels() == [], what="every panel freed")
