@@ -36,12 +36,12 @@ from server.finger_calibration_service import FingerCalibrationService
 from server.jobs import JobRunner
 from server.motion_latch import MotionLatch
 from server.settings import Settings
-from server.viewer_gate import ViewerGate
 from server.storage import (
     NotFoundError,
     Store,
 )
 from server.teleop.service import TeleopService
+from server.viewer_gate import ViewerGate
 from sim import appliance as appliance_data
 from sim.appliance import Appliance
 from sim.wrist import arm_wrist
