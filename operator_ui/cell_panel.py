@@ -5,12 +5,13 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import viser
 from numpy.typing import NDArray
 
-from operator_ui.teleop_panel import run_reporting
+from operator_ui.teleop_panel import RunAs, run_directly, run_reporting
 
 
 @dataclass(frozen=True)
@@ -43,25 +44,32 @@ class CellPanel:
         corners: NDArray[np.float64],
         actions: CellActions,
         notify: Callable[[str], None],
+        run_as: RunAs = run_directly,
     ) -> None:
+        """`run_as`: each click runs as the console that clicked (server/console_teleop.py)."""
         gui = server.gui
         self._notify = notify
+        self._run_as = run_as
         self._corners = {corner_label(c): np.asarray(c, dtype=np.float64) for c in corners}
         with gui.add_folder("Cell", expand_by_default=False):
             self.status = gui.add_markdown("")
             self.progress = gui.add_markdown("")
             self.corner = gui.add_dropdown("Casing corner", tuple(self._corners))
-            record = gui.add_button("Record pointer tip")
-            record.on_click(lambda _: self._run(lambda: actions.record(self.selected_corner())))
-            gui.add_button("Fit and store").on_click(lambda _: self._run(actions.fit))
-            gui.add_button("Clear points").on_click(lambda _: self._run(actions.clear))
+            self.record_button = gui.add_button("Record pointer tip")
+            self.record_button.on_click(
+                lambda event: self._run(event, lambda: actions.record(self.selected_corner()))
+            )
+            self.fit_button = gui.add_button("Fit and store")
+            self.fit_button.on_click(lambda event: self._run(event, actions.fit))
+            self.clear_button = gui.add_button("Clear points")
+            self.clear_button.on_click(lambda event: self._run(event, actions.clear))
             self.points = gui.add_markdown("No points recorded.")
 
     def selected_corner(self) -> NDArray[np.float64]:
         return self._corners[self.corner.value].copy()
 
-    def _run(self, action: Callable[[], None]) -> None:
-        run_reporting(action, self._notify)
+    def _run(self, event: Any, action: Callable[[], None]) -> None:
+        run_reporting(lambda: self._run_as(event.client_id, action), self._notify)
 
     def show_status(self, markdown: str) -> None:
         self.status.content = markdown

@@ -36,6 +36,15 @@ ENABLE_HINT = (
 )
 
 
+RunAs = Callable[[int | None, Callable[[], Any]], Any]
+"""`run_as(client_id, action)`: run a shared panel's action as the console that clicked it."""
+
+
+def run_directly(client_id: int | None, action: Callable[[], Any]) -> Any:
+    """A RunAs for panels without consoles to act as (tests, a stand-alone scene)."""
+    return action()
+
+
 def run_reporting(action: Callable[[], None], notify: Callable[[str], None]) -> None:
     """Run a panel action; an error is shown to the operator and the console keeps running."""
     try:
@@ -207,10 +216,16 @@ class CalibrationPanel:
     """A "Finger calibration" folder: start, record/skip each step, finish (save) or cancel."""
 
     def __init__(
-        self, server: viser.ViserServer, actions: CalibrationActions, notify: Callable[[str], None]
+        self,
+        server: viser.ViserServer,
+        actions: CalibrationActions,
+        notify: Callable[[str], None],
+        run_as: RunAs = run_directly,
     ) -> None:
+        """`run_as`: each click runs as the console that clicked (server/console_teleop.py)."""
         gui = server.gui
         self._notify = notify
+        self._run_as = run_as
         with gui.add_folder("Finger calibration", expand_by_default=False):
             buttons = {
                 "Start calibration": actions.start,
@@ -219,12 +234,14 @@ class CalibrationPanel:
                 "Finish and save": actions.finish,
                 "Cancel calibration": actions.cancel,
             }
+            self.buttons: dict[str, viser.GuiButtonHandle] = {}
             for label, action in buttons.items():
-                gui.add_button(label).on_click(lambda _, a=action: self._run(a))
+                self.buttons[label] = gui.add_button(label)
+                self.buttons[label].on_click(lambda event, a=action: self._run(event, a))
             self.markdown = gui.add_markdown(format_calibration({}))
 
-    def _run(self, action: Callable[[], None]) -> None:
-        run_reporting(action, self._notify)
+    def _run(self, event: Any, action: Callable[[], None]) -> None:
+        run_reporting(lambda: self._run_as(event.client_id, action), self._notify)
 
     def show(self, status: Mapping[str, Any]) -> None:
         self.markdown.content = format_calibration(status)

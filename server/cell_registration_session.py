@@ -62,12 +62,15 @@ class PointerRegistration:
             self.world_points.append(tip.tolist())
         return tip
 
-    def fit(self) -> str:
+    def fit(self, confirm: bool = False) -> str:
         """Fit, store and use the registration; returns its summary (RegistrationError if the
-        points are unusable: they are kept, so the operator can add more)."""
+        points are unusable, RegistrationBoundsError if out of bounds and not `confirm`: they
+        are kept, so the operator can add more)."""
         with self._lock:
             appliance, world = list(self.appliance_points), list(self.world_points)
-        fit = self._cell.register(appliance, world, note="console pointer registration")
+        fit = self._cell.register(
+            appliance, world, note="console pointer registration", confirm=confirm
+        )
         self.clear()
         return fit.summary()
 

@@ -1,9 +1,14 @@
-"""Who is asking: the client a request or a panel action comes from, for control ownership.
+"""Who is asking: the control credential and display name of a request or a panel action.
 
-An HTTP request names its client with the `X-Atconsole-Client` header (any short text; without
-it the client is "api"); a console in the browser acts as "console-<viser client id>". The
-ASGI middleware and `acting_as` set it for the duration of a request or a panel action, and
-services read it with `current_client()`.
+Control is a credential, not a name. `POST /api/control` hands the new holder an unguessable
+credential, which every holder action presents in the `X-Atconsole-Control` header; each
+browser console gets its own per-connection secret (server/console_teleop.py), which its panel
+actions and its safety bar present. Nothing else identifies a caller for control: a request
+without a credential can press the e-stop, stop and read, and nothing more. The
+`X-Atconsole-Client` header (any short text) only names the caller for display (who holds
+control, who pressed the e-stop, who recorded an episode). The ASGI middleware and `acting_as`
+set both for the duration of a request or a panel action; services read them with
+`current_credential()` and `current_name()`.
 """
 
 from __future__ import annotations
@@ -12,29 +17,52 @@ import re
 from collections.abc import Iterator
 from contextlib import contextmanager
 from contextvars import ContextVar
+from dataclasses import dataclass
 
 from server.body_limit import ASGIApp, Receive, Scope, Send
 
+CONTROL_HEADER = "x-atconsole-control"
 CLIENT_HEADER = "x-atconsole-client"
-API_CLIENT = "api"
-_VALID = re.compile(r"^[A-Za-z0-9._:@-]{1,64}$")
-_current: ContextVar[str | None] = ContextVar("atconsole_client", default=None)
+UNNAMED = "an unnamed API client"
+_VALID_NAME = re.compile(r"^[A-Za-z0-9._:@-]{1,64}$")
+_VALID_CREDENTIAL = re.compile(r"^[A-Za-z0-9_-]{16,128}$")
 
 
-def current_client() -> str:
-    """The client of the request or panel action being served ("api" if none was named)."""
-    return _current.get() or API_CLIENT
+@dataclass(frozen=True)
+class Caller:
+    """A request's or panel action's control `credential` (None: none presented) and display
+    `name` (None: unnamed)."""
+
+    credential: str | None = None
+    name: str | None = None
+
+    def __repr__(self) -> str:  # never print a credential
+        return f"Caller(name={self.name!r}, credential={'set' if self.credential else None})"
 
 
-def console_client(client_id: int) -> str:
-    """The client name of a browser console (viser client id)."""
+_NOBODY = Caller()
+_current: ContextVar[Caller | None] = ContextVar("atconsole_caller", default=None)
+
+
+def current_credential() -> str | None:
+    """The control credential the request or panel action presents (None: none)."""
+    return (_current.get() or _NOBODY).credential
+
+
+def current_name() -> str:
+    """Who is asking, for display (UNNAMED if the caller gave no name)."""
+    return (_current.get() or _NOBODY).name or UNNAMED
+
+
+def console_name(client_id: int) -> str:
+    """The display name of a browser console (viser client id: restarts at 0 with the server)."""
     return f"console-{client_id}"
 
 
 @contextmanager
-def acting_as(client: str) -> Iterator[None]:
-    """Run the block as `client` (a panel action of one browser console)."""
-    token = _current.set(client)
+def acting_as(credential: str | None, name: str | None = None) -> Iterator[None]:
+    """Run the block as the caller with `credential` (a panel action of one browser console)."""
+    token = _current.set(Caller(credential, name))
     try:
         yield
     finally:
@@ -42,8 +70,8 @@ def acting_as(client: str) -> Iterator[None]:
 
 
 class ClientIdentity:
-    """Sets `current_client()` from the X-Atconsole-Client header for each HTTP request (a
-    malformed name counts as none)."""
+    """Sets the caller from the X-Atconsole-Control and X-Atconsole-Client headers for each
+    HTTP request (a malformed value counts as none)."""
 
     def __init__(self, app: ASGIApp) -> None:
         self.app = app
@@ -52,12 +80,16 @@ class ClientIdentity:
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return
-        name = None
+        name = credential = None
         for key, value in scope.get("headers") or []:
-            if key.decode("latin-1").lower() == CLIENT_HEADER:
+            header = key.decode("latin-1").lower()
+            if header == CLIENT_HEADER:
                 text = value.decode("latin-1").strip()
-                name = text if _VALID.match(text) else None
-        token = _current.set(name)
+                name = text if _VALID_NAME.match(text) else None
+            elif header == CONTROL_HEADER:
+                text = value.decode("latin-1").strip()
+                credential = text if _VALID_CREDENTIAL.match(text) else None
+        token = _current.set(Caller(credential, name))
         try:
             await self.app(scope, receive, send)
         finally:

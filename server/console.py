@@ -20,7 +20,7 @@ from drivers import build_driver, parse_driver_spec
 from operator_ui import CellLayout, ConsoleScene, GhostLayer, staged_guidance
 from operator_ui.component_panel import ComponentPanel
 from operator_ui.teleop_panel import CalibrationActions, CalibrationPanel
-from server.client_identity import current_client
+from server.client_identity import current_credential
 from server.console_cell import ConsoleCell
 from server.console_cell_view import CellConsoleView
 from server.console_replay import ConsoleReplay
@@ -28,13 +28,14 @@ from server.console_robot import LiveRobotLoop
 from server.console_targets import ConsoleTargets
 from server.console_teleop import ConsoleTeleop
 from server.console_trials import ConsoleTrials
-from server.control_lease import ControlLease
+from server.control_lease import ControlError, ControlLease
 from server.demo_motion import DemoMotion
 from server.demos.recorder import RecorderConfig
 from server.demos.service import DemoService, EpisodeTarget
 from server.finger_calibration_service import FingerCalibrationService
 from server.jobs import JobRunner
 from server.motion_latch import MotionLatch
+from server.registration_bounds import RegistrationBounds
 from server.settings import Settings
 from server.storage import (
     NotFoundError,
@@ -62,7 +63,12 @@ class ConsoleRuntime:
         self.settings = settings
         settings.data_dir.mkdir(parents=True, exist_ok=True)
         self.store = Store.from_settings(settings)
-        self.cell_state = ConsoleCell(settings.cell, self.store, self._on_reachability_event)
+        bounds = RegistrationBounds(
+            settings.registration_max_shift_m, settings.registration_max_turn_deg
+        )
+        self.cell_state = ConsoleCell(
+            settings.cell, self.store, self._on_reachability_event, bounds
+        )
         # Generation checks the wrist this cell's hand mounting puts behind the palm.
         self.jobs = JobRunner(
             self.store,
@@ -84,7 +90,7 @@ class ConsoleRuntime:
             self.viser,
             self.appliance,
             self.cell,
-            on_ghost_click=lambda panel, key: self.targets.console_clicked(panel, key),
+            on_ghost_click=self._ghost_clicked,
             on_component_select=lambda panel, name: self.targets.console_selected(panel, name),
             on_trial=lambda success, note: self.trials.record_from_console(success, note),
             on_console_open=self._console_opened,
@@ -98,7 +104,7 @@ class ConsoleRuntime:
         # process: it is stored in the data directory).
         self.latch = MotionLatch.in_data_dir(settings.data_dir)
         self.control = ControlLease(
-            on_lost=lambda client: self.consoles.control_lost(client),
+            on_lost=lambda name: self.consoles.control_lost(name),
             connected=lambda: self.consoles.connected(),
         )
         self.demos = DemoService(
@@ -134,7 +140,10 @@ class ConsoleRuntime:
             self.viser, self.teleop, self.control, self.latch, on_engaged=self._stop_demo
         )
         self.calibration_panel = CalibrationPanel(
-            self.viser, CalibrationActions.of(self.finger_calibration), self.scene.notify
+            self.viser,
+            CalibrationActions.of(self.finger_calibration),
+            self.scene.notify,
+            run_as=self.consoles.run_as,
         )
         self.cell_view = CellConsoleView(
             self.viser,
@@ -143,10 +152,12 @@ class ConsoleRuntime:
             lambda: self.arm.read_state().positions,
             self.scene.notify,
             on_registered=self._appliance_moved,
+            run_as=self.consoles.run_as,
+            require_control=self._require_cell_control,
         )
         self.targets = ConsoleTargets(
             self.store, self.scene, self.cell_state, self.cell_view, self._lock,
-            on_retarget=self.demos.retarget,
+            on_retarget=self.demos.retarget, guard=self._guard_lock_change,
         )  # fmt: skip
         for component in self.targets.uploaded_components():
             self.targets.add_to_scene(component)
@@ -210,7 +221,26 @@ class ConsoleRuntime:
             self.scene.robot.set_caption(None)
 
     def _require_control(self, action: str) -> None:
-        self.control.check(current_client(), action)
+        self.control.check(current_credential(), action)
+
+    def _require_cell_control(self, action: str) -> None:
+        """Registering the cell moves the workspace guard: only the holder of control, and
+        never while teleoperation runs."""
+        if self.teleop.running:
+            raise ControlError(f"{action} refused: stop teleoperation first")
+        self._require_control(action)
+
+    def _guard_lock_change(self) -> None:
+        """While teleoperation runs the lock (the operator's target) is the holder's."""
+        if self.teleop.running:
+            self._require_control("changing the lock while teleoperation runs")
+
+    def _ghost_clicked(self, panel: ComponentPanel, key: str) -> None:
+        """A ghost click locks its AT as the console that clicked (refusals are shown there)."""
+        try:
+            self.consoles.run_as(panel.client_id, lambda: self.targets.console_clicked(panel, key))
+        except ControlError as e:
+            self.scene.set_details(f"**Not locked**: {e}")
 
     def stop(self) -> None:
         self.teleop.stop()
@@ -255,11 +285,13 @@ class ConsoleRuntime:
         if targets is not None:
             targets.redraw_everything()
 
-    def register_appliance(self, appliance_points: Any, world_points: Any, note: str = "") -> None:
-        """Fit, store and use the appliance pose from point pairs (RegistrationError if unusable);
-        every component's reachability is recomputed. The scene keeps drawing the appliance
-        where it was until the console restarts."""
-        self.cell_view.register(appliance_points, world_points, note)
+    def register_appliance(
+        self, appliance_points: Any, world_points: Any, note: str = "", confirm: bool = False
+    ) -> None:
+        """Fit, store and use the appliance pose from point pairs (RegistrationError if unusable;
+        out of the configured bounds needs `confirm`); every component's reachability is
+        recomputed. Needs control, and teleoperation stopped."""
+        self.cell_view.register(appliance_points, world_points, note, confirm)
 
     def cell_json(self) -> dict[str, Any]:
         return self.cell_view.as_json()

@@ -17,6 +17,7 @@ from mapping.registration import ApplianceRegistration, register_appliance
 from operator_ui.cell import CellLayout, cell_path, load
 from server.errors import ConsoleError
 from server.reachability_runner import EventCallback, ReachabilityRunner
+from server.registration_bounds import RegistrationBounds
 from server.storage import ATSetRecord, Store
 from server.storage.cell_store import CellRegistrationRecord, CellStore
 from sim import appliance as appliance_data
@@ -49,7 +50,15 @@ class ConsoleCell:
     for a bad cell file. `on_event` receives the runner's reachability events.
     """
 
-    def __init__(self, cell_setting: str, store: Store, on_event: EventCallback | None) -> None:
+    def __init__(
+        self,
+        cell_setting: str,
+        store: Store,
+        on_event: EventCallback | None,
+        bounds: RegistrationBounds | None = None,
+    ) -> None:
+        """`bounds`: how far a registration may move the appliance unless confirmed."""
+        self.bounds = bounds or RegistrationBounds()
         self.file_cell = load(cell_path(cell_setting))
         self.store = CellStore(store)
         self._db = store
@@ -93,11 +102,18 @@ class ConsoleCell:
 
     # --- registration -------------------------------------------------------------------------
     def register(
-        self, appliance_points: ArrayLike, world_points: ArrayLike, note: str = ""
+        self,
+        appliance_points: ArrayLike,
+        world_points: ArrayLike,
+        note: str = "",
+        confirm: bool = False,
     ) -> ApplianceRegistration:
         """Fit and store the appliance pose (RegistrationError for unusable points), use it
-        from now on and recompute every component's reachability."""
+        from now on and recompute every component's reachability. A pose out of `bounds` of
+        the cell file's is refused (RegistrationBoundsError) unless `confirm`."""
         fit = register_appliance(appliance_points, world_points)
+        if not confirm:
+            self.bounds.check(self.file_cell.world_T_appliance, fit.world_T_appliance)
         record = self.store.save_registration(
             self.file_cell.name,
             fit.world_T_appliance,

@@ -3,14 +3,17 @@ by the pointer), the lock panel's reachability line and the cell as the API show
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import viser
 
 from operator_ui.cell_panel import CellActions, CellPanel
+from operator_ui.teleop_panel import RunAs, run_directly
 from server.cell_registration_session import PointerRegistration, casing_corners
-from server.console_cell import ConsoleCell
+from server.console_cell import CONFIRM_WINDOW_S, ConsoleCell
+from server.registration_bounds import RegistrationBoundsError
 
 
 class CellConsoleView:
@@ -26,16 +29,23 @@ class CellConsoleView:
         arm_positions: Callable[[], Sequence[float]],
         notify: Callable[[str], None],
         on_registered: Callable[[], None] = lambda: None,
+        run_as: RunAs = run_directly,
+        require_control: Callable[[str], None] = lambda action: None,
     ) -> None:
+        """`run_as` runs a panel click as the console that clicked; `require_control(action)`
+        raises (ControlError) unless the caller may register the cell now."""
         self.cell = cell
         self._notify = notify
         self._on_registered = on_registered
+        self._require_control = require_control
+        self._confirm_until = 0.0
         self.pointer = PointerRegistration(cell, arm_positions)
         self.panel = CellPanel(
             server,
             casing_corners(panels),
             CellActions(self.record_pointer, self.fit_pointer, self.clear_pointer),
             notify,
+            run_as,
         )
         self.panel.show_status(cell.status_markdown())
 
@@ -51,21 +61,39 @@ class CellConsoleView:
                 f"Checking reachability of {component}: {event['done']} of {event['total']} ATs"
             )
 
-    def register(self, appliance_points: Any, world_points: Any, note: str = "") -> None:
-        """Typed points (the API): fit, store, use (RegistrationError if unusable)."""
-        fit = self.cell.register(appliance_points, world_points, note)
+    def register(
+        self, appliance_points: Any, world_points: Any, note: str = "", confirm: bool = False
+    ) -> None:
+        """Typed points (the API): fit, store, use (RegistrationError if unusable,
+        RegistrationBoundsError if out of bounds and not `confirm`)."""
+        self._require_control("registering the cell")
+        fit = self.cell.register(appliance_points, world_points, note, confirm)
         self._registered(fit.summary())
 
     def record_pointer(self, appliance_point: Any) -> None:
+        self._require_control("registering the cell")
         tip = self.pointer.record(appliance_point)
         self.panel.show_points(self.pointer.appliance_points, self.pointer.world_points)
         self._notify(f"pointer tip at ({tip[0]:.3f}, {tip[1]:.3f}, {tip[2]:.3f}) m recorded")
 
     def fit_pointer(self) -> None:
-        self._registered(self.pointer.fit())
+        """Fit the pointer's pairs; a fit out of bounds is stored on a second click within
+        CONFIRM_WINDOW_S (the first one says why)."""
+        self._require_control("registering the cell")
+        now = time.monotonic()
+        confirm, self._confirm_until = now <= self._confirm_until, 0.0
+        try:
+            summary = self.pointer.fit(confirm)
+        except RegistrationBoundsError as e:
+            self._confirm_until = now + CONFIRM_WINDOW_S
+            raise RegistrationBoundsError(
+                f"{e}: click Fit and store again within {CONFIRM_WINDOW_S:g} s to store it"
+            ) from e
+        self._registered(summary)
         self.panel.show_points([], [])
 
     def clear_pointer(self) -> None:
+        self._require_control("registering the cell")
         self.pointer.clear()
         self.panel.show_points([], [])
 

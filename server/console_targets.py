@@ -73,7 +73,11 @@ class ConsoleTargets:
         cell_view: CellConsoleView,
         lock: threading.RLock,
         on_retarget: Callable[[], None],
+        guard: Callable[[], None] = lambda: None,
     ) -> None:
+        """`guard()` raises (ControlError) when the caller may not change the lock now (while
+        teleoperation runs, only the holder of control may)."""
+        self._guard = guard
         self.store = store
         self.scene = scene
         self.cell_state = cell_state
@@ -259,6 +263,7 @@ class ConsoleTargets:
         """Lock `at_id` (None releases); an AT known unreachable in the cell needs
         `confirm_unreachable` (else UnreachableLockError). New consoles (and the API's default)
         then open on its component; the open ones keep their choice."""
+        self._guard()
         with self._lock:
             if at_id is not None:
                 self.cell_state.check_lock(at_id, confirm_unreachable)

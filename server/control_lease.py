@@ -1,23 +1,28 @@
-"""One operator in control: a lease on the console's motion controls.
+"""One operator in control: a lease on the console's motion controls, held by a credential.
 
-A client (a browser console, or an API client naming itself) requests control; while it holds
-it, only it may start teleoperation, enable motion, clutch, re-arm, clear faults or calibrate.
-Everyone may always press the e-stop, stop teleoperation and see who holds control. The lease
-lasts at most MAX_LEASE_S and must be renewed: a browser console's runs on for as long as its
-connection is alive (`connected()` names the connected consoles; a dropped or silent connection
-is closed within 2 s by the websocket pings), an API client renews its own. A console's lease
+A client (a browser console, or an API client) requests control; the holder is known by an
+unguessable credential (a new one for each API grant, a browser console's per-connection
+secret), never by its name, which is for display only. While it holds control, only the
+credential's bearer may start teleoperation, enable motion, clutch, re-arm, clear faults,
+calibrate or register the cell. Everyone may always press the e-stop, stop teleoperation and
+see who holds control (its name). The lease lasts at most MAX_LEASE_S and must be renewed: a
+browser console's runs on for as long as its connection is alive (`connected()` gives the
+connected consoles' credentials; a dropped or silent connection is closed within 2 s by the
+websocket pings of the relay), an API client renews its own. A console's lease
 is checked when it runs out, by the watcher thread, so a busy server thread cannot end it.
-When the holder releases control or its lease lapses, `on_lost(client)` runs (the console
+When the holder releases control or its lease lapses, `on_lost(name)` runs (the console
 releases the deadman then).
 """
 
 from __future__ import annotations
 
+import hmac
 import logging
+import secrets
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from server.errors import ConsoleError
@@ -34,23 +39,32 @@ class ControlError(ConsoleError):
 
 @dataclass(frozen=True)
 class ControlHolder:
-    """Who holds control: `client` id, a display `name`, since when (wall-clock s) and until
-    when the lease runs (monotonic s)."""
+    """Who holds control: its `credential` (secret: never shown or logged), a display `name`,
+    since when (wall-clock s) and until when the lease runs (monotonic s)."""
 
-    client: str
+    credential: str = field(repr=False)
     name: str
     since: float
     expires: float
     lease_s: float
 
     def as_dict(self, now: float) -> dict[str, Any]:
+        """For display: everything but the credential."""
         return {
-            "client": self.client,
             "name": self.name,
             "since": self.since,
             "lease_s": self.lease_s,
             "expires_in_s": max(0.0, self.expires - now),
         }
+
+
+def new_credential() -> str:
+    """An unguessable control credential (256 random bits, URL-safe text)."""
+    return secrets.token_urlsafe(32)
+
+
+def same_credential(presented: str | None, held: str) -> bool:
+    return presented is not None and hmac.compare_digest(presented.encode(), held.encode())
 
 
 class ControlLease:
@@ -59,7 +73,7 @@ class ControlLease:
 
     def __init__(
         self,
-        on_lost: Callable[[str], None] = lambda client: None,
+        on_lost: Callable[[str], None] = lambda name: None,
         clock: Callable[[], float] = time.monotonic,
         connected: Callable[[], set[str]] = set,
     ) -> None:
@@ -90,22 +104,26 @@ class ControlLease:
     # -- requests --------------------------------------------------------------------------
 
     def request(
-        self, client: str, name: str | None = None, lease_s: float = DEFAULT_LEASE_S
-    ) -> ControlHolder:
-        """Take control (or renew it, for the holder); ControlError if another client holds it."""
+        self, credential: str | None = None, name: str | None = None,
+        lease_s: float = DEFAULT_LEASE_S,
+    ) -> ControlHolder:  # fmt: skip
+        """Take control (or renew it, for the holder presenting its `credential`); the holder
+        is returned with its credential: `credential` if given (a console's own secret, which
+        the server made), else a new one. ControlError if another credential holds it."""
         lease_s = _checked_lease(lease_s)
-        lost = None
         with self._cond:
             lost = self._lapse_locked()
             holder = self._holder
-            if holder is not None and holder.client != client:
+            if holder is not None and not same_credential(credential, holder.credential):
                 raise ControlError(
                     f"{holder.name} holds control: ask them to release it (it lapses within "
                     f"{MAX_LEASE_S:g} s of their console going away)"
                 )
             now = self._clock()
             since = holder.since if holder is not None else time.time()
-            self._holder = ControlHolder(client, name or client, since, now + lease_s, lease_s)
+            held = holder.credential if holder is not None else credential or new_credential()
+            label = name or (holder.name if holder is not None else "an API client")
+            self._holder = ControlHolder(held, label, since, now + lease_s, lease_s)
             self._cond.notify_all()
             new = self._holder
         if lost is not None:
@@ -114,28 +132,30 @@ class ControlLease:
             logger.info("control taken by %s", new.name)
         return new
 
-    def renew(self, client: str, lease_s: float | None = None) -> ControlHolder:
-        """Extend the holder's lease; ControlError if `client` does not hold control."""
+    def renew(self, credential: str | None, lease_s: float | None = None) -> ControlHolder:
+        """Extend the holder's lease; ControlError unless `credential` holds control."""
         with self._cond:
             holder = self._holder
-            if holder is None or holder.client != client or holder.expires < self._clock():
-                raise ControlError(f"{client} does not hold control: request it first")
+            if (
+                holder is None
+                or not same_credential(credential, holder.credential)
+                or holder.expires < self._clock()
+            ):
+                raise ControlError("renewal refused: this credential does not hold control")
             lease = holder.lease_s if lease_s is None else _checked_lease(lease_s)
-            self._holder = ControlHolder(
-                holder.client, holder.name, holder.since, self._clock() + lease, lease
-            )
+            self._holder = replace(holder, expires=self._clock() + lease, lease_s=lease)
             return self._holder
 
-    def release(self, client: str) -> bool:
-        """Give up control; True if `client` held it (False, harmlessly, otherwise)."""
+    def release(self, credential: str | None) -> bool:
+        """Give up control; True if `credential` held it (False, harmlessly, otherwise)."""
         with self._cond:
             holder = self._holder
-            if holder is None or holder.client != client:
+            if holder is None or not same_credential(credential, holder.credential):
                 return False
             self._holder = None
             self._cond.notify_all()
         logger.info("control released by %s", holder.name)
-        self._lost(holder.client)
+        self._lost(holder.name)
         return True
 
     def holder(self) -> ControlHolder | None:
@@ -147,47 +167,47 @@ class ControlLease:
             self._lost(lost)
         return holder
 
-    def holds(self, client: str) -> bool:
+    def holds(self, credential: str | None) -> bool:
         holder = self.holder()
-        return holder is not None and holder.client == client
+        return holder is not None and same_credential(credential, holder.credential)
 
-    def check(self, client: str, action: str) -> None:
-        """ControlError unless `client` holds control (the message names the holder)."""
+    def check(self, credential: str | None, action: str) -> None:
+        """ControlError unless `credential` holds control (the message names the holder)."""
         holder = self.holder()
         if holder is None:
             raise ControlError(f"{action} refused: take control first (nobody holds it)")
-        if holder.client != client:
+        if not same_credential(credential, holder.credential):
             raise ControlError(f"{action} refused: {holder.name} holds control")
 
-    def as_dict(self, client: str | None = None) -> dict[str, Any]:
+    def as_dict(self, credential: str | None = None) -> dict[str, Any]:
+        """Who holds control, for display (never the credential); `you_hold_control` for
+        the caller presenting `credential`."""
         holder = self.holder()
-        out: dict[str, Any] = {
+        return {
             "holder": holder.as_dict(self._clock()) if holder else None,
             "max_lease_s": MAX_LEASE_S,
+            "you_hold_control": holder is not None
+            and same_credential(credential, holder.credential),
         }
-        if client is not None:
-            out["you"] = client
-            out["you_hold_control"] = holder is not None and holder.client == client
-        return out
 
     # -- internals ---------------------------------------------------------------------------
 
     def _lapse_locked(self) -> str | None:
         holder = self._holder
         if holder is not None and holder.expires < self._clock():
-            if holder.client in self._connected():  # a connected console keeps control
+            if holder.credential in self._connected():  # a connected console keeps control
                 self._holder = replace(holder, expires=self._clock() + holder.lease_s)
                 return None
             self._holder = None
             logger.warning("control lease of %s lapsed", holder.name)
-            return holder.client
+            return holder.name
         return None
 
-    def _lost(self, client: str) -> None:
+    def _lost(self, name: str) -> None:
         try:
-            self._on_lost(client)
+            self._on_lost(name)
         except Exception:  # the lease must end even if the callback fails
-            logger.exception("control: on_lost(%s) failed", client)
+            logger.exception("control: on_lost(%s) failed", name)
 
     def _watch(self) -> None:
         while True:

@@ -80,6 +80,12 @@ class Settings(BaseSettings):
         description="origins besides the console's own that may change state and open the "
         "viewer, comma-separated (e.g. https://console.lab.example); their hosts are accepted too",
     )
+    registration_max_shift_m: float = Field(
+        0.2, gt=0, description="a registration moving the appliance further needs confirm (m)"
+    )
+    registration_max_turn_deg: float = Field(
+        20.0, gt=0, le=180, description="a registration turning it further needs confirm (deg)"
+    )
     max_upload_mb: float = Field(50, gt=0)
     upload_parse_cpu_s: float = Field(30, gt=0, description="CPU time one mesh parse may use")
     upload_parse_memory_mb: int = Field(1024, gt=0, description="memory one mesh parse may add")

@@ -71,6 +71,11 @@ class Viewer:
     def client(self) -> viser.ClientHandle:
         return self._server.get_clients()[self.client_id]
 
+    def click(self, button: viser.GuiButtonHandle) -> None:
+        """Click `button` as this browser does (a GUI update message over its websocket)."""
+        message = _messages.GuiUpdateMessage(button._impl.uuid, {"value": True})
+        self._ws.send(msgspec.msgpack.encode(message.as_serializable_dict()))
+
     def close(self) -> None:
         self._stop.set()
         self._ws.close()

@@ -9,6 +9,7 @@ from pydantic import BaseModel, Field
 
 from mapping.registration import RegistrationError
 from server.deps import ConsoleDep
+from server.errors import ConsoleError
 from server.routes.params import IdPath
 from server.storage import NotFoundError
 
@@ -26,6 +27,11 @@ class PointPair(BaseModel):
 class RegistrationRequest(BaseModel):
     points: list[PointPair] = Field(min_length=3, max_length=100)
     note: str = Field("", max_length=2000)
+    confirm: bool = Field(
+        False,
+        description="store a pose further from the cell file's than the configured bounds "
+        "(ATCONSOLE_REGISTRATION_MAX_SHIFT_M, _MAX_TURN_DEG; default 0.2 m, 20 deg)",
+    )
 
 
 @router.get("")
@@ -35,12 +41,19 @@ def get_cell(console: ConsoleDep) -> dict[str, Any]:
 
 @router.post("/registration", status_code=201)
 def post_registration(request: RegistrationRequest, console: ConsoleDep) -> dict[str, Any]:
+    """Needs control (X-Atconsole-Control); refused (409) while teleoperation runs, and for a
+    pose out of the configured bounds of the cell file's unless `confirm`."""
     try:
         console.register_appliance(
-            [p.appliance for p in request.points], [p.world for p in request.points], request.note
+            [p.appliance for p in request.points],
+            [p.world for p in request.points],
+            request.note,
+            request.confirm,
         )
     except RegistrationError as e:
         raise HTTPException(422, str(e)) from e
+    except ConsoleError as e:  # not in control, teleoperation running
+        raise HTTPException(409, str(e)) from e
     return console.cell_json()
 
 

@@ -1,8 +1,11 @@
 """Control of the console's motion: who holds it, take it, renew its lease, release it.
 
-A client names itself with the `X-Atconsole-Client` header (default "api"); only the holder may
-start teleoperation, enable motion, clutch, re-arm, clear faults or calibrate. Anyone may press
-the e-stop. `GET /api/control/latch` shows the console's motion latch.
+`POST /api/control` answers the new holder's `credential`, once; every holder action (here:
+renew, release; elsewhere: start, enable, clutch, re-arm, clear faults, calibrate, register the
+cell, change the lock while teleoperation runs) presents it in the `X-Atconsole-Control`
+header. `GET /api/control` shows who holds control by name (`X-Atconsole-Client` names a
+caller for display, `name` in the request names the holder), never the credential. Anyone may
+press the e-stop. `GET /api/control/latch` shows the console's motion latch.
 """
 
 from __future__ import annotations
@@ -12,7 +15,7 @@ from typing import Any
 from fastapi import APIRouter, HTTPException
 from pydantic import BaseModel, Field
 
-from server.client_identity import current_client
+from server.client_identity import current_credential, current_name
 from server.control_lease import DEFAULT_LEASE_S, MAX_LEASE_S, ControlError
 from server.deps import ConsoleDep
 
@@ -20,7 +23,8 @@ router = APIRouter(prefix="/api/control", tags=["control"])
 
 
 class ControlRequest(BaseModel):
-    """`lease_s`: how long the lease runs without a renewal (at most 2 s)."""
+    """`name`: the holder's display name (default: the X-Atconsole-Client name); `lease_s`:
+    how long the lease runs without a renewal (at most 2 s)."""
 
     name: str | None = Field(None, max_length=64)
     lease_s: float = Field(DEFAULT_LEASE_S, gt=0, le=MAX_LEASE_S)
@@ -32,34 +36,40 @@ class RenewRequest(BaseModel):
 
 @router.get("")
 def get_control(console: ConsoleDep) -> dict[str, Any]:
-    return console.control.as_dict(current_client())
+    return console.control.as_dict(current_credential())
 
 
 @router.post("")
 def take_control(request: ControlRequest, console: ConsoleDep) -> dict[str, Any]:
-    client = current_client()
+    """Take control (nobody holds it: a new credential) or renew it (the holder's credential
+    in X-Atconsole-Control); 409 while another holds it."""
+    control, presented = console.control, current_credential()
+    name = request.name or current_name()
     try:
-        console.control.request(client, request.name, request.lease_s)
+        # A credential the console did not issue to the holder never becomes one.
+        holder = control.request(
+            presented if control.holds(presented) else None, name, request.lease_s
+        )
     except ControlError as e:
         raise HTTPException(409, str(e)) from e
-    return console.control.as_dict(client)
+    return {**control.as_dict(holder.credential), "credential": holder.credential}
 
 
 @router.post("/renew")
 def renew_control(request: RenewRequest, console: ConsoleDep) -> dict[str, Any]:
-    client = current_client()
+    credential = current_credential()
     try:
-        console.control.renew(client, request.lease_s)
+        console.control.renew(credential, request.lease_s)
     except ControlError as e:
         raise HTTPException(409, str(e)) from e
-    return console.control.as_dict(client)
+    return console.control.as_dict(credential)
 
 
 @router.delete("")
 def release_control(console: ConsoleDep) -> dict[str, Any]:
-    client = current_client()
-    console.control.release(client)
-    return console.control.as_dict(client)
+    credential = current_credential()
+    console.control.release(credential)
+    return console.control.as_dict(credential)
 
 
 @router.get("/latch")

@@ -7,7 +7,9 @@ from typing import Any
 from fastapi import APIRouter, HTTPException
 from pydantic import BaseModel, Field
 
+from server.client_identity import current_name
 from server.console_cell import UnreachableLockError
+from server.control_lease import ControlError
 from server.deps import ConsoleDep
 from server.routes.params import IdField
 from server.routes.serialize import lock_json
@@ -18,7 +20,9 @@ router = APIRouter(prefix="/api/lock", tags=["lock"])
 
 class LockRequest(BaseModel):
     at_id: IdField
-    by: str = Field("api", max_length=64, description="who locks it")
+    by: str | None = Field(
+        None, max_length=64, description="who locks it (default: the X-Atconsole-Client name)"
+    )
     confirm_unreachable: bool = Field(
         False, description="lock it even though the arm cannot reach it in the cell"
     )
@@ -31,16 +35,19 @@ def get_lock(console: ConsoleDep) -> dict[str, Any]:
 
 @router.put("")
 def put_lock(request: LockRequest, console: ConsoleDep) -> dict[str, Any]:
+    """While teleoperation runs, only the holder of control (X-Atconsole-Control) may."""
+    by = request.by or current_name()
     try:
-        return lock_json(
-            console.targets.set_lock(request.at_id, request.by, request.confirm_unreachable)
-        )
+        return lock_json(console.targets.set_lock(request.at_id, by, request.confirm_unreachable))
     except NotFoundError as e:
         raise HTTPException(404, str(e)) from e
-    except UnreachableLockError as e:
+    except (UnreachableLockError, ControlError) as e:
         raise HTTPException(409, str(e)) from e
 
 
 @router.delete("")
 def delete_lock(console: ConsoleDep) -> dict[str, Any]:
-    return lock_json(console.targets.set_lock(None, "api"))
+    try:
+        return lock_json(console.targets.set_lock(None, current_name()))
+    except ControlError as e:
+        raise HTTPException(409, str(e)) from e

@@ -68,7 +68,13 @@ def clear_fault(console: ConsoleDep) -> dict[str, Any]:
 
 @router.post("/deadman")
 def deadman(request: DeadmanRequest, console: ConsoleDep) -> dict[str, Any]:
-    return _conflict(lambda: console.teleop.set_deadman(request.held, request.lease_s))
+    """`motion_enabled`: the console's own state after the request (running, not latched,
+    held); a press is 409 without control, while stopped or latched."""
+    try:
+        enabled = console.teleop.set_deadman(request.held, request.lease_s)
+    except TeleopError as e:
+        raise HTTPException(409, str(e)) from e
+    return {"ok": True, "motion_enabled": enabled}
 
 
 @router.post("/clutch")

@@ -6,8 +6,8 @@ the deadman and the control lease (server/control_lease.py). The e-stop works wh
 loop runs: the latch halts the arm and hand drivers at once, and they refuse motion until the
 latch is released (re-arm, fault clear). Starting while latched is refused with the reason.
 Every action that can lead to motion (start, deadman, clutch, re-arm, fault clear) needs the
-caller (`current_client()`) to hold control when a control lease is given; the e-stop and stop
-need nothing.
+caller's credential (`current_credential()`) to hold control when a control lease is given; the
+e-stop and stop need nothing.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from drivers.arm.arm import ArmDriver
 from drivers.errors import DriverError
 from drivers.hand.hand import HandDriver
 from mapping import lut_file
-from server.client_identity import current_client
+from server.client_identity import current_credential, current_name
 from server.control_lease import ControlError, ControlLease
 from server.errors import ServerError
 from server.finger_calibration_service import lookup_path
@@ -112,7 +112,7 @@ class TeleopService:
     def _require_control(self, action: str) -> None:
         if self.control is not None:
             try:
-                self.control.check(current_client(), action)
+                self.control.check(current_credential(), action)
             except ControlError as e:
                 raise TeleopError(str(e)) from e
 
@@ -159,7 +159,7 @@ class TeleopService:
             latch=self.latch,
         )
         if self.hooks is not None:  # before the first cycle: the episode has every one
-            self._tell(lambda: self.hooks.started(self.loop, current_client()))
+            self._tell(lambda: self.hooks.started(self.loop, current_name()))
         self.loop.start()
 
     def _tell(self, call: Callable[[], None]) -> None:
@@ -193,7 +193,7 @@ class TeleopService:
 
     def press_estop(self, by: str | None = None) -> None:
         """Latch the e-stop (anyone, any time, running or not): the drivers halt at once."""
-        self.latch.press_estop(by or current_client())
+        self.latch.press_estop(by or current_name())
         self.controls.release_deadman()
 
     def _require_running(self) -> TeleopLoop:
@@ -201,13 +201,24 @@ class TeleopService:
             raise TeleopError("teleoperation is not running: start it first")
         return self.loop
 
-    def set_deadman(self, held: bool, lease: float | None = None) -> None:
+    def set_deadman(self, held: bool, lease: float | None = None) -> bool:
+        """Press (for `lease` s, or until released) or release the deadman; True if motion is
+        enabled now (running, not latched, held). A press is refused (TeleopError) without
+        control, while not running and while the latch is engaged."""
         if not held:
             self.controls.release_deadman()  # anyone may release it
-            return
+            return False
         self._require_control("enabling motion")
+        reason = self.latch.state.reason()
+        if reason:
+            raise TeleopError(f"enabling motion refused: {reason}")
         self._require_running()
         self.controls.press_deadman(lease)
+        return self.motion_enabled()
+
+    def motion_enabled(self) -> bool:
+        """The console's own view: teleoperation runs, nothing is latched, the deadman held."""
+        return self.running and not self.latch.engaged and self.controls.deadman_held()
 
     def release_deadman(self) -> None:
         self.controls.release_deadman()
@@ -259,9 +270,10 @@ class TeleopService:
             "estop_latched": latch.estop,
             "fault": latch.fault,
             "latch": latch.as_dict(),
+            "motion_enabled": self.motion_enabled(),
         }
         if self.control is not None:
-            out["control"] = self.control.as_dict(current_client())
+            out["control"] = self.control.as_dict(current_credential())
         if loop is None:
             return out
         out["finger_lut"] = str(self.lookup_path)

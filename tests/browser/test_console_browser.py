@@ -17,7 +17,7 @@ from PIL import Image
 
 from operator_ui.component_panel import DEFAULT_TOP_N, ComponentPanel
 from tests.browser.conftest import VIEWPORT, RunningConsole
-from tests.server.conftest import JOB_TIMEOUT_S
+from tests.server.conftest import JOB_TIMEOUT_S, take_control
 
 SCENE_SETTLE_MS = 6000  # software WebGL: first frames take a few seconds
 
@@ -460,8 +460,8 @@ def test_a_page_on_another_port_can_neither_open_the_viewer_nor_stop_teleoperati
     running_console: RunningConsole, browser, caplog
 ) -> None:
     http = running_console.http
-    assert http.post("/api/control", json={"name": "test"}).status_code == 200  # the API holds it
-    assert http.post("/api/teleop/start").status_code == 200
+    holder = take_control(http, "test")  # the API holds it
+    assert http.post("/api/teleop/start", headers=holder).status_code == 200
     site = _ForeignSite(running_console.url)
     page = browser.new_page(viewport=VIEWPORT)
     try:
@@ -477,4 +477,4 @@ def test_a_page_on_another_port_can_neither_open_the_viewer_nor_stop_teleoperati
         page.close()
         site.close()
         http.post("/api/teleop/stop")
-        http.delete("/api/control")
+        http.delete("/api/control", headers=holder)

@@ -12,24 +12,23 @@ from server.console_replay import ReplayError
 from server.demos import episode_data
 from tests.browser.conftest import RunningConsole
 from tests.browser.test_console_browser import _open_console
-
-API = {"X-Atconsole-Client": "episode-test"}
+from tests.server.conftest import take_control
 
 
 def _record_a_session(running_console: RunningConsole) -> int:
     http = running_console.http
-    assert http.post("/api/control", json={"name": "episode-test"}, headers=API).is_success
+    holder = take_control(http, "episode-test")
     try:
-        assert http.post("/api/teleop/start", headers=API).is_success
-        assert http.post("/api/teleop/deadman", json={"held": True}, headers=API).is_success
+        assert http.post("/api/teleop/start", headers=holder).is_success
+        assert http.post("/api/teleop/deadman", json={"held": True}, headers=holder).is_success
         deadline = time.monotonic() + 20.0
         while http.get("/api/teleop").json()["hand_commands"] < 20:
             assert time.monotonic() < deadline, "the session sent no hand commands"
-            assert http.post("/api/control/renew", json={}, headers=API).is_success
+            assert http.post("/api/control/renew", json={}, headers=holder).is_success
             time.sleep(0.05)
     finally:
-        http.post("/api/teleop/stop", headers=API)
-        http.delete("/api/control", headers=API)
+        http.post("/api/teleop/stop", headers=holder)
+        http.delete("/api/control", headers=holder)
     newest = http.get("/api/demos").json()["episodes"][0]
     assert newest["samples"] > 20 and not newest["recording"]
     return int(newest["id"])
@@ -74,12 +73,12 @@ def test_an_episode_is_listed_replayed_and_stopped(running_console: RunningConso
 def test_replay_is_refused_while_teleoperation_runs(running_console: RunningConsole) -> None:
     console, http = running_console.console, running_console.http
     episode = _record_a_session(running_console)
-    assert http.post("/api/control", json={"name": "episode-test"}, headers=API).is_success
+    holder = take_control(http, "episode-test")
     try:
-        assert http.post("/api/teleop/start", headers=API).is_success
+        assert http.post("/api/teleop/start", headers=holder).is_success
         with pytest.raises(ReplayError, match="stop teleoperation first"):
             console.replay.replay(episode)
         assert not console.replay.active
     finally:
-        http.post("/api/teleop/stop", headers=API)
-        http.delete("/api/control", headers=API)
+        http.post("/api/teleop/stop", headers=holder)
+        http.delete("/api/control", headers=holder)

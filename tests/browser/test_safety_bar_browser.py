@@ -6,6 +6,7 @@ from __future__ import annotations
 import time
 
 from tests.browser.conftest import RunningConsole
+from tests.server.conftest import take_control
 
 FIRST_SCREEN = {"width": 1280, "height": 800}
 
@@ -63,9 +64,9 @@ def test_estop_is_in_the_first_screen_on_top_and_latches(
         latch = http.get("/api/control/latch").json()
         assert latch["estop"] and latch["estop_by"].startswith("console-")
     finally:
-        assert http.post("/api/control", json={"name": "test"}).status_code == 200
-        assert http.post("/api/teleop/rearm").status_code == 200
-        http.delete("/api/control")
+        holder = take_control(http, "test")
+        assert http.post("/api/teleop/rearm", headers=holder).status_code == 200
+        http.delete("/api/control", headers=holder)
         page.close()
 
 

@@ -24,6 +24,14 @@ JOB_TIMEOUT_S = 900.0
 BASE_URL = "http://127.0.0.1:8000"  # a name the console serves (not TestClient's 'testserver')
 
 
+def take_control(client, name: str = "tester", lease_s: float = 2.0) -> dict[str, str]:
+    """Take control over `client` (TestClient or httpx); returns the headers that act as the
+    holder (its credential and name). The lease lapses `lease_s` after the last renewal."""
+    taken = client.post("/api/control", json={"name": name, "lease_s": lease_s})
+    assert taken.status_code == 200, taken.text
+    return {"X-Atconsole-Control": taken.json()["credential"], "X-Atconsole-Client": name}
+
+
 class RunningApp:
     """A console app under TestClient (lifespan running) that can be restarted on its data dir."""
 

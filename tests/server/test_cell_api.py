@@ -14,11 +14,14 @@ from scipy.spatial.transform import Rotation
 from assets import asset_path
 from mapping.reachability import Reachability
 from operator_ui import CellLayoutError
+from server.client_identity import acting_as
 from server.console_cell import ConsoleCell
+from server.control_lease import ControlError
+from server.registration_bounds import RegistrationBounds, RegistrationBoundsError
 from server.storage import Store
 from server.storage.cell_store import CellStore
 from sim.transforms import se3
-from tests.server.conftest import JOB_TIMEOUT_S, RunningApp, app_with_sample_sets
+from tests.server.conftest import JOB_TIMEOUT_S, RunningApp, app_with_sample_sets, take_control
 from tests.server.test_storage import component_id
 
 if TYPE_CHECKING:
@@ -98,7 +101,11 @@ def test_registration_is_stored_used_and_survives_a_restart(app: RunningApp) -> 
     assert locked.status_code == 200, locked.text
     old_t_map = console.scene.t_map.copy()
     old_look_at = np.array(console.scene.views["Operator view"].look_at)
-    response = app.client.post("/api/cell/registration", json={"points": _pairs(REGISTERED)})
+    holder = take_control(app.client)
+    response = app.client.post(
+        "/api/cell/registration", json={"points": _pairs(REGISTERED)}, headers=holder
+    )
+    app.client.delete("/api/control", headers=holder)
     assert response.status_code == 201, response.text
     # Drawn at once where the registration puts it: the parts, the camera presets, the lock.
     np.testing.assert_allclose(console.scene.t_map, REGISTERED, atol=1e-9)
@@ -140,9 +147,27 @@ def test_registration_is_stored_used_and_survives_a_restart(app: RunningApp) -> 
 )
 def test_bad_registrations_are_refused(app: RunningApp, body: dict, status: int) -> None:
     before = app.client.get("/api/cell").json()
-    response = app.client.post("/api/cell/registration", json=body)
+    holder = take_control(app.client)
+    response = app.client.post("/api/cell/registration", json=body, headers=holder)
+    app.client.delete("/api/control", headers=holder)
     assert response.status_code == status
     assert app.client.get("/api/cell").json() == before  # nothing changed
+
+
+def test_a_bystander_cannot_register_the_cell(app: RunningApp) -> None:
+    """Registration moves the workspace guard: without control (or with a name only, or while
+    another holds it) it is refused and nothing is stored."""
+    before = app.client.get("/api/cell").json()
+    body = {"points": _pairs(se3(np.eye(3), [10.0, 0.0, 0.6]))}  # 10 m off
+    assert app.client.post("/api/cell/registration", json=body).status_code == 409
+    holder = take_control(app.client, name="operator")
+    try:
+        for headers in ({}, {"X-Atconsole-Client": "operator"}):
+            refused = app.client.post("/api/cell/registration", json=body, headers=headers)
+            assert refused.status_code == 409 and "operator holds control" in refused.text
+    finally:
+        app.client.delete("/api/control", headers=holder)
+    assert app.client.get("/api/cell").json() == before
 
 
 def test_non_finite_points_and_unknown_ats_are_refused(app: RunningApp) -> None:
@@ -150,7 +175,7 @@ def test_non_finite_points_and_unknown_ats_are_refused(app: RunningApp) -> None:
     text = json.dumps({"points": pairs}).replace(str(pairs[0]["world"][0]), "NaN", 1)
     response = app.client.post(
         "/api/cell/registration", content=text, headers={"content-type": "application/json"}
-    )
+    )  # refused before control is asked for
     assert response.status_code == 422
     assert app.client.get("/api/cell/reachability/987654").status_code == 404
     assert app.client.get(f"/api/cell/reachability/{2**63}").status_code == 422
@@ -207,6 +232,15 @@ def test_pointer_registration_from_jogged_postures(tmp_path: Path) -> None:
 
 def test_the_cell_panel_shows_points_and_progress(app: RunningApp) -> None:
     view = app.console.cell_view
+    holder = take_control(app.client)
+    with acting_as(holder["X-Atconsole-Control"]):
+        _panel_steps(view)
+    app.client.delete("/api/control", headers=holder)
+    with pytest.raises(ControlError, match="take control first"):
+        view.record_pointer(np.array(CORNERS[0]))  # nobody's action
+
+
+def _panel_steps(view) -> None:
     view.clear_pointer()
     view.record_pointer(np.array(CORNERS[0]))
     assert view.panel.points.content.startswith("1 points")
@@ -248,3 +282,60 @@ def test_serve_refuses_a_bad_cell_file_before_starting(tmp_path: Path) -> None:
     )  # fmt: skip
     assert result.returncode == 2
     assert "ATCONSOLE_CELL" in result.stderr and "'appliance'" in result.stderr
+
+
+def test_registration_bounds_measure_distance_and_angle() -> None:
+    bounds = RegistrationBounds(0.2, 20.0)
+    base = se3(Rotation.from_euler("z", -90, degrees=True).as_matrix(), [0.45, -0.2, 0.5])
+    turned = se3(Rotation.from_euler("z", -65, degrees=True).as_matrix(), [0.45, 0.05, 0.5])
+    shift, turn = bounds.offset(base, turned)
+    assert shift == pytest.approx(0.25) and turn == pytest.approx(25.0)
+    with pytest.raises(RegistrationBoundsError, match=r"0\.250 m and 25\.0 deg"):
+        bounds.check(base, turned)
+    bounds.check(base, base)
+    near = se3(Rotation.from_euler("z", -71, degrees=True).as_matrix(), [0.45, -0.01, 0.5])
+    bounds.check(base, near)  # 0.19 m, 19 deg: within
+
+
+def test_a_far_registration_needs_confirm_and_none_while_teleoperation_runs(
+    app: RunningApp,
+) -> None:
+    from tests.server.test_teleop_api import Operator
+
+    operator = Operator(app)  # holds control, renewing its lease from a thread
+    holder = operator.headers
+    before = app.client.get("/api/cell").json()
+    far = se3(Rotation.from_euler("z", -90, degrees=True).as_matrix(), [0.45, -0.2, 0.9])  # +0.4 m
+    try:
+        refused = app.client.post(
+            "/api/cell/registration", json={"points": _pairs(far)}, headers=holder
+        )
+        assert refused.status_code == 409 and "0.400 m" in refused.text, refused.text
+        assert "confirm" in refused.text
+        assert app.client.get("/api/cell").json() == before
+        assert operator.post("/api/teleop/start").is_success
+        try:
+            running = app.client.post(
+                "/api/cell/registration",
+                json={"points": _pairs(REGISTERED), "confirm": True},
+                headers=holder,
+            )
+            assert running.status_code == 409 and "stop teleoperation first" in running.text
+        finally:
+            operator.post("/api/teleop/stop")
+        assert app.client.get("/api/cell").json() == before
+        operator.release()  # its lease may have lapsed while a loaded machine started the loop
+        operator = Operator(app)
+        holder = operator.headers
+        confirmed = app.client.post(
+            "/api/cell/registration", json={"points": _pairs(far), "confirm": True}, headers=holder
+        )
+        assert confirmed.status_code == 201, confirmed.text
+        np.testing.assert_allclose(confirmed.json()["world_T_appliance"], far, atol=1e-9)
+        back = app.client.post(
+            "/api/cell/registration", json={"points": _pairs(REGISTERED)}, headers=holder
+        )  # from the file's pose, not the last registration's: within bounds again
+        assert back.status_code == 201, back.text
+    finally:
+        operator.release()
+        assert app.console.cell_state.runner.wait_idle(JOB_TIMEOUT_S)

@@ -105,3 +105,36 @@ def test_component_choice_is_per_console_and_the_lock_shared(running_app: Runnin
         with _viewer(console) as fourth:
             assert _panel(console, fourth).component == c2["name"]
     wait_for(lambda: console.scene.panels() == [], what="every panel freed")
+
+
+def test_shared_panels_act_as_the_console_that_clicked(running_app: RunningApp) -> None:
+    """The finger-calibration and cell panels every console shares: a click runs as the
+    browser that clicked, so the holder's click acts and a bystander's is refused, whoever
+    else (an API script) holds or does not hold control."""
+    console = running_app.console
+    calibration = console.calibration_panel.buttons
+    cell = console.cell_view.panel
+    console.cell_view.pointer.clear()
+    with _viewer(console) as holder, _viewer(console) as bystander:
+        wait_for(lambda: holder.client_id in console.consoles.panels, what="the holder's panel")
+        wait_for(lambda: bystander.client_id in console.consoles.panels, what="the other panel")
+        holder.click(console.consoles.panels[holder.client_id].take_button)
+        wait_for(lambda: console.control.holder() is not None, what="control taken")
+        assert console.control.holder().name == f"console-{holder.client_id}"
+        try:
+            bystander.click(calibration["Start calibration"])  # refused, told in the panel
+            bystander.click(cell.record_button)
+            # The holder's later click is handled after them (one executor, first in first
+            # out): it records a point; the final count shows the bystander's recorded none.
+            holder.click(cell.record_button)
+            wait_for(lambda: len(console.cell_view.pointer.appliance_points) == 1, 20, "a point")
+            assert console.finger_calibration.session is None  # the bystander's did not start
+            holder.click(calibration["Start calibration"])
+            wait_for(lambda: console.finger_calibration.session is not None, 20, "calibration")
+            bystander.click(calibration["Cancel calibration"])  # anyone may cancel
+            wait_for(lambda: console.finger_calibration.session is None, 20, "cancelled")
+            assert len(console.cell_view.pointer.appliance_points) == 1  # only the holder's
+        finally:
+            console.finger_calibration.cancel()
+            console.cell_view.pointer.clear()
+    wait_for(lambda: console.control.holder() is None, what="control freed on disconnect")

@@ -16,7 +16,7 @@ from operator_ui import default_cell_path, load_cell
 from server.settings import Settings
 from server.teleop.service import TeleopError, TeleopService
 
-OPERATOR = {"X-Atconsole-Client": "operator"}
+OPERATOR = {"X-Atconsole-Client": "operator"}  # a name, for display; control is the credential
 OTHER = {"X-Atconsole-Client": "visitor"}
 
 
@@ -41,13 +41,15 @@ class Operator:
         self.renewed_at = time.monotonic()
         taken = app.client.post("/api/control", json={"name": "operator"}, headers=OPERATOR)
         assert taken.status_code == 200, taken.text
+        self.headers = {**OPERATOR, "X-Atconsole-Control": taken.json()["credential"]}
         self._thread = threading.Thread(target=self._renew, daemon=True)
         self._thread.start()
 
     def _renew(self) -> None:
         while not self._stop.wait(0.25):
             sent = time.monotonic()
-            if self.app.client.post("/api/control/renew", json={}, headers=OPERATOR).is_success:
+            renewed = self.app.client.post("/api/control/renew", json={}, headers=self.headers)
+            if renewed.is_success:
                 self.renewed_at = sent  # the lease runs from no earlier than this
 
     def go_silent(self) -> float:
@@ -57,12 +59,12 @@ class Operator:
         return self.renewed_at
 
     def post(self, path: str, **kw):
-        return self.app.client.post(path, headers=OPERATOR, **kw)
+        return self.app.client.post(path, headers=self.headers, **kw)
 
     def release(self) -> None:
         self._stop.set()
         self._thread.join(timeout=2.0)
-        self.app.client.delete("/api/control", headers=OPERATOR)
+        self.app.client.delete("/api/control", headers=self.headers)
 
 
 @pytest.fixture
@@ -101,10 +103,9 @@ def test_session_follows_the_glove_while_enabled(running_app, operator) -> None:
         assert status(running_app)["estop_latched"]  # at once; the loop holds at its next cycle
         latched = wait_for(running_app, lambda s: s["hold_reason"] == "estop")
         assert latched["estop_latched"] and not latched["moving"]
-        assert client.post("/api/teleop/deadman", json={"held": True}).is_success
-        refused = client.post("/api/teleop/rearm")  # refused while the deadman is held
-        assert refused.status_code == 409 and "release the enable switch" in refused.text
-        assert status(running_app)["estop_latched"]
+        refused = client.post("/api/teleop/deadman", json={"held": True})  # latched: refused
+        assert refused.status_code == 409 and "e-stop latched" in refused.text
+        assert not status(running_app)["deadman"] and status(running_app)["estop_latched"]
         assert client.post("/api/teleop/deadman", json={"held": False}).is_success
         assert client.post("/api/teleop/rearm").is_success
         assert not wait_for(running_app, lambda s: not s["estop_latched"])["estop_latched"]
@@ -183,8 +184,9 @@ def test_a_silent_api_holder_loses_control_and_its_enable(running_app) -> None:
             time.sleep(0.05)
         assert time.monotonic() - last_renewal < 2.0  # lapsed within 2 s of the last renewal
         assert wait_for(running_app, lambda s: not s["deadman"], timeout=5.0)["deadman"] is False
-        assert client.post("/api/control", json={}, headers=OTHER).is_success  # free again
-        client.delete("/api/control", headers=OTHER)
+        taken = client.post("/api/control", json={}, headers=OTHER)  # free again
+        assert taken.is_success
+        client.delete("/api/control", headers={"X-Atconsole-Control": taken.json()["credential"]})
     finally:
         client.post("/api/teleop/stop")
 
@@ -281,3 +283,28 @@ def test_demo_camera_drives_the_arm_through_the_service(tmp_path) -> None:
         finally:
             service.stop()
     assert not service.running
+
+
+def test_control_is_a_credential_a_spoofed_name_cannot_act(running_app, operator) -> None:
+    client = running_app.client
+    seen = client.get("/api/control").json()
+    assert seen["holder"]["name"] == "operator" and "credential" not in str(seen)
+    assert operator.headers["X-Atconsole-Control"] not in str(seen)
+    assert operator.post("/api/teleop/start").is_success
+    before = status(running_app)["hand_commands"]
+    # The holder's name, as GET /api/control shows it, in both headers: nothing.
+    for spoof in (OPERATOR, {"X-Atconsole-Control": "operator-operator-operator"}, {}):
+        refused = client.post("/api/teleop/deadman", json={"held": True}, headers=spoof)
+        assert refused.status_code == 409 and "operator holds control" in refused.text, spoof
+        assert (
+            client.post("/api/control", json={"name": "operator"}, headers=spoof).status_code == 409
+        )
+    assert not status(running_app)["deadman"]
+    cycles = status(running_app)["cycles"]
+    wait_for(running_app, lambda s: s["cycles"] > cycles + 20)
+    assert status(running_app)["hand_commands"] == before
+    renewed = client.post("/api/control", json={}, headers=operator.headers)  # the holder renews
+    assert (
+        renewed.is_success
+        and renewed.json()["credential"] == operator.headers["X-Atconsole-Control"]
+    )

@@ -72,7 +72,12 @@ class LatchAcrossRestarts(RuleBasedStateMachine):
         self.running = self.deadman = False
 
     def press_deadman(self) -> None:
-        self.service.set_deadman(True)
+        if self.latched:  # a press while latched is refused with the reason
+            with pytest.raises(TeleopError, match="enabling motion refused: .*latched"):
+                self.service.set_deadman(True)
+            assert not self.service.controls.deadman_held()
+            return
+        assert self.service.set_deadman(True)  # motion enabled, as the console sees it
         self.deadman = True
         self.seen["deadman_pressed"] += 1
 
