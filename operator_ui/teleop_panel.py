@@ -94,6 +94,9 @@ def format_status(status: Mapping[str, Any], state: str | None = None) -> str:
     line of a running loop (a `StatusBadge`'s)."""
     control = format_control(status.get("control"))
     head = [control, ""] if control else []
+    persist_error = (status.get("latch") or {}).get("persist_error")
+    if persist_error:
+        head += [f"**Latch NOT stored**: {persist_error}", ""]
     if not status.get("running"):
         error = status.get("last_error")
         if status.get("estop_latched"):

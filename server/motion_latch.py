@@ -4,8 +4,11 @@ One `MotionLatch` per console. Pressing the e-stop or reporting a driver fault l
 only an explicit re-arm (e-stop) and fault clear (fault) release it, each refused while the
 deadman is held, so releasing never starts motion by itself. Teleoperation loops read it on
 every cycle and report their faults to it; they never own it. Every change is written to a
-file in the data directory (atomically, fsynced) before it is announced, so a server that went
-down latched comes up latched. A file that cannot be read latches a fault (fail safe).
+pre-sized file in the data directory, in place and fsynced (server/latch_file.py), before it
+is announced, so a server that went down latched comes up latched. A file that cannot be read
+latches a fault naming why (fail safe). A change that cannot be stored still takes effect in
+memory (an e-stop always latches) and is reported: `persist_error` says why, every console
+shows it, and re-arm, fault clear and starting are refused until the latch is stored again.
 
 The transitions are pure functions of `LatchState` (`press_estop`, `report_fault`, `rearm`,
 `clear_fault`); `MotionLatch` serialises them, persists and notifies.
@@ -13,9 +16,7 @@ The transitions are pure functions of `LatchState` (`press_estop`, `report_fault
 
 from __future__ import annotations
 
-import json
 import logging
-import os
 import threading
 import time
 from collections.abc import Callable
@@ -24,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from server.errors import ConsoleError
+from server.latch_file import LatchFile as StoredFile
 
 logger = logging.getLogger(__name__)
 
@@ -145,48 +147,28 @@ def clear_fault(state: LatchState, deadman_held: bool, now: float) -> tuple[Latc
 # -- persistence -----------------------------------------------------------------------------
 
 
-class LatchFile:
-    """The latch on disk: JSON, replaced atomically (write, fsync, rename, fsync the folder)."""
-
-    def __init__(self, path: str | Path) -> None:
-        self.path = Path(path)
+class LatchFile(StoredFile):
+    """The latch on disk (server/latch_file.py) as `LatchState`s."""
 
     def load(self) -> LatchState:
         """The stored state; released if there is no file; a latched fault if unreadable."""
         try:
-            text = self.path.read_text()
-        except FileNotFoundError:
-            return LatchState()
-        except OSError as e:
-            return self._unreadable(e)
-        try:
-            return LatchState.from_dict(json.loads(text))
-        except ValueError as e:  # JSONDecodeError is a ValueError
-            return self._unreadable(e)
-
-    def _unreadable(self, error: Exception) -> LatchState:
-        logger.error("motion latch file %s unreadable (%s): starting latched", self.path, error)
-        return report_fault(
-            LatchState(), f"motion latch file {self.path} unreadable: {error}", time.time()
-        )
+            data = self.load_dict()
+            return LatchState() if data is None else LatchState.from_dict(data)
+        except (ValueError, TypeError, AttributeError) as e:
+            logger.error("motion latch file %s unreadable (%s): starting latched", self.path, e)
+            return report_fault(
+                LatchState(), f"motion latch file {self.path} unreadable: {e}", time.time()
+            )
 
     def save(self, state: LatchState) -> None:
-        """Write `state`; OSError if the data directory cannot be written."""
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = self.path.with_name(f".{self.path.name}.{os.getpid()}.{threading.get_ident()}")
-        with open(tmp, "w") as f:
-            json.dump(state.as_dict(), f, indent=1)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, self.path)
-        try:
-            folder = os.open(self.path.parent, os.O_RDONLY)
-        except OSError:
-            return
-        try:
-            os.fsync(folder)
-        finally:
-            os.close(folder)
+        """Store `state` in place; OSError if the data directory cannot hold it."""
+        self.save_dict(state.as_dict(), _drop_oldest_fault)
+
+
+def _drop_oldest_fault(data: dict[str, Any]) -> dict[str, Any]:
+    faults = data.get("faults") or []
+    return {**data, "faults": faults[len(faults) // 2 :]} if faults else data
 
 
 Listener = Callable[[LatchState], None]
@@ -211,6 +193,9 @@ class MotionLatch:
         self._listeners: list[Listener] = []
         self._changes = threading.Condition(self._lock)
         self._version = 0
+        self._persist_error: str | None = None
+        with self._lock:
+            self._store_locked(self._state)  # sizes the file now, while the disk has room
         if self._state.engaged:
             logger.warning("motion latch restored engaged: %s", self._state.reason())
 
@@ -227,6 +212,32 @@ class MotionLatch:
     @property
     def engaged(self) -> bool:
         return self.state.engaged
+
+    @property
+    def persist_error(self) -> str | None:
+        """Why the newest state is not stored (None: it is)."""
+        with self._lock:
+            return self._persist_error
+
+    def as_dict(self) -> dict[str, Any]:
+        """The state with `stored` and `persist_error`, for the API and the consoles."""
+        with self._lock:
+            state, error = self._state, self._persist_error
+        return {**state.as_dict(), "stored": error is None, "persist_error": error}
+
+    def _store_locked(self, state: LatchState) -> bool:
+        if self._file is None:
+            return True
+        try:
+            self._file.save(state)
+        except OSError as e:  # never lose the latch in memory because of the disk
+            self._persist_error = f"the motion latch cannot be stored in {self._file.path}: {e}"
+            logger.error("%s", self._persist_error)
+            return False
+        if self._persist_error is not None:
+            logger.info("motion latch stored again in %s", self._file.path)
+        self._persist_error = None
+        return True
 
     @property
     def version(self) -> int:
@@ -258,12 +269,19 @@ class MotionLatch:
         return state
 
     def rearm(self, deadman_held: bool) -> LatchState:
-        """Release the e-stop; LatchError if refused."""
-        return self._change(lambda s, now: rearm(s, deadman_held, now))
+        """Release the e-stop; LatchError if refused (deadman held, latch not storable)."""
+        return self._change(lambda s, now: rearm(s, deadman_held, now), release=True)
 
     def clear_fault(self, deadman_held: bool) -> LatchState:
-        """Release a driver fault; LatchError if refused."""
-        return self._change(lambda s, now: clear_fault(s, deadman_held, now))
+        """Release a driver fault; LatchError if refused (deadman held, latch not storable)."""
+        return self._change(lambda s, now: clear_fault(s, deadman_held, now), release=True)
+
+    def storable_reason(self) -> str | None:
+        """Why motion may not start because the latch cannot be stored (it retries), or None."""
+        with self._lock:
+            if self._persist_error is not None:
+                self._store_locked(self._state)
+            return self._persist_error
 
     def wait_for_change(self, version: int, timeout: float) -> bool:
         """Block until `version` is out of date (True) or `timeout` s passed (False)."""
@@ -271,19 +289,19 @@ class MotionLatch:
             return self._changes.wait_for(lambda: self._version != version, timeout)
 
     def _change(
-        self, transition: Callable[[LatchState, float], tuple[LatchState, str | None]]
+        self,
+        transition: Callable[[LatchState, float], tuple[LatchState, str | None]],
+        release: bool = False,
     ) -> LatchState:
+        """Apply `transition`; a `release` (re-arm, fault clear) is only done once stored."""
         with self._lock:
             new, refusal = transition(self._state, time.time())
             if refusal is not None:
                 raise LatchError(refusal)
             if new == self._state:
                 return new
-            if self._file is not None:
-                try:
-                    self._file.save(new)
-                except OSError as e:  # never lose the latch in memory because of the disk
-                    logger.error("motion latch not stored in %s: %s", self._file.path, e)
+            if not self._store_locked(new) and release:
+                raise LatchError(f"refused: {self._persist_error} (free space, then retry)")
             announce = (new.estop, new.fault) != (self._state.estop, self._state.fault)
             self._state = new
             self._version += 1

@@ -74,4 +74,4 @@ def release_control(console: ConsoleDep) -> dict[str, Any]:
 
 @router.get("/latch")
 def get_latch(console: ConsoleDep) -> dict[str, Any]:
-    return console.latch.state.as_dict()
+    return console.latch.as_dict()

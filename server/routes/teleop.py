@@ -52,8 +52,11 @@ def stop(console: ConsoleDep) -> dict[str, Any]:
 
 @router.post("/estop")
 def estop(console: ConsoleDep) -> dict[str, Any]:
+    """Latched at once, always; `stored` false (and `persist_error`) if the data directory
+    could not store it (every console shows it; re-arm and start are refused meanwhile)."""
     console.teleop.press_estop()
-    return {"ok": True}
+    error = console.latch.persist_error
+    return {"ok": True, "stored": error is None, "persist_error": error}
 
 
 @router.post("/rearm")

@@ -123,7 +123,7 @@ class TeleopService:
             if self.running:
                 return
             self._require_control("starting teleoperation")
-            reason = self.latch.state.reason() or self._busy()
+            reason = self.latch.state.reason() or self.latch.storable_reason() or self._busy()
             if reason:
                 raise TeleopError(f"teleoperation not started: {reason}")
             self.controls.release_deadman()  # a new session never inherits a held enable
@@ -269,7 +269,7 @@ class TeleopService:
             "last_error": self.last_error,
             "estop_latched": latch.estop,
             "fault": latch.fault,
-            "latch": latch.as_dict(),
+            "latch": self.latch.as_dict(),
             "motion_enabled": self.motion_enabled(),
         }
         if self.control is not None:

@@ -4,6 +4,8 @@ is lost when many threads report them at once."""
 from __future__ import annotations
 
 import json
+import os
+import subprocess
 import threading
 from pathlib import Path
 
@@ -11,6 +13,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from server.latch_file import FILE_BYTES
 from server.motion_latch import (
     MAX_FAULT_LOG,
     LatchError,
@@ -131,3 +134,91 @@ def test_no_fault_is_lost_when_many_threads_report_them(tmp_path: Path) -> None:
     assert stored == state  # what is on disk is the newest state
     latch.report_fault("after the storm")
     assert MotionLatch.in_data_dir(tmp_path).state.fault is not None
+
+
+@pytest.mark.parametrize(
+    ("content", "reason"),
+    [
+        (b"\xff\xfe{not utf-8", "not UTF-8"),
+        (b"[" * 100_000 + b"]" * 100_000, "nested too deeply"),
+        (json.dumps({"estop": "yes"}).encode(), "malformed"),
+        (json.dumps([1, 2]).encode(), "not a JSON object"),
+        (json.dumps("estop").encode(), "not a JSON object"),
+        (b"{not json", "not JSON"),
+    ],
+)
+def test_every_unreadable_file_starts_latched_with_the_reason(
+    tmp_path: Path, content: bytes, reason: str
+) -> None:
+    (tmp_path / "motion_latch.json").write_bytes(content)
+    latch = MotionLatch.in_data_dir(tmp_path)
+    assert latch.engaged and "unreadable" in latch.state.fault and reason in latch.state.fault
+
+
+def test_a_directory_in_place_of_the_file_starts_latched_and_cannot_be_rearmed(
+    tmp_path: Path,
+) -> None:
+    (tmp_path / "motion_latch.json").mkdir()
+    latch = MotionLatch.in_data_dir(tmp_path)
+    assert latch.engaged and "cannot be read" in latch.state.fault
+    assert latch.persist_error is not None and not latch.as_dict()["stored"]
+    with pytest.raises(LatchError, match="cannot be stored"):
+        latch.clear_fault(deadman_held=False)
+    assert latch.engaged
+
+
+def test_stale_temporaries_are_removed_at_start(tmp_path: Path) -> None:
+    stale = tmp_path / ".motion_latch.json.1234.5678"
+    stale.write_bytes(b"")  # a 0-byte temporary a full disk left behind
+    MotionLatch.in_data_dir(tmp_path)
+    assert not stale.exists()
+
+
+def test_a_failed_store_is_reported_and_blocks_release_until_it_is_stored(tmp_path: Path) -> None:
+    latch = MotionLatch.in_data_dir(tmp_path)
+    path = tmp_path / "motion_latch.json"
+    assert path.stat().st_size == FILE_BYTES  # pre-sized at start
+    path.unlink()
+    path.mkdir()  # from now on the data directory cannot store the latch (a real failure)
+    state = latch.press_estop("console-1")
+    assert state.estop and latch.engaged  # latched in memory all the same
+    shown = latch.as_dict()
+    assert not shown["stored"] and "cannot be stored" in shown["persist_error"]
+    with pytest.raises(LatchError, match="cannot be stored"):
+        latch.rearm(deadman_held=False)
+    assert latch.engaged and latch.storable_reason() is not None
+    path.rmdir()  # the disk can store it again: the next look stores the newest state
+    assert latch.storable_reason() is None
+    assert MotionLatch.in_data_dir(tmp_path).state.estop  # stored latched
+    latch.rearm(deadman_held=False)
+    assert not MotionLatch.in_data_dir(tmp_path).engaged
+
+
+@pytest.fixture
+def small_tmpfs(tmp_path: Path):
+    mount = tmp_path / "small"
+    mount.mkdir()
+    result = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", "size=1m", "tmpfs", str(mount)], capture_output=True
+    )
+    if result.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here: {result.stderr.decode().strip()}")
+    try:
+        yield mount
+    finally:
+        subprocess.run(["umount", str(mount)], check=False)
+
+
+def test_an_estop_on_a_full_disk_is_stored(small_tmpfs: Path) -> None:
+    latch = MotionLatch.in_data_dir(small_tmpfs)
+    filler = small_tmpfs / "filler"
+    with pytest.raises(OSError, match="No space left"), filler.open("wb") as f:
+        while True:  # fill the disk (a 1 MiB tmpfs: a few writes)
+            f.write(b"x" * 65536)
+            f.flush()
+            os.fsync(f.fileno())
+    latch.press_estop("console-1")
+    assert latch.persist_error is None  # the pre-sized file took it
+    restarted = MotionLatch.in_data_dir(small_tmpfs)
+    assert restarted.state.estop and restarted.state.estop_by == "console-1"
+    assert not list(small_tmpfs.glob(".motion_latch.json.*"))
