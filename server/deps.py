@@ -10,14 +10,16 @@ from server.console import ConsoleRuntime
 from server.parse_pool import ParsePool
 
 
-def get_console(request: Request) -> ConsoleRuntime:
+async def get_console(request: Request) -> ConsoleRuntime:
+    """Async: resolving it never waits for the thread pool sync routes share (the e-stop's
+    route must not, server/safety_path.py)."""
     return request.app.state.console
 
 
 ConsoleDep = Annotated[ConsoleRuntime, Depends(get_console)]
 
 
-def get_parse_pool(request: Request) -> ParsePool:
+async def get_parse_pool(request: Request) -> ParsePool:
     return request.app.state.parse_pool
 
 

@@ -1,6 +1,9 @@
 """ASGI middleware: only the console's own pages (and configured origins) may change state or
 open the viewer websocket; requests naming another Host are refused outright (DNS rebinding).
 
+Bulk reads (the episode export, the trials CSV) are checked like state changes: a foreign page
+must not be able to start them (they cost the server minutes of work).
+
 Requests with an `Authorization: Bearer` header (scripts) skip the Origin check: a browser
 cannot add that header to a cross-origin request without a CORS preflight, which this server
 never grants.
@@ -14,6 +17,8 @@ from server.asgi import ASGIApp, Receive, Scope, Send, header_map, send_json_err
 from server.origins import SAFE_METHODS, OriginPolicy
 
 logger = logging.getLogger(__name__)
+
+BULK_READS = frozenset({"/api/demos/export.zip", "/api/trials.csv"})
 
 
 class SameOriginGuard:
@@ -42,6 +47,8 @@ class SameOriginGuard:
 def _changes_state(scope: Scope, headers: dict[str, str]) -> bool:
     if headers.get("authorization", "").lower().startswith("bearer "):
         return False
+    if scope.get("path") in BULK_READS:
+        return True
     return scope["type"] == "websocket" or scope.get("method", "GET") not in SAFE_METHODS
 
 

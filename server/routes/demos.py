@@ -5,7 +5,7 @@ from __future__ import annotations
 import shutil
 from typing import Annotated, Any
 
-from fastapi import APIRouter, HTTPException, Query
+from fastapi import APIRouter, HTTPException, Query, Request
 from fastapi.responses import FileResponse
 from pydantic import BaseModel, Field
 from starlette.background import BackgroundTask
@@ -13,6 +13,7 @@ from starlette.background import BackgroundTask
 from server.demos.errors import DemoError
 from server.demos.export_request import export_zip, parse_episode_ids
 from server.deps import ConsoleDep
+from server.export_slots import RETRY_AFTER_S, ExportBusyError, ExportSlots
 from server.routes.params import IdPath, LimitQuery
 from server.storage import NotFoundError
 from server.storage.episode_store import EpisodeRecord
@@ -51,21 +52,30 @@ def list_episodes(console: ConsoleDep, limit: LimitQuery = 100) -> dict[str, Any
     return {"episodes": [episode_json(r) for r in console.demos.episodes.list_episodes(limit)]}
 
 
+_EXPORTS = ExportSlots()
+
+
 @router.get("/export.zip", response_class=FileResponse)
 def export_lerobot_zip(
     console: ConsoleDep,
+    request: Request,
     episodes: Annotated[
         str | None, Query(max_length=2000, description="ids, comma-separated (default: all)")
     ] = None,
 ) -> FileResponse:
-    """The episodes as a zipped LeRobotDataset v3.0 folder."""
+    """The episodes as a zipped LeRobotDataset v3.0 folder; one export at a time per client
+    (and two in all): 429 with Retry-After beyond."""
     try:
         ids = parse_episode_ids(episodes)
     except DemoError as e:
         raise HTTPException(422, str(e)) from e
     demos = console.demos
+    client = request.client.host if request.client is not None else "unknown"
     try:
-        path = export_zip(demos.episodes, demos.data_dir, ids, console.settings.demo_fps)
+        with _EXPORTS.slot(client):
+            path = export_zip(demos.episodes, demos.data_dir, ids, console.settings.demo_fps)
+    except ExportBusyError as e:
+        raise HTTPException(429, str(e), headers={"Retry-After": str(RETRY_AFTER_S)}) from e
     except NotFoundError as e:
         raise HTTPException(404, str(e)) from e
     except DemoError as e:

@@ -5,9 +5,11 @@ from __future__ import annotations
 from typing import Any
 
 from fastapi import APIRouter, HTTPException
+from fastapi.concurrency import run_in_threadpool
 from pydantic import BaseModel, Field
 
 from server.deps import ConsoleDep
+from server.safety_path import on_safety_path
 from server.teleop.service import TeleopError
 
 router = APIRouter(prefix="/api/teleop", tags=["teleoperation"])
@@ -45,16 +47,18 @@ def start(console: ConsoleDep) -> dict[str, Any]:
 
 
 @router.post("/stop")
-def stop(console: ConsoleDep) -> dict[str, Any]:
-    console.teleop.stop()
-    return console.teleop.status()
+async def stop(console: ConsoleDep) -> dict[str, Any]:
+    """On the safety path (server/safety_path.py): no other request can hold it up."""
+    await on_safety_path(console.teleop.stop)
+    return await on_safety_path(console.teleop.status)
 
 
 @router.post("/estop")
-def estop(console: ConsoleDep) -> dict[str, Any]:
-    """Latched at once, always; `stored` false (and `persist_error`) if the data directory
-    could not store it (every console shows it; re-arm and start are refused meanwhile)."""
-    console.teleop.press_estop()
+async def estop(console: ConsoleDep) -> dict[str, Any]:
+    """Latched at once, always, on the safety path; `stored` false (and `persist_error`) if
+    the data directory could not store it (every console shows it; re-arm and start are
+    refused meanwhile)."""
+    await on_safety_path(console.teleop.press_estop)
     error = console.latch.persist_error
     return {"ok": True, "stored": error is None, "persist_error": error}
 
@@ -70,11 +74,13 @@ def clear_fault(console: ConsoleDep) -> dict[str, Any]:
 
 
 @router.post("/deadman")
-def deadman(request: DeadmanRequest, console: ConsoleDep) -> dict[str, Any]:
+async def deadman(request: DeadmanRequest, console: ConsoleDep) -> dict[str, Any]:
     """`motion_enabled`: the console's own state after the request (running, not latched,
-    held); a press is 409 without control, while stopped or latched."""
+    held); a press is 409 without control, while stopped or latched. A release runs on the
+    safety path, a press in the shared pool."""
+    call = lambda: console.teleop.set_deadman(request.held, request.lease_s)  # noqa: E731
     try:
-        enabled = console.teleop.set_deadman(request.held, request.lease_s)
+        enabled = await (on_safety_path(call) if not request.held else run_in_threadpool(call))
     except TeleopError as e:
         raise HTTPException(409, str(e)) from e
     return {"ok": True, "motion_enabled": enabled}
