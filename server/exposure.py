@@ -31,6 +31,9 @@ TOKEN_HINT = (
 )
 
 
+MIN_TOKEN_CHARS = 16
+
+
 class ServeRefusedError(ConsoleError):
     """The console would expose real devices without authentication."""
 
@@ -66,10 +69,17 @@ def real_drivers(settings: Settings) -> list[str]:
 
 
 def check_exposure(settings: Settings, host: str | None = None) -> str | None:
-    """Raise ServeRefusedError for real devices exposed without a token; return a warning for
+    """Raise ServeRefusedError for a token shorter than MIN_TOKEN_CHARS and for real devices
+    exposed without a token; return a warning for
     exposed simulated ones (None when bound to loopback or protected by the token)."""
     host = settings.host if host is None else host
-    if is_loopback(host) or settings.auth_token:
+    token = settings.auth_token
+    if token and len(token) < MIN_TOKEN_CHARS:
+        raise ServeRefusedError(
+            f"refusing to serve: ATCONSOLE_AUTH_TOKEN has {len(token)} characters, at least "
+            f"{MIN_TOKEN_CHARS} are needed (a short token is guessed); {TOKEN_HINT}"
+        )
+    if is_loopback(host) or token:
         return None
     real = real_drivers(settings)
     if real:

@@ -32,7 +32,8 @@ def test_exposed_real_devices_need_the_token(tmp_path) -> None:
         check_exposure(exposed)
     assert "ATCONSOLE_HAND_DRIVER (modbus)" in str(info.value)
     assert "ATCONSOLE_HOST=127.0.0.1" in str(info.value)
-    assert check_exposure(exposed.model_copy(update={"auth_token": "s3cret"})) is None
+    long_token = "s3cret-0123456789"
+    assert check_exposure(exposed.model_copy(update={"auth_token": long_token})) is None
     assert check_exposure(exposed, host="127.0.0.1") is None
 
 
@@ -52,3 +53,20 @@ def test_serve_exits_before_binding(tmp_path, monkeypatch, caplog) -> None:
     with caplog.at_level(logging.ERROR):
         code = main(["serve", "--host", "0.0.0.0", "--data-dir", str(tmp_path)])
     assert code == 2 and "refusing to serve on 0.0.0.0" in caplog.text
+
+
+@pytest.mark.parametrize("token", ["x", "s3cret", "a" * 15])
+def test_a_short_token_is_refused_with_the_reason(tmp_path, token: str) -> None:
+    for host in ("127.0.0.1", "0.0.0.0"):
+        settings = Settings(data_dir=tmp_path, host=host, auth_token=token)
+        with pytest.raises(ServeRefusedError, match=f"has {len(token)} characters, at least 16"):
+            check_exposure(settings)
+    assert check_exposure(Settings(data_dir=tmp_path, auth_token="a" * 16)) is None
+
+
+def test_serve_refuses_a_short_token_before_binding(tmp_path, monkeypatch, caplog) -> None:
+    monkeypatch.setenv("ATCONSOLE_AUTH_TOKEN", "x")
+    monkeypatch.setattr("uvicorn.Server.run", lambda *a, **k: pytest.fail("must not start"))
+    with caplog.at_level(logging.ERROR):
+        code = main(["serve", "--data-dir", str(tmp_path)])
+    assert code == 2 and "ATCONSOLE_AUTH_TOKEN has 1 characters" in caplog.text
