@@ -238,6 +238,8 @@ class TeleopService:
         self._require_control("clearing a fault")
         if self.latch.state.fault is None:
             return
+        if self.latch.state.estop:  # recovering powers the hand (servo on): not while e-stopped
+            raise TeleopError("fault clear refused: the e-stop is latched (re-arm it first)")
         if self.controls.deadman_held():
             raise TeleopError("fault clear refused: release the enable switch (deadman) first")
         try:

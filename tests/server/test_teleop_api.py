@@ -308,3 +308,27 @@ def test_control_is_a_credential_a_spoofed_name_cannot_act(running_app, operator
         renewed.is_success
         and renewed.json()["credential"] == operator.headers["X-Atconsole-Control"]
     )
+
+
+class _CountingHand(SimHand):
+    """The simulated hand, reporting a fault and counting fault resets (which power it)."""
+
+    resets = 0
+    faulted = True
+
+    def reset_fault(self) -> None:
+        self.resets += 1
+        self.faulted = False
+
+
+def test_clear_fault_never_powers_the_hand_while_the_estop_is_latched(tmp_path) -> None:
+    with _CountingHand() as hand:
+        service = TeleopService(Settings(data_dir=tmp_path), None, hand)
+        service.latch.report_fault("hand link lost")
+        service.press_estop("console-1")
+        with pytest.raises(TeleopError, match="e-stop is latched"):
+            service.clear_fault()
+        assert hand.resets == 0 and service.latch.state.fault is not None
+        service.rearm()
+        service.clear_fault()
+        assert hand.resets == 1 and not service.latch.engaged
