@@ -82,6 +82,10 @@ class TeleopService:
         self.settings, self.arm, self.hand = settings, arm, hand
         self._before_start, self._busy = before_start, busy
         self._lock = threading.Lock()
+        # The operator's switches: a deadman press (control, latch and running checked, then
+        # pressed), its release when control is lost, and a re-arm (deadman checked, latch
+        # released) each run whole under it, so no check is stale when its action runs.
+        self._switches = threading.RLock()
         self.loop: TeleopLoop | None = None
         self._glove: Any = None
         self._tracking: Any = None
@@ -194,7 +198,7 @@ class TeleopService:
     def press_estop(self, by: str | None = None) -> None:
         """Latch the e-stop (anyone, any time, running or not): the drivers halt at once."""
         self.latch.press_estop(by or current_name())
-        self.controls.release_deadman()
+        self.release_deadman()  # also after a press that was being checked meanwhile
 
     def _require_running(self) -> TeleopLoop:
         if self.loop is None or not self.loop.running:
@@ -206,30 +210,35 @@ class TeleopService:
         enabled now (running, not latched, held). A press is refused (TeleopError) without
         control, while not running and while the latch is engaged."""
         if not held:
-            self.controls.release_deadman()  # anyone may release it
+            self.controls.release_deadman()  # anyone may release it, at once
             return False
-        self._require_control("enabling motion")
-        reason = self.latch.state.reason()
-        if reason:
-            raise TeleopError(f"enabling motion refused: {reason}")
-        self._require_running()
-        self.controls.press_deadman(lease)
-        return self.motion_enabled()
+        with self._switches:
+            self._require_control("enabling motion")
+            reason = self.latch.state.reason()
+            if reason:
+                raise TeleopError(f"enabling motion refused: {reason}")
+            self._require_running()
+            self.controls.press_deadman(lease)
+            return self.motion_enabled()
 
     def motion_enabled(self) -> bool:
         """The console's own view: teleoperation runs, nothing is latched, the deadman held."""
         return self.running and not self.latch.engaged and self.controls.deadman_held()
 
     def release_deadman(self) -> None:
+        """Released now, and again once a press being checked has finished (control lost)."""
         self.controls.release_deadman()
+        with self._switches:
+            self.controls.release_deadman()
 
     def rearm(self) -> None:
         """Release the e-stop latch (refused while the deadman is held)."""
-        self._require_control("re-arming")
-        try:
-            self.latch.rearm(self.controls.deadman_held())
-        except LatchError as e:
-            raise TeleopError(str(e)) from e
+        with self._switches:
+            self._require_control("re-arming")
+            try:
+                self.latch.rearm(self.controls.deadman_held())
+            except LatchError as e:
+                raise TeleopError(str(e)) from e
 
     def clear_fault(self) -> None:
         """Recover the faulted drivers (reopen a MotoROS link, reset a Modbus hand), then

@@ -115,6 +115,10 @@ class LatchAcrossRestarts(RuleBasedStateMachine):
 
     @rule()
     def clear_fault(self) -> None:
+        if self.fault and self.estop:  # recovering powers the hand: not while e-stopped
+            with pytest.raises(TeleopError, match="e-stop is latched"):
+                self.service.clear_fault()
+            return
         if self.fault and self.deadman:
             with pytest.raises(TeleopError, match="release the enable switch"):
                 self.service.clear_fault()
