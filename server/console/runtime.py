@@ -23,6 +23,7 @@ from operator_ui.component_panel import ComponentPanel
 from operator_ui.errors import OperatorUiError
 from operator_ui.teleop_panel import CalibrationActions, CalibrationPanel
 from server.calibration.finger_service import FingerCalibrationService
+from server.calibration.registration_bounds import RegistrationBounds
 from server.console.cell import ConsoleCell
 from server.console.cell_view import CellConsoleView
 from server.console.demo_motion import DemoMotion
@@ -31,13 +32,14 @@ from server.console.robot import LiveRobotLoop
 from server.console.targets import ConsoleTargets
 from server.console.teleop import ConsoleTeleop
 from server.console.trials import ConsoleTrials
-from server.core.client_identity import current_client
+from server.console.viewer_gate import ViewerGate
+from server.core.client_identity import current_credential
 from server.core.settings import Settings
 from server.demos.recorder import RecorderConfig
 from server.demos.service import DemoService, EpisodeTarget
 from server.jobs.runner import JobRunner
 from server.safety.latch import MotionLatch
-from server.safety.lease import ControlLease
+from server.safety.lease import ControlError, ControlLease
 from server.storage import (
     NotFoundError,
     Store,
@@ -63,7 +65,12 @@ class ConsoleRuntime:
         self.settings = settings
         settings.data_dir.mkdir(parents=True, exist_ok=True)
         self.store = Store.from_settings(settings)
-        self.cell_state = ConsoleCell(settings.cell, self.store, self._on_reachability_event)
+        bounds = RegistrationBounds(
+            settings.registration_max_shift_m, settings.registration_max_turn_deg
+        )
+        self.cell_state = ConsoleCell(
+            settings.cell, self.store, self._on_reachability_event, bounds
+        )
         # Generation checks the wrist this cell's hand mounting puts behind the palm.
         self.jobs = JobRunner(
             self.store,
@@ -76,12 +83,16 @@ class ConsoleRuntime:
         self.appliance: Appliance = appliance_data.load(record.source_path)
         self.appliance_id = record.id
         self.viser = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+        # Its port answers only the relay, which presents this process's secret
+        # (server/console/viewer_gate.py); before anything that can act is on the scene.
+        self.viewer_gate = ViewerGate()
+        self.viewer_gate.close(self.viser)
         self._lock = threading.RLock()
         self.scene = ConsoleScene(
             self.viser,
             self.appliance,
             self.cell,
-            on_ghost_click=lambda panel, key: self.targets.console_clicked(panel, key),
+            on_ghost_click=self._ghost_clicked,
             on_component_select=lambda panel, name: self.targets.console_selected(panel, name),
             on_trial=lambda success, note: self.trials.record_from_console(success, note),
             on_console_open=self._console_opened,
@@ -95,7 +106,7 @@ class ConsoleRuntime:
         # process: it is stored in the data directory).
         self.latch = MotionLatch.in_data_dir(settings.data_dir)
         self.control = ControlLease(
-            on_lost=lambda client: self.consoles.control_lost(client),
+            on_lost=lambda name: self.consoles.control_lost(name),
             connected=lambda: self.consoles.connected(),
         )
         self.demos = DemoService(
@@ -134,7 +145,10 @@ class ConsoleRuntime:
             self.viser, self.teleop, self.control, self.latch, on_engaged=self._stop_demo
         )
         self.calibration_panel = CalibrationPanel(
-            self.viser, CalibrationActions.of(self.finger_calibration), self.scene.notify
+            self.viser,
+            CalibrationActions.of(self.finger_calibration),
+            self.scene.notify,
+            run_as=self.consoles.run_as,
         )
         self.cell_view = CellConsoleView(
             self.viser,
@@ -143,10 +157,12 @@ class ConsoleRuntime:
             lambda: self.arm.read_state().positions,
             self.scene.notify,
             on_registered=self._appliance_moved,
+            run_as=self.consoles.run_as,
+            require_control=self._require_cell_control,
         )
         self.targets = ConsoleTargets(
             self.store, self.scene, self.cell_state, self.cell_view, self._lock,
-            on_retarget=self.demos.retarget,
+            on_retarget=self.demos.retarget, guard=self._guard_lock_change,
         )  # fmt: skip
         for component in self.targets.uploaded_components():
             self.targets.add_to_scene(component)
@@ -210,7 +226,26 @@ class ConsoleRuntime:
             self.scene.robot.set_caption(None)
 
     def _require_control(self, action: str) -> None:
-        self.control.check(current_client(), action)
+        self.control.check(current_credential(), action)
+
+    def _require_cell_control(self, action: str) -> None:
+        """Registering the cell moves the workspace guard: only the holder of control, and
+        never while teleoperation runs."""
+        if self.teleop.running:
+            raise ControlError(f"{action} refused: stop teleoperation first")
+        self._require_control(action)
+
+    def _guard_lock_change(self) -> None:
+        """While teleoperation runs the lock (the operator's target) is the holder's."""
+        if self.teleop.running:
+            self._require_control("changing the lock while teleoperation runs")
+
+    def _ghost_clicked(self, panel: ComponentPanel, key: str) -> None:
+        """A ghost click locks its AT as the console that clicked (refusals are shown there)."""
+        try:
+            self.consoles.run_as(panel.client_id, lambda: self.targets.console_clicked(panel, key))
+        except ControlError as e:
+            self.scene.set_details(f"**Not locked**: {e}")
 
     def stop(self) -> None:
         self.teleop.stop()
@@ -255,11 +290,13 @@ class ConsoleRuntime:
         if targets is not None:
             targets.redraw_everything()
 
-    def register_appliance(self, appliance_points: Any, world_points: Any, note: str = "") -> None:
-        """Fit, store and use the appliance pose from point pairs (RegistrationError if unusable);
-        every component's reachability is recomputed. The scene keeps drawing the appliance
-        where it was until the console restarts."""
-        self.cell_view.register(appliance_points, world_points, note)
+    def register_appliance(
+        self, appliance_points: Any, world_points: Any, note: str = "", confirm: bool = False
+    ) -> None:
+        """Fit, store and use the appliance pose from point pairs (RegistrationError if unusable;
+        out of the configured bounds needs `confirm`); every component's reachability is
+        recomputed. Needs control, and teleoperation stopped."""
+        self.cell_view.register(appliance_points, world_points, note, confirm)
 
     def cell_json(self) -> dict[str, Any]:
         return self.cell_view.as_json()

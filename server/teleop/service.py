@@ -6,8 +6,8 @@ the deadman and the control lease (server/safety/lease.py). The e-stop works whe
 loop runs: the latch halts the arm and hand drivers at once, and they refuse motion until the
 latch is released (re-arm, fault clear). Starting while latched is refused with the reason.
 Every action that can lead to motion (start, deadman, clutch, re-arm, fault clear) needs the
-caller (`current_client()`) to hold control when a control lease is given; the e-stop and stop
-need nothing.
+caller's credential (`current_credential()`) to hold control when a control lease is given; the
+e-stop and stop need nothing.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from drivers.arm.arm import ArmDriver
 from drivers.errors import DriverError
 from drivers.hand.hand import HandDriver
 from mapping import lut_file
-from server.core.client_identity import current_client
+from server.core.client_identity import current_credential, current_name
 from server.core.settings import Settings
 from server.errors import ServerError
 from server.safety.latch import LatchError, LatchState, MotionLatch
@@ -84,6 +84,10 @@ class TeleopService:
         self.settings, self.arm, self.hand = settings, arm, hand
         self._before_start, self._busy = before_start, busy
         self._lock = threading.Lock()
+        # The operator's switches: a deadman press (control, latch and running checked, then
+        # pressed), its release when control is lost, and a re-arm (deadman checked, latch
+        # released) each run whole under it, so no check is stale when its action runs.
+        self._switches = threading.RLock()
         self.loop: TeleopLoop | None = None
         self._glove: Any = None
         self._tracking: Any = None
@@ -114,7 +118,7 @@ class TeleopService:
     def _require_control(self, action: str) -> None:
         if self.control is not None:
             try:
-                self.control.check(current_client(), action)
+                self.control.check(current_credential(), action)
             except ControlError as e:
                 raise TeleopError(str(e)) from e
 
@@ -125,7 +129,7 @@ class TeleopService:
             if self.running:
                 return
             self._require_control("starting teleoperation")
-            reason = self.latch.state.reason() or self._busy()
+            reason = self.latch.state.reason() or self.latch.storable_reason() or self._busy()
             if reason:
                 raise TeleopError(f"teleoperation not started: {reason}")
             self.controls.release_deadman()  # a new session never inherits a held enable
@@ -161,7 +165,7 @@ class TeleopService:
             latch=self.latch,
         )
         if self.hooks is not None:  # before the first cycle: the episode has every one
-            self._tell(lambda: self.hooks.started(self.loop, current_client()))
+            self._tell(lambda: self.hooks.started(self.loop, current_name()))
         self.loop.start()
 
     def _tell(self, call: Callable[[], None]) -> None:
@@ -195,32 +199,48 @@ class TeleopService:
 
     def press_estop(self, by: str | None = None) -> None:
         """Latch the e-stop (anyone, any time, running or not): the drivers halt at once."""
-        self.latch.press_estop(by or current_client())
-        self.controls.release_deadman()
+        self.latch.press_estop(by or current_name())
+        self.release_deadman()  # also after a press that was being checked meanwhile
 
     def _require_running(self) -> TeleopLoop:
         if self.loop is None or not self.loop.running:
             raise TeleopError("teleoperation is not running: start it first")
         return self.loop
 
-    def set_deadman(self, held: bool, lease: float | None = None) -> None:
+    def set_deadman(self, held: bool, lease: float | None = None) -> bool:
+        """Press (for `lease` s, or until released) or release the deadman; True if motion is
+        enabled now (running, not latched, held). A press is refused (TeleopError) without
+        control, while not running and while the latch is engaged."""
         if not held:
-            self.controls.release_deadman()  # anyone may release it
-            return
-        self._require_control("enabling motion")
-        self._require_running()
-        self.controls.press_deadman(lease)
+            self.controls.release_deadman()  # anyone may release it, at once
+            return False
+        with self._switches:
+            self._require_control("enabling motion")
+            reason = self.latch.state.reason()
+            if reason:
+                raise TeleopError(f"enabling motion refused: {reason}")
+            self._require_running()
+            self.controls.press_deadman(lease)
+            return self.motion_enabled()
+
+    def motion_enabled(self) -> bool:
+        """The console's own view: teleoperation runs, nothing is latched, the deadman held."""
+        return self.running and not self.latch.engaged and self.controls.deadman_held()
 
     def release_deadman(self) -> None:
+        """Released now, and again once a press being checked has finished (control lost)."""
         self.controls.release_deadman()
+        with self._switches:
+            self.controls.release_deadman()
 
     def rearm(self) -> None:
         """Release the e-stop latch (refused while the deadman is held)."""
-        self._require_control("re-arming")
-        try:
-            self.latch.rearm(self.controls.deadman_held())
-        except LatchError as e:
-            raise TeleopError(str(e)) from e
+        with self._switches:
+            self._require_control("re-arming")
+            try:
+                self.latch.rearm(self.controls.deadman_held())
+            except LatchError as e:
+                raise TeleopError(str(e)) from e
 
     def clear_fault(self) -> None:
         """Recover the faulted drivers (reopen a MotoROS link, reset a Modbus hand), then
@@ -229,6 +249,8 @@ class TeleopService:
         self._require_control("clearing a fault")
         if self.latch.state.fault is None:
             return
+        if self.latch.state.estop:  # recovering powers the hand (servo on): not while e-stopped
+            raise TeleopError("fault clear refused: the e-stop is latched (re-arm it first)")
         if self.controls.deadman_held():
             raise TeleopError("fault clear refused: release the enable switch (deadman) first")
         try:
@@ -260,11 +282,12 @@ class TeleopService:
             "last_error": self.last_error,
             "estop_latched": latch.estop,
             "fault": latch.fault,
-            "latch": latch.as_dict(),
+            "latch": self.latch.as_dict(),
+            "motion_enabled": self.motion_enabled(),
             "alignment": self.alignment(),
         }
         if self.control is not None:
-            out["control"] = self.control.as_dict(current_client())
+            out["control"] = self.control.as_dict(current_credential())
         if loop is None:
             return out
         out["finger_lut"] = str(self.lookup_path)

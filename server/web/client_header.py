@@ -1,15 +1,22 @@
-"""The ASGI middleware that names each HTTP request's client from its X-Atconsole-Client
-header (server/core/client_identity.py keeps who is acting)."""
+"""The ASGI middleware that sets each HTTP request's caller from its X-Atconsole-Control and
+X-Atconsole-Client headers (server/core/client_identity.py keeps who is acting)."""
 
 from __future__ import annotations
 
-from server.core.client_identity import CLIENT_HEADER, VALID_NAME, current
+from server.core.client_identity import (
+    CLIENT_HEADER,
+    CONTROL_HEADER,
+    VALID_CREDENTIAL,
+    VALID_NAME,
+    Caller,
+    current_caller,
+)
 from server.web.asgi import ASGIApp, Receive, Scope, Send
 
 
 class ClientIdentity:
-    """Sets `current_client()` from the X-Atconsole-Client header for each HTTP request (a
-    malformed name counts as none)."""
+    """Sets the caller from the X-Atconsole-Control and X-Atconsole-Client headers for each
+    HTTP request (a malformed value counts as none)."""
 
     def __init__(self, app: ASGIApp) -> None:
         self.app = app
@@ -18,13 +25,17 @@ class ClientIdentity:
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return
-        name = None
+        name = credential = None
         for key, value in scope.get("headers") or []:
-            if key.decode("latin-1").lower() == CLIENT_HEADER:
+            header = key.decode("latin-1").lower()
+            if header == CLIENT_HEADER:
                 text = value.decode("latin-1").strip()
                 name = text if VALID_NAME.match(text) else None
-        token = current.set(name)
+            elif header == CONTROL_HEADER:
+                text = value.decode("latin-1").strip()
+                credential = text if VALID_CREDENTIAL.match(text) else None
+        token = current_caller.set(Caller(credential, name))
         try:
             await self.app(scope, receive, send)
         finally:
-            current.reset(token)
+            current_caller.reset(token)
