@@ -280,7 +280,12 @@ class ComponentPanel:
                 component_name, vis_T_object, at_set.templates if at_set else ()
             )
             self._vis_T_object = vis_T_object
-            self.not_holding_checkbox.disabled = not self._not_holding()
+            try:
+                self.not_holding_checkbox.disabled = not self._not_holding()
+            except RuntimeError as e:  # the client just left: viser removed its GUI first
+                if "removed" not in str(e):
+                    raise
+                return
             self._show_not_holding()
             self._filters_changed()
 
