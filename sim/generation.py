@@ -68,6 +68,7 @@ class GenerationConfig:
     trial: TrialConfig = field(default_factory=TrialConfig)
     region: RegionConfig = field(default_factory=RegionConfig)
     validation: ValidationConfig = field(default_factory=ValidationConfig)
+    characterize: bool = True  # margin and perturbed runs for the offered ATs (not a preview's)
 
 
 def generate(
@@ -175,6 +176,8 @@ def _validate(
             spec, config.validation, neighbours, executor, workers, more_done
         )
         validated = [*first, *more]
+    if not config.characterize:  # a preview: the full run measures the margins
+        return validated
     # The grasps the set will offer get their extraction margin and perturbed runs.
     return characterize_offered(spec, config.validation, validated, config.keep, executor, workers)
 

@@ -179,9 +179,12 @@ def _child_main(sender: Connection, parent_pid: int, request: GenerationRequest)
 
 def preview_config(config: GenerationConfig, preview_trials: int) -> GenerationConfig:
     """The preview pass of a run: `preview_trials` trials, at most PREVIEW_CANDIDATES
-    validated."""
+    validated, without the offered ATs' margin and perturbed runs (the full run measures them)."""
     return replace(
-        config, trials=preview_trials, candidates=min(config.candidates, PREVIEW_CANDIDATES)
+        config,
+        trials=preview_trials,
+        candidates=min(config.candidates, PREVIEW_CANDIDATES),
+        characterize=False,
     )
 
 
