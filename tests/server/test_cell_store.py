@@ -9,14 +9,15 @@ import pytest
 from sqlalchemy import inspect, text
 
 from mapping.reachability import Reachability
+from server.core.settings import Settings
 from server.storage import MIGRATIONS, StorageError, Store, migrate
 from server.storage.cell_store import CellStore
 from sim.transforms import se3
-from tests.server.test_storage import MICROWAVE, component_id, open_store, sample_at_set
+from tests.server.test_storage import MICROWAVE, component_id, sample_at_set
 
 
 def test_migration_3_adds_the_cell_state_to_a_version_2_database(tmp_path: Path) -> None:
-    s = open_store(tmp_path)
+    s = Store.from_settings(Settings(data_dir=tmp_path))
     s.add_appliance_from_file(MICROWAVE)
     record = s.save_at_set(component_id(s, "C"), None, sample_at_set())
     with s.engine.begin() as c:  # make it look like a version 2 database
@@ -33,7 +34,7 @@ def test_migration_3_adds_the_cell_state_to_a_version_2_database(tmp_path: Path)
 
 @pytest.fixture
 def cells(tmp_path: Path) -> CellStore:
-    store = open_store(tmp_path)
+    store = Store.from_settings(Settings(data_dir=tmp_path))
     yield CellStore(store)
     store.close()
 
@@ -71,7 +72,7 @@ def test_bad_registrations_are_refused(cells: CellStore, pose, residuals, match)
 
 
 def test_reachability_is_kept_per_cell(tmp_path: Path) -> None:
-    store: Store = open_store(tmp_path)
+    store: Store = Store.from_settings(Settings(data_dir=tmp_path))
     store.add_appliance_from_file(MICROWAVE)
     record = store.save_at_set(component_id(store, "C"), None, sample_at_set())
     cells = CellStore(store)
