@@ -29,21 +29,15 @@ pytestmark = pytest.mark.both_backends
 
 
 def _as_previous_version(database_url: str) -> None:
-    """Turn a current database back into what schema version 4 wrote: the same tables without
-    the jobs' owner and heartbeat columns (and their index), version 5 not recorded."""
-    assert PREVIOUS == 4, "update this test's downgrade to the new latest migration"
+    """Turn a current database back into what schema version 5 wrote: the same tables without
+    the AT sets' kept caging grasps that did not hold (`not_holding`), version 6 not recorded."""
+    assert PREVIOUS == 5, "update this test's downgrade to the new latest migration"
     engine = make_engine(database_url)
     with engine.begin() as c:
-        for index in (
-            "ix_generation_jobs_owner", "ix_generation_jobs_component_id_id",
-            "ix_extraction_trials_at_id_id", "ix_episodes_ended_at",
-        ):  # fmt: skip
-            c.execute(text(f"DROP INDEX {index}"))
-        c.execute(text("ALTER TABLE generation_jobs DROP COLUMN owner"))
-        c.execute(text("ALTER TABLE generation_jobs DROP COLUMN heartbeat_at"))
-        c.execute(text("DELETE FROM schema_version WHERE version = 5"))
-    columns = {c["name"] for c in inspect(engine).get_columns("generation_jobs")}
-    assert not {"owner", "heartbeat_at"} & columns and current_version(engine) == PREVIOUS
+        c.execute(text("ALTER TABLE at_sets DROP COLUMN not_holding"))
+        c.execute(text("DELETE FROM schema_version WHERE version = 6"))
+    columns = {c["name"] for c in inspect(engine).get_columns("at_sets")}
+    assert "not_holding" not in columns and current_version(engine) == PREVIOUS
     engine.dispose()
 
 

@@ -128,15 +128,15 @@ def component_id(store: Store, name: str) -> int:
 # --- schema --------------------------------------------------------------------------------
 def test_migrations_are_versioned_and_idempotent(database_url: str, tmp_path: Path) -> None:
     s = open_store(database_url, tmp_path)
-    assert s.schema_version == len(MIGRATIONS) == 5
+    assert s.schema_version == len(MIGRATIONS) == 6
     assert TABLES <= set(inspect(s.engine).get_table_names())
-    assert migrate(s.engine) == 5  # nothing left to apply
+    assert migrate(s.engine) == 6  # nothing left to apply
     with s.engine.connect() as c:
         versions = c.execute(text("SELECT version FROM schema_version")).scalars().all()
-        assert versions == [1, 2, 3, 4, 5]
+        assert versions == [1, 2, 3, 4, 5, 6]
     s.close()
     again = open_store(database_url, tmp_path)  # reopening does not re-run migration 1
-    assert again.schema_version == 5
+    assert again.schema_version == 6
     again.close()
 
 
