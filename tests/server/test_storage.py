@@ -455,8 +455,10 @@ def test_schema_has_nothing_sqlite_specific() -> None:
     assert "JSON" in str(CreateTable(Base.metadata.tables["ats"]).compile(dialect=dialect))
 
 
-def test_a_set_without_ats_keeps_the_grasps_that_did_not_hold(tmp_path: Path) -> None:
-    s = open_store(tmp_path)
+def test_a_set_without_ats_keeps_the_grasps_that_did_not_hold(
+    database_url: str, tmp_path: Path
+) -> None:
+    s = open_store(database_url, tmp_path)
     s.add_appliance_from_file(MICROWAVE)
     failing = [
         dataclasses.replace(t, validation=dataclasses.replace(t.validation, extracted=False))
