@@ -240,11 +240,14 @@ class GhostLayer:
             self._sync_labels(poses)  # the lock may have changed with the same ghosts drawn
 
     def _sync_labels(self, poses: NDArray[np.float64]) -> None:
-        """A label for the locked ghost only (at its palm, `poses` (N, links, 4, 4) in instance
-        order; the others' ranks and scores are in the panel, so labels do not pile up over the
-        part): a label no longer wanted removed, a new one added, a kept one left."""
-        wanted = [
-            self._templates[i].id for i in self._shown if self._templates[i].id == self._locked
+        """A label for the locked ghost only, or for every ghost of a grey layer (at its palm,
+        `poses` (N, links, 4, 4) in instance order; the others' ranks and scores are in the
+        panel, so labels do not pile up over the part): a label no longer wanted removed, a new
+        one added, a kept one left."""
+        wanted = [  # a grey layer (never a target) labels each ghost: "does not hold ..."
+            self._templates[i].id
+            for i in self._shown
+            if self._grey or self._templates[i].id == self._locked
         ]
         for at_id in [a for a in self._labels if a not in wanted]:
             self._labels.pop(at_id).remove()
