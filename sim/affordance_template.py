@@ -77,7 +77,9 @@ class GenerationStats:
     workers: int
     validation: ValidationStats
     # Per sampling stratum (face or hook) and for the refinements of near misses, the counts of
-    # samples, trials, caging and opposing trials (sim/generation_trials.sampling_stats).
+    # samples, trials, caging and opposing trials (sim/generation_trials.sampling_stats); and
+    # "neighbours": the neighbours of holding grasps validated beyond the candidate quota
+    # {"validated", "extracted"} (sim/generation.py).
     sampling: dict[str, Any] = field(default_factory=dict)
 
 

@@ -123,7 +123,7 @@ def generate(
                 extracting_shown = extracting
                 partial(assemble(validated))
 
-        validated = _validate(
+        validated, sampling["neighbours"] = _validate(
             spec, config, outcomes, refined, executor, workers, progress,
             validated_so_far if partial is not None else None,
         )  # fmt: skip
@@ -141,11 +141,12 @@ def _validate(
     workers: int,
     progress: ProgressCallback | None = None,
     validated_so_far: Callable[[list[ValidatedGrasp]], None] | None = None,
-) -> list[ValidatedGrasp]:
+) -> tuple[list[ValidatedGrasp], dict[str, int]]:
     """Validate up to `candidates` diverse opposing caging trials (the sampled ones and the
     refinements of near misses) in the workers (candidate_validation.py), then the opposing
     caging neighbours of those that held (sim/sampling_plan.py), distinct from every
-    candidate."""
+    candidate. Returns the validated grasps and the neighbours' counts {"validated",
+    "extracted"} (the neighbours are validated beyond the `candidates` quota)."""
     candidates = choose_candidates([*outcomes, *refined], config.candidates)
     trials = sum(not isinstance(o, str) for o in outcomes)
     caging = sum(not isinstance(o, str) and o.caging for o in outcomes)
@@ -166,7 +167,7 @@ def _validate(
         and opposes(t)
         and all(are_distinct(t.object_T_palm, c.object_T_palm) for c in candidates)
     ]
-    validated = first
+    more: list[ValidatedGrasp] = []
     if neighbours:
 
         def more_done(more_validated: list[ValidatedGrasp]) -> None:
@@ -175,11 +176,15 @@ def _validate(
         more = validate_candidates(
             spec, config.validation, neighbours, executor, workers, more_done
         )
-        validated = [*first, *more]
+    counts = {"validated": len(more), "extracted": sum(g.validation.extracted for g in more)}
+    validated = [*first, *more]
     if not config.characterize:  # a preview: the full run measures the margins
-        return validated
+        return validated, counts
     # The grasps the set will offer get their extraction margin and perturbed runs.
-    return characterize_offered(spec, config.validation, validated, config.keep, executor, workers)
+    offered = characterize_offered(
+        spec, config.validation, validated, config.keep, executor, workers
+    )
+    return offered, counts
 
 
 def neighbours_of(

@@ -281,9 +281,10 @@ def test_the_shipped_parts_sets_are_validated_and_say_how_they_fare() -> None:
     assert v.verdict.startswith(("meets", "BELOW"))
 
 
-def test_a_grasp_that_fails_is_validated_again_with_the_retry_preload(spec_c) -> None:
-    """Commanded at its contact posture (no preload) the cube slips from some grasps; validated
-    again at a 0.25 rad preload, more extract, and an AT that did so carries that posture."""
+def test_the_retry_preload_extracts_nothing_the_tendon_pull_did_not(spec_c) -> None:
+    """Under the tendon drive the grip is the tendon's pull, not how far past contact the fingers
+    are commanded: a failed grasp validated again at a 0.25 rad preload extracts no more (a
+    posture-driven grip would, docs/grasp_validation.md), and the set records the retry."""
 
     def run(retry: tuple[float, ...]):
         validation = ValidationConfig(preload_rad=0.0, retry_preloads_rad=retry)
@@ -293,9 +294,13 @@ def test_a_grasp_that_fails_is_validated_again_with_the_retry_preload(spec_c) ->
         return generate(spec_c, config)
 
     once, retried = run(()), run((0.25,))
-    assert once.stats.validation.candidates == retried.stats.validation.candidates == 12
-    assert retried.stats.validation.extracted > once.stats.validation.extracted
+    for run_set in (once, retried):  # the quota of 12, then the neighbours of those that held
+        neighbours = run_set.stats.sampling["neighbours"]["validated"]
+        assert run_set.stats.validation.candidates == 12 + neighbours
+    assert once.stats.validation.extracted >= 1
+    assert retried.stats.validation.extracted == once.stats.validation.extracted
     assert retried.parameters["retry_preloads_rad"] == [0.25]
+    assert [t.id for t in retried.templates] == [t.id for t in once.templates]
 
     def preloaded(template) -> bool:
         return any(
@@ -304,5 +309,4 @@ def test_a_grasp_that_fails_is_validated_again_with_the_retry_preload(spec_c) ->
         )
 
     assert not any(preloaded(t) for t in once.templates)  # preload 0: commanded = contact
-    assert any(preloaded(t) for t in retried.templates)
     assert all(t.validation.extracted for t in retried.templates)

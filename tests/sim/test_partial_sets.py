@@ -24,7 +24,10 @@ def test_partial_sets_grow_with_each_grasp_that_holds_and_end_at_the_set(tmp_pat
     extracting = [p.stats.validation.extracted for p in partials]
     assert extracting == sorted(set(extracting)) and extracting[0] >= 1  # one more each time
     assert extracting[-1] == final.stats.validation.extracted
-    assert partials[0].stats.validation.candidates < final.stats.validation.candidates == 12
+    # The quota of 12 sampled candidates, then the neighbours of those that held.
+    neighbours = final.stats.sampling["neighbours"]["validated"]
+    assert partials[0].stats.validation.candidates < final.stats.validation.candidates
+    assert final.stats.validation.candidates == 12 + neighbours
     for p in partials:
         assert p.templates and all(t.validation.extracted for t in p.templates)
         assert p.stats.trials_run == final.stats.trials_run
