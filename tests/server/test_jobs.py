@@ -100,6 +100,11 @@ def test_scene_of_an_uploaded_component(store: Store) -> None:
     assert spec.appliance == "microwave" and len(spec.obstacles) == 2  # B and C, not the old A
 
 
+# The cube's run: a quarter of its validated grasps hold (squeezed, most turn it more than the
+# protocol's 5 degrees), so it takes some twelve candidates to find a few.
+CUBE_TRIALS, CUBE_CANDIDATES = 48, 12
+
+
 def _holdable_cube(store: Store) -> int:
     """A free-standing 5 cm cube of 0.1 kg: a part the hand holds (most of the shipped parts'
     grasps fail validation at the few trials these tests run)."""
@@ -111,24 +116,27 @@ def test_generation_job_runs_to_done(settings: Settings, store: Store) -> None:
     store.add_appliance_from_file(MICROWAVE)
     cid = _holdable_cube(store)
     events = Events()
-    runner = JobRunner(store, settings, events)
+    cube_settings = settings.model_copy(
+        update={"generation_trials": CUBE_TRIALS, "generation_candidates": CUBE_CANDIDATES}
+    )
+    runner = JobRunner(store, cube_settings, events)
     job = runner.submit(cid)
     runner.start()
     assert runner.wait_idle(JOB_TIMEOUT_S)
     runner.stop()
     done = store.get_job(job.id)
     assert done.status == "done", done.message
-    assert (done.trials_done, done.trials_total) == (30, 30)
+    assert (done.trials_done, done.trials_total) == (CUBE_TRIALS, CUBE_TRIALS)
     assert done.caging_so_far > 0 and done.first_at_visible_at is not None
     assert done.started_at <= done.first_at_visible_at <= done.finished_at
     statuses = [e["status"] for e in events.of(job.id) if e["type"] == "job"]
     assert statuses[:2] == ["queued", "running"] and statuses[-1] == "done"
     progress = [e["trials_done"] for e in events.of(job.id) if e.get("status") == "running"]
-    assert progress == sorted(progress) and progress[-1] == 30
+    assert progress == sorted(progress) and progress[-1] == CUBE_TRIALS
     (ats_event,) = [e for e in events.of(job.id) if e["type"] == "ats"]
     at_set = store.latest_at_set(cid)
     assert ats_event["component_id"] == cid and ats_event["count"] == len(at_set.templates) >= 1
-    assert at_set.component == "cube" and at_set.parameters["trials"] == 30
+    assert at_set.component == "cube" and at_set.parameters["trials"] == CUBE_TRIALS
     assert all(t.caging and t.validation.extracted for t in at_set.templates)
     assert store.latest_at_set_record(cid).job_id == job.id
 
@@ -193,9 +201,9 @@ def test_preview_is_shown_first_and_not_stored(tmp_path: Path, database_url: str
     settings = Settings(
         data_dir=tmp_path,
         database_url=database_url,
-        generation_trials=90,
-        generation_preview_trials=30,
-        generation_candidates=6,
+        generation_trials=2 * CUBE_TRIALS,
+        generation_preview_trials=CUBE_TRIALS,
+        generation_candidates=CUBE_CANDIDATES,
         generation_workers=1,
     )
     store = Store.from_settings(settings)
@@ -213,11 +221,11 @@ def test_preview_is_shown_first_and_not_stored(tmp_path: Path, database_url: str
         assert kinds[-1] == "ats" and kinds[:-1] and set(kinds[:-1]) == {"preview"}
         previews = [e["at_set"] for e in events.of(job.id) if e["type"] == "preview"]
         for preview in previews:
-            assert preview.stats.trials_run == 30 and preview.templates
+            assert preview.stats.trials_run == CUBE_TRIALS and preview.templates
         ids = [tuple(t.id for t in p.templates) for p in previews]
         assert len(set(ids)) == len(ids)  # a preview is sent again only when its ATs changed
         final = store.latest_at_set(cube)
-        assert final is not None and final.stats.trials_run == 90
+        assert final is not None and final.stats.trials_run == 2 * CUBE_TRIALS
         assert len(store.list_jobs()) == 1
     finally:
         store.close()
