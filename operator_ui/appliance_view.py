@@ -147,11 +147,10 @@ class ApplianceView:
         """The parts' labels, by component name."""
         return dict(self._labels)
 
-    def show_labels_except(self, hidden: str | None) -> None:
-        """Show every part's label but `hidden`'s (the locked part: its ghost's label is drawn
-        there instead, and the two would overlap)."""
-        for name, label in self._labels.items():
-            visible = name != hidden
+    def show_labels(self, visible: bool) -> None:
+        """Show or hide every part's label (hidden while a target is locked: the target's
+        ghost label is the one the operator needs, and a part's label could cover it)."""
+        for label in self._labels.values():
             if label.visible != visible:
                 label.visible = visible
 

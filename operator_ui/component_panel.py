@@ -25,6 +25,7 @@ from operator_ui.ghost_legend import COLOR_MODE_LABELS, LEGEND, format_validatio
 from operator_ui.ghost_style import NOT_HOLDING_TEXT, GhostFilter, not_holding_label
 from operator_ui.ghosts import GhostLayer, GhostsHost
 from operator_ui.hand_geometry import HandGeometry
+from operator_ui.part_labels import PartLabels
 from sim.affordance_template import QUALITY_LEVELS, AffordanceTemplate, ATSet
 
 DEFAULT_TOP_N = 3  # the best few ghosts by default; the rest on demand
@@ -86,6 +87,17 @@ class ComponentPanel:
             host, hand, lambda _key: None, root="/not_holding", label=not_holding_label, grey=True
         )
         self._vis_T_object: NDArray[np.float64] | None = None
+        # This console's copies of the parts' labels, laid out for its camera (a client only).
+        self.part_labels = (
+            PartLabels(
+                host,
+                appliance_view,
+                lambda: [*self.ghosts.labels, *self.not_holding.labels],
+                lambda: self._highlighted,
+            )
+            if isinstance(host, viser.ClientHandle)
+            else None
+        )
         self._build_gui(folders)
 
     @property
@@ -245,6 +257,7 @@ class ComponentPanel:
                 self._quiet = False
             self.component_markdown.content = self._describe(name)
             self._highlight_component(name)
+        self.refresh_part_labels()
 
     # --- ATs and the lock --------------------------------------------------------------------
     def show_ats(
@@ -301,6 +314,7 @@ class ComponentPanel:
                 return
             wanted = self._not_holding() if self.not_holding_checkbox.value else ()
             self.not_holding.set_templates(self.component, self._vis_T_object, wanted)
+        self.refresh_part_labels()
 
     def set_unreachable(self, at_keys: frozenset[str] | Mapping[str, str]) -> None:
         with self._lock:
@@ -314,6 +328,12 @@ class ComponentPanel:
             if not self._closed:
                 known = at_key is not None and self.ghosts.template(at_key) is not None
                 self.ghosts.set_locked(at_key if known else None)
+        self.refresh_part_labels()
+
+    def refresh_part_labels(self) -> None:
+        """Lay this console's part labels out again (the shared ones or its ghosts changed)."""
+        if self.part_labels is not None and not self._closed:
+            self.part_labels.refresh()
 
     def close(self, remove_elements: bool = False) -> None:
         """Stop drawing into this console. `remove_elements` removes its GUI elements and
@@ -322,6 +342,8 @@ class ComponentPanel:
             if self._closed:
                 return
             self._closed = True
+            if self.part_labels is not None:
+                self.part_labels.close(remove_elements)
             if remove_elements:
                 self.ghosts.clear()
                 self.not_holding.clear()

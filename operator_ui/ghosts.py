@@ -258,9 +258,12 @@ class GhostLayer:
                 continue
             label = self._labels.get(template.id)
             if label is None:
+                text = self._label(i + 1, template)
+                if not self._grey:  # the locked target's: it names its part (whose label gives way)
+                    text = f"{self._component} · {text}"
                 label = self._server.scene.add_label(
                     f"{self._root}/{self._component}/labels/{template.id}",
-                    self._label(i + 1, template),
+                    text,
                     position=tuple(poses[row, 0, :3, 3]),
                     font_screen_scale=0.8,
                     anchor="top-left",  # below the palm: clear of the parts' labels above them

@@ -282,10 +282,10 @@ class ConsoleScene:
     ) -> None:
         """Show `at_key` as the locked target for every console: its approach path and
         pre-grasp pose onto `vis_T_palm` (4x4, vis) from `standoff_m` back; None clears it.
-        Each console draws the locked ghost itself (`ComponentPanel.set_locked`); the label of
-        the locked `component` gives way to the ghost's."""
+        Each console draws the locked ghost itself (`ComponentPanel.set_locked`); the parts'
+        labels give way to its label (which names the `component`) until the lock is cleared."""
         with self._lock:
-            self.appliance_view.show_labels_except(None if at_key is None else component)
+            self.appliance_view.show_labels(at_key is None)
             self.locked = at_key
             self._locked_vis_T_palm = None if vis_T_palm is None else np.array(vis_T_palm)
             if at_key is None or vis_T_palm is None:

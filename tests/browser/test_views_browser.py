@@ -161,48 +161,95 @@ def _intersect(a, b) -> bool:
     return a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]
 
 
+def _shown_label_rects(console, panel, client, viewport) -> list[tuple[str, tuple]]:
+    labels = [  # the console's own copies of the parts' labels, laid out for its camera
+        *panel.part_labels.handles.values(),
+        *panel.ghosts.labels,
+        *([console.scene.robot.caption] if console.scene.robot.caption else []),
+    ]
+    rects = [(label.text, label_rect(client, label, viewport)) for label in labels if label.visible]
+    return [(text, r) for text, r in rects if r is not None]
+
+
+def _overlapping(shown: list[tuple[str, tuple]]) -> list[str]:
+    return [
+        f"{text_a!r} {a} overlaps {text_b!r} {b}"
+        for i, (text_a, a) in enumerate(shown)
+        for text_b, b in shown[i + 1 :]
+        if _intersect(a, b)
+    ]
+
+
+def _assert_apart(view: str, console, panel, client, viewport) -> list[tuple[str, tuple]]:
+    """The shown labels' rectangles once the console has laid them out for this view (the
+    layout follows the camera's reports); fails if two still overlap."""
+    try:
+        _wait(
+            lambda: not _overlapping(_shown_label_rects(console, panel, client, viewport)),
+            what="the labels laid apart",
+            timeout=5.0,
+        )
+    except AssertionError:
+        pass
+    shown = _shown_label_rects(console, panel, client, viewport)
+    assert not _overlapping(shown), f"{view}: {_overlapping(shown)}"
+    return shown
+
+
+def _show_view(page, console, client, view: str) -> None:
+    page.get_by_role("button", name=view, exact=True).click()
+    expected = (
+        console.scene.views[view].position
+        if view != "Hand follow"
+        else hand_follow_view(
+            console.scene.robot.vis_T_palm, console.targets.locked.vis_T_palm
+        ).position
+    )
+    _wait(
+        lambda: np.linalg.norm(client.camera.position - expected) < 0.02,
+        what=f"the {view} camera",
+    )
+
+
 def test_no_two_labels_overlap_in_any_view(running_console: RunningConsole, browser) -> None:
     from tests.browser.test_console_browser import open_console
 
     console, http = running_console.console, running_console.http
     component = next(c for c in http.get("/api/components").json() if c["name"] == "A")
     at = http.get(f"/api/components/{component['id']}/ats").json()[0]
-    assert http.put("/api/lock", json={"at_id": at["id"], "confirm_unreachable": True}).is_success
     page, client, panel = open_console(running_console, browser)
     viewport = page.viewport_size
     try:
+        # Nothing locked: the parts' labels, apart in every view.
+        for view in ("Operator view", "Top", "Side"):
+            _show_view(page, console, client, view)
+            shown = _assert_apart(view, console, panel, client, viewport)
+            assert len(shown) >= 2, (view, shown)  # the test sees labels to compare
+        # Locked: the parts' labels give way to the target's, which names its part.
+        lock = {"at_id": at["id"], "confirm_unreachable": True}
+        assert http.put("/api/lock", json=lock).is_success
         _wait(lambda: panel.ghosts.labels, what="the locked ghost's label")
-        # The locked part's label gives way to its ghost's; the other parts keep theirs.
-        part_labels = console.scene.appliance_view.labels
-        assert not part_labels["A"].visible and part_labels["B"].visible
+        _wait(
+            lambda: not any(label.visible for label in panel.part_labels.handles.values()),
+            what="the parts' labels hidden",
+        )
+        assert not any(label.visible for label in console.scene.appliance_view.labels.values())
+        (target_label,) = panel.ghosts.labels
+        assert target_label.text.startswith("A · #1 ")
         for view in ("Operator view", "Top", "Side", "Hand follow"):
-            page.get_by_role("button", name=view, exact=True).click()
-            expected = (
-                console.scene.views[view].position
-                if view != "Hand follow"
-                else hand_follow_view(
-                    console.scene.robot.vis_T_palm, console.targets.locked.vis_T_palm
-                ).position
-            )
-            _wait(
-                lambda e=expected: np.linalg.norm(client.camera.position - e) < 0.02,
-                what=f"the {view} camera",
-            )
-            labels = [
-                *console.scene.appliance_view.labels.values(),
-                *panel.ghosts.labels,
-                *([console.scene.robot.caption] if console.scene.robot.caption else []),
-            ]
-            rects = [
-                (label.text, label_rect(client, label, viewport))
-                for label in labels
-                if label.visible
-            ]
-            shown = [(text, r) for text, r in rects if r is not None]
-            assert len(shown) >= 2, (view, rects)  # the test sees labels to compare
-            for i, (text_a, a) in enumerate(shown):
-                for text_b, b in shown[i + 1 :]:
-                    assert not _intersect(a, b), f"{view}: {text_a!r} {a} overlaps {text_b!r} {b}"
+            _show_view(page, console, client, view)
+            shown = _assert_apart(view, console, panel, client, viewport)
+            assert target_label.text in [text for text, _ in shown], (view, shown)
+        # Unlocked again: the parts' labels are back.
+        assert http.delete("/api/lock").is_success
+        _wait(
+            lambda: all(label.visible for label in console.scene.appliance_view.labels.values()),
+            what="the parts' labels back",
+        )
+        _wait(
+            lambda: any(label.visible for label in panel.part_labels.handles.values()),
+            what="this console's part labels back",
+        )
     finally:
         http.delete("/api/lock")
         page.close()

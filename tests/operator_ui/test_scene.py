@@ -249,7 +249,8 @@ def test_lock_draws_only_the_target_with_its_approach(console, at_set) -> None:
     assert all(h.opacity == LOCKED_GHOST_OPACITY for h in scene.ghosts.handles.values())
     # Only the locked ghost is drawn, in its own colour, with its approach.
     assert scene.ghosts.shown_ids == (ids[1],) and _instances(scene) == 1
-    assert [h.text for h in scene.ghosts.labels] == [ghost_label(2, scene.ghosts.template(ids[1]))]
+    label = f"{scene.ghosts.component} · {ghost_label(2, scene.ghosts.template(ids[1]))}"
+    assert [h.text for h in scene.ghosts.labels] == [label]
     locked_colour = np.rint(np.array(scene.ghosts.template(ids[1]).color) * 255)
     np.testing.assert_array_equal(scene.ghosts.handles["palm"].batched_colors[0], locked_colour)
     np.testing.assert_allclose(
