@@ -3,6 +3,7 @@ scrolling, and the hold-to-run enable: held while pressed, released on pointer-u
 
 from __future__ import annotations
 
+import re
 import time
 
 from tests.browser.conftest import RunningConsole
@@ -58,9 +59,9 @@ def test_estop_is_in_the_first_screen_on_top_and_latches(
         )
         assert on_top == "atconsole-estop"
         page.get_by_role("button", name="E-STOP", exact=True).click()
-        page.locator("#atconsole-safety-msg").filter(has_text="E-STOP pressed").wait_for(
-            timeout=10_000
-        )
+        # "pressed" until the bar's next look at the stored latch says "latched".
+        confirmed = re.compile(r"E-STOP (pressed|latched): re-arm")
+        page.locator("#atconsole-safety-msg").filter(has_text=confirmed).wait_for(timeout=10_000)
         latch = http.get("/api/control/latch").json()
         assert latch["estop"] and latch["estop_by"].startswith("console-")
     finally:
