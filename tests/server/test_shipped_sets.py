@@ -138,7 +138,7 @@ def test_an_uploads_preview_does_not_wait_behind_another_components_job(
     settings = Settings(
         data_dir=tmp_path,
         generation_trials=1500,
-        generation_preview_trials=30,
+        generation_preview_trials=48,
         generation_candidates=48,
         generation_workers=1,
     )
@@ -167,7 +167,7 @@ def test_an_uploads_preview_does_not_wait_behind_another_components_job(
         assert store.get_job(long_job.id).status == "running"  # C is still being generated
         assert store.get_job(upload.id).trials_done == 0  # its full run waits its turn
         preview = next(e for e in events.of(upload.id) if e["type"] == "preview")["at_set"]
-        assert preview.templates and preview.stats.trials_run == 30
+        assert preview.templates and preview.stats.trials_run == 48
     finally:
         if runner is not None:
             runner.stop()
