@@ -18,8 +18,11 @@ from mapping import lut_file
 from server.calibration.finger_session import FingerCalibrationSession
 from server.core.settings import Settings
 from server.errors import ConsoleError
+from server.safety.device_owner import DeviceBusyError, DeviceOwner
 from server.teleop.lut_choice import lookup_path
 from sim.hand_spec import ACTUATOR_NAMES
+
+FINGER_USER = "a finger calibration"
 
 
 class CalibrationServiceError(ConsoleError):
@@ -31,16 +34,17 @@ class FingerCalibrationService:
         self,
         settings: Settings,
         hand: HandDriver,
-        teleop_running: Callable[[], bool],
+        devices: DeviceOwner,
         before_start: Callable[[], None] = lambda: None,
         guard: Callable[[], None] = lambda: None,
     ) -> None:
-        """`teleop_running()`: True while teleoperation drives the hand (calibration waits);
+        """`devices`: who uses the arm and hand (a session claims them as FINGER_USER, so it
+        never runs beside teleoperation);
         `before_start()` runs before the hand is first commanded (stops the idle demo);
         `guard()` raises a ConsoleError when the caller may not move the hand (control)."""
         self.settings, self.hand = settings, hand
         self._guard = guard
-        self._teleop_running, self._before_start = teleop_running, before_start
+        self.devices, self._before_start = devices, before_start
         self._lock = threading.Lock()
         self.session: FingerCalibrationSession | None = None
         self._glove: Any = None
@@ -58,18 +62,26 @@ class FingerCalibrationService:
         with self._lock:
             if self.session is not None:
                 raise CalibrationServiceError("a finger calibration is already running")
-            if self._teleop_running():
-                raise CalibrationServiceError("stop teleoperation before calibrating the fingers")
             plan = calib.sweep_plan(
                 actuators or ACTUATOR_NAMES, flex_step, thumb_step, True, samples
             )
-            base = lut_file.load(lookup_path(self.settings))
-            glove = build_driver("glove", parse_driver_spec(self.settings.glove_driver, "glove"))
-            glove.connect()
-            self._glove = glove
-            self._before_start()
-            self.session = FingerCalibrationSession(self.hand, glove, plan, base)
-            self.session.present()
+            try:
+                self.devices.claim(FINGER_USER)
+            except DeviceBusyError as e:
+                raise CalibrationServiceError(f"finger calibration not started: {e}") from e
+            try:
+                base = lut_file.load(lookup_path(self.settings))
+                glove = build_driver(
+                    "glove", parse_driver_spec(self.settings.glove_driver, "glove")
+                )
+                glove.connect()
+                self._glove = glove
+                self._before_start()
+                self.session = FingerCalibrationSession(self.hand, glove, plan, base)
+                self.session.present()
+            except BaseException:
+                self._close()
+                raise
 
     def _check_guard(self) -> None:
         try:
@@ -112,6 +124,7 @@ class FingerCalibrationService:
             except DriverError:
                 pass
         self.session = self._glove = None
+        self.devices.release(FINGER_USER)
 
     def status(self) -> dict[str, Any]:
         out: dict[str, Any] = {

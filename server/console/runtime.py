@@ -38,6 +38,7 @@ from server.core.settings import Settings
 from server.demos.recorder import RecorderConfig
 from server.demos.service import DemoService, EpisodeTarget
 from server.jobs.runner import JobRunner
+from server.safety.device_owner import DeviceOwner
 from server.safety.latch import MotionLatch
 from server.safety.lease import ControlError, ControlLease
 from server.storage import (
@@ -102,6 +103,10 @@ class ConsoleRuntime:
         self.demo: DemoMotion | None = None
         if settings.demo_motion and settings.arm_driver == "sim" and settings.hand_driver == "sim":
             self.demo = DemoMotion(self.arm, self.hand, self.cell.home_arm_positions)
+        # One user of the arm and hand at a time, in this process and on this data directory
+        # (a command-line calibration is refused while a console holds them); a claim stops the
+        # idle demo.
+        self.devices = DeviceOwner.in_data_dir(settings.data_dir, on_claim=self._stop_demo)
         # The console's latch and control outlive every teleoperation loop (and the latch this
         # process: it is stored in the data directory).
         self.latch = MotionLatch.in_data_dir(settings.data_dir)
@@ -122,9 +127,7 @@ class ConsoleRuntime:
             self.arm,
             self.hand,
             before_start=self._before_teleop,
-            busy=lambda: (
-                "a finger calibration is running" if self.finger_calibration.session else None
-            ),
+            devices=self.devices,
             latch=self.latch,
             control=self.control,
             arm_guard=lambda: self.cell_state.guard(settings.floor_z),
@@ -137,7 +140,7 @@ class ConsoleRuntime:
         self.finger_calibration = FingerCalibrationService(
             settings,
             self.hand,
-            lambda: self.teleop.running,
+            self.devices,
             before_start=self._stop_demo,
             guard=lambda: self._require_control("calibrating the fingers"),
         )

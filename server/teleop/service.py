@@ -29,6 +29,7 @@ from mapping import lut_file
 from server.core.client_identity import current_credential, current_name
 from server.core.settings import Settings
 from server.errors import ServerError
+from server.safety.device_owner import DeviceBusyError, DeviceOwner
 from server.safety.latch import LatchError, LatchState, MotionLatch
 from server.safety.lease import ControlError, ControlLease
 from server.safety.limits import SafetyLimits
@@ -41,6 +42,7 @@ from server.teleop.wrist_setup import wrist_parts
 
 logger = logging.getLogger(__name__)
 
+TELEOP_USER = "teleoperation"
 ArmGuard = Callable[[tuple[float, ...]], str | None]
 
 
@@ -61,16 +63,17 @@ class TeleopService:
         arm: ArmDriver | None,
         hand: HandDriver | None,
         before_start: Callable[[], None] = lambda: None,
-        busy: Callable[[], str | None] = lambda: None,
+        devices: DeviceOwner | None = None,
         latch: MotionLatch | None = None,
         control: ControlLease | None = None,
         arm_guard: Callable[[], ArmGuard | None] = lambda: None,
         hooks: SessionHooks | None = None,
         tool0_T_palm: Callable[[], NDArray[np.float64] | None] = lambda: None,
     ) -> None:
-        """`before_start()` runs once the inputs are up; `busy()` names another user of the
-        hand (e.g. a finger calibration) that blocks starting, or None. `latch`: the console's
-        (default: the one stored in the data directory); `control`: who may act (None: anyone).
+        """`before_start()` runs once the inputs are up; `devices`: who uses the arm and hand
+        (a session claims them as TELEOP_USER; default: a claim of this service's own).
+        `latch`: the console's (default: the one stored in the data directory); `control`: who
+        may act (None: anyone).
         `arm_guard()` gives each session the cell's collision guard (SafetyLimits.arm_guard);
         `hooks` hear of each session's start and stop (the recorder of demonstrations);
         `tool0_T_palm()` gives the cell's hand mounting the wrist's IK solves for (None: the
@@ -82,7 +85,8 @@ class TeleopService:
         self._tool0_T_palm = tool0_T_palm
         self._arm_guard = arm_guard
         self.settings, self.arm, self.hand = settings, arm, hand
-        self._before_start, self._busy = before_start, busy
+        self._before_start = before_start
+        self.devices = devices if devices is not None else DeviceOwner()
         self._lock = threading.Lock()
         # The operator's switches: a deadman press (control, latch and running checked, then
         # pressed), its release when control is lost, and a re-arm (deadman checked, latch
@@ -129,14 +133,19 @@ class TeleopService:
             if self.running:
                 return
             self._require_control("starting teleoperation")
-            reason = self.latch.state.reason() or self.latch.storable_reason() or self._busy()
+            reason = self.latch.state.reason() or self.latch.storable_reason()
             if reason:
                 raise TeleopError(f"teleoperation not started: {reason}")
+            try:
+                self.devices.claim(TELEOP_USER)
+            except DeviceBusyError as e:
+                raise TeleopError(f"teleoperation not started: {e}") from e
             self.controls.release_deadman()  # a new session never inherits a held enable
             try:
                 self._start()
             except (DriverError, OSError, ValueError) as e:
                 self._release_inputs()
+                self.devices.release(TELEOP_USER)
                 self.last_error = f"teleoperation not started: {e}"
                 raise TeleopError(self.last_error) from e
             self.last_error = None
@@ -185,6 +194,7 @@ class TeleopService:
                 if was_running and self.hooks is not None:
                     self._tell(self.hooks.stopped)
             self._release_inputs()
+            self.devices.release(TELEOP_USER)
 
     def _release_inputs(self) -> None:
         for device, close in ((self._tracking, "stop"), (self._glove, "disconnect")):

@@ -229,7 +229,10 @@ def test_finger_calibration_from_the_console_saves_tables_used_by_teleoperation(
     assert started.json()["steps"] == 5 and "index_flex at 0 pulses" in started.json()["prompt"]
     assert client.post("/api/calibration/fingers/start", json=body).status_code == 409
     refused = client.post("/api/teleop/start")
-    assert refused.status_code == 409 and "finger calibration is running" in refused.text
+    assert (
+        refused.status_code == 409
+        and "a finger calibration is using the arm and hand" in refused.text
+    )
     assert client.post("/api/calibration/fingers/skip").json()["done_steps"] == 1
     for _ in range(4):
         assert client.post("/api/calibration/fingers/record").status_code == 200
@@ -333,3 +336,38 @@ def test_clear_fault_never_powers_the_hand_while_the_estop_is_latched(tmp_path) 
         service.rearm()
         service.clear_fault()
         assert hand.resets == 1 and not service.latch.engaged
+
+
+@pytest.mark.parametrize("first", ["calibration", "teleoperation"])
+def test_calibration_and_teleoperation_never_both_drive_the_hand(
+    running_app, operator, first: str
+) -> None:
+    """Both started 50 ms apart, in either order: one starts, the other is refused naming it."""
+    routes = {
+        "calibration": ("/api/calibration/fingers/start", {"actuators": ["index_flex"]}),
+        "teleoperation": ("/api/teleop/start", None),
+    }
+    second = next(name for name in routes if name != first)
+    answers: dict[str, int] = {}
+
+    def start(name: str) -> None:
+        path, body = routes[name]
+        answers[name] = operator.post(path, json=body).status_code
+
+    threads = [threading.Thread(target=start, args=(first,))]
+    threads[0].start()
+    time.sleep(0.05)
+    start(second)
+    threads[0].join(timeout=30)
+    try:
+        assert sorted(answers.values()) == [200, 409], answers
+        calibrating = running_app.client.get("/api/calibration/fingers").json()["running"]
+        assert calibrating != status(running_app)["running"]  # exactly one of them runs
+    finally:
+        operator.post("/api/teleop/stop")
+        running_app.client.delete("/api/calibration/fingers", headers=operator.headers)
+    # Either one ended gives the hand back: the other starts now.
+    path, body = routes[second]
+    assert operator.post(path, json=body).status_code == 200
+    operator.post("/api/teleop/stop")
+    running_app.client.delete("/api/calibration/fingers", headers=operator.headers)

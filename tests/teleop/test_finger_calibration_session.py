@@ -15,6 +15,8 @@ from mapping import lut_file
 from mapping.finger_lut import HumanPosture, map_glove_to_pulses
 from server.calibration.finger_session import FingerCalibrationSession
 from server.cli.main import main
+from server.safety.device_owner import DeviceOwner
+from server.safety.latch import MotionLatch
 
 CURL = np.array([1.1, 1.3, 0.8])  # rad of each joint at a full 3000-pulse flexion
 
@@ -101,7 +103,7 @@ def test_cli_writes_a_loadable_table_and_reports_warnings(tmp_path, capsys):
         [
             "calibrate", "fingers", "--glove", '{"type": "replay", "speed": 4.0}', "--hand", "sim",
             "--actuators", "index_flex", "--flex-step", "1500", "--samples", "3", "--hold", "0",
-            "--out", str(out),
+            "--out", str(out), "--data-dir", str(tmp_path / "data"),
         ]
     )  # fmt: skip
     # The replayed recording ignores the robot, so its postures do not follow the pulses.
@@ -113,5 +115,43 @@ def test_cli_writes_a_loadable_table_and_reports_warnings(tmp_path, capsys):
 
 
 def test_cli_rejects_a_bad_driver_spec(tmp_path, caplog):
-    code = main(["calibrate", "fingers", "--glove", "{not json", "--out", str(tmp_path / "x")])
+    code = main(
+        [
+            "calibrate", "fingers", "--glove", "{not json", "--out", str(tmp_path / "x"),
+            "--data-dir", str(tmp_path / "data"),
+        ]
+    )  # fmt: skip
     assert code == 2 and "not valid JSON" in caplog.text
+
+
+def _calibrate_fingers(tmp_path) -> int:
+    return main(
+        [
+            "calibrate", "fingers", "--glove", '{"type": "replay", "speed": 4.0}', "--hand", "sim",
+            "--actuators", "index_flex", "--flex-step", "1500", "--samples", "3", "--hold", "0",
+            "--out", str(tmp_path / "lut.json"), "--data-dir", str(tmp_path / "data"),
+        ]
+    )  # fmt: skip
+
+
+def test_cli_refuses_while_the_data_dirs_estop_is_latched(tmp_path, caplog):
+    latch = MotionLatch.in_data_dir(tmp_path / "data")
+    latch.press_estop("console-1")
+    assert _calibrate_fingers(tmp_path) == 3
+    assert "refused: e-stop latched by console-1" in caplog.text
+    assert not (tmp_path / "lut.json").exists()  # no step was shown, nothing written
+    latch.rearm(deadman_held=False)
+    assert _calibrate_fingers(tmp_path) in (0, 1) and (tmp_path / "lut.json").exists()
+
+
+def test_cli_refuses_while_a_console_on_the_data_dir_uses_the_hand(tmp_path, caplog):
+    (tmp_path / "data").mkdir()
+    console = DeviceOwner.in_data_dir(tmp_path / "data")
+    console.claim("teleoperation")
+    assert _calibrate_fingers(tmp_path) == 3
+    assert "teleoperation" in caplog.text and "using the arm and hand" in caplog.text
+    assert not (tmp_path / "lut.json").exists()
+    console.release("teleoperation")
+    assert _calibrate_fingers(tmp_path) in (0, 1)
+    console.claim("teleoperation")  # the command gave the devices back when it ended
+    console.release("teleoperation")
