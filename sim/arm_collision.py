@@ -166,10 +166,12 @@ class ArmCollisionWorld:
         if self._hand_body is None:
             return set()
         hand, touched = self._hand_body, set()
-        indices = [None] if links is None else [hand.link_index[name] for name in links]
+        indices: list[int | None] = (
+            [None] if links is None else [hand.link_index[name] for name in links]
+        )
         for blocker in self._blockers:
             for index in indices:
-                only = {} if index is None else {"linkIndexA": index}
+                only: dict[str, int] = {} if index is None else {"linkIndexA": index}
                 for point in pybullet.getClosestPoints(
                     hand.body, blocker, 0.0, physicsClientId=self.client, **only
                 ):

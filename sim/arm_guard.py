@@ -92,7 +92,9 @@ class ArmWorkspaceGuard:
         """None if the arm at `arm_q` (7,) rad with the hand at `hand_pulses` (7, eq. 3; the
         fingers' unobstructed posture) is clear, else the deepest contact described. Unknown
         pulses (None): the hand is checked both fully open and fully closed."""
-        postures = [OPEN_HAND, CLOSED_HAND] if hand_pulses is None else [hand_pulses]
+        postures: list[Sequence[float]] = (
+            [OPEN_HAND, CLOSED_HAND] if hand_pulses is None else [hand_pulses]
+        )
         with self._lock:
             for pulses in postures:
                 joints = self._stopped_by_parts(arm_q, pulses)

@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import logging
 import xml.etree.ElementTree as ET
+from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
@@ -58,7 +59,7 @@ def tool0_T_palm() -> Matrix4:
     return se3(rotation, [PALM.thickness / 2.0, 0.0, TOOL0_HAND_GAP + PALM.length / 2.0])
 
 
-def _fmt(values) -> str:
+def _fmt(values: Iterable[float]) -> str:
     return " ".join(f"{float(v):.9g}" for v in values)
 
 
@@ -96,7 +97,7 @@ def _add_cylinder_link(
     inertial = ET.SubElement(link, "inertial")
     ET.SubElement(inertial, "origin", xyz=_fmt(center), rpy=_fmt(rpy))
     ET.SubElement(inertial, "mass", value=f"{mass:.6g}")
-    ET.SubElement(inertial, "inertia", **_cylinder_inertia(mass, radius, length))
+    ET.SubElement(inertial, "inertia", _cylinder_inertia(mass, radius, length))
     for tag in ("visual", "collision"):
         element = ET.SubElement(link, tag)
         ET.SubElement(element, "origin", xyz=_fmt(center), rpy=_fmt(rpy))
@@ -108,7 +109,13 @@ def _add_cylinder_link(
 
 
 def _add_joint(
-    robot: ET.Element, name: str, kind: str, parent: str, child: str, xyz, rpy
+    robot: ET.Element,
+    name: str,
+    kind: str,
+    parent: str,
+    child: str,
+    xyz: Iterable[float],
+    rpy: Iterable[float],
 ) -> ET.Element:
     joint = ET.SubElement(robot, "joint", name=name, type=kind)
     ET.SubElement(joint, "parent", link=parent)

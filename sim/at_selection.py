@@ -8,7 +8,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from sim.grasp_trial_types import GraspTrialResult
 from sim.hand_spec import ACTUATORS
@@ -101,7 +101,7 @@ def select_diverse(
     return chosen
 
 
-def normalize_d_h(d_h: Sequence[float]) -> NDArray[np.float64]:
+def normalize_d_h(d_h: ArrayLike) -> NDArray[np.float64]:
     """(d_h - min) / (max - min) over the set; all zeros when the set has no spread."""
     values = np.asarray(d_h, dtype=np.float64)
     if len(values) == 0:

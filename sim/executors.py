@@ -10,7 +10,7 @@ from collections.abc import Callable, Iterator
 from concurrent.futures import Future, ProcessPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass
-from typing import Literal, Protocol
+from typing import Any, Literal, Protocol
 
 ExecutorKind = Literal["process", "ray"]
 EXECUTOR_KINDS: tuple[ExecutorKind, ...] = ("process", "ray")
@@ -41,9 +41,9 @@ class Executor(Protocol):
     @property
     def samples_per_task(self) -> int: ...
 
-    def submit(self, fn: Callable, /, *args: object) -> Future: ...
+    def submit(self, fn: Callable[..., Any], /, *args: object) -> Future[Any]: ...
 
-    def shutdown(self, cancel_futures: bool = False) -> None: ...
+    def shutdown(self, *, cancel_futures: bool = False) -> None: ...
 
 
 class InlineExecutor:
@@ -52,8 +52,8 @@ class InlineExecutor:
     workers = 1
     samples_per_task = SAMPLES_PER_TASK
 
-    def submit(self, fn: Callable, /, *args: object) -> Future:
-        future: Future = Future()
+    def submit(self, fn: Callable[..., Any], /, *args: object) -> Future[Any]:
+        future: Future[Any] = Future()
         future.set_result(fn(*args))
         return future
 

@@ -121,6 +121,7 @@ def generate(
             extracting = sum(g.validation.extracted for g in validated)
             if extracting > extracting_shown:
                 extracting_shown = extracting
+                assert partial is not None  # _validate gets this callback only with a partial
                 partial(assemble(validated))
 
         validated, sampling["neighbours"] = _validate(

@@ -38,7 +38,7 @@ def _module_path(name: str) -> Path | None:
 
 
 def _imported_sim_modules(path: Path) -> set[str]:
-    names = set()
+    names: set[str] = set()
     for node in ast.walk(ast.parse(path.read_text(), str(path))):
         if isinstance(node, ast.Import):
             names.update(alias.name for alias in node.names)

@@ -108,7 +108,7 @@ def run_trials(
     """The first `config.trials` samples (in index order) that pass the pre-check, with the
     rejections among them; and the time (s since `started`) the first caging trial came."""
     max_samples = config.trials * config.max_samples_per_trial
-    pending: dict[int, Future] = {}
+    pending: dict[int, Future[list[Outcome]]] = {}
     done: dict[int, list[Outcome]] = {}
     next_start, prefix_end, trials_in_prefix, caging_seen = 0, 0, 0, 0
     first_caging: float | None = None
@@ -192,7 +192,9 @@ def sampling_stats(
         for s in plan.cycle
     }
     for index, outcome in enumerate(outcomes):  # outcome k is sample k
-        row = rows[names[plan.stratum_of(index)]]
+        stratum = plan.stratum_of(index)
+        assert stratum is not None  # outcomes are samples, whose indices are below REFINE_OFFSET
+        row = rows[names[stratum]]
         row["samples"] += 1
         if isinstance(outcome, str):
             continue

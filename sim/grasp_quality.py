@@ -69,7 +69,8 @@ def hull_vertex_centroid(points: ArrayLike) -> NDArray[np.float64]:
         hull = ConvexHull(pts)
     except QhullError as e:
         raise ValueError(f"Qhull could not build the hull of {len(pts)} points: {e}") from e
-    return pts[hull.vertices].mean(axis=0)
+    centroid: NDArray[np.float64] = pts[hull.vertices].mean(axis=0)
+    return centroid
 
 
 def hull_com_distance(points: ArrayLike, com: ArrayLike) -> float:

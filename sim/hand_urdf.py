@@ -52,7 +52,7 @@ def _add_box_link(
     inertial = ET.SubElement(link, "inertial")
     ET.SubElement(inertial, "origin", xyz=_fmt(center), rpy="0 0 0")
     ET.SubElement(inertial, "mass", value=f"{mass:.6g}")
-    ET.SubElement(inertial, "inertia", **_box_inertia(mass, size))
+    ET.SubElement(inertial, "inertia", _box_inertia(mass, size))
     for tag in ("visual", "collision"):
         element = ET.SubElement(link, tag)
         ET.SubElement(element, "origin", xyz=_fmt(center), rpy="0 0 0")

@@ -17,11 +17,14 @@ Run `python -m sim.microwave_builder [OUT_DIR]` to regenerate assets/appliances/
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any, TypedDict, cast
 
 import numpy as np
 import trimesh
 import yaml
+from numpy.typing import ArrayLike, NDArray
 
 from sim.appliance import APPLIANCE_SCHEMA, APPLIANCE_VERSION
 
@@ -30,8 +33,18 @@ BRACKET = 0.0015  # m, bracket steel
 WIDTH, DEPTH, HEIGHT = 0.52, 0.38, 0.30
 CAVITY_WALL_X = 0.020  # inner cooking-cavity wall facing the electronics bay
 
+# trimesh.transformations leaves these two unannotated; typed here (both give a 4x4 matrix)
+_translation_matrix = cast(
+    Callable[[ArrayLike], NDArray[np.float64]], trimesh.transformations.translation_matrix
+)
+_rotation_matrix = cast(
+    Callable[[float, ArrayLike], NDArray[np.float64]], trimesh.transformations.rotation_matrix
+)
 
-def _panel(name: str, size: tuple[float, float, float], center: tuple[float, float, float]) -> dict:
+
+def _panel(
+    name: str, size: tuple[float, float, float], center: tuple[float, float, float]
+) -> dict[str, Any]:
     return {
         "name": name,
         "size": [round(float(v), 6) for v in size],
@@ -39,12 +52,14 @@ def _panel(name: str, size: tuple[float, float, float], center: tuple[float, flo
     }
 
 
-def _box_between(name: str, lo: tuple[float, float, float], hi: tuple[float, float, float]) -> dict:
+def _box_between(
+    name: str, lo: tuple[float, float, float], hi: tuple[float, float, float]
+) -> dict[str, Any]:
     lo_a, hi_a = np.asarray(lo), np.asarray(hi)
-    return _panel(name, tuple(hi_a - lo_a), tuple((lo_a + hi_a) / 2))  # type: ignore[arg-type]
+    return _panel(name, tuple(hi_a - lo_a), tuple((lo_a + hi_a) / 2))
 
 
-def housing_panels() -> list[dict]:
+def housing_panels() -> list[dict[str, Any]]:
     """Casing, cavity wall and brackets as axis-aligned boxes (appliance frame, m)."""
     w, d, h, t = WIDTH / 2, DEPTH / 2, HEIGHT, SHEET
     bay_x0 = CAVITY_WALL_X
@@ -80,7 +95,7 @@ def housing_panels() -> list[dict]:
 
 
 def _union(parts: list[trimesh.Trimesh]) -> trimesh.Trimesh:
-    mesh = trimesh.boolean.union(parts, engine="manifold")
+    mesh: trimesh.Trimesh = trimesh.boolean.union(parts, engine="manifold")
     mesh.merge_vertices()
     return mesh
 
@@ -88,9 +103,10 @@ def _union(parts: list[trimesh.Trimesh]) -> trimesh.Trimesh:
 def _box(
     extents: tuple[float, float, float], center: tuple[float, float, float]
 ) -> trimesh.Trimesh:
-    return trimesh.creation.box(
-        extents=extents, transform=trimesh.transformations.translation_matrix(center)
+    box: trimesh.Trimesh = trimesh.creation.box(
+        extents=extents, transform=_translation_matrix(center)
     )
+    return box
 
 
 def component_a() -> trimesh.Trimesh:
@@ -101,8 +117,8 @@ def component_a() -> trimesh.Trimesh:
             radius=0.006,
             height=0.110,
             sections=16,
-            transform=trimesh.transformations.translation_matrix((0.0, sy * 0.016, sz * 0.019))
-            @ trimesh.transformations.rotation_matrix(np.pi / 2, [0, 1, 0]),
+            transform=_translation_matrix((0.0, sy * 0.016, sz * 0.019))
+            @ _rotation_matrix(np.pi / 2, [0, 1, 0]),
         )
         for sy in (-1, 1)
         for sz in (-1, 1)
@@ -124,8 +140,8 @@ def component_b() -> trimesh.Trimesh:
             radius=0.007,
             height=0.011,
             sections=20,
-            transform=trimesh.transformations.translation_matrix((-0.020, 0.0045, -0.018))
-            @ trimesh.transformations.rotation_matrix(np.pi / 2, [1, 0, 0]),
+            transform=_translation_matrix((-0.020, 0.0045, -0.018))
+            @ _rotation_matrix(np.pi / 2, [1, 0, 0]),
         ),
     ]
     return _union([carrier, board, *parts])
@@ -140,7 +156,20 @@ def component_c() -> trimesh.Trimesh:
     return _union([core, windings, flange])
 
 
-COMPONENTS = (
+class _ComponentSpec(TypedDict):
+    """One component of COMPONENTS: what build() writes of it to microwave.yaml."""
+
+    name: str
+    description: str
+    build: Callable[[], trimesh.Trimesh]
+    mass: float
+    material: str
+    position: tuple[float, float, float]
+    extraction_direction: list[float]
+    retention: dict[str, Any]
+
+
+COMPONENTS: tuple[_ComponentSpec, ...] = (
     {
         "name": "A",
         "description": "HV capacitor block in a sleeve on the cavity wall; "
@@ -208,7 +237,7 @@ COMPONENTS = (
 def build(out_dir: Path) -> Path:
     """Write the component meshes (STL, metres) and microwave.yaml to `out_dir`; return its path."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    components = []
+    components: list[dict[str, Any]] = []
     for spec in COMPONENTS:
         mesh = spec["build"]()
         mesh_file = f"component_{spec['name']}.stl"

@@ -5,7 +5,7 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import os
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -96,7 +96,7 @@ def add_static_mesh(client: int, body: MeshBody) -> int:
     if shape < 0:
         raise RuntimeError("PyBullet refused the collision mesh")
     position, xyzw = pybullet_from_se3(body.world_T_body)
-    body_id = p.createMultiBody(0.0, shape, -1, position, xyzw, physicsClientId=client)
+    body_id: int = p.createMultiBody(0.0, shape, -1, position, xyzw, physicsClientId=client)
     p.changeDynamics(body_id, -1, collisionMargin=0.0, physicsClientId=client)
     return body_id
 
@@ -197,7 +197,10 @@ class GraspScene:
             collisionFrameOrientations=[pose[1] for pose in poses],
             physicsClientId=self.client,
         )
-        return p.createMultiBody(0.0, shape, -1, [1e3, -1e3, 1e3], physicsClientId=self.client)
+        wrist_id: int = p.createMultiBody(
+            0.0, shape, -1, [1e3, -1e3, 1e3], physicsClientId=self.client
+        )
+        return wrist_id
 
     def close(self) -> None:
         with contextlib.suppress(Exception):
@@ -229,7 +232,7 @@ class GraspScene:
             [self.joint_index["thumb_yaw"], self.joint_index["thumb_roll"]], [thumb_yaw, thumb_roll]
         )
 
-    def set_joints(self, indices: Sequence[int], angles: Sequence[float]) -> None:
+    def set_joints(self, indices: Sequence[int], angles: Iterable[float]) -> None:
         """Reset hand joints (by PyBullet index) to angles in rad, in one call."""
         self._p.resetJointStatesMultiDof(
             self.hand_id, list(indices), [[float(a)] for a in angles], physicsClientId=self.client

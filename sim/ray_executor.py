@@ -108,7 +108,7 @@ class RayExecutor:
         self._owns_ray = start_ray(address, workers)
         cluster_cpus = int(self._ray.cluster_resources().get("CPU", 1))
         self._workers = max(1, workers or cluster_cpus)
-        self._remotes: dict[Callable, Any] = {}
+        self._remotes: dict[Callable[..., Any], Any] = {}
         self._refs: list[Any] = []
         # id(arg) -> (arg, its ObjectRef), the most recently used STORED_ARGS of them
         self._stored: OrderedDict[int, tuple[object, Any]] = OrderedDict()
@@ -119,14 +119,15 @@ class RayExecutor:
     def workers(self) -> int:
         return self._workers
 
-    def submit(self, fn: Callable, /, *args: object) -> Future:
+    def submit(self, fn: Callable[..., Any], /, *args: object) -> Future[Any]:
         remote = self._remotes.get(fn)
         if remote is None:
             remote = self._ray.remote(max_retries=MAX_RETRIES, retry_exceptions=False)(fn)
             self._remotes[fn] = remote
         ref = remote.remote(*(self._by_reference(arg) for arg in args))
         self._refs.append(ref)
-        return ref.future()
+        future: Future[Any] = ref.future()
+        return future
 
     def _by_reference(self, arg: object) -> object:
         if isinstance(arg, _INLINE_TYPES):

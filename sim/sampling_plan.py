@@ -225,7 +225,10 @@ def draw_in_stratum(
 def _axis_rotation(axis: NDArray[np.float64], angle: float) -> NDArray[np.float64]:
     k = axis / np.linalg.norm(axis)
     cross = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return np.eye(3) + np.sin(angle) * cross + (1.0 - np.cos(angle)) * cross @ cross
+    rotation: NDArray[np.float64] = (
+        np.eye(3) + np.sin(angle) * cross + (1.0 - np.cos(angle)) * cross @ cross
+    )
+    return rotation
 
 
 def refined_index(parent: int, k: int) -> int:

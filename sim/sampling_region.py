@@ -86,7 +86,10 @@ def palm_rotations(normals: NDArray[np.float64], spins: NDArray[np.float64]) -> 
 
 def palm_rotation(normal: NDArray[np.float64], spin: float) -> NDArray[np.float64]:
     """Rotation whose z axis is -normal (palm facing the surface), spun by `spin` rad about it."""
-    return palm_rotations(np.asarray(normal, dtype=np.float64)[None], np.array([spin]))[0]
+    rotation: NDArray[np.float64] = palm_rotations(
+        np.asarray(normal, dtype=np.float64)[None], np.array([spin])
+    )[0]
+    return rotation
 
 
 def candidate_points(
@@ -224,7 +227,8 @@ def tilted_normals(
     side = np.where(length > 1e-9, side / np.maximum(length, 1e-12), 0.0)
     tilted = np.cos(angle) * normals + np.sin(angle) * side
     tilted[length[:, 0] <= 1e-9] = normals[length[:, 0] <= 1e-9]
-    return tilted / np.linalg.norm(tilted, axis=1, keepdims=True)
+    unit: NDArray[np.float64] = tilted / np.linalg.norm(tilted, axis=1, keepdims=True)
+    return unit
 
 
 def _draw_entries(

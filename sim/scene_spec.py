@@ -119,7 +119,9 @@ def appliance_scene_specs(
     return specs
 
 
-def extraction_unit_vector(vector: Sequence[float]) -> tuple[float, float, float]:
+def extraction_unit_vector(
+    vector: Sequence[float] | NDArray[np.float64],
+) -> tuple[float, float, float]:
     """An extraction direction as a unit vector; SimError unless it is finite and non-zero."""
     v = np.asarray(vector, dtype=np.float64)
     norm = float(np.linalg.norm(v))

@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -231,4 +232,4 @@ def _verdict(
 
 
 def object_T_world(world_T_object: NDArray[np.float64]) -> list[list[float]]:
-    return np.round(invert(world_T_object), 9).tolist()
+    return cast(list[list[float]], np.round(invert(world_T_object), 9).tolist())

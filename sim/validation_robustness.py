@@ -23,7 +23,8 @@ _UPPER = {
 
 def _rotation(axis: NDArray[np.float64], angle: float) -> NDArray[np.float64]:
     k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-    return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * (k @ k)
+    rotation: NDArray[np.float64] = np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * (k @ k)
+    return rotation
 
 
 def grasp_seed(seed: int, world_T_palm: NDArray[np.float64], contact_q: NDArray[np.float64]) -> int:

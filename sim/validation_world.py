@@ -160,7 +160,7 @@ class ValidationWorld:
         if shape < 0:
             raise RuntimeError("PyBullet refused the part's convex pieces")
         position, xyzw = pybullet_from_se3(self.part.target.world_T_body)
-        body = p.createMultiBody(
+        body: int = p.createMultiBody(
             mass,
             shape,
             -1,
