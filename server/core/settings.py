@@ -87,6 +87,9 @@ class Settings(BaseSettings):
         20.0, gt=0, le=180, description="a registration turning it further needs confirm (deg)"
     )
     max_upload_mb: float = Field(50, gt=0)
+    upload_inflight_mb: float = Field(
+        200, gt=0, description="upload bodies received at once, together (then 503)"
+    )
     upload_parse_cpu_s: float = Field(30, gt=0, description="CPU time one mesh parse may use")
     upload_parse_memory_mb: int = Field(1024, gt=0, description="memory one mesh parse may add")
     upload_parse_workers: int | None = Field(
@@ -121,6 +124,10 @@ class Settings(BaseSettings):
     @property
     def max_upload_bytes(self) -> int:
         return int(self.max_upload_mb * 1024 * 1024)
+
+    @property
+    def upload_inflight_bytes(self) -> int:
+        return int(self.upload_inflight_mb * 1024 * 1024)
 
     @property
     def extra_origins(self) -> frozenset[str]:

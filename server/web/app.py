@@ -32,10 +32,12 @@ from server.web.routes import (
     trials,
 )
 from server.web.same_origin import SameOriginGuard
+from server.web.upload_admission import UploadAdmission
 from server.web.viewer_relay import viewer_router
 
 logger = logging.getLogger(__name__)
 FORM_OVERHEAD_BYTES = 256 * 1024  # the upload's text fields and multipart framing
+UPLOAD_PATHS = ("/api/components", "/api/components/preview")  # the routes that take a mesh
 
 
 def console_url(settings: Settings) -> str:
@@ -102,9 +104,16 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         )
     )
     # Added innermost first: a request passes the token check, then the origin check, then the
-    # body cap; HEAD is turned into GET last.
+    # body cap, then the uploads' shared budget; HEAD is turned into GET last.
     app.add_middleware(HeadAsGet)
-    app.add_middleware(BodySizeLimit, max_bytes=settings.max_upload_bytes + FORM_OVERHEAD_BYTES)
+    request_max = settings.max_upload_bytes + FORM_OVERHEAD_BYTES
+    app.add_middleware(
+        UploadAdmission,
+        paths=UPLOAD_PATHS,
+        budget_bytes=max(settings.upload_inflight_bytes, request_max),
+        request_max_bytes=request_max,
+    )
+    app.add_middleware(BodySizeLimit, max_bytes=request_max)
     app.add_middleware(ClientIdentity)
     policy = OriginPolicy(settings.extra_origins, settings.host)
     app.add_middleware(SameOriginGuard, policy=policy)
