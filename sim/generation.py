@@ -235,7 +235,12 @@ def _assemble_set(
             templates,
             spec.mass,
             validation_time,
-            grip_figures(config.validation, spec.mass, spec.extraction_direction),
+            grip_figures(
+                config.validation,
+                spec.mass,
+                spec.extraction_direction,
+                spec.retention.force_n if spec.retention is not None else 0.0,
+            ),
         ),
         sampling=sampling,
     )

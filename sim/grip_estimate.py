@@ -2,10 +2,11 @@
 holds (an estimate from statics, not a simulation).
 
 Needed. To carry the part out, friction at the contacts must carry the force the hand applies
-to it: its weight and the declared resistance against the extraction direction d,
-F = m g |r d + z| (r in part weights, z up). Squeezed between two opposing sides (the fingers
-against the palm or the thumb) with a normal force N, friction on both sides gives at most
-2 mu N, so N >= F / (2 mu) with mu the effective coefficient of the hand-part pair.
+to it: its weight, the validation's resistance against the extraction direction d (r part
+weights) and the peak force of its declared retention (R: a clip's break-out force, a sleeve's
+friction; sim/retention.py), F = |m g (r d + z) + R d| (z up). Squeezed between two opposing
+sides (the fingers against the palm or the thumb) with a normal force N, friction on both sides
+gives at most 2 mu N, so N >= F / (2 mu) with mu the effective coefficient of the hand-part pair.
 
 Available. A finger pressing at its tip with torque tau on its flexion joints pushes with
 tau / L, L its length from the knuckle (the tendon hand's fingertip force, issue "Grasp truth");
@@ -45,11 +46,13 @@ def grip_needed_n(
     extraction_direction: Sequence[float],
     resistance_weights: float,
     friction_pair: float,
+    retention_n: float = 0.0,
 ) -> float:
     """The squeeze (N) two opposing sides need to carry the part out (module docstring)."""
     d = np.asarray(extraction_direction, dtype=np.float64)
     d = d / np.linalg.norm(d)
-    force = mass_kg * GRAVITY * float(np.linalg.norm(resistance_weights * d + [0.0, 0.0, 1.0]))
+    weight = mass_kg * GRAVITY * (resistance_weights * d + np.array([0.0, 0.0, 1.0]))
+    force = float(np.linalg.norm(weight + retention_n * d))
     return force / (2.0 * friction_pair)
 
 
@@ -64,10 +67,18 @@ def grip_available_n(torques: Mapping[str, float]) -> float:
 
 
 def grip_figures(
-    config: ValidationConfig, mass_kg: float, extraction_direction: Sequence[float]
+    config: ValidationConfig,
+    mass_kg: float,
+    extraction_direction: Sequence[float],
+    retention_n: float = 0.0,
 ) -> tuple[float, float]:
-    """(grip needed N, grip available N) of a part under validation `config`."""
+    """(grip needed N, grip available N) of a part under validation `config`, held in its
+    fixture with `retention_n` (N, its declared retention's peak force)."""
     needed = grip_needed_n(
-        mass_kg, extraction_direction, config.resistance_weights, pair_friction(config)
+        mass_kg,
+        extraction_direction,
+        config.resistance_weights,
+        pair_friction(config),
+        retention_n,
     )
     return needed, grip_available_n(flexion_torques(config))

@@ -195,7 +195,8 @@ def _grip_clause(templates: Sequence[AffordanceTemplate], grip: tuple[float, flo
         else "within what the hand has, yet no grasp found held it"
     )
     return (
-        f"; held by friction between two opposing sides it needs a squeeze of about "
+        f"; held by friction between two opposing sides against its weight, the pull and its "
+        f"fixture's retention it needs a squeeze of about "
         f"{needed:.0f} N, {comparison}: at most {available:.0f} N from its four fingertips"
     )
 
