@@ -12,7 +12,12 @@ from drivers.hand.hand import (
     PulseCommandError,
     PulseRanges,
 )
-from drivers.hand.modbus_bus import BusProtocolError, BusTimeoutError, BusUnpluggedError
+from drivers.hand.modbus_bus import (
+    BusExpiredError,
+    BusProtocolError,
+    BusTimeoutError,
+    BusUnpluggedError,
+)
 from drivers.hand.modbus_hand import HandFaultError, ModbusHand
 from drivers.hand.modbus_hand_config import ModbusHandConfig
 from drivers.hand.register_map import RegisterMap, RegisterMapError, default_register_map_path
@@ -20,6 +25,7 @@ from drivers.hand.register_map import RegisterMap, RegisterMapError, default_reg
 __all__ = [
     "ACTUATOR_NAMES",
     "DEFAULT_PULSE_RANGES",
+    "BusExpiredError",
     "BusProtocolError",
     "BusTimeoutError",
     "BusUnpluggedError",

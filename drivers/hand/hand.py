@@ -75,7 +75,7 @@ class PulseCommand:
     Validated on construction against `ranges` (default: flexion 0..3000, thumb yaw and roll
     0..1500). A driver checks it again against the ranges of its own register map.
     `deadline` (time.monotonic() s, optional): the command must not reach the hand after it; a
-    driver that queues commands checks it again right before writing.
+    driver that queues commands checks it again right before writing, and before every retry.
     """
 
     thumb_flex: int

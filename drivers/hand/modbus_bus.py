@@ -7,6 +7,7 @@ import logging
 import os
 import select
 import threading
+import time
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
@@ -14,7 +15,7 @@ from pymodbus import FramerType
 from pymodbus.client import ModbusSerialClient
 from pymodbus.exceptions import ConnectionException, ModbusException, ModbusIOException
 
-from drivers.errors import DriverConnectionError, DriverError
+from drivers.errors import DriverConnectionError, DriverError, TargetExpiredError
 from drivers.hand.register_map import PortSettings
 
 if TYPE_CHECKING:
@@ -42,6 +43,12 @@ class BusTimeoutError(DriverError, TimeoutError):
     """A station did not answer within the timeout, retries included."""
 
 
+class BusExpiredError(BusTimeoutError):
+    """A station did not answer a request with a deadline, and the deadline left no time for a
+    (further) retry: every attempt went out before the deadline, none after it. The station may
+    still have applied an attempt whose answer was lost (it reached the station in time)."""
+
+
 class BusUnpluggedError(DriverConnectionError):
     """The serial port vanished or reported a hang-up (adapter unplugged, cable cut)."""
 
@@ -50,8 +57,13 @@ class BusProtocolError(DriverError):
     """A station answered with a Modbus exception (rejected address or value)."""
 
 
+class _SendTooLateError(Exception):
+    """Raised by `_RtuSerialClient.send` instead of writing a request after its start-by time."""
+
+
 class _RtuSerialClient(ModbusSerialClient):
-    """pymodbus serial client that waits on the descriptor instead of sleeping between polls.
+    """pymodbus serial client that waits on the descriptor instead of sleeping between polls,
+    makes one attempt per request (ModbusBus retries) and refuses to send after `start_by`.
 
     The stock client polls with >= 1 ms sleeps until the input size is stable twice; returning
     what has arrived as soon as it arrives (pymodbus asks again while a frame is incomplete) cuts
@@ -67,9 +79,25 @@ class _RtuSerialClient(ModbusSerialClient):
             parity=settings.parity,
             stopbits=settings.stopbits,
             timeout=settings.timeout_s,
-            retries=settings.retries,
+            retries=0,  # pymodbus would re-send without looking at a deadline: ModbusBus retries
         )
         self._first_byte_timeout = settings.timeout_s
+        self.start_by: float | None = None  # time.monotonic() s; None: no limit
+
+    def set_attempt(self, timeout: float, start_by: float | None) -> None:
+        """Wait `timeout` s for the answer of the next request; send it only until `start_by`."""
+        self._first_byte_timeout = timeout
+        # the transaction manager reads its own copy of the parameters
+        self.comm_params.timeout_connect = timeout
+        self.transaction.comm_params.timeout_connect = timeout
+        self.start_by = start_by
+
+    def send(self, request: bytes, addr: tuple[str, int] | None = None) -> int:
+        # The last check before the bytes leave: a thread switch between ModbusBus's check and
+        # here cannot push a request past its deadline.
+        if request and self.start_by is not None and not time.monotonic() <= self.start_by:
+            raise _SendTooLateError
+        return super().send(request, addr)
 
     def recv(self, size: int | None) -> bytes:
         sock = self.socket
@@ -97,7 +125,7 @@ class ModbusBus:
         self.settings = settings
         self.retries_used = 0
         self._lock = threading.Lock()
-        self._client: ModbusSerialClient | None = None
+        self._client: _RtuSerialClient | None = None
 
     @property
     def is_open(self) -> bool:
@@ -144,14 +172,27 @@ class ModbusBus:
             )
         return registers
 
-    def write_registers(self, slave: int, address: int, values: Sequence[int]) -> None:
-        """Write holding registers (FC 16) of `slave` starting at `address`."""
+    def write_registers(
+        self, slave: int, address: int, values: Sequence[int], deadline: float | None = None
+    ) -> None:
+        """Write holding registers (FC 16) of `slave` starting at `address`.
+
+        With a `deadline` (time.monotonic() s) no attempt, first or retry, starts unless its
+        request and the answer fit on the wire before the deadline, and each waits for its
+        answer at most until the deadline: TargetExpiredError if nothing was sent,
+        BusExpiredError if attempts went unanswered and the deadline left no time for another.
+        """
+        # FC 16 on RTU: station, function, address, count, byte count, values, CRC; the answer
+        # echoes station, function, address and count, then its CRC.
+        wire_bytes = (9 + 2 * len(values)) + 8
         self._execute(
             "write_registers",
             slave,
             f"write {len(values)} registers at {address:#06x}",
             address,
             list(values),
+            deadline=deadline,
+            wire_s=wire_bytes * self.settings.byte_time_s(),
         )
 
     def write_coil(self, slave: int, address: int, value: bool) -> None:
@@ -161,37 +202,83 @@ class ModbusBus:
         )
 
     def _execute(
-        self, method: str, slave: int, what: str, *args: object, **kwargs: object
+        self,
+        method: str,
+        slave: int,
+        what: str,
+        *args: object,
+        deadline: float | None = None,
+        wire_s: float = 0.0,
+        **kwargs: object,
     ) -> ModbusPDU:
+        """One request in up to `retries + 1` attempts of `timeout_s` each; with a `deadline`,
+        an attempt starts only if it can complete (`wire_s`) before it and waits until it."""
+        s = self.settings
+        attempts = s.retries + 1
         with self._lock:
             client = self._client
             if client is None:
                 raise BusUnpluggedError(f"hand serial port {self.port} is not open")
-            try:
-                # every request method of the sync client returns its response PDU
-                response: ModbusPDU = getattr(client, method)(*args, **kwargs, **{_UNIT_KW: slave})
-            except ModbusIOException as e:
-                lost = self._link_lost()
-                if lost:
-                    raise BusUnpluggedError(f"hand link lost on {self.port}: {lost}") from e
-                raise BusTimeoutError(
-                    f"hand slave {slave} did not answer '{what}' within "
-                    f"{self.settings.timeout_s:.3f} s x {self.settings.retries + 1} attempts "
-                    f"on {self.port}"
-                ) from e
-            except (ConnectionException, OSError) as e:
-                reason = self._link_lost() or str(e)
-                raise BusUnpluggedError(f"hand link lost on {self.port}: {reason}") from e
-            except ModbusException as e:
-                raise DriverError(f"hand slave {slave}: '{what}' failed: {e}") from e
+            attempt = 0
+            while True:
+                timeout, start_by = s.timeout_s, None
+                if deadline is not None:
+                    start_by = deadline - wire_s
+                    left = deadline - time.monotonic()
+                    if not left - wire_s >= 0:
+                        raise self._expired(slave, what, attempt, deadline)
+                    timeout = min(timeout, left)
+                client.set_attempt(timeout, start_by)
+                try:
+                    # every request method of the sync client returns its response PDU
+                    response: ModbusPDU = getattr(client, method)(
+                        *args, **kwargs, **{_UNIT_KW: slave}
+                    )
+                    self.retries_used += attempt > 0
+                    break
+                except _SendTooLateError:
+                    raise self._expired(slave, what, attempt, deadline) from None
+                except ModbusIOException as e:
+                    lost = self._link_lost()
+                    if lost:
+                        raise BusUnpluggedError(f"hand link lost on {self.port}: {lost}") from e
+                    self.retries_used += attempt > 0  # a retry was sent (and went unanswered)
+                    attempt += 1
+                    if attempt == attempts:
+                        raise BusTimeoutError(
+                            f"hand slave {slave} did not answer '{what}' within "
+                            f"{s.timeout_s:.3f} s x {attempts} attempts on {self.port}"
+                        ) from e
+                except (ConnectionException, OSError) as e:
+                    reason = self._link_lost() or str(e)
+                    raise BusUnpluggedError(f"hand link lost on {self.port}: {reason}") from e
+                except ModbusException as e:
+                    raise DriverError(f"hand slave {slave}: '{what}' failed: {e}") from e
+                finally:
+                    client.set_attempt(s.timeout_s, None)
         if response.isError():
             code = getattr(response, "exception_code", 0)
             raise BusProtocolError(
                 f"hand slave {slave} rejected '{what}': Modbus exception {code} "
                 f"({_EXCEPTION_NAMES.get(code, 'unknown')})"
             )
-        self.retries_used += int(getattr(response, "retries", 0) or 0)
         return response
+
+    def _expired(
+        self, slave: int, what: str, attempts_sent: int, deadline: float | None
+    ) -> TargetExpiredError | BusExpiredError:
+        """The error for a request whose next attempt would not complete before `deadline`."""
+        late = time.monotonic() - (deadline or 0.0)
+        when = f"{-late * 1e3:.1f} ms before" if late < 0 else f"{late * 1e3:.1f} ms after"
+        if attempts_sent == 0:
+            return TargetExpiredError(
+                f"hand slave {slave}: '{what}' not sent, {when} its deadline (too late to "
+                f"complete on {self.port}): dropped"
+            )
+        return BusExpiredError(
+            f"hand slave {slave} did not answer '{what}' in {attempts_sent} attempt(s) of at most "
+            f"{self.settings.timeout_s:.3f} s on {self.port}; no retry sent, {when} its deadline"
+        )
 
     def _link_lost(self) -> str | None:
         """Why the link is gone (port vanished, hang-up, port closed), or None if it looks alive."""

@@ -56,7 +56,8 @@ class EmulatorStats:
     exceptions: int = 0
     discarded_bytes: int = 0
     ignored_silent: int = 0
-    target_writes: int = 0  # FC 6 / FC 16 requests answered (what moves the actuators)
+    dropped_replies: int = 0  # requests applied but left unanswered (drop_next_replies)
+    target_writes: int = 0  # FC 6 / FC 16 requests applied (what moves the actuators)
 
 
 class DHandEmulator:
@@ -81,6 +82,8 @@ class DHandEmulator:
         self.silent = False
         self.stats = EmulatorStats()
         self.frames: deque[bytes] = deque(maxlen=64)  # raw request frames received, newest last
+        # time.monotonic() when each target write (FC 6 / FC 16) was applied, newest last
+        self.target_write_times: deque[float] = deque(maxlen=64)
         self._rng = random.Random(seed)
         self._framer = FramerRTU(DecodePDU(True))
         self._actuators = [
@@ -88,6 +91,7 @@ class DHandEmulator:
             for a in self.map.actuators
         ]
         self._garbage_replies = 0
+        self._dropped_replies = 0
         self._short_reads = 0
         self._lock = threading.Lock()
         self._master: int | None = None
@@ -158,6 +162,12 @@ class DHandEmulator:
         """Prefix each of the next `count` replies with random bytes (a noisy line)."""
         with self._lock:
             self._garbage_replies = count
+
+    def drop_next_replies(self, count: int) -> None:
+        """Apply each of the next `count` requests but send no answer (a reply lost on the line:
+        the master times out although the station acted on the request)."""
+        with self._lock:
+            self._dropped_replies = count
 
     def answer_next_reads_short(self, count: int) -> None:
         """Answer each of the next `count` register reads with half the registers asked for (a
@@ -276,9 +286,15 @@ class DHandEmulator:
             reply = bytes([fc | 0x80, e.code])
         frame = self._framer.encode(reply, dev_id, 0)
         with self._lock:
+            dropped = self._dropped_replies > 0
+            if dropped:
+                self._dropped_replies -= 1
             noisy = self._garbage_replies > 0
             if noisy:
                 self._garbage_replies -= 1
+        if dropped:
+            self.stats.dropped_replies += 1
+            return
         if noisy:
             frame = bytes(self._rng.randrange(256) for _ in range(5)) + frame
         if self.wire_timing:
@@ -303,7 +319,7 @@ class DHandEmulator:
         if fc == 0x06:
             address, value = _unpack(">HH", data)
             self._write_registers(dev_id, address, [value])
-            self.stats.target_writes += 1
+            self._count_target_write()
             return bytes([fc]) + data[:4]
         if fc == 0x10:
             address, count, nbytes = _unpack(">HHB", data)
@@ -311,7 +327,7 @@ class DHandEmulator:
                 raise _ModbusException(ILLEGAL_VALUE)
             values = list(struct.unpack(f">{count}H", data[5 : 5 + nbytes]))
             self._write_registers(dev_id, address, values)
-            self.stats.target_writes += 1
+            self._count_target_write()
             return struct.pack(">BHH", fc, address, count)
         if fc == 0x01:
             address, count = _unpack(">HH", data)
@@ -327,6 +343,10 @@ class DHandEmulator:
             self._write_coil(dev_id, address, value == 0xFF00)
             return bytes([fc]) + data[:4]
         raise _ModbusException(ILLEGAL_FUNCTION)
+
+    def _count_target_write(self) -> None:
+        self.target_write_times.append(time.monotonic())
+        self.stats.target_writes += 1
 
     def _on_station(self, dev_id: int) -> list[_Actuator]:
         return [a for a in self._actuators if a.spec.slave_id == dev_id]

@@ -11,9 +11,14 @@ from functools import partial
 from typing import Any, TypeVar
 
 from drivers.device import check_deadline
-from drivers.errors import DriverError
+from drivers.errors import DriverError, TargetExpiredError
 from drivers.hand.hand import HandDriver, HandState, PulseCommand, PulseRanges
-from drivers.hand.modbus_bus import BusTimeoutError, BusUnpluggedError, ModbusBus
+from drivers.hand.modbus_bus import (
+    BusExpiredError,
+    BusTimeoutError,
+    BusUnpluggedError,
+    ModbusBus,
+)
 from drivers.hand.modbus_hand_config import ModbusHandConfig, ModbusHandStats
 from drivers.hand.register_map import (
     ActuatorRegisters,
@@ -38,10 +43,23 @@ class ModbusHand(HandDriver):
 
     `send_pulses` never blocks on the bus: the newest command replaces any unsent one and a
     writer thread sends it at most `max_rate_hz` times per second, unless its deadline has
-    passed by then (dropped and counted in `stats.expired`). Losing the port latches a fault;
-    every call then raises HandFaultError until `reset_fault()` reopens the link. `halt()`
-    drops the unsent command, waits for a write in flight and refuses commands until
-    `resume()`.
+    passed by then (dropped and counted in `stats.expired`).
+
+    The deadline holds at delivery, retries included: the driver, not pymodbus, retries an
+    unanswered write (`retries` times, `timeout_s` each), and an attempt starts only if its
+    request and the answer fit on the wire before the deadline; its wait for the answer ends at
+    the deadline (a later answer counts as none). So no request of a command leaves after its
+    deadline. An attempt whose answer did not come may still have been applied by the hand, but
+    it reached the hand before the deadline; a retry is a new send, checked again. A command
+    dropped before any attempt is only counted (`stats.expired`); one whose attempts went
+    unanswered until the deadline is counted in `stats.expired` and `stats.timeouts`, and its
+    BusExpiredError (a BusTimeoutError) is raised by the next call, like a timeout. A hand with
+    several register blocks gets one write per block, each checked: a deadline may pass between
+    them (the blocks written stay written, the command counts as expired).
+
+    Losing the port latches a fault; every call then raises HandFaultError until
+    `reset_fault()` reopens the link. `halt()` drops the unsent command, waits for a write in
+    flight and refuses commands until `resume()`.
     """
 
     def __init__(self, config: ModbusHandConfig, register_map: RegisterMap | None = None) -> None:
@@ -269,6 +287,14 @@ class ModbusHand(HandDriver):
             try:
                 self._write_targets(cmd)
                 self._counts["writes"] += 1
+            except TargetExpiredError:
+                self._counts["expired"] += 1
+                logger.debug("hand command dropped at its deadline, before it was sent")
+            except BusExpiredError as e:
+                self._counts["expired"] += 1
+                logger.debug("hand command unanswered until its deadline, no retry sent")
+                with self._cond:
+                    self._deferred = e
             except DriverError as e:
                 with self._cond:
                     self._deferred = e
@@ -288,7 +314,13 @@ class ModbusHand(HandDriver):
             for block in _contiguous(acts):
                 regs = [r for a in block for r in encode_counts(a.sign * pulses[a.name], a.words)]
                 self._guarded(
-                    partial(self._bus.write_registers, slave, block[0].target_register, regs)
+                    partial(
+                        self._bus.write_registers,
+                        slave,
+                        block[0].target_register,
+                        regs,
+                        deadline=cmd.deadline,
+                    )
                 )
 
 

@@ -14,9 +14,10 @@ import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from drivers.errors import DriverConfigError, DriverError
+from drivers.errors import DriverConfigError, DriverError, TargetExpiredError
 from drivers.hand import (
     ACTUATOR_NAMES,
+    BusExpiredError,
     BusProtocolError,
     BusTimeoutError,
     BusUnpluggedError,
@@ -30,6 +31,7 @@ from drivers.hand import (
     RegisterMapError,
 )
 from drivers.hand import register_map as rmap
+from drivers.hand.modbus_bus import ModbusBus
 from drivers.hand.modbus_emulator import DHandEmulator
 from drivers.registry import build_driver
 
@@ -409,6 +411,77 @@ def test_persistent_line_noise_times_out_cleanly(emulator):
         emulator.garble_next_replies(1000)
         with pytest.raises(BusTimeoutError):
             hand.read_state()
+
+
+def test_a_lost_reply_is_retried_by_the_driver_while_the_deadline_allows(emulator):
+    """The hand applies the write but its answer is lost: the driver sends it again (pymodbus
+    itself makes one attempt per request) and the command counts as written, not expired."""
+    with make_hand(emulator, timeout_s=0.05, retries=2) as hand:
+        writes = emulator.stats.target_writes
+        emulator.drop_next_replies(1)
+        cmd = PulseCommand.from_sequence([321] + [0] * 6, deadline=time.monotonic() + 1.0)
+        hand.send_pulses(cmd)
+        hand.flush(timeout=1.0)
+        assert emulator.stats.target_writes - writes == 2  # the lost one and its retry
+        assert emulator.stats.dropped_replies == 1 and emulator.targets()[0] == 321
+        stats = hand.stats
+        assert (stats.writes, stats.expired, stats.timeouts, stats.retries) == (1, 0, 0, 1)
+
+
+def test_no_retry_reaches_the_hand_after_the_deadline(emulator):
+    """Every answer lost, 3 attempts of 50 ms, a deadline 90 ms away: the first attempt and one
+    retry go out before the deadline, the third is not sent (it was sent ~100 ms in before the
+    driver ran the retries); the command counts as expired and the timeout is reported."""
+    with make_hand(emulator, timeout_s=0.05, retries=2, max_consecutive_timeouts=5) as hand:
+        writes = emulator.stats.target_writes
+        emulator.drop_next_replies(1000)
+        t0 = time.monotonic()
+        deadline = t0 + 0.09
+        hand.send_pulses(PulseCommand.from_sequence([654] + [0] * 6, deadline=deadline))
+        with pytest.raises(BusExpiredError, match="in 2 attempt.*no retry sent"):
+            hand.flush(timeout=1.0)
+        time.sleep(max(0.0, t0 + 0.25 - time.monotonic()))  # past where a third attempt went
+        stamps = list(emulator.target_write_times)[-(emulator.stats.target_writes - writes) :]
+        assert len(stamps) == 2 and all(t0 <= t <= deadline for t in stamps)
+        # the lost-answer attempts were applied: they reached the hand before the deadline
+        assert emulator.targets()[0] == 654
+        stats = hand.stats
+        assert (stats.writes, stats.expired, stats.timeouts, stats.retries) == (0, 1, 1, 1)
+        assert not hand.faulted
+        emulator.drop_next_replies(0)
+        hand.send_pulses(PulseCommand.from_sequence([655] + [0] * 6, deadline=t0 + 5.0))
+        hand.flush(timeout=1.0)
+        assert emulator.targets()[0] == 655 and hand.stats.writes == 1
+
+
+def test_without_a_deadline_every_retry_is_made(emulator):
+    with make_hand(emulator, timeout_s=0.03, retries=2, max_consecutive_timeouts=5) as hand:
+        writes = emulator.stats.target_writes
+        emulator.drop_next_replies(1000)
+        hand.send_pulses(PulseCommand(77, 0, 0, 0, 0, 0, 0))
+        with pytest.raises(BusTimeoutError, match="0\\.030 s x 3 attempts") as err:
+            hand.flush(timeout=1.0)
+        assert not isinstance(err.value, BusExpiredError)
+        assert emulator.stats.target_writes - writes == 3 and hand.stats.expired == 0
+
+
+def test_a_write_that_cannot_complete_before_its_deadline_is_not_started(emulator):
+    """FC 16 of the seven targets and its answer take ~3.9 ms at 115200 baud: a write with
+    less time left is not sent at all (TargetExpiredError, not a timeout)."""
+    bus = ModbusBus(emulator.port, rmap.load().port)
+    bus.open()
+    try:
+        requests = emulator.stats.requests
+        with pytest.raises(TargetExpiredError, match="not sent"):
+            bus.write_registers(1, 0x9900, [0] * 14, deadline=time.monotonic() + 0.001)
+        with pytest.raises(TargetExpiredError, match="not sent"):
+            bus.write_registers(1, 0x9900, [0] * 14, deadline=time.monotonic() - 0.001)
+        time.sleep(0.02)
+        assert emulator.stats.requests == requests
+        bus.write_registers(1, 0x9900, [0, 5] + [0] * 12, deadline=time.monotonic() + 0.5)
+        assert emulator.targets()[0] == 5
+    finally:
+        bus.close()
 
 
 def test_a_reply_with_too_few_registers_is_a_driver_error(emulator):
