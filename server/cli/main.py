@@ -3,56 +3,85 @@
 from __future__ import annotations
 
 import argparse
-import importlib
 import logging
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass
 
-# `atconsole emulate <name> ...` -> module whose `main(argv) -> int` runs that emulator.
-EMULATORS: dict[str, str] = {
-    "motoros": "drivers.arm.motoros_emulator",
-    "dhand": "drivers.hand.modbus_emulator",
-    "glove": "drivers.glove.axis_studio_sender",
+from drivers.arm import motoros_emulator
+from drivers.glove import axis_studio_sender
+from drivers.hand import modbus_emulator
+from server.cli import (
+    calibrate_camera,
+    calibrate_cell,
+    calibrate_fingers,
+    calibrate_workspace,
+    demos,
+    generate,
+    serve,
+)
+
+# `atconsole emulate <name> ...` -> the emulator's `main(argv) -> int`.
+EMULATORS: dict[str, Callable[[list[str]], int]] = {
+    "motoros": motoros_emulator.main,
+    "dhand": modbus_emulator.main,
+    "glove": axis_studio_sender.main,
 }
 
 
 @dataclass(frozen=True)
 class Command:
-    """One `atconsole` command: its words, its help and the module (imported only when the
-    parser is built) whose `add_arguments(parser)` and `run(args) -> int` implement it."""
+    """One `atconsole` command: its words, its help, the function that adds its arguments to
+    its parser and the one that runs it (`run(args) -> int`)."""
 
     words: tuple[str, ...]
     help: str
-    module: str
+    add_arguments: Callable[[argparse.ArgumentParser], None]
+    run: Callable[[argparse.Namespace], int]
 
 
 COMMANDS: tuple[Command, ...] = (
-    Command(("serve",), "run the operator console (web app + 3D scene)", "server.cli.serve"),
-    Command(("generate",), "generate Affordance Templates in PyBullet", "server.cli.generate"),
+    Command(
+        ("serve",),
+        "run the operator console (web app + 3D scene)",
+        serve.add_arguments,
+        serve.run,
+    ),
+    Command(
+        ("generate",),
+        "generate Affordance Templates in PyBullet",
+        generate.add_arguments,
+        generate.run,
+    ),
     Command(
         ("calibrate", "fingers"),
         "glove -> pulse lookup tables, with the operator",
-        "server.cli.calibrate_fingers",
+        calibrate_fingers.add_arguments,
+        calibrate_fingers.run,
     ),
     Command(
         ("calibrate", "camera"),
         "camera intrinsics from a checkerboard",
-        "server.cli.calibrate_camera",
+        calibrate_camera.add_arguments,
+        calibrate_camera.run,
     ),
     Command(
         ("calibrate", "workspace"),
         "camera -> arm base transform from poses the operator holds",
-        "server.cli.calibrate_workspace",
+        calibrate_workspace.add_arguments,
+        calibrate_workspace.run,
     ),
     Command(
         ("calibrate", "cell"),
         "the appliance's pose in the cell from touched or typed points",
-        "server.cli.calibrate_cell",
+        calibrate_cell.add_arguments,
+        calibrate_cell.run,
     ),
     Command(
         ("demos", "export"),
         "recorded demonstrations as a LeRobotDataset v3.0 folder",
-        "server.cli.demos",
+        demos.add_arguments,
+        demos.run,
     ),
 )
 GROUPS = {
@@ -62,8 +91,7 @@ GROUPS = {
 
 
 def _run_emulator(args: argparse.Namespace) -> int:
-    module = importlib.import_module(EMULATORS[args.name])
-    return int(module.main(args.rest))
+    return int(EMULATORS[args.name](args.rest))
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -80,9 +108,8 @@ def build_parser() -> argparse.ArgumentParser:
                 groups[group_word] = group.add_subparsers(dest="target", required=True)
             parent = groups[group_word]
         command_parser = parent.add_parser(command.words[-1], help=command.help)
-        module = importlib.import_module(command.module)
-        module.add_arguments(command_parser)
-        command_parser.set_defaults(func=module.run)
+        command.add_arguments(command_parser)
+        command_parser.set_defaults(func=command.run)
 
     emu = sub.add_parser("emulate", help="run a device protocol emulator")
     emu.add_argument("name", choices=sorted(EMULATORS))
