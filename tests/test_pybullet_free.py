@@ -39,6 +39,12 @@ def _run(code: str) -> subprocess.CompletedProcess[str]:
         "sim.at_file",
         "sim.hand_spec",
         "sim.arm_limits",
+        # the robot descriptions the drivers and mapping use
+        "sim.hand_urdf",
+        "sim.arm_chain",
+        "sim.arm_urdf",
+        "sim.finger_coupling",
+        "sim.wrist",
         "mapping",
         "drivers.arm",
         "drivers.arm.motoros_arm",
