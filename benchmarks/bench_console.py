@@ -33,9 +33,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from operator_ui.component_panel import DEFAULT_TOP_N  # noqa: E402
-from tests.browser.test_console_browser import _palm_center, project  # noqa: E402
 from tests.support.chromium import CHROMIUM, CHROMIUM_ARGS, VIEWPORT  # noqa: E402
 from tests.support.ports import free_port  # noqa: E402
+from tests.support.scene_projection import palm_center, project  # noqa: E402
 
 
 def _start_console(data_dir: Path):
@@ -202,7 +202,7 @@ def _click_timing(console, url: str, name: str, clicks: int, top_n: int) -> dict
         panel = console.scene.panel(client.client_id)  # the page's own Ghosts panel
         panel.top_n_slider.value = top_n
         key = panel.ghosts.shown_ids[0]
-        center = _palm_center(console, panel, key)
+        center = palm_center(console, panel, key)
         client.camera.position = tuple(center + np.array([-0.2, -0.2, 0.35]))
         client.camera.look_at = tuple(center)
         page.wait_for_timeout(2500)
@@ -260,8 +260,7 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         if args.clicks_only:
             from sim import at_file
-            from tests.browser.conftest import DEFAULT_CELL_ATS
-            from tests.server.conftest import seed_store
+            from tests.support.store_samples import DEFAULT_CELL_ATS, seed_store
 
             seed_store(Path(tmp), at_file.load(DEFAULT_CELL_ATS))
         server, console, url = _start_console(Path(tmp))

@@ -48,7 +48,7 @@ def seed(url: str, data_dir: Path, trials: int, seed_value: int = 0) -> dict[str
     """The shipped appliance, 20 ATs per part, `trials` trials spread over the ATs (a fixed
     success pattern), trials // 100 done jobs and closed episodes. Returns what it stored."""
     from assets import asset_path
-    from tests.server.test_storage import component_id, sample_at_set
+    from tests.support.store_samples import component_id, sample_at_set
 
     store = Store(url, data_dir)
     try:

@@ -20,9 +20,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from tests.browser.conftest import seed_default_cell_ats  # noqa: E402
 from tests.support.chromium import CHROMIUM, CHROMIUM_ARGS  # noqa: E402
 from tests.support.ports import free_port  # noqa: E402
+from tests.support.store_samples import seed_default_cell_ats  # noqa: E402
 
 VIEWPORT = {"width": 1280, "height": 800}
 SETTLE_MS = 6000  # software WebGL: the first frames take a few seconds

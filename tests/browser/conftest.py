@@ -16,12 +16,10 @@ from server.cli.serve import WS_PING_INTERVAL_S, WS_PING_TIMEOUT_S
 from server.console.runtime import ConsoleRuntime
 from server.core.settings import Settings
 from server.web.app import create_app
-from sim import at_file
-from tests.server.conftest import JOB_TIMEOUT_S, seed_store
+from tests.server.conftest import JOB_TIMEOUT_S
 from tests.support.chromium import CHROMIUM, CHROMIUM_ARGS
 from tests.support.ports import free_port
-
-DEFAULT_CELL_ATS = Path(__file__).resolve().parents[1] / "data" / "default_cell_ats.json"
+from tests.support.store_samples import seed_default_cell_ats
 
 
 @dataclass
@@ -29,13 +27,6 @@ class RunningConsole:
     url: str
     console: ConsoleRuntime
     http: httpx.Client
-
-
-def seed_default_cell_ats(data_dir: Path) -> None:
-    """Store the shipped appliance and the AT sets the console generates for it in the default
-    cell (tests/data/default_cell_ats.json: full-size runs, 3 ATs each for A and B), so the
-    console starts with them instead of running its generation jobs."""
-    seed_store(data_dir, at_file.load(DEFAULT_CELL_ATS))
 
 
 @pytest.fixture(scope="package")

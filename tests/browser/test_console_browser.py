@@ -19,6 +19,7 @@ from operator_ui.component_panel import DEFAULT_TOP_N, ComponentPanel
 from tests.browser.conftest import RunningConsole
 from tests.server.conftest import JOB_TIMEOUT_S, take_control
 from tests.support.chromium import VIEWPORT
+from tests.support.scene_projection import palm_center, project
 
 SCENE_SETTLE_MS = 6000  # software WebGL: first frames take a few seconds
 
@@ -105,25 +106,6 @@ def test_console_shows_colour_graded_ghosts(
         page.close()
 
 
-def _palm_center(console, panel: ComponentPanel, at_key: str) -> np.ndarray:
-    """A point inside the palm of `at_key`, one of `panel`'s ghosts (vis frame)."""
-    template = panel.ghosts.template(at_key)
-    vis_T_palm = console.scene.vis_T_object(panel.component) @ template.object_T_palm
-    return vis_T_palm[:3, :3] @ np.array([0.0, 0.0, -0.013]) + vis_T_palm[:3, 3]
-
-
-def project(client, point: np.ndarray) -> tuple[float, float]:
-    """Pixel (x, y) of a vis-frame point through the client's camera (OpenCV convention:
-    x right, y down, z forward; `fov` vertical)."""
-    from scipy.spatial.transform import Rotation
-
-    w, x, y, z = client.camera.wxyz
-    rotation = Rotation.from_quat([x, y, z, w]).as_matrix()
-    p = rotation.T @ (np.asarray(point) - np.asarray(client.camera.position))
-    focal = (VIEWPORT["height"] / 2) / np.tan(client.camera.fov / 2)
-    return VIEWPORT["width"] / 2 + focal * p[0] / p[2], VIEWPORT["height"] / 2 + focal * p[1] / p[2]
-
-
 def click_until(page, x: float, y: float, reached: Callable[[], bool], tries: int = 10) -> None:
     """Click at (x, y) until the server has seen the click (`reached`, polled up to 5 s per
     click). Under software WebGL the page may not yet draw the camera the test just set, and
@@ -149,7 +131,7 @@ def one_ghost_in_view(running_console: RunningConsole, browser) -> Iterator[OneG
     try:
         panel.top_n_slider.value = 1  # this page's Ghosts panel only
         key = panel.ghosts.shown_ids[0]
-        center = _palm_center(console, panel, key)
+        center = palm_center(console, panel, key)
         client.camera.position = tuple(center + np.array([-0.2, -0.2, 0.35]))
         client.camera.look_at = tuple(center)
         yield OneGhost(page, key, *project(client, center), panel)

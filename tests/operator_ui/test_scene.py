@@ -29,9 +29,8 @@ from sim import at_file
 from sim.at_selection import d_h_color
 from sim.hand_spec import ALL_LINK_NAMES
 from sim.transforms import invert, wxyz_position_from_se3
+from tests.support.store_samples import DEFAULT_CELL_ATS
 from tests.viewer_client import Viewer, wait_for
-
-DEFAULT_CELL_ATS = Path(__file__).resolve().parents[1] / "data" / "default_cell_ats.json"
 
 
 @pytest.fixture(scope="module")

@@ -3,20 +3,17 @@
 from __future__ import annotations
 
 import shutil
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 from fastapi.testclient import TestClient
 
-from assets import asset_path
 from server.console.runtime import ConsoleRuntime
 from server.core.settings import Settings
-from server.storage import Store
 from server.web.app import create_app
-from sim.affordance_template import ATSet
-from tests.server.test_storage import component_id, sample_at_set
 from tests.support.database import Databases
+from tests.support.store_samples import sample_at_set, seed_store
 
 # Jobs are waited for by their completion event; this bound only stops a run that hangs, so it
 # is far above what a loaded 2-core machine needs (a module's first generation took 40 s idle and
@@ -71,19 +68,6 @@ class RunningApp:
         if self._running:
             self._running = False
             self.client.__exit__(None, None, None)
-
-
-def seed_store(data_dir: Path, at_sets: Iterable[ATSet], database_url: str = "") -> None:
-    """Store the shipped appliance and `at_sets` (sets of its parts) in the database
-    (`database_url`, "" = the data dir's SQLite): a console started on it has those ATs and
-    runs no generation job for them."""
-    store = Store(database_url or f"sqlite:///{data_dir / 'atconsole.db'}", data_dir)
-    try:
-        store.add_appliance_from_file(asset_path("appliances", "microwave", "microwave.yaml"))
-        for at_set in at_sets:
-            store.save_at_set(component_id(store, at_set.component), None, at_set)
-    finally:
-        store.close()
 
 
 def app_with_sample_sets(

@@ -22,7 +22,7 @@ from server.storage import Store
 from server.storage.cell_store import CellStore
 from sim.transforms import se3
 from tests.server.conftest import JOB_TIMEOUT_S, RunningApp, app_with_sample_sets, take_control
-from tests.server.test_storage import component_id
+from tests.support.store_samples import component_id
 
 if TYPE_CHECKING:
     from collections.abc import Iterator

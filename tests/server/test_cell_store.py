@@ -13,7 +13,7 @@ from server.core.settings import Settings
 from server.storage import MIGRATIONS, StorageError, Store, migrate
 from server.storage.cell_store import CellStore
 from sim.transforms import se3
-from tests.server.test_storage import MICROWAVE, component_id, sample_at_set
+from tests.support.store_samples import MICROWAVE, component_id, sample_at_set
 
 
 def test_migration_3_adds_the_cell_state_to_a_version_2_database(tmp_path: Path) -> None:

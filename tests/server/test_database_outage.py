@@ -14,9 +14,9 @@ from sqlalchemy import event
 from server.storage import DatabaseUnavailableError, StorageError, Store
 from server.storage.schema import check_database
 from server.web.database_errors import RETRY_AFTER_S
-from tests.server.conftest import JOB_TIMEOUT_S, RunningApp, seed_store
-from tests.server.test_storage import MICROWAVE, component_id, sample_at_set
+from tests.server.conftest import JOB_TIMEOUT_S, RunningApp
 from tests.support.postgres import PostgresServer
+from tests.support.store_samples import MICROWAVE, component_id, sample_at_set, seed_store
 
 pytestmark = pytest.mark.postgresql_only
 READS = ("/api/lock", "/api/components", "/api/jobs", "/api/trials", "/api/trials/rates",

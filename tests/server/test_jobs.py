@@ -18,6 +18,7 @@ from server.storage import NotFoundError, Store
 from sim import appliance
 from sim.scene_spec import appliance_scene_specs
 from tests.server.conftest import JOB_TIMEOUT_S
+from tests.support.store_samples import component_id
 
 MICROWAVE = asset_path("appliances", "microwave", "microwave.yaml")
 pytestmark = pytest.mark.both_backends
@@ -55,10 +56,6 @@ def store(settings: Settings) -> Store:
     s = Store.from_settings(settings)
     yield s
     s.close()
-
-
-def component_id(store: Store, name: str) -> int:
-    return next(c.id for c in store.list_components() if c.name == name)
 
 
 def test_settings_from_the_environment(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:

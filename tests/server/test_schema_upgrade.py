@@ -20,7 +20,7 @@ from server.storage import MIGRATIONS, StorageError, Store, current_version, mak
 from server.storage.episode_store import EpisodeStore
 from server.storage.schema import check_database
 from sim.at_file import set_to_dict
-from tests.server.test_storage import component_id, sample_at_set
+from tests.support.store_samples import component_id, sample_at_set
 
 ROOT = Path(__file__).resolve().parents[2]
 MICROWAVE = asset_path("appliances", "microwave", "microwave.yaml")

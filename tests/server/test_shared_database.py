@@ -22,9 +22,9 @@ from assets import asset_path
 from server.core.settings import Settings
 from server.jobs.runner import JobRunner, job_owner
 from server.storage import Store
-from tests.server.conftest import JOB_TIMEOUT_S, seed_store
+from tests.server.conftest import JOB_TIMEOUT_S
 from tests.server.served_console import serve
-from tests.server.test_storage import component_id, sample_at_set
+from tests.support.store_samples import component_id, sample_at_set, seed_store
 from tests.teleop.waiting import wait_until
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -31,7 +31,8 @@ from sim import generation_inputs as inputs
 from sim.grasp_opposition import approach_angle
 from sim.transforms import rotation_angle_between
 from tests.server.conftest import JOB_TIMEOUT_S
-from tests.server.test_jobs import MICROWAVE, Events, _holdable_cube, component_id
+from tests.server.test_jobs import MICROWAVE, Events, _holdable_cube
+from tests.support.store_samples import component_id
 
 REGENERATE = "stale: run scripts/generate_shipped_sets"
 

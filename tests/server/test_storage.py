@@ -14,7 +14,6 @@ from sqlalchemy import inspect, text
 from sqlalchemy.dialects import postgresql
 from sqlalchemy.schema import CreateTable
 
-from assets import asset_path
 from server.storage import (
     CSV_COLUMNS,
     MIGRATIONS,
@@ -28,82 +27,14 @@ from server.storage import store as store_module
 from server.storage.models import Base
 from sim.affordance_template import (
     QUALITY_LEVELS,
-    AffordanceTemplate,
-    Approach,
-    ATSet,
-    GenerationStats,
-    ValidationStats,
 )
 from sim.at_file import set_to_dict
-from sim.at_selection import d_h_color, quality_level
-from sim.hand_spec import ACTUATORS, ALL_JOINT_NAMES, HAND_MODEL_ID
-from sim.transforms import se3_from_wxyz_position
-from sim.validation_types import GRAVITY_DIRECTIONS, GraspValidation
+from tests.support.store_samples import MICROWAVE, component_id, sample_at_set
 
-MICROWAVE = asset_path("appliances", "microwave", "microwave.yaml")
 TABLES = {
     "schema_version", "appliances", "components", "at_sets", "ats", "generation_jobs",
     "target_lock", "extraction_trials", "cell_registrations", "episodes",
 }  # fmt: skip
-
-
-def sample_at_set(component: str = "C", count: int = 5, seed: int = 0) -> ATSet:
-    """A valid AT set with random (seeded) contents; d_h rising with rank."""
-    rng = np.random.default_rng(seed)
-    templates = []
-    for k in range(count):
-        wxyz = rng.normal(size=4)
-        pose = se3_from_wxyz_position(wxyz / np.linalg.norm(wxyz), rng.normal(size=3) * 0.1)
-        normalized = k / max(count - 1, 1)
-        templates.append(
-            AffordanceTemplate(
-                id=f"{component}-{k * 7:06d}",
-                trial_index=k * 7,
-                object_T_palm=pose,
-                actuation=tuple(int(rng.integers(a.pulse_min, a.pulse_max + 1)) for a in ACTUATORS),
-                joint_positions={name: float(rng.uniform(-1, 1)) for name in ALL_JOINT_NAMES},
-                points=rng.normal(size=(8, 3)) * 0.05,
-                contact_links=("index_distal", "thumb_distal"),
-                surrounding_links=("palm",),
-                caging=True,
-                d_h=0.01 + 0.002 * k,
-                d_h_normalized=normalized,
-                color=d_h_color(normalized),
-                quality=quality_level(normalized),
-                target_joint_positions={n: float(rng.uniform(-1, 1)) for n in ALL_JOINT_NAMES},
-                contact_actuation=tuple(int(rng.integers(0, a.pulse_max + 1)) for a in ACTUATORS),
-                fingers_without_contact=("pinky",),
-                approach=Approach(pose, (0, 0, 0, 0, 0, 700, 700), 0.05),
-                validation=GraspValidation(
-                    holds={d: bool(rng.random() < 0.5) for d in GRAVITY_DIRECTIONS},
-                    translation_m={d: float(rng.uniform(0, 0.05)) for d in GRAVITY_DIRECTIONS},
-                    rotation_rad={d: float(rng.uniform(0, 0.5)) for d in GRAVITY_DIRECTIONS},
-                    extracted=bool(k % 2 == 0), extraction_translation_m=0.01,
-                    extraction_rotation_rad=0.05, extraction_travel_m=0.095,
-                ),
-            )
-        )  # fmt: skip
-    stats = GenerationStats(
-        samples_drawn=60, rejected_precheck={"palm_collision": 10}, trials_run=50,
-        caging_trials=9, wall_time_s=1.25, region_time_s=0.5, time_to_first_caging_s=0.75,
-        region_candidates=400, region_entries=120, max_penetration_m=0.0005, workers=1,
-        validation=ValidationStats(
-            candidates=9, extracted=4, time_s=2.0, spearman_d_h_robustness=-0.3,
-            table_i={q: {"attempts": 3, "extracted": 1} for q in QUALITY_LEVELS},
-            verdict="BELOW target: sample",
-        ),
-    )  # fmt: skip
-    return ATSet(
-        component=component,
-        appliance="microwave",
-        hand_model=HAND_MODEL_ID,
-        com_object=np.array([0.0, 0.0, -0.006316]),
-        mesh_sha256="ab" * 32,
-        seed=seed,
-        templates=tuple(templates),
-        stats=stats,
-        parameters={"trials": 50, "keep": count},
-    )
 
 
 pytestmark = pytest.mark.both_backends
@@ -119,10 +50,6 @@ def store(database_url: str, tmp_path: Path) -> Store:
     s.add_appliance_from_file(MICROWAVE)
     yield s
     s.close()
-
-
-def component_id(store: Store, name: str) -> int:
-    return next(c.id for c in store.list_components() if c.name == name)
 
 
 # --- schema --------------------------------------------------------------------------------
