@@ -17,32 +17,32 @@ import viser
 from numpy.typing import NDArray
 
 from drivers import build_driver, parse_driver_spec
-from operator_ui import CellLayout, ConsoleScene, GhostLayer, staged_guidance
-from operator_ui.alignment import alignment
+from operator_ui import CellLayout, ConsoleScene, GhostLayer
 from operator_ui.component_panel import ComponentPanel
-from operator_ui.errors import OperatorUiError
 from operator_ui.teleop_panel import CalibrationActions, CalibrationPanel
 from server.calibration.finger_service import FingerCalibrationService
 from server.calibration.registration_bounds import RegistrationBounds
+from server.console.access import ConsoleAccess
 from server.console.cell import ConsoleCell
 from server.console.cell_view import CellConsoleView
+from server.console.deferred import DeferredCalls
 from server.console.demo_motion import DemoMotion
+from server.console.episode_targets import episode_target, place_at
+from server.console.guidance import TargetGuidance
 from server.console.replay import ConsoleReplay
 from server.console.robot import LiveRobotLoop
 from server.console.targets import ConsoleTargets
 from server.console.teleop import ConsoleTeleop
 from server.console.trials import ConsoleTrials
 from server.console.viewer_gate import ViewerGate
-from server.core.client_identity import current_credential
 from server.core.settings import Settings
 from server.demos.recorder import RecorderConfig
-from server.demos.service import DemoService, EpisodeTarget
+from server.demos.service import DemoService
 from server.jobs.runner import JobRunner
 from server.safety.device_owner import DeviceOwner
 from server.safety.latch import MotionLatch
 from server.safety.lease import ControlError, ControlLease
 from server.storage import (
-    NotFoundError,
     Store,
 )
 from server.teleop.service import TeleopService
@@ -56,15 +56,29 @@ DEMO_CAPTION = (
     "Idle demo: the simulated robot moves by itself until teleoperation starts "
     "(ATCONSOLE_DEMO_MOTION=false turns it off)"
 )
-LOCK_CHECK_EVERY = 10  # robot updates per look at the stored lock (2 Hz)
 
 
 class ConsoleRuntime:
     """Owns the viser server, the scene, the store, the job runner and the robot drivers."""
 
     def __init__(self, settings: Settings) -> None:
+        """Builds the parts in dependency order: the store and its jobs, the scene, the robot
+        and its safety state, the services, the panels."""
         self.settings = settings
         settings.data_dir.mkdir(parents=True, exist_ok=True)
+        self._lock = threading.RLock()
+        # Job and reachability events and browsers connecting while the console is being built
+        # reach the parts built last (targets, cell view) once it is whole.
+        self._built = DeferredCalls()
+        self._build_store_and_jobs()
+        self._build_scene()
+        self._build_robot()
+        self._build_services()
+        self._build_panels()
+        self._built.open()
+
+    def _build_store_and_jobs(self) -> None:
+        settings = self.settings
         self.store = Store.from_settings(settings)
         bounds = RegistrationBounds(
             settings.registration_max_shift_m, settings.registration_max_turn_deg
@@ -83,12 +97,13 @@ class ConsoleRuntime:
         record = self.store.list_appliances()[0]
         self.appliance: Appliance = appliance_data.load(record.source_path)
         self.appliance_id = record.id
+
+    def _build_scene(self) -> None:
         self.viser = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
         # Its port answers only the relay, which presents this process's secret
         # (server/console/viewer_gate.py); before anything that can act is on the scene.
         self.viewer_gate = ViewerGate()
         self.viewer_gate.close(self.viser)
-        self._lock = threading.RLock()
         self.scene = ConsoleScene(
             self.viser,
             self.appliance,
@@ -96,8 +111,13 @@ class ConsoleRuntime:
             on_ghost_click=self._ghost_clicked,
             on_component_select=lambda panel, name: self.targets.console_selected(panel, name),
             on_trial=lambda success, note: self.trials.record_from_console(success, note),
-            on_console_open=self._console_opened,
+            on_console_open=lambda panel: self._built.call(
+                lambda: self.targets.console_opened(panel)
+            ),
         )
+
+    def _build_robot(self) -> None:
+        settings = self.settings
         self.arm = build_driver("arm", parse_driver_spec(settings.arm_driver, "arm"))
         self.hand = build_driver("hand", parse_driver_spec(settings.hand_driver, "hand"))
         self.demo: DemoMotion | None = None
@@ -114,14 +134,18 @@ class ConsoleRuntime:
             on_lost=lambda name: self.consoles.control_lost(name),
             connected=lambda: self.consoles.connected(),
         )
+
+    def _build_services(self) -> None:
+        settings = self.settings
         self.demos = DemoService(
             self.store,
-            target=self._episode_target,
+            target=lambda: episode_target(self.store),
             config=RecorderConfig(queue_size=settings.demo_queue),
             enabled=settings.record_demos,
         )
         self.demos.recover()
         self.trials = ConsoleTrials(self.store, self.scene, self.demos)
+        self.access = ConsoleAccess(self.control, lambda: self.teleop.running)
         self.teleop = TeleopService(
             settings,
             self.arm,
@@ -134,16 +158,15 @@ class ConsoleRuntime:
             hooks=self.demos,
             tool0_T_palm=lambda: self.cell.tool0_T_palm,
         )
-        self.alignment_status: dict[str, Any] | None = None
-        """The live alignment onto the locked AT (operator_ui.alignment), each robot update."""
-        self.teleop.alignment = lambda: self.alignment_status
         self.finger_calibration = FingerCalibrationService(
             settings,
             self.hand,
             self.devices,
             before_start=self._stop_demo,
-            guard=lambda: self._require_control("calibrating the fingers"),
+            guard=lambda: self.access.require_control("calibrating the fingers"),
         )
+
+    def _build_panels(self) -> None:
         self.consoles = ConsoleTeleop(
             self.viser, self.teleop, self.control, self.latch, on_engaged=self._stop_demo
         )
@@ -161,11 +184,11 @@ class ConsoleRuntime:
             self.scene.notify,
             on_registered=self._appliance_moved,
             run_as=self.consoles.run_as,
-            require_control=self._require_cell_control,
+            require_control=self.access.require_cell_control,
         )
         self.targets = ConsoleTargets(
             self.store, self.scene, self.cell_state, self.cell_view, self._lock,
-            on_retarget=self.demos.retarget, guard=self._guard_lock_change,
+            on_retarget=self.demos.retarget, guard=self.access.guard_lock_change,
         )  # fmt: skip
         for component in self.targets.uploaded_components():
             self.targets.add_to_scene(component)
@@ -174,17 +197,21 @@ class ConsoleRuntime:
             self.demos,
             self._replay_robot,
             GhostLayer(self.viser, self.scene.hand, lambda _: None, root="/replay/ghost"),
-            self._place_at,
+            lambda at_id: place_at(self.store, self.scene, at_id),
             lambda: self.teleop.running,
             self.scene.notify,
         )
         self.demos.on_change = self.replay.refresh
+        self.guidance = TargetGuidance(self.store, self.scene, self.targets)
+        self.teleop.alignment = lambda: self.guidance.alignment_status
         self.robot_loop = LiveRobotLoop(
             self.arm,
             self.hand,
             self._show_live_robot,
             self._lock,
-            after=self._guide,
+            after=lambda vis_T_palm, pulses: self.guidance.update(
+                vis_T_palm, pulses, self.robot_loop.updates
+            ),
             refresh_panels=self._refresh_panels,
         )
 
@@ -213,12 +240,6 @@ class ConsoleRuntime:
             self.demo.start()
             self.scene.robot.set_caption(DEMO_CAPTION)
 
-    def _console_opened(self, panel: ComponentPanel) -> None:
-        """A browser connected: its own component panel opens on the lock's or the default."""
-        targets = getattr(self, "targets", None)  # a browser may connect while starting
-        if targets is not None:
-            targets.console_opened(panel)
-
     def _before_teleop(self) -> None:
         self.replay.stop()  # the scene shows the live robot again
         self._stop_demo()
@@ -227,21 +248,6 @@ class ConsoleRuntime:
         if self.demo is not None:
             self.demo.stop()
             self.scene.robot.set_caption(None)
-
-    def _require_control(self, action: str) -> None:
-        self.control.check(current_credential(), action)
-
-    def _require_cell_control(self, action: str) -> None:
-        """Registering the cell moves the workspace guard: only the holder of control, and
-        never while teleoperation runs."""
-        if self.teleop.running:
-            raise ControlError(f"{action} refused: stop teleoperation first")
-        self._require_control(action)
-
-    def _guard_lock_change(self) -> None:
-        """While teleoperation runs the lock (the operator's target) is the holder's."""
-        if self.teleop.running:
-            self._require_control("changing the lock while teleoperation runs")
 
     def _ghost_clicked(self, panel: ComponentPanel, key: str) -> None:
         """A ghost click locks its AT as the console that clicked (refusals are shown there)."""
@@ -270,28 +276,24 @@ class ConsoleRuntime:
 
     # --- components, ATs and the lock (server/console/targets.py) -----------------------------
     def _on_job_event(self, event: Mapping[str, Any]) -> None:
-        targets = getattr(self, "targets", None)  # jobs queued while starting come before it
-        if targets is not None:
-            targets.on_job_event(event)
+        self._built.call(lambda: self.targets.on_job_event(event))
 
     def _on_reachability_event(self, event: Mapping[str, Any]) -> None:
         """From the reachability thread: progress in the cell panel, results into the shown set."""
+        self._built.call(lambda: self._show_reachability(event))
+
+    def _show_reachability(self, event: Mapping[str, Any]) -> None:
         record = self.store.get_component(int(event["component_id"]))
-        view = getattr(self, "cell_view", None)  # the first events may come before it is built
-        if view is not None:
-            view.show_event(record.name, event)
-        targets = getattr(self, "targets", None)
-        if targets is not None and event.get("type") == "reachability_done":
-            targets.on_reachability_done(record.name, event["reachable"], event["total"])
+        self.cell_view.show_event(record.name, event)
+        if event.get("type") == "reachability_done":
+            self.targets.on_reachability_done(record.name, event["reachable"], event["total"])
 
     # --- the cell -----------------------------------------------------------------------------
     def _appliance_moved(self) -> None:
         """After a registration: the appliance, the parts, the ghosts and the lock where the
         registration puts them (the targets exist once the console is built)."""
         self.scene.move_appliance(self.cell.t_map)
-        targets = getattr(self, "targets", None)
-        if targets is not None:
-            targets.redraw_everything()
+        self._built.call(lambda: self.targets.redraw_everything())
 
     def register_appliance(
         self, appliance_points: Any, world_points: Any, note: str = "", confirm: bool = False
@@ -304,28 +306,7 @@ class ConsoleRuntime:
     def cell_json(self) -> dict[str, Any]:
         return self.cell_view.as_json()
 
-    # --- demonstrations ------------------------------------------------------------------------
-    def _episode_target(self) -> EpisodeTarget | None:
-        """The locked AT and its scores, for the episode being started."""
-        lock = self.store.get_lock()
-        if lock.at_id is None:
-            return None
-        at = self.store.get_at(lock.at_id).template
-        component = self.store.get_component(lock.component_id).name if lock.component_id else None
-        scores = {"d_h": at.d_h, "d_h_normalized": at.d_h_normalized, "caging": at.caging,
-                  "robustness": at.robustness, "quality": at.quality}  # fmt: skip
-        return EpisodeTarget(lock.at_id, at.id, component, scores)
-
-    def _place_at(self, at_id: int) -> tuple[str, Any, NDArray[np.float64]] | None:
-        """An AT of a replayed episode as the scene places it: (component, template,
-        vis_T_object), or None if it is gone or its component is not in the scene."""
-        try:
-            at = self.store.get_at(at_id)
-            name = self.store.get_component(at.component_id).name
-            return name, at.template, self.scene.vis_T_object(name)
-        except (NotFoundError, KeyError):
-            return None
-
+    # --- demonstrations (server/console/episode_targets.py) ------------------------------------
     def _replay_robot(self, arm: Any, pulses: Any) -> None:
         with self._lock:
             self.scene.update_robot(arm, pulses)
@@ -342,37 +323,6 @@ class ConsoleRuntime:
     @property
     def robot_updates(self) -> int:
         return self.robot_loop.updates
-
-    def _guide(self, vis_T_palm: NDArray[np.float64], pulses: tuple[int, ...]) -> None:
-        """Each robot update (console lock held): the guidance onto the locked AT, and every
-        few updates a lock set by another process."""
-        target = self.targets.locked
-        if target is not None:
-            at = target.template
-            try:
-                aligned = alignment(
-                    vis_T_palm, pulses, target.vis_T_palm, at.approach.standoff_m,
-                    at.approach.preshape_actuation, at.actuation,
-                )  # fmt: skip
-            except OperatorUiError:  # a non-finite robot state: no gauges rather than a crash
-                aligned = None
-            self.alignment_status = None if aligned is None else aligned.as_dict()
-            self.scene.set_alignment(aligned)
-            readout = staged_guidance(
-                vis_T_palm,
-                pulses,
-                target.vis_T_palm,
-                at.approach.standoff_m,
-                at.approach.preshape_actuation,
-                at.actuation,
-            )
-            self.scene.set_guidance(readout)
-        else:
-            self.alignment_status = None
-        if self.robot_loop.updates % LOCK_CHECK_EVERY == 0:
-            lock = self.store.get_lock()
-            if lock.at_key != (target.key if target is not None else None):
-                self.targets.show_lock(lock)  # another process changed it
 
     def _refresh_panels(self) -> None:
         self.consoles.refresh()

@@ -39,7 +39,8 @@ def test_a_session_records_episodes_ended_by_the_outcome_and_by_stop(
         lock = {"at_id": at_id, "confirm_unreachable": True}  # reachable or not in the cell
         assert client.put("/api/lock", json=lock).is_success
         assert operator.post("/api/teleop/start").is_success
-        assert operator.post("/api/teleop/deadman", json={"held": True}).is_success
+        held = operator.post("/api/teleop/deadman", json={"held": True})
+        assert held.is_success, held.text
         first = wait_for(running_app, lambda s: s["hand_commands"] > 10, timeout=20.0)
         assert first["hand_commands"] > 10
         trial = client.post("/api/trials", json={"success": True, "note": "clean pull"})
