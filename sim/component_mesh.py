@@ -23,27 +23,31 @@ ACCEPTED = (
 )
 
 
-def load_component_mesh(path: str | Path, units: str = "m") -> trimesh.Trimesh:
+def load_component_mesh(
+    path: str | Path, units: str = "m", name: str | None = None
+) -> trimesh.Trimesh:
     """Load a component mesh file, convert to metres and validate it.
 
-    Raises MeshError saying what is wrong (unreadable, empty, NaN, degenerate, too small/large).
+    Raises MeshError saying what is wrong (unreadable, empty, NaN, degenerate, too small/large)
+    and naming the file `name` (default: the file's own name).
     """
     path = Path(path)
+    name = name or path.name
     if units not in UNIT_SCALE:
         raise MeshError(f"unknown units {units!r} (accepted: {sorted(UNIT_SCALE)})")
     try:
         loaded = trimesh.load(path, force="mesh", process=False)
     except Exception as e:  # trimesh raises bare IndexError/AssertionError/ValueError on bad files
         raise MeshError(
-            f"cannot parse mesh {path.name}: {type(e).__name__}: {e}; expected {ACCEPTED}"
+            f"cannot parse mesh {name}: {type(e).__name__}: {e}; expected {ACCEPTED}"
         ) from e
     if not isinstance(loaded, trimesh.Trimesh):
-        raise MeshError(f"{path.name} holds no triangle mesh; expected {ACCEPTED}")
-    _validate_arrays(np.asarray(loaded.vertices), np.asarray(loaded.faces), path.name)
+        raise MeshError(f"{name} holds no triangle mesh; expected {ACCEPTED}")
+    _validate_arrays(np.asarray(loaded.vertices), np.asarray(loaded.faces), name)
     mesh = trimesh.Trimesh(
         np.asarray(loaded.vertices) * UNIT_SCALE[units], np.asarray(loaded.faces), process=True
     )
-    validate_component_mesh(mesh, name=path.name)
+    validate_component_mesh(mesh, name=name)
     return mesh
 
 

@@ -55,12 +55,20 @@ def wall_limit_s(cpu_s: float) -> float:
     return max(WALL_MIN_S, WALL_FACTOR * cpu_s)
 
 
-def probe_mesh(path: Path, units: str, cpu_s: float = 30.0, memory_mb: int = 1024) -> MeshSummary:
-    """Parse and validate `path` in a limited child process; raise MeshProbeError on refusal
-    (MeshParserStalledError when it ran out of wall time without using its CPU time)."""
+def probe_mesh(
+    path: Path,
+    units: str,
+    cpu_s: float = 30.0,
+    memory_mb: int = 1024,
+    display_name: str | None = None,
+) -> MeshSummary:
+    """Parse and validate `path` in a limited child process; raise MeshProbeError on refusal,
+    naming the file `display_name` (default: its own name), or MeshParserStalledError when the
+    parse ran out of wall time without using its CPU time."""
     command = [
         sys.executable, "-m", "server.uploads.mesh_probe", "--parent", str(os.getpid()),
-        "--cpu-s", str(cpu_s), "--memory-mb", str(memory_mb), str(path), units,
+        "--cpu-s", str(cpu_s), "--memory-mb", str(memory_mb),
+        f"--name={display_name or path.name}", "--", str(path), units,
     ]  # fmt: skip
     wall = wall_limit_s(cpu_s)
     try:
@@ -121,6 +129,7 @@ def _child(argv: list[str]) -> None:
     parser.add_argument("--parent", type=int, required=True)
     parser.add_argument("--cpu-s", type=float, required=True)
     parser.add_argument("--memory-mb", type=int, required=True)
+    parser.add_argument("--name", required=True)
     parser.add_argument("path")
     parser.add_argument("units")
     args = parser.parse_args(argv)
@@ -133,7 +142,7 @@ def _child(argv: list[str]) -> None:
 
     _limit_self(args.cpu_s, args.memory_mb)
     try:
-        mesh = load_component_mesh(args.path, args.units)
+        mesh = load_component_mesh(args.path, args.units, args.name)
         summary = {
             "vertices": len(mesh.vertices),
             "faces": len(mesh.faces),

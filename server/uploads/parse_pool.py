@@ -74,12 +74,15 @@ class ParsePool:
         finally:
             self._admitted -= 1
 
-    async def probe(self, path: Path, units: str) -> MeshSummary:
-        """Parse `path` once a slot is free (call it inside `admission()`)."""
+    async def probe(self, path: Path, units: str, display_name: str | None = None) -> MeshSummary:
+        """Parse `path` once a slot is free (call it inside `admission()`); refusals name the
+        file `display_name` (default: its own name)."""
         async with self._running:
             started = time.monotonic()
             try:
-                return await to_thread.run_sync(probe_mesh, path, units, self.cpu_s, self.memory_mb)
+                return await to_thread.run_sync(
+                    probe_mesh, path, units, self.cpu_s, self.memory_mb, display_name
+                )
             finally:
                 elapsed = time.monotonic() - started
                 self._mean_s = 0.8 * self._mean_s + 0.2 * elapsed

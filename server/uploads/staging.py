@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import uuid
 from dataclasses import dataclass
 from pathlib import Path
@@ -13,6 +14,7 @@ from server.uploads.mesh_sniff import ACCEPTED_FORMATS, sniff_mesh_format
 
 SNIFF_BYTES = 4096
 CHUNK_BYTES = 1 << 20
+DISPLAY_NAME_CHARS = 64
 
 
 class UploadRefusedError(ServerError):
@@ -25,18 +27,31 @@ class UploadRefusedError(ServerError):
 
 @dataclass(frozen=True)
 class StagedMesh:
-    """An upload written to `path` (suffix = the sniffed format), `size` bytes."""
+    """An upload written to `path` (suffix = the sniffed format), `size` bytes; `display_name`
+    is the user's file name, as messages name it."""
 
     path: Path
     fmt: str
     size: int
+    display_name: str
+
+
+def display_name(filename: str | None) -> str:
+    """A client's file name fit for messages: its last path part, printable characters only,
+    at most DISPLAY_NAME_CHARS ("the mesh file" when nothing is left)."""
+    base = re.split(r"[/\\]", filename or "")[-1]
+    name = "".join(c for c in base if c.isprintable()).strip()
+    if len(name) > DISPLAY_NAME_CHARS:
+        name = name[: DISPLAY_NAME_CHARS - 3] + "..."
+    return name or "the mesh file"
 
 
 async def stage_upload(upload: UploadFile, folder: Path, max_bytes: int) -> StagedMesh:
     """Copy the upload to a fresh file in `folder` chunk by chunk; refuse an empty file (422),
-    one over `max_bytes` (413) or one whose bytes are no mesh format (415). The file is removed
-    on refusal; on success the caller owns it."""
+    one over `max_bytes` (413) or one whose bytes are no mesh format (415), naming it by the
+    client's file name. The file is removed on refusal; on success the caller owns it."""
     folder.mkdir(parents=True, exist_ok=True)
+    name = display_name(upload.filename)
     path = folder / f"{uuid.uuid4().hex}.part"
     size, head = 0, b""
     try:
@@ -45,24 +60,24 @@ async def stage_upload(upload: UploadFile, folder: Path, max_bytes: int) -> Stag
                 size += len(chunk)
                 if size > max_bytes:
                     raise UploadRefusedError(
-                        413, f"the mesh file is over {max_bytes} bytes; at most that is accepted"
+                        413, f"{name} is over {max_bytes} bytes; at most that is accepted"
                     )
                 if len(head) < SNIFF_BYTES:
                     head += chunk[: SNIFF_BYTES - len(head)]
                 out.write(chunk)
         if size == 0:
-            raise UploadRefusedError(422, "the mesh file is empty")
+            raise UploadRefusedError(422, f"{name} is empty")
         fmt = sniff_mesh_format(head, size)
         if fmt is None:
             raise UploadRefusedError(
                 415,
-                "unrecognised mesh format (the file name is not trusted); "
+                f"unrecognised mesh format in {name} (the file name is not trusted); "
                 f"accepted: {ACCEPTED_FORMATS}",
             )
     except BaseException:
         path.unlink(missing_ok=True)
         raise
-    return StagedMesh(path.rename(path.with_suffix(f".{fmt}")), fmt, size)
+    return StagedMesh(path.rename(path.with_suffix(f".{fmt}")), fmt, size, name)
 
 
 __all__ = ["StagedMesh", "UploadRefusedError", "stage_upload"]

@@ -248,7 +248,7 @@ REJECTIONS = [
         422,
         r"com lies outside the mesh's bounding box",
     ),
-    ("empty-file", b"", "p.stl", fields_json(), 422, r"the mesh file is empty"),
+    ("empty-file", b"", "p.stl", fields_json(), 422, r"p\.stl is empty"),
     ("png-named-stl", PNG, "part.stl", fields_json(), 415, r"unrecognised mesh format.*STL"),
     ("random-named-stl", RANDOM_BYTES, "p.stl", fields_json(), 415, r"file name is not trusted"),
     (

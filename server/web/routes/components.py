@@ -180,7 +180,7 @@ async def _with_probed_upload(
                 mesh, console.settings.data_dir / "uploads", console.settings.max_upload_bytes
             )
             try:
-                summary = await pool.probe(staged.path, form.units)
+                summary = await pool.probe(staged.path, form.units, staged.display_name)
                 return await run_in_threadpool(then, staged, summary)
             finally:
                 staged.path.unlink(missing_ok=True)
