@@ -94,18 +94,16 @@ def _body(mesh: trimesh.Trimesh, appliance_T_object: NDArray[np.float64]) -> Mes
     return MeshBody(np.asarray(mesh.vertices), np.asarray(mesh.faces), appliance_T_object)
 
 
-def preview_upload(
-    console: ConsoleRuntime, form: ComponentUpload, mesh_path: Path
-) -> PlacementCheck:
-    """Check a parsed upload's placement against the housing and the newest version of every
-    other part (one of the same name is what it replaces) and draw it in the consoles."""
-    mesh = load_component_mesh(mesh_path, form.units)
-    pose = form.appliance_T_object()
+def placed_parts(
+    console: ConsoleRuntime, replaced: str | None = None
+) -> list[tuple[str, MeshBody]]:
+    """The newest version of each of the console's appliance's parts but `replaced` (an
+    upload of that name replaces it): name and closed body, world = appliance frame."""
     newest: dict[str, ComponentRecord] = {}
     for record in console.store.list_components(console.appliance_id):
-        if record.name != form.name and record.id > getattr(newest.get(record.name), "id", -1):
+        if record.name != replaced and record.id > getattr(newest.get(record.name), "id", -1):
             newest[record.name] = record
-    parts = [
+    return [
         (
             name,
             _body(
@@ -114,6 +112,16 @@ def preview_upload(
         )
         for name, r in sorted(newest.items())
     ]
+
+
+def preview_upload(
+    console: ConsoleRuntime, form: ComponentUpload, mesh_path: Path
+) -> PlacementCheck:
+    """Check a parsed upload's placement against the housing and the newest version of every
+    other part (one of the same name is what it replaces) and draw it in the consoles."""
+    mesh = load_component_mesh(mesh_path, form.units)
+    pose = form.appliance_T_object()
+    parts = placed_parts(console, form.name)
     check = check_placement(_body(mesh, pose), console.appliance.panels, parts)
     console.scene.appliance_view.show_preview(
         f"preview: {form.name} ({check.message()})", mesh, pose, check.fits

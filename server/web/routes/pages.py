@@ -7,6 +7,7 @@ from importlib.resources import files
 from fastapi import APIRouter, Request
 from fastapi.responses import HTMLResponse, RedirectResponse, Response
 
+from server.uploads.free_spot import default_position
 from server.web.deps import ConsoleDep
 
 router = APIRouter(tags=["pages"])
@@ -32,6 +33,8 @@ def index(request: Request) -> RedirectResponse:
 @router.get("/upload", response_class=HTMLResponse)
 def upload_page(console: ConsoleDep) -> HTMLResponse:
     html = _PAGES.joinpath("upload.html").read_text()
+    for axis, value in zip("XYZ", default_position(console), strict=True):
+        html = html.replace("{{POS_" + axis + "}}", f"{round(value, 3):g}")
     return HTMLResponse(html.replace("{{MAX_MB}}", f"{console.settings.max_upload_mb:g}"))
 
 
