@@ -296,6 +296,8 @@ class JobRunner:
             self._emit(job_event(self.store.fail_job(job.id, message + self._hint(spec))))
             return
         clearance = part_clearance(spec) if not at_set.templates else None
+        if at_set.templates:
+            self.store.note_ats_shown(job.id)
         done = self.store.finish_job(job.id, job_summary(at_set, clearance))
         self._emit(
             {
@@ -324,6 +326,8 @@ class JobRunner:
         """A quick first pass (`generation_preview_trials`) sent to the consoles at once, so the
         operator sees ATs within seconds. It is not stored: the job's one stored set is the full
         one, saved when the job ends (a failed job leaves none)."""
+        if preview.templates:
+            self.store.note_ats_shown(job.id)
         self._emit(
             {
                 "type": "preview",

@@ -100,12 +100,19 @@ class JobQueries(StoreBase):
     def update_job_progress(
         self, job_id: int, trials_done: int, trials_total: int, caging_so_far: int
     ) -> JobRecord:
-        """Record progress; the first call with caging trials sets `first_at_visible_at`."""
         with self._transaction() as session:
             row = self._get(session, GenerationJobRow, job_id)
             row.trials_done, row.trials_total = trials_done, trials_total
             row.caging_so_far = caging_so_far
-            if caging_so_far > 0 and row.first_at_visible_at is None:
+            session.flush()
+            return convert.job_record(row)
+
+    def note_ats_shown(self, job_id: int) -> JobRecord:
+        """The job's ATs are being shown in the consoles: the first call sets
+        `first_at_visible_at` to now, later ones leave it."""
+        with self._transaction() as session:
+            row = self._get(session, GenerationJobRow, job_id)
+            if row.first_at_visible_at is None:
                 row.first_at_visible_at = utc_now()
             session.flush()
             return convert.job_record(row)

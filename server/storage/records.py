@@ -73,7 +73,8 @@ class ATSetRecord:
 @dataclass(frozen=True)
 class JobRecord:
     """A generation job. `status` is queued, running, done or failed; `message` says why it failed
-    (or a summary when done); `first_at_visible_at` is when the first caging trial was seen."""
+    (or a summary when done); `first_at_visible_at` is when its first ATs were shown in the
+    consoles (its first preview with ATs, else its final set if that has any; None: never)."""
 
     id: int
     component_id: int

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import threading
 import time
+from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
@@ -12,12 +13,14 @@ import trimesh
 
 from assets import asset_path
 from server.core.settings import Settings
+from server.jobs import runner as runner_module
 from server.jobs.generation_scene import GenerationJobError, scene_spec_for_component
 from server.jobs.runner import JobRunner
 from server.storage import NotFoundError, Store
 from sim import appliance
 from sim.scene_spec import appliance_scene_specs
 from tests.server.conftest import JOB_TIMEOUT_S
+from tests.server.test_storage import sample_at_set
 
 MICROWAVE = asset_path("appliances", "microwave", "microwave.yaml")
 pytestmark = pytest.mark.both_backends
@@ -141,6 +144,26 @@ def test_generation_job_runs_to_done(settings: Settings, store: Store) -> None:
     assert store.latest_at_set_record(cid).job_id == job.id
 
 
+def test_a_job_whose_set_has_no_ats_never_showed_one(
+    settings: Settings, store: Store, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    store.add_appliance_from_file(MICROWAVE)
+
+    def caging_without_ats(request, registry, stopping, on_progress, on_preview):
+        on_progress(30, 30, 4)  # caging trials, as C's, but none kept
+        return sample_at_set("C", count=0)
+
+    monkeypatch.setattr(runner_module, "run_generation", caging_without_ats)
+    runner = JobRunner(store, settings)
+    job = runner.submit(component_id(store, "C"))
+    runner.start()
+    assert runner.wait_idle(JOB_TIMEOUT_S)
+    runner.stop()
+    done = store.get_job(job.id)
+    assert (done.status, done.caging_so_far) == ("done", 4), done.message
+    assert done.first_at_visible_at is None
+
+
 def test_job_with_a_missing_mesh_fails_and_the_runner_goes_on(
     settings: Settings, store: Store
 ) -> None:
@@ -210,7 +233,14 @@ def test_preview_is_shown_first_and_not_stored(tmp_path: Path, database_url: str
     try:
         store.add_appliance_from_file(MICROWAVE)
         events = Events()
-        runner = JobRunner(store, settings, events)
+        previews_at: list[datetime] = []
+
+        def on_event(event: dict) -> None:
+            if event["type"] == "preview":
+                previews_at.append(datetime.now(UTC))
+            events(event)
+
+        runner = JobRunner(store, settings, on_event)
         cube = _holdable_cube(store)
         job = runner.submit(cube)
         runner.start()
@@ -227,5 +257,8 @@ def test_preview_is_shown_first_and_not_stored(tmp_path: Path, database_url: str
         final = store.latest_at_set(cube)
         assert final is not None and final.stats.trials_run == 2 * CUBE_TRIALS
         assert len(store.list_jobs()) == 1
+        done = store.get_job(job.id)  # its ATs were first shown with its first preview
+        assert abs((done.first_at_visible_at - previews_at[0]).total_seconds()) < 0.5
+        assert done.first_at_visible_at < done.finished_at
     finally:
         store.close()

@@ -278,9 +278,10 @@ def test_job_lifecycle(store: Store) -> None:
     job = store.create_job(cid, 30)
     assert (job.status, job.trials_total, job.started_at) == ("queued", 30, None)
     assert store.start_job(job.id).status == "running"
-    assert store.update_job_progress(job.id, 10, 30, 0).first_at_visible_at is None
-    first = store.update_job_progress(job.id, 20, 30, 2).first_at_visible_at
+    assert store.update_job_progress(job.id, 20, 30, 2).first_at_visible_at is None  # caging
+    first = store.note_ats_shown(job.id).first_at_visible_at  # its ATs are shown
     assert first is not None and first.tzinfo is not None
+    assert store.note_ats_shown(job.id).first_at_visible_at == first
     assert store.update_job_progress(job.id, 30, 30, 5).first_at_visible_at == first
     done = store.finish_job(job.id, "3 ATs")
     assert done.status == "done" and done.finished_at >= done.started_at >= done.created_at
