@@ -26,6 +26,8 @@ from server.uploads.staging import StagedMesh, UploadRefusedError, stage_upload
 from server.web.deps import ConsoleDep, ParsePoolDep
 from server.web.routes.params import IdPath
 from server.web.routes.serialize import at_json, component_json, job_json
+from server.web.schemas.components import PreviewBody, UploadAccepted
+from server.web.schemas.records import ATBody, ComponentWithStaleness, JobBody
 
 T = TypeVar("T")
 
@@ -34,31 +36,33 @@ router = APIRouter(prefix="/api/components", tags=["components"])
 
 def _with_staleness(
     console: ConsoleRuntime, component: ComponentRecord, components: list[ComponentRecord]
-) -> dict[str, Any]:
+) -> ComponentWithStaleness:
     """The component with `ats_stale_since`: the parts its latest AT set was generated
     without (server/jobs/staleness.py)."""
     generated_at = console.store.latest_at_set_time(component.id)
     stale = () if generated_at is None else parts_added_since(generated_at, component, components)
-    return component_json(component) | {"ats_stale_since": list(stale)}
+    return ComponentWithStaleness.model_validate(
+        component_json(component) | {"ats_stale_since": list(stale)}
+    )
 
 
 @router.get("")
-def list_components(console: ConsoleDep) -> list[dict[str, Any]]:
+def list_components(console: ConsoleDep) -> list[ComponentWithStaleness]:
     components = console.store.list_components()
     return [_with_staleness(console, c, components) for c in components]
 
 
 @router.get("/{component_id}")
-def get_component(component_id: IdPath, console: ConsoleDep) -> dict[str, Any]:
+def get_component(component_id: IdPath, console: ConsoleDep) -> ComponentWithStaleness:
     component = console.store.get_component(component_id)
     return _with_staleness(console, component, console.store.list_components())
 
 
 @router.get("/{component_id}/ats")
-def component_ats(component_id: IdPath, console: ConsoleDep) -> list[dict[str, Any]]:
+def component_ats(component_id: IdPath, console: ConsoleDep) -> list[ATBody]:
     """The ATs of the component's latest set, best d_h first."""
     console.store.get_component(component_id)  # NotFoundError: 404
-    return [at_json(a) for a in console.store.latest_ats(component_id)]
+    return [ATBody.model_validate(at_json(a)) for a in console.store.latest_ats(component_id)]
 
 
 def _form_error(error: ValidationError) -> str:
@@ -95,7 +99,7 @@ async def upload_component(
     pool: ParsePoolDep,
     mesh: Annotated[UploadFile, File()],
     fields: Annotated[str, Form()],
-) -> dict[str, Any]:
+) -> UploadAccepted:
     """Upload a mesh with its fields (JSON: name, units, mass, com, position, rpy_deg,
     extraction_direction); on acceptance a generation job starts (202 with its id).
 
@@ -109,7 +113,9 @@ async def upload_component(
     job = console.jobs.submit(record.id)
     await run_in_threadpool(console.targets.component_added, record)
     component = _with_staleness(console, record, console.store.list_components())
-    return {"component": component, "job_id": job.id, "job": job_json(job)}
+    return UploadAccepted(
+        component=component, job_id=job.id, job=JobBody.model_validate(job_json(job))
+    )
 
 
 @router.post("/preview", responses=UPLOAD_RESPONSES)
@@ -118,7 +124,7 @@ async def preview_component(
     pool: ParsePoolDep,
     mesh: Annotated[UploadFile, File()],
     fields: Annotated[str, Form()],
-) -> dict[str, Any]:
+) -> PreviewBody:
     """Check an upload without storing it: the mesh and fields are validated as for an upload,
     the part is drawn at its entered pose in every console (with the appliance frame's axes)
     and the answer says what of the housing or the other parts it would cut into."""
@@ -126,13 +132,13 @@ async def preview_component(
     check = await _with_probed_upload(
         console, pool, mesh, form, lambda staged, _: preview_upload(console, form, staged.path)
     )
-    return {
-        "fits": check.fits,
-        "overlaps": list(check.overlaps),
-        "nearest": check.nearest,
-        "gap_mm": None if check.gap_m is None else round(1000 * check.gap_m, 1),
-        "message": check.message(),
-    }
+    return PreviewBody(
+        fits=check.fits,
+        overlaps=list(check.overlaps),
+        nearest=check.nearest,
+        gap_mm=None if check.gap_m is None else round(1000 * check.gap_m, 1),
+        message=check.message(),
+    )
 
 
 def _register(

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 from fastapi import APIRouter, HTTPException
 
 from server.storage import NotFoundError
 from server.web.deps import ConsoleDep
 from server.web.routes.params import BeforeQuery, IdPath, IdQuery, LimitQuery
 from server.web.routes.serialize import job_json
+from server.web.schemas.records import JobBody
 
 router = APIRouter(prefix="/api/jobs", tags=["jobs"])
 
@@ -20,17 +19,17 @@ def list_jobs(
     limit: LimitQuery = 50,
     before: BeforeQuery = None,
     component_id: IdQuery = None,
-) -> list[dict[str, Any]]:
+) -> list[JobBody]:
     """Jobs newest first, a page at a time: the next page is `?before=<last id>`."""
     jobs = console.store.list_jobs(component_id, limit=limit, before=before)
-    return [job_json(j) for j in jobs]
+    return [JobBody.model_validate(job_json(j)) for j in jobs]
 
 
 @router.get("/{job_id}")
-def get_job(job_id: IdPath, console: ConsoleDep) -> dict[str, Any]:
+def get_job(job_id: IdPath, console: ConsoleDep) -> JobBody:
     try:
         job = console.store.get_job(job_id)
     except NotFoundError as e:
         raise HTTPException(404, str(e)) from e
     count = console.store.job_ats_count(job_id) if job.status == "done" else None
-    return job_json(job, count)
+    return JobBody.model_validate(job_json(job, count))

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 from fastapi import APIRouter, HTTPException
 from pydantic import BaseModel, Field
 
@@ -14,6 +12,7 @@ from server.storage import NotFoundError
 from server.web.deps import ConsoleDep
 from server.web.routes.params import IdField
 from server.web.routes.serialize import lock_json
+from server.web.schemas.records import LockBody
 
 router = APIRouter(prefix="/api/lock", tags=["lock"])
 
@@ -29,16 +28,17 @@ class LockRequest(BaseModel):
 
 
 @router.get("")
-def get_lock(console: ConsoleDep) -> dict[str, Any]:
-    return lock_json(console.targets.lock_view())
+def get_lock(console: ConsoleDep) -> LockBody:
+    return LockBody.model_validate(lock_json(console.targets.lock_view()))
 
 
 @router.put("")
-def put_lock(request: LockRequest, console: ConsoleDep) -> dict[str, Any]:
+def put_lock(request: LockRequest, console: ConsoleDep) -> LockBody:
     """While teleoperation runs, only the holder of control (X-Atconsole-Control) may."""
     by = request.by or current_name()
     try:
-        return lock_json(console.targets.set_lock(request.at_id, by, request.confirm_unreachable))
+        view = console.targets.set_lock(request.at_id, by, request.confirm_unreachable)
+        return LockBody.model_validate(lock_json(view))
     except NotFoundError as e:
         raise HTTPException(404, str(e)) from e
     except (UnreachableLockError, ControlError) as e:
@@ -46,8 +46,8 @@ def put_lock(request: LockRequest, console: ConsoleDep) -> dict[str, Any]:
 
 
 @router.delete("")
-def delete_lock(console: ConsoleDep) -> dict[str, Any]:
+def delete_lock(console: ConsoleDep) -> LockBody:
     try:
-        return lock_json(console.targets.set_lock(None, current_name()))
+        return LockBody.model_validate(lock_json(console.targets.set_lock(None, current_name())))
     except ControlError as e:
         raise HTTPException(409, str(e)) from e
