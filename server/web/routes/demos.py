@@ -17,29 +17,30 @@ from server.storage.episode_store import EpisodeRecord
 from server.web.deps import ConsoleDep
 from server.web.export_slots import RETRY_AFTER_S, ExportBusyError, ExportSlots
 from server.web.routes.params import BeforeQuery, IdPath, LimitQuery, next_before
+from server.web.schemas.demos import EpisodeBody, EpisodePage
 
 router = APIRouter(prefix="/api/demos", tags=["demonstrations"])
 
 
-def episode_json(record: EpisodeRecord) -> dict[str, Any]:
-    return {
-        "id": record.id,
-        "operator": record.operator,
-        "at_id": record.at_id,
-        "at_key": record.at_key,
-        "component": record.component,
-        "trial_id": record.trial_id,
-        "outcome": record.outcome,
-        "note": record.note,
-        "samples": record.samples,
-        "frames": record.frames,
-        "duration_s": record.duration_s,
-        "counts": record.counts,
-        "complete": record.complete,
-        "recording": record.open,
-        "started_at": record.started_at.isoformat(),
-        "ended_at": record.ended_at.isoformat() if record.ended_at else None,
-    }
+def episode_json(record: EpisodeRecord) -> EpisodeBody:
+    return EpisodeBody(
+        id=record.id,
+        operator=record.operator,
+        at_id=record.at_id,
+        at_key=record.at_key,
+        component=record.component,
+        trial_id=record.trial_id,
+        outcome=record.outcome,
+        note=record.note,
+        samples=record.samples,
+        frames=record.frames,
+        duration_s=record.duration_s,
+        counts=record.counts,
+        complete=record.complete,
+        recording=record.open,
+        started_at=record.started_at.isoformat(),
+        ended_at=record.ended_at.isoformat() if record.ended_at else None,
+    )
 
 
 class NoteRequest(BaseModel):
@@ -49,19 +50,31 @@ class NoteRequest(BaseModel):
 @router.get("")
 def list_episodes(
     console: ConsoleDep, limit: LimitQuery = 100, before: BeforeQuery = None
-) -> dict[str, Any]:
+) -> EpisodePage:
     """Episodes, newest first, a page at a time (`next_before`: the next page's `before`)."""
     records = console.demos.episodes.list_episodes(limit, before)
-    return {
-        "episodes": [episode_json(r) for r in records],
-        "next_before": next_before([r.id for r in records], limit),
-    }
+    return EpisodePage(
+        episodes=[episode_json(r) for r in records],
+        next_before=next_before([r.id for r in records], limit),
+    )
 
 
 _EXPORTS = ExportSlots()
 
 
-@router.get("/export.zip", response_class=FileResponse)
+EXPORT_RESPONSES: dict[int | str, dict[str, Any]] = {
+    200: {
+        "description": "the zipped LeRobotDataset v3.0 folder (lerobot_dataset.zip)",
+        "content": {"application/zip": {"schema": {"type": "string", "format": "binary"}}},
+    },
+    429: {
+        "description": "an export of this client's (or two in all) runs: retry after "
+        "`Retry-After` seconds"
+    },
+}
+
+
+@router.get("/export.zip", response_class=FileResponse, responses=EXPORT_RESPONSES)
 def export_lerobot_zip(
     console: ConsoleDep,
     request: Request,
@@ -95,7 +108,7 @@ def export_lerobot_zip(
 
 
 @router.get("/{episode_id}")
-def get_episode(episode_id: IdPath, console: ConsoleDep) -> dict[str, Any]:
+def get_episode(episode_id: IdPath, console: ConsoleDep) -> EpisodeBody:
     try:
         return episode_json(console.demos.episodes.get_episode(episode_id))
     except NotFoundError as e:
@@ -103,7 +116,7 @@ def get_episode(episode_id: IdPath, console: ConsoleDep) -> dict[str, Any]:
 
 
 @router.patch("/{episode_id}")
-def set_note(episode_id: IdPath, request: NoteRequest, console: ConsoleDep) -> dict[str, Any]:
+def set_note(episode_id: IdPath, request: NoteRequest, console: ConsoleDep) -> EpisodeBody:
     """The operator's note on an episode."""
     try:
         return episode_json(console.demos.episodes.set_note(episode_id, request.note))

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 from fastapi import APIRouter, HTTPException
 from fastapi.responses import PlainTextResponse
 from pydantic import BaseModel, Field
@@ -11,6 +9,14 @@ from pydantic import BaseModel, Field
 from server.storage import NotFoundError
 from server.web.deps import ConsoleDep
 from server.web.routes.params import BeforeQuery, IdField, IdQuery, LimitQuery, next_before
+from server.web.schemas.trials import (
+    ATRateBody,
+    RateBody,
+    RatesBody,
+    TrialBody,
+    TrialLineBody,
+    TrialPage,
+)
 
 router = APIRouter(prefix="/api/trials", tags=["trials"])
 
@@ -22,20 +28,20 @@ class TrialRequest(BaseModel):
 
 
 @router.post("", status_code=201)
-def add_trial(request: TrialRequest, console: ConsoleDep) -> dict[str, Any]:
+def add_trial(request: TrialRequest, console: ConsoleDep) -> TrialBody:
     try:
         trial = console.trials.record(request.success, request.note, request.at_id)
     except NotFoundError as e:
         raise HTTPException(404, str(e)) from e
     except LookupError as e:
         raise HTTPException(409, str(e)) from e
-    return {
-        "id": trial.id,
-        "at_id": trial.at_id,
-        "success": trial.success,
-        "note": trial.note,
-        "created_at": trial.created_at.isoformat(),
-    }
+    return TrialBody(
+        id=trial.id,
+        at_id=trial.at_id,
+        success=trial.success,
+        note=trial.note,
+        created_at=trial.created_at.isoformat(),
+    )
 
 
 @router.get("")
@@ -45,59 +51,66 @@ def list_trials(
     before: BeforeQuery = None,
     at_id: IdQuery = None,
     component_id: IdQuery = None,
-) -> dict[str, Any]:
+) -> TrialPage:
     """Trials with their AT, newest first, a page at a time (`next_before`: the next page's
     `before`), of every AT, one AT or one component."""
     lines = console.store.trial_page(limit, before, at_id=at_id, component_id=component_id)
-    return {
-        "trials": [
-            {
-                "id": t.trial_id,
-                "created_at": t.created_at.isoformat() if t.created_at else None,
-                "at_id": t.at_id,
-                "at_key": t.at_key,
-                "component_id": t.component_id,
-                "component": t.component,
-                "quality": t.quality,
-                "d_h": t.d_h,
-                "success": t.success,
-                "note": t.note,
-            }  # fmt: skip
+    return TrialPage(
+        trials=[
+            TrialLineBody(
+                id=t.trial_id,
+                created_at=t.created_at.isoformat() if t.created_at else None,
+                at_id=t.at_id,
+                at_key=t.at_key,
+                component_id=t.component_id,
+                component=t.component,
+                quality=t.quality,
+                d_h=t.d_h,
+                success=t.success,
+                note=t.note,
+            )
             for t in lines
         ],
-        "next_before": next_before([t.trial_id for t in lines], limit),
-    }
+        next_before=next_before([t.trial_id for t in lines], limit),
+    )
 
 
 @router.get("/rates")
-def success_rates(console: ConsoleDep, component_id: IdQuery = None) -> dict[str, Any]:
+def success_rates(console: ConsoleDep, component_id: IdQuery = None) -> RatesBody:
     """Success rate per AT and per quality level (the paper's Table I)."""
     rates = console.store.success_rates(component_id)
-    return {
-        "per_quality": {
-            level: {"count": r.count, "successes": r.successes, "rate": r.rate}
+    return RatesBody(
+        per_quality={
+            level: RateBody(count=r.count, successes=r.successes, rate=r.rate)
             for level, r in rates.per_quality.items()
         },
-        "per_at": [
-            {
-                "at_id": a.at_id,
-                "at_key": a.at_key,
-                "component_id": a.component_id,
-                "quality": a.quality,
-                "d_h": a.d_h,
-                "count": a.result.count,
-                "successes": a.result.successes,
-                "rate": a.result.rate,
-            }
+        per_at=[
+            ATRateBody(
+                at_id=a.at_id,
+                at_key=a.at_key,
+                component_id=a.component_id,
+                quality=a.quality,
+                d_h=a.d_h,
+                count=a.result.count,
+                successes=a.result.successes,
+                rate=a.result.rate,
+            )
             for a in rates.per_at
         ],
-    }
+    )
 
 
-@router.get(".csv", response_class=PlainTextResponse)
-def trials_csv(console: ConsoleDep, component_id: IdQuery = None) -> PlainTextResponse:
-    return PlainTextResponse(
+class CsvResponse(PlainTextResponse):
+    media_type = "text/csv"
+
+
+@router.get(
+    ".csv",
+    response_class=CsvResponse,
+    responses={200: {"description": "the trials as CSV (extraction_trials.csv)"}},
+)
+def trials_csv(console: ConsoleDep, component_id: IdQuery = None) -> CsvResponse:
+    return CsvResponse(
         console.store.export_trials_csv(component_id),
-        media_type="text/csv",
         headers={"Content-Disposition": 'attachment; filename="extraction_trials.csv"'},
     )
