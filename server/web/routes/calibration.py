@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 from fastapi import APIRouter, HTTPException
 from fastapi.concurrency import run_in_threadpool
 from pydantic import BaseModel, Field
@@ -11,6 +9,8 @@ from pydantic import BaseModel, Field
 from drivers.errors import DriverError
 from mapping.finger_calibration import FingerCalibrationError
 from server.web.deps import ConsoleDep
+from server.web.schemas.base import OkBody
+from server.web.schemas.calibration import FingerCalibrationStatus
 
 router = APIRouter(prefix="/api/calibration/fingers", tags=["calibration"])
 
@@ -22,49 +22,49 @@ class StartRequest(BaseModel):
     samples: int = Field(10, ge=1, le=200)
 
 
-async def _call(function, *args) -> dict[str, Any]:
+async def _call(function, *args) -> OkBody:
     try:
         await run_in_threadpool(function, *args)
     except FingerCalibrationError as e:  # a step that does not fit the session: not now
         raise HTTPException(409, str(e)) from e
     except DriverError as e:
         raise HTTPException(503, f"glove or hand not available: {e}") from e
-    return {"ok": True}
+    return OkBody(ok=True)
 
 
-@router.get("")
-def status(console: ConsoleDep) -> dict[str, Any]:
-    return console.finger_calibration.status()
+@router.get("", response_model_exclude_unset=True)
+def status(console: ConsoleDep) -> FingerCalibrationStatus:
+    return FingerCalibrationStatus.model_validate(console.finger_calibration.status())
 
 
-@router.post("/start")
-async def start(request: StartRequest, console: ConsoleDep) -> dict[str, Any]:
+@router.post("/start", response_model_exclude_unset=True)
+async def start(request: StartRequest, console: ConsoleDep) -> FingerCalibrationStatus:
     service = console.finger_calibration
     await _call(
         service.start, request.actuators, request.flex_step, request.thumb_step, request.samples
     )
-    return service.status()
+    return FingerCalibrationStatus.model_validate(service.status())
 
 
-@router.post("/record")
-async def record(console: ConsoleDep) -> dict[str, Any]:
+@router.post("/record", response_model_exclude_unset=True)
+async def record(console: ConsoleDep) -> FingerCalibrationStatus:
     await _call(console.finger_calibration.record)
-    return console.finger_calibration.status()
+    return FingerCalibrationStatus.model_validate(console.finger_calibration.status())
 
 
-@router.post("/skip")
-async def skip(console: ConsoleDep) -> dict[str, Any]:
+@router.post("/skip", response_model_exclude_unset=True)
+async def skip(console: ConsoleDep) -> FingerCalibrationStatus:
     await _call(console.finger_calibration.skip)
-    return console.finger_calibration.status()
+    return FingerCalibrationStatus.model_validate(console.finger_calibration.status())
 
 
-@router.post("/finish")
-async def finish(console: ConsoleDep) -> dict[str, Any]:
+@router.post("/finish", response_model_exclude_unset=True)
+async def finish(console: ConsoleDep) -> FingerCalibrationStatus:
     await _call(console.finger_calibration.finish)
-    return console.finger_calibration.status()
+    return FingerCalibrationStatus.model_validate(console.finger_calibration.status())
 
 
-@router.delete("")
-def cancel(console: ConsoleDep) -> dict[str, Any]:
+@router.delete("", response_model_exclude_unset=True)
+def cancel(console: ConsoleDep) -> FingerCalibrationStatus:
     console.finger_calibration.cancel()
-    return console.finger_calibration.status()
+    return FingerCalibrationStatus.model_validate(console.finger_calibration.status())

@@ -10,14 +10,13 @@ press the e-stop. `GET /api/control/latch` shows the console's motion latch.
 
 from __future__ import annotations
 
-from typing import Any
-
 from fastapi import APIRouter, HTTPException
 from pydantic import BaseModel, Field
 
 from server.core.client_identity import current_credential, current_name
 from server.safety.lease import DEFAULT_LEASE_S, MAX_LEASE_S, ControlError
 from server.web.deps import ConsoleDep
+from server.web.schemas.control import ControlBody, ControlTaken, LatchBody
 
 router = APIRouter(prefix="/api/control", tags=["control"])
 
@@ -35,12 +34,12 @@ class RenewRequest(BaseModel):
 
 
 @router.get("")
-def get_control(console: ConsoleDep) -> dict[str, Any]:
-    return console.control.as_dict(current_credential())
+def get_control(console: ConsoleDep) -> ControlBody:
+    return ControlBody.model_validate(console.control.as_dict(current_credential()))
 
 
 @router.post("")
-def take_control(request: ControlRequest, console: ConsoleDep) -> dict[str, Any]:
+def take_control(request: ControlRequest, console: ConsoleDep) -> ControlTaken:
     """Take control (nobody holds it: a new credential) or renew it (the holder's credential
     in X-Atconsole-Control); 409 while another holds it."""
     control, presented = console.control, current_credential()
@@ -52,26 +51,28 @@ def take_control(request: ControlRequest, console: ConsoleDep) -> dict[str, Any]
         )
     except ControlError as e:
         raise HTTPException(409, str(e)) from e
-    return {**control.as_dict(holder.credential), "credential": holder.credential}
+    return ControlTaken.model_validate(
+        {**control.as_dict(holder.credential), "credential": holder.credential}
+    )
 
 
 @router.post("/renew")
-def renew_control(request: RenewRequest, console: ConsoleDep) -> dict[str, Any]:
+def renew_control(request: RenewRequest, console: ConsoleDep) -> ControlBody:
     credential = current_credential()
     try:
         console.control.renew(credential, request.lease_s)
     except ControlError as e:
         raise HTTPException(409, str(e)) from e
-    return console.control.as_dict(credential)
+    return ControlBody.model_validate(console.control.as_dict(credential))
 
 
 @router.delete("")
-def release_control(console: ConsoleDep) -> dict[str, Any]:
+def release_control(console: ConsoleDep) -> ControlBody:
     credential = current_credential()
     console.control.release(credential)
-    return console.control.as_dict(credential)
+    return ControlBody.model_validate(console.control.as_dict(credential))
 
 
 @router.get("/latch")
-def get_latch(console: ConsoleDep) -> dict[str, Any]:
-    return console.latch.as_dict()
+def get_latch(console: ConsoleDep) -> LatchBody:
+    return LatchBody.model_validate(console.latch.as_dict())

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 from fastapi import APIRouter, HTTPException
 from fastapi.concurrency import run_in_threadpool
 from pydantic import BaseModel, Field
@@ -11,6 +9,8 @@ from pydantic import BaseModel, Field
 from server.teleop.errors import TeleopError
 from server.web.deps import ConsoleDep
 from server.web.safety_path import on_safety_path
+from server.web.schemas.base import OkBody
+from server.web.schemas.teleop import DeadmanBody, EstopBody, TeleopStatusBody
 
 router = APIRouter(prefix="/api/teleop", tags=["teleoperation"])
 
@@ -27,54 +27,54 @@ class ClutchRequest(BaseModel):
     engaged: bool
 
 
-def _conflict(call) -> dict[str, Any]:
+def _conflict(call) -> OkBody:
     try:
         call()
     except TeleopError as e:
         raise HTTPException(409, str(e)) from e
-    return {"ok": True}
+    return OkBody(ok=True)
 
 
-@router.get("")
-def get_status(console: ConsoleDep) -> dict[str, Any]:
-    return console.teleop.status()
+@router.get("", response_model_exclude_unset=True)
+def get_status(console: ConsoleDep) -> TeleopStatusBody:
+    return TeleopStatusBody.model_validate(console.teleop.status())
 
 
-@router.post("/start")
-def start(console: ConsoleDep) -> dict[str, Any]:
+@router.post("/start", response_model_exclude_unset=True)
+def start(console: ConsoleDep) -> TeleopStatusBody:
     _conflict(console.teleop.start)
-    return console.teleop.status()
+    return TeleopStatusBody.model_validate(console.teleop.status())
 
 
-@router.post("/stop")
-async def stop(console: ConsoleDep) -> dict[str, Any]:
+@router.post("/stop", response_model_exclude_unset=True)
+async def stop(console: ConsoleDep) -> TeleopStatusBody:
     """On the safety path (server/web/safety_path.py): no other request can hold it up."""
     await on_safety_path(console.teleop.stop)
-    return await on_safety_path(console.teleop.status)
+    return TeleopStatusBody.model_validate(await on_safety_path(console.teleop.status))
 
 
 @router.post("/estop")
-async def estop(console: ConsoleDep) -> dict[str, Any]:
+async def estop(console: ConsoleDep) -> EstopBody:
     """Latched at once, always, on the safety path; `stored` false (and `persist_error`) if
     the data directory could not store it (every console shows it; re-arm and start are
     refused meanwhile)."""
     await on_safety_path(console.teleop.press_estop)
     error = console.latch.persist_error
-    return {"ok": True, "stored": error is None, "persist_error": error}
+    return EstopBody(ok=True, stored=error is None, persist_error=error)
 
 
 @router.post("/rearm")
-def rearm(console: ConsoleDep) -> dict[str, Any]:
+def rearm(console: ConsoleDep) -> OkBody:
     return _conflict(console.teleop.rearm)
 
 
 @router.post("/clear-fault")
-def clear_fault(console: ConsoleDep) -> dict[str, Any]:
+def clear_fault(console: ConsoleDep) -> OkBody:
     return _conflict(console.teleop.clear_fault)
 
 
 @router.post("/deadman")
-async def deadman(request: DeadmanRequest, console: ConsoleDep) -> dict[str, Any]:
+async def deadman(request: DeadmanRequest, console: ConsoleDep) -> DeadmanBody:
     """`motion_enabled`: the console's own state after the request (running, not latched,
     held); a press is 409 without control, while stopped or latched. A release runs on the
     safety path, a press in the shared pool."""
@@ -83,9 +83,9 @@ async def deadman(request: DeadmanRequest, console: ConsoleDep) -> dict[str, Any
         enabled = await (on_safety_path(call) if not request.held else run_in_threadpool(call))
     except TeleopError as e:
         raise HTTPException(409, str(e)) from e
-    return {"ok": True, "motion_enabled": enabled}
+    return DeadmanBody(ok=True, motion_enabled=enabled)
 
 
 @router.post("/clutch")
-def clutch(request: ClutchRequest, console: ConsoleDep) -> dict[str, Any]:
+def clutch(request: ClutchRequest, console: ConsoleDep) -> OkBody:
     return _conflict(lambda: console.teleop.set_clutch(request.engaged))
