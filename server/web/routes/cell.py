@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+from typing import Annotated
 
 from fastapi import APIRouter, HTTPException
 from pydantic import BaseModel, Field
@@ -12,6 +12,7 @@ from server.errors import ConsoleError
 from server.storage import NotFoundError
 from server.web.deps import ConsoleDep
 from server.web.routes.params import IdPath
+from server.web.schemas.cell import CellBody, ReachabilityBody
 
 router = APIRouter(prefix="/api/cell", tags=["cell"])
 
@@ -35,12 +36,12 @@ class RegistrationRequest(BaseModel):
 
 
 @router.get("")
-def get_cell(console: ConsoleDep) -> dict[str, Any]:
-    return console.cell_json()
+def get_cell(console: ConsoleDep) -> CellBody:
+    return CellBody.model_validate(console.cell_json())
 
 
 @router.post("/registration", status_code=201)
-def post_registration(request: RegistrationRequest, console: ConsoleDep) -> dict[str, Any]:
+def post_registration(request: RegistrationRequest, console: ConsoleDep) -> CellBody:
     """Needs control (X-Atconsole-Control); refused (409) while teleoperation runs, and for a
     pose out of the configured bounds of the cell file's unless `confirm`."""
     try:
@@ -54,16 +55,16 @@ def post_registration(request: RegistrationRequest, console: ConsoleDep) -> dict
         raise HTTPException(422, str(e)) from e
     except ConsoleError as e:  # not in control, teleoperation running
         raise HTTPException(409, str(e)) from e
-    return console.cell_json()
+    return CellBody.model_validate(console.cell_json())
 
 
-@router.get("/reachability/{at_id}")
-def get_reachability(at_id: IdPath, console: ConsoleDep) -> dict[str, Any]:
+@router.get("/reachability/{at_id}", response_model_exclude_unset=True)
+def get_reachability(at_id: IdPath, console: ConsoleDep) -> ReachabilityBody:
     try:
         console.store.get_at(at_id)
     except NotFoundError as e:
         raise HTTPException(404, str(e)) from e
     result = console.cell_state.reachability(at_id)
     if result is None:
-        return {"at_id": at_id, "computed": False}
-    return {"at_id": at_id, "computed": True, **result.to_json()}
+        return ReachabilityBody(at_id=at_id, computed=False)
+    return ReachabilityBody.model_validate({"at_id": at_id, "computed": True, **result.to_json()})

@@ -8,6 +8,7 @@ from fastapi import APIRouter, Request
 from fastapi.responses import HTMLResponse, RedirectResponse, Response
 
 from server.web.deps import ConsoleDep
+from server.web.schemas.pages import HealthBody
 
 router = APIRouter(tags=["pages"])
 _PAGES = files("operator_ui") / "pages"
@@ -29,7 +30,11 @@ def index(request: Request) -> RedirectResponse:
     return RedirectResponse("/viewer/" + (f"?{query}" if query else ""))
 
 
-@router.get("/upload", response_class=HTMLResponse)
+@router.get(
+    "/upload",
+    response_class=HTMLResponse,
+    responses={200: {"description": "the upload form (HTML)"}},
+)
 def upload_page(console: ConsoleDep) -> HTMLResponse:
     html = _PAGES.joinpath("upload.html").read_text()
     return HTMLResponse(html.replace("{{MAX_MB}}", f"{console.settings.max_upload_mb:g}"))
@@ -56,10 +61,10 @@ def view_keys() -> Response:
 
 
 @router.get("/api/health")
-def health(console: ConsoleDep) -> dict[str, object]:
-    return {
-        "status": "ok",
-        "robot_updates": console.robot_updates,
+def health(console: ConsoleDep) -> HealthBody:
+    return HealthBody(
+        status="ok",
+        robot_updates=console.robot_updates,
         # The consoles' default component (new browsers open on it), not any one browser's.
-        "selected": console.targets.selected_component,
-    }
+        selected=console.targets.selected_component,
+    )
