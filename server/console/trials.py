@@ -6,7 +6,12 @@ from __future__ import annotations
 from operator_ui import ConsoleScene
 from server.console.text import trial_rates_table
 from server.demos.service import DemoService
+from server.errors import ConsoleError
 from server.storage import ExtractionTrial, Store
+
+
+class NoTargetError(ConsoleError, LookupError):
+    """A trial without an AT: none given and none locked."""
 
 
 class ConsoleTrials:
@@ -17,11 +22,11 @@ class ConsoleTrials:
         self.store, self.scene, self.demos = store, scene, demos
 
     def record(self, success: bool, note: str = "", at_id: int | None = None) -> ExtractionTrial:
-        """Record an extraction attempt against `at_id` (default: the locked AT); LookupError
+        """Record an extraction attempt against `at_id` (default: the locked AT); NoTargetError
         when neither is given."""
         at_id = at_id if at_id is not None else self.store.get_lock().at_id
         if at_id is None:
-            raise LookupError(
+            raise NoTargetError(
                 "no AT is locked: lock a target (or give at_id) before recording a trial"
             )
         trial = self.store.add_extraction_trial(at_id, success, note)

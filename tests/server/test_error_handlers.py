@@ -7,11 +7,16 @@ from fastapi import FastAPI
 from fastapi.testclient import TestClient
 
 from drivers.errors import DriverConfigError, DriverError
+from mapping.finger_calibration import FingerCalibrationError
 from mapping.registration import RegistrationError
+from server.console.trials import NoTargetError
 from server.errors import ConsoleError
 from server.safety.lease import ControlError
 from server.storage import NotFoundError
+from server.uploads.parse_pool import ParseQueueFullError
+from server.uploads.staging import UploadRefusedError
 from server.web import error_handlers
+from server.web.export_slots import RETRY_AFTER_S, ExportBusyError
 
 
 def _client_raising(error: Exception) -> TestClient:
@@ -34,11 +39,27 @@ def _client_raising(error: Exception) -> TestClient:
         (RegistrationError("the points are collinear"), 422),
         (DriverError("hand not connected"), 503),
         (DriverConfigError("unknown key"), 503),
+        (FingerCalibrationError("calibration is finished; nothing to record"), 409),
+        (NoTargetError("no AT is locked"), 409),
+        (UploadRefusedError(415, "not a mesh format"), 415),
     ],
 )
 def test_domain_errors_answer_with_their_status_and_message(error: Exception, status: int) -> None:
     answer = _client_raising(error).get("/boom")
     assert answer.status_code == status
+    assert answer.json() == {"detail": str(error)}
+
+
+@pytest.mark.parametrize(
+    ("error", "status", "retry_after"),
+    [
+        (ParseQueueFullError(7, "the parse queue is full"), 503, "7"),
+        (ExportBusyError("2 exports are running"), 429, str(RETRY_AFTER_S)),
+    ],
+)
+def test_busy_errors_say_when_to_retry(error: Exception, status: int, retry_after: str) -> None:
+    answer = _client_raising(error).get("/boom")
+    assert answer.status_code == status and answer.headers["Retry-After"] == retry_after
     assert answer.json() == {"detail": str(error)}
 
 
