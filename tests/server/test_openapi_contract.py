@@ -4,16 +4,32 @@ a service adds without a model field fails the route instead of vanishing from i
 
 from __future__ import annotations
 
+import inspect
 import json
 from collections.abc import Iterator
 from typing import Any
 
 import jsonschema
 import pytest
+from fastapi.dependencies.models import Dependant
+from fastapi.routing import APIRoute
 from fastapi.testclient import TestClient
 
 from server.core.settings import Settings
+from server.web import deps
 from server.web.app import create_app
+from server.web.routes import (
+    calibration,
+    cell,
+    components,
+    control,
+    demos,
+    jobs,
+    lock,
+    pages,
+    teleop,
+    trials,
+)
 from tests.server.conftest import RunningApp, app_with_sample_sets, take_control
 
 NOT_JSON = {
@@ -149,3 +165,25 @@ def test_a_key_the_model_does_not_declare_fails_the_route(
     client = TestClient(app.client.app, raise_server_exceptions=False, base_url=app.client.base_url)
     answer = client.get("/api/control/latch")
     assert answer.status_code == 500
+
+
+def _calls(dependant: Dependant) -> Iterator[object]:
+    for sub in dependant.dependencies:
+        yield sub.call
+        yield from _calls(sub)
+
+
+def test_route_dependencies_never_wait_for_the_thread_pool() -> None:
+    """Every server.web.deps getter a route resolves is async (a sync one would run in the pool
+    the e-stop must not wait for, server/web/safety_path.py)."""
+    modules = (calibration, cell, components, control, demos, jobs, lock, pages, teleop, trials)
+    used = {
+        call
+        for module in modules
+        for route in module.router.routes
+        if isinstance(route, APIRoute)
+        for call in _calls(route.dependant)
+        if getattr(call, "__module__", None) == deps.__name__
+    }
+    assert deps.get_teleop in used and deps.get_store in used
+    assert all(inspect.iscoroutinefunction(call) for call in used), used

@@ -7,8 +7,7 @@ from fastapi.concurrency import run_in_threadpool
 from pydantic import BaseModel, Field
 
 from drivers.errors import DriverError
-from mapping.finger_calibration import FingerCalibrationError
-from server.web.deps import ConsoleDep
+from server.web.deps import CalibrationDep
 from server.web.schemas.base import OkBody
 from server.web.schemas.calibration import FingerCalibrationStatus
 
@@ -23,23 +22,20 @@ class StartRequest(BaseModel):
 
 
 async def _call(function, *args) -> OkBody:
-    try:
+    try:  # a step that does not fit the session: 409 (server/web/error_handlers.py)
         await run_in_threadpool(function, *args)
-    except FingerCalibrationError as e:  # a step that does not fit the session: not now
-        raise HTTPException(409, str(e)) from e
-    except DriverError as e:
+    except DriverError as e:  # the handlers' 503, with the devices named
         raise HTTPException(503, f"glove or hand not available: {e}") from e
     return OkBody(ok=True)
 
 
 @router.get("", response_model_exclude_unset=True)
-def status(console: ConsoleDep) -> FingerCalibrationStatus:
-    return FingerCalibrationStatus.model_validate(console.finger_calibration.status())
+def status(service: CalibrationDep) -> FingerCalibrationStatus:
+    return FingerCalibrationStatus.model_validate(service.status())
 
 
 @router.post("/start", response_model_exclude_unset=True)
-async def start(request: StartRequest, console: ConsoleDep) -> FingerCalibrationStatus:
-    service = console.finger_calibration
+async def start(request: StartRequest, service: CalibrationDep) -> FingerCalibrationStatus:
     await _call(
         service.start, request.actuators, request.flex_step, request.thumb_step, request.samples
     )
@@ -47,24 +43,24 @@ async def start(request: StartRequest, console: ConsoleDep) -> FingerCalibration
 
 
 @router.post("/record", response_model_exclude_unset=True)
-async def record(console: ConsoleDep) -> FingerCalibrationStatus:
-    await _call(console.finger_calibration.record)
-    return FingerCalibrationStatus.model_validate(console.finger_calibration.status())
+async def record(service: CalibrationDep) -> FingerCalibrationStatus:
+    await _call(service.record)
+    return FingerCalibrationStatus.model_validate(service.status())
 
 
 @router.post("/skip", response_model_exclude_unset=True)
-async def skip(console: ConsoleDep) -> FingerCalibrationStatus:
-    await _call(console.finger_calibration.skip)
-    return FingerCalibrationStatus.model_validate(console.finger_calibration.status())
+async def skip(service: CalibrationDep) -> FingerCalibrationStatus:
+    await _call(service.skip)
+    return FingerCalibrationStatus.model_validate(service.status())
 
 
 @router.post("/finish", response_model_exclude_unset=True)
-async def finish(console: ConsoleDep) -> FingerCalibrationStatus:
-    await _call(console.finger_calibration.finish)
-    return FingerCalibrationStatus.model_validate(console.finger_calibration.status())
+async def finish(service: CalibrationDep) -> FingerCalibrationStatus:
+    await _call(service.finish)
+    return FingerCalibrationStatus.model_validate(service.status())
 
 
 @router.delete("", response_model_exclude_unset=True)
-def cancel(console: ConsoleDep) -> FingerCalibrationStatus:
-    console.finger_calibration.cancel()
-    return FingerCalibrationStatus.model_validate(console.finger_calibration.status())
+def cancel(service: CalibrationDep) -> FingerCalibrationStatus:
+    service.cancel()
+    return FingerCalibrationStatus.model_validate(service.status())

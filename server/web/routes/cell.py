@@ -4,13 +4,10 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import APIRouter, HTTPException
+from fastapi import APIRouter
 from pydantic import BaseModel, Field
 
-from mapping.registration import RegistrationError
-from server.errors import ConsoleError
-from server.storage import NotFoundError
-from server.web.deps import ConsoleDep
+from server.web.deps import CellDep, StoreDep
 from server.web.routes.params import IdPath
 from server.web.schemas.cell import CellBody, ReachabilityBody
 
@@ -36,35 +33,27 @@ class RegistrationRequest(BaseModel):
 
 
 @router.get("")
-def get_cell(console: ConsoleDep) -> CellBody:
-    return CellBody.model_validate(console.cell_json())
+def get_cell(cell: CellDep) -> CellBody:
+    return CellBody.model_validate(cell.as_json())
 
 
 @router.post("/registration", status_code=201)
-def post_registration(request: RegistrationRequest, console: ConsoleDep) -> CellBody:
+def post_registration(request: RegistrationRequest, cell: CellDep) -> CellBody:
     """Needs control (X-Atconsole-Control); refused (409) while teleoperation runs, and for a
     pose out of the configured bounds of the cell file's unless `confirm`."""
-    try:
-        console.register_appliance(
-            [p.appliance for p in request.points],
-            [p.world for p in request.points],
-            request.note,
-            request.confirm,
-        )
-    except RegistrationError as e:
-        raise HTTPException(422, str(e)) from e
-    except ConsoleError as e:  # not in control, teleoperation running
-        raise HTTPException(409, str(e)) from e
-    return CellBody.model_validate(console.cell_json())
+    cell.register(
+        [p.appliance for p in request.points],
+        [p.world for p in request.points],
+        request.note,
+        request.confirm,
+    )  # RegistrationError: 422, ConsoleError (not in control, teleoperation running): 409
+    return CellBody.model_validate(cell.as_json())
 
 
 @router.get("/reachability/{at_id}", response_model_exclude_unset=True)
-def get_reachability(at_id: IdPath, console: ConsoleDep) -> ReachabilityBody:
-    try:
-        console.store.get_at(at_id)
-    except NotFoundError as e:
-        raise HTTPException(404, str(e)) from e
-    result = console.cell_state.reachability(at_id)
+def get_reachability(at_id: IdPath, store: StoreDep, cell: CellDep) -> ReachabilityBody:
+    store.get_at(at_id)  # NotFoundError: 404
+    result = cell.cell.reachability(at_id)
     if result is None:
         return ReachabilityBody(at_id=at_id, computed=False)
     return ReachabilityBody.model_validate({"at_id": at_id, "computed": True, **result.to_json()})

@@ -17,13 +17,13 @@ from server.storage import (
     ComponentRecord,
     DatabaseUnavailableError,
     StorageError,
+    Store,
 )
 from server.uploads.form import ComponentUpload
 from server.uploads.mesh_probe import MeshParserStalledError, MeshProbeError, MeshSummary
-from server.uploads.parse_pool import ParseQueueFullError
 from server.uploads.preview import preview_upload
-from server.uploads.staging import StagedMesh, UploadRefusedError, stage_upload
-from server.web.deps import ConsoleDep, ParsePoolDep
+from server.uploads.staging import StagedMesh, stage_upload
+from server.web.deps import ConsoleDep, ParsePoolDep, StoreDep
 from server.web.routes.params import IdPath
 from server.web.routes.serialize import at_json, component_json, job_json
 from server.web.schemas.components import PreviewBody, UploadAccepted
@@ -35,11 +35,11 @@ router = APIRouter(prefix="/api/components", tags=["components"])
 
 
 def _with_staleness(
-    console: ConsoleRuntime, component: ComponentRecord, components: list[ComponentRecord]
+    store: Store, component: ComponentRecord, components: list[ComponentRecord]
 ) -> ComponentWithStaleness:
     """The component with `ats_stale_since`: the parts its latest AT set was generated
     without (server/jobs/staleness.py)."""
-    generated_at = console.store.latest_at_set_time(component.id)
+    generated_at = store.latest_at_set_time(component.id)
     stale = () if generated_at is None else parts_added_since(generated_at, component, components)
     return ComponentWithStaleness.model_validate(
         component_json(component) | {"ats_stale_since": list(stale)}
@@ -47,22 +47,22 @@ def _with_staleness(
 
 
 @router.get("")
-def list_components(console: ConsoleDep) -> list[ComponentWithStaleness]:
-    components = console.store.list_components()
-    return [_with_staleness(console, c, components) for c in components]
+def list_components(store: StoreDep) -> list[ComponentWithStaleness]:
+    components = store.list_components()
+    return [_with_staleness(store, c, components) for c in components]
 
 
 @router.get("/{component_id}")
-def get_component(component_id: IdPath, console: ConsoleDep) -> ComponentWithStaleness:
-    component = console.store.get_component(component_id)
-    return _with_staleness(console, component, console.store.list_components())
+def get_component(component_id: IdPath, store: StoreDep) -> ComponentWithStaleness:
+    component = store.get_component(component_id)
+    return _with_staleness(store, component, store.list_components())
 
 
 @router.get("/{component_id}/ats")
-def component_ats(component_id: IdPath, console: ConsoleDep) -> list[ATBody]:
+def component_ats(component_id: IdPath, store: StoreDep) -> list[ATBody]:
     """The ATs of the component's latest set, best d_h first."""
-    console.store.get_component(component_id)  # NotFoundError: 404
-    return [ATBody.model_validate(at_json(a)) for a in console.store.latest_ats(component_id)]
+    store.get_component(component_id)  # NotFoundError: 404
+    return [ATBody.model_validate(at_json(a)) for a in store.latest_ats(component_id)]
 
 
 def _form_error(error: ValidationError) -> str:
@@ -112,7 +112,7 @@ async def upload_component(
     )
     job = console.jobs.submit(record.id)
     await run_in_threadpool(console.targets.component_added, record)
-    component = _with_staleness(console, record, console.store.list_components())
+    component = _with_staleness(console.store, record, console.store.list_components())
     return UploadAccepted(
         component=component, job_id=job.id, job=JobBody.model_validate(job_json(job))
     )
@@ -190,11 +190,7 @@ async def _with_probed_upload(
                 return await run_in_threadpool(then, staged, summary)
             finally:
                 staged.path.unlink(missing_ok=True)
-    except ParseQueueFullError as e:
-        raise _busy(str(e), e.retry_after_s) from e
-    except MeshParserStalledError as e:
+    except MeshParserStalledError as e:  # ParseQueueFullError, UploadRefusedError: the handlers
         raise _busy(f"mesh not parsed: {e}", pool.retry_after_s()) from e
     except MeshProbeError as e:
         raise HTTPException(422, f"mesh refused: {e}") from e
-    except UploadRefusedError as e:
-        raise HTTPException(e.status, str(e)) from e

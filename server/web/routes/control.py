@@ -10,12 +10,12 @@ press the e-stop. `GET /api/control/latch` shows the console's motion latch.
 
 from __future__ import annotations
 
-from fastapi import APIRouter, HTTPException
+from fastapi import APIRouter
 from pydantic import BaseModel, Field
 
 from server.core.client_identity import current_credential, current_name
-from server.safety.lease import DEFAULT_LEASE_S, MAX_LEASE_S, ControlError
-from server.web.deps import ConsoleDep
+from server.safety.lease import DEFAULT_LEASE_S, MAX_LEASE_S
+from server.web.deps import ControlDep, LatchDep
 from server.web.schemas.control import ControlBody, ControlTaken, LatchBody
 
 router = APIRouter(prefix="/api/control", tags=["control"])
@@ -34,45 +34,37 @@ class RenewRequest(BaseModel):
 
 
 @router.get("")
-def get_control(console: ConsoleDep) -> ControlBody:
-    return ControlBody.model_validate(console.control.as_dict(current_credential()))
+def get_control(control: ControlDep) -> ControlBody:
+    return ControlBody.model_validate(control.as_dict(current_credential()))
 
 
 @router.post("")
-def take_control(request: ControlRequest, console: ConsoleDep) -> ControlTaken:
+def take_control(request: ControlRequest, control: ControlDep) -> ControlTaken:
     """Take control (nobody holds it: a new credential) or renew it (the holder's credential
     in X-Atconsole-Control); 409 while another holds it."""
-    control, presented = console.control, current_credential()
+    presented = current_credential()
     name = request.name or current_name()
-    try:
-        # A credential the console did not issue to the holder never becomes one.
-        holder = control.request(
-            presented if control.holds(presented) else None, name, request.lease_s
-        )
-    except ControlError as e:
-        raise HTTPException(409, str(e)) from e
+    # A credential the console did not issue to the holder never becomes one.
+    holder = control.request(presented if control.holds(presented) else None, name, request.lease_s)
     return ControlTaken.model_validate(
         {**control.as_dict(holder.credential), "credential": holder.credential}
     )
 
 
 @router.post("/renew")
-def renew_control(request: RenewRequest, console: ConsoleDep) -> ControlBody:
+def renew_control(request: RenewRequest, control: ControlDep) -> ControlBody:
     credential = current_credential()
-    try:
-        console.control.renew(credential, request.lease_s)
-    except ControlError as e:
-        raise HTTPException(409, str(e)) from e
-    return ControlBody.model_validate(console.control.as_dict(credential))
+    control.renew(credential, request.lease_s)  # ControlError: 409
+    return ControlBody.model_validate(control.as_dict(credential))
 
 
 @router.delete("")
-def release_control(console: ConsoleDep) -> ControlBody:
+def release_control(control: ControlDep) -> ControlBody:
     credential = current_credential()
-    console.control.release(credential)
-    return ControlBody.model_validate(console.control.as_dict(credential))
+    control.release(credential)
+    return ControlBody.model_validate(control.as_dict(credential))
 
 
 @router.get("/latch")
-def get_latch(console: ConsoleDep) -> LatchBody:
-    return LatchBody.model_validate(console.latch.as_dict())
+def get_latch(latch: LatchDep) -> LatchBody:
+    return LatchBody.model_validate(latch.as_dict())

@@ -12,10 +12,9 @@ from starlette.background import BackgroundTask
 
 from server.demos.errors import DemoError
 from server.demos.export_request import export_zip, parse_episode_ids
-from server.storage import NotFoundError
 from server.storage.episode_store import EpisodeRecord
-from server.web.deps import ConsoleDep
-from server.web.export_slots import RETRY_AFTER_S, ExportBusyError, ExportSlots
+from server.web.deps import DemosDep, SettingsDep
+from server.web.export_slots import ExportSlots
 from server.web.routes.params import BeforeQuery, IdPath, LimitQuery, next_before
 from server.web.schemas.demos import EpisodeBody, EpisodePage
 
@@ -49,10 +48,10 @@ class NoteRequest(BaseModel):
 
 @router.get("")
 def list_episodes(
-    console: ConsoleDep, limit: LimitQuery = 100, before: BeforeQuery = None
+    demos: DemosDep, limit: LimitQuery = 100, before: BeforeQuery = None
 ) -> EpisodePage:
     """Episodes, newest first, a page at a time (`next_before`: the next page's `before`)."""
-    records = console.demos.episodes.list_episodes(limit, before)
+    records = demos.episodes.list_episodes(limit, before)
     return EpisodePage(
         episodes=[episode_json(r) for r in records],
         next_before=next_before([r.id for r in records], limit),
@@ -76,7 +75,8 @@ EXPORT_RESPONSES: dict[int | str, dict[str, Any]] = {
 
 @router.get("/export.zip", response_class=FileResponse, responses=EXPORT_RESPONSES)
 def export_lerobot_zip(
-    console: ConsoleDep,
+    demos: DemosDep,
+    settings: SettingsDep,
     request: Request,
     episodes: Annotated[
         str | None, Query(max_length=2000, description="ids, comma-separated (default: all)")
@@ -88,17 +88,10 @@ def export_lerobot_zip(
         ids = parse_episode_ids(episodes)
     except DemoError as e:
         raise HTTPException(422, str(e)) from e
-    demos = console.demos
     client = request.client.host if request.client is not None else "unknown"
-    try:
-        with _EXPORTS.slot(client):
-            path = export_zip(demos.episodes, demos.data_dir, ids, console.settings.demo_fps)
-    except ExportBusyError as e:
-        raise HTTPException(429, str(e), headers={"Retry-After": str(RETRY_AFTER_S)}) from e
-    except NotFoundError as e:
-        raise HTTPException(404, str(e)) from e
-    except DemoError as e:
-        raise HTTPException(409, str(e)) from e
+    # ExportBusyError: 429 with Retry-After, NotFoundError: 404, DemoError: 409
+    with _EXPORTS.slot(client):
+        path = export_zip(demos.episodes, demos.data_dir, ids, settings.demo_fps)
     return FileResponse(
         path,
         media_type="application/zip",
@@ -108,17 +101,11 @@ def export_lerobot_zip(
 
 
 @router.get("/{episode_id}")
-def get_episode(episode_id: IdPath, console: ConsoleDep) -> EpisodeBody:
-    try:
-        return episode_json(console.demos.episodes.get_episode(episode_id))
-    except NotFoundError as e:
-        raise HTTPException(404, str(e)) from e
+def get_episode(episode_id: IdPath, demos: DemosDep) -> EpisodeBody:
+    return episode_json(demos.episodes.get_episode(episode_id))
 
 
 @router.patch("/{episode_id}")
-def set_note(episode_id: IdPath, request: NoteRequest, console: ConsoleDep) -> EpisodeBody:
+def set_note(episode_id: IdPath, request: NoteRequest, demos: DemosDep) -> EpisodeBody:
     """The operator's note on an episode."""
-    try:
-        return episode_json(console.demos.episodes.set_note(episode_id, request.note))
-    except NotFoundError as e:
-        raise HTTPException(404, str(e)) from e
+    return episode_json(demos.episodes.set_note(episode_id, request.note))

@@ -2,14 +2,11 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter, HTTPException
+from fastapi import APIRouter
 from pydantic import BaseModel, Field
 
-from server.console.cell import UnreachableLockError
 from server.core.client_identity import current_name
-from server.safety.lease import ControlError
-from server.storage import NotFoundError
-from server.web.deps import ConsoleDep
+from server.web.deps import TargetsDep
 from server.web.routes.params import IdField
 from server.web.routes.serialize import lock_json
 from server.web.schemas.records import LockBody
@@ -28,26 +25,19 @@ class LockRequest(BaseModel):
 
 
 @router.get("")
-def get_lock(console: ConsoleDep) -> LockBody:
-    return LockBody.model_validate(lock_json(console.targets.lock_view()))
+def get_lock(targets: TargetsDep) -> LockBody:
+    return LockBody.model_validate(lock_json(targets.lock_view()))
 
 
 @router.put("")
-def put_lock(request: LockRequest, console: ConsoleDep) -> LockBody:
+def put_lock(request: LockRequest, targets: TargetsDep) -> LockBody:
     """While teleoperation runs, only the holder of control (X-Atconsole-Control) may."""
     by = request.by or current_name()
-    try:
-        view = console.targets.set_lock(request.at_id, by, request.confirm_unreachable)
-        return LockBody.model_validate(lock_json(view))
-    except NotFoundError as e:
-        raise HTTPException(404, str(e)) from e
-    except (UnreachableLockError, ControlError) as e:
-        raise HTTPException(409, str(e)) from e
+    # NotFoundError: 404; UnreachableLockError, ControlError: 409
+    view = targets.set_lock(request.at_id, by, request.confirm_unreachable)
+    return LockBody.model_validate(lock_json(view))
 
 
 @router.delete("")
-def delete_lock(console: ConsoleDep) -> LockBody:
-    try:
-        return LockBody.model_validate(lock_json(console.targets.set_lock(None, current_name())))
-    except ControlError as e:
-        raise HTTPException(409, str(e)) from e
+def delete_lock(targets: TargetsDep) -> LockBody:
+    return LockBody.model_validate(lock_json(targets.set_lock(None, current_name())))

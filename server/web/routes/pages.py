@@ -7,7 +7,7 @@ from importlib.resources import files
 from fastapi import APIRouter, Request
 from fastapi.responses import HTMLResponse, RedirectResponse, Response
 
-from server.web.deps import ConsoleDep
+from server.web.deps import ConsoleDep, SettingsDep
 from server.web.schemas.pages import HealthBody
 
 router = APIRouter(tags=["pages"])
@@ -35,9 +35,9 @@ def index(request: Request) -> RedirectResponse:
     response_class=HTMLResponse,
     responses={200: {"description": "the upload form (HTML)"}},
 )
-def upload_page(console: ConsoleDep) -> HTMLResponse:
+def upload_page(settings: SettingsDep) -> HTMLResponse:
     html = _PAGES.joinpath("upload.html").read_text()
-    return HTMLResponse(html.replace("{{MAX_MB}}", f"{console.settings.max_upload_mb:g}"))
+    return HTMLResponse(html.replace("{{MAX_MB}}", f"{settings.max_upload_mb:g}"))
 
 
 def _script(name: str) -> Response:

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter, HTTPException
+from fastapi import APIRouter
 from fastapi.responses import PlainTextResponse
 from pydantic import BaseModel, Field
 
-from server.storage import NotFoundError
-from server.web.deps import ConsoleDep
+from server.web.deps import StoreDep, TrialsDep
 from server.web.routes.params import BeforeQuery, IdField, IdQuery, LimitQuery, next_before
 from server.web.schemas.trials import (
     ATRateBody,
@@ -28,13 +27,9 @@ class TrialRequest(BaseModel):
 
 
 @router.post("", status_code=201)
-def add_trial(request: TrialRequest, console: ConsoleDep) -> TrialBody:
-    try:
-        trial = console.trials.record(request.success, request.note, request.at_id)
-    except NotFoundError as e:
-        raise HTTPException(404, str(e)) from e
-    except LookupError as e:
-        raise HTTPException(409, str(e)) from e
+def add_trial(request: TrialRequest, trials: TrialsDep) -> TrialBody:
+    # NotFoundError (no such AT): 404; NoTargetError (none given, none locked): 409
+    trial = trials.record(request.success, request.note, request.at_id)
     return TrialBody(
         id=trial.id,
         at_id=trial.at_id,
@@ -46,7 +41,7 @@ def add_trial(request: TrialRequest, console: ConsoleDep) -> TrialBody:
 
 @router.get("")
 def list_trials(
-    console: ConsoleDep,
+    store: StoreDep,
     limit: LimitQuery = 100,
     before: BeforeQuery = None,
     at_id: IdQuery = None,
@@ -54,7 +49,7 @@ def list_trials(
 ) -> TrialPage:
     """Trials with their AT, newest first, a page at a time (`next_before`: the next page's
     `before`), of every AT, one AT or one component."""
-    lines = console.store.trial_page(limit, before, at_id=at_id, component_id=component_id)
+    lines = store.trial_page(limit, before, at_id=at_id, component_id=component_id)
     return TrialPage(
         trials=[
             TrialLineBody(
@@ -76,9 +71,9 @@ def list_trials(
 
 
 @router.get("/rates")
-def success_rates(console: ConsoleDep, component_id: IdQuery = None) -> RatesBody:
+def success_rates(store: StoreDep, component_id: IdQuery = None) -> RatesBody:
     """Success rate per AT and per quality level (the paper's Table I)."""
-    rates = console.store.success_rates(component_id)
+    rates = store.success_rates(component_id)
     return RatesBody(
         per_quality={
             level: RateBody(count=r.count, successes=r.successes, rate=r.rate)
@@ -109,8 +104,8 @@ class CsvResponse(PlainTextResponse):
     response_class=CsvResponse,
     responses={200: {"description": "the trials as CSV (extraction_trials.csv)"}},
 )
-def trials_csv(console: ConsoleDep, component_id: IdQuery = None) -> CsvResponse:
+def trials_csv(store: StoreDep, component_id: IdQuery = None) -> CsvResponse:
     return CsvResponse(
-        console.store.export_trials_csv(component_id),
+        store.export_trials_csv(component_id),
         headers={"Content-Disposition": 'attachment; filename="extraction_trials.csv"'},
     )
