@@ -32,7 +32,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from operator_ui.component_panel import DEFAULT_TOP_N  # noqa: E402
+from operator_ui.ghost_controls import DEFAULT_TOP_N  # noqa: E402
 from tests.browser.test_console_browser import _palm_center, project  # noqa: E402
 from tests.support.chromium import CHROMIUM, CHROMIUM_ARGS, VIEWPORT  # noqa: E402
 from tests.support.ports import free_port  # noqa: E402
@@ -127,7 +127,7 @@ def _ghost_update_timing(console, name: str, repeats: int = 15) -> dict[str, flo
     at_set = dataclasses.replace(base, templates=tuple(templates))
     panel = console.scene.open_panel(console.viser)  # a console-less panel: every page sees it
     try:
-        panel.top_n_slider.value = panel.top_n_slider.max  # every ghost drawn
+        panel.controls.top_n_slider.value = panel.controls.top_n_slider.max  # every ghost drawn
         vis_T_object = console.scene.vis_T_object(name)
         times = []
         for _ in range(repeats):
@@ -200,7 +200,7 @@ def _click_timing(console, url: str, name: str, clicks: int, top_n: int) -> dict
         page.wait_for_timeout(6000)
         client = next(iter(console.viser.get_clients().values()))
         panel = console.scene.panel(client.client_id)  # the page's own Ghosts panel
-        panel.top_n_slider.value = top_n
+        panel.controls.top_n_slider.value = top_n
         key = panel.ghosts.shown_ids[0]
         center = _palm_center(console, panel, key)
         client.camera.position = tuple(center + np.array([-0.2, -0.2, 0.35]))

@@ -1,8 +1,9 @@
 """One console's component choice: its dropdown, camera presets, Ghosts panel and ghost layer.
 
 A `ComponentPanel` lives on one viser client (`ClientHandle.gui` / `.scene`): what one operator
-browses (component, top N, quality levels, colour mode, next/previous) is theirs alone. Its GUI
-elements sit in the console's shared folders, so every console keeps the same panel order.
+browses (component; top N, quality levels, colour mode, next/previous: its `GhostControls`) is
+theirs alone. Its GUI elements sit in the console's shared folders, so every console keeps the
+same panel order.
 The panel does no I/O: a choice or a ghost click goes to the callbacks it was given, and the
 server draws back into it (`show_ats`, `set_locked`, ...).
 """
@@ -10,7 +11,7 @@ server draws back into it (`show_ats`, `set_locked`, ...).
 from __future__ import annotations
 
 import threading
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Collection, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -20,15 +21,13 @@ from numpy.typing import NDArray
 
 from operator_ui.appliance_view import ApplianceView
 from operator_ui.camera_presets import CameraView, focus_view
-from operator_ui.errors import OperatorUiError
-from operator_ui.ghost_legend import COLOR_MODE_LABELS, LEGEND, format_validation, legend_image
-from operator_ui.ghost_style import NOT_HOLDING_TEXT, GhostFilter, not_holding_label
+from operator_ui.errors import OperatorUiError, gui_removed
+from operator_ui.ghost_controls import GhostControls
+from operator_ui.ghost_style import not_holding_label
 from operator_ui.ghosts import GhostLayer, GhostsHost
 from operator_ui.hand_geometry import HandGeometry
 from operator_ui.part_labels import PartLabels
-from sim.affordance_template import QUALITY_LEVELS, AffordanceTemplate, ATSet
-
-DEFAULT_TOP_N = 3  # the best few ghosts by default; the rest on demand
+from sim.affordance_template import AffordanceTemplate, ATSet
 
 
 @dataclass(frozen=True)
@@ -125,56 +124,22 @@ class ComponentPanel:
             view_buttons = {label: gui.add_button(label) for label in self.views}
             self.focus_button = gui.add_button("Focus on the selected part")
         with folders.ghosts:
-            legend = gui.add_markdown(LEGEND)
-            self.validation_markdown = gui.add_markdown(format_validation(None))
-            image = gui.add_image(legend_image(), label="best (red) → worst (blue)", format="png")
-            self.quality_checkboxes = {q: gui.add_checkbox(q, True) for q in QUALITY_LEVELS}
-            self.top_n_slider = gui.add_slider(
-                "Top N", min=1, max=20, step=1, initial_value=DEFAULT_TOP_N
-            )
-            self.previous_button = gui.add_button("Previous AT")
-            self.next_button = gui.add_button("Next AT")
-            self.show_ghosts_checkbox = gui.add_checkbox("Show ghosts", True)
-            self.others_checkbox = gui.add_checkbox("Show the others while locked", False)
-            labels = tuple(COLOR_MODE_LABELS)
-            self.color_mode_dropdown = gui.add_dropdown(
-                "Colour by", labels, initial_value=labels[0]
-            )
-            self.not_holding_checkbox = gui.add_checkbox(
-                "Show caging grasps that do not hold",
-                False,
-                disabled=True,
-                hint="A part no grasp holds: its best caging grasps, grey, labelled "
-                f"'{NOT_HOLDING_TEXT}'; never targets",
+            self.controls = GhostControls(
+                gui, self._filters_changed, self._step, self._show_not_holding
             )
         self._handles: list[Any] = [
             self.component_dropdown, self.component_markdown, *view_buttons.values(),
-            self.focus_button, legend, self.validation_markdown, image,
-            *self.quality_checkboxes.values(), self.top_n_slider, self.previous_button,
-            self.next_button, self.show_ghosts_checkbox, self.others_checkbox,
-            self.color_mode_dropdown, self.not_holding_checkbox,
+            self.focus_button, *self.controls.handles,
         ]  # fmt: skip
         for label, button in view_buttons.items():
             # Looked up at the click: a registration moves the presets with the appliance.
             button.on_click(lambda event, label=label: move_camera(event, self.views[label]))
         self.focus_button.on_click(lambda event: move_camera(event, self.focus_view()))
-        self.next_button.on_click(lambda _: self._step(+1))
-        self.previous_button.on_click(lambda _: self._step(-1))
 
         @self.component_dropdown.on_update
         def _(_: viser.GuiEvent) -> None:
             if not self._quiet and self._on_component_select is not None:
                 self._on_component_select(self, self.component_dropdown.value)
-
-        self.not_holding_checkbox.on_update(lambda _: self._show_not_holding())
-        for handle in (
-            *self.quality_checkboxes.values(),
-            self.top_n_slider,
-            self.show_ghosts_checkbox,
-            self.others_checkbox,
-            self.color_mode_dropdown,
-        ):
-            handle.on_update(self._filters_changed)
 
     def set_options(self, names: tuple[str, ...]) -> None:
         """The components offered in the dropdown (the scene's, in drawing order)."""
@@ -209,25 +174,10 @@ class ComponentPanel:
         if at_id is not None:
             self.ghosts.on_click(at_id)
 
-    def _filters_changed(self, _: viser.GuiEvent | None = None) -> None:
-        if self._quiet:
-            return
+    def _filters_changed(self) -> None:
         with self._lock:
-            if self._closed:
-                return
-            count = len(self._at_set.templates) if self._at_set else 0
-            top_n = int(self.top_n_slider.value)
-            self.ghosts.set_filter(
-                GhostFilter(
-                    qualities=frozenset(
-                        q for q, box in self.quality_checkboxes.items() if box.value
-                    ),
-                    top_n=None if top_n >= count else top_n,
-                    visible=bool(self.show_ghosts_checkbox.value),
-                    color_by=COLOR_MODE_LABELS[self.color_mode_dropdown.value],
-                    others_when_locked=bool(self.others_checkbox.value),
-                )
-            )
+            if not self._closed:
+                self.ghosts.set_filter(self.controls.ghost_filter())
 
     def _highlight_component(self, name: str, redraw: bool = False) -> None:
         """This console's own copy of the component's mesh, in the selected colour: it shadows
@@ -279,24 +229,14 @@ class ComponentPanel:
                 return
             self.select_component(component_name)
             self._at_set = at_set
-            self.validation_markdown.content = format_validation(at_set, note)
-            count = len(at_set.templates) if at_set else 0
-            self._quiet = True
-            try:
-                slider_at_max = self.top_n_slider.value >= self.top_n_slider.max
-                self.top_n_slider.max = max(count, 1)
-                if slider_at_max or self.top_n_slider.value > count:
-                    self.top_n_slider.value = max(count, 1)
-            finally:
-                self._quiet = False
             self.ghosts.set_templates(
                 component_name, vis_T_object, at_set.templates if at_set else ()
             )
             self._vis_T_object = vis_T_object
             try:
-                self.not_holding_checkbox.disabled = not self._not_holding()
-            except RuntimeError as e:  # the client just left: viser removed its GUI first
-                if "removed" not in str(e):
+                self.controls.show_set(at_set, note, bool(self._not_holding()))
+            except RuntimeError as e:
+                if not gui_removed(e):
                     raise
                 return
             self._show_not_holding()
@@ -312,14 +252,21 @@ class ComponentPanel:
         with self._lock:
             if self._closed or self.component is None or self._vis_T_object is None:
                 return
-            wanted = self._not_holding() if self.not_holding_checkbox.value else ()
+            wanted = self._not_holding() if self.controls.not_holding_checkbox.value else ()
             self.not_holding.set_templates(self.component, self._vis_T_object, wanted)
         self.refresh_part_labels()
 
-    def set_unreachable(self, at_keys: frozenset[str] | Mapping[str, str]) -> None:
+    def set_reachability(self, unreachable: Collection[str], checked: int | None) -> None:
+        """The cell's reachability of the shown set: `unreachable` AT keys drawn dark grey,
+        `checked` ATs known so far (None: not checked), counted in the Ghosts panel."""
         with self._lock:
             if not self._closed:
-                self.ghosts.set_unreachable(frozenset(at_keys))
+                self.ghosts.set_unreachable(unreachable)
+                try:
+                    self.controls.show_reach(checked, len(unreachable))
+                except RuntimeError as e:
+                    if not gui_removed(e):
+                        raise
 
     def set_locked(self, at_key: str | None) -> None:
         """Draw `at_key` as the locked target among this console's ghosts, or none (also when

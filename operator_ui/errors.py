@@ -1,4 +1,4 @@
-"""Errors of the operator console's scene code."""
+"""Errors of the operator console's scene code, and viser's refusal of a removed element."""
 
 from __future__ import annotations
 
@@ -13,3 +13,9 @@ class UrdfModelError(OperatorUiError):
 
 class CellLayoutError(OperatorUiError):
     """A robot cell layout file that is missing, malformed or inconsistent."""
+
+
+def gui_removed(error: RuntimeError) -> bool:
+    """Whether `error` is viser refusing a write to a GUI element it removed: the console has
+    just left (viser removes its GUI before the panel is closed)."""
+    return "removed" in str(error)

@@ -1,5 +1,5 @@
-"""The Ghosts panel's legend: what a ghost's colour means, the colour scale and the set's
-validation verdict."""
+"""The Ghosts panel's legend: what a ghost's colour means, the colour scale, the set's
+validation verdict and how many of its ATs the arm reaches."""
 
 from __future__ import annotations
 
@@ -9,14 +9,39 @@ from numpy.typing import NDArray
 from sim.affordance_template import ATSet
 from sim.at_selection import d_h_color
 
-LEGEND = (
-    "**Ghost colour = normalised d_h** (distance of the hand's centre to the object's COM):  \n"
-    "red = small d_h = best … blue = large d_h = worst; or, colouring by **robustness** (the "
-    "simulated hold and extraction), red = 1 … blue = 0. Top N follows the ranking: grasps that "
-    "extracted the part in simulation first. Click one (or step with Next / Previous) to lock "
-    "it; then only it is drawn, with its approach path and pre-grasp pose."
-)
-COLOR_MODE_LABELS = {"d_h (paper)": "d_h", "robustness (simulated)": "robustness"}
+COLOR_MODE_LABELS = {
+    "rank in the set": "rank",
+    "d_h (paper)": "d_h",
+    "robustness (simulated)": "robustness",
+}
+"""The Ghosts panel's colour modes (dropdown label: GhostFilter.color_by), the default first."""
+_METRICS = {
+    "rank": "rank in the set (red #1 → blue last)",
+    "d_h": "normalised d_h, the hand's centre to the object's COM (red small → blue large)",
+    "robustness": "robustness, the simulated hold and extraction (red 1 → blue 0)",
+}
+
+
+def legend(color_by: str) -> str:
+    """The legend in colour mode `color_by`: the metric the colour shows, then how to pick."""
+    return (
+        f"**Colour: {_METRICS[color_by]}**; dark grey: out of the arm's reach.  \n"
+        "Top N follows the ranking (grasps that extracted the part in simulation first). Click "
+        "one (or step with Next / Previous) to lock it; then only it is drawn, with its "
+        "approach path and pre-grasp pose."
+    )
+
+
+def format_reach(total: int, checked: int | None, unreachable: int) -> str:
+    """The reachable count of a set of `total` ATs in the cell: `checked` of them known so far
+    (None: not checked, e.g. a preview), `unreachable` of those out of reach."""
+    if total == 0 or checked is None:
+        return ""
+    reachable = checked - unreachable
+    if checked < total:
+        return f"**Reachable:** checking ({reachable} of {checked} checked ATs so far)"
+    others = " (the others drawn dark grey)" if unreachable else ""
+    return f"**Reachable:** {reachable} of {total} ATs{others}"
 
 
 def format_validation(at_set: ATSet | None, note: str = "") -> str:

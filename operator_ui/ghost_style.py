@@ -1,5 +1,6 @@
-"""How ghosts look and which are drawn: their opacity and colours (d_h or robustness, greyed
-when another AT is locked or the arm cannot reach them), the filter and the label text."""
+"""How ghosts look and which are drawn: their opacity and colours (rank, d_h or robustness,
+greyed when another AT is locked, dark grey when the arm cannot reach them), the filter and the
+label text."""
 
 from __future__ import annotations
 
@@ -19,26 +20,27 @@ transparent, sorted every frame), while new instance poses or colours only updat
 DIM_GREY_MIX = 0.75
 """Fraction of grey mixed into the colour of the other ghosts while an AT is locked."""
 _GREY = np.array([128.0, 128.0, 128.0])
-UNREACHABLE_MIX = 0.85
-"""Fraction of dark grey in the colour of a ghost the arm cannot reach in the current cell."""
-_UNREACHABLE_GREY = np.array([55.0, 55.0, 55.0])
+UNREACHABLE_RGB = (55, 55, 55)
+"""Dark grey of a ghost the arm cannot reach in the current cell: the grey itself, whatever
+the colour mode or the lock, so it never reads as a pale colour."""
 
 
 @dataclass(frozen=True)
 class GhostFilter:
     """Which ATs are drawn: quality levels shown, at most `top_n` (in the set's rank order:
-    grasps that hold first), or none; and what their colour shows: `color_by` "d_h" (the
-    paper's normalised d_h, red best) or "robustness" (the simulated validation, red = 1).
-    While an AT is locked only it is drawn, unless `others_when_locked` (then greyed)."""
+    grasps that hold first), or none; and what their colour shows: `color_by` "rank" (the
+    set's order, red #1 to blue last), "d_h" (the paper's normalised d_h, red best) or
+    "robustness" (the simulated validation, red = 1). While an AT is locked only it is drawn,
+    unless `others_when_locked` (then greyed)."""
 
     qualities: frozenset[str] = frozenset(QUALITY_LEVELS)
     top_n: int | None = None
     visible: bool = True
-    color_by: str = "d_h"
+    color_by: str = "rank"
     others_when_locked: bool = False
 
 
-COLOR_MODES = ("d_h", "robustness")
+COLOR_MODES = ("rank", "d_h", "robustness")
 
 
 def ghost_label(rank: int, template: AffordanceTemplate) -> str:
@@ -63,31 +65,36 @@ def not_holding_label(rank: int, template: AffordanceTemplate) -> str:
     return f"{NOT_HOLDING_TEXT} · caging #{rank} · held in {held} of 6 directions"
 
 
-def ghost_color(template: AffordanceTemplate, color_by: str) -> tuple[float, float, float]:
-    """RGB in [0, 1] of a ghost in a colour mode (COLOR_MODES)."""
+def ghost_color(
+    templates: Sequence[AffordanceTemplate], index: int, color_by: str
+) -> tuple[float, float, float]:
+    """RGB in [0, 1] of the ghost of `templates[index]` (a set, in rank order) in a colour
+    mode (COLOR_MODES): by rank, #1 red to the last blue (a single AT red)."""
+    if color_by == "rank":
+        return d_h_color(index / (len(templates) - 1) if len(templates) > 1 else 0.0)
     if color_by == "robustness":
-        return d_h_color(1.0 - template.robustness)
-    return template.color
+        return d_h_color(1.0 - templates[index].robustness)
+    return templates[index].color
 
 
 def ghost_colors(
     templates: Sequence[AffordanceTemplate],
+    shown: Sequence[int],
     color_by: str,
     locked: str | None,
     unreachable: Collection[str],
 ) -> NDArray[np.uint8]:
-    """RGB (N, 3) 0-255 of ghosts of `templates`: their colour mode's colour, greyed when
-    another AT is `locked`, dark grey when the arm cannot reach them (`unreachable` ids)."""
-    colors = (
-        np.array([ghost_color(t, color_by) for t in templates], dtype=np.float64).reshape(-1, 3)
-        * 255.0
-    )
+    """RGB (N, 3) 0-255 of the ghosts of `templates[i]` for i in `shown` (`templates`: the set,
+    in rank order): their colour mode's colour, greyed when another AT is `locked`,
+    UNREACHABLE_RGB when the arm cannot reach them (`unreachable` ids)."""
+    drawn = [templates[i] for i in shown]
+    rgb = [ghost_color(templates, i, color_by) for i in shown]
+    colors = np.array(rgb, dtype=np.float64).reshape(-1, 3) * 255.0
     if locked is not None:
-        is_locked = np.array([t.id == locked for t in templates])
+        is_locked = np.array([t.id == locked for t in drawn])
         dimmed = (1.0 - DIM_GREY_MIX) * colors + DIM_GREY_MIX * _GREY
         colors = np.where(is_locked[:, None], colors, dimmed)
     if unreachable:
-        out = np.array([t.id in unreachable for t in templates])
-        grey = (1.0 - UNREACHABLE_MIX) * colors + UNREACHABLE_MIX * _UNREACHABLE_GREY
-        colors = np.where(out[:, None], grey, colors)
+        out = np.array([t.id in unreachable for t in drawn])
+        colors = np.where(out[:, None], np.array(UNREACHABLE_RGB, dtype=np.float64), colors)
     return np.rint(colors).astype(np.uint8)

@@ -183,10 +183,11 @@ class GhostLayer:
 
     def _appearance(self) -> NDArray[np.uint8]:
         """RGB (N, 3) of the drawn ghosts, in instance order."""
-        templates = [self._templates[i] for i in self._shown]
         if self._grey:
-            return np.tile(np.array(NOT_HOLDING_RGB, dtype=np.uint8), (len(templates), 1))
-        return ghost_colors(templates, self._filter.color_by, self._locked, self._unreachable)
+            return np.tile(np.array(NOT_HOLDING_RGB, dtype=np.uint8), (len(self._shown), 1))
+        return ghost_colors(
+            self._templates, self._shown, self._filter.color_by, self._locked, self._unreachable
+        )
 
     def render(self) -> None:
         """Redraw the ghosts from the current templates, filter and lock."""

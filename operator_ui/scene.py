@@ -26,7 +26,7 @@ from operator_ui.appliance_view import ApplianceView
 from operator_ui.approach_view import ApproachView
 from operator_ui.camera_presets import HAND_FOLLOW_LABEL, OPERATOR_OFFSET, CameraView, bay_views
 from operator_ui.cell import CellLayout
-from operator_ui.component_panel import DEFAULT_TOP_N, ComponentPanel, PanelFolders
+from operator_ui.component_panel import ComponentPanel, PanelFolders
 from operator_ui.errors import OperatorUiError
 from operator_ui.ghosts import GhostsHost
 from operator_ui.guidance import GuidanceReadout, format_guidance
@@ -41,7 +41,7 @@ from sim.transforms import se3
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["DEFAULT_TOP_N", "ConsoleScene"]
+__all__ = ["ConsoleScene"]
 
 SERVER_PANEL = -1
 """The key of a panel drawn on the server itself (every console sees it), not on one client."""

@@ -137,10 +137,10 @@ class ConsoleCell:
         return fit
 
     # --- reachability -------------------------------------------------------------------------
-    def ordered(self, component_id: int, record: ATSetRecord) -> tuple[ATSet, dict[str, str]]:
+    def ordered(self, component_id: int, record: ATSetRecord) -> tuple[ATSet, dict[str, str], int]:
         """The set with the ATs known to be unreachable moved behind the others (rank order
-        kept within each group), and {AT key: reason} of those. Queues the component when some
-        of its ATs have no reachability for this cell yet."""
+        kept within each group), {AT key: reason} of those and how many ATs have a known
+        reachability. Queues the component when some have none for this cell yet."""
         known = self.runner.known(list(record.at_ids))
         if len(known) < len(record.at_ids):
             self.runner.request(component_id)
@@ -151,7 +151,8 @@ class ConsoleCell:
             if not result.reachable
         }
         templates = sorted(record.at_set.templates, key=lambda t: t.id in unreachable)
-        return dataclasses.replace(record.at_set, templates=tuple(templates)), unreachable
+        ordered = dataclasses.replace(record.at_set, templates=tuple(templates))
+        return ordered, unreachable, len(known)
 
     def reachability(self, at_id: int) -> Reachability | None:
         """The AT's reachability in the current cell, or None while not computed."""

@@ -23,6 +23,7 @@ class ShownSet:
     note: str = ""
     at_ids: Mapping[str, int] = field(default_factory=dict)  # AT key -> database id
     unreachable: Mapping[str, str] = field(default_factory=dict)  # AT key -> why
+    checked: int | None = None  # ATs whose reachability in the cell is known (None: a preview)
 
     def db_id(self, at_key: str) -> int | None:
         return self.at_ids.get(at_key)
@@ -75,6 +76,6 @@ class ShownSets:
         templates = at_set_record.at_set.templates
         at_ids = {t.id: db_id for t, db_id in zip(templates, at_set_record.at_ids, strict=True)}
         # Unreachable ATs last, so that they are never offered first.
-        at_set, unreachable = self.cell_state.ordered(record.id, at_set_record)
+        at_set, unreachable, checked = self.cell_state.ordered(record.id, at_set_record)
         added = parts_added_since(at_set_record.created_at, record, self.store.list_components())
-        return ShownSet(name, at_set, stale_note(added), at_ids, unreachable)
+        return ShownSet(name, at_set, stale_note(added), at_ids, unreachable, checked)

@@ -134,7 +134,7 @@ class ConsoleTargets:
         """Show component `name` and its set in one console, with the lock if it is there."""
         shown = self.shown(name)
         panel.show_ats(name, self.scene.vis_T_object(name), shown.at_set, shown.note)
-        panel.set_unreachable(frozenset(shown.unreachable))
+        panel.set_reachability(frozenset(shown.unreachable), shown.checked)
         locked = self.locked
         here = locked is not None and shown.db_id(locked.key) == locked.at_id
         panel.set_locked(locked.key if here else None)  # type: ignore[union-attr]
@@ -219,7 +219,8 @@ class ConsoleTargets:
             self.show_lock(self.store.get_lock())
 
     def on_reachability_done(self, component: str, reachable: int, total: int) -> None:
-        """The cell's reachability of `component`'s ATs is known: redraw them where shown."""
+        """The cell's reachability of `component`'s ATs is known: redraw them (and the Ghosts
+        panel's reachable count) where shown."""
         self.scene.notify(
             f"component {component}: {reachable} of {total} ATs reachable "
             f"in cell {self.cell_state.cell.name}"

@@ -15,7 +15,8 @@ import numpy as np
 import trimesh
 from PIL import Image
 
-from operator_ui.component_panel import DEFAULT_TOP_N, ComponentPanel
+from operator_ui.component_panel import ComponentPanel
+from operator_ui.ghost_controls import DEFAULT_TOP_N
 from tests.browser.conftest import RunningConsole
 from tests.server.conftest import JOB_TIMEOUT_S, take_control
 from tests.support.chromium import VIEWPORT
@@ -83,14 +84,14 @@ def test_console_shows_colour_graded_ghosts(
     console.targets.select_component("B")
     page, client, panel = open_console(running_console, browser)  # through the app's origin
     try:
-        panel.top_n_slider.value = panel.top_n_slider.max  # all, best to worst
+        panel.controls.top_n_slider.value = panel.controls.top_n_slider.max  # all, best to worst
         shown = panel.ghosts.shown_ids
         assert len(shown) >= 2
         target = console.scene.vis_T_object("B")[:3, 3]
         client.camera.look_at = tuple(target)
         client.camera.position = tuple(target + np.array([-0.25, -0.25, 0.3]))
         shot = tmp_path / "console.png"
-        # The best ghost is red and the worst blue: both colours are on screen (once the page
+        # The #1 ghost is red and the last blue: both colours are on screen (once the page
         # has drawn the camera just set: under software WebGL that can take seconds).
         deadline = time.monotonic() + 30.0
         while True:
@@ -100,7 +101,9 @@ def test_console_shows_colour_graded_ghosts(
                 break
             page.wait_for_timeout(500)
         assert red > 200 and blue > 200, (red, blue)
-        page.get_by_text("Ghost colour = normalised d_h").wait_for(timeout=5000)  # the legend
+        # The legend names the metric; the panel counts the reachable ATs.
+        page.get_by_text("Colour: rank in the set (red #1 → blue last)").wait_for(timeout=5000)
+        page.get_by_text("Reachable:").first.wait_for(timeout=30_000)
     finally:
         page.close()
 
@@ -147,7 +150,7 @@ def one_ghost_in_view(running_console: RunningConsole, browser) -> Iterator[OneG
     console.targets.select_component("B")
     page, client, panel = open_console(running_console, browser)
     try:
-        panel.top_n_slider.value = 1  # this page's Ghosts panel only
+        panel.controls.top_n_slider.value = 1  # this page's Ghosts panel only
         key = panel.ghosts.shown_ids[0]
         center = _palm_center(console, panel, key)
         client.camera.position = tuple(center + np.array([-0.2, -0.2, 0.35]))

@@ -29,4 +29,4 @@ def test_the_margin_and_the_pass_rate_are_shown_where_measured() -> None:
     assert "75 % of 16" in details
     # The robustness colour is the pass rate's.
     assert measured.robustness == 0.75
-    assert ghost_color(measured, "robustness") == d_h_color(0.25)
+    assert ghost_color([measured], 0, "robustness") == d_h_color(0.25)

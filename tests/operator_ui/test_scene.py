@@ -18,13 +18,12 @@ from operator_ui.appliance_view import (
     SELECTED_COMPONENT_RGB,
     part_label,
 )
-from operator_ui.component_panel import DEFAULT_TOP_N, ComponentPanel
+from operator_ui.component_panel import ComponentPanel
 from operator_ui.errors import CellLayoutError, OperatorUiError
+from operator_ui.ghost_controls import DEFAULT_TOP_N
 from operator_ui.ghost_style import DIM_GREY_MIX, GHOST_OPACITY, ghost_label
 from operator_ui.ghosts import LOCKED_GHOST_OPACITY
 from operator_ui.guidance import pregrasp_pose
-from operator_ui.scene import ConsoleScene
-from sim import appliance as appliance_module
 from sim import at_file
 from sim.at_selection import d_h_color
 from sim.hand_spec import ALL_LINK_NAMES
@@ -32,16 +31,6 @@ from sim.transforms import invert, wxyz_position_from_se3
 from tests.viewer_client import Viewer, wait_for
 
 DEFAULT_CELL_ATS = Path(__file__).resolve().parents[1] / "data" / "default_cell_ats.json"
-
-
-@pytest.fixture(scope="module")
-def cell() -> cell_module.CellLayout:
-    return cell_module.load(cell_module.default_cell_path())
-
-
-@pytest.fixture(scope="module")
-def appliance(cell):
-    return appliance_module.load(cell.appliance_path)
 
 
 @pytest.fixture(scope="module")
@@ -53,28 +42,9 @@ def at_set(appliance):
     return b_set
 
 
-@pytest.fixture(scope="module")
-def console(cell, appliance):
-    """A scene with one connected console (a viewer without a browser) and its panel."""
-    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    clicks: list[str] = []
-    selected: list[str] = []
-    opened: list[ComponentPanel] = []
-    scene = ConsoleScene(
-        server, appliance, cell,
-        on_ghost_click=lambda panel, key: clicks.append(key),
-        on_component_select=lambda panel, name: selected.append(name),
-        on_console_open=opened.append,
-    )  # fmt: skip
-    viewer = Viewer(server)
-    wait_for(lambda: scene.panel(viewer.client_id) is not None, what="the console's panel")
-    panel = scene.panel(viewer.client_id)
-    assert opened == [panel]
-    yield SimpleNamespace(
-        server=server, scene=scene, clicks=clicks, selected=selected, panel=panel, viewer=viewer
-    )
-    viewer.close()
-    server.stop()
+def _rank_rgb(index: int, count: int) -> np.ndarray:
+    """The default (rank) colour of the set's #index+1 of `count`, 0-255, unrounded."""
+    return np.array(d_h_color(index / (count - 1))) * 255
 
 
 def _nodes(host: viser.ViserServer | viser.ClientHandle) -> dict:
@@ -171,7 +141,7 @@ def test_ghosts_are_batched_with_poses_and_colours(console, at_set) -> None:
     n = len(at_set.templates)
     assert set(scene.ghosts.handles) == set(ALL_LINK_NAMES)
     assert _instances(scene) == min(DEFAULT_TOP_N, n)  # the best few by default
-    scene.top_n_slider.value = n  # the rest on demand
+    scene.controls.top_n_slider.value = n  # the rest on demand
     assert _instances(scene) == n
     ids = scene.ghosts.shown_ids
     by_id = {t.id: t for t in at_set.templates}
@@ -180,9 +150,7 @@ def test_ghosts_are_batched_with_poses_and_colours(console, at_set) -> None:
     for i, at_id in enumerate(ids):
         expected = console.scene.t_map @ at_set_pose(console, at_id) @ by_id[at_id].object_T_palm
         np.testing.assert_allclose(palm.batched_positions[i], expected[:3, 3], atol=1e-6)
-        np.testing.assert_array_equal(
-            palm.batched_colors[i], np.rint(np.array(by_id[at_id].color) * 255)
-        )
+        np.testing.assert_array_equal(palm.batched_colors[i], np.rint(_rank_rgb(i, n)))
     assert palm.opacity == GHOST_OPACITY and palm.batched_opacities is None  # solid, no rebuild
     assert list(ids) == [t.id for t in at_set.templates]  # the set's rank order: holders first
     assert scene.ghosts.labels == []  # no lock: no ghost labels (ranks are in the panel)
@@ -191,18 +159,16 @@ def test_ghosts_are_batched_with_poses_and_colours(console, at_set) -> None:
 def test_colour_by_robustness(console, at_set) -> None:
     scene = console.panel
     _show(console, "B", at_set)
-    scene.top_n_slider.value = len(at_set.templates)
-    scene.color_mode_dropdown.value = "robustness (simulated)"
-    scene._filters_changed()
+    scene.controls.top_n_slider.value = len(at_set.templates)
+    scene.controls.color_mode_dropdown.value = "robustness (simulated)"
     palm = scene.ghosts.handles["palm"]
     by_id = {t.id: t for t in at_set.templates}
     for i, at_id in enumerate(scene.ghosts.shown_ids):
         expected = np.rint(np.array(d_h_color(1.0 - by_id[at_id].robustness)) * 255)
         np.testing.assert_array_equal(palm.batched_colors[i], expected)
-    scene.color_mode_dropdown.value = "d_h (paper)"
-    scene._filters_changed()
-    assert "Validation:" in scene.validation_markdown.content
-    assert at_set.stats.validation.verdict in scene.validation_markdown.content
+    scene.controls.color_mode_dropdown.value = "rank in the set"
+    assert "Validation:" in scene.controls.validation_markdown.content
+    assert at_set.stats.validation.verdict in scene.controls.validation_markdown.content
 
 
 def at_set_pose(console, at_id: str) -> np.ndarray:
@@ -213,24 +179,24 @@ def test_filters_change_the_instance_count(console, at_set) -> None:
     scene = console.panel
     _show(console, "B", at_set)
     n = len(at_set.templates)
-    scene.top_n_slider.value = n
+    scene.controls.top_n_slider.value = n
     low = sum(t.quality == "Low" for t in at_set.templates)
-    scene.quality_checkboxes["Low"].value = False
+    scene.controls.quality_checkboxes["Low"].value = False
     assert _instances(scene) == n - low
-    scene.quality_checkboxes["Low"].value = True
-    scene.top_n_slider.value = 2
-    assert _instances(scene) == 2 and scene.top_n_slider.max == n
-    scene.show_ghosts_checkbox.value = False
+    scene.controls.quality_checkboxes["Low"].value = True
+    scene.controls.top_n_slider.value = 2
+    assert _instances(scene) == 2 and scene.controls.top_n_slider.max == n
+    scene.controls.show_ghosts_checkbox.value = False
     assert scene.ghosts.handles == {} and "/ats/B/palm" not in _nodes(console.viewer.client)
-    scene.show_ghosts_checkbox.value = True
-    scene.top_n_slider.value = n
+    scene.controls.show_ghosts_checkbox.value = True
+    scene.controls.top_n_slider.value = n
     assert _instances(scene) == n
 
 
 def test_lock_draws_only_the_target_with_its_approach(console, at_set) -> None:
     scene = console.panel
     _show(console, "B", at_set)
-    scene.top_n_slider.value = len(at_set.templates)
+    scene.controls.top_n_slider.value = len(at_set.templates)
     ids = scene.ghosts.shown_ids
     console.clicks.clear()
     _click(scene.ghosts.handles["index_distal"], 1)
@@ -247,11 +213,11 @@ def test_lock_draws_only_the_target_with_its_approach(console, at_set) -> None:
     assert all(scene.ghosts.handles[link] is handle for link, handle in drawn.items())
     # Translucent once locked, so the live hand shows through it (its material only).
     assert all(h.opacity == LOCKED_GHOST_OPACITY for h in scene.ghosts.handles.values())
-    # Only the locked ghost is drawn, in its own colour, with its approach.
+    # Only the locked ghost is drawn, in its own (rank) colour, with its approach.
     assert scene.ghosts.shown_ids == (ids[1],) and _instances(scene) == 1
     label = f"{scene.ghosts.component} · {ghost_label(2, scene.ghosts.template(ids[1]))}"
     assert [h.text for h in scene.ghosts.labels] == [label]
-    locked_colour = np.rint(np.array(scene.ghosts.template(ids[1]).color) * 255)
+    locked_colour = np.rint(_rank_rgb(1, len(ids)))
     np.testing.assert_array_equal(scene.ghosts.handles["palm"].batched_colors[0], locked_colour)
     np.testing.assert_allclose(
         scene.ghosts.handles["palm"].batched_positions[0], target[:3, 3], atol=1e-6
@@ -265,27 +231,27 @@ def test_lock_draws_only_the_target_with_its_approach(console, at_set) -> None:
     )
     assert np.linalg.norm(pregrasp[:3, 3] - target[:3, 3]) == pytest.approx(standoff)
     # The others on demand: greyed, the target in its colour; only colours change.
-    scene.others_checkbox.value = True
+    scene.controls.others_checkbox.value = True
     assert scene.ghosts.shown_ids == ids
     handle = scene.ghosts.handles["middle_proximal"]
     # One material for the batch: the greyed others are as translucent as the target.
     assert handle.opacity == LOCKED_GHOST_OPACITY and handle.batched_opacities is None
     np.testing.assert_array_equal(handle.batched_colors[1], locked_colour)
-    for i, at_id in enumerate(ids):
+    for i in range(len(ids)):
         if i != 1:  # every other ghost is greyed
-            own = np.array(scene.ghosts.template(at_id).color) * 255
+            own = _rank_rgb(i, len(ids))
             greyed = np.rint((1 - DIM_GREY_MIX) * own + DIM_GREY_MIX * 128)
             np.testing.assert_array_equal(handle.batched_colors[i], greyed)
-    scene.top_n_slider.value = 1  # the locked AT stays drawn when filtered out
+    scene.controls.top_n_slider.value = 1  # the locked AT stays drawn when filtered out
     assert scene.ghosts.shown_ids == (ids[0], ids[1])
-    scene.others_checkbox.value = False
+    scene.controls.others_checkbox.value = False
     scene.set_locked(None)  # unlocked: the filtered ghosts again, no approach
     console.scene.set_locked(None)
     assert console.scene.locked is None
     assert scene.ghosts.shown_ids == (ids[0],)
     assert "/target/approach/path" not in _nodes(console.server)
-    scene.top_n_slider.value = len(ids)
-    own = np.rint(np.array([scene.ghosts.template(i).color for i in ids]) * 255)
+    scene.controls.top_n_slider.value = len(ids)
+    own = np.rint([_rank_rgb(i, len(ids)) for i in range(len(ids))])
     np.testing.assert_array_equal(scene.ghosts.handles["palm"].batched_colors, own)
     assert scene.ghosts.handles["palm"].opacity == GHOST_OPACITY  # solid again
     scene.set_locked("no-such-at")  # not among its ghosts (e.g. of another set): none drawn
@@ -307,9 +273,9 @@ def test_next_and_previous_step_in_rank_order(console, at_set) -> None:
     scene.set_locked(ranked[0])
     scene._step(-1)  # wraps to the last
     assert console.clicks[-1] == ranked[-1]
-    scene.quality_checkboxes["High"].value = False  # steps skip the hidden levels
+    scene.controls.quality_checkboxes["High"].value = False  # steps skip the hidden levels
     assert all(t.quality != "High" for t in at_set.templates if t.id in scene.ghosts.ranked_ids())
-    scene.quality_checkboxes["High"].value = True
+    scene.controls.quality_checkboxes["High"].value = True
     scene.set_locked(None)
 
 
@@ -443,8 +409,8 @@ def test_a_set_without_ats_shows_its_failed_caging_grasps_grey_on_request(consol
     empty = dataclasses.replace(at_set, templates=(), not_holding=failed)
     _show(console, "B", empty)
     assert _instances(panel) == 0 and not panel.not_holding.handles  # nothing until asked
-    assert not panel.not_holding_checkbox.disabled
-    panel.not_holding_checkbox.value = True
+    assert not panel.controls.not_holding_checkbox.disabled
+    panel.controls.not_holding_checkbox.value = True
     panel._show_not_holding()  # what the checkbox's update runs
     handles = panel.not_holding.handles
     assert set(handles) == set(ALL_LINK_NAMES)
@@ -457,5 +423,5 @@ def test_a_set_without_ats_shows_its_failed_caging_grasps_grey_on_request(consol
     _click(palm, 0)
     assert console.clicks == before  # never a target
     _show(console, "B", at_set)  # a set with ATs: nothing of the kind
-    assert panel.not_holding_checkbox.disabled and not panel.not_holding.handles
-    panel.not_holding_checkbox.value = False
+    assert panel.controls.not_holding_checkbox.disabled and not panel.not_holding.handles
+    panel.controls.not_holding_checkbox.value = False

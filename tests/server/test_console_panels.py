@@ -107,6 +107,30 @@ def test_component_choice_is_per_console_and_the_lock_shared(running_app: Runnin
     wait_for(lambda: console.scene.panels() == [], what="every panel freed")
 
 
+def test_the_ghosts_panel_counts_the_reachable_ats(running_app: RunningApp) -> None:
+    """Each console's Ghosts panel says how many of its part's ATs the arm reaches (the
+    others drawn dark grey), again when the reachability of that part arrives."""
+    console, client = running_app.console, running_app.client
+    client.delete("/api/lock")
+    c1, _, c2, _ = two_ats_of_different_components(client)
+    console.targets.select_component(c1["name"])
+    with _viewer(console) as viewer:
+        panel = _panel(console, viewer)
+        for name in (c1["name"], c2["name"]):
+            panel.component_dropdown.value = name
+            wait_for(lambda name=name: panel.component == name, what=f"{name} shown")
+            shown = console.targets.shown(name)
+            total = len(shown.at_set.templates)
+            reachable = total - len(shown.unreachable)
+            line = f"**Reachable:** {reachable} of {total} ATs"
+            assert panel.controls.reach_markdown.content.startswith(line)
+            assert ("dark grey" in panel.controls.reach_markdown.content) == (reachable < total)
+            assert panel.ghosts.unreachable == frozenset(shown.unreachable)
+        panel.controls.reach_markdown.content = ""
+        console.targets.on_reachability_done(c2["name"], reachable, total)
+        assert panel.controls.reach_markdown.content.startswith(line)
+
+
 def test_shared_panels_act_as_the_console_that_clicked(running_app: RunningApp) -> None:
     """The finger-calibration and cell panels every console shares: a click runs as the
     browser that clicked, so the holder's click acts and a bystander's is refused, whoever
