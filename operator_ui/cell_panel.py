@@ -11,7 +11,7 @@ import numpy as np
 import viser
 from numpy.typing import NDArray
 
-from operator_ui.teleop_panel import RunAs, run_directly, run_reporting
+from operator_ui.panel_actions import RunAs, run_directly, run_reporting
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,6 @@
-"""The console's teleoperation panels: control ownership, start/stop, re-arm, clutch and the
-loop's state with per-stage latency; the guided finger calibration. E-STOP and the hold-to-run
-enable are the pinned safety bar's (pages/safety_bar.js), always in view.
+"""The console's teleoperation panel: control ownership, start/stop, re-arm, clutch and the
+loop's state with per-stage latency. E-STOP and the hold-to-run enable are the pinned safety
+bar's (pages/safety_bar.js), always in view.
 
 One teleoperation panel per browser console (its GUI is the client's): it shows who holds
 control, and its actions run as that console, so the console refuses what it may not do.
@@ -16,6 +16,7 @@ from typing import Any
 import viser
 
 from operator_ui.latency_sparkline import LatencySparkline
+from operator_ui.panel_actions import run_reporting
 from operator_ui.teleop_badge import StatusBadge, raw_state
 
 STAGE_ROWS = (
@@ -34,23 +35,6 @@ ENABLE_HINT = (
     "is enabled only while you hold the button (released on pointer-up, leaving the tab or "
     "closing it)."
 )
-
-
-RunAs = Callable[[int | None, Callable[[], Any]], Any]
-"""`run_as(client_id, action)`: run a shared panel's action as the console that clicked it."""
-
-
-def run_directly(client_id: int | None, action: Callable[[], Any]) -> Any:
-    """A RunAs for panels without consoles to act as (tests, a stand-alone scene)."""
-    return action()
-
-
-def run_reporting(action: Callable[[], None], notify: Callable[[str], None]) -> None:
-    """Run a panel action; an error is shown to the operator and the console keeps running."""
-    try:
-        action()
-    except Exception as e:  # any failure of a device or a request ends up here, reported
-        notify(str(e))
 
 
 @dataclass(frozen=True)
@@ -186,65 +170,3 @@ class TeleopPanel:
         state = self._badge.show(status, now) if status.get("running") else None
         self.status_markdown.content = format_status(status, state)
         self.sparkline.add(status, now)
-
-
-@dataclass(frozen=True)
-class CalibrationActions:
-    start: Callable[[], None]
-    record: Callable[[], None]
-    skip: Callable[[], None]
-    finish: Callable[[], None]
-    cancel: Callable[[], None]
-
-    @classmethod
-    def of(cls, service: Any) -> CalibrationActions:
-        """The actions of a server.calibration.finger_service.FingerCalibrationService."""
-        return cls(service.start, service.record, service.skip, service.finish, service.cancel)
-
-
-def format_calibration(status: Mapping[str, Any]) -> str:
-    if status.get("running"):
-        return (
-            f"**{status['prompt']}**, then *Record step* "
-            f"({status['done_steps']}/{status['steps']} done)."
-        )
-    lines = ["The hand shows each posture; mimic it and record."]
-    if status.get("last_saved"):
-        lines.append(f"Last tables: `{status['last_saved']}` (used by the next start).")
-    lines += [f"- {issue}" for issue in status.get("last_issues", [])]
-    return "\n\n".join(lines)
-
-
-class CalibrationPanel:
-    """A "Finger calibration" folder: start, record/skip each step, finish (save) or cancel."""
-
-    def __init__(
-        self,
-        server: viser.ViserServer,
-        actions: CalibrationActions,
-        notify: Callable[[str], None],
-        run_as: RunAs = run_directly,
-    ) -> None:
-        """`run_as`: each click runs as the console that clicked (server/console/teleop.py)."""
-        gui = server.gui
-        self._notify = notify
-        self._run_as = run_as
-        with gui.add_folder("Finger calibration", expand_by_default=False):
-            buttons = {
-                "Start calibration": actions.start,
-                "Record step": actions.record,
-                "Skip step": actions.skip,
-                "Finish and save": actions.finish,
-                "Cancel calibration": actions.cancel,
-            }
-            self.buttons: dict[str, viser.GuiButtonHandle] = {}
-            for label, action in buttons.items():
-                self.buttons[label] = gui.add_button(label)
-                self.buttons[label].on_click(lambda event, a=action: self._run(event, a))
-            self.markdown = gui.add_markdown(format_calibration({}))
-
-    def _run(self, event: Any, action: Callable[[], None]) -> None:
-        run_reporting(lambda: self._run_as(event.client_id, action), self._notify)
-
-    def show(self, status: Mapping[str, Any]) -> None:
-        self.markdown.content = format_calibration(status)

@@ -10,7 +10,7 @@ from typing import Any
 import viser
 
 from operator_ui.cell_panel import CellActions, CellPanel
-from operator_ui.teleop_panel import RunAs, run_directly
+from operator_ui.panel_actions import RunAs, run_directly
 from server.calibration.cell_registration import PointerRegistration, casing_corners
 from server.calibration.registration_bounds import RegistrationBoundsError
 from server.console.cell import CONFIRM_WINDOW_S, ConsoleCell

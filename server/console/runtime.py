@@ -19,9 +19,9 @@ from numpy.typing import NDArray
 from drivers import build_driver, parse_driver_spec
 from operator_ui import CellLayout, ConsoleScene, GhostLayer, staged_guidance
 from operator_ui.alignment import alignment
+from operator_ui.calibration_panel import CalibrationActions, CalibrationPanel
 from operator_ui.component_panel import ComponentPanel
 from operator_ui.errors import OperatorUiError
-from operator_ui.teleop_panel import CalibrationActions, CalibrationPanel
 from server.calibration.finger_service import FingerCalibrationService
 from server.calibration.registration_bounds import RegistrationBounds
 from server.console.cell import ConsoleCell
