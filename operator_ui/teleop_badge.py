@@ -7,7 +7,7 @@ once; any other hold shows only once it has lasted `TRANSIENT_HOLD_S`.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 TRANSIENT_HOLD_S = 0.5
@@ -28,16 +28,22 @@ def raw_state(status: Mapping[str, Any]) -> tuple[str, bool]:
     return f"**Holding** ({reason}).", reason in IMMEDIATE_HOLD_REASONS
 
 
-class StatusBadge:
-    """One console's badge; `show(status, now)` gives the line to display (now: monotonic s)."""
+Describe = Callable[[Mapping[str, Any]], tuple[str, bool]]
+"""A running loop's state as text, and whether it shows at once (`raw_state`'s contract)."""
 
-    def __init__(self) -> None:
+
+class StatusBadge:
+    """One console's badge; `show(status, now)` gives the line to display (now: monotonic s),
+    in the words of `describe`."""
+
+    def __init__(self, describe: Describe = raw_state) -> None:
+        self._describe = describe
         self._shown: str | None = None
         self._candidate: str | None = None
         self._since = 0.0
 
     def show(self, status: Mapping[str, Any], now: float) -> str:
-        state, immediate = raw_state(status)
+        state, immediate = self._describe(status)
         if state != self._candidate:
             self._candidate, self._since = state, now
         if immediate or self._shown is None or now - self._since >= TRANSIENT_HOLD_S:

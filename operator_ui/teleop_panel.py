@@ -17,6 +17,7 @@ import viser
 
 from operator_ui.latency_sparkline import LatencySparkline
 from operator_ui.panel_actions import run_reporting
+from operator_ui.status_strip import StatusStrip
 from operator_ui.teleop_badge import StatusBadge, raw_state
 
 STAGE_ROWS = (
@@ -127,6 +128,7 @@ class TeleopPanel:
         self._notify = notify
         self._badge = StatusBadge()
         self.take_button = self.release_button = None
+        self.strip = StatusStrip(gui)
         with gui.add_folder("Teleoperation") as folder:
             gui.add_markdown(ENABLE_HINT)
             if with_control:
@@ -165,8 +167,11 @@ class TeleopPanel:
         run_reporting(action, self._notify)
 
     def show(self, status: Mapping[str, Any]) -> None:
-        """Show the status; the running state through this console's badge (hysteresis)."""
+        """Show the status (the service's, with this console's `control` and the locked
+        `target`'s name) here and in the status strip; the running state through this
+        console's badges (hysteresis)."""
         now = time.monotonic()
         state = self._badge.show(status, now) if status.get("running") else None
         self.status_markdown.content = format_status(status, state)
         self.sparkline.add(status, now)
+        self.strip.show(status, now)

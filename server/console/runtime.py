@@ -167,6 +167,7 @@ class ConsoleRuntime:
             self.store, self.scene, self.cell_state, self.cell_view, self._lock,
             on_retarget=self.demos.retarget, guard=self._guard_lock_change,
         )  # fmt: skip
+        self.consoles.target = lambda: getattr(self.targets.locked, "name", None)  # read once
         for component in self.targets.uploaded_components():
             self.targets.add_to_scene(component)
         self.replay = ConsoleReplay(

@@ -59,6 +59,12 @@ class LockedTarget:
     component: str
     template: AffordanceTemplate
     vis_T_palm: NDArray[np.float64]
+    rank: int  # in its shown set, 1 = first
+
+    @property
+    def name(self) -> str:
+        """As the operator reads it: its part and rank ("A #1")."""
+        return f"{self.component} #{self.rank}"
 
 
 class ConsoleTargets:
@@ -290,9 +296,11 @@ class ConsoleTargets:
         shown = self.shown(name)
         if shown.at_set is None or shown.db_id(lock.at_key) != lock.at_id:
             return None
-        template = next(t for t in shown.at_set.templates if t.id == lock.at_key)
+        rank, template = next(
+            (i, t) for i, t in enumerate(shown.at_set.templates, 1) if t.id == lock.at_key
+        )
         vis_T_palm = self.scene.vis_T_object(name) @ template.object_T_palm
-        return LockedTarget(lock.at_id, lock.at_key, name, template, vis_T_palm)
+        return LockedTarget(lock.at_id, lock.at_key, name, template, vis_T_palm, rank)
 
     def show_lock(self, lock: TargetLock) -> None:
         """Draw `lock` for every console: the Target panel, the approach, the locked ghost in

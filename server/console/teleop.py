@@ -46,6 +46,8 @@ class ConsoleTeleop:
         self.server, self.teleop, self.control, self.latch = server, teleop, control, latch
         self._on_engaged = on_engaged
         self.panels: dict[int, TeleopPanel] = {}
+        self.target: Callable[[], str | None] = lambda: None
+        """The locked target's name for the consoles' status strips (e.g. "A #1")."""
         self._secrets: dict[int, str] = {}
         latch.subscribe(self._latch_changed)
         server.on_client_connect(self._add)
@@ -70,8 +72,9 @@ class ConsoleTeleop:
             return action()
 
     def refresh(self) -> None:
-        """Show the teleoperation status, with who holds control, in every console."""
-        status = self.teleop.status()
+        """Show the teleoperation status, with who holds control and the locked target, in
+        every console."""
+        status = {**self.teleop.status(), "target": self.target()}
         for client_id, panel in list(self.panels.items()):
             control = self.control.as_dict(self._secrets.get(client_id))
             panel.show({**status, "control": control})

@@ -17,7 +17,7 @@ SAFETY_CONTROLS = ("#atconsole-estop", "#atconsole-enable", "#atconsole-safety-m
 
 # Every point of a 5 x 3 grid over the element's rectangle must hit the element itself (or a
 # child of it): anything else drawn there covers it.
-_COVERED_POINTS = """(selector) => {
+COVERED_POINTS = """(selector) => {
   const element = document.querySelector(selector);
   if (element === null) return ["missing"];
   const r = element.getBoundingClientRect();
@@ -73,7 +73,7 @@ def test_nothing_covers_the_safety_controls(
             assert box is not None and box["width"] > 0, selector
             assert box["x"] + box["width"] <= size[0] and box["y"] + box["height"] <= size[1]
         for selector in SAFETY_CONTROLS:
-            assert page.evaluate(_COVERED_POINTS, selector) == [], selector
+            assert page.evaluate(COVERED_POINTS, selector) == [], selector
     finally:
         page.close()
 

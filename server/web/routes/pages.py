@@ -12,15 +12,18 @@ from server.web.deps import ConsoleDep
 router = APIRouter(tags=["pages"])
 _PAGES = files("operator_ui") / "pages"
 SAFETY_BAR_PATH = "/console/safety-bar.js"
+STATUS_STRIP_PATH = "/console/status-strip.js"
 RENDER_QUALITY_PATH = "/console/render-quality.js"
 VIEW_KEYS_PATH = "/console/view-keys.js"
 VIEWER_HEAD_TAGS = (
     # Not deferred: it must run before viser's module script creates the WebGL context.
     f'<script src="{RENDER_QUALITY_PATH}"></script><script src="{VIEW_KEYS_PATH}" defer></script>'
     f'<script src="{SAFETY_BAR_PATH}" defer></script>'
+    f'<script src="{STATUS_STRIP_PATH}" defer></script>'
 )
 """Added to the viewer page's head: the render quality (drawing "fast" on a software renderer),
-the console's E-STOP and hold-to-run enable, pinned over the viewer, and the camera views' keys."""
+the console's E-STOP and hold-to-run enable, pinned over the viewer, the status strip under
+them, and the camera views' keys."""
 
 
 @router.get("/", include_in_schema=False)
@@ -43,6 +46,11 @@ def _script(name: str) -> Response:
 @router.get(SAFETY_BAR_PATH, include_in_schema=False)
 def safety_bar() -> Response:
     return _script("safety_bar.js")
+
+
+@router.get(STATUS_STRIP_PATH, include_in_schema=False)
+def status_strip() -> Response:
+    return _script("status_strip.js")
 
 
 @router.get(RENDER_QUALITY_PATH, include_in_schema=False)
