@@ -38,6 +38,35 @@ ENABLE_HINT = (
 )
 
 
+TOP_ORDER = -1.0
+"""The Teleoperation folder's place while teleoperation is possible: before every shared folder
+(viser numbers the GUI's elements from 1 in the order they are made)."""
+PRIMARY_COLOR = "green"
+"""The colour of the one control the console needs next (the others: viser's default)."""
+
+
+def teleop_possible(status: Mapping[str, Any]) -> bool:
+    """This console could teleoperate now: a target is locked or teleoperation runs, and no
+    other console holds control."""
+    control = status.get("control") or {}
+    other = control.get("holder") is not None and not control.get("you_hold_control")
+    return not other and bool(status.get("running") or status.get("target"))
+
+
+def primary_action(status: Mapping[str, Any]) -> str | None:
+    """The control this console needs next: "take" (control), "rearm", "clear_fault" or
+    "start"; None while another console holds control, or while teleoperation runs (the
+    safety bar's enable is then the one)."""
+    control = status.get("control")
+    if control is not None and not control.get("you_hold_control"):
+        return "take" if control.get("holder") is None else None
+    if status.get("estop_latched"):
+        return "rearm"
+    if status.get("fault"):
+        return "clear_fault"
+    return None if status.get("running") else "start"
+
+
 @dataclass(frozen=True)
 class TeleopActions:
     """What the panel's controls call (each may raise; the panel shows the message)."""
@@ -129,7 +158,7 @@ class TeleopPanel:
         self._badge = StatusBadge()
         self.take_button = self.release_button = None
         self.strip = StatusStrip(gui)
-        with gui.add_folder("Teleoperation") as folder:
+        with gui.add_folder("Teleoperation") as self.folder:
             gui.add_markdown(ENABLE_HINT)
             if with_control:
                 self.take_button = gui.add_button("Take control")
@@ -140,7 +169,15 @@ class TeleopPanel:
             self.rearm_button = gui.add_button("Re-arm e-stop")
             self.clear_fault_button = gui.add_button("Clear fault")
             self.status_markdown = gui.add_markdown(format_status({}))
-        self.sparkline = LatencySparkline(gui, folder)
+        self.sparkline = LatencySparkline(gui, self.folder)
+        self._home_order = self.folder.order  # its place after the shared folders
+        self._primary = {
+            "take": self.take_button,
+            "rearm": self.rearm_button,
+            "clear_fault": self.clear_fault_button,
+            "start": self.start_button,
+        }
+        self._show_primary(primary_action({"control": {"holder": None}} if with_control else {}))
         self._bind(self.start_button, actions.start)
         self._bind(self.stop_button, actions.stop)
         self._bind(self.rearm_button, actions.rearm)
@@ -175,3 +212,13 @@ class TeleopPanel:
         self.status_markdown.content = format_status(status, state)
         self.sparkline.add(status, now)
         self.strip.show(status, now)
+        order = TOP_ORDER if teleop_possible(status) else self._home_order
+        if self.folder.order != order:
+            self.folder.order = order
+        self._show_primary(primary_action(status))
+
+    def _show_primary(self, action: str | None) -> None:
+        for name, button in self._primary.items():
+            color = PRIMARY_COLOR if name == action else None
+            if button is not None and button.color != color:
+                button.color = color

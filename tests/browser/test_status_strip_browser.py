@@ -1,6 +1,7 @@
 """The status strip in a real browser: it follows control, the lock, teleoperation and the
 e-stop, and sits in the viewport at 1280x800 and 1024x768 clear of the E-STOP, the enable
-button and the safety bar's status line."""
+button and the safety bar's status line. With a target locked the Teleoperation folder comes
+first, its next action in its own colour."""
 
 from __future__ import annotations
 
@@ -55,6 +56,22 @@ def _assert_placed(page, size: tuple[int, int]) -> None:
         assert page.evaluate(COVERED_POINTS, selector) == [], selector
 
 
+def _folder_y(page, label: str) -> float:
+    return page.get_by_text(label, exact=True).first.bounding_box()["y"]
+
+
+def _wait_teleop_above_component(page, above: bool) -> None:
+    deadline = time.monotonic() + 10.0
+    while (_folder_y(page, "Teleoperation") < _folder_y(page, "Component")) != above:
+        assert time.monotonic() < deadline, f"the Teleoperation folder not {above=}"
+        time.sleep(0.1)
+
+
+def _background(page, button: str) -> str:
+    locator = page.get_by_role("button", name=button, exact=True)
+    return locator.evaluate("b => getComputedStyle(b).backgroundColor")
+
+
 def _wait_no_holder(running_console: RunningConsole) -> None:
     deadline = time.monotonic() + 5.0  # an earlier test's console may still be going away
     while running_console.http.get("/api/control").json()["holder"] is not None:
@@ -90,12 +107,15 @@ def test_the_strip_follows_control_lock_teleop_and_estop(
     try:
         _strip_says(page, "Control: nobody", "Latch: released", "Teleop: stopped")
         _strip_says(page, "Target: none", "Loop: —")
+        _wait_teleop_above_component(page, False)  # nothing to teleoperate onto yet
 
         component = next(c for c in http.get("/api/components").json() if c["name"] == "A")
         at = http.get(f"/api/components/{component['id']}/ats").json()[0]
         lock = {"at_id": at["id"], "confirm_unreachable": True}
         assert http.put("/api/lock", json=lock).is_success
         _strip_says(page, "Target: A #1")
+        _wait_teleop_above_component(page, True)  # a target: the controls come first
+        assert _background(page, "Take control") != _background(page, "Start teleoperation")
 
         # A refusal's notification shows below the strip, not under it.
         page.get_by_role("button", name="Start teleoperation").click()
@@ -107,6 +127,7 @@ def test_the_strip_follows_control_lock_teleop_and_estop(
         page.get_by_role("button", name="Take control").click()
         name = http.get("/api/control").json()["holder"]["name"]
         _strip_says(page, f"Control: {name} (you)")
+        assert _background(page, "Start teleoperation") != _background(page, "Take control")
 
         page.get_by_role("button", name="Start teleoperation").click()
         text = _strip_says(page, "Teleop: running — holding: enable released", "Loop: hand ")

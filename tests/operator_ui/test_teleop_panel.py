@@ -2,7 +2,17 @@
 
 from __future__ import annotations
 
-from operator_ui.teleop_panel import format_status
+import viser
+
+from operator_ui.teleop_panel import (
+    PRIMARY_COLOR,
+    TOP_ORDER,
+    TeleopActions,
+    TeleopPanel,
+    format_status,
+    primary_action,
+    teleop_possible,
+)
 
 RUNNING = {
     "running": True,
@@ -43,3 +53,47 @@ def test_latches_take_precedence_over_motion() -> None:
     assert "hand link lost" in format_status(RUNNING | {"fault": "hand link lost"})
     held = format_status(RUNNING | {"moving": False, "hold_reason": "stale_input"})
     assert "Holding** (stale_input)" in held
+
+
+NOBODY = {"holder": None, "you_hold_control": False}
+YOU = {"holder": {"name": "console-1"}, "you_hold_control": True}
+OTHER = {"holder": {"name": "console-2"}, "you_hold_control": False}
+
+
+def test_teleoperation_is_possible_with_a_target_or_running_unless_another_holds_control() -> None:
+    assert not teleop_possible({"control": NOBODY, "running": False, "target": None})
+    assert teleop_possible({"control": NOBODY, "running": False, "target": "A #1"})
+    assert teleop_possible({"control": YOU, "running": True, "target": None})
+    assert not teleop_possible({"control": OTHER, "running": True, "target": "A #1"})
+
+
+def test_the_primary_action_is_the_one_the_console_needs_next() -> None:
+    assert primary_action({"control": NOBODY}) == "take"
+    assert primary_action({"control": OTHER}) is None
+    assert primary_action({"control": YOU, "running": False}) == "start"
+    assert primary_action({"control": YOU, "running": True}) is None  # the enable's turn
+    assert primary_action({"control": YOU, "estop_latched": True}) == "rearm"
+    assert primary_action({"control": YOU, "running": True, "fault": "x"}) == "clear_fault"
+
+
+def test_the_panel_moves_to_the_top_and_colours_its_primary_button() -> None:
+    server = viser.ViserServer(port=0, verbose=False)
+    try:
+        noop = TeleopActions(*(lambda *_: None for _ in range(5)))
+        panel = TeleopPanel(server, noop, lambda _: None, with_control=True)
+        with server.gui.add_folder("Component") as shared:  # a folder every console shares
+            pass
+        assert panel.take_button is not None
+        assert panel.take_button.color == PRIMARY_COLOR and panel.start_button.color is None
+        home = panel.folder.order
+        panel.show({"control": NOBODY, "running": False, "target": "A #1"})
+        assert panel.folder.order == TOP_ORDER < shared.order
+        panel.show({"control": YOU, "running": False, "target": "A #1"})
+        assert panel.start_button.color == PRIMARY_COLOR and panel.take_button.color is None
+        panel.show({"control": YOU, "running": True, "estop_latched": True, "target": None})
+        assert panel.rearm_button.color == PRIMARY_COLOR and panel.start_button.color is None
+        panel.show({"control": OTHER, "running": True, "target": "A #1"})
+        assert panel.folder.order == home
+        assert all(b.color is None for b in (panel.take_button, panel.start_button))
+    finally:
+        server.stop()
