@@ -16,6 +16,7 @@
       font: 400 12px/1.4 system-ui, sans-serif; pointer-events: none; }
     #atconsole-strip[data-alert="true"] { background: #ffebee; color: #8e2424; font-weight: 600; }
     #atconsole-strip:empty { display: none; }
+    #atconsole-strip span { white-space: nowrap; }
     .mantine-Notifications-root { top: var(--atconsole-overlay-bottom, 1em) !important; }`;
   document.head.appendChild(style);
 
@@ -24,11 +25,23 @@
   strip.setAttribute("role", "status");
   document.body.appendChild(strip);
 
+  // One span per field ("Control: ...", "Latch: ..."), so a line breaks between fields only.
+  function show(text) {
+    const parts = [];
+    text.split(" · ").forEach((field, i) => {
+      if (i) parts.push(" · ");
+      const span = document.createElement("span");
+      span.textContent = field;
+      parts.push(span);
+    });
+    strip.replaceChildren(...parts);
+  }
+
   function update() {
     const sources = document.querySelectorAll("[data-atconsole-strip]");
     const source = sources.length ? sources[sources.length - 1] : null;
     const text = source ? source.getAttribute("data-atconsole-strip") : "";
-    if (strip.textContent !== text) strip.textContent = text;
+    if (strip.textContent !== text) show(text);
     strip.dataset.alert = String(Boolean(source && source.hasAttribute("data-atconsole-strip-alert")));
     const bar = document.getElementById("atconsole-safety");
     const top = (bar ? bar.getBoundingClientRect().bottom : 0) + GAP_PX;

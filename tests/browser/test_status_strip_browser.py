@@ -67,9 +67,26 @@ def _wait_teleop_above_component(page, above: bool) -> None:
         time.sleep(0.1)
 
 
-def _background(page, button: str) -> str:
-    locator = page.get_by_role("button", name=button, exact=True)
-    return locator.evaluate("b => getComputedStyle(b).backgroundColor")
+def _backgrounds(page, *buttons: str) -> list[str]:
+    """The buttons' background colours, the pointer away from them (not hovered)."""
+    page.mouse.move(400, 700)
+    page.wait_for_timeout(300)  # past the hover's transition
+    return [
+        page.get_by_role("button", name=b, exact=True).evaluate(
+            "b => getComputedStyle(b).backgroundColor"
+        )
+        for b in buttons
+    ]
+
+
+def _wait_primary(page, primary: str, other: str) -> None:
+    """`primary` in its own colour, `other` in that of Stop (never the primary here)."""
+    deadline = time.monotonic() + 10.0
+    while True:
+        mine, theirs, stop = _backgrounds(page, primary, other, "Stop teleoperation")
+        if mine != stop and theirs == stop:
+            return
+        assert time.monotonic() < deadline, (primary, mine, other, theirs, stop)
 
 
 def _wait_no_holder(running_console: RunningConsole) -> None:
@@ -115,7 +132,7 @@ def test_the_strip_follows_control_lock_teleop_and_estop(
         assert http.put("/api/lock", json=lock).is_success
         _strip_says(page, "Target: A #1")
         _wait_teleop_above_component(page, True)  # a target: the controls come first
-        assert _background(page, "Take control") != _background(page, "Start teleoperation")
+        _wait_primary(page, "Take control", "Start teleoperation")
 
         # A refusal's notification shows below the strip, not under it.
         page.get_by_role("button", name="Start teleoperation").click()
@@ -127,7 +144,7 @@ def test_the_strip_follows_control_lock_teleop_and_estop(
         page.get_by_role("button", name="Take control").click()
         name = http.get("/api/control").json()["holder"]["name"]
         _strip_says(page, f"Control: {name} (you)")
-        assert _background(page, "Start teleoperation") != _background(page, "Take control")
+        _wait_primary(page, "Start teleoperation", "Take control")
 
         page.get_by_role("button", name="Start teleoperation").click()
         text = _strip_says(page, "Teleop: running — holding: enable released", "Loop: hand ")
