@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 from operator_ui.appliance_view import ApplianceView
 from operator_ui.camera_presets import CameraView, focus_view
 from operator_ui.errors import OperatorUiError
-from operator_ui.ghost_legend import COLOR_MODE_LABELS, LEGEND, format_validation, legend_image
+from operator_ui.ghost_legend import COLOR_MODE_LABELS, format_validation, legend_image
 from operator_ui.ghost_style import NOT_HOLDING_TEXT, GhostFilter, not_holding_label
 from operator_ui.ghosts import GhostLayer, GhostsHost
 from operator_ui.hand_geometry import HandGeometry
@@ -125,7 +125,6 @@ class ComponentPanel:
             view_buttons = {label: gui.add_button(label) for label in self.views}
             self.focus_button = gui.add_button("Focus on the selected part")
         with folders.ghosts:
-            legend = gui.add_markdown(LEGEND)
             self.validation_markdown = gui.add_markdown(format_validation(None))
             image = gui.add_image(legend_image(), label="best (red) → worst (blue)", format="png")
             self.quality_checkboxes = {q: gui.add_checkbox(q, True) for q in QUALITY_LEVELS}
@@ -149,7 +148,7 @@ class ComponentPanel:
             )
         self._handles: list[Any] = [
             self.component_dropdown, self.component_markdown, *view_buttons.values(),
-            self.focus_button, legend, self.validation_markdown, image,
+            self.focus_button, self.validation_markdown, image,
             *self.quality_checkboxes.values(), self.top_n_slider, self.previous_button,
             self.next_button, self.show_ghosts_checkbox, self.others_checkbox,
             self.color_mode_dropdown, self.not_holding_checkbox,

@@ -31,13 +31,6 @@ STAGE_ROWS = (
 )
 
 
-ENABLE_HINT = (
-    "**E-STOP** and **Hold to enable motion** are pinned at the top left of the view: motion "
-    "is enabled only while you hold the button (released on pointer-up, leaving the tab or "
-    "closing it)."
-)
-
-
 TOP_ORDER = -1.0
 """The Teleoperation folder's place while teleoperation is possible: before every shared folder
 (viser numbers the GUI's elements from 1 in the order they are made)."""
@@ -159,7 +152,6 @@ class TeleopPanel:
         self.take_button = self.release_button = None
         self.strip = StatusStrip(gui)
         with gui.add_folder("Teleoperation") as self.folder:
-            gui.add_markdown(ENABLE_HINT)
             if with_control:
                 self.take_button = gui.add_button("Take control")
                 self.release_button = gui.add_button("Release control")

@@ -22,6 +22,7 @@ from operator_ui.alignment import alignment
 from operator_ui.calibration_panel import CalibrationActions, CalibrationPanel
 from operator_ui.component_panel import ComponentPanel
 from operator_ui.errors import OperatorUiError
+from operator_ui.help_panel import add_help
 from server.calibration.finger_service import FingerCalibrationService
 from server.calibration.registration_bounds import RegistrationBounds
 from server.console.cell import ConsoleCell
@@ -188,6 +189,7 @@ class ConsoleRuntime:
             after=self._guide,
             refresh_panels=self._refresh_panels,
         )
+        add_help(self.viser)
 
     @property
     def cell(self) -> CellLayout:

@@ -100,7 +100,8 @@ def test_console_shows_colour_graded_ghosts(
                 break
             page.wait_for_timeout(500)
         assert red > 200 and blue > 200, (red, blue)
-        page.get_by_text("Ghost colour = normalised d_h").wait_for(timeout=5000)  # the legend
+        page.get_by_text("Help", exact=True).click()  # the folder opens: the legend
+        page.get_by_text("Ghost colour = normalised d_h").wait_for(timeout=5000)
     finally:
         page.close()
 
