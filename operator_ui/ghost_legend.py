@@ -22,14 +22,19 @@ _METRICS = {
 }
 
 
+LEGEND = (
+    "**Ghost colours**: by rank in the set by default (red #1 → blue last); *Colour by* "
+    "switches to normalised d_h (the hand's centre to the part's COM, eq. 2) or to the "
+    "simulated robustness; dark grey: out of the arm's reach. Top N follows the ranking (grasps "
+    "that extracted the part in simulation first). Click a ghost (or step with Next / Previous) "
+    "to lock it; then only it is drawn, with its approach path and pre-grasp pose."
+)
+"""The Help folder's explanation of the ghosts (operator_ui/help_panel.py)."""
+
+
 def legend(color_by: str) -> str:
-    """The legend in colour mode `color_by`: the metric the colour shows, then how to pick."""
-    return (
-        f"**Colour: {_METRICS[color_by]}**; dark grey: out of the arm's reach.  \n"
-        "Top N follows the ranking (grasps that extracted the part in simulation first). Click "
-        "one (or step with Next / Previous) to lock it; then only it is drawn, with its "
-        "approach path and pre-grasp pose."
-    )
+    """The panel's one-line legend in colour mode `color_by`: the metric the colour shows."""
+    return f"**Colour: {_METRICS[color_by]}**; dark grey: out of the arm's reach."
 
 
 def format_reach(total: int, checked: int | None, unreachable: int) -> str:

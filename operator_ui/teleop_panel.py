@@ -1,6 +1,6 @@
-"""The console's teleoperation panels: control ownership, start/stop, re-arm, clutch and the
-loop's state with per-stage latency; the guided finger calibration. E-STOP and the hold-to-run
-enable are the pinned safety bar's (pages/safety_bar.js), always in view.
+"""The console's teleoperation panel: control ownership, start/stop, re-arm, clutch and the
+loop's state with per-stage latency. E-STOP and the hold-to-run enable are the pinned safety
+bar's (pages/safety_bar.js), always in view.
 
 One teleoperation panel per browser console (its GUI is the client's): it shows who holds
 control, and its actions run as that console, so the console refuses what it may not do.
@@ -16,6 +16,8 @@ from typing import Any
 import viser
 
 from operator_ui.latency_sparkline import LatencySparkline
+from operator_ui.panel_actions import run_reporting
+from operator_ui.status_strip import StatusStrip
 from operator_ui.teleop_badge import StatusBadge, raw_state
 
 STAGE_ROWS = (
@@ -29,28 +31,33 @@ STAGE_ROWS = (
 )
 
 
-ENABLE_HINT = (
-    "**E-STOP** and **Hold to enable motion** are pinned at the top left of the view: motion "
-    "is enabled only while you hold the button (released on pointer-up, leaving the tab or "
-    "closing it)."
-)
+TOP_ORDER = -1.0
+"""The Teleoperation folder's place while teleoperation is possible: before every shared folder
+(viser numbers the GUI's elements from 1 in the order they are made)."""
+PRIMARY_COLOR = "green"
+"""The colour of the one control the console needs next (the others: viser's default)."""
 
 
-RunAs = Callable[[int | None, Callable[[], Any]], Any]
-"""`run_as(client_id, action)`: run a shared panel's action as the console that clicked it."""
+def teleop_possible(status: Mapping[str, Any]) -> bool:
+    """This console could teleoperate now: a target is locked or teleoperation runs, and no
+    other console holds control."""
+    control = status.get("control") or {}
+    other = control.get("holder") is not None and not control.get("you_hold_control")
+    return not other and bool(status.get("running") or status.get("target"))
 
 
-def run_directly(client_id: int | None, action: Callable[[], Any]) -> Any:
-    """A RunAs for panels without consoles to act as (tests, a stand-alone scene)."""
-    return action()
-
-
-def run_reporting(action: Callable[[], None], notify: Callable[[str], None]) -> None:
-    """Run a panel action; an error is shown to the operator and the console keeps running."""
-    try:
-        action()
-    except Exception as e:  # any failure of a device or a request ends up here, reported
-        notify(str(e))
+def primary_action(status: Mapping[str, Any]) -> str | None:
+    """The control this console needs next: "take" (control), "rearm", "clear_fault" or
+    "start"; None while another console holds control, or while teleoperation runs (the
+    safety bar's enable is then the one)."""
+    control = status.get("control")
+    if control is not None and not control.get("you_hold_control"):
+        return "take" if control.get("holder") is None else None
+    if status.get("estop_latched"):
+        return "rearm"
+    if status.get("fault"):
+        return "clear_fault"
+    return None if status.get("running") else "start"
 
 
 @dataclass(frozen=True)
@@ -143,8 +150,8 @@ class TeleopPanel:
         self._notify = notify
         self._badge = StatusBadge()
         self.take_button = self.release_button = None
-        with gui.add_folder("Teleoperation") as folder:
-            gui.add_markdown(ENABLE_HINT)
+        self.strip = StatusStrip(gui)
+        with gui.add_folder("Teleoperation") as self.folder:
             if with_control:
                 self.take_button = gui.add_button("Take control")
                 self.release_button = gui.add_button("Release control")
@@ -154,7 +161,15 @@ class TeleopPanel:
             self.rearm_button = gui.add_button("Re-arm e-stop")
             self.clear_fault_button = gui.add_button("Clear fault")
             self.status_markdown = gui.add_markdown(format_status({}))
-        self.sparkline = LatencySparkline(gui, folder)
+        self.sparkline = LatencySparkline(gui, self.folder)
+        self._home_order = self.folder.order  # its place after the shared folders
+        self._primary = {
+            "take": self.take_button,
+            "rearm": self.rearm_button,
+            "clear_fault": self.clear_fault_button,
+            "start": self.start_button,
+        }
+        self._show_primary(primary_action({"control": {"holder": None}} if with_control else {}))
         self._bind(self.start_button, actions.start)
         self._bind(self.stop_button, actions.stop)
         self._bind(self.rearm_button, actions.rearm)
@@ -181,70 +196,21 @@ class TeleopPanel:
         run_reporting(action, self._notify)
 
     def show(self, status: Mapping[str, Any]) -> None:
-        """Show the status; the running state through this console's badge (hysteresis)."""
+        """Show the status (the service's, with this console's `control` and the locked
+        `target`'s name) here and in the status strip; the running state through this
+        console's badges (hysteresis)."""
         now = time.monotonic()
         state = self._badge.show(status, now) if status.get("running") else None
         self.status_markdown.content = format_status(status, state)
         self.sparkline.add(status, now)
+        self.strip.show(status, now)
+        order = TOP_ORDER if teleop_possible(status) else self._home_order
+        if self.folder.order != order:
+            self.folder.order = order
+        self._show_primary(primary_action(status))
 
-
-@dataclass(frozen=True)
-class CalibrationActions:
-    start: Callable[[], None]
-    record: Callable[[], None]
-    skip: Callable[[], None]
-    finish: Callable[[], None]
-    cancel: Callable[[], None]
-
-    @classmethod
-    def of(cls, service: Any) -> CalibrationActions:
-        """The actions of a server.calibration.finger_service.FingerCalibrationService."""
-        return cls(service.start, service.record, service.skip, service.finish, service.cancel)
-
-
-def format_calibration(status: Mapping[str, Any]) -> str:
-    if status.get("running"):
-        return (
-            f"**{status['prompt']}**, then *Record step* "
-            f"({status['done_steps']}/{status['steps']} done)."
-        )
-    lines = ["The hand shows each posture; mimic it and record."]
-    if status.get("last_saved"):
-        lines.append(f"Last tables: `{status['last_saved']}` (used by the next start).")
-    lines += [f"- {issue}" for issue in status.get("last_issues", [])]
-    return "\n\n".join(lines)
-
-
-class CalibrationPanel:
-    """A "Finger calibration" folder: start, record/skip each step, finish (save) or cancel."""
-
-    def __init__(
-        self,
-        server: viser.ViserServer,
-        actions: CalibrationActions,
-        notify: Callable[[str], None],
-        run_as: RunAs = run_directly,
-    ) -> None:
-        """`run_as`: each click runs as the console that clicked (server/console/teleop.py)."""
-        gui = server.gui
-        self._notify = notify
-        self._run_as = run_as
-        with gui.add_folder("Finger calibration", expand_by_default=False):
-            buttons = {
-                "Start calibration": actions.start,
-                "Record step": actions.record,
-                "Skip step": actions.skip,
-                "Finish and save": actions.finish,
-                "Cancel calibration": actions.cancel,
-            }
-            self.buttons: dict[str, viser.GuiButtonHandle] = {}
-            for label, action in buttons.items():
-                self.buttons[label] = gui.add_button(label)
-                self.buttons[label].on_click(lambda event, a=action: self._run(event, a))
-            self.markdown = gui.add_markdown(format_calibration({}))
-
-    def _run(self, event: Any, action: Callable[[], None]) -> None:
-        run_reporting(lambda: self._run_as(event.client_id, action), self._notify)
-
-    def show(self, status: Mapping[str, Any]) -> None:
-        self.markdown.content = format_calibration(status)
+    def _show_primary(self, action: str | None) -> None:
+        for name, button in self._primary.items():
+            color = PRIMARY_COLOR if name == action else None
+            if button is not None and button.color != color:
+                button.color = color

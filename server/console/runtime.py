@@ -18,8 +18,9 @@ from numpy.typing import NDArray
 
 from drivers import build_driver, parse_driver_spec
 from operator_ui import CellLayout, ConsoleScene, GhostLayer
+from operator_ui.calibration_panel import CalibrationActions, CalibrationPanel
 from operator_ui.component_panel import ComponentPanel
-from operator_ui.teleop_panel import CalibrationActions, CalibrationPanel
+from operator_ui.help_panel import add_help
 from server.calibration.finger_service import FingerCalibrationService
 from server.calibration.registration_bounds import RegistrationBounds
 from server.console.access import ConsoleAccess
@@ -190,6 +191,7 @@ class ConsoleRuntime:
             self.store, self.scene, self.cell_state, self.cell_view, self._lock,
             on_retarget=self.demos.retarget, guard=self.access.guard_lock_change,
         )  # fmt: skip
+        self.consoles.target = lambda: getattr(self.targets.locked, "name", None)  # read once
         for component in self.targets.uploaded_components():
             self.targets.add_to_scene(component)
         self.replay = ConsoleReplay(
@@ -214,6 +216,7 @@ class ConsoleRuntime:
             ),
             refresh_panels=self._refresh_panels,
         )
+        add_help(self.viser)
 
     @property
     def cell(self) -> CellLayout:
