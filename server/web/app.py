@@ -37,6 +37,7 @@ from server.web.viewer_relay import viewer_router
 
 logger = logging.getLogger(__name__)
 FORM_OVERHEAD_BYTES = 256 * 1024  # the upload's text fields and multipart framing
+ROUTE_MODULES = (components, jobs, lock, trials, teleop, control, calibration, cell, demos, pages)
 UPLOAD_PATHS = ("/api/components", "/api/components/preview")  # the routes that take a mesh
 
 
@@ -93,8 +94,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     validation_errors.install(app)
     error_handlers.install(app)
     database_errors.install(app)
-    routers = (components, jobs, lock, trials, teleop, control, calibration, cell, demos, pages)
-    for module in routers:
+    for module in ROUTE_MODULES:
         app.include_router(module.router)
     app.include_router(
         viewer_router(

@@ -17,19 +17,7 @@ from fastapi.testclient import TestClient
 
 from server.core.settings import Settings
 from server.web import deps
-from server.web.app import create_app
-from server.web.routes import (
-    calibration,
-    cell,
-    components,
-    control,
-    demos,
-    jobs,
-    lock,
-    pages,
-    teleop,
-    trials,
-)
+from server.web.app import ROUTE_MODULES, create_app
 from tests.server.conftest import RunningApp, app_with_sample_sets, take_control
 
 NOT_JSON = {
@@ -176,7 +164,7 @@ def _calls(dependant: Dependant) -> Iterator[object]:
 def test_route_dependencies_never_wait_for_the_thread_pool() -> None:
     """Every server.web.deps getter a route resolves is async (a sync one would run in the pool
     the e-stop must not wait for, server/web/safety_path.py)."""
-    modules = (calibration, cell, components, control, demos, jobs, lock, pages, teleop, trials)
+    modules = ROUTE_MODULES
     used = {
         call
         for module in modules

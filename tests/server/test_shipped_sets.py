@@ -197,11 +197,11 @@ def _distinct(a, b) -> bool:
     ) >= math.radians(15.0)
 
 
-# The target of issue "Grasp truth". Not met by the sets generated with the validator of this
-# branch (position motors: 3 of A's 18 and 2 of B's 13 opposing caging candidates extract);
-# strict, so it fails as soon as regenerated sets meet it and the marker must go.
+# The target of issue "Grasp truth". Not met by the shipped sets (tendon-driven validation in
+# the fixture: A 4 ATs, B none); strict, so it fails as soon as regenerated sets meet it and the
+# marker must go.
 SET_TARGET_NOT_MET = pytest.mark.xfail(
-    strict=True, reason="A 3 and B 2 ATs with this branch's validator: below 6"
+    strict=True, reason="issue 30 open: A 4 and B 0 ATs in the shipped sets, below 6"
 )
 
 
