@@ -533,7 +533,11 @@ def test_pages_and_health(app: RunningApp, client: TestClient) -> None:
     page = client.get("/viewer/")
     assert page.status_code == 200 and page.headers["content-type"].startswith("text/html")
     assert "<!doctype html>" in page.text.lower() and "<script" in page.text
-    assert '<script src="/console/safety-bar.js" defer></script></head>' in page.text
+    head = page.text.split("</head>")[0]
+    for script in ("safety-bar.js", "status-strip.js"):  # the E-STOP and enable, the strip
+        assert f'<script src="/console/{script}" defer></script>' in head
+    strip = client.get("/console/status-strip.js")
+    assert strip.status_code == 200 and strip.headers["content-type"].startswith("text/javascript")
     bar = client.get("/console/safety-bar.js")
     assert bar.status_code == 200 and bar.headers["content-type"].startswith("text/javascript")
     assert "atconsole-estop" in bar.text and "/api/teleop/deadman" in bar.text
