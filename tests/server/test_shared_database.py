@@ -13,6 +13,7 @@ import signal
 import subprocess
 import sys
 import textwrap
+import threading
 from pathlib import Path
 
 import httpx
@@ -204,3 +205,75 @@ def test_a_lock_taken_on_one_console_is_seen_by_another(databases, tmp_path: Pat
             second.stop()
     finally:
         first.stop()
+
+
+@pytest.mark.postgresql_only
+def test_concurrent_uploads_on_two_consoles_each_run_once_by_their_own_console(
+    databases, tmp_path: Path
+) -> None:
+    """Three uploads at once on each of two consoles sharing one PostgreSQL: six components and
+    six jobs, each job owned and run to its end by the console that took the upload. The two
+    data dirs share one meshes folder, as docs/console.md says they must: a part's generation
+    scene holds every other part of its appliance, whichever console stored it."""
+    from tests.server.test_api import box_stl, fields_json
+
+    url = databases.new_url(tmp_path / "shared")
+    first, second = tmp_path / "first" / "data", tmp_path / "second" / "data"
+    seed_store(first, (), url)
+    shutil.copytree(first, second)
+    meshes = tmp_path / "meshes"
+    shutil.move(first / "meshes", meshes)
+    shutil.rmtree(second / "meshes")
+    for data_dir in (first, second):
+        (data_dir / "meshes").symlink_to(meshes, target_is_directory=True)
+    consoles = [
+        serve(tmp_path / name, database_url=url, generation_trials="30")
+        for name in ("first", "second")
+    ]
+    answers: dict[str, dict] = {}
+
+    def upload(console, name: str) -> None:
+        response = httpx.post(
+            f"{console.url}/api/components",
+            files={"mesh": ("part.stl", box_stl(), "application/octet-stream")},
+            data={"fields": fields_json(name=name)},
+            timeout=120,
+        )
+        answers[name] = {"status": response.status_code, "body": response.json()}
+
+    try:
+        threads = [
+            threading.Thread(target=upload, args=(console, f"box {k}-{i}"))
+            for k, console in enumerate(consoles)
+            for i in range(3)
+        ]
+        for thread in threads:
+            thread.start()
+        for thread in threads:
+            thread.join(180)
+        assert [a["status"] for a in answers.values()] == [202] * 6, answers
+        job_ids = {name: a["body"]["job_id"] for name, a in answers.items()}
+        components = {a["body"]["component"]["id"] for a in answers.values()}
+        assert len(set(job_ids.values())) == 6 and len(components) == 6
+        store = Store(url, tmp_path / "reader")
+        try:
+            owners = {
+                k: job_owner(consoles[k].data_dir) for k in range(len(consoles))
+            }  # the console (machine and data dir) that queued each job runs it
+
+            def all_ended() -> bool:
+                return all(store.get_job(j).status in ("done", "failed") for j in job_ids.values())
+
+            assert wait_until(all_ended, JOB_TIMEOUT_S, period=0.5), [
+                store.get_job(j).status for j in job_ids.values()
+            ]
+            for name, job_id in job_ids.items():
+                job = store.get_job(job_id)
+                k = int(name.split()[1].split("-")[0])
+                assert job.status == "done", job.message
+                assert job.owner == owners[k], (name, job.owner)
+        finally:
+            store.close()
+    finally:
+        for console in consoles:
+            console.stop()
