@@ -61,6 +61,8 @@ def seed(url: str, data_dir: Path, trials: int, seed_value: int = 0) -> dict[str
         rng = np.random.default_rng(seed_value)
         chosen = rng.integers(0, len(at_ids), size=trials)
         success = rng.random(trials) < 0.7
+        history = max(trials // 100, 1)
+        components = [c.id for c in store.list_components()]  # before the write transaction
         with store.engine.begin() as c:
             for start in range(0, trials, BATCH):
                 rows = [
@@ -68,8 +70,6 @@ def seed(url: str, data_dir: Path, trials: int, seed_value: int = 0) -> dict[str
                     for k in range(start, min(start + BATCH, trials))
                 ]
                 c.execute(insert(ExtractionTrialRow), rows)
-            history = max(trials // 100, 1)
-            components = [c.id for c in store.list_components()]
             c.execute(
                 insert(GenerationJobRow),
                 [
