@@ -155,6 +155,35 @@ _WATCH_LOCK = """() => {
 }"""
 
 
+# How often the page shows a new alignment readout (per s over `ms`): the gauges' HTML is read
+# at every animation frame, each change counted.
+_GAUGE_CHANGES = """async (ms) => {
+  const read = () => { const g = document.querySelector('.atconsole-gauges');
+                       return g ? g.outerHTML : null; };
+  let changes = 0, last = read(); const start = performance.now();
+  return await new Promise((done) => {
+    const frame = () => { const now = read();
+      if (now !== null && now !== last) { changes += 1; last = now; }
+      if (performance.now() - start < ms) requestAnimationFrame(frame);
+      else done(1000 * changes / ms); };
+    requestAnimationFrame(frame);
+  });
+}"""
+GAUGE_WINDOW_S = 5.0
+
+
+def _gauge_rate(console, page) -> dict[str, float]:
+    """With the target locked: the robot updates per s (each one recomputes the gauges), the
+    gauges resent per s (those that changed what they show) and the changes the page showed."""
+    updates, sent = console.robot_updates, console.scene.gauges.sent
+    in_page = page.evaluate(_GAUGE_CHANGES, 1000 * GAUGE_WINDOW_S)
+    return {
+        "gauge_robot_updates_per_s": (console.robot_updates - updates) / GAUGE_WINDOW_S,
+        "gauge_resent_per_s": (console.scene.gauges.sent - sent) / GAUGE_WINDOW_S,
+        "gauge_changes_in_page_per_s": float(in_page),
+    }
+
+
 # 60 requestAnimationFrame intervals (ms): how long the page's frames take (viser renders on
 # demand: 16.7 ms is an idle frame at the display rate, longer ones are renders).
 _FRAME_INTERVALS = """async () => {
@@ -228,6 +257,7 @@ def _click_timing(console, url: str, name: str, clicks: int, top_n: int) -> dict
             page.wait_for_function("() => window.__lockShownAt !== null", timeout=10_000)
             in_page.append(page.evaluate("() => window.__lockShownAt - window.__pressedAt"))
             server_s.extend(handled)
+        gauges = _gauge_rate(console, page)  # the last click's lock is still on
         browser.close()
     ms = sorted(1000 * v for v in latencies)
     page_ms = sorted(in_page)
@@ -244,6 +274,7 @@ def _click_timing(console, url: str, name: str, clicks: int, top_n: int) -> dict
         "frame_interval_p50_ms": statistics.median(frames),
         "frame_interval_p90_ms": float(np.percentile(frames, 90)),
         "clicks": len(ms),
+        **gauges,
     }
     print(f"clicks on {name}, top {top_n}: {figures}", flush=True)
     return figures
