@@ -180,19 +180,24 @@ def _overlapping(shown: list[tuple[str, tuple]]) -> list[str]:
     ]
 
 
-def _assert_apart(view: str, console, panel, client, viewport) -> list[tuple[str, tuple]]:
+def _assert_apart(
+    view: str, console, panel, client, viewport, at_least: int
+) -> list[tuple[str, tuple]]:
     """The shown labels' rectangles once the console has laid them out for this view (the
-    layout follows the camera's reports); fails if two still overlap."""
+    layout follows the camera's reports, so a view just switched to may show fewer for a
+    moment): fails if fewer than `at_least` are shown or two overlap after 10 s."""
+
+    def laid_out() -> bool:
+        shown = _shown_label_rects(console, panel, client, viewport)
+        return len(shown) >= at_least and not _overlapping(shown)
+
     try:
-        _wait(
-            lambda: not _overlapping(_shown_label_rects(console, panel, client, viewport)),
-            what="the labels laid apart",
-            timeout=5.0,
-        )
+        _wait(laid_out, what="the labels laid apart", timeout=10.0)
     except AssertionError:
         pass
     shown = _shown_label_rects(console, panel, client, viewport)
     assert not _overlapping(shown), f"{view}: {_overlapping(shown)}"
+    assert len(shown) >= at_least, (view, shown)  # the test sees labels to compare
     return shown
 
 
@@ -223,8 +228,7 @@ def test_no_two_labels_overlap_in_any_view(running_console: RunningConsole, brow
         # Nothing locked: the parts' labels, apart in every view.
         for view in ("Operator view", "Top", "Side"):
             _show_view(page, console, client, view)
-            shown = _assert_apart(view, console, panel, client, viewport)
-            assert len(shown) >= 2, (view, shown)  # the test sees labels to compare
+            _assert_apart(view, console, panel, client, viewport, at_least=2)
         # Locked: the parts' labels give way to the target's, which names its part.
         lock = {"at_id": at["id"], "confirm_unreachable": True}
         assert http.put("/api/lock", json=lock).is_success
@@ -238,7 +242,7 @@ def test_no_two_labels_overlap_in_any_view(running_console: RunningConsole, brow
         assert target_label.text.startswith("A · #1 ")
         for view in ("Operator view", "Top", "Side", "Hand follow"):
             _show_view(page, console, client, view)
-            shown = _assert_apart(view, console, panel, client, viewport)
+            shown = _assert_apart(view, console, panel, client, viewport, at_least=1)
             assert target_label.text in [text for text, _ in shown], (view, shown)
         # Unlocked again: the parts' labels are back.
         assert http.delete("/api/lock").is_success
