@@ -162,8 +162,7 @@ class ConsoleRuntime:
         self.finger_calibration = FingerCalibrationService(
             settings,
             self.hand,
-            self.devices,
-            before_start=self._stop_demo,
+            self.devices,  # its claim stops the idle demo
             guard=lambda: self.access.require_control("calibrating the fingers"),
         )
 
@@ -244,8 +243,9 @@ class ConsoleRuntime:
             self.scene.robot.set_caption(DEMO_CAPTION)
 
     def _before_teleop(self) -> None:
-        self.replay.stop()  # the scene shows the live robot again
-        self._stop_demo()
+        """The scene shows the live robot again (the session's claim of the devices has
+        already stopped the idle demo)."""
+        self.replay.stop()
 
     def _stop_demo(self) -> None:
         if self.demo is not None:
