@@ -78,3 +78,20 @@ def browser() -> Iterator[object]:
         instance = playwright.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
         yield instance
         instance.close()
+
+
+@pytest.fixture(autouse=True)
+def _shared_console_left_safe(request: pytest.FixtureRequest) -> Iterator[None]:
+    """A test that fails half-way (the e-stop pressed, not re-armed) must not make every later
+    test on the package's one console fail on its latch: after each test, teleoperation is
+    stopped and a latch it left is released (the failing test has already failed)."""
+    yield
+    if "running_console" not in request.fixturenames:
+        return
+    console: ConsoleRuntime = request.getfixturevalue("running_console").console
+    if console.latch.state.engaged:
+        console.teleop.stop()
+        if console.latch.state.estop:
+            console.latch.rearm(deadman_held=False)
+        if console.latch.state.fault is not None:
+            console.latch.clear_fault(deadman_held=False)

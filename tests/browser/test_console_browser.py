@@ -377,7 +377,9 @@ def test_teleoperation_panel_starts_enables_and_stops_the_loop(
         page.mouse.up()
         page.get_by_text("Holding (deadman).").wait_for(timeout=30_000)
         page.get_by_role("button", name="E-STOP", exact=True).click()
-        page.get_by_text("E-STOP latched").wait_for(timeout=30_000)
+        page.locator("#atconsole-safety-msg").filter(has_text="E-STOP latched").wait_for(
+            timeout=30_000
+        )
         status = http.get("/api/teleop").json()
         assert status["estop_latched"] and not status["deadman"]
         page.get_by_role("button", name="Re-arm e-stop").click()

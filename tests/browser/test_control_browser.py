@@ -41,7 +41,9 @@ def test_the_second_console_cannot_enable_and_both_can_estop(
         first.mouse.down()
         first.get_by_text("Following the operator.").wait_for(timeout=30_000)
         second.get_by_role("button", name="E-STOP", exact=True).click()  # anyone may
-        first.get_by_text("E-STOP latched").wait_for(timeout=30_000)
+        first.locator("#atconsole-safety-msg").filter(has_text="E-STOP latched").wait_for(
+            timeout=30_000
+        )
         status = _api_status(running_console)
         assert status["estop_latched"] and status["latch"]["estop_by"].startswith("console-")
         # The holder still presses enable: the loop holds on the latch, and re-arming waits
@@ -54,7 +56,9 @@ def test_the_second_console_cannot_enable_and_both_can_estop(
         first.get_by_role("button", name="Re-arm e-stop").click()
         first.get_by_text("Holding (deadman).").wait_for(timeout=30_000)
         first.get_by_role("button", name="E-STOP", exact=True).click()  # the holder too
-        second.get_by_text("E-STOP latched").wait_for(timeout=30_000)
+        second.locator("#atconsole-safety-msg").filter(has_text="E-STOP latched").wait_for(
+            timeout=30_000
+        )
         first.get_by_role("button", name="Re-arm e-stop").click()
         first.get_by_text("Holding (deadman).").wait_for(timeout=30_000)
 
