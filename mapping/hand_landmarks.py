@@ -15,6 +15,7 @@ camera that delivers mirrored, selfie-view images).
 from __future__ import annotations
 
 import logging
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
@@ -147,6 +148,9 @@ class HandLandmarkDetector:
         self._last_ms: int | None = None
         self.last_rejection: str | None = None
         """Why the last detect() returned None: "no_hand", "wrong_hand", "low_handedness_score"."""
+        self.last_timings: dict[str, float] = {}
+        """The last frame's "colour" (BGR -> RGB into MediaPipe's image) and "landmarks" (the
+        model) durations, s."""
         logger.info("hand landmarker loaded from %s", path)
 
     def close(self) -> None:
@@ -178,9 +182,15 @@ class HandLandmarkDetector:
         if self._landmarker is None:
             raise TrackingError("HandLandmarkDetector is closed")
         cv2 = load_cv2()
+        started = time.perf_counter()
         rgb = np.ascontiguousarray(cv2.cvtColor(frame.image, cv2.COLOR_BGR2RGB))
         image = self._mp.Image(image_format=self._mp.ImageFormat.SRGB, data=rgb)
+        converted = time.perf_counter()
         result = self._landmarker.detect_for_video(image, self._timestamp_ms(frame.stamp))
+        self.last_timings = {
+            "colour": converted - started,
+            "landmarks": time.perf_counter() - converted,
+        }
         hands = []
         for image_lms, world_lms, categories in zip(
             result.hand_landmarks, result.hand_world_landmarks, result.handedness, strict=True

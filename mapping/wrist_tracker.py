@@ -64,7 +64,8 @@ class WristObservation:
         reports; detection and presence are thresholded inside the model).
     handedness: "Left" or "Right" (mapping/hand_landmarks.py says what the label means).
     reprojection_error_px: RMS of the PnP fit (px).
-    timings: seconds spent per stage: "landmarks", "pnp", "filter".
+    timings: seconds spent per stage: "grab" (the camera driver's decoding, CameraFrame.grab_s),
+        "colour" (BGR -> RGB), "landmarks" (the model), "pnp", "filter".
     """
 
     stamp: float
@@ -148,6 +149,8 @@ class WristTracker:
         t0 = time.perf_counter()
         hand = self.detector.detect(frame)
         t1 = time.perf_counter()
+        model = self.detector.last_timings
+        colour_s = model.get("colour", 0.0)
         if hand is None:
             self._reject(self.detector.last_rejection or "no_hand")
             return None
@@ -180,7 +183,13 @@ class WristTracker:
             confidence=hand.score,
             handedness=hand.handedness,
             reprojection_error_px=estimate.reprojection_error_px,
-            timings={"landmarks": t1 - t0, "pnp": t2 - t1, "filter": t3 - t2},
+            timings={
+                "grab": frame.grab_s,
+                "colour": colour_s,
+                "landmarks": t1 - t0 - colour_s,
+                "pnp": t2 - t1,
+                "filter": t3 - t2,
+            },
         )
 
 

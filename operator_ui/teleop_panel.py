@@ -22,13 +22,23 @@ from operator_ui.teleop_badge import StatusBadge, raw_state
 
 STAGE_ROWS = (
     ("glove_to_hand", "glove -> hand"),
+    ("glove_pickup", "glove pickup"),
     ("lookup", "lookup tables"),
+    ("hand_write", "hand write"),
     ("camera_to_arm", "camera -> arm"),
+    ("grab", "grab (decode)"),
+    ("camera_pickup", "pickup"),
+    ("colour", "colour conversion"),
     ("landmarks", "hand landmarks"),
     ("pnp", "PnP"),
+    ("filter", "filter"),
+    ("workspace", "workspace map"),
     ("ik", "IK"),
     ("safety", "safety"),
+    ("arm_write", "arm write"),
 )
+"""The latency table's rows: each path end to end, then its stages in pipeline order (the safety
+stage is the last cycle's, whichever input triggered it)."""
 
 
 TOP_ORDER = -1.0

@@ -31,11 +31,14 @@ class CameraFrame:
     image: (H, W, 3) uint8, BGR channel order (OpenCV's), read-only.
     frame_index: the driver's capture counter (keeps counting across reconnects and loops).
     stamp: time.monotonic() (s) when the frame was captured (or, for replays, due).
+    grab_s: s from `stamp` until the driver handed the frame out (decoding the camera's buffer,
+        converting it to BGR): the first stage of the frame's latency.
     """
 
     image: np.ndarray
     frame_index: int
     stamp: float
+    grab_s: float = 0.0
 
     def __post_init__(self) -> None:
         image = self.image

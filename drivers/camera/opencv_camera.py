@@ -129,13 +129,16 @@ class OpenCVCamera(CameraDriver):
         return cap
 
     def _publish(self, image: np.ndarray, stamp: float) -> None:
+        """`stamp`: when the frame arrived (grab() returned); its decoding and conversion since
+        then are the frame's `grab_s`."""
         cv2 = load_cv2()
         if image.ndim == 2:
             image = cv2.cvtColor(image, cv2.COLOR_GRAY2BGR)
         elif image.shape[2] == 4:
             image = cv2.cvtColor(image, cv2.COLOR_BGRA2BGR)
         self._index += 1
-        frame = CameraFrame(image=image, frame_index=self._index, stamp=stamp)
+        grab_s = time.monotonic() - stamp
+        frame = CameraFrame(image=image, frame_index=self._index, stamp=stamp, grab_s=grab_s)
         with self._lock:
             self._counts["captured"] += 1
             if not self._fetched:
@@ -148,9 +151,12 @@ class OpenCVCamera(CameraDriver):
         backoff = self.config.backoff_initial_s
         while not self._worker.stopping.is_set():
             cap = self._cap
-            ok, image = cap.read() if cap is not None else (False, None)
+            ok, image, arrived = False, None, 0.0
+            if cap is not None and cap.grab():  # waits for the next frame
+                arrived = time.monotonic()
+                ok, image = cap.retrieve()  # decodes it
             if ok and image is not None:
-                self._publish(image, time.monotonic())
+                self._publish(image, arrived)
                 backoff = self.config.backoff_initial_s
                 continue
             if cap is not None:

@@ -44,7 +44,8 @@ class ReplayCameraConfig:
 
 
 class ReplayCamera(CameraDriver):
-    """Decodes a video on a thread and publishes frame i at t0 + i / (fps * speed).
+    """Decodes a video on a thread: frame i is due (stamped) at t0 + i / (fps * speed), then
+    decoded and published, as a camera's frame is captured, then decoded.
 
     When decoding falls behind, frames are skipped (counted) to stay on the timeline. Without
     `loop` the last frame stays the latest one and `finished` becomes True.
@@ -113,17 +114,20 @@ class ReplayCamera(CameraDriver):
         assert cap is not None
         period = 1.0 / (self.fps * self.config.speed)
         t0 = time.monotonic()
-        image, index = first, 0
+        image, index, due, grab_s = first, 0, t0, 0.0  # the first frame was decoded in connect()
         while image is not None:
-            self._latest = CameraFrame(image=image, frame_index=index, stamp=time.monotonic())
+            self._latest = CameraFrame(image=image, frame_index=index, stamp=due, grab_s=grab_s)
             self._notify_frame()
             index += 1
+            if self._worker.stopping.wait(max(0.0, t0 + index * period - time.monotonic())):
+                return
             while time.monotonic() > t0 + (index + 1) * period and cap.grab():
                 index += 1  # decoding is late: skip frames to stay on the timeline
                 self.skipped += 1
+            # As a camera: the frame is stamped when it is due (captured) and decoded after.
+            due = t0 + index * period
             image = self._next_image(cap)
-            if self._worker.stopping.wait(max(0.0, t0 + index * period - time.monotonic())):
-                return
+            grab_s = time.monotonic() - due
         self.finished = True
         logger.info("replay of %s finished", self.config.path)
 

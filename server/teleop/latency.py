@@ -13,7 +13,9 @@ import numpy as np
 # from the input's own stamp (glove datagram received, camera frame captured).
 GLOVE_STAGES: tuple[str, ...] = ("glove_pickup", "lookup", "safety", "hand_write", "glove_to_hand")
 CAMERA_STAGES: tuple[str, ...] = (
+    "grab",
     "camera_pickup",
+    "colour",
     "landmarks",
     "pnp",
     "filter",

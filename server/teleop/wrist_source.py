@@ -8,7 +8,8 @@
   Python thread. Observation stamps are time.monotonic() (CLOCK_MONOTONIC), the same clock in
   both processes.
 
-Each observation's `timings` gains "camera_pickup": frame captured -> tracker started (s).
+Each observation's `timings` gains "camera_pickup": frame handed out by the camera driver ->
+tracker started (s).
 """
 
 from __future__ import annotations
@@ -83,7 +84,7 @@ class InProcessWristSource:
             self._tap(frame)
         observation = self.tracker.process(frame)
         if observation is not None:
-            observation.timings["camera_pickup"] = picked - frame.stamp
+            observation.timings["camera_pickup"] = picked - frame.stamp - frame.grab_s
         return observation
 
 

@@ -81,6 +81,29 @@ def test_replay_plays_at_native_fps(video):
         assert cam.latest_frame().frame_index == N_FRAMES - 1 and level(cam.latest_frame()) == 19
 
 
+def test_replay_stamps_frames_when_due_and_times_their_decoding(video):
+    """As a camera: frame i is captured (stamped) at t0 + i / fps and decoded after, so its
+    decoding is part of its latency (`grab_s`), not hidden before the stamp."""
+    seen: dict[int, CameraFrame] = {}
+    with ReplayCamera(ReplayCameraConfig(path=str(video), loop=False)) as cam:
+        last = None
+        while last != N_FRAMES - 1:
+            frame = cam.wait_for_frame(0.5, last)
+            last = frame.frame_index
+            seen[frame.frame_index] = frame
+            published = time.monotonic()
+            assert frame.stamp + frame.grab_s <= published
+    indices = sorted(seen)
+    assert len(indices) >= N_FRAMES // 2
+    t0 = seen[indices[0]].stamp - indices[0] / FPS
+    for i in indices:
+        assert seen[i].stamp == pytest.approx(t0 + i / FPS, abs=1e-6)  # on the timeline
+    decoded = [seen[i].grab_s for i in indices[1:]]  # the first is decoded on connect()
+    assert (
+        all(g > 0.0 for g in decoded) and max(decoded) < 0.25
+    )  # a 64x48 frame (a loaded CI: slack)
+
+
 def test_replay_loops(video):
     with ReplayCamera(ReplayCameraConfig(path=str(video), loop=True, speed=10.0)) as cam:
         wait_until(lambda: (f := cam.latest_frame()) is not None and f.frame_index > 2 * N_FRAMES)
@@ -109,6 +132,8 @@ def test_opencv_camera_captures_and_counts_drops(video):
         assert stats.overwritten == N_FRAMES - 1  # nobody read them before the next came
         frame = cam.latest_frame()
         assert frame.frame_index == N_FRAMES - 1 and level(frame) == N_FRAMES - 1
+        # Stamped when grab() had the frame, decoded (retrieve) after: that is its grab_s.
+        assert 0.0 < frame.grab_s < 0.25 and frame.stamp + frame.grab_s <= time.monotonic()
         assert cam.wait_for_frame(timeout=0.05) is frame
         with pytest.raises(DriverError, match="no camera frame within"):
             cam.wait_for_frame(timeout=0.02, newer_than=frame.frame_index)

@@ -109,7 +109,7 @@ def test_observation_fields_and_repeated_frames(detector: HandLandmarkDetector, 
     assert observation.camera_T_wrist.shape == (4, 4)
     assert observation.handedness == "Left" and 0 < observation.confidence <= 1
     assert 0 <= observation.reprojection_error_px < 15
-    assert set(observation.timings) == {"landmarks", "pnp", "filter"}
+    assert set(observation.timings) == {"grab", "colour", "landmarks", "pnp", "filter"}
     assert 0.1 < observation.camera_T_wrist[2, 3] < 1.0  # in front of the camera, m
     assert tracker.process(frame) is None and tracker.rejections["repeated_frame"] == 1
 

@@ -76,7 +76,17 @@ def test_glove_and_camera_drive_the_simulated_robot(glove_stream, sim_hand, sim_
         stamps = [s for s in (c.glove_stamp, c.camera_stamp) if s is not None]
         assert all(0.0 <= c.decided_at - s <= 0.1 for s in stamps), c
     stages = loop.latency.summary()
-    stages_run = ("camera_pickup", "landmarks", "pnp", "filter", "workspace", "ik", "arm_write")
+    stages_run = (
+        "grab",
+        "camera_pickup",
+        "colour",
+        "landmarks",
+        "pnp",
+        "filter",
+        "workspace",
+        "ik",
+        "arm_write",
+    )
     for stage in (*stages_run, "camera_to_arm"):
         assert stages[stage].count > 0, stage
     assert stages["camera_to_arm"].p50_ms < 100.0
