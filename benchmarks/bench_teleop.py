@@ -10,16 +10,18 @@ loop and its drivers run in this one.
   driver's writer thread then puts the frame on the wire at up to max_rate_hz).
 * full loop, both channels at once, with the lite and with the full landmark model: glove ->
   Modbus hand as above, and a replayed video of a real hand photo moving on a known path
-  (camera replay driver) -> MediaPipe landmarks -> PnP -> One Euro (in the wrist tracking
-  process) -> workspace map -> IK -> safety -> the MotoROS driver (its writer thread) -> the
-  MotoROS emulator over TCP. "written" = send_joint_target returned (MotoROS replied).
+  (camera replay driver) -> MediaPipe landmarks -> PnP -> One Euro -> workspace map -> IK (in
+  the wrist tracking process; `--ik-in-loop`: also with the map and IK in the loop's) ->
+  safety -> the MotoROS driver (its writer thread) -> the MotoROS emulator over TCP.
+  "written" = send_joint_target returned (MotoROS replied).
 * the same glove stream through dex-retargeting (if installed) vs the lookup tables.
 * `--recording`: only glove -> simulated hand, with the demonstration recorder off and on in
   alternating rounds of one run (server/demos/recorder.py: every cycle's sample is queued and
   written to an episode file by the writer thread), to measure what recording costs the loop.
 
 Targets (2 cores): glove -> hand p99 < 2 ms, camera -> arm p99 < 25 ms.
-Usage: python benchmarks/bench_teleop.py [--cycles 1000] [--recording [--rounds 3]] [--json PATH]
+Usage: python benchmarks/bench_teleop.py [--cycles 1000] [--ik-in-loop] [--recording [--rounds 3]]
+       [--json PATH]
 """
 
 from __future__ import annotations
@@ -61,8 +63,8 @@ from operator_ui import default_cell_path, load_cell  # noqa: E402
 from server.demos.recorder import EpisodeRecorder  # noqa: E402
 from server.teleop.latency import CAMERA_STAGES, GLOVE_STAGES, LatencyLog  # noqa: E402
 from server.teleop.loop import TeleopLoop  # noqa: E402
-from server.teleop.wrist_channel import WristChannel  # noqa: E402
-from server.teleop.wrist_source import TrackingProcess  # noqa: E402
+from server.teleop.tracking_process import TrackingProcess  # noqa: E402
+from server.teleop.wrist_channel import WristChannelParts  # noqa: E402
 from tests.support.ports import free_port  # noqa: E402
 
 PHOTO = asset_path("camera", "hand_photo.jpg")
@@ -191,8 +193,11 @@ def bench_glove_to_hand(cycles: int) -> dict[str, float]:
     return figures
 
 
-def bench_full_loop(cycles: int, video_dir: Path, model: str) -> dict[str, float]:
-    """Both channels at once: glove -> Modbus hand and camera -> MotoROS arm."""
+def bench_full_loop(
+    cycles: int, video_dir: Path, model: str, channel_in_child: bool = True
+) -> dict[str, float]:
+    """Both channels at once: glove -> Modbus hand and camera -> MotoROS arm; the wrist channel
+    (workspace map, IK) in the tracking process (the console's layout) or in the loop's."""
     import cv2
 
     from mapping.hand_landmarks import HandLandmarkerConfig
@@ -203,10 +208,13 @@ def bench_full_loop(cycles: int, video_dir: Path, model: str) -> dict[str, float
     receiver = AxisStudioGlove(AxisStudioGloveConfig(host="127.0.0.1", port=0))
     camera = {"type": "replay", "path": str(video), "loop": True}
     landmarks = HandLandmarkerConfig(model=model)
+    parts = WristChannelParts(WorkspaceMap(), ArmIK(), base_T_palm)
+    intrinsics = estimate_intrinsics(640, 480, 60.0)
+    tracker = WristTrackerConfig(landmarks=landmarks)
     tracking = TrackingProcess(
-        camera, estimate_intrinsics(640, 480, 60.0), WristTrackerConfig(landmarks=landmarks)
+        camera, intrinsics, tracker, channel=parts if channel_in_child else None
     )
-    wrist = WristChannel(WorkspaceMap(), ArmIK(), base_T_palm)
+    wrist = tracking.channel if tracking.channel is not None else parts.build()
     with _dhand_emulator() as hand_port, _motoros_emulator() as (motion, state):
         hand = ModbusHand(ModbusHandConfig(port=hand_port, max_rate_hz=250.0))
         arm = MotorosArm(MotorosConfig(host="127.0.0.1", motion_port=motion, state_port=state))
@@ -219,7 +227,7 @@ def bench_full_loop(cycles: int, video_dir: Path, model: str) -> dict[str, float
             _run_until(loop, "camera_to_arm", cycles, timeout=cycles / 8.0)
             loop.stop()
             status = loop.status()
-    tag = f"loop_{model}"
+    tag = f"loop_{model}" if channel_in_child else f"loop_{model}_ik_in_loop"
     figures = _figures(f"{tag}_glove", loop.latency, GLOVE_STAGES)
     figures |= _figures(f"{tag}_camera", loop.latency, CAMERA_STAGES)
     figures[f"{tag}_arm_commands"] = float(status.arm_commands)
@@ -253,6 +261,11 @@ def main() -> int:
         "--recording", action="store_true", help="only: glove -> hand, recording off vs on"
     )
     parser.add_argument("--rounds", type=int, default=3, help="--recording: rounds of off + on")
+    parser.add_argument(
+        "--ik-in-loop",
+        action="store_true",
+        help="also: the full loop (lite model) with the wrist channel in the loop's process",
+    )
     args = parser.parse_args()
     logging.basicConfig(level=logging.ERROR)
     figures: dict[str, float | str] = {}
@@ -265,6 +278,8 @@ def main() -> int:
         with tempfile.TemporaryDirectory() as tmp:
             for model in ("lite", "full"):  # the console's default landmark model first
                 figures |= bench_full_loop(args.cycles, Path(tmp), model)
+            if args.ik_in_loop:
+                figures |= bench_full_loop(args.cycles, Path(tmp), "lite", channel_in_child=False)
         figures |= bench_dex_retargeting()
     print("teleoperation latency (ms unless named; counts are totals):")
     for name, value in figures.items():

@@ -51,8 +51,8 @@ def run(args: argparse.Namespace) -> int:
         WorkspaceCalibrationError,
         WorkspaceCalibrationSession,
     )
+    from server.teleop.tracking_process import TrackingProcess
     from server.teleop.wrist_setup import camera_size
-    from server.teleop.wrist_source import TrackingProcess
 
     try:
         camera = parse_driver_spec(args.camera, "camera")

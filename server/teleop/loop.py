@@ -5,8 +5,9 @@ Threads:
 * glove: wakes on every glove frame, maps it through the lookup tables (eq. 4 -> eq. 3) and runs
   a control cycle at once (the loop runs at the glove rate);
 * camera: wakes on every wrist observation (server/teleop/wrist_source.py: camera frame ->
-  landmarks -> PnP -> filter, in this process or a child process), runs the wrist channel
-  (workspace map, IK) and runs a control cycle with the new arm target at once;
+  landmarks -> PnP -> filter, in this process or a child process), takes its arm target from
+  the wrist channel (workspace map, IK: here, or already run in the tracking process) and runs
+  a control cycle with it at once;
 * watchdog: runs a cycle whenever none ran for `cycle_period` s, and one the moment the
   oldest input turns older than `SafetyLimits.max_input_age`, so a silent input is held at
   once even when nothing arrives;
@@ -47,7 +48,7 @@ from server.teleop.controls import OperatorControls
 from server.teleop.heap import freeze_heap
 from server.teleop.latency import LatencyLog
 from server.teleop.records import HandInput, HoldRecord, TeleopStatus, WrittenCommand
-from server.teleop.wrist_channel import WristChannel
+from server.teleop.wrist_channel import WristFollower
 from server.teleop.wrist_source import WristSource
 
 logger = logging.getLogger(__name__)
@@ -81,7 +82,7 @@ class TeleopLoop:
         glove: GloveDriver | None,
         lookup: FingerLookup | None,
         wrist_source: WristSource | None = None,
-        wrist: WristChannel | None = None,
+        wrist: WristFollower | None = None,
         config: TeleopConfig | None = None,
         controls: OperatorControls | None = None,
         latch: MotionLatch | None = None,
@@ -252,6 +253,9 @@ class TeleopLoop:
                 arm_input = self.wrist.follow(observation, self._control.arm_q)
             except ValueError as e:  # a non-finite pose or target: never becomes a command
                 logger.warning("wrist observation rejected: %s", e)
+                continue
+            except DriverError as e:  # the tracking process's channel gave no result
+                self.report_fault(f"wrist channel failed: {e}")
                 continue
             self._control.arm_input = arm_input
             self._cycle("camera", arm_input.timings, observation.stamp)

@@ -52,6 +52,35 @@ class ArmInput:
     timings: dict[str, float] = field(default_factory=dict)
 
 
+class WristFollower(Protocol):
+    """What the loop asks of a wrist channel: this module's WristChannel, or the one that runs in
+    the tracking process (server/teleop/tracking_process.py: ChildWristChannel)."""
+
+    outcomes: Counter[str]
+
+    @property
+    def clutch_engaged(self) -> bool: ...
+    def engage_clutch(self) -> None: ...
+    def release_clutch(self) -> None: ...
+    def follow(
+        self, observation: WristObservationLike, q_measured: Sequence[float] | None
+    ) -> ArmInput: ...
+
+
+@dataclass(frozen=True)
+class WristChannelParts:
+    """What a WristChannel is built from, picklable: the tracking process builds its channel
+    from these in the child (server/teleop/tracking_process.py)."""
+
+    workspace: WorkspaceLike
+    ik: IKLike
+    base_T_palm: Callable[[Sequence[float]], NDArray[np.float64]]
+    max_joint_jump: float = 0.5
+
+    def build(self) -> WristChannel:
+        return WristChannel(self.workspace, self.ik, self.base_T_palm, self.max_joint_jump)
+
+
 class WristChannel:
     """Turns wrist observations into arm targets; the clutch engages on the next observation."""
 

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 from numpy.typing import NDArray
 
@@ -11,7 +9,8 @@ from drivers import parse_driver_spec
 from server.core.settings import Settings
 from server.teleop.errors import TeleopError
 from server.teleop.frames import FrameSampling
-from server.teleop.wrist_channel import WristChannel
+from server.teleop.tracking_process import ChildWristChannel, TrackingProcess
+from server.teleop.wrist_channel import WristChannelParts
 
 
 def camera_size(text: str) -> tuple[int, int]:
@@ -24,7 +23,7 @@ def camera_size(text: str) -> tuple[int, int]:
 
 def wrist_parts(
     settings: Settings, tool0_T_palm: NDArray[np.float64] | None
-) -> tuple[Any, WristChannel]:
+) -> tuple[TrackingProcess, ChildWristChannel]:
     """The tracking process and the wrist channel for `settings.camera_driver`; the IK solves for
     the palm of a hand mounted at `tool0_T_palm` (4x4; None: sim.arm_urdf.tool0_T_palm)."""
     from mapping import camera_intrinsics
@@ -38,7 +37,6 @@ def wrist_parts(
         load_calibration,
     )
     from mapping.wrist_tracker import WristTrackerConfig
-    from server.teleop.wrist_source import TrackingProcess
 
     if settings.camera_intrinsics:
         intrinsics = camera_intrinsics.load(settings.camera_intrinsics)
@@ -58,9 +56,13 @@ def wrist_parts(
     frames = None
     if settings.record_demos and settings.demo_frame_width > 0:
         frames = FrameSampling(settings.demo_frame_every, settings.demo_frame_width)
-    tracking = TrackingProcess(camera, intrinsics, tracker_config, frames=frames)
     kinematics = (
         SDA5F_PALM_KINEMATICS if tool0_T_palm is None else ArmKinematics(tool0_T_tool=tool0_T_palm)
     )
     ik = ArmIK(kinematics=kinematics)
-    return tracking, WristChannel(workspace, ik, ik.forward)  # the clutch anchors on the IK's palm
+    # The wrist channel runs in the tracking process: no IK beside the glove path. The clutch
+    # anchors on the IK's own palm.
+    channel = WristChannelParts(workspace, ik, ik.forward)
+    tracking = TrackingProcess(camera, intrinsics, tracker_config, frames=frames, channel=channel)
+    assert tracking.channel is not None
+    return tracking, tracking.channel

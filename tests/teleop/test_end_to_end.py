@@ -17,8 +17,8 @@ from mapping.arm_kinematics import base_T_palm
 from mapping.camera_intrinsics import estimate_intrinsics
 from mapping.workspace import WorkspaceMap
 from server.teleop.loop import TeleopLoop
-from server.teleop.wrist_channel import WristChannel
-from server.teleop.wrist_source import TrackingProcess
+from server.teleop.tracking_process import TrackingProcess
+from server.teleop.wrist_channel import WristChannelParts
 from tests.teleop.conftest import HOME_ARM
 
 cv2 = pytest.importorskip("cv2")
@@ -36,12 +36,19 @@ def hand_video(tmp_path_factory) -> Path:
     return write_video(path, photo, circle_path(90, radius_px=40.0, angle_deg=8.0), fps=30.0)
 
 
+def _parts() -> WristChannelParts:
+    return WristChannelParts(WorkspaceMap(), ArmIK(), base_T_palm)
+
+
+@pytest.mark.parametrize("channel_in_child", [True, False], ids=["ik-in-tracking", "ik-in-loop"])
 def test_glove_and_camera_drive_the_simulated_robot(glove_stream, sim_hand, sim_arm, lookup,
-                                                    hand_video):  # fmt: skip
+                                                    hand_video, channel_in_child):  # fmt: skip
     camera = {"type": "replay", "path": str(hand_video), "loop": True}
     config = WristTrackerConfig(landmarks=HandLandmarkerConfig(model="lite"))  # the console's
-    tracking = TrackingProcess(camera, estimate_intrinsics(640, 480, 60.0), config)
-    wrist = WristChannel(WorkspaceMap(), ArmIK(), base_T_palm)
+    tracking = TrackingProcess(camera, estimate_intrinsics(640, 480, 60.0), config,
+                               channel=_parts() if channel_in_child else None)  # fmt: skip
+    wrist = tracking.channel if channel_in_child else _parts().build()
+    assert wrist is not None
     glove_stream.sender.loop = True
     with tracking:
         loop = TeleopLoop(arm=sim_arm, hand=sim_hand, glove=glove_stream.receiver, lookup=lookup,
@@ -96,3 +103,46 @@ def test_tracking_process_reports_a_camera_that_cannot_open(tmp_path):
     missing = {"type": "replay", "path": str(tmp_path / "none.avi")}
     with pytest.raises(DriverError, match="failed to start"):
         TrackingProcess(missing, estimate_intrinsics(640, 480, 60.0)).start()
+
+
+def test_the_tracking_process_channel_gives_the_loop_process_channel_s_targets(hand_video):
+    """The same recorded observations, the same measured joints: the wrist channel in the
+    tracking process gives the arm targets a channel in the loop's process gives."""
+    camera = {"type": "replay", "path": str(hand_video), "loop": True}
+    config = WristTrackerConfig(landmarks=HandLandmarkerConfig(model="lite"))
+    tracking = TrackingProcess(camera, estimate_intrinsics(640, 480, 60.0), config,
+                               channel=_parts())  # fmt: skip
+    followed = []
+    with tracking:
+        child = tracking.channel
+        assert child is not None and not child.clutch_engaged
+        child.engage_clutch()
+        deadline = time.monotonic() + 30.0
+        while len([a for _, a, _ in followed if a.q is not None]) < 25:
+            assert time.monotonic() < deadline, (child.outcomes, tracking.rejections)
+            observation = tracking.next_observation(1.0)
+            if observation is not None:
+                sequence = tracking.followed(observation).sequence
+                followed.append((observation, child.follow(observation, HOME_ARM), sequence))
+        assert child.clutch_engaged
+        child.release_clutch()
+        assert not child.clutch_engaged
+    first = next(i for i, (_, arm, _) in enumerate(followed) if arm.q is not None)
+    # The child follows every observation; the parent may skip one that a newer one superseded
+    # (each IK solve is seeded by the one before): compare the unbroken run from the engaging one.
+    run = [followed[first]]
+    for entry in followed[first + 1 :]:
+        if entry[2] != run[-1][2] + 1:
+            break
+        run.append(entry)
+    assert len(run) >= 10, [s for *_, s in followed]
+    local = _parts().build()
+    local.engage_clutch()
+    moved = 0.0
+    for observation, arm, _ in run:
+        expected = local.follow(observation, HOME_ARM)
+        assert arm.q is not None and expected.q is not None
+        assert np.allclose(arm.q, expected.q, atol=1e-9), (arm, expected)
+        assert arm.stamp == observation.stamp and set(arm.timings) >= {"workspace", "ik"}
+        moved = max(moved, float(np.max(np.abs(np.subtract(arm.q, HOME_ARM)))))
+    assert moved > 1e-3  # the hand on the video moved the target: not a trivially equal pose

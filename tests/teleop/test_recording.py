@@ -20,8 +20,9 @@ from server.storage import Store
 from server.teleop.frames import FrameSampling, decode_frame
 from server.teleop.loop import TeleopLoop
 from server.teleop.records import CycleSample
+from server.teleop.tracking_process import TrackingProcess
 from server.teleop.wrist_channel import WristChannel
-from server.teleop.wrist_source import InProcessWristSource, TrackingProcess
+from server.teleop.wrist_source import InProcessWristSource
 from tests.teleop.test_arm_channel import ScriptedTracker, blank_video  # noqa: F401
 from tests.teleop.waiting import wait_until
 

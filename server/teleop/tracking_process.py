@@ -1,0 +1,301 @@
+"""The camera path in a child process: camera driver -> WristTracker (-> wrist channel).
+
+The child (pinned to its own core when the machine has more than one) runs the camera driver and
+the tracker, and sends each observation through a pipe. The landmark model then neither competes
+for the GIL with the control loop nor shares its core: on 2 cores it took ~14 ms per 640x480
+frame pinned, ~31 ms sharing the process with a busy Python thread.
+
+With `channel` (WristChannelParts), the child also runs the wrist channel (workspace map, clutch,
+IK) and sends each observation with the arm target it gave; the parent's loop uses
+`TrackingProcess.channel` (a ChildWristChannel) as its wrist channel, so no IK runs beside the
+glove path in the loop's process. The child follows with the arm's measured joints the parent
+last sent (after every observation: at most one frame old) and engages the clutch on the first
+observation after the parent asked.
+
+Observation stamps are time.monotonic() (CLOCK_MONOTONIC), the same clock in both processes.
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing as mp
+import os
+import threading
+import time
+from collections import Counter
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from drivers import build_driver
+from drivers.errors import DriverError
+from server.teleop.wrist_channel import ArmInput, WristChannel, WristChannelParts
+from server.teleop.wrist_source import InProcessWristSource
+
+logger = logging.getLogger(__name__)
+
+STOP = "stop"
+
+
+def tracking_cpu() -> int | None:
+    """The core the tracking process is pinned to: the last one, if there are several."""
+    cores = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
+    return cores[-1] if len(cores) > 1 else None
+
+
+def _warm_up(tracker: Any, size: tuple[int, int], frames: int = 3) -> None:
+    """Run the model on blank frames (its first inferences are several times slower)."""
+    import numpy as np
+
+    from drivers.camera.camera import CameraFrame
+
+    blank = np.zeros((size[1], size[0], 3), np.uint8)
+    for i in range(frames):
+        tracker.process(CameraFrame(image=blank, frame_index=-1 - i, stamp=time.monotonic()))
+    tracker.rejections.clear()
+    tracker.reset()
+
+
+@dataclass(frozen=True)
+class Followed:
+    """What the child's wrist channel made of one observation (sent with it)."""
+
+    arm_input: ArmInput | None
+    error: str | None  # the channel refused the observation (ValueError: a non-finite pose)
+    clutch_engaged: bool
+    outcomes: dict[str, int]
+    sequence: int  # observations the channel has followed, this one included
+
+
+class _ChildCommands:
+    """The parent's messages to the child: stop, the measured joints, the clutch."""
+
+    def __init__(self, conn: Any, channel: WristChannel | None) -> None:
+        self.conn, self.channel = conn, channel
+        self.q_measured: tuple[float, ...] | None = None
+
+    def take(self) -> bool:
+        """Apply every message waiting; False once the parent asked to stop."""
+        while self.conn.poll(0):
+            message = self.conn.recv()
+            if message == STOP:
+                return False
+            kind, payload = message
+            if self.channel is None:
+                continue
+            if kind == "q":
+                self.q_measured = payload
+            elif kind == "engage":
+                self.channel.engage_clutch()
+            elif kind == "release":
+                self.channel.release_clutch()
+        return True
+
+
+def _follow(
+    channel: WristChannel, observation: Any, q: tuple[float, ...] | None, sequence: int
+) -> Followed:
+    arm_input, error = None, None
+    try:
+        arm_input = channel.follow(observation, q)
+    except ValueError as e:
+        error = str(e)
+    return Followed(arm_input, error, channel.clutch_engaged, dict(channel.outcomes), sequence)
+
+
+def _tracking_worker(conn, camera_config: Mapping[str, Any], intrinsics, tracker_config,
+                     cpu: int | None, frames: Any = None,
+                     channel_parts: WristChannelParts | None = None) -> None:  # fmt: skip
+    from mapping.wrist_tracker import WristTracker
+
+    if cpu is not None:
+        os.sched_setaffinity(0, {cpu})
+    try:
+        tracker = WristTracker(intrinsics, tracker_config)
+        _warm_up(tracker, intrinsics.image_size)
+        channel = channel_parts.build() if channel_parts is not None else None
+        camera = build_driver("camera", camera_config)
+        camera.connect()  # after the model is loaded: no backlog of old frames at the start
+    except Exception as e:  # reported to the parent, which raises it as a DriverError
+        conn.send(("error", f"{type(e).__name__}: {e}"))
+        return
+    conn.send(("ready", None))
+    source = InProcessWristSource(camera, tracker, frames)
+    source.on_frame = lambda *frame: conn.send(("frame", frame))
+    commands = _ChildCommands(conn, channel)
+    sent: Counter[str] = Counter()
+    followed = 0
+    try:
+        while commands.take():
+            observation = source.next_observation(0.1)
+            if observation is None:
+                if tracker.rejections != sent:
+                    sent = Counter(tracker.rejections)
+                    conn.send(("rejections", dict(sent)))
+                continue
+            commands.take()  # an engage or newer joints sent while the frame was tracked
+            if channel is None:
+                conn.send(("observation", observation))
+            else:
+                followed += 1
+                result = _follow(channel, observation, commands.q_measured, followed)
+                conn.send(("observation", (observation, result)))
+    except (BrokenPipeError, EOFError):
+        pass
+    finally:
+        tracker.close()
+        camera.disconnect()
+
+
+class TrackingProcess:
+    """Camera driver (from its registry config) + WristTracker (+ wrist channel) in a child
+    process."""
+
+    def __init__(
+        self,
+        camera_config: Mapping[str, Any],
+        intrinsics: Any,
+        tracker_config: Any = None,
+        cpu: int | None = -1,
+        start_timeout: float = 60.0,
+        frames: Any = None,
+        channel: WristChannelParts | None = None,
+    ) -> None:
+        """`cpu`: core to pin the child to; -1 = `tracking_cpu()`, None = no pinning.
+        `frames` (server.teleop.frames.FrameSampling): also send downsampled camera frames,
+        handed to `on_frame(stamp, camera_index, jpeg)` when set (recording).
+        `channel`: run the wrist channel in the child too (`self.channel` is then its proxy)."""
+        self.frames = frames
+        self.on_frame: Callable[[float, int, bytes], None] | None = None
+        self.camera_config = dict(camera_config)
+        self.intrinsics, self.tracker_config = intrinsics, tracker_config
+        self.cpu = tracking_cpu() if cpu == -1 else cpu
+        self.start_timeout = start_timeout
+        self.rejections: Counter[str] = Counter()
+        self.superseded = 0  # observations dropped because a newer one was already queued
+        self._channel_parts = channel
+        self.channel = ChildWristChannel(self) if channel is not None else None
+        self._followed: tuple[Any, Followed] | None = None  # the newest observation's
+        self._process: mp.process.BaseProcess | None = None
+        self._conn = None
+        self._send_lock = threading.Lock()
+
+    def start(self) -> None:
+        if self._process is not None:
+            return
+        context = mp.get_context("spawn")
+        parent, child = context.Pipe()
+        args = (child, self.camera_config, self.intrinsics, self.tracker_config, self.cpu,
+                self.frames, self._channel_parts)  # fmt: skip
+        process = context.Process(target=_tracking_worker, args=args, daemon=True,
+                                  name="wrist-tracking")  # fmt: skip
+        process.start()
+        child.close()
+        if not parent.poll(self.start_timeout):
+            process.kill()
+            raise DriverError(f"wrist tracking process not ready within {self.start_timeout} s")
+        kind, detail = parent.recv()
+        if kind != "ready":
+            process.join(timeout=5.0)
+            raise DriverError(f"wrist tracking process failed to start: {detail}")
+        self._process, self._conn = process, parent
+        logger.info("wrist tracking process %d started (cpu %s)", process.pid, self.cpu)
+
+    def stop(self) -> None:
+        if self._process is None:
+            return
+        self.send(STOP)
+        self._process.join(timeout=5.0)
+        if self._process.is_alive():
+            self._process.kill()
+        self._conn.close()
+        self._process = self._conn = None
+
+    def __enter__(self) -> TrackingProcess:
+        self.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    def send(self, message: Any) -> None:
+        """A message to the child (any thread; dropped if it is not running)."""
+        with self._send_lock:
+            if self._conn is None:
+                return
+            try:
+                self._conn.send(message)
+            except (BrokenPipeError, OSError):
+                pass  # the child ended: next_observation reports it
+
+    def next_observation(self, timeout: float) -> Any | None:
+        """The newest observation from the child (older queued ones are dropped and counted),
+        or None after `timeout` s without one."""
+        if self._conn is None:
+            raise DriverError("wrist tracking process not started")
+        deadline = time.monotonic() + timeout
+        newest = None
+        while True:
+            wait = 0.0 if newest is not None else max(0.0, deadline - time.monotonic())
+            try:
+                if not self._conn.poll(wait):
+                    return newest
+                kind, payload = self._conn.recv()
+            except (EOFError, OSError) as e:
+                raise DriverError(f"wrist tracking process ended: {e}") from e
+            if kind == "observation":
+                if newest is not None:
+                    self.superseded += 1
+                if self.channel is not None:
+                    self._followed = payload
+                    payload = payload[0]
+                newest = payload
+            elif kind == "frame":
+                on_frame = self.on_frame
+                if on_frame is not None:
+                    on_frame(*payload)
+            elif kind == "rejections":
+                self.rejections = Counter(payload)
+
+    def followed(self, observation: Any) -> Followed:
+        """What the child's wrist channel made of `observation` (the newest one returned)."""
+        followed = self._followed
+        if followed is None or followed[0] is not observation:
+            raise DriverError("no wrist channel result for this observation")
+        return followed[1]
+
+
+class ChildWristChannel:
+    """The wrist channel running in the tracking process, as the loop sees it (the
+    WristChannel interface the loop and the service use)."""
+
+    def __init__(self, process: TrackingProcess) -> None:
+        self._process = process
+        self._engaged = False
+        self.outcomes: Counter[str] = Counter()
+
+    def engage_clutch(self) -> None:
+        """Start following the wrist from a tracked pose after the next one (relative motion)."""
+        self._process.send(("engage", None))
+
+    def release_clutch(self) -> None:
+        self._process.send(("release", None))
+        self._engaged = False
+
+    @property
+    def clutch_engaged(self) -> bool:
+        """As of the newest observation."""
+        return self._engaged
+
+    def follow(self, observation: Any, q_measured: Sequence[float] | None) -> ArmInput:
+        """The arm target the child computed for `observation`; `q_measured` goes to the child
+        for the next frames (the clutch's anchor, the IK's seed before its first solution)."""
+        if q_measured is not None:
+            self._process.send(("q", tuple(float(v) for v in q_measured)))
+        followed = self._process.followed(observation)
+        self._engaged = followed.clutch_engaged
+        self.outcomes = Counter(followed.outcomes)
+        if followed.error is not None:
+            raise ValueError(followed.error)
+        assert followed.arm_input is not None
+        return followed.arm_input
