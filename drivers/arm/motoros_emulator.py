@@ -12,6 +12,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
+from drivers.arm.motoros_group import INTERPOLATION_PERIOD_S, QUEUE_SIZE, GroupMotion
 from drivers.arm.motoros_protocol import (
     BYTE_ORDERS,
     ByteOrder,
@@ -59,24 +60,6 @@ class EmulatorStatus:
 
 
 @dataclass
-class _Group:
-    positions: list[float]
-    velocities: list[float]
-    started: bool = False
-    last_time: float = 0.0
-    pending: tuple[tuple[float, ...], float, float] | None = None  # (end, duration, arrival)
-    segment: JointSegment | None = None
-    idle_since: float = 0.0
-    executed: collections.deque[JointSegment] = field(
-        default_factory=lambda: collections.deque(maxlen=20_000)
-    )
-
-    @property
-    def moving(self) -> bool:
-        return self.segment is not None or self.pending is not None
-
-
-@dataclass
 class _Client:
     sock: socket.socket
     kind: str
@@ -90,9 +73,11 @@ class MotorosEmulator:
     Behaviour modelled on MotoROS1: JOINT_FEEDBACK (per group, plus JOINT_FEEDBACK_EX with two
     or more groups) and ROBOT_STATUS pushed every `state_period` s; trajectory points need
     START_TRAJ_MODE (which switches servos on, as the controller does), sequence 0 must match
-    the current position within `start_tolerance` rad, times must increase, one point pending
-    per group (another one meanwhile gets BUSY). Accepted points are interpolated linearly,
-    never faster than the joint velocity limits. An injected alarm stops motion and servos and
+    the current position within `start_tolerance` rad, times must increase; a point is taken
+    from its one-point slot into the group's increment queue within an interpolation period,
+    and another one meanwhile, or while the queue is full, gets BUSY
+    (drivers/arm/motoros_group.py). Queued points are interpolated linearly, never faster than
+    the joint velocity limits. An injected alarm stops motion and servos and
     refuses motion with ALARM until RESET_ALARM (or `clear_alarm()`). Garbage bytes are counted
     and skipped; a dropped motion client stops motion. Port 0 picks a free port
     (see `motion_port`/`state_port` after `start()`).
@@ -111,7 +96,11 @@ class MotorosEmulator:
         state_period: float = 0.025,
         start_tolerance: float = 1e-3,
         servo_on: bool = False,
+        interpolation_period: float = INTERPOLATION_PERIOD_S,
+        queue_size: int = QUEUE_SIZE,
     ) -> None:
+        """`interpolation_period` (s), `queue_size` (periods): the controller's increment queue
+        (drivers/arm/motoros_group.py)."""
         if byte_order not in BYTE_ORDERS:
             raise ValueError(f"byte order {byte_order!r} unknown (accepted: {BYTE_ORDERS})")
         if limits.joint_count != joint_count:
@@ -131,7 +120,10 @@ class MotorosEmulator:
         q0 = list(initial_positions) if initial_positions is not None else [0.0] * joint_count
         if len(q0) != joint_count:
             raise ValueError(f"initial_positions has {len(q0)} values, expected {joint_count}")
-        self._groups = [_Group(list(q0), [0.0] * joint_count) for _ in range(group_count)]
+        self._groups = [
+            GroupMotion(list(q0), limits, interpolation_period, queue_size)
+            for _ in range(group_count)
+        ]
         self._servo_on = servo_on
         self._traj_mode = False
         self._alarm_code = 0
@@ -393,41 +385,12 @@ class MotorosEmulator:
 
     def _halt(self) -> None:
         now = time.monotonic()
-        self._advance_all(now)
         for g in self._groups:
-            g.segment = None
-            g.pending = None
-            g.started = False
-            g.idle_since = now
-            g.velocities = [0.0] * self.joint_count
+            g.halt(now)
 
     def _advance_all(self, now: float) -> None:
         for g in self._groups:
-            self._advance(g, now)
-
-    def _advance(self, g: _Group, now: float) -> None:
-        while True:
-            if g.segment is None:
-                if g.pending is None:
-                    g.velocities = [0.0] * self.joint_count
-                    return
-                end, duration, arrival = g.pending
-                g.pending = None
-                start = tuple(g.positions)
-                duration = max(duration, self.limits.min_duration(start, end), 1e-6)
-                g.segment = JointSegment(start, end, max(arrival, g.idle_since), duration)
-                g.executed.append(g.segment)
-            seg = g.segment
-            frac = (now - seg.t0) / seg.duration
-            if frac >= 1.0:
-                g.positions = list(seg.end)
-                g.idle_since = seg.t0 + seg.duration
-                g.segment = None
-                continue
-            frac = max(frac, 0.0)
-            g.positions = [a + frac * (b - a) for a, b in zip(seg.start, seg.end, strict=True)]
-            g.velocities = [(b - a) / seg.duration for a, b in zip(seg.start, seg.end, strict=True)]
-            return
+            g.advance(now)
 
     def _handle(self, msg: Message) -> MotoMotionReply | None:
         if msg.comm_type != CommType.SERVICE_REQUEST:
@@ -452,7 +415,7 @@ class MotorosEmulator:
             return Result.FAILURE, self._not_ready_subcode()
         if command == Command.CHECK_QUEUE_CNT:
             self._advance_all(time.monotonic())
-            count = sum((g.segment is not None) + (g.pending is not None) for g in self._groups)
+            count = sum(g.points_in_queue for g in self._groups)
             return Result.SUCCESS, count
         if command == Command.STOP_MOTION:
             self._halt()
@@ -500,7 +463,7 @@ class MotorosEmulator:
             return Result.INVALID, InvalidSubcode.DATA_SPEED
         now = time.monotonic()
         g = self._groups[p.group_no]
-        self._advance(g, now)
+        g.advance(now)
         if p.sequence == 0:
             if g.moving or any(
                 abs(a - b) > self.start_tolerance for a, b in zip(q, g.positions, strict=True)
@@ -515,14 +478,13 @@ class MotorosEmulator:
             return Result.INVALID, InvalidSubcode.DATA_POSITION
         if p.time <= g.last_time:
             return Result.INVALID, InvalidSubcode.DATA_TIME
-        if self.busy_replies > 0 or g.pending is not None:
+        if self.busy_replies > 0 or g.busy(now):
             self.busy_replies = max(0, self.busy_replies - 1)
             self._busy_sent += 1
             return Result.BUSY, 0
-        g.pending = (tuple(q), p.time - g.last_time, now)
+        g.accept(q, p.time - g.last_time, now)
         g.last_time = p.time
         self._points_accepted += 1
-        self._advance(g, now)
         return Result.SUCCESS, 0
 
 

@@ -403,7 +403,11 @@ def read_reply(sock: socket.socket, order: str = "little") -> MotoMotionReply:
 
 
 def test_emulator_checks_points() -> None:
-    with MotorosEmulator(motion_port=0, state_port=0, initial_positions=Q0) as emulator:
+    # An increment queue of 0.1 s: a 0.5 s segment holds the point slot until 0.1 s before its
+    # end (MotoROS1's queue task blocks while the queue is full).
+    with MotorosEmulator(
+        motion_port=0, state_port=0, initial_positions=Q0, queue_size=25
+    ) as emulator:
         with socket.create_connection(("127.0.0.1", emulator.motion_port), timeout=1.0) as sock:
 
             def request(msg) -> tuple[int, int]:
@@ -427,12 +431,46 @@ def test_emulator_checks_points() -> None:
             assert point(1, 0.1, Q0, v=(9.0,) * 7) == (Result.INVALID, InvalidSubcode.DATA_SPEED)
             assert point(1, 0.1, offset(Q0, 5.0)) == (Result.INVALID, InvalidSubcode.DATA_POSITION)
             assert point(1, 0.5, offset(Q0, 0.2)) == (Result.SUCCESS, 0)
-            assert point(2, 1.0, offset(Q0, 0.3)) == (Result.SUCCESS, 0)  # previous one started
-            assert point(3, 1.5, offset(Q0, 0.4)) == (Result.BUSY, 0)  # one already pending
+            assert point(2, 1.0, offset(Q0, 0.3)) == (Result.BUSY, 0)  # the slot is taken
+            time.sleep(0.45)  # point 1's last increments are queued: the slot is free
+            assert point(2, 1.0, offset(Q0, 0.3)) == (Result.SUCCESS, 0)
+            assert point(3, 1.5, offset(Q0, 0.4)) == (Result.BUSY, 0)  # point 2 holds it
             assert request(MotoMotionCtrl(0, 2, Command.STOP_TRAJ_MODE))[0] == Result.FAILURE
             assert request(MotoMotionCtrl(0, 3, Command.STOP_MOTION)) == (Result.SUCCESS, 0)
             assert request(MotoMotionCtrl(0, 4, 123)) == (Result.INVALID, InvalidSubcode.COMMAND)
             assert not emulator.status().in_motion
+
+
+def test_emulator_takes_a_stream_of_points_within_an_interpolation_period() -> None:
+    """With MotoROS1's 200-period queue, short points are taken as fast as they come: a point
+    is BUSY only until the queue task's next poll (4 ms), not until the one before is played."""
+    with MotorosEmulator(motion_port=0, state_port=0, initial_positions=Q0) as emulator:
+        with socket.create_connection(("127.0.0.1", emulator.motion_port), timeout=1.0) as sock:
+
+            def request(msg) -> tuple[int, int]:
+                sock.sendall(encode(msg))
+                reply = read_reply(sock)
+                return reply.result, reply.subcode
+
+            emulator.set_servo(True)
+            assert request(MotoMotionCtrl(0, 1, Command.START_TRAJ_MODE)) == (Result.SUCCESS, 0)
+            v = (0.0,) * 7
+            assert request(JointTrajPtFull(0, 0, 7, 0.0, Q0, v)) == (Result.SUCCESS, 0)
+            accepted_after = []
+            for seq in range(1, 7):  # 6 points of 0.1 s: 0.6 s of motion (the queue holds 0.8)
+                sent = time.monotonic()
+                q = offset(Q0, 0.01 * seq)
+                while request(JointTrajPtFull(0, seq, 7, 0.1 * seq, q, v))[0] == Result.BUSY:
+                    time.sleep(0.001)
+                accepted_after.append(time.monotonic() - sent)
+            assert max(accepted_after) < 0.05, accepted_after  # none waited for a segment
+            time.sleep(0.01)  # the last one is taken at the queue task's next poll
+            assert emulator.status().in_motion
+            segments = emulator.executed_segments()
+            assert len(segments) == 6  # queued back to back, each from the one before's end
+            for before, after in zip(segments, segments[1:], strict=False):
+                assert after.start == before.end
+                assert after.t0 == pytest.approx(before.t0 + before.duration)
 
 
 def test_emulator_interpolates_within_velocity_limits() -> None:
