@@ -223,6 +223,7 @@ def bench_full_loop(
                               wrist_source=tracking, wrist=wrist)  # fmt: skip
             loop.controls.press_deadman()
             wrist.engage_clutch()
+            reserved = tracking.core is not None and tracking.core.reserved
             loop.start()
             _run_until(loop, "camera_to_arm", cycles, timeout=cycles / 8.0)
             loop.stop()
@@ -234,6 +235,7 @@ def bench_full_loop(
     figures[f"{tag}_hand_commands"] = float(status.hand_commands)
     figures[f"{tag}_wrist_observations_superseded"] = float(tracking.superseded)
     figures[f"{tag}_tracking_cpu"] = float(-1 if tracking.cpu is None else tracking.cpu)
+    figures[f"{tag}_tracking_core_reserved"] = float(reserved)
     for outcome, count in sorted(wrist.outcomes.items()):
         figures[f"{tag}_wrist_{outcome}"] = float(count)
     for reason, count in sorted(tracking.rejections.items()):

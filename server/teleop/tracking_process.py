@@ -1,7 +1,8 @@
 """The camera path in a child process: camera driver -> WristTracker (-> wrist channel).
 
-The child (pinned to its own core when the machine has more than one) runs the camera driver and
-the tracker, and sends each observation through a pipe. The landmark model then neither competes
+The child (pinned to its own core when the machine has more than one, which this process's
+threads then leave to it: server/teleop/core_reservation.py) runs the camera driver and the
+tracker, and sends each observation through a pipe. The landmark model then neither competes
 for the GIL with the control loop nor shares its core: on 2 cores it took ~14 ms per 640x480
 frame pinned, ~31 ms sharing the process with a busy Python thread.
 
@@ -29,6 +30,7 @@ from typing import Any
 
 from drivers import build_driver
 from drivers.errors import DriverError
+from server.teleop.core_reservation import CoreReservation
 from server.teleop.wrist_channel import ArmInput, WristChannel, WristChannelParts
 from server.teleop.wrist_source import InProcessWristSource
 
@@ -160,8 +162,11 @@ class TrackingProcess:
         start_timeout: float = 60.0,
         frames: Any = None,
         channel: WristChannelParts | None = None,
+        reserve_core: bool = True,
     ) -> None:
-        """`cpu`: core to pin the child to; -1 = `tracking_cpu()`, None = no pinning.
+        """`cpu`: core to pin the child to; -1 = `tracking_cpu()`, None = no pinning;
+        `reserve_core`: while the child runs on it, keep this process's threads off that core
+        (server/teleop/core_reservation.py).
         `frames` (server.teleop.frames.FrameSampling): also send downsampled camera frames,
         handed to `on_frame(stamp, camera_index, jpeg)` when set (recording).
         `channel`: run the wrist channel in the child too (`self.channel` is then its proxy)."""
@@ -179,6 +184,7 @@ class TrackingProcess:
         self._process: mp.process.BaseProcess | None = None
         self._conn = None
         self._send_lock = threading.Lock()
+        self.core = CoreReservation() if reserve_core else None
 
     def start(self) -> None:
         if self._process is not None:
@@ -199,6 +205,8 @@ class TrackingProcess:
             process.join(timeout=5.0)
             raise DriverError(f"wrist tracking process failed to start: {detail}")
         self._process, self._conn = process, parent
+        if self.core is not None and self.cpu is not None:
+            self.core.reserve(self.cpu)
         logger.info("wrist tracking process %d started (cpu %s)", process.pid, self.cpu)
 
     def stop(self) -> None:
@@ -210,6 +218,8 @@ class TrackingProcess:
             self._process.kill()
         self._conn.close()
         self._process = self._conn = None
+        if self.core is not None:
+            self.core.release()
 
     def __enter__(self) -> TrackingProcess:
         self.start()
