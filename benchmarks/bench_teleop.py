@@ -22,6 +22,7 @@ loop and its drivers run in this one.
 Targets (2 cores): glove -> hand p99 < 2 ms, camera -> arm p99 < 25 ms.
 Usage: python benchmarks/bench_teleop.py [--cycles 1000] [--ik-in-loop] [--recording [--rounds 3]]
        [--json PATH]
+       python benchmarks/bench_teleop.py --table PATH   (the README's tables from that JSON)
 """
 
 from __future__ import annotations
@@ -253,6 +254,41 @@ def bench_dex_retargeting() -> dict[str, float | str]:
     return {k if k.startswith("dex") else f"dex_{k}": v for k, v in dex.items()}
 
 
+TABLE_PATHS = (
+    ("glove_sim_glove_to_hand", "glove -> hand, glove alone, simulated hand"),
+    ("glove_modbus_glove_to_hand", "glove -> hand, glove alone, Modbus on the D-Hand emulator"),
+    ("loop_lite_glove_glove_to_hand", "glove -> hand (Modbus), camera running, lite model"),
+    ("loop_full_glove_glove_to_hand", "glove -> hand (Modbus), camera running, full model"),
+    ("loop_lite_camera_camera_to_arm", "camera -> arm (MotoROS), lite model"),
+    ("loop_full_camera_camera_to_arm", "camera -> arm (MotoROS), full model"),
+    ("loop_lite_ik_in_loop_glove_glove_to_hand", "glove -> hand, lite, IK in the loop's process"),
+    ("loop_lite_ik_in_loop_camera_camera_to_arm", "camera -> arm, lite, IK in the loop's process"),
+)
+
+
+def markdown_table(figures: dict[str, float | str]) -> str:
+    """The README's tables from the bench's JSON: each path's p50 / p99 (ms), then the camera
+    path's stages."""
+    lines = ["| path | p50 ms | p99 ms |", "|---|---|---|"]
+    for key, label in TABLE_PATHS:
+        p50, p99 = figures.get(f"{key}_p50_ms"), figures.get(f"{key}_p99_ms")
+        if isinstance(p50, float) and isinstance(p99, float):
+            lines.append(f"| {label} | {p50:.2f} | {p99:.2f} |")
+    models = [m for m in ("lite", "full") if f"loop_{m}_camera_camera_to_arm_p50_ms" in figures]
+    if models:
+        lines += ["", "| camera stage | " + " | ".join(f"{m} p50 / p99 ms" for m in models) + " |"]
+        lines.append("|---|" + "---|" * len(models))
+        for stage in CAMERA_STAGES:
+            cells = []
+            for m in models:
+                p50 = figures.get(f"loop_{m}_camera_{stage}_p50_ms")
+                p99 = figures.get(f"loop_{m}_camera_{stage}_p99_ms")
+                ok = isinstance(p50, float) and isinstance(p99, float)
+                cells.append(f"{p50:.2f} / {p99:.2f}" if ok else "-")
+            lines.append(f"| {stage} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -264,12 +300,18 @@ def main() -> int:
     )
     parser.add_argument("--rounds", type=int, default=3, help="--recording: rounds of off + on")
     parser.add_argument(
+        "--table", default=None, metavar="JSON", help="only print the README's tables from JSON"
+    )
+    parser.add_argument(
         "--ik-in-loop",
         action="store_true",
         help="also: the full loop (lite model) with the wrist channel in the loop's process",
     )
     args = parser.parse_args()
     logging.basicConfig(level=logging.ERROR)
+    if args.table:
+        print(markdown_table(json.loads(Path(args.table).read_text())))
+        return 0
     figures: dict[str, float | str] = {}
     if args.recording:
         with tempfile.TemporaryDirectory() as tmp:
@@ -287,6 +329,7 @@ def main() -> int:
     for name, value in figures.items():
         shown = f"{value:10.3f}" if isinstance(value, float) else f"{value}"
         print(f"  {name:44s} {shown}")
+    figures["load_average_1min_at_end"] = os.getloadavg()[0]
     if args.json:
         Path(args.json).write_text(json.dumps(figures, indent=1))
     return 0

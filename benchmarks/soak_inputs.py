@@ -10,6 +10,8 @@ import threading
 import time
 from collections import Counter
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -139,3 +141,62 @@ class ScriptedWrist:
             self.corrupted += 1
         self.observations += 1
         return WristObservation(stamp, pose, self._index)
+
+
+class TrackedCamera:
+    """The console's camera path as the soak's wrist source: a replayed video of a real hand
+    photo moving on a circle -> MediaPipe -> PnP -> filter -> wrist channel, in the tracking
+    process (server/teleop/tracking_process.py). `freeze(seconds)` drops its observations (a
+    camera that stopped, as the loop sees it); no NaN poses are injected (the tracker's own
+    checks reject what the model gets wrong)."""
+
+    def __init__(self, video_dir: Path) -> None:
+        import cv2
+
+        from assets import asset_path
+        from drivers.camera.synthetic_video import circle_path, write_video
+        from mapping.arm_ik import ArmIK
+        from mapping.arm_kinematics import base_T_palm
+        from mapping.camera_intrinsics import estimate_intrinsics
+        from mapping.hand_landmarks import HandLandmarkerConfig
+        from mapping.workspace import WorkspaceMap
+        from mapping.wrist_tracker import WristTrackerConfig
+        from server.teleop.tracking_process import TrackingProcess
+        from server.teleop.wrist_channel import WristChannelParts
+
+        photo = cv2.imread(str(asset_path("camera", "hand_photo.jpg")))
+        path = circle_path(300, radius_px=40.0, angle_deg=8.0)
+        video = write_video(video_dir / "hand.avi", photo, path, fps=30.0)
+        config = WristTrackerConfig(landmarks=HandLandmarkerConfig(model="lite"))
+        self.tracking = TrackingProcess(
+            {"type": "replay", "path": str(video), "loop": True},
+            estimate_intrinsics(640, 480, 60.0),
+            config,
+            channel=WristChannelParts(WorkspaceMap(), ArmIK(), base_T_palm),
+        )
+        self.channel = self.tracking.channel
+        self.observations = self.corrupted = 0
+        self._frozen_until = -math.inf
+
+    @property
+    def rejections(self) -> Counter[str]:
+        return self.tracking.rejections
+
+    def start(self) -> None:
+        self.tracking.start()
+
+    def stop(self) -> None:
+        self.tracking.stop()
+
+    def freeze(self, seconds: float) -> None:
+        self._frozen_until = time.monotonic() + seconds
+
+    def thaw(self) -> None:
+        self._frozen_until = min(self._frozen_until, time.monotonic())
+
+    def next_observation(self, timeout: float) -> Any | None:
+        observation = self.tracking.next_observation(timeout)
+        if observation is None or time.monotonic() < self._frozen_until:
+            return None
+        self.observations += 1
+        return observation

@@ -6,8 +6,9 @@ from __future__ import annotations
 import random
 import time
 from collections.abc import Callable
+from pathlib import Path
 
-from benchmarks.soak_inputs import LossyGloveSender, ScriptedWrist
+from benchmarks.soak_inputs import LossyGloveSender, ScriptedWrist, TrackedCamera
 from drivers.arm.motoros_arm import MotorosArm
 from drivers.arm.motoros_config import MotorosConfig
 from drivers.arm.motoros_emulator import MotorosEmulator
@@ -25,6 +26,7 @@ from operator_ui import default_cell_path, load_cell
 from server.safety.latch import MotionLatch
 from server.safety.limits import SafetyLimits
 from server.teleop.controls import OperatorControls
+from server.teleop.latency import LatencyLog
 from server.teleop.loop import TeleopConfig, TeleopLoop
 from server.teleop.wrist_channel import WristChannel
 
@@ -34,7 +36,9 @@ HOME_ARM = load_cell(default_cell_path()).home_arm_positions
 class SoakRig:
     """The emulators, drivers, inputs and the loop (rebuilt after a hand unplug)."""
 
-    def __init__(self, rng: random.Random) -> None:
+    def __init__(self, rng: random.Random, camera_dir: Path | None = None) -> None:
+        """`camera_dir`: run the console's camera path (TrackedCamera, its video written there)
+        instead of the scripted wrist."""
         self.rng = rng
         self.limits = SafetyLimits()
         self.motoros = MotorosEmulator(motion_port=0, state_port=0, initial_positions=HOME_ARM)
@@ -48,7 +52,11 @@ class SoakRig:
         bvh = bvh_file.read(bvh_file.default_demo_bvh_path())
         replay = BvhReplaySender(bvh, *self.glove.address, loop=True)
         self.sender = LossyGloveSender(replay, rng, loss=0.05, nan_share=0.005)
-        self.camera = ScriptedWrist(rng)
+        self.camera: ScriptedWrist | TrackedCamera = (
+            ScriptedWrist(rng) if camera_dir is None else TrackedCamera(camera_dir)
+        )
+        self.camera.start()
+        self.latency = LatencyLog(capacity=1_000_000)  # every loop's, the whole soak
         self.latch, self.controls = MotionLatch(), OperatorControls()
         self.lookup = default_lookup()
         self.loops: list[TeleopLoop] = []
@@ -68,11 +76,13 @@ class SoakRig:
         return self.loops[-1]
 
     def start_loop(self) -> None:
-        wrist = WristChannel(WorkspaceMap(), ArmIK(), base_T_palm)
+        wrist = getattr(self.camera, "channel", None) or WristChannel(
+            WorkspaceMap(), ArmIK(), base_T_palm
+        )
         loop = TeleopLoop(arm=self.arm, hand=self.hand, glove=self.glove, lookup=self.lookup,
                           wrist_source=self.camera, wrist=wrist,
                           config=TeleopConfig(history=1_000_000), controls=self.controls,
-                          latch=self.latch)  # fmt: skip
+                          latch=self.latch, latency=self.latency)  # fmt: skip
         self.loops.append(loop)
         loop.start()
         self.controls.press_deadman()
@@ -82,6 +92,7 @@ class SoakRig:
         for loop in self.loops:
             loop.stop()
         self.sender.stop()
+        self.camera.stop()
         for device in (self.glove, self.hand, self.arm):
             device.disconnect()
         self.dhand.stop()

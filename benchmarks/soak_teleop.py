@@ -16,7 +16,13 @@ of the injected faults latched (target: all); also the garbage collector's full 
 longest pause (it stops every thread). Timings depend on the machine: the report says
 how many cores it had and its load. Usage:
 
-    python benchmarks/soak_teleop.py --minutes 10 [--seed 0] [--json PATH]
+    python benchmarks/soak_teleop.py --minutes 10 [--camera] [--seed 0] [--json PATH]
+
+With `--camera` the wrist comes from the console's camera path (MediaPipe on a replayed video
+of a real hand, in the tracking process with the wrist channel) instead of the scripted wrist;
+its freezes then drop the tracked observations, and no NaN poses are injected. The emulators
+run in this process (the soak reaches into them to inject faults), so its latencies are not
+the bench's (benchmarks/bench_teleop.py runs every emulator in its own process).
 """
 
 from __future__ import annotations
@@ -29,6 +35,7 @@ import math
 import os
 import random
 import sys
+import tempfile
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -79,6 +86,11 @@ class SoakReport:
     loops_started: int = 0
     full_collections: int = 0  # the garbage collector's generation-2 runs during the soak
     longest_collection_ms: float = 0.0  # it holds the interpreter lock: every thread waits
+    camera: str = "scripted"  # the wrist source: "scripted", or "tracked" (--camera)
+    glove_to_hand_p50_ms: float = 0.0
+    glove_to_hand_p99_ms: float = 0.0
+    camera_to_arm_p50_ms: float = 0.0
+    camera_to_arm_p99_ms: float = 0.0
     cpu_count: int = 0
     load_average_1min: float = 0.0
 
@@ -124,11 +136,12 @@ def _check_command(c: WrittenCommand, limits: SafetyLimits, report: SoakReport) 
         report.commands_out_of_limits += 1
 
 
-def run_soak(seconds: float, seed: int = 0) -> SoakReport:
-    """Run the soak for `seconds` s; the figures."""
+def run_soak(seconds: float, seed: int = 0, camera_dir: Path | None = None) -> SoakReport:
+    """Run the soak for `seconds` s (with the console's camera path: `camera_dir` holds its
+    video); the figures."""
     rng = random.Random(seed)
-    rig = SoakRig(rng)
-    report = SoakReport(seconds=seconds)
+    rig = SoakRig(rng, camera_dir)
+    report = SoakReport(seconds=seconds, camera="scripted" if camera_dir is None else "tracked")
     collections = _CollectionTimer()
     gc.callbacks.append(collections)
     try:
@@ -211,6 +224,11 @@ def _summarise(rig: SoakRig, report: SoakReport) -> None:
     report.wrist_observations = rig.camera.observations
     report.wrist_observations_non_finite = rig.camera.corrupted
     report.loops_started = len(rig.loops)
+    for path, stage in (("glove_to_hand", "glove_to_hand"), ("camera_to_arm", "camera_to_arm")):
+        summary = rig.latency.summary((stage,)).get(stage)
+        if summary is not None:
+            setattr(report, f"{path}_p50_ms", summary.p50_ms)
+            setattr(report, f"{path}_p99_ms", summary.p99_ms)
     report.cpu_count = os.cpu_count() or 0
     report.load_average_1min = os.getloadavg()[0] if hasattr(os, "getloadavg") else -1.0
 
@@ -224,10 +242,17 @@ def main() -> int:
     parser.add_argument("--seed", type=int, default=0, help="seeds every injected event")
     parser.add_argument("--json", default=None, help="also write the figures to this file")
     parser.add_argument("-v", "--verbose", action="store_true", help="log each injected event")
+    parser.add_argument(
+        "--camera",
+        action="store_true",
+        help="the console's camera path (MediaPipe on a replayed video, the tracking process) "
+        "instead of the scripted wrist",
+    )
     args = parser.parse_args()
     logging.basicConfig(level=logging.INFO if args.verbose else logging.CRITICAL)
     seconds = args.seconds if args.seconds is not None else 60.0 * args.minutes
-    report = run_soak(seconds, args.seed)
+    with tempfile.TemporaryDirectory() as tmp:
+        report = run_soak(seconds, args.seed, Path(tmp) if args.camera else None)
     figures = asdict(report)
     print("teleoperation soak (ms unless named; counts are totals):")
     for name, value in figures.items():
