@@ -108,6 +108,10 @@ def validate_entries(
     return p, q
 
 
+EXHAUSTIVE_MAX = 2048
+"""Tables with at most this many entries are searched exhaustively, larger ones by k-d tree."""
+
+
 @dataclass(frozen=True, eq=False)
 class PostureTable:
     """T_f of one actuator: pulses (K,) int64 and human postures (K, D) float64 rad, read-only."""
@@ -154,13 +158,21 @@ class PostureTable:
         return self._nearest(x, previous, hysteresis)
 
     def _nearest(self, x: NDArray[np.float64], previous: int | None, hysteresis: float) -> int:
-        """`nearest` for an already validated posture (the per-cycle path)."""
-        distance, index = self.tree.query(x, k=1)
-        k = int(index)
+        """`nearest` for an already validated posture (the per-cycle path). Tables up to
+        EXHAUSTIVE_MAX entries are searched exhaustively (for a few dozen entries about ten
+        times faster than the k-d tree's query, whose call overhead dominates)."""
+        if len(self) <= EXHAUSTIVE_MAX:
+            diff = self.postures - x
+            squared = np.einsum("ij,ij->i", diff, diff)
+            k = int(np.argmin(squared))
+            distance = math.sqrt(float(squared[k]))
+        else:
+            found, index = self.tree.query(x, k=1)
+            k, distance = int(index), float(found)
         if previous is None or previous == k or not 0 <= previous < len(self):
             return k
         d_prev = math.sqrt(float(np.dot(diff := x - self.postures[previous], diff)))
-        return k if d_prev - float(distance) > hysteresis else previous
+        return k if d_prev - distance > hysteresis else previous
 
 
 def _checked_posture(posture: ArrayLike, dim: int, what: str) -> NDArray[np.float64]:

@@ -236,3 +236,17 @@ def test_unreadable_or_invalid_json(tmp_path: Path) -> None:
     path.write_text("[]")
     with pytest.raises(LutFileError, match="top level must be a JSON object"):
         lut_file.load(path)
+
+
+@pytest.mark.parametrize("entries", [31, 3000], ids=["exhaustive", "k-d tree"])
+def test_both_searches_find_the_nearest_entry(entries: int) -> None:
+    """Eq. (4)'s k* is the nearest entry whichever search a table's size picks."""
+    from mapping.finger_lut import EXHAUSTIVE_MAX
+
+    rng = np.random.default_rng(entries)
+    postures = rng.uniform(0.0, 1.5, (entries, 3))
+    table = PostureTable.from_entries("index_flex", np.arange(entries), postures)
+    assert (entries <= EXHAUSTIVE_MAX) == (entries == 31)
+    for x in rng.uniform(-0.2, 1.7, (300, 3)):
+        expected = int(np.argmin(np.linalg.norm(postures - x, axis=1)))
+        assert table.nearest(x) == expected
