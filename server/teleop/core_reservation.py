@@ -1,9 +1,12 @@
-"""A core of its own for the tracking process: this process's threads move off it meanwhile.
+"""A core of its own for the tracking process: this process's threads move off it meanwhile;
+on that core, the camera's capture thread goes before the landmark model's threads.
 
 Pinning the tracking process to a core keeps the landmark model off the others, but not the
 loop off its core: a glove frame's thread woken on the core the model is busy on waited for it
 (glove -> hand p99 2.5-4.7 ms on 2 cores, 1.4-1.7 ms with the loop's process kept off that
-core; docs/performance.md). Linux only (`os.sched_setaffinity` per thread); elsewhere a no-op.
+core; docs/performance.md). On the tracking core itself a frame due while the model's threads
+ran waited for them before it was decoded (`grab` p99 8.2 ms, 5.8 ms with the model's threads
+niced). Linux only (per-thread affinity and niceness); elsewhere a no-op.
 """
 
 from __future__ import annotations
@@ -64,3 +67,26 @@ class CoreReservation:
     @property
     def reserved(self) -> bool:
         return self._before is not None
+
+
+MODEL_NICENESS = 5
+"""How much lower the tracking process's model threads run than its camera's (nice steps)."""
+
+
+def thread_ids() -> set[int]:
+    """This process's threads (Linux; empty elsewhere)."""
+    return set(_thread_ids())
+
+
+def favour_threads_started_since(before: set[int], niceness: int = MODEL_NICENESS) -> int:
+    """Lower the priority of the threads in `before` (nice + `niceness`), so the ones started
+    since (the camera's capture thread) run first on a shared core; how many were lowered.
+    Raising niceness needs no privilege."""
+    lowered = 0
+    for tid in before & thread_ids():
+        try:
+            os.setpriority(os.PRIO_PROCESS, tid, os.getpriority(os.PRIO_PROCESS, tid) + niceness)
+            lowered += 1
+        except (ProcessLookupError, PermissionError, OSError):
+            pass
+    return lowered

@@ -30,7 +30,11 @@ from typing import Any
 
 from drivers import build_driver
 from drivers.errors import DriverError
-from server.teleop.core_reservation import CoreReservation
+from server.teleop.core_reservation import (
+    CoreReservation,
+    favour_threads_started_since,
+    thread_ids,
+)
 from server.teleop.wrist_channel import ArmInput, WristChannel, WristChannelParts
 from server.teleop.wrist_source import InProcessWristSource
 
@@ -117,7 +121,10 @@ def _tracking_worker(conn, camera_config: Mapping[str, Any], intrinsics, tracker
         _warm_up(tracker, intrinsics.image_size)
         channel = channel_parts.build() if channel_parts is not None else None
         camera = build_driver("camera", camera_config)
+        model_threads = thread_ids()
         camera.connect()  # after the model is loaded: no backlog of old frames at the start
+        if cpu is not None:  # one core for both: a due frame's capture goes first
+            favour_threads_started_since(model_threads)
     except Exception as e:  # reported to the parent, which raises it as a DriverError
         conn.send(("error", f"{type(e).__name__}: {e}"))
         return

@@ -62,3 +62,38 @@ def test_a_core_the_process_may_not_use_or_its_only_one_is_not_reserved() -> Non
     finally:
         os.sched_setaffinity(0, set(cores))
     assert not reservation.reserved
+
+
+def test_threads_started_since_run_before_the_ones_that_were_there() -> None:
+    """The tracking process's camera thread goes before the model's threads on their core."""
+    from server.teleop.core_reservation import (
+        MODEL_NICENESS,
+        favour_threads_started_since,
+        thread_ids,
+    )
+
+    ready, stop = threading.Event(), threading.Event()
+    ids: dict[str, int] = {}
+
+    def run(name: str) -> None:
+        ids[name] = threading.get_native_id()
+        ready.set()
+        stop.wait(10)
+
+    model = threading.Thread(target=run, args=("model",), daemon=True)
+    model.start()
+    ready.wait(5)
+    before = thread_ids()
+    ready.clear()
+    camera = threading.Thread(target=run, args=("camera",), daemon=True)
+    camera.start()
+    ready.wait(5)
+    niceness = {name: os.getpriority(os.PRIO_PROCESS, tid) for name, tid in ids.items()}
+    try:
+        assert favour_threads_started_since({ids["model"]} & before) == 1
+        assert os.getpriority(os.PRIO_PROCESS, ids["model"]) == niceness["model"] + MODEL_NICENESS
+        assert os.getpriority(os.PRIO_PROCESS, ids["camera"]) == niceness["camera"]
+    finally:
+        stop.set()
+        model.join(5)
+        camera.join(5)
