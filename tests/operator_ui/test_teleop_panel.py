@@ -48,6 +48,27 @@ def test_running_shows_state_channels_latency_and_counts() -> None:
     assert "| glove -> hand | 0.80 | 1.90 |" in text and "pulse_rate 3" in text
 
 
+def test_the_latency_table_shows_every_camera_stage_in_pipeline_order() -> None:
+    from server.teleop.latency import CAMERA_STAGES
+
+    summary = {"p50_ms": 1.0, "p99_ms": 2.0, "count": 9, "max_ms": 3.0}
+    text = format_status(RUNNING | {"latency_ms": dict.fromkeys(CAMERA_STAGES, summary)})
+    rows = [line.split(" |")[0][2:] for line in text.splitlines() if line.endswith("| 2.00 |")]
+    assert rows == [
+        "camera -> arm",
+        "grab (decode)",
+        "pickup",
+        "colour conversion",
+        "hand landmarks",
+        "PnP",
+        "filter",
+        "workspace map",
+        "IK",
+        "safety",
+        "arm write",
+    ]
+
+
 def test_latches_take_precedence_over_motion() -> None:
     assert "E-STOP latched" in format_status(RUNNING | {"estop_latched": True})
     assert "hand link lost" in format_status(RUNNING | {"fault": "hand link lost"})
