@@ -2,9 +2,9 @@
 
 The child (server/teleop/tracking_worker.py; pinned to its own core when the machine has more
 than one, which this process's threads then leave to it: server/teleop/core_reservation.py)
-runs the camera driver and the tracker, and sends each observation through a pipe. The landmark model then neither competes
-for the GIL with the control loop nor shares its core: on 2 cores it took ~14 ms per 640x480
-frame pinned, ~31 ms sharing the process with a busy Python thread.
+runs the camera driver and the tracker, and sends each observation through a pipe. The landmark
+model then neither competes for the GIL with the control loop nor shares its core: on 2 cores
+it took ~14 ms per 640x480 frame pinned, ~31 ms sharing the process with a busy Python thread.
 
 With `channel` (WristChannelParts), the child also runs the wrist channel (workspace map, clutch,
 IK) and sends each observation with the arm target it gave; the parent's loop uses
