@@ -78,6 +78,11 @@ class TrackingProcess:
         self._send_lock = threading.Lock()
         self.core = CoreReservation() if reserve_core else None
 
+    @property
+    def channel_parts(self) -> WristChannelParts | None:
+        """What the child builds its wrist channel from (None: it runs none)."""
+        return self._channel_parts
+
     def start(self) -> None:
         if self._process is not None:
             return

@@ -66,8 +66,11 @@ def test_teleoperation_solves_for_the_cells_mounting(custom: bool) -> None:
     from mapping.arm_kinematics import base_T_palm
 
     mounting = CELL.tool0_T_palm if custom else None
-    _, channel = wrist_parts(Settings(camera_driver="demo"), mounting)
+    tracking, channel = wrist_parts(Settings(camera_driver="demo"), mounting)
+    parts = tracking.channel_parts  # the tracking process builds its wrist channel from them
+    assert parts is not None and channel is tracking.channel
     q = np.asarray(CELL.home_arm_positions)
     want = ArmKinematics(tool0_T_tool=mounting).forward(q, tool=True) if custom else base_T_palm(q)
-    np.testing.assert_allclose(channel.ik.forward(q), want, atol=1e-12)
+    np.testing.assert_allclose(parts.ik.forward(q), want, atol=1e-12)
+    np.testing.assert_allclose(parts.base_T_palm(q), want, atol=1e-12)  # the clutch's anchor
     assert custom == (np.abs(want - base_T_palm(q)).max() > 0.01)  # the two really differ
