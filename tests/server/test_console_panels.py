@@ -4,6 +4,7 @@ disconnect; the lock is one for all of them."""
 from __future__ import annotations
 
 import gc
+import time
 import weakref
 from collections.abc import Iterator
 
@@ -63,8 +64,16 @@ def test_a_console_gets_its_own_state_on_connect_freed_on_disconnect(
             del panel
         wait_for(lambda: console.scene.panel(viewer.client_id) is None, what="freed")
         assert console.scene.panels() == []
-    gc.collect()
-    assert [ref() for ref in freed] == [None, None, None]  # nothing keeps a closed panel
+    # Nothing keeps a closed panel: a callback still running as its browser left (a camera
+    # update's label layout, the strip's refresh) lets go of it when it returns, within 5 s.
+    deadline = time.monotonic() + 5.0
+    while True:
+        gc.collect()
+        alive = [ref() is not None for ref in freed]
+        if not any(alive) or time.monotonic() > deadline:
+            break
+        time.sleep(0.05)
+    assert alive == [False, False, False]
 
 
 def test_component_choice_is_per_console_and_the_lock_shared(running_app: RunningApp) -> None:
