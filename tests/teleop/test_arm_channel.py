@@ -77,6 +77,7 @@ def test_arm_follows_the_wrist_in_the_mapped_direction(arm_loop, sim_arm):
     start = base_T_palm(sim_arm.read_state().positions)[:3, 3]
     loop.controls.press_deadman()
     wrist.engage_clutch()
+    tracker.t0 = None  # the wrist's 10 cm start with the frame the clutch engages on, not before
 
     def moved() -> np.ndarray:
         return base_T_palm(sim_arm.read_state().positions)[:3, 3] - start
