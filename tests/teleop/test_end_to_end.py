@@ -16,6 +16,7 @@ from mapping.arm_ik import ArmIK
 from mapping.arm_kinematics import base_T_palm
 from mapping.camera_intrinsics import estimate_intrinsics
 from mapping.workspace import WorkspaceMap
+from server.teleop.latency import CAMERA_STAGES
 from server.teleop.loop import TeleopLoop
 from server.teleop.tracking_process import TrackingProcess
 from server.teleop.wrist_channel import WristChannelParts
@@ -83,18 +84,7 @@ def test_glove_and_camera_drive_the_simulated_robot(glove_stream, sim_hand, sim_
         stamps = [s for s in (c.glove_stamp, c.camera_stamp) if s is not None]
         assert all(0.0 <= c.decided_at - s <= 0.1 for s in stamps), c
     stages = loop.latency.summary()
-    stages_run = (
-        "grab",
-        "camera_pickup",
-        "colour",
-        "landmarks",
-        "pnp",
-        "filter",
-        "workspace",
-        "ik",
-        "arm_write",
-    )
-    for stage in (*stages_run, "camera_to_arm"):
+    for stage in CAMERA_STAGES:  # every stage the console's latency table names was recorded
         assert stages[stage].count > 0, stage
     assert stages["camera_to_arm"].p50_ms < 100.0
 
